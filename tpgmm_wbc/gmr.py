@@ -1,0 +1,125 @@
+"""Gaussian mixture regression (3.39–3.46).
+
+One vectorised call conditions a mixture on many inputs at once. The mixture may be the
+same for every input (``means (K, D)``) or differ per input (``means (N, K, D)``, e.g. a
+TP-GMM product whose frames move with time).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .checks import as_array
+from .errors import InputError, ShapeError
+from .gaussian import LOG_2PI, cholesky, log_sum_exp
+
+
+@dataclass
+class GMRResult:
+    """GMR output for ``N`` inputs.
+
+    Attributes:
+        mean: ``(N, O)``, the moment-matched mean (3.44).
+        covariance: ``(N, O, O)``, the moment-matched covariance (3.45, 3.46).
+        activations: ``(N, K)``, ``h_k(x_I)`` (3.43), summing to one over K.
+        component_means: ``(N, K, O)``, the conditional means (3.41).
+        component_covariances: ``(K, O, O)`` or ``(N, K, O, O)``, the conditional
+            covariances (3.42), which do not depend on the input.
+    """
+
+    mean: np.ndarray
+    covariance: np.ndarray
+    activations: np.ndarray
+    component_means: np.ndarray
+    component_covariances: np.ndarray
+
+
+def dims_complement(in_dims: object, dim: int, name: str = "in_dims") -> tuple[np.ndarray, np.ndarray]:
+    """``(in_dims, out_dims)`` as index arrays, the output being all other dimensions."""
+    in_idx = np.atleast_1d(np.asarray(in_dims, dtype=int))
+    if in_idx.size == 0 or in_idx.min() < 0 or in_idx.max() >= dim or np.unique(in_idx).size != in_idx.size:
+        raise InputError(name, f"distinct indices in [0, {dim})", repr(in_dims))
+    out_idx = np.setdiff1d(np.arange(dim), in_idx)
+    if out_idx.size == 0:
+        raise InputError(name, "at least one dimension left as output", repr(in_dims))
+    return in_idx, out_idx
+
+
+def gmr(
+    priors: object,
+    means: object,
+    covariances: object,
+    x_in: object,
+    in_dims: object,
+    out_dims: object | None = None,
+) -> GMRResult:
+    """Condition a Gaussian mixture on ``x_I`` and approximate by one Gaussian.
+
+    Args:
+        priors: ``(K,)`` or ``(N, K)``.
+        means: ``(K, D)`` or ``(N, K, D)``.
+        covariances: ``(K, D, D)`` or ``(N, K, D, D)``.
+        x_in: ``(N, |I|)`` inputs (a 1-D array is taken as N scalar inputs).
+        in_dims: indices ``I`` of the input dimensions.
+        out_dims: indices ``O`` of the outputs; default all other dimensions.
+
+    Returns:
+        :class:`GMRResult`. Activations (3.43) are computed in log space, so inputs far
+        from every component give the nearest component's output instead of 0/0.
+    """
+    means = as_array(means, "means")
+    if means.ndim not in (2, 3):
+        raise ShapeError("means", "shape (K, D) or (N, K, D)", f"shape {means.shape}")
+    n_components, dim = means.shape[-2:]
+    covariances = as_array(covariances, "covariances", (*means.shape, dim))
+    priors = as_array(priors, "priors", (..., n_components))
+    in_idx = np.atleast_1d(np.asarray(in_dims, dtype=int))
+    if out_dims is None:
+        in_idx, out_idx = dims_complement(in_idx, dim)
+    else:
+        out_idx = np.atleast_1d(np.asarray(out_dims, dtype=int))
+        for key, idx in (("in_dims", in_idx), ("out_dims", out_idx)):
+            if idx.size == 0 or idx.min() < 0 or idx.max() >= dim:
+                raise InputError(key, f"indices in [0, {dim})", repr(idx.tolist()))
+    x = as_array(x_in, "x_in")
+    if x.ndim == 1 and in_idx.size == 1:
+        x = x[:, None]
+    if x.ndim == 1:
+        x = x[None, :]
+    if x.ndim != 2 or x.shape[1] != in_idx.size:
+        raise ShapeError("x_in", f"shape (N, {in_idx.size})", f"shape {x.shape}")
+    if means.ndim == 3 and means.shape[0] != x.shape[0]:
+        raise ShapeError("means", f"a leading axis of N={x.shape[0]} inputs", f"shape {means.shape}")
+
+    mu_i = means[..., in_idx]
+    mu_o = means[..., out_idx]
+    s_ii = covariances[..., in_idx[:, None], in_idx]
+    s_oi = covariances[..., out_idx[:, None], in_idx]
+    s_oo = covariances[..., out_idx[:, None], out_idx]
+
+    # Everything that depends only on the mixture is computed at the mixture's batch
+    # shape, so a fixed mixture costs K factorisations, whatever N.
+    lower = cholesky(s_ii, "covariances[in, in]")
+    lower_inv = np.linalg.inv(lower)
+    # gain = S_OI S_II^-1 = (L^-T L^-1 S_IO)^T
+    half = lower_inv @ np.swapaxes(s_oi, -1, -2)  # L^-1 S_IO
+    gain = np.swapaxes(np.swapaxes(lower_inv, -1, -2) @ half, -1, -2)
+    cond_cov = s_oo - np.swapaxes(half, -1, -2) @ half
+    cond_cov = 0.5 * (cond_cov + np.swapaxes(cond_cov, -1, -2))
+
+    diff = x[:, None, :] - mu_i  # (N, K, I)
+    white = np.einsum("...kij,...kj->...ki", lower_inv, diff)
+    log_det = np.log(np.diagonal(lower, axis1=-2, axis2=-1)).sum(-1)
+    with np.errstate(divide="ignore"):
+        log_h = np.log(priors) - 0.5 * np.einsum("nki,nki->nk", white, white) - log_det - 0.5 * in_idx.size * LOG_2PI
+    log_h = log_h - log_sum_exp(log_h, axis=-1)[:, None]
+    h = np.exp(log_h)
+
+    comp_means = mu_o + np.einsum("...koi,...ki->...ko", gain, diff)  # (N, K, O)
+    mean = np.einsum("nk,nko->no", h, comp_means)
+    spread = comp_means - mean[:, None, :]
+    within = np.einsum("nk,kij->nij" if cond_cov.ndim == 3 else "nk,nkij->nij", h, cond_cov)
+    covariance = within + np.einsum("nk,nki,nkj->nij", h, spread, spread)
+    return GMRResult(mean, covariance, h, comp_means, cond_cov)
