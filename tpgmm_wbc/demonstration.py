@@ -20,6 +20,16 @@ from .errors import InputError, ShapeError
 from .task_parameters import TaskParameters
 
 
+def json_metadata(metadata: object) -> dict:
+    """``metadata`` as it will read back from a file (tuples become lists, and so on)."""
+    if not isinstance(metadata, dict):
+        raise InputError("metadata", "a dict", type(metadata).__name__)
+    try:
+        return json.loads(json.dumps(metadata))
+    except (TypeError, ValueError) as exc:
+        raise InputError("metadata", "a JSON-serialisable dict", str(exc)) from None
+
+
 @dataclass
 class Demonstration:
     """One demonstration of ``T`` steps.
@@ -31,7 +41,8 @@ class Demonstration:
             ``T`` steps each.
         local: optional P arrays ``(T, d_j)``: the data seen from each frame when they
             are given directly instead of computed by (3.50).
-        metadata: JSON-serialisable information (teacher, units, scenario, ...).
+        metadata: JSON-serialisable information (teacher, units, scenario, ...), kept
+            in the form it reads back from a file.
     """
 
     time: np.ndarray
@@ -61,10 +72,7 @@ class Demonstration:
             self.local = [
                 as_array(x, f"local[{j}]", (n, f.local_dim)) for j, (x, f) in enumerate(zip(self.local, self.frames))
             ]
-        try:
-            json.dumps(self.metadata)
-        except (TypeError, ValueError) as exc:
-            raise InputError("metadata", "a JSON-serialisable dict", str(exc)) from None
+        self.metadata = json_metadata(self.metadata)
 
     @property
     def n_steps(self) -> int:
@@ -82,7 +90,7 @@ class Dataset:
 
     def __init__(self, demonstrations: Sequence[Demonstration], metadata: dict | None = None):
         self.demonstrations = list(demonstrations)
-        self.metadata = dict(metadata or {})
+        self.metadata = metadata or {}
         if not self.demonstrations:
             raise InputError("demonstrations", "at least one demonstration")
         first = self.demonstrations[0]
@@ -96,10 +104,7 @@ class Dataset:
                     f"D={first.data.shape[1]} and local dims {[f.local_dim for f in first.frames]} like the first",
                     f"D={demo.data.shape[1]}, local dims {dims}",
                 )
-        try:
-            json.dumps(self.metadata)
-        except (TypeError, ValueError) as exc:
-            raise InputError("metadata", "a JSON-serialisable dict", str(exc)) from None
+        self.metadata = json_metadata(self.metadata)
 
     def __len__(self) -> int:
         return len(self.demonstrations)

@@ -1,0 +1,2 @@
+"""Scenarios: end-to-end experiments, runnable from ``tpgmm-wbc run NAME`` or the scripts
+in the top-level ``scenarios/`` folder."""
