@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
-from .gaussian import log_density, log_sum_exp, precision_cholesky
+from .gaussian import LOG_2PI, exp_normalised, log_sum_exp, precision_cholesky
 
 
 @dataclass
@@ -56,35 +56,105 @@ class EMResult:
     n_iter: int = 0
 
 
-def log_responsibilities(data: list[np.ndarray], params: MixtureParameters) -> tuple[np.ndarray, np.ndarray]:
-    """``(log h (N, K), log p (N,))`` of every datapoint (3.51), in log space."""
-    with np.errstate(divide="ignore"):
-        joint = np.log(params.priors)[None, :].repeat(data[0].shape[0], axis=0)
-    for j, x in enumerate(data):
-        u = precision_cholesky(params.covariances[j], f"covariances[frame {j}]")
-        joint += log_density(x, params.means[j], u)
+class EMData:
+    """The data of all P frames with their second-order features, computed once per fit.
+
+    For frame ``j`` with ``X_j (N, d_j)``, ``features_j[n] = [x_i x_j for i <= j]``. Both
+    EM steps then become one matrix product each over all frames at once: the quadratic
+    forms ``x^T P_k x`` are ``features @ c_k`` with ``c_k`` the upper triangle of
+    ``P_k`` (off-diagonal entries doubled), and the weighted second moments of the
+    M-step are ``h^T features``. Data should be centred (the model classes do it), which
+    keeps ``E[x x^T] - mu mu^T`` and ``x^T P x - 2 mu^T P x + mu^T P mu`` accurate in
+    double precision.
+
+    Args:
+        data: P arrays ``(N, d_j)``.
+    """
+
+    def __init__(self, data: list[np.ndarray]):
+        self.dims = [x.shape[1] for x in data]
+        self.triu = [np.triu_indices(d) for d in self.dims]
+        features = [x[:, r] * x[:, c] for x, (r, c) in zip(data, self.triu)]
+        # One block [X_1 .. X_P | F_1 .. F_P]: the M-step's moments in one product.
+        self.stacked = np.concatenate([*data, *features], axis=1)
+        sizes = self.dims + [f.shape[1] for f in features]
+        bounds = np.cumsum([0, *sizes])
+        n_frames = len(data)
+        self.x_slices = [slice(bounds[j], bounds[j + 1]) for j in range(n_frames)]
+        self.f_slices = [slice(bounds[n_frames + j], bounds[n_frames + j + 1]) for j in range(n_frames)]
+        self.doubling = [np.where(r == c, 1.0, 2.0) for r, c in self.triu]
+
+    @property
+    def n_points(self) -> int:
+        return self.stacked.shape[0]
+
+    def frame(self, j: int) -> np.ndarray:
+        """``X_j (N, d_j)``."""
+        return self.stacked[:, self.x_slices[j]]
+
+    def log_joint(self, params: MixtureParameters) -> np.ndarray:
+        """``log pi_k + sum_j log N(X_j | mu_k^(j), Sigma_k^(j))``, ``(N, K)`` (3.51)."""
+        coefficients = np.zeros((params.n_components, self.stacked.shape[1]))
+        constant = np.zeros(params.n_components)
+        for j, (r, c) in enumerate(self.triu):
+            u = precision_cholesky(params.covariances[j], f"covariances[frame {j}]")
+            precision = u @ np.swapaxes(u, -1, -2)
+            p_mu = np.einsum("kij,kj->ki", precision, params.means[j])
+            coefficients[:, self.f_slices[j]] = -0.5 * precision[:, r, c] * self.doubling[j]
+            coefficients[:, self.x_slices[j]] = p_mu
+            log_det_prec = np.log(np.diagonal(u, axis1=-2, axis2=-1)).sum(-1)
+            constant += log_det_prec - 0.5 * (np.einsum("ki,ki->k", p_mu, params.means[j]) + self.dims[j] * LOG_2PI)
+        with np.errstate(divide="ignore"):
+            constant += np.log(params.priors)
+        return self.stacked @ coefficients.T + constant
+
+    def moments(self, resp: np.ndarray, regs: list[np.ndarray]) -> MixtureParameters:
+        """M-step (3.36–3.38, 3.52–3.54) with ``regs[j] (d_j,)`` added to every diagonal."""
+        weights = resp.sum(axis=0)  # (K,)
+        # A component that lost all its points keeps a tiny weight instead of dividing by 0.
+        safe = np.maximum(weights, 1e-300)
+        averages = (resp.T @ self.stacked) / safe[:, None]
+        means, covariances = [], []
+        for j, (r, c) in enumerate(self.triu):
+            mean = averages[:, self.x_slices[j]]
+            second = averages[:, self.f_slices[j]]
+            cov = np.empty((resp.shape[1], self.dims[j], self.dims[j]))
+            cov[:, r, c] = second
+            cov[:, c, r] = second
+            cov -= mean[:, :, None] * mean[:, None, :]
+            diag = np.arange(self.dims[j])
+            cov[:, diag, diag] += regs[j]
+            means.append(mean)
+            covariances.append(cov)
+        return MixtureParameters(weights / weights.sum(), means, covariances)
+
+
+def _em_data(data: "list[np.ndarray] | EMData") -> EMData:
+    return data if isinstance(data, EMData) else EMData(list(data))
+
+
+def expectation(data: "list[np.ndarray] | EMData", params: MixtureParameters) -> tuple[np.ndarray, np.ndarray]:
+    """E-step: responsibilities ``h (N, K)`` (3.51) and ``log p (N,)`` of every datapoint,
+    computed in log space (a product of P densities in 15-D underflows quickly)."""
+    joint = _em_data(data).log_joint(params)
+    peak = joint.max(axis=1, keepdims=True)
+    peak[~np.isfinite(peak)] = 0.0
+    resp = exp_normalised(joint - peak)
+    total = resp.sum(axis=1, keepdims=True)
+    resp /= total
+    return resp, (peak + np.log(total))[:, 0]
+
+
+def log_responsibilities(data: "list[np.ndarray] | EMData", params: MixtureParameters) -> tuple[np.ndarray, np.ndarray]:
+    """``(log h (N, K), log p (N,))`` (3.51), in log space."""
+    joint = _em_data(data).log_joint(params)
     log_p = log_sum_exp(joint, axis=1)
     return joint - log_p[:, None], log_p
 
 
-def maximization(
-    data: list[np.ndarray], resp: np.ndarray, regs: list[np.ndarray]
-) -> MixtureParameters:
+def maximization(data: "list[np.ndarray] | EMData", resp: np.ndarray, regs: list[np.ndarray]) -> MixtureParameters:
     """M-step (3.36–3.38, 3.52–3.54) with ``regs[j] (d_j,)`` added to every diagonal."""
-    weights = resp.sum(axis=0)  # (K,)
-    # A component that lost all its points keeps a tiny weight instead of dividing by 0.
-    safe = np.maximum(weights, 1e-300)
-    priors = weights / weights.sum()
-    means, covariances = [], []
-    sqrt_resp = np.sqrt(resp.T)[:, :, None]  # (K, N, 1)
-    for x, reg in zip(data, regs):
-        mu = (resp.T @ x) / safe[:, None]
-        centred = (x[None, :, :] - mu[:, None, :]) * sqrt_resp
-        sigma = np.swapaxes(centred, 1, 2) @ centred / safe[:, None, None]
-        sigma[:, np.arange(x.shape[1]), np.arange(x.shape[1])] += reg
-        means.append(mu)
-        covariances.append(sigma)
-    return MixtureParameters(priors, means, covariances)
+    return _em_data(data).moments(resp, regs)
 
 
 def fit_em(
@@ -105,20 +175,20 @@ def fit_em(
     M-steps (no convergence test): from given parameters the run is reproducible bit for
     bit.
 
-    ``data`` must be centred per dimension by the caller if it is far from the origin
-    (the model classes do it); the covariance update subtracts the component mean first,
-    so there is no cancellation either way.
+    ``data``: P arrays ``(N, d_j)`` (or :class:`EMData`), centred per dimension by
+    the caller (the model classes do it).
     """
     for key, value in (("max_iter", max_iter), ("min_iter", min_iter)):
         if int(value) != value or value < 0:
             raise InputError(key, "a non-negative integer", repr(value))
     if n_iter is not None and (int(n_iter) != n_iter or n_iter < 0):
         raise InputError("n_iter", "a non-negative integer or None", repr(n_iter))
+    data = _em_data(data)  # features computed once for all iterations
     params = initial
     result = EMResult(params)
     steps = n_iter if n_iter is not None else max_iter
     for step in range(steps + 1):
-        log_resp, log_p = log_responsibilities(data, params)
+        resp, log_p = expectation(data, params)
         result.log_likelihood.append(float(log_p.mean()))
         if n_iter is None and step >= max(min_iter, 1):
             previous, current = result.log_likelihood[-2:]
@@ -127,7 +197,7 @@ def fit_em(
                 break
         if step == steps:
             break
-        params = maximization(data, np.exp(log_resp), regs)
+        params = data.moments(resp, regs)
         result.n_iter += 1
     result.parameters = params
     return result

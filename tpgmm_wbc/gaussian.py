@@ -70,7 +70,21 @@ def log_sum_exp(values: np.ndarray, axis: int = -1) -> np.ndarray:
     """``log(sum(exp(values)))`` along ``axis`` without overflow or underflow."""
     peak = np.max(values, axis=axis, keepdims=True)
     peak = np.where(np.isfinite(peak), peak, 0.0)
-    return np.squeeze(peak, axis) + np.log(np.sum(np.exp(values - peak), axis=axis))
+    return np.squeeze(peak, axis) + np.log(np.sum(exp_normalised(values - peak), axis=axis))
+
+
+def exp_normalised(log_values: np.ndarray) -> np.ndarray:
+    """``exp(log_values)`` for log-probabilities, with values below ``e^-500`` set to 0.
+
+    Both the ``exp`` of very negative numbers and later products with the tiny results
+    fall into the subnormal range, where the CPU is 10-100x slower; below ``e^-500``
+    (~1e-217) a probability is as good as zero, and products of what remains with
+    ordinary numbers stay normal.
+    """
+    clipped = np.maximum(log_values, -500.0)
+    values = np.exp(clipped)
+    values[clipped <= -500.0] = 0.0
+    return values
 
 
 def product(

@@ -7,16 +7,13 @@ TP-GMM product whose frames move with time).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .checks import as_array
 from .errors import InputError, ShapeError
-from .gaussian import LOG_2PI, cholesky, log_sum_exp
+from .gaussian import LOG_2PI, cholesky, exp_normalised, log_sum_exp
 
 
-@dataclass
 class GMRResult:
     """GMR output for ``N`` inputs.
 
@@ -24,16 +21,27 @@ class GMRResult:
         mean: ``(N, O)``, the moment-matched mean (3.44).
         covariance: ``(N, O, O)``, the moment-matched covariance (3.45, 3.46).
         activations: ``(N, K)``, ``h_k(x_I)`` (3.43), summing to one over K.
-        component_means: ``(N, K, O)``, the conditional means (3.41).
         component_covariances: ``(K, O, O)`` or ``(N, K, O, O)``, the conditional
             covariances (3.42), which do not depend on the input.
+        component_means: ``(N, K, O)``, the conditional means (3.41); computed on first
+            access when the mixture is shared by all inputs (it is not needed for the
+            moments, and is the largest array of the result).
     """
 
-    mean: np.ndarray
-    covariance: np.ndarray
-    activations: np.ndarray
-    component_means: np.ndarray
-    component_covariances: np.ndarray
+    def __init__(self, mean, covariance, activations, component_covariances, component_means=None, affine=None):
+        self.mean = mean
+        self.covariance = covariance
+        self.activations = activations
+        self.component_covariances = component_covariances
+        self._component_means = component_means
+        self._affine = affine  # (x, c, G) with mu_k(x) = c_k + G_k x
+
+    @property
+    def component_means(self) -> np.ndarray:
+        if self._component_means is None:
+            x, c, gain = self._affine
+            self._component_means = c + np.einsum("koi,ni->nko", gain, x)
+        return self._component_means
 
 
 def dims_complement(in_dims: object, dim: int, name: str = "in_dims") -> tuple[np.ndarray, np.ndarray]:
@@ -110,16 +118,55 @@ def gmr(
     cond_cov = 0.5 * (cond_cov + np.swapaxes(cond_cov, -1, -2))
 
     diff = x[:, None, :] - mu_i  # (N, K, I)
-    white = np.einsum("...kij,...kj->...ki", lower_inv, diff)
+    # Broadcast products summed over the (few) input dimensions: cheaper than einsum.
+    white = (lower_inv * diff[..., None, :]).sum(-1)
     log_det = np.log(np.diagonal(lower, axis1=-2, axis2=-1)).sum(-1)
     with np.errstate(divide="ignore"):
-        log_h = np.log(priors) - 0.5 * np.einsum("nki,nki->nk", white, white) - log_det - 0.5 * in_idx.size * LOG_2PI
+        log_h = np.log(priors) - 0.5 * (white * white).sum(-1) - log_det - 0.5 * in_idx.size * LOG_2PI
     log_h = log_h - log_sum_exp(log_h, axis=-1)[:, None]
-    h = np.exp(log_h)
+    h = exp_normalised(log_h)
 
-    comp_means = mu_o + np.einsum("...koi,...ki->...ko", gain, diff)  # (N, K, O)
-    mean = np.einsum("nk,nko->no", h, comp_means)
-    spread = comp_means - mean[:, None, :]
-    within = np.einsum("nk,kij->nij" if cond_cov.ndim == 3 else "nk,nkij->nij", h, cond_cov)
-    covariance = within + np.einsum("nk,nki,nkj->nij", h, spread, spread)
-    return GMRResult(mean, covariance, h, comp_means, cond_cov)
+    if means.ndim == 2:
+        mean, covariance, c = _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov)
+        return GMRResult(mean, covariance, h, cond_cov, affine=(x, c, gain))
+    comp_means, mean, covariance = _moments_per_input(h, diff, mu_o, gain, cond_cov)
+    return GMRResult(mean, covariance, h, cond_cov, comp_means)
+
+
+def _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov):
+    """Moment matching (3.44–3.46) for a mixture shared by all N inputs; returns the
+    mean, the covariance and the offsets ``c`` of the conditional means.
+
+    Each conditional mean is affine in the input, ``mu_k(x) = c_k + G_k x``, so the
+    h-weighted sums over components — including ``sum_k h_k mu_k mu_k^T`` — are
+    matrix products of ``[h, h x, h x x]`` with per-component constants: a few GEMMs
+    instead of N small matrix products.
+    """
+    n, n_in = x.shape
+    k, n_out = mu_o.shape
+    c = mu_o - np.einsum("koi,ki->ko", gain, mu_i)  # (K, O)
+    g = np.transpose(gain, (0, 2, 1))  # (K, I, O): g[k, i] = G_k[:, i]
+    hx = (h[:, :, None] * x[:, None, :]).reshape(n, k * n_in)
+    hxx = (hx[:, :, None] * x[:, None, :]).reshape(n, k * n_in * n_in)
+    mean = h @ c + hx @ g.reshape(k * n_in, n_out)
+    # sum_k h_k (Sigma_k + mu_k mu_k^T) in one product: the rows of the right-hand side
+    # are Sigma_k + c_k c_k^T, c_k g_ki^T + g_ki c_k^T and g_ki g_kj^T.
+    cc = cond_cov + c[:, :, None] * c[:, None, :]
+    cg = c[:, None, :, None] * g[:, :, None, :]
+    cg = cg + np.swapaxes(cg, -1, -2)
+    gg = g[:, :, None, :, None] * g[:, None, :, None, :]
+    weights = np.concatenate([h, hx, hxx], axis=1)
+    table = np.concatenate([cc.reshape(k, -1), cg.reshape(k * n_in, -1), gg.reshape(k * n_in * n_in, -1)])
+    covariance = (weights @ table).reshape(n, n_out, n_out)
+    covariance -= np.einsum("ni,nj->nij", mean, mean)
+    return mean, covariance, c
+
+
+def _moments_per_input(h, diff, mu_o, gain, cond_cov):
+    """As :func:`_moments_fixed` for a mixture that differs per input."""
+    comp_means = mu_o + np.einsum("nkoi,nki->nko", gain, diff)  # (3.41)
+    mean = np.einsum("nk,nko->no", h, comp_means)  # (3.44)
+    spread = (comp_means - mean[:, None, :]) * np.sqrt(h)[:, :, None]
+    within = np.einsum("nk,nkij->nij", h, cond_cov)
+    covariance = within + np.einsum("nki,nkj->nij", spread, spread)  # (3.45, 3.46)
+    return comp_means, mean, covariance

@@ -13,9 +13,9 @@ import hashlib
 import importlib.metadata
 import inspect
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Protocol, Sequence
+from typing import Any, Mapping, Protocol, Sequence
 
 import mujoco
 import numpy as np
@@ -154,40 +154,45 @@ def _home_joints(definition: RobotDefinition, model: pin.Model, joint_names: Seq
 
 
 def _camera_frame(view: ViewDefinition) -> tuple[np.ndarray, np.ndarray]:
-    """Position and xyaxes of a camera looking at ``view.lookat`` from ``distance`` along
-    (azimuth, elevation), as MuJoCo's free camera does."""
+    """Position and quaternion ``[w, x, y, z]`` of a camera looking at ``view.lookat`` from
+    ``distance`` along (azimuth, elevation), as MuJoCo's free camera does. A MuJoCo camera
+    looks along its -z axis with y up."""
     az, el = np.radians(view.azimuth), np.radians(view.elevation)
     forward = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
     position = np.asarray(view.lookat) - view.distance * forward
     right = np.cross(forward, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
     up = np.cross(right, forward)
-    return position, np.concatenate([right, up])
+    quaternion = np.empty(4)
+    mujoco.mju_mat2Quat(quaternion, np.column_stack([right, up, -forward]).ravel())
+    return position, quaternion
 
 
 def _add_world(spec: mujoco.MjSpec, view: ViewDefinition) -> None:
     """Floor, sky, lights, the overview camera and offscreen size."""
     spec.visual.global_.offwidth, spec.visual.global_.offheight = OFFSCREEN_SIZE
-    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    spec.visual.headlight.diffuse = [0.45, 0.45, 0.45]
+    spec.visual.headlight.ambient = [0.25, 0.25, 0.25]
+    spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
+    spec.visual.headlight.specular = [0.1, 0.1, 0.1]
+    spec.visual.quality.shadowsize = 8192  # the default map shows acne on a large floor
+    spec.visual.map.shadowclip = 0.6
     spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
                            builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
                            rgb1=[0.55, 0.7, 0.9], rgb2=[0.95, 0.97, 1.0], width=512, height=512)
     checker = spec.add_texture(name="floor_checker", type=mujoco.mjtTexture.mjTEXTURE_2D,
                                builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-                               rgb1=[0.82, 0.82, 0.8], rgb2=[0.68, 0.68, 0.66], width=512, height=512)
+                               rgb1=[0.72, 0.72, 0.7], rgb2=[0.58, 0.58, 0.56], width=512, height=512)
     material = spec.add_material(name="floor", texrepeat=[8, 8], reflectance=0.05)
     material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = checker.name
-    floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[8.0, 8.0, 0.05],
+    floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5.0, 5.0, 0.05],
                                     material="floor")
     floor.contype, floor.conaffinity = cg.FLOOR_MASKS
-    spec.worldbody.add_light(name="sun", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[0, 0, 5],
-                             dir=[0.3, 0.2, -1.0], diffuse=[0.6, 0.6, 0.6], castshadow=True)
-    spec.worldbody.add_light(name="fill", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[0, 0, 5],
-                             dir=[-0.4, -0.3, -1.0], diffuse=[0.25, 0.25, 0.25], castshadow=False)
-    position, xyaxes = _camera_frame(view)
-    camera = spec.worldbody.add_camera(name="overview", pos=position)
-    camera.alt.xyaxes = xyaxes
+    spec.worldbody.add_light(name="sun", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[-1.5, -1.0, 5.0],
+                             dir=[0.3, 0.2, -1.0], diffuse=[0.5, 0.5, 0.5], castshadow=True)
+    spec.worldbody.add_light(name="fill", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[2.0, 1.5, 5.0],
+                             dir=[-0.4, -0.3, -1.0], diffuse=[0.2, 0.2, 0.2], castshadow=False)
+    position, quaternion = _camera_frame(view)
+    spec.worldbody.add_camera(name="overview", pos=position, quat=quaternion)
 
 
 def _edit_robot(spec: mujoco.MjSpec, definition: RobotDefinition, joint_names: Sequence[str],
@@ -264,13 +269,15 @@ def _model_inputs(definition: RobotDefinition, source: RobotSource, base_mode: s
 
 
 def load_robot(robot: str | Path, base: str | None = None, scene: Sequence[SceneElement] = (),
-               cache: ModelCache | bool = True) -> Robot:
+               posture: Mapping[str, float] | None = None, cache: ModelCache | bool = True) -> Robot:
     """Build a robot's Pinocchio and MuJoCo models by name (or definition path).
 
     Args:
         robot: a name from :func:`tpgmm_wbc.robots.available_robots`, or a definition file.
         base: ``"fixed"`` or ``"floating"``; default: the definition's ``base.mode``.
         scene: scene elements to compile into the MuJoCo model (broom, tray, targets...).
+        posture: joint name -> angle (rad) replacing the definition's home for these joints
+            (a scenario's start posture; scene objects are placed for it).
         cache: a :class:`ModelCache`, True for the default cache folder, False for none.
 
     Returns:
@@ -283,6 +290,8 @@ def load_robot(robot: str | Path, base: str | None = None, scene: Sequence[Scene
         InputError: ``base`` not allowed for this robot.
     """
     definition = load_definition(robot)
+    if posture:
+        definition = replace(definition, home={**definition.home, **{str(k): float(v) for k, v in posture.items()}})
     base_mode = base or definition.base_mode
     if base_mode not in definition.base_modes:
         raise InputError("base", f"one of {', '.join(definition.base_modes)} for robot {definition.name!r}",

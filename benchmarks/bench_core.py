@@ -1,0 +1,112 @@
+"""Speed of the probabilistic core on the bimanual case of the thesis (ch. 4).
+
+D = 15 (time + two poses of 3 + 4), P = 2 frames (the other hand, per step; the object,
+per demonstration), K = 10, 4 demonstrations x 800 steps. Reports medians from one run:
+
+- one EM iteration (E-step + M-step over the 3200 datapoints);
+- product + GMR over 800 steps, with frames fixed for the reproduction (one product) and
+  with frames that move every step (800 products);
+- one online step: both frames from measured poses, their product for all K, GMR at one
+  time input.
+
+Run: ``python benchmarks/bench_core.py``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from tpgmm_wbc import quaternion as Q
+from tpgmm_wbc.em import EMData, expectation, fit_em
+from tpgmm_wbc.gmm import check_regulariser
+from tpgmm_wbc.initialization import time_bins
+from tpgmm_wbc.pose_frames import pose_task_parameters
+from tpgmm_wbc.tpgmm import TPGMM, local_data
+
+K, N_DEMOS, N_STEPS = 10, 4, 800
+
+
+def synthetic_bimanual(rng: np.random.Generator):
+    """Smooth two-hand poses around a moving object, with the two frames per step."""
+    demos = []
+    for _ in range(N_DEMOS):
+        t = np.linspace(0.0, 8.0, N_STEPS)
+        phase = rng.uniform(0, 0.5)
+        left = np.column_stack([0.4 + 0.1 * np.sin(t + phase), 0.2 + 0.05 * np.cos(2 * t), 0.9 + 0.02 * t])
+        right = left + np.column_stack([0.0 * t, -0.4 + 0.05 * np.sin(t), -0.2 + 0.0 * t])
+        rot_l = Q.exp(np.column_stack([0.2 * np.sin(t), 0.1 * np.cos(t), 0.3 + 0.0 * t]))
+        rot_r = Q.exp(np.column_stack([0.1 * np.cos(t), 0.2 * np.sin(t + phase), -0.3 + 0.0 * t]))
+        data = np.column_stack([t, left, rot_l, right, rot_r])
+        obj_p = np.tile(rng.normal([0.5, 0.0, 0.0], 0.05, 3), (N_STEPS, 2, 1))
+        obj_q = np.tile(Q.exp(np.array([0.0, 0.0, rng.uniform(-0.3, 0.3)])), (N_STEPS, 2, 1))
+        other_p = np.stack([right, left], axis=1)
+        other_q = np.stack([rot_r, rot_l], axis=1)
+        frames = [pose_task_parameters(other_p, other_q, name="other hand"), pose_task_parameters(obj_p, obj_q, name="object")]
+        demos.append((data, frames))
+    return demos
+
+
+def median_time(fn, repeat: int) -> float:
+    fn()  # warm-up
+    samples = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        samples.append(time.perf_counter() - start)
+    return float(np.median(samples))
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    demos = synthetic_bimanual(rng)
+    per_demo = [local_data(d, f) for d, f in demos]
+    data = [np.concatenate([x[j] for x in per_demo]) for j in range(2)]
+    model = TPGMM.fit(data, K, reg=1e-5)
+
+    # One EM iteration = E-step + M-step, as fit_em runs it.
+    centred = [x - x.mean(0) for x in data]
+    prepared = EMData(centred)  # as fit_em prepares the data, once per fit
+    regs = [check_regulariser(1e-5, 15)] * 2
+    start = fit_em(prepared, time_bins(centred, K, regs), regs, n_iter=3).parameters
+
+    def em_iteration():
+        resp, _ = expectation(prepared, start)
+        prepared.moments(resp, regs)
+
+    em = median_time(em_iteration, 30)
+
+    _, frames = demos[0]
+    t = demos[0][0][:, :1]
+    static = [pose_task_parameters(f.b[0, [1, 2, 3, 8, 9, 10]].reshape(2, 3), Q.normalize(np.stack([f.A[0, 4:8, 4], f.A[0, 11:15, 11]]))) for f in frames]
+    fixed = median_time(lambda: model.regress(static, t), 30)
+    moving = median_time(lambda: model.regress(frames, t), 10)
+
+    poses_p = np.array([[0.5, -0.2, 1.0], [0.5, 0.2, 1.0]])
+    poses_q = Q.normalize(rng.normal(size=(2, 4)))
+    obj_p, obj_q = np.array([[0.5, 0.0, 0.0]] * 2), np.array([[1.0, 0.0, 0.0, 0.0]] * 2)
+    t_now = np.array([[3.2]])
+
+    def online_step():
+        other = pose_task_parameters(poses_p, poses_q, name="other hand")
+        obj = pose_task_parameters(obj_p, obj_q, name="object")
+        return model.regress([other, obj], t_now)
+
+    online = median_time(online_step, 2000)
+
+    rows = [
+        ("EM iteration (N=3200, D=15, P=2, K=10)", em * 1e3, "ms", 3.0, 32.0),
+        ("product + GMR, 800 steps, fixed frames", fixed * 1e3, "ms", 1.0, 9.0),
+        ("product + GMR, 800 steps, frames moving every step", moving * 1e3, "ms", 1.0, 9.0),
+        ("online step (2 frames, K=10, GMR at one input)", online * 1e6, "us", 50.0, None),
+    ]
+    print(f"{'case':55s} {'median':>10s} {'target':>8s} {'reference':>10s}")
+    for name, value, unit, target, ref in rows:
+        ref_text = f"{ref:.0f} {unit}" if ref is not None else "-"
+        print(f"{name:55s} {value:8.3f} {unit} {target:6.0f} {unit} {ref_text:>10s}")
+    print("reference: the figures quoted in issue 2 for a widely used implementation on this machine class")
+
+
+if __name__ == "__main__":
+    main()
