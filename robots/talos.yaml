@@ -29,15 +29,16 @@ frames:
   right_tool: {link: gripper_right_base_link, role: tool, position: [0.0, 0.0, -0.12]}
   left_foot: {link: left_sole_link, role: foot}
   right_foot: {link: right_sole_link, role: foot}
-# The SRDF's half-sitting legs; elbows bent so that both hands are in front of the torso.
+# The SRDF's half-sitting legs; shoulders turned in and elbows bent so that both forearms
+# point forward, hands in front of the torso.
 home:
   torso_2_joint: 0.006761
-  arm_left_1_joint: 0.25847
+  arm_left_1_joint: 0.0
   arm_left_2_joint: 0.173046
   arm_left_3_joint: -0.0002
   arm_left_4_joint: -1.3
   arm_left_7_joint: 0.1
-  arm_right_1_joint: -0.25847
+  arm_right_1_joint: 0.0
   arm_right_2_joint: -0.173046
   arm_right_3_joint: 0.0002
   arm_right_4_joint: -1.3
