@@ -44,6 +44,27 @@ def _frame_site(body: mujoco.MjsBody, name: str, pos: Sequence[float] = (0, 0, 0
                   rgba=[0.2, 0.2, 1.0, 1.0])
 
 
+def _inertia_from_geoms(body: mujoco.MjsBody) -> None:
+    """Give ``body`` the mass and inertia of its geoms (with their ``mass``).
+
+    The robot's model is compiled with ``inertiafromgeom="false"`` (URDF inertias only), so
+    a scene body computes its inertia in a scratch model and declares it explicitly.
+    """
+    scratch = mujoco.MjSpec()
+    probe = scratch.worldbody.add_body(name="probe")
+    probe.add_freejoint()
+    for geom in body.geoms:
+        copy = probe.add_geom(type=geom.type, size=geom.size, pos=geom.pos, quat=geom.quat, mass=geom.mass)
+        if not np.isnan(geom.fromto[0]):
+            copy.fromto = geom.fromto
+    model = scratch.compile()
+    body.explicitinertial = True
+    body.mass = float(model.body_mass[1])
+    body.ipos = model.body_ipos[1].copy()
+    body.iquat = model.body_iquat[1].copy()
+    body.inertia = model.body_inertia[1].copy()
+
+
 def _vector(value: Any, name: str, size: int) -> tuple[float, ...]:
     return tuple(float(v) for v in as_array(value, name, (size,)))
 
@@ -171,6 +192,7 @@ class Tray:
                                 pos=[0, sign * (half[1] - 0.005), 0.015], mass=0.02, rgba=list(self.rgba),
                                 group=cg.OBJECT_GROUP)
             rim.contype, rim.conaffinity = cg.OBJECT_MASKS
+        _inertia_from_geoms(body)
         _frame_site(body, self.name)
 
 
@@ -219,6 +241,7 @@ class Bottle:
         for geom in (main, neck):
             geom.contype, geom.conaffinity = cg.OBJECT_MASKS
             geom.condim = 4  # torsional friction: the bottle does not spin on the tray
+        _inertia_from_geoms(body)
         _frame_site(body, self.name)
 
 
@@ -287,6 +310,7 @@ class Broom:
                              rgba=[0.85, 0.2, 0.15, 1], group=cg.OBJECT_GROUP)
         for geom in (handle, head):
             geom.contype, geom.conaffinity = cg.HELD_TOOL_MASKS
+        _inertia_from_geoms(body)
         _frame_site(body, self.name)
         _frame_site(body, self.tip_site, pos=[0, 0, self.length + self.head[2]])
         _frame_site(body, f"{self.name}_held_point", pos=[0, 0, span])

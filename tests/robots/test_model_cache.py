@@ -1,0 +1,74 @@
+"""The compiled-model cache: hits, misses on changed inputs, and no silent use of a bad file."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from tpgmm_wbc.robots import ModelCache, ModelCacheError, load_definition, load_robot
+from tpgmm_wbc.robots.loading import _model_inputs
+from tpgmm_wbc.robots.model_cache import MAGIC, cache_key, read_entry
+from tpgmm_wbc.robots.source import read_source
+from tpgmm_wbc.simulation import TargetSphere
+
+
+def _same_model(a, b):
+    return (a.nq == b.nq and a.nbody == b.nbody and np.array_equal(a.body_mass, b.body_mass)
+            and np.array_equal(a.qpos0, b.qpos0) and np.array_equal(a.actuator_gainprm, b.actuator_gainprm))
+
+
+def test_second_load_hits_the_cache(tmp_path):
+    cache = ModelCache(tmp_path)
+    first = load_robot("planar_3link", cache=cache)
+    assert not first.cache_hit
+    second = load_robot("planar_3link", cache=cache)
+    assert second.cache_hit
+    assert _same_model(first.mj_model, second.mj_model)
+    assert [p.suffix for p in tmp_path.iterdir()] == [".mjb"]  # one entry, no temporary left
+
+
+def test_disabled_cache_writes_nothing(tmp_path):
+    robot = load_robot("planar_3link", cache=ModelCache(tmp_path, enabled=False))
+    assert not robot.cache_hit and not list(tmp_path.iterdir())
+
+
+def test_changed_inputs_change_the_key():
+    definition = load_definition("planar_3link")
+    source = read_source(definition)
+    base = cache_key(_model_inputs(definition, source, "fixed", ()))
+    stiffer = dataclasses.replace(definition, default_gains=dataclasses.replace(definition.default_gains, kp=61.0))
+    assert cache_key(_model_inputs(stiffer, source, "fixed", ())) != base
+    with_target = (TargetSphere("goal", (0.5, 0.0, 1.0)),)
+    assert cache_key(_model_inputs(definition, source, "fixed", with_target)) != base
+    moved = (TargetSphere("goal", (0.5, 0.0, 1.1)),)
+    assert cache_key(_model_inputs(definition, source, "fixed", moved)) != cache_key(
+        _model_inputs(definition, source, "fixed", with_target))
+    assert cache_key(_model_inputs(definition, source, "fixed", ())) == base  # deterministic
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "foreign"])
+def test_corrupt_entry_is_reported_and_rebuilt(tmp_path, damage):
+    cache = ModelCache(tmp_path)
+    reference = load_robot("planar_3link", cache=cache).mj_model
+    (entry,) = tmp_path.iterdir()
+    blob = bytearray(entry.read_bytes())
+    if damage == "truncate":
+        blob = blob[: len(blob) // 2]
+    elif damage == "flip":
+        blob[-100] ^= 0xFF
+    else:
+        blob = bytearray(b"not a model at all")
+    entry.write_bytes(bytes(blob))
+    with pytest.raises(ModelCacheError):
+        read_entry(entry)
+    with pytest.warns(UserWarning, match="unusable model cache entry"):
+        rebuilt = load_robot("planar_3link", cache=cache)
+    assert not rebuilt.cache_hit and _same_model(rebuilt.mj_model, reference)
+    assert entry.read_bytes().startswith(MAGIC)
+    assert load_robot("planar_3link", cache=cache).cache_hit  # the rewritten entry is good
+
+
+def test_cache_folder_from_the_environment(tmp_path, monkeypatch):
+    monkeypatch.setenv("TPGMM_WBC_CACHE_DIR", str(tmp_path / "elsewhere"))
+    load_robot("planar_3link")
+    assert len(list((tmp_path / "elsewhere").glob("*.mjb"))) == 1
