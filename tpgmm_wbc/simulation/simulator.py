@@ -116,11 +116,14 @@ class Simulator:
             raise UnknownFrameError(target, list(self._sites) + list(self._bodies), kind="target")
         wrench = ExternalWrench(body, site, force_v, torque_v, start, float(duration))
         self._wrenches.append(wrench)
+        self._apply_wrenches()
         return wrench
 
     push = apply_wrench
 
     def _apply_wrenches(self) -> None:
+        """Set ``xfrc_applied`` to the wrenches active at the current time (so that the data
+        always shows what acts during the next step)."""
         self.data.xfrc_applied[:] = 0.0
         now = self.time
         self._wrenches = [w for w in self._wrenches if now < w.end - 1e-9]
@@ -136,8 +139,8 @@ class Simulator:
         """Advance ``n`` physics steps (``timestep`` each), controller and wrenches every step."""
         for _ in range(int(n)):
             self.controller.apply()
-            self._apply_wrenches()
             mujoco.mj_step(self.model, self.data)
+            self._apply_wrenches()
             for observer in self.observers:
                 observer(self)
 
