@@ -22,7 +22,8 @@ from tpgmm_wbc import quaternion as Q
 from tpgmm_wbc.em import EMData, expectation, fit_em
 from tpgmm_wbc.gmm import check_regulariser
 from tpgmm_wbc.initialization import time_bins
-from tpgmm_wbc.pose_frames import pose_task_parameters
+from tpgmm_wbc.online import OnlineTPGMR
+from tpgmm_wbc.pose_frames import PoseFrameBuilder, pose_task_parameters
 from tpgmm_wbc.tpgmm import TPGMM, local_data
 
 K, N_DEMOS, N_STEPS = 10, 4, 800
@@ -95,16 +96,35 @@ def main() -> None:
 
     online = median_time(online_step, 2000)
 
+    regressor = OnlineTPGMR(model)
+
+    builder = PoseFrameBuilder(n_blocks=2)
+    frame_p, frame_q = np.stack([poses_p, obj_p]), np.stack([poses_q, obj_q])
+
+    def online_tick():
+        A, b = builder.build(frame_p, frame_q)
+        return regressor.step(np.swapaxes(A, -1, -2), b, t_now[0])  # A^+ = A^T for poses
+
+    tick = median_time(online_tick, 5000)
+    frames_only = median_time(lambda: builder.build(frame_p, frame_q), 5000)
+    A, bb = builder.build(frame_p, frame_q)
+    W = np.swapaxes(A, -1, -2)
+    step_only = median_time(lambda: regressor.step(W, bb, t_now[0]), 5000)
+
     rows = [
         ("EM iteration (N=3200, D=15, P=2, K=10)", em * 1e3, "ms", 3.0, 32.0),
         ("product + GMR, 800 steps, fixed frames", fixed * 1e3, "ms", 1.0, 9.0),
         ("product + GMR, 800 steps, frames moving every step", moving * 1e3, "ms", 1.0, 9.0),
-        ("online step (2 frames, K=10, GMR at one input)", online * 1e6, "us", 50.0, None),
+        ("online step, TPGMM.regress (general path)", online * 1e6, "us", 50.0, None),
+        ("online step, OnlineTPGMR (frames + product + GMR)", tick * 1e6, "us", 50.0, None),
+        ("  of which: both frames from poses", frames_only * 1e6, "us", None, None),
+        ("  of which: product + GMR", step_only * 1e6, "us", None, None),
     ]
     print(f"{'case':55s} {'median':>10s} {'target':>8s} {'reference':>10s}")
     for name, value, unit, target, ref in rows:
         ref_text = f"{ref:.0f} {unit}" if ref is not None else "-"
-        print(f"{name:55s} {value:8.3f} {unit} {target:6.0f} {unit} {ref_text:>10s}")
+        target_text = f"{target:6.0f} {unit}" if target is not None else "-"
+        print(f"{name:55s} {value:8.3f} {unit} {target_text:>9s} {ref_text:>10s}")
     print("reference: the figures quoted in issue 2 for a widely used implementation on this machine class")
 
 

@@ -1,0 +1,84 @@
+"""The per-tick reproduction equals the general one; pose frames two ways."""
+
+import numpy as np
+import pytest
+
+from tpgmm_wbc import quaternion as Q
+from tpgmm_wbc.errors import InputError, QuaternionError, ShapeError
+from tpgmm_wbc.online import OnlineTPGMR
+from tpgmm_wbc.pose_frames import PoseFrameBuilder, pose_task_parameters
+from tpgmm_wbc.tpgmm import TPGMM, local_data
+
+
+@pytest.fixture(scope="module")
+def bimanual_model():
+    """A 15-D model of two hand poses seen from 'the other hand' and a fixed object."""
+    rng = np.random.default_rng(0)
+    per_frame = [[], []]
+    for _ in range(3):
+        t = np.linspace(0.0, 4.0, 200)
+        left = np.column_stack([0.4 + 0.1 * np.sin(t), 0.2 + 0.02 * t, 0.9 + 0.0 * t]) + rng.normal(0, 0.01, 3)
+        right = left + np.column_stack([0.0 * t, -0.4 + 0.05 * np.sin(t), -0.1 + 0.0 * t])
+        e_l = Q.exp(np.column_stack([0.2 * np.sin(t), 0.1 * np.cos(t), 0.3 + 0.0 * t]))
+        e_r = Q.exp(np.column_stack([0.1 * np.cos(t), 0.2 * np.sin(t), -0.3 + 0.0 * t]))
+        data = np.column_stack([t, left, e_l, right, e_r])
+        other = pose_task_parameters(np.stack([right, left], 1), np.stack([e_r, e_l], 1))
+        obj_q = np.tile(Q.exp(np.array([0.0, 0.0, rng.uniform(-0.3, 0.3)])), (200, 2, 1))
+        obj = pose_task_parameters(np.tile(rng.normal([0.5, 0, 0], 0.05), (200, 2, 1)), obj_q)
+        for j, x in enumerate(local_data(data, [other, obj])):
+            per_frame[j].append(x)
+    return TPGMM.fit([np.concatenate(x) for x in per_frame], 5, reg=1e-5)
+
+
+def random_poses(rng, n_frames=2):
+    return rng.normal(size=(n_frames, 2, 3)), Q.normalize(rng.normal(size=(n_frames, 2, 4)))
+
+
+def test_pose_frame_builder_equals_pose_task_parameters():
+    rng = np.random.default_rng(1)
+    p, q = random_poses(rng, 5)
+    A, b = PoseFrameBuilder(2).build(p, q)
+    for j in range(5):
+        frame = pose_task_parameters(p[j], q[j])
+        np.testing.assert_allclose(A[j], frame.A, atol=1e-15)
+        np.testing.assert_array_equal(b[j], frame.b)
+        np.testing.assert_allclose(frame.A @ frame.A_pinv, np.eye(15), atol=1e-14)
+
+
+def test_pose_frame_maps_local_poses_by_the_frame():
+    rng = np.random.default_rng(2)
+    p, q = random_poses(rng, 1)
+    frame = pose_task_parameters(p[0], q[0])
+    x_local, e_local = rng.normal(size=3), Q.normalize(rng.normal(size=4))
+    xi = frame.A @ np.r_[1.5, x_local, e_local, x_local, e_local] + frame.b
+    np.testing.assert_allclose(xi[1:4], Q.to_matrix(q[0, 0]) @ x_local + p[0, 0], atol=1e-14)
+    np.testing.assert_allclose(xi[4:8], Q.multiply(q[0, 0], e_local), atol=1e-14)
+    assert xi[0] == 1.5
+
+
+@pytest.mark.parametrize("t", [0.05, 1.7, 3.9])
+def test_online_step_equals_general_regression(bimanual_model, t):
+    rng = np.random.default_rng(3)
+    p, q = random_poses(rng)
+    frames = [pose_task_parameters(p[j], q[j]) for j in range(2)]
+    want = bimanual_model.regress(frames, np.array([[t]]))
+    A, b = PoseFrameBuilder(2).build(p, q)
+    mean, cov = OnlineTPGMR(bimanual_model).step(np.swapaxes(A, -1, -2), b, [t])
+    np.testing.assert_allclose(mean, want.mean[0], atol=1e-10)
+    np.testing.assert_allclose(cov, want.covariance[0], rtol=1e-7, atol=1e-12 * np.abs(cov).max())
+
+
+def test_online_bad_input(bimanual_model):
+    regressor = OnlineTPGMR(bimanual_model)
+    A, b = PoseFrameBuilder(2).build(*random_poses(np.random.default_rng(4)))
+    with pytest.raises(ShapeError, match="A_pinv"):
+        regressor.step(A[:1], b[:1], [1.0])
+    bad = b.copy()
+    bad[0, 3] = np.nan
+    with pytest.raises(InputError, match="finite"):
+        regressor.step(A, bad, [1.0])
+    p, q = random_poses(np.random.default_rng(5))
+    with pytest.raises(InputError, match="unit quaternions"):
+        PoseFrameBuilder(2).build(p, 2 * q)
+    with pytest.raises(QuaternionError, match="orientations"):
+        pose_task_parameters(p[0], 2 * q[0])
