@@ -175,14 +175,14 @@ def _add_world(spec: mujoco.MjSpec, view: ViewDefinition) -> None:
     spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
     spec.visual.headlight.specular = [0.1, 0.1, 0.1]
     spec.visual.quality.shadowsize = 8192  # the default map shows acne on a large floor
-    spec.visual.map.shadowclip = 0.6
+    spec.visual.map.shadowclip = 3.0  # the shadow map covers the floor seen by the cameras
     spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
                            builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
                            rgb1=[0.55, 0.7, 0.9], rgb2=[0.95, 0.97, 1.0], width=512, height=512)
     checker = spec.add_texture(name="floor_checker", type=mujoco.mjtTexture.mjTEXTURE_2D,
                                builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
                                rgb1=[0.72, 0.72, 0.7], rgb2=[0.58, 0.58, 0.56], width=512, height=512)
-    material = spec.add_material(name="floor", texrepeat=[8, 8], reflectance=0.05)
+    material = spec.add_material(name="floor", texrepeat=[8, 8], reflectance=0.0)
     material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = checker.name
     floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5.0, 5.0, 0.05],
                                     material="floor")

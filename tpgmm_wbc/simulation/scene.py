@@ -122,12 +122,13 @@ class FloorArea:
     def add_to(self, spec: mujoco.MjSpec, context: SceneContext) -> None:
         body = spec.worldbody.add_body(name=self.name, pos=[*self.center, 0.0], quat=_yaw_quat(self.yaw))
         sx, sy = self.size[0] / 2, self.size[1] / 2
-        fill = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[sx, sy, 0.0005], pos=[0, 0, 0.0005],
+        # raised a few millimetres: coplanar faces with the floor would z-fight in pictures
+        fill = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[sx, sy, 0.001], pos=[0, 0, 0.0015],
                              rgba=list(self.rgba), group=cg.OBJECT_GROUP)
         fill.contype, fill.conaffinity = cg.VISUAL_MASKS
         border, rgba = 0.015, [0.05, 0.3, 0.1, 1.0]
-        for pos, size in (([0, sy, 0.001], [sx, border, 0.001]), ([0, -sy, 0.001], [sx, border, 0.001]),
-                          ([sx, 0, 0.001], [border, sy, 0.001]), ([-sx, 0, 0.001], [border, sy, 0.001])):
+        for pos, size in (([0, sy, 0.002], [sx, border, 0.002]), ([0, -sy, 0.002], [sx, border, 0.002]),
+                          ([sx, 0, 0.002], [border, sy, 0.002]), ([-sx, 0, 0.002], [border, sy, 0.002])):
             edge = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=size, pos=pos, rgba=rgba, group=cg.OBJECT_GROUP)
             edge.contype, edge.conaffinity = cg.VISUAL_MASKS
         _frame_site(body, self.name)
