@@ -2,7 +2,8 @@
 physics >= 5x real time).
 
 - load: ``load_robot(name, base)`` with the compiled model already in the cache (median of
-  5 loads after one warm-up that fills the cache), plus the uncached compile time once;
+  5 loads after the first one, which compiles and fills a fresh cache folder; that first
+  time is shown too, and benefits from MuJoCo's in-process mesh cache after the first robot);
 - physics: real-time factor (simulated s per wall-clock s) of Talos, fixed and floating
   base, standing at home for 5 s of simulated time at 1 kHz; "mj_step" is MuJoCo alone,
   "loop" is ``Simulator.step`` (joint controller with gravity compensation, wrenches,

@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..checks import as_array
-from ..errors import QuaternionError
+from ..errors import InputError, QuaternionError
 from .errors import UnknownFrameError
 
 if TYPE_CHECKING:
@@ -101,7 +101,7 @@ class Kinematics(ABC):
 
     def _require(self) -> None:
         if self.q is None:
-            raise RuntimeError("call update(q) before querying kinematics")
+            raise InputError("q", "a configuration set with update(q) before any query", "none yet")
 
     @abstractmethod
     def _compute(self, q: np.ndarray) -> None: ...

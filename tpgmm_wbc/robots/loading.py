@@ -10,7 +10,6 @@ cached on disk (:mod:`tpgmm_wbc.robots.model_cache`).
 from __future__ import annotations
 
 import hashlib
-import importlib.metadata
 import inspect
 import sys
 from dataclasses import dataclass, replace
@@ -396,9 +395,3 @@ def _scene_context(definition: RobotDefinition, pin_model: pin.Model, floating: 
         elif frame.type == pin.FrameType.BODY:
             attachments[frame.name] = (frame.name, np.zeros(3), np.eye(3))
     return SceneContext(definition, floating, poses, attachments)
-
-
-def package_versions() -> dict[str, str]:
-    """Versions of the libraries a loaded robot depends on (for reports and benchmarks)."""
-    names = ("mujoco", "pin", "example-robot-data")
-    return {n: importlib.metadata.version(n) for n in names}
