@@ -73,7 +73,7 @@ def main() -> None:
     start = fit_em(prepared, time_bins(centred, K, regs), regs, n_iter=3).parameters
 
     def em_iteration():
-        resp, _ = expectation(prepared, start)
+        resp, _, _ = expectation(prepared, start, regs)
         prepared.moments(resp, regs)
 
     em = median_time(em_iteration, 30)

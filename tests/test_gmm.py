@@ -23,12 +23,16 @@ def three_blobs(rng, n=300):
 
 @pytest.mark.parametrize("init", ["time", "kmeans"])
 def test_em_never_decreases_the_log_likelihood(trajectory_data, init):
-    model = GMM.fit(trajectory_data, 6, init=init, reg=1e-8, max_iter=60, tol=0.0)
-    history = np.array(model.fit_result.log_likelihood)
+    plain = GMM.fit(trajectory_data, 6, init=init, reg=0.0, max_iter=60, tol=0.0)
+    history = np.array(plain.fit_result.log_likelihood)
     assert len(history) == 61
-    # The regulariser makes the M-step a (tiny) perturbation of the exact maximiser.
-    assert np.diff(history).min() >= -1e-9 * np.abs(history).max()
+    assert np.diff(history).min() >= -1e-12 * np.abs(history).max()
     assert history[-1] > history[0]
+    # With a regulariser, what never decreases is the objective (log-likelihood + log-prior).
+    regularised = GMM.fit(trajectory_data, 6, init=init, reg=1e-3, max_iter=60, tol=0.0)
+    objective = np.array(regularised.fit_result.objective)
+    assert np.diff(objective).min() >= -1e-12 * np.abs(objective).max()
+    assert not np.allclose(objective, regularised.fit_result.log_likelihood)
 
 
 def test_time_bin_init_is_deterministic(trajectory_data):

@@ -82,3 +82,20 @@ def test_online_bad_input(bimanual_model):
         PoseFrameBuilder(2).build(p, 2 * q)
     with pytest.raises(QuaternionError, match="orientations"):
         pose_task_parameters(p[0], 2 * q[0])
+
+
+def test_rigid_motion_of_the_scene_moves_the_bimanual_reproduction(bimanual_model):
+    """Moving every frame by one rigid motion (R_g, p_g) moves the reproduced positions
+    by it and pre-multiplies the reproduced orientations by q_g (4.2–4.5)."""
+    rng = np.random.default_rng(6)
+    p, q = random_poses(rng)
+    q_g = Q.normalize(rng.normal(size=4))
+    R_g, p_g = Q.to_matrix(q_g), rng.normal(size=3)
+    moved_p = p @ R_g.T + p_g
+    moved_q = Q.multiply(q_g, q)
+    t = np.array([[1.3]])
+    base = bimanual_model.regress([pose_task_parameters(p[j], q[j]) for j in range(2)], t).mean[0]
+    moved = bimanual_model.regress([pose_task_parameters(moved_p[j], moved_q[j]) for j in range(2)], t).mean[0]
+    for s in (0, 7):  # left and right hand blocks of [x, e]
+        np.testing.assert_allclose(moved[s : s + 3], R_g @ base[s : s + 3] + p_g, atol=1e-8)
+        np.testing.assert_allclose(moved[s + 3 : s + 7], Q.multiply(q_g, base[s + 3 : s + 7]), atol=1e-8)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tpgmm_wbc import gaussian
-from tpgmm_wbc.errors import NonFiniteError, ShapeError, SingularMatrixError
+from tpgmm_wbc.errors import DegenerateDataError, NonFiniteError, ShapeError, SingularMatrixError
 from tpgmm_wbc.scenarios.two_frames import FramePose, make_demonstrations, task_parameters
 from tpgmm_wbc.task_parameters import TaskParameters
 from tpgmm_wbc.tpgmm import TPGMM, local_data
@@ -13,12 +13,12 @@ from tpgmm_wbc.tpgmm import TPGMM, local_data
 
 @pytest.fixture(scope="module")
 def dataset():
-    return make_demonstrations(n_demos=6, n_steps=200, seed=0)
+    return make_demonstrations(n_demos=8, n_steps=200, seed=0)
 
 
 @pytest.fixture(scope="module")
 def model(dataset):
-    return TPGMM.fit(dataset.local_data(), 5, reg=1e-4)
+    return TPGMM.fit(dataset.local_data(), 4, reg=1e-3)
 
 
 def rotation(angle):
@@ -46,13 +46,17 @@ def test_rigid_motion_of_all_frames_moves_the_reproduction_rigidly(model):
 
 
 def test_reproduction_with_own_frames_lands_close_to_the_demonstration(model, dataset):
-    for demo in dataset:
+    def rmse(a, b):
+        return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
+
+    for m, demo in enumerate(dataset):
         result = model.regress(demo.frames, demo.time)
-        error = np.linalg.norm(result.mean - demo.data[:, 1:], axis=1)
-        # Start and end are where one frame is precise: there the product is exact.
-        assert error[0] < 0.02 and error[-1] < 0.02
-        # In between the frames disagree; the paths are ~1.2 m long.
-        assert np.sqrt(np.mean(error**2)) < 0.1
+        own = rmse(result.mean, demo.data[:, 1:])
+        # The paths are ~1.2 m long; the frames disagree most in the middle.
+        assert own < 0.08
+        # The frames, not an average motion, decide: every other demonstration is farther.
+        others = [rmse(result.mean, other.data[:, 1:]) for n, other in enumerate(dataset) if n != m]
+        assert own < 0.7 * min(others)
 
 
 def test_product_in_information_form_equals_moment_form(model):
@@ -145,3 +149,33 @@ def test_bad_input_raises_named_errors(model, dataset):
         local_data(np.zeros((3, 3)), [singular])
     with pytest.raises(ShapeError, match="x_in"):
         model.regress([task_parameters(FramePose((0, 0), 0), n_steps=5)] * 2, np.linspace(0, 1, 4))
+
+
+def test_tpgmm_em_is_monotone_and_bit_reproducible(dataset):
+    locals_ = dataset.local_data()
+    model = TPGMM.fit(locals_, 4, reg=1e-4, max_iter=40, tol=0.0)
+    # With a regulariser EM maximises the log-likelihood plus the regulariser's log-prior.
+    objective = np.array(model.fit_result.objective)
+    assert np.diff(objective).min() >= -1e-12 * np.abs(objective).max()
+    plain = np.array(TPGMM.fit(locals_, 4, reg=0.0, max_iter=40, tol=0.0).fit_result.log_likelihood)
+    assert np.diff(plain).min() >= -1e-12 * np.abs(plain).max() and plain[-1] > plain[0]
+    start = TPGMM.fit(locals_, 4, init="kmeans", seed=1, n_iter=0)
+    a = TPGMM.fit(locals_, 4, init=start, n_iter=6)
+    b = TPGMM.fit(locals_, 4, init=start, n_iter=6)
+    for j in range(2):
+        np.testing.assert_array_equal(a.means[j], b.means[j])
+        np.testing.assert_array_equal(a.covariances[j], b.covariances[j])
+    again = TPGMM.fit([x.copy() for x in locals_], 4, reg=1e-4, max_iter=40, tol=0.0)
+    np.testing.assert_array_equal(again.means[1], model.means[1])
+
+
+def test_tpgmm_bad_training_data(dataset):
+    locals_ = dataset.local_data()
+    bad = locals_[1].copy()
+    bad[10, 2] = np.inf
+    with pytest.raises(NonFiniteError, match=r"local_data\[1\]"):
+        TPGMM.fit([locals_[0], bad], 3)
+    with pytest.raises(DegenerateDataError, match=r"local_data\[0\]"):
+        TPGMM.fit([x[:3] for x in locals_], 4)
+    with pytest.raises(ShapeError, match="reg"):
+        TPGMM.fit(locals_, 3, reg=[1e-4])

@@ -4,6 +4,14 @@ A GMM is the case ``P = 1``. The data of frame ``j`` is ``X_j (N, d_j)``; every 
 is seen in every frame and the frames share the responsibilities ``h_{t,k}`` (3.51), whose
 log is ``log pi_k + sum_j log N(X_t^(j) | mu_k^(j), Sigma_k^(j))`` — computed in log space,
 since a product of P densities in 15 dimensions underflows quickly.
+
+The covariance regulariser ``r`` (per frame, per dimension) is a prior: each covariance
+has the density ``p(Sigma) ∝ exp(-1/2 tr(Psi Sigma^-1))`` with ``Psi = (N / K) diag(r)``,
+and the M-step is the exact MAP update ``Sigma_k = S_k + (N / (K N_k)) diag(r)`` — the
+plain ``S_k + diag(r)`` of pbdlib for a component of average weight ``N_k = N / K``, more
+for rarely used components. EM therefore never decreases its objective, the mean
+log-likelihood plus the log-prior per datapoint (``EMResult.objective``); the mean
+log-likelihood alone (``EMResult.log_likelihood``) is non-decreasing for ``r = 0``.
 """
 
 from __future__ import annotations
@@ -46,12 +54,15 @@ class EMResult:
         parameters: the fitted mixture.
         log_likelihood: mean log-likelihood per datapoint, one entry per E-step; the last
             entry is that of ``parameters``.
-        converged: whether the relative gain fell below the tolerance.
+        objective: what EM maximises: ``log_likelihood`` plus the regulariser's
+            log-prior per datapoint (see the module docstring); non-decreasing.
+        converged: whether the relative gain of ``objective`` fell below the tolerance.
         n_iter: number of M-steps performed.
     """
 
     parameters: MixtureParameters
     log_likelihood: list[float] = field(default_factory=list)
+    objective: list[float] = field(default_factory=list)
     converged: bool = False
     n_iter: int = 0
 
@@ -92,8 +103,11 @@ class EMData:
         """``X_j (N, d_j)``."""
         return self.stacked[:, self.x_slices[j]]
 
-    def log_joint(self, params: MixtureParameters) -> np.ndarray:
-        """``log pi_k + sum_j log N(X_j | mu_k^(j), Sigma_k^(j))``, ``(N, K)`` (3.51)."""
+    def log_joint(self, params: MixtureParameters, regs: list[np.ndarray] | None = None) -> tuple[np.ndarray, float]:
+        """``log pi_k + sum_j log N(X_j | mu_k^(j), Sigma_k^(j))``, ``(N, K)`` (3.51), and
+        the regulariser's log-prior ``-1/2 sum_jk tr(Psi_j Sigma_jk^-1)`` (0 without
+        ``regs``)."""
+        log_prior = 0.0
         coefficients = np.zeros((params.n_components, self.stacked.shape[1]))
         constant = np.zeros(params.n_components)
         for j, (r, c) in enumerate(self.triu):
@@ -103,17 +117,23 @@ class EMData:
             coefficients[:, self.f_slices[j]] = -0.5 * precision[:, r, c] * self.doubling[j]
             coefficients[:, self.x_slices[j]] = p_mu
             log_det_prec = np.log(np.diagonal(u, axis1=-2, axis2=-1)).sum(-1)
+            if regs is not None:
+                # tr(Psi Sigma^-1) with diag(Sigma^-1) = row norms of U squared.
+                scale = self.n_points / params.n_components
+                log_prior -= 0.5 * scale * float(np.einsum("kij,kij,i->", u, u, regs[j]))
             constant += log_det_prec - 0.5 * (np.einsum("ki,ki->k", p_mu, params.means[j]) + self.dims[j] * LOG_2PI)
         with np.errstate(divide="ignore"):
             constant += np.log(params.priors)
-        return self.stacked @ coefficients.T + constant
+        return self.stacked @ coefficients.T + constant, log_prior
 
     def moments(self, resp: np.ndarray, regs: list[np.ndarray]) -> MixtureParameters:
-        """M-step (3.36–3.38, 3.52–3.54) with ``regs[j] (d_j,)`` added to every diagonal."""
+        """MAP M-step (3.36–3.38, 3.52–3.54): ``(N / (K N_k)) regs[j]`` is added to the
+        diagonal of every covariance (see the module docstring)."""
         weights = resp.sum(axis=0)  # (K,)
         # A component that lost all its points keeps a tiny weight instead of dividing by 0.
         safe = np.maximum(weights, 1e-300)
         averages = (resp.T @ self.stacked) / safe[:, None]
+        prior_weight = self.n_points / (resp.shape[1] * safe)  # (K,)
         means, covariances = [], []
         for j, (r, c) in enumerate(self.triu):
             mean = averages[:, self.x_slices[j]]
@@ -123,7 +143,7 @@ class EMData:
             cov[:, c, r] = second
             cov -= mean[:, :, None] * mean[:, None, :]
             diag = np.arange(self.dims[j])
-            cov[:, diag, diag] += regs[j]
+            cov[:, diag, diag] += prior_weight[:, None] * regs[j]
             means.append(mean)
             covariances.append(cov)
         return MixtureParameters(weights / weights.sum(), means, covariances)
@@ -133,27 +153,30 @@ def _em_data(data: "list[np.ndarray] | EMData") -> EMData:
     return data if isinstance(data, EMData) else EMData(list(data))
 
 
-def expectation(data: "list[np.ndarray] | EMData", params: MixtureParameters) -> tuple[np.ndarray, np.ndarray]:
-    """E-step: responsibilities ``h (N, K)`` (3.51) and ``log p (N,)`` of every datapoint,
-    computed in log space (a product of P densities in 15-D underflows quickly)."""
-    joint = _em_data(data).log_joint(params)
+def expectation(
+    data: "list[np.ndarray] | EMData", params: MixtureParameters, regs: list[np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """E-step: responsibilities ``h (N, K)`` (3.51), ``log p (N,)`` of every datapoint,
+    computed in log space (a product of P densities in 15-D underflows quickly), and the
+    regulariser's log-prior."""
+    joint, log_prior = _em_data(data).log_joint(params, regs)
     peak = joint.max(axis=1, keepdims=True)
     peak[~np.isfinite(peak)] = 0.0
     resp = exp_normalised(joint - peak)
     total = resp.sum(axis=1, keepdims=True)
     resp /= total
-    return resp, (peak + np.log(total))[:, 0]
+    return resp, (peak + np.log(total))[:, 0], log_prior
 
 
 def log_responsibilities(data: "list[np.ndarray] | EMData", params: MixtureParameters) -> tuple[np.ndarray, np.ndarray]:
     """``(log h (N, K), log p (N,))`` (3.51), in log space."""
-    joint = _em_data(data).log_joint(params)
+    joint, _ = _em_data(data).log_joint(params)
     log_p = log_sum_exp(joint, axis=1)
     return joint - log_p[:, None], log_p
 
 
 def maximization(data: "list[np.ndarray] | EMData", resp: np.ndarray, regs: list[np.ndarray]) -> MixtureParameters:
-    """M-step (3.36–3.38, 3.52–3.54) with ``regs[j] (d_j,)`` added to every diagonal."""
+    """MAP M-step (3.36–3.38, 3.52–3.54); see :meth:`EMData.moments`."""
     return _em_data(data).moments(resp, regs)
 
 
@@ -169,7 +192,7 @@ def fit_em(
 ) -> EMResult:
     """Run EM from ``initial``.
 
-    Stops when the relative gain of the mean log-likelihood,
+    Stops when the relative gain of the objective (mean log-likelihood plus log-prior),
     ``(L_i - L_{i-1}) / |L_{i-1}|``, is below ``tol`` after at least ``min_iter``
     M-steps, or after ``max_iter`` M-steps. With ``n_iter`` it performs exactly that many
     M-steps (no convergence test): from given parameters the run is reproducible bit for
@@ -188,10 +211,11 @@ def fit_em(
     result = EMResult(params)
     steps = n_iter if n_iter is not None else max_iter
     for step in range(steps + 1):
-        resp, log_p = expectation(data, params)
+        resp, log_p, log_prior = expectation(data, params, regs)
         result.log_likelihood.append(float(log_p.mean()))
+        result.objective.append(result.log_likelihood[-1] + log_prior / data.n_points)
         if n_iter is None and step >= max(min_iter, 1):
-            previous, current = result.log_likelihood[-2:]
+            previous, current = result.objective[-2:]
             if (current - previous) / max(abs(previous), 1e-300) < tol:
                 result.converged = True
                 break

@@ -87,8 +87,9 @@ class GMM:
             n_components: K.
             init: ``"time"`` (K equal bins of ``data[:, time_dim]``), ``"kmeans"``
                 (seeded by ``seed``) or a :class:`GMM` whose parameters start EM.
-            reg: added to every covariance diagonal at every M-step (scalar or ``(D,)``,
-                in data units squared).
+            reg: covariance regulariser (scalar or ``(D,)``, in data units squared),
+                added to the diagonal at every M-step as a prior: ``reg`` for a component
+                of average weight (see :mod:`tpgmm_wbc.em`).
             max_iter, min_iter, tol: convergence control (see :func:`tpgmm_wbc.em.fit_em`).
             n_iter: run exactly this many iterations instead.
             allow_constant: accept zero-variance dimensions.

@@ -50,13 +50,15 @@ class OnlineTPGMR:
         self.dim = model.local_dims[0]
         self.in_idx, self.out_idx = dims_complement(in_dims, self.dim)
         self.reg = float(reg)
-        u = np.stack(model.prec_chol)  # (P, K, d, d)
+        # Components EM left with no weight never contribute (h = 0): drop them.
+        active = model.priors > 0
+        u = np.stack(model.prec_chol)[:, active]  # (P, K, d, d)
         self._precision = u @ np.swapaxes(u, -1, -2)
-        self._p_mu = np.einsum("pkij,pkj->pki", self._precision, np.stack(model.means))
-        self._log_priors = np.log(np.maximum(model.priors, 1e-300))
+        self._p_mu = np.einsum("pkij,pkj->pki", self._precision, np.stack(model.means)[:, active])
+        self._log_priors = np.log(model.priors[active])
         # Global dimensions reordered outputs first, inputs last: blocks become slices.
         self._order = np.concatenate([self.out_idx, self.in_idx])
-        n_out, k = self.out_idx.size, model.n_components
+        n_out, k = self.out_idx.size, int(active.sum())
         # Right-hand side of the one solve per tick: [I_O | eta_O | Lambda_OI].
         self._rhs = np.zeros((k, n_out, n_out + 1 + self.in_idx.size))
         self._rhs[:, :, :n_out] = np.eye(n_out)

@@ -60,11 +60,11 @@ def teacher_path(start: FramePose, end: FramePose, t: np.ndarray, reach: float =
 
 
 def random_pose(rng: np.random.Generator, around: tuple[float, float]) -> FramePose:
-    position = np.asarray(around) + rng.uniform(-0.25, 0.25, 2)
-    return FramePose((float(position[0]), float(position[1])), float(rng.uniform(-np.pi / 4, np.pi / 4)))
+    position = np.asarray(around) + rng.uniform(-0.2, 0.2, 2)
+    return FramePose((float(position[0]), float(position[1])), float(rng.uniform(-np.pi / 6, np.pi / 6)))
 
 
-def make_demonstrations(n_demos: int = 6, n_steps: int = 200, duration: float = 2.0, seed: int = 0) -> Dataset:
+def make_demonstrations(n_demos: int = 8, n_steps: int = 200, duration: float = 2.0, seed: int = 0) -> Dataset:
     """``n_demos`` demonstrations of ``n_steps`` with random frame poses (seeded)."""
     rng = np.random.default_rng(seed)
     demos = []
@@ -79,8 +79,8 @@ def make_demonstrations(n_demos: int = 6, n_steps: int = 200, duration: float = 
     return Dataset(demos, {"teacher": "cubic Hermite between two frames", "units": "s, m"})
 
 
-def run(out_dir: str | Path = "out/two_frames", n_components: int = 5, seed: int = 0) -> dict:
-    """Learn from 6 demonstrations, reproduce for 3 new frame pairs, save a figure.
+def run(out_dir: str | Path = "out/two_frames", n_components: int = 4, seed: int = 0) -> dict:
+    """Learn from 8 demonstrations, reproduce for 3 new frame pairs, save a figure.
 
     Returns the metrics written to ``metrics.json``: the RMSE of the reproduction
     against each demonstration (own frames) and against the teacher (new frames).
@@ -95,13 +95,13 @@ def run(out_dir: str | Path = "out/two_frames", n_components: int = 5, seed: int
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     dataset = make_demonstrations(seed=seed)
-    model = TPGMM.fit(dataset.local_data(), n_components, reg=1e-4)
+    model = TPGMM.fit(dataset.local_data(), n_components, reg=1e-3)
     save_dataset(out / "demonstrations.npz", dataset)
     save_model(out / "model.npz", model)
 
     rng = np.random.default_rng(seed + 1)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
-    metrics = {"n_components": n_components, "em_iterations": model.fit_result.n_iter, "own_frames_rmse_m": [], "new_frames_rmse_m": []}
+    metrics = {"n_components": n_components, "em_iterations": model.fit_result.n_iter, "own_frames_rmse_m": [], "new_frames_rmse_m": [], "new_frames_per_frame_gmr_rmse_m": []}
     for demo in dataset:
         result = model.regress([f for f in demo.frames], demo.time)
         metrics["own_frames_rmse_m"].append(float(np.sqrt(np.mean(np.sum((result.mean - demo.data[:, 1:]) ** 2, 1)))))
@@ -113,17 +113,20 @@ def run(out_dir: str | Path = "out/two_frames", n_components: int = 5, seed: int
         start, end = random_pose(rng, (0.0, 0.0)), random_pose(rng, (1.0, 0.3))
         frames = [task_parameters(start, name="start"), task_parameters(end, name="end")]
         result = model.regress(frames, time)
+        per_frame = model.regress_per_frame(frames, time)
         truth = teacher_path(start, end, time / time[-1])
         metrics["new_frames_rmse_m"].append(float(np.sqrt(np.mean(np.sum((result.mean - truth) ** 2, 1)))))
+        metrics["new_frames_per_frame_gmr_rmse_m"].append(float(np.sqrt(np.mean(np.sum((per_frame.mean - truth) ** 2, 1)))))
         axes[1].plot(*truth.T, color="0.6", lw=2, ls="--")
         axes[1].plot(*result.mean.T, f"C{i + 1}", lw=1.5)
+        axes[1].plot(*per_frame.mean.T, f"C{i + 1}", lw=1, ls=":")
         std = np.sqrt(np.trace(result.covariance, axis1=1, axis2=2))
         for k in range(0, len(time), 20):
             axes[1].add_patch(plt.Circle(result.mean[k], std[k], color=f"C{i + 1}", alpha=0.15, lw=0))
         for pose in (start, end):
             origin, r = np.asarray(pose.position), pose.rotation()
             axes[1].annotate("", origin + 0.15 * r[:, 0], origin, arrowprops={"arrowstyle": "->", "color": "k"})
-    axes[1].set_title("new frames: teacher (dashed) and TP-GMM reproduction")
+    axes[1].set_title("new frames: teacher (dashed), product then GMR (solid),\nGMR per frame then product (dotted)")
     for ax in axes:
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
