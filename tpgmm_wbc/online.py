@@ -9,15 +9,15 @@ operations.
 
 The GMR is done in information form. With the summed precision ``Lambda_k`` and
 information ``eta_k`` of component k (3.56) split into input ``I`` and output ``O``
-blocks, one solve with ``Lambda_OO`` gives
+blocks, solves with ``Lambda_OO`` give
 
 - the conditional covariance ``Sigma_O|I = Lambda_OO^-1`` (3.42),
 - the conditional mean ``Lambda_OO^-1 (eta_O - Lambda_OI x_I)`` (3.41),
 - the marginal of the input, precision ``Lambda_II - Lambda_IO Lambda_OO^-1 Lambda_OI``,
   for the activations (3.43),
 
-which equals conditioning the moment form of the product, without ever forming
-``Lambda_k^-1``.
+which equals conditioning the moment form of the product. Only components with a
+non-negligible activation (see :data:`ACTIVE`) have their ``Lambda_OO`` inverted.
 """
 
 from __future__ import annotations
@@ -29,6 +29,10 @@ from .errors import InputError, ShapeError, SingularMatrixError
 from .gaussian import LOG_2PI, precision_cholesky
 from .gmr import dims_complement
 from .tpgmm import PRODUCT_REG, TPGMM
+
+# Components with an activation below this fraction of the largest are left out of the
+# moment matching (their contribution is below it, relative).
+ACTIVE = 1e-12
 
 
 class OnlineTPGMR:
@@ -59,9 +63,8 @@ class OnlineTPGMR:
         # Global dimensions reordered outputs first, inputs last: blocks become slices.
         self._order = np.concatenate([self.out_idx, self.in_idx])
         n_out, k = self.out_idx.size, int(active.sum())
-        # Right-hand side of the one solve per tick: [I_O | eta_O | Lambda_OI].
-        self._rhs = np.zeros((k, n_out, n_out + 1 + self.in_idx.size))
-        self._rhs[:, :, :n_out] = np.eye(n_out)
+        # Right-hand side of the solve for all components: [eta_O | Lambda_OI].
+        self._rhs = np.zeros((k, n_out, 1 + self.in_idx.size))
         self._ridge = self.reg * np.eye(self.dim)
 
     def step(self, A_pinv: object, b: object, x_in: object) -> tuple[np.ndarray, np.ndarray]:
@@ -102,15 +105,14 @@ class OnlineTPGMR:
         lam_oo = precision[:, :n_out, :n_out]
         lam_oi = precision[:, :n_out, n_out:]  # (K, O, I)
         rhs = self._rhs
-        rhs[:, :, n_out] = information[:, :n_out]
-        rhs[:, :, n_out + 1 :] = lam_oi
+        rhs[:, :, 0] = information[:, :n_out]
+        rhs[:, :, 1:] = lam_oi
         try:
             sol = np.linalg.solve(lam_oo, rhs)
         except np.linalg.LinAlgError:
             raise SingularMatrixError("precision[out, out]", "an invertible output precision (reg > 0?)") from None
-        cond_cov = sol[:, :, :n_out]  # Lambda_OO^-1, (3.42)
-        y = sol[:, :, n_out]  # Lambda_OO^-1 eta_O
-        z = sol[:, :, n_out + 1 :]  # Lambda_OO^-1 Lambda_OI, (K, O, I)
+        y = sol[:, :, 0]  # Lambda_OO^-1 eta_O
+        z = sol[:, :, 1:]  # Lambda_OO^-1 Lambda_OI, (K, O, I)
         # Marginal of the input by block elimination of Lambda mu = eta: precision s,
         # mean m, for the activations (3.43).
         s = precision[:, n_out:, n_out:] - np.swapaxes(lam_oi, -1, -2) @ z  # (K, I, I)
@@ -128,8 +130,13 @@ class OnlineTPGMR:
             diff = x - np.linalg.solve(s, rhs_i[..., None])[..., 0]
             log_h = self._log_priors + 0.5 * log_det - 0.5 * np.einsum("ki,kij,kj->k", diff, s, diff)
         h = np.exp(log_h - log_h.max())
-        h /= h.sum()
-        means = y - z @ x  # conditional means (K, O), (3.41)
+        # Only components that carry weight need their conditional covariance
+        # Lambda_OO^-1 (3.42); below ACTIVE of the largest activation a component changes
+        # the moments by less than that fraction.
+        active = np.flatnonzero(h > ACTIVE)
+        h = h[active] / h[active].sum()
+        cond_cov = np.linalg.inv(lam_oo[active])
+        means = y[active] - z[active] @ x  # conditional means (K, O), (3.41)
         mean = h @ means  # (3.44)
         spread = means - mean
         covariance = np.einsum("k,kij->ij", h, cond_cov) + (spread.T * h) @ spread  # (3.45, 3.46)
