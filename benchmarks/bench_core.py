@@ -19,8 +19,7 @@ import time
 import numpy as np
 
 from tpgmm_wbc import quaternion as Q
-from tpgmm_wbc.em import EMData, expectation, fit_em
-from tpgmm_wbc.gmm import check_regulariser
+from tpgmm_wbc.em import EMData, check_regulariser, expectation, fit_em
 from tpgmm_wbc.initialization import time_bins
 from tpgmm_wbc.online import OnlineTPGMR
 from tpgmm_wbc.pose_frames import PoseFrameBuilder, pose_task_parameters

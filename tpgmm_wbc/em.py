@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import InputError
+from .checks import as_array
+from .errors import DegenerateDataError, InputError, ShapeError
 from .gaussian import LOG_2PI, exp_normalised, log_sum_exp, precision_cholesky
 
 
@@ -232,3 +233,100 @@ def n_free_parameters(local_dims: list[int], n_components: int) -> int:
     frame ``d`` mean entries and ``d(d+1)/2`` covariance entries (for BIC)."""
     per_component = sum(d + d * (d + 1) // 2 for d in local_dims)
     return n_components - 1 + n_components * per_component
+
+
+# ------------------------------------------------------------ fitting entry point
+INITS = ("time", "kmeans")
+
+
+def check_components(n_components: object) -> int:
+    """``n_components`` as a positive int, else :class:`InputError`."""
+    if isinstance(n_components, bool) or int(n_components) != n_components or n_components < 1:
+        raise InputError("n_components", "a positive integer", repr(n_components))
+    return int(n_components)
+
+
+def check_regulariser(reg: object, dim: int, name: str = "reg") -> np.ndarray:
+    """A diagonal regulariser ``(dim,)`` from a scalar or a vector of non-negative values."""
+    values = as_array(reg, name)
+    if values.ndim == 0:
+        values = np.full(dim, float(values))
+    if values.shape != (dim,) or (values < 0).any():
+        raise InputError(name, f"a non-negative scalar or a vector of {dim}", repr(reg))
+    return values
+
+
+def check_training_data(x: np.ndarray, n_components: int, name: str, allow_constant: bool) -> None:
+    """Raise for too few points or (unless allowed) constant dimensions."""
+    if x.shape[0] < max(n_components, 2):
+        raise DegenerateDataError(name, f"at least max(K, 2) = {max(n_components, 2)} datapoints", f"{x.shape[0]}")
+    if not allow_constant:
+        span = np.ptp(x, axis=0)
+        flat = np.flatnonzero(span <= 1e-12 * np.maximum(1.0, np.abs(x).max(axis=0)))
+        if flat.size:
+            raise DegenerateDataError(
+                name,
+                "no zero-variance dimension (pass allow_constant=True to rely on the regulariser)",
+                f"constant dimension(s) {flat.tolist()}",
+            )
+
+
+def fit_mixture(
+    data: list[object],
+    names: list[str],
+    n_components: object,
+    init: "str | MixtureParameters",
+    regs: list[object],
+    *,
+    time_dim: int = 0,
+    seed: int = 0,
+    max_iter: int = 100,
+    min_iter: int = 5,
+    tol: float = 1e-6,
+    n_iter: int | None = None,
+    allow_constant: bool = False,
+) -> EMResult:
+    """Validate training data, initialise and run EM; what ``GMM.fit`` and
+    ``TPGMM.fit`` share.
+
+    Args:
+        data: P arrays ``(N, d_j)`` (named ``names[j]`` in errors).
+        init: ``"time"``, ``"kmeans"`` or starting parameters (in data coordinates).
+        regs: one regulariser per frame (scalar or ``(d_j,)``).
+
+    EM runs on data centred per frame (covariances are shift-invariant; the means shift
+    back), so the returned parameters are in the data's coordinates.
+    """
+    arrays = [as_array(x, name, (None, None)) for x, name in zip(data, names)]
+    n = arrays[0].shape[0]
+    for x, name in zip(arrays, names):
+        if x.shape[0] != n:
+            raise ShapeError(name, f"{n} datapoints like {names[0]}", f"{x.shape[0]}")
+    k = check_components(n_components)
+    for x, name in zip(arrays, names):
+        check_training_data(x, k, name, allow_constant)
+    if len(regs) != len(arrays):
+        raise ShapeError("reg", f"one regulariser per frame ({len(arrays)})", f"{len(regs)}")
+    reg_name = "reg" if len(regs) == 1 else "reg[{}]"
+    checked = [check_regulariser(r, x.shape[1], reg_name.format(j)) for j, (r, x) in enumerate(zip(regs, arrays))]
+    offsets = [x.mean(axis=0) for x in arrays]
+    centred = [x - o for x, o in zip(arrays, offsets)]
+    if isinstance(init, MixtureParameters):
+        dims = [x.shape[1] for x in arrays]
+        if init.n_components != k or [m.shape[1] for m in init.means] != dims:
+            raise ShapeError("init", f"a model with K={k} and dimensions {dims}", f"K={init.n_components}, dimensions {[m.shape[1] for m in init.means]}")
+        start = MixtureParameters(init.priors.copy(), [m - o for m, o in zip(init.means, offsets)], [c.copy() for c in init.covariances])
+    elif init == "time":
+        from .initialization import time_bins
+
+        start = time_bins(centred, k, checked, time_dim)
+    elif init == "kmeans":
+        from .initialization import kmeans
+
+        start = kmeans(centred, k, checked, seed)
+    else:
+        raise InputError("init", f"one of {INITS} or a model of the same kind", repr(init))
+    result = fit_em(centred, start, checked, max_iter=max_iter, min_iter=min_iter, tol=tol, n_iter=n_iter)
+    p = result.parameters
+    result.parameters = MixtureParameters(p.priors, [m + o for m, o in zip(p.means, offsets)], p.covariances)
+    return result

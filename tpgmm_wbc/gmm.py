@@ -4,39 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import initialization
 from .checks import as_array
-from .em import EMResult, MixtureParameters, fit_em, log_responsibilities, n_free_parameters
-from .errors import DegenerateDataError, InputError, ShapeError
+from .em import EMResult, MixtureParameters, fit_mixture, log_responsibilities, n_free_parameters
+from .errors import InputError
 from .gmr import GMRResult, gmr
-
-INITS = ("time", "kmeans")
-
-
-def check_regulariser(reg: object, dim: int, name: str = "reg") -> np.ndarray:
-    """A diagonal regulariser ``(dim,)`` from a scalar or a vector of non-negative values."""
-    values = as_array(reg, name)
-    if values.ndim == 0:
-        values = np.full(dim, float(values))
-    if values.shape != (dim,) or (values < 0).any():
-        raise InputError(name, f"a non-negative scalar or a vector of {dim}", repr(reg))
-    return values
-
-
-def check_training_data(x: np.ndarray, n_components: int, name: str, allow_constant: bool) -> None:
-    """Raise for too few points or (unless allowed) constant dimensions."""
-    if x.shape[0] < max(n_components, 2):
-        raise DegenerateDataError(name, f"at least max(K, 2) = {max(n_components, 2)} datapoints", f"{x.shape[0]}")
-    if not allow_constant:
-        span = np.ptp(x, axis=0)
-        flat = np.flatnonzero(span <= 1e-12 * np.maximum(1.0, np.abs(x).max(axis=0)))
-        if flat.size:
-            raise DegenerateDataError(
-                name,
-                "no zero-variance dimension (pass allow_constant=True to rely on the regulariser)",
-                f"constant dimension(s) {flat.tolist()}",
-            )
-
 
 class GMM:
     """A Gaussian mixture ``sum_k pi_k N(mu_k, Sigma_k)`` (3.33).
@@ -96,26 +67,13 @@ class GMM:
 
         The fit's log-likelihood history is in ``fit_result``.
         """
-        x = as_array(data, "data", (None, None))
-        k = _check_components(n_components)
-        check_training_data(x, k, "data", allow_constant)
-        regs = [check_regulariser(reg, x.shape[1])]
-        # EM runs on centred data: the covariance is shift-invariant, the means shift back.
-        offset = x.mean(axis=0)
-        centred = [x - offset]
-        if isinstance(init, GMM):
-            if init.means.shape != (k, x.shape[1]):
-                raise ShapeError("init", f"a GMM with K={k}, D={x.shape[1]}", f"K={init.n_components}, D={init.dim}")
-            start = MixtureParameters(init.priors.copy(), [init.means - offset], [init.covariances.copy()])
-        elif init == "time":
-            start = initialization.time_bins(centred, k, regs, time_dim)
-        elif init == "kmeans":
-            start = initialization.kmeans(centred, k, regs, seed)
-        else:
-            raise InputError("init", f"one of {INITS} or a GMM", repr(init))
-        result = fit_em(centred, start, regs, max_iter=max_iter, min_iter=min_iter, tol=tol, n_iter=n_iter)
+        start = MixtureParameters(init.priors, [init.means], [init.covariances]) if isinstance(init, GMM) else init
+        result = fit_mixture(
+            [data], ["data"], n_components, start, [reg], time_dim=time_dim, seed=seed,
+            max_iter=max_iter, min_iter=min_iter, tol=tol, n_iter=n_iter, allow_constant=allow_constant,
+        )
         p = result.parameters
-        model = cls(p.priors, p.means[0] + offset, p.covariances[0])
+        model = cls(p.priors, p.means[0], p.covariances[0])
         model.fit_result = result
         return model
 
@@ -134,9 +92,3 @@ class GMM:
     def regress(self, x_in: object, in_dims: object, out_dims: object | None = None) -> GMRResult:
         """GMR at ``x_in (N, |I|)`` (3.39–3.46); see :func:`tpgmm_wbc.gmr.gmr`."""
         return gmr(self.priors, self.means, self.covariances, x_in, in_dims, out_dims)
-
-
-def _check_components(n_components: object) -> int:
-    if isinstance(n_components, bool) or int(n_components) != n_components or n_components < 1:
-        raise InputError("n_components", "a positive integer", repr(n_components))
-    return int(n_components)

@@ -14,12 +14,10 @@ from typing import Sequence
 
 import numpy as np
 
-from . import initialization
 from .checks import as_array
-from .em import EMResult, MixtureParameters, fit_em, log_responsibilities, n_free_parameters
+from .em import EMResult, MixtureParameters, fit_mixture, log_responsibilities, n_free_parameters
 from .errors import InputError, ShapeError
 from .gaussian import from_information, precision_cholesky
-from .gmm import INITS, _check_components, check_regulariser, check_training_data
 from .gmr import GMRResult, dims_complement, gmr
 from .task_parameters import TaskParameters
 
@@ -116,37 +114,18 @@ class TPGMM:
                 :class:`TPGMM` to start from.
             Other arguments as :meth:`tpgmm_wbc.gmm.GMM.fit`.
         """
-        data = [as_array(x, f"local_data[{j}]", (None, None)) for j, x in enumerate(local_data)]
-        if not data:
+        if len(local_data) == 0:
             raise ShapeError("local_data", "at least one frame", "none")
-        n = data[0].shape[0]
-        for j, x in enumerate(data):
-            if x.shape[0] != n:
-                raise ShapeError(f"local_data[{j}]", f"{n} datapoints like local_data[0]", f"{x.shape[0]}")
-        k = _check_components(n_components)
-        for j, x in enumerate(data):
-            check_training_data(x, k, f"local_data[{j}]", allow_constant)
-        reg_list = reg if isinstance(reg, (list, tuple)) else [reg] * len(data)
-        if len(reg_list) != len(data):
-            raise ShapeError("reg", f"one regulariser per frame ({len(data)})", f"{len(reg_list)}")
-        regs = [check_regulariser(r, x.shape[1], f"reg[{j}]") for j, (r, x) in enumerate(zip(reg_list, data))]
-        offsets = [x.mean(axis=0) for x in data]
-        centred = [x - o for x, o in zip(data, offsets)]
-        if isinstance(init, TPGMM):
-            if init.n_components != k or init.local_dims != [x.shape[1] for x in data]:
-                raise ShapeError("init", f"a TPGMM with K={k} and local dims {[x.shape[1] for x in data]}", f"K={init.n_components}, dims {init.local_dims}")
-            start = MixtureParameters(
-                init.priors.copy(), [m - o for m, o in zip(init.means, offsets)], [c.copy() for c in init.covariances]
-            )
-        elif init == "time":
-            start = initialization.time_bins(centred, k, regs, time_dim)
-        elif init == "kmeans":
-            start = initialization.kmeans(centred, k, regs, seed)
-        else:
-            raise InputError("init", f"one of {INITS} or a TPGMM", repr(init))
-        result = fit_em(centred, start, regs, max_iter=max_iter, min_iter=min_iter, tol=tol, n_iter=n_iter)
+        n_frames = len(local_data)
+        regs = list(reg) if isinstance(reg, (list, tuple)) else [reg] * n_frames
+        start = MixtureParameters(init.priors, init.means, init.covariances) if isinstance(init, TPGMM) else init
+        result = fit_mixture(
+            list(local_data), [f"local_data[{j}]" for j in range(n_frames)], n_components, start, regs,
+            time_dim=time_dim, seed=seed, max_iter=max_iter, min_iter=min_iter, tol=tol, n_iter=n_iter,
+            allow_constant=allow_constant,
+        )
         p = result.parameters
-        model = cls(p.priors, [m + o for m, o in zip(p.means, offsets)], p.covariances)
+        model = cls(p.priors, p.means, p.covariances)
         model.fit_result = result
         return model
 
