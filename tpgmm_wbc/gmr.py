@@ -11,7 +11,7 @@ import numpy as np
 
 from .checks import as_array
 from .errors import InputError, ShapeError
-from .gaussian import LOG_2PI, cholesky, exp_normalised, log_sum_exp
+from .gaussian import LOG_2PI, cholesky, exp_normalised
 
 
 class GMRResult:
@@ -47,9 +47,13 @@ class GMRResult:
 def dims_complement(in_dims: object, dim: int, name: str = "in_dims") -> tuple[np.ndarray, np.ndarray]:
     """``(in_dims, out_dims)`` as index arrays, the output being all other dimensions."""
     in_idx = np.atleast_1d(np.asarray(in_dims, dtype=int))
-    if in_idx.size == 0 or in_idx.min() < 0 or in_idx.max() >= dim or np.unique(in_idx).size != in_idx.size:
+    if in_idx.size == 0 or in_idx.min() < 0 or in_idx.max() >= dim:
         raise InputError(name, f"distinct indices in [0, {dim})", repr(in_dims))
-    out_idx = np.setdiff1d(np.arange(dim), in_idx)
+    is_output = np.ones(dim, dtype=bool)
+    is_output[in_idx] = False
+    if dim - is_output.sum() != in_idx.size:
+        raise InputError(name, f"distinct indices in [0, {dim})", repr(in_dims))
+    out_idx = np.flatnonzero(is_output)
     if out_idx.size == 0:
         raise InputError(name, "at least one dimension left as output", repr(in_dims))
     return in_idx, out_idx
@@ -123,8 +127,8 @@ def gmr(
     log_det = np.log(np.diagonal(lower, axis1=-2, axis2=-1)).sum(-1)
     with np.errstate(divide="ignore"):
         log_h = np.log(priors) - 0.5 * (white * white).sum(-1) - log_det - 0.5 * in_idx.size * LOG_2PI
-    log_h = log_h - log_sum_exp(log_h, axis=-1)[:, None]
-    h = exp_normalised(log_h)
+    h = exp_normalised(log_h - log_h.max(axis=-1, keepdims=True))
+    h /= h.sum(axis=-1, keepdims=True)
 
     if means.ndim == 2:
         mean, covariance, c = _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov)
