@@ -138,7 +138,7 @@ def save_dataset(path: PathLike, dataset: Dataset) -> Path:
         for j, f in enumerate(demo.frames):
             arrays[f"d{m}_f{j}_A"] = f.A
             arrays[f"d{m}_f{j}_b"] = f.b
-            given = f._svd is None  # a left inverse was supplied, not computed
+            given = f.pinv_given
             if given:
                 arrays[f"d{m}_f{j}_pinv"] = f.A_pinv
             frames_meta.append({"name": f.name, "pinv_given": given})

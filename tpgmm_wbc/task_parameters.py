@@ -43,7 +43,8 @@ class TaskParameters:
             raise ShapeError(f"{name}.A", "shape (D, d) or (T, D, d)", f"shape {self.A.shape}")
         lead = self.A.shape[:-2]
         self.b = as_array(b, f"{name}.b", (*lead, self.A.shape[-2]))
-        self._svd: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # (U, 1/s or 0, V^T, kept) of A, when A_pinv is computed here.
+        self._svd: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         if A_pinv is not None:
             self.A_pinv = as_array(A_pinv, f"{name}.A_pinv", (*lead, self.A.shape[-1], self.A.shape[-2]))
             self.full_column_rank = True
@@ -54,6 +55,11 @@ class TaskParameters:
             self._svd = (u, s_inv, vt, keep)
             self.A_pinv = np.swapaxes(vt, -1, -2) @ (s_inv[..., :, None] * np.swapaxes(u, -1, -2))
             self.full_column_rank = bool(keep.shape[-1] == self.A.shape[-1] and keep.all())
+
+    @property
+    def pinv_given(self) -> bool:
+        """Whether ``A_pinv`` was supplied (rather than computed from an SVD of ``A``)."""
+        return self._svd is None
 
     @property
     def global_dim(self) -> int:
@@ -192,9 +198,7 @@ class TaskParameters:
     def select(self, rows: np.ndarray, cols: np.ndarray) -> "TaskParameters":
         """The sub-frame ``{A[rows, cols], b[rows]}`` (e.g. the output block for GMR)."""
         A = self.A[..., rows, :][..., :, cols]
-        pinv = None
-        if self._svd is None:
-            pinv = self.A_pinv[..., cols, :][..., :, rows]
+        pinv = self.A_pinv[..., cols, :][..., :, rows] if self.pinv_given else None
         return TaskParameters(A, self.b[..., rows], pinv, name=f"{self.name}[out]")
 
     def __repr__(self) -> str:
