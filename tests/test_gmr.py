@@ -69,3 +69,13 @@ def test_bad_inputs_are_named():
         gmr(priors, means, covs, np.zeros((4, 2)), [0])
     with pytest.raises(ShapeError, match="covariances"):
         gmr(priors, means, covs[:, :2, :2], np.zeros((4, 1)), [0])
+
+
+def test_lazy_component_means_equal_the_conditionals():
+    rng = np.random.default_rng(4)
+    priors, means, covs = random_mixture(rng, 3, 4)
+    x = rng.normal(size=(5, 2)) + 10.0  # far from the origin
+    result = gmr(priors, means, covs, x, [0, 2])
+    for k in range(3):
+        mean, _ = gaussian.condition(means[k], covs[k], np.array([0, 2]), np.array([1, 3]), x)
+        np.testing.assert_allclose(result.component_means[:, k], mean, atol=1e-10)

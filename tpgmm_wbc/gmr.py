@@ -34,7 +34,7 @@ class GMRResult:
         self.activations = activations
         self.component_covariances = component_covariances
         self._component_means = component_means
-        self._affine = affine  # (x, c, G) with mu_k(x) = c_k + G_k x
+        self._affine = affine  # (x', c, G) with mu_k = c_k + G_k x'  (x' = shifted input)
 
     @property
     def component_means(self) -> np.ndarray:
@@ -131,15 +131,15 @@ def gmr(
     h /= h.sum(axis=-1, keepdims=True)
 
     if means.ndim == 2:
-        mean, covariance, c = _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov)
-        return GMRResult(mean, covariance, h, cond_cov, affine=(x, c, gain))
+        mean, covariance, (x_rel, c) = _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov)
+        return GMRResult(mean, covariance, h, cond_cov, affine=(x_rel, c, gain))
     comp_means, mean, covariance = _moments_per_input(h, diff, mu_o, gain, cond_cov)
     return GMRResult(mean, covariance, h, cond_cov, comp_means)
 
 
 def _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov):
     """Moment matching (3.44–3.46) for a mixture shared by all N inputs; returns the
-    mean, the covariance and the offsets ``c`` of the conditional means.
+    mean, the covariance and ``(x', c)`` with the conditional means ``c_k + G_k x'``.
 
     Each conditional mean is affine in the input, ``mu_k(x) = c_k + G_k x``, so the
     h-weighted sums over components — including ``sum_k h_k mu_k mu_k^T`` — are
@@ -148,7 +148,11 @@ def _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov):
     """
     n, n_in = x.shape
     k, n_out = mu_o.shape
-    c = mu_o - np.einsum("koi,ki->ko", gain, mu_i)  # (K, O)
+    # Inputs relative to the components' mean input keep the raw second moments small,
+    # so subtracting the outer product of the mean loses no precision.
+    origin = mu_i.mean(axis=0)
+    x = x - origin
+    c = mu_o - np.einsum("koi,ki->ko", gain, mu_i - origin)  # (K, O): mu_k = c_k + G_k x
     g = np.transpose(gain, (0, 2, 1))  # (K, I, O): g[k, i] = G_k[:, i]
     hx = (h[:, :, None] * x[:, None, :]).reshape(n, k * n_in)
     hxx = (hx[:, :, None] * x[:, None, :]).reshape(n, k * n_in * n_in)
@@ -163,7 +167,7 @@ def _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov):
     table = np.concatenate([cc.reshape(k, -1), cg.reshape(k * n_in, -1), gg.reshape(k * n_in * n_in, -1)])
     covariance = (weights @ table).reshape(n, n_out, n_out)
     covariance -= np.einsum("ni,nj->nij", mean, mean)
-    return mean, covariance, c
+    return mean, covariance, (x, c)
 
 
 def _moments_per_input(h, diff, mu_o, gain, cond_cov):
