@@ -1,0 +1,176 @@
+"""The controller: one call per tick from a configuration to a joint velocity.
+
+    controller = Controller(robot, tasks_or_priority, limits, dt=0.002, solver="daqp")
+    result = controller.solve(q)          # kinematics update + QP build + solve(s)
+    q_next = controller.integrate(q, result.velocity)
+
+``solve`` never raises and never returns NaN: a non-finite input, a failed QP or an error in
+a task gives zero velocity (or, in a strict stack, the solution of the levels that
+succeeded) with a :class:`SolveStatus` and a message.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Sequence
+
+import numpy as np
+
+from ..checks import check_positive
+from ..robots import Robot
+from .errors import LimitDefinitionError, TaskDefinitionError
+from .limits import BoxLimit, EqualityLimit, InequalityLimit, Limit
+from .model import ControlModel
+from .priorities import Priority, QPContext, SoftPriority
+from .result import SolveResult, SolveStatus
+from .solvers import QPSolver, make_solver
+from .tasks import Task
+
+
+class Controller:
+    """Differential IK as a QP (eqs. 3.58-3.66, 6.2.1; equations.md §7) in joint velocity.
+
+    Args:
+        robot: a loaded :class:`~tpgmm_wbc.robots.Robot` or a :class:`ControlModel`.
+        tasks: a :class:`Priority` (soft, strict, hierarchy blend) or a sequence of tasks
+            (a :class:`SoftPriority`).
+        limits: :class:`BoxLimit`, :class:`InequalityLimit` and :class:`EqualityLimit`
+            objects (e.g. ``ConfigurationLimit()``, ``VelocityLimit()``,
+            ``EqualityConstraint(task)``, ``CollisionAvoidanceLimit(...)``).
+        dt: tick (s), > 0: position limits are bounds over one tick; dead-beat gains are 1/dt.
+        solver: ``"daqp"`` (default), ``"proxqp"``, ``"osqp"``, ``"qpsolvers:<name>"`` or a
+            :class:`QPSolver`; ``solver_options`` are passed to it.
+        damping: lambda >= 0 added to the Hessian diagonal of every QP (mink's default 1e-12).
+        backend: kinematics backend of a new ControlModel (``"pinocchio"`` or ``"mujoco"``).
+        profile: record per-tick timings in :attr:`SolveResult.timings`.
+
+    Raises:
+        TaskDefinitionError, LimitDefinitionError, SolverError, UnknownFrameError: at
+            construction, for anything malformed (never during :meth:`solve`).
+    """
+
+    def __init__(self, robot: Robot | ControlModel, tasks: Priority | Sequence[Task], limits: Sequence[Limit] = (),
+                 dt: float = 0.002, solver: str | QPSolver = "daqp", damping: float = 1e-12,
+                 backend: str = "pinocchio", solver_options: dict | None = None, profile: bool = False):
+        self.model = robot if isinstance(robot, ControlModel) else ControlModel(robot, backend)
+        self.priority = tasks if isinstance(tasks, Priority) else SoftPriority(tasks)
+        self.dt = check_positive(dt, "dt")
+        if not (np.isfinite(damping) and damping >= 0):
+            raise TaskDefinitionError("damping", "a finite value >= 0", repr(damping))
+        self.damping = float(damping)
+        options = dict(solver_options or {})
+        if isinstance(solver, QPSolver):
+            first = solver
+            self._make_solver = lambda: make_solver(solver.name, **solver.options) if solver.name in (
+                "daqp", "proxqp", "osqp") else solver
+        else:
+            first = make_solver(solver, **options)
+            self._make_solver = lambda: make_solver(solver, **options)
+        self.solver_name = first.name
+        self.limits = list(limits)
+        bad = [lim for lim in self.limits if not isinstance(lim, Limit)]
+        if bad:
+            raise LimitDefinitionError("limits", "Limit objects", repr(bad))
+        self._boxes = [lim for lim in self.limits if isinstance(lim, BoxLimit)]
+        self._inequalities = [lim for lim in self.limits if isinstance(lim, InequalityLimit)]
+        self._equalities = [lim for lim in self.limits if isinstance(lim, EqualityLimit)]
+        if not self.priority.supports_inequalities and (self._boxes or self._inequalities):
+            raise TaskDefinitionError("tasks", "a priority scheme that supports bounds and inequalities "
+                                      "(null-space projection does not)", type(self.priority).__name__)
+        self.priority.bind(self.model)
+        for limit in self.limits:
+            limit.bind(self.model)
+        nv = self.model.nv
+        self._lower = np.full(nv, -np.inf)
+        self._upper = np.full(nv, np.inf)
+        self._ctx = QPContext(self.model, self.dt, self.damping, self._make_solver, self._lower, self._upper,
+                              solvers=[first])
+        self.profile = profile
+        self.last_result: SolveResult | None = None
+
+    @property
+    def tasks(self) -> list[Task]:
+        return self.priority.tasks
+
+    @property
+    def levels(self) -> int:
+        return len(self.priority.levels)
+
+    # -- the tick -------------------------------------------------------------------------
+
+    def solve(self, q: np.ndarray) -> SolveResult:
+        """Joint velocity (nv,) for the configuration ``q`` (nq,) (canonical coordinates).
+
+        Updates the kinematics at ``q``, evaluates every task and limit, builds and solves
+        the QP(s). Never raises; see :class:`SolveStatus` for the fallbacks.
+        """
+        model = self.model
+        start = time.perf_counter() if self.profile else 0.0
+        q = np.asarray(q, dtype=float)
+        if q.shape != (model.nq,) or not math.isfinite(q.sum()):
+            return self._hold(SolveStatus.NONFINITE, f"configuration q: expected ({model.nq},) finite values, got "
+                              f"shape {q.shape}" + ("" if q.shape != (model.nq,) else " with NaN/inf"))
+        try:
+            model.update(q)
+            t_kin = time.perf_counter() if self.profile else 0.0
+            self._build_limits()
+            t_lim = time.perf_counter() if self.profile else 0.0
+            outcome = self.priority.solve(self._ctx)
+        except Exception as exc:  # a task or limit error must not escape the tick
+            return self._hold(SolveStatus.ERROR, f"{type(exc).__name__}: {exc}")
+        velocity = outcome.velocity
+        if not math.isfinite(velocity.sum()):
+            return self._hold(SolveStatus.NONFINITE, "non-finite velocity (NaN/inf in a task target, weight or "
+                              "the QP data)")
+        result = SolveResult(velocity, outcome.status, outcome.message, outcome.levels_solved, self.levels,
+                             outcome.iterations)
+        if self.profile:
+            end = time.perf_counter()
+            result.timings = {"kinematics": t_kin - start, "limits": t_lim - t_kin, "solve": end - t_lim,
+                              "total": end - start}
+        self.last_result = result
+        return result
+
+    def step(self, q: np.ndarray) -> tuple[np.ndarray, SolveResult]:
+        """:meth:`solve` then :meth:`integrate`: ``(q_next, result)``."""
+        result = self.solve(q)
+        if result.status in (SolveStatus.NONFINITE,) and not math.isfinite(np.asarray(q, dtype=float).sum()):
+            return np.asarray(q, dtype=float).copy(), result
+        return self.integrate(q, result.velocity), result
+
+    def integrate(self, q: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """``q`` moved by ``velocity`` during one tick (on the manifold for a floating base)."""
+        return self.model.integrate(np.asarray(q, dtype=float), velocity, self.dt)
+
+    # -- internals ------------------------------------------------------------------------
+
+    def _hold(self, status: SolveStatus, message: str) -> SolveResult:
+        result = SolveResult(np.zeros(self.model.nv), status, message, 0, self.levels)
+        self.last_result = result
+        return result
+
+    def _build_limits(self) -> None:
+        ctx, model, dt = self._ctx, self.model, self.dt
+        lower, upper = self._lower, self._upper
+        if self._boxes:
+            lower.fill(-np.inf)
+            upper.fill(np.inf)
+            for box in self._boxes:
+                box.bounds(model, dt, lower, upper)
+            empty = lower > upper
+            if empty.any():
+                # Outside a position limit by more than the velocity limit allows to recover in
+                # one tick: move back as fast as the velocity limit allows (bound nearest 0).
+                fix = np.where(np.abs(lower) < np.abs(upper), lower, upper)
+                lower[empty] = fix[empty]
+                upper[empty] = fix[empty]
+        if self._inequalities:
+            rows = [lim.inequalities(model, dt) for lim in self._inequalities]
+            rows = [r for r in rows if r is not None]
+            ctx.G = np.vstack([r[0] for r in rows]) if rows else None
+            ctx.h = np.concatenate([r[1] for r in rows]) if rows else None
+        if self._equalities:
+            rows = [lim.equalities(model, dt) for lim in self._equalities]
+            ctx.A = np.vstack([r[0] for r in rows])
+            ctx.b = np.concatenate([r[1] for r in rows])

@@ -1,0 +1,63 @@
+"""Joint position limits as velocity bounds over one tick."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from ..errors import LimitDefinitionError
+from .limit import BoxLimit
+
+if TYPE_CHECKING:
+    from ..model import ControlModel
+
+
+class ConfigurationLimit(BoxLimit):
+    """``gain (q_min + margin - q) / dt <= v <= gain (q_max - margin - q) / dt`` per joint.
+
+    After one tick ``q + v dt`` stays within ``[q_min + margin, q_max - margin]`` (a fraction
+    ``gain`` of the remaining range is allowed per tick): mink's ``ConfigurationLimit``, in
+    velocity. The floating base is not limited.
+
+    Args:
+        gain: in (0, 1] (mink's default 0.95).
+        margin: rad, >= 0, kept from each limit.
+        joints: joint names to limit (default: every joint with finite limits).
+    """
+
+    name = "configuration"
+
+    def __init__(self, gain: float = 0.95, margin: float = 0.0, joints: Sequence[str] | None = None):
+        if not 0.0 < gain <= 1.0:
+            raise LimitDefinitionError("gain", "a value in (0, 1]", repr(gain))
+        if not (np.isfinite(margin) and margin >= 0):
+            raise LimitDefinitionError("margin", "a finite value >= 0 (rad)", repr(margin))
+        self.gain = float(gain)
+        self.margin = float(margin)
+        self.joints = None if joints is None else list(joints)
+
+    def bind(self, model: "ControlModel") -> None:
+        super().bind(model)
+        names = model.joint_map.joint_names if self.joints is None else self.joints
+        index = np.array([model.joint_index(n) for n in names], dtype=int)
+        lower = model.limits.lower[index] + self.margin
+        upper = model.limits.upper[index] - self.margin
+        finite = np.isfinite(lower) & np.isfinite(upper)
+        if (lower[finite] > upper[finite]).any():
+            raise LimitDefinitionError("margin", "smaller than half of every joint range", repr(self.margin))
+        index, lower, upper = index[finite], lower[finite], upper[finite]
+        self._q_index = model.n_base_q + index
+        self._v_index = model.n_base_v + index
+        self._lower, self._upper = lower, upper
+        self._scratch = np.empty(len(index))
+
+    def bounds(self, model: "ControlModel", dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
+        q = model.q[self._q_index]
+        scale = self.gain / dt
+        s = self._scratch
+        v = self._v_index
+        np.multiply(self._upper - q, scale, out=s)
+        upper[v] = np.minimum(upper[v], s)
+        np.multiply(self._lower - q, scale, out=s)
+        lower[v] = np.maximum(lower[v], s)

@@ -1,0 +1,272 @@
+"""Per-tick kinematics for the controller: one ``update(q)``, then cheap frame queries.
+
+:class:`ControlModel` wraps a :class:`tpgmm_wbc.robots.Robot` with the same canonical
+coordinates and frames as :mod:`tpgmm_wbc.robots.kinematics` (world-aligned Jacobians
+``[linear; angular]`` (6, nv) for the canonical velocity ``v``), but is built for the control
+tick: frames are resolved to integer handles once, only the frames in use are placed, each
+Jacobian is computed at most once per update and the configuration is not re-validated
+(:class:`tpgmm_wbc.control.Controller` checks finiteness once per tick).
+
+Backends: ``"pinocchio"`` (default, fastest) or ``"mujoco"`` (``mj_kinematics`` +
+``mj_comPos``, the computation mink's ``Configuration`` does).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError
+from ..robots import JointLimits, Robot
+from ..robots.errors import UnknownFrameError
+from . import lie
+
+
+class ControlModel:
+    """Kinematics of one robot at the configuration of the last :meth:`update`.
+
+    Args:
+        robot: a loaded robot (fixed or floating base).
+        backend: ``"pinocchio"`` or ``"mujoco"``.
+
+    Attributes:
+        nq, nv: canonical configuration and velocity sizes.
+        n_base_q, n_base_v: 7 and 6 for a floating base, else 0.
+        q: (nq,) configuration of the last update (read-only use).
+        limits: the robot's joint limits (rad, rad/s, N m), canonical joint order.
+    """
+
+    def __init__(self, robot: Robot, backend: str = "pinocchio"):
+        if backend not in ("pinocchio", "mujoco"):
+            raise InputError("backend", "'pinocchio' or 'mujoco'", repr(backend))
+        self.robot = robot
+        self.backend = backend
+        jm = robot.joint_map
+        self.joint_map = jm
+        self.floating = jm.floating
+        self.nq, self.nv = jm.nq, jm.nv
+        self.n_base_q, self.n_base_v = jm.n_base_q, jm.n_base_v
+        self.limits: JointLimits = robot.kinematics("pinocchio").joint_limits()
+        self.q = robot.home.copy()
+        self._names: list[str] = []
+        self._handles: dict[str, int] = {}
+        self._ids: list[int] = []          # backend ids (pinocchio frame id / mujoco site or body id)
+        self._is_site: list[bool] = []
+        self._stamp = 0
+        self._pose_stamp: list[int] = []
+        self._jac_stamp: list[int] = []
+        self._poses: list[np.ndarray] = []  # wxyz_xyz (7,) per frame
+        self._rotations: list[np.ndarray] = []
+        self._positions: list[np.ndarray] = []
+        self._jacobians: list[np.ndarray] = []
+        self._com_stamp = -1
+        self._com = np.zeros(3)
+        self._com_jacobian = np.zeros((3, self.nv))
+        if backend == "pinocchio":
+            self._pin_model = robot.pin_model
+            self._pin_data = self._pin_model.createData()
+            self._pin_v_index = np.asarray(jm.pin_v_index)
+            self._q_pin = np.zeros(jm.pin_nq)
+            self._world_inertia = self._pin_model.inertias[0]
+        else:
+            self._mj_model = robot.mj_model
+            self._mj_data = mujoco.MjData(self._mj_model)
+            self._mj_dofs = np.asarray(jm.mj_dof_index)
+            self._jacp = np.zeros((3, self._mj_model.nv))
+            self._jacr = np.zeros((3, self._mj_model.nv))
+            bodies = np.array(robot.mj_body_ids, dtype=int)
+            masses = self._mj_model.body_mass[bodies]
+            self._mass_bodies = bodies[masses > 0]
+            self._masses = masses[masses > 0]
+        # Scratch qpos for integrating a floating base on the manifold (MuJoCo's convention).
+        self._mj_qpos = robot.mj_model.qpos0.copy()
+        self._mj_qvel = np.zeros(robot.mj_model.nv)
+        self.update(self.q)
+
+    # -- frames ---------------------------------------------------------------------------
+
+    def frame(self, name: str) -> int:
+        """Integer handle of a definition frame or URDF link (resolve once, query per tick).
+
+        Raises:
+            UnknownFrameError: the robot has no such frame or link.
+        """
+        handle = self._handles.get(name)
+        if handle is not None:
+            return handle
+        robot = self.robot
+        if name not in robot.frame_names and name not in robot.link_names:
+            raise UnknownFrameError(name, robot.frame_names + robot.link_names)
+        if self.backend == "pinocchio":
+            ident, site = self._pin_model.getFrameId(name), False
+        elif name in robot.frame_names:
+            ident, site = mujoco.mj_name2id(self._mj_model, mujoco.mjtObj.mjOBJ_SITE, name), True
+        else:
+            ident, site = mujoco.mj_name2id(self._mj_model, mujoco.mjtObj.mjOBJ_BODY, name), False
+        handle = len(self._names)
+        self._names.append(name)
+        self._handles[name] = handle
+        self._ids.append(ident)
+        self._is_site.append(site)
+        self._pose_stamp.append(-1)
+        self._jac_stamp.append(-1)
+        self._poses.append(np.zeros(7))
+        self._rotations.append(np.eye(3))
+        self._positions.append(np.zeros(3))
+        self._jacobians.append(np.zeros((6, self.nv)))
+        return handle
+
+    def frame_name(self, handle: int) -> str:
+        return self._names[handle]
+
+    def joint_index(self, name: str) -> int:
+        """Index of an actuated joint in the joint part of ``q`` / ``v`` (after the base)."""
+        try:
+            return self.joint_map.joint_names.index(name)
+        except ValueError:
+            raise InputError("joint", f"one of {', '.join(self.joint_map.joint_names)}", repr(name)) from None
+
+    # -- update ---------------------------------------------------------------------------
+
+    def update(self, q: np.ndarray) -> None:
+        """Forward kinematics at ``q`` (nq,), canonical coordinates (not validated here)."""
+        self.q = q
+        self._stamp += 1
+        if self.backend == "pinocchio":
+            qp = self._q_pin
+            if self.floating:
+                qp[:3] = q[:3]
+                qp[3:6] = q[4:7]
+                qp[6] = q[3]
+                qp[self.joint_map.pin_q_index] = q[7:]
+            else:
+                qp[self.joint_map.pin_q_index] = q
+            pin.computeJointJacobians(self._pin_model, self._pin_data, qp)  # includes forward kinematics
+        else:
+            self._mj_data.qpos[self.joint_map.mj_qpos_index] = q
+            mujoco.mj_kinematics(self._mj_model, self._mj_data)
+            mujoco.mj_comPos(self._mj_model, self._mj_data)
+
+    def _place(self, handle: int) -> None:
+        ident = self._ids[handle]
+        if self.backend == "pinocchio":
+            placement = pin.updateFramePlacement(self._pin_model, self._pin_data, ident)
+            # copies: the bindings return views into the data, overwritten by the next update
+            rotation, position = placement.rotation.copy(), placement.translation.copy()
+        elif self._is_site[handle]:
+            rotation = self._mj_data.site_xmat[ident].reshape(3, 3).copy()
+            position = self._mj_data.site_xpos[ident].copy()
+        else:
+            rotation = self._mj_data.xmat[ident].reshape(3, 3).copy()
+            position = self._mj_data.xpos[ident].copy()
+        self._rotations[handle] = rotation
+        self._positions[handle] = position
+        self._poses[handle] = lie.pose_from_matrix(rotation, position)
+        self._pose_stamp[handle] = self._stamp
+
+    def frame_pose(self, handle: int) -> np.ndarray:
+        """World pose ``wxyz_xyz`` (7,) of a frame (do not modify)."""
+        if self._pose_stamp[handle] != self._stamp:
+            self._place(handle)
+        return self._poses[handle]
+
+    def frame_rotation(self, handle: int) -> np.ndarray:
+        """World rotation (3, 3) of a frame (do not modify)."""
+        if self._pose_stamp[handle] != self._stamp:
+            self._place(handle)
+        return self._rotations[handle]
+
+    def frame_position(self, handle: int) -> np.ndarray:
+        """World position (3,) m of a frame origin (do not modify)."""
+        if self._pose_stamp[handle] != self._stamp:
+            self._place(handle)
+        return self._positions[handle]
+
+    def frame_jacobian(self, handle: int) -> np.ndarray:
+        """World-aligned Jacobian (6, nv) ``[linear; angular]`` of a frame (do not modify)."""
+        if self._jac_stamp[handle] == self._stamp:
+            return self._jacobians[handle]
+        out = self._jacobians[handle]
+        ident = self._ids[handle]
+        if self.backend == "pinocchio":
+            jac = pin.getFrameJacobian(self._pin_model, self._pin_data, ident, pin.LOCAL_WORLD_ALIGNED)
+            if self.floating:
+                rotation = self._base_rotation()
+                np.matmul(jac[:, :3], rotation.T, out=out[:, :3])
+                out[:, 3:6] = jac[:, 3:6]
+                out[:, 6:] = jac[:, self._pin_v_index]
+            else:
+                np.take(jac, self._pin_v_index, axis=1, out=out)
+        else:
+            if self._is_site[handle]:
+                mujoco.mj_jacSite(self._mj_model, self._mj_data, self._jacp, self._jacr, ident)
+            else:
+                mujoco.mj_jacBody(self._mj_model, self._mj_data, self._jacp, self._jacr, ident)
+            np.take(self._jacp, self._mj_dofs, axis=1, out=out[:3])
+            np.take(self._jacr, self._mj_dofs, axis=1, out=out[3:])
+        self._jac_stamp[handle] = self._stamp
+        return out
+
+    def _base_rotation(self) -> np.ndarray:
+        w, x, y, z = self.q[3:7] / np.linalg.norm(self.q[3:7])
+        return np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ])
+
+    # -- centre of mass -------------------------------------------------------------------
+
+    def _compute_com(self) -> None:
+        if self.backend == "pinocchio":
+            model, data = self._pin_model, self._pin_data
+            pin.jacobianCenterOfMass(model, data, self._q_pin, False)
+            # Mass welded to the world (fixed base) is not in data.com[0]: weigh it back in.
+            m_moving, m_world = data.mass[0], self._world_inertia.mass
+            total = m_moving + m_world
+            self._com[:] = (m_moving * data.com[0] + m_world * self._world_inertia.lever) / total
+            jac = data.Jcom * (m_moving / total)
+            if self.floating:
+                self._com_jacobian[:, :3] = jac[:, :3] @ self._base_rotation().T
+                self._com_jacobian[:, 3:6] = jac[:, 3:6]
+                self._com_jacobian[:, 6:] = jac[:, self._pin_v_index]
+            else:
+                np.take(jac, self._pin_v_index, axis=1, out=self._com_jacobian)
+        else:
+            model, data = self._mj_model, self._mj_data
+            self._com[:] = self._masses @ data.xipos[self._mass_bodies] / self._masses.sum()
+            total = np.zeros((3, model.nv))
+            for body, mass in zip(self._mass_bodies, self._masses):
+                mujoco.mj_jac(model, data, self._jacp, None, data.xipos[body], body)
+                total += mass * self._jacp
+            self._com_jacobian[:] = total[:, self._mj_dofs] / self._masses.sum()
+        self._com_stamp = self._stamp
+
+    def com(self) -> np.ndarray:
+        """Robot centre of mass (3,), world frame, m (scene objects excluded)."""
+        if self._com_stamp != self._stamp:
+            self._compute_com()
+        return self._com
+
+    def com_jacobian(self) -> np.ndarray:
+        """Jacobian (3, nv) of the centre of mass."""
+        if self._com_stamp != self._stamp:
+            self._compute_com()
+        return self._com_jacobian
+
+    # -- integration ----------------------------------------------------------------------
+
+    def integrate(self, q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
+        """``q`` moved by the canonical velocity ``v`` (nv,) during ``dt`` s (a new array).
+
+        Fixed base: ``q + v dt``. Floating base: MuJoCo's ``mj_integratePos`` (base
+        position by the world velocity, quaternion by the base-frame angular velocity).
+        """
+        if not self.floating:
+            return q + v * dt
+        qpos, qvel, jm = self._mj_qpos, self._mj_qvel, self.joint_map
+        qpos[jm.mj_qpos_index] = q
+        qvel[jm.mj_dof_index] = v
+        mujoco.mj_integratePos(self.robot.mj_model, qpos, qvel, dt)
+        return qpos[jm.mj_qpos_index]

@@ -1,0 +1,105 @@
+"""Frame pose task: position and orientation (6-D) of one frame in the world."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ...checks import as_array
+from .. import lie
+from ..errors import TaskDefinitionError
+from .targets import as_pose, block_rotation, pose_rotation
+from .task import Task, require_target
+
+if TYPE_CHECKING:
+    from ..model import ControlModel
+
+WEIGHT_AXES = ("target", "world")
+
+
+class FramePoseTask(Task):
+    """Drive frame ``b`` to a target pose ``T_t`` (6-D, mink's ``FrameTask`` up to sign).
+
+    Error ``e = log(T_t^-1 T_b)`` (6,) ``[translation (m); rotation (rad)]``, the SE(3) log
+    in the target's axes (zero at the target). Jacobian ``J = jlog(T_t^-1 T_b) B_b^T J_w``
+    with ``J_w`` the world-aligned frame Jacobian and ``B_b = blkdiag(R_b, R_b)``.
+    Feed-forward: the desired world-aligned frame velocity ``[p_dot (m/s); omega (rad/s)]``
+    (6,), mapped by ``M = jlog B_b^T``. With ``gain = alpha/dt`` and no feed-forward this is
+    the QP term of ``mink.FrameTask`` with ``cost**2`` as the diagonal weight.
+
+    Args:
+        frame: definition frame or link name.
+        weight, gain, lm_damping, name: see :class:`Task`.
+        weight_axes: ``"target"`` (W acts on ``e`` in the target's axes) or ``"world"``
+            (W given in world axes, e.g. a world-frame covariance: the factor is rotated by
+            ``B_t`` whenever the target changes).
+    """
+
+    def __init__(self, frame: str, weight: object = 1.0, gain: float | None = None, lm_damping: float = 0.0,
+                 weight_axes: str = "target", name: str | None = None):
+        if weight_axes not in WEIGHT_AXES:
+            raise TaskDefinitionError("weight_axes", f"one of {', '.join(WEIGHT_AXES)}", repr(weight_axes))
+        self.frame = frame
+        self.weight_axes = weight_axes
+        self.target: np.ndarray | None = None
+        self._handle = -1
+        self._rotated_factor: np.ndarray | None = None
+        self._ff_map = np.zeros((6, 6))
+        super().__init__(6, weight, gain, lm_damping, name or f"pose:{frame}")
+
+    def bind(self, model: "ControlModel") -> None:
+        super().bind(model)
+        self._handle = model.frame(self.frame)
+
+    # -- targets --------------------------------------------------------------------------
+
+    def set_target(self, position: object, orientation: object) -> None:
+        """Target position (3,) m (world) and orientation (unit quaternion wxyz or (3, 3))."""
+        self.target = as_pose(position, orientation, f"{self.name}.target")
+        self._weight_changed()
+
+    def set_target_pose(self, pose: object) -> None:
+        """Target as ``[w, x, y, z, px, py, pz]`` (7,) (mink's ``wxyz_xyz``)."""
+        pose = as_array(pose, f"{self.name}.target", (7,))
+        self.set_target(pose[4:], pose[:4])
+
+    def set_target_from_configuration(self, model: "ControlModel") -> None:
+        """Target = the frame's pose at the model's current configuration."""
+        if self._handle < 0:
+            self.bind(model)
+        self.target = model.frame_pose(self._handle).copy()
+        self._weight_changed()
+
+    def set_gaussian(self, mean: object, covariance: object, scale: float = 1.0) -> None:
+        """A learned pose Gaussian: ``mean = [p (3), e (4, wxyz)]`` -> target,
+        ``W = scale * covariance^-1`` with ``covariance`` (6, 6) on ``[m; rad]`` in
+        ``weight_axes`` (see :func:`tpgmm_wbc.control.quaternion_covariance_to_tangent`)."""
+        mean = as_array(mean, f"{self.name}.mean", (7,))
+        self.target = as_pose(mean[:3], mean[3:], f"{self.name}.mean")
+        self.set_weight_from_covariance(covariance, scale)
+
+    def _weight_changed(self) -> None:
+        if self.weight_axes == "world" and self.target is not None:
+            # e_world ~ B_t e: W_target = B_t^T W B_t, so F_target = F B_t.
+            self._rotated_factor = self._factor @ block_rotation(pose_rotation(self.target))
+        else:
+            self._rotated_factor = None
+
+    def effective_factor(self) -> np.ndarray:
+        return self._factor if self._rotated_factor is None else self._rotated_factor
+
+    # -- evaluation -----------------------------------------------------------------------
+
+    def _evaluate(self, model: "ControlModel") -> np.ndarray:
+        require_target(self, self.target)
+        frame_pose = model.frame_pose(self._handle)
+        rotation_t = model.frame_rotation(self._handle).T
+        relative = lie.inverse_multiply(self.target, frame_pose)
+        self.error[:] = lie.log(relative)
+        jlog = lie.jlog(relative)
+        ff_map = self._ff_map
+        np.matmul(jlog[:, :3], rotation_t, out=ff_map[:, :3])
+        np.matmul(jlog[:, 3:], rotation_t, out=ff_map[:, 3:])
+        np.matmul(ff_map, model.frame_jacobian(self._handle), out=self.jacobian)
+        return ff_map

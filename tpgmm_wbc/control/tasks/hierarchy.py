@@ -1,0 +1,160 @@
+"""Candidate strict hierarchies as tasks: the soft weighting of strict hierarchies (6.5-6.8).
+
+A candidate hierarchy j orders N_T tasks with Jacobians ``J_1..J_NT`` (each m_k x nv) and
+maps the stacked task velocities ``xdot = [xdot_1; ...; xdot_NT]`` (m = sum m_k) to joint
+velocities, ``v = A_j xdot`` (6.1, 6.3), with
+
+    A_j = [J_1^+, N_1 J_2^+, N_12 J_3^+, ...]                        (6.5, 6.8)
+
+(``N_1..k`` the null-space projector of the stacked ``[J_1; ...; J_k]``), or, with
+``compensated=True``, the exact recursive strict solution
+``v = J_1^+ xdot_1 + (J_2 N_1)^+ (xdot_2 - J_2 J_1^+ xdot_1) + ...``.
+Given a precision ``Gamma_j`` (m, m) (learned from the projected data (6.9)), the soft
+weighting of hierarchies (6.6) is
+
+    v = (sum_j A_j Gamma_j A_j^T + lambda I)^-1 sum_j A_j Gamma_j mu_j,
+
+the minimiser of ``sum_j || A_j^T v - mu_j ||^2_Gamma_j + lambda ||v||^2``: each candidate is
+a linear task with matrix ``A_j^T`` (m, nv), target ``mu_j`` and weight ``Gamma_j``, whose
+Hessian is the QP weight ``A_j Gamma_j A_j^T`` (rank <= m, hence the damping ``lambda``,
+the controller's ``damping``). ``form="joint"`` instead uses the target joint velocity
+``A_j mu_j`` with the joint-space weight ``A_j Gamma_j A_j^T`` (linear term
+``A_j Gamma_j A_j^T A_j mu_j``): it returns exactly the strict solution ``A_j mu_j`` when one
+candidate dominates. ``mu_j`` is the stacked desired task rates ``b_k`` of the ordered tasks
+(their ``M xi_ff - K e``), plus an optional learned offset (the local mean of frame j; the
+thesis's ``b_j = A_j [x^O - x]`` of (6.7), (6.10) is this with ``mu = K (x^O - x)``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from ...checks import as_array
+from ..errors import TaskDefinitionError
+from .task import Task
+
+if TYPE_CHECKING:
+    from ..model import ControlModel
+
+FORMS = ("thesis", "joint")
+
+#: Singular values below this fraction of the largest are dropped in the pseudo-inverses.
+PINV_RCOND = 1e-10
+
+
+def damped_pinv(matrix: np.ndarray, damping: float = 0.0, rcond: float = PINV_RCOND) -> np.ndarray:
+    """Pseudo-inverse (n, m) of ``matrix`` (m, n): SVD with cut-off ``rcond``, or the damped
+    least-squares inverse ``M^T (M M^T + damping^2 I)^-1`` when ``damping > 0``."""
+    if damping > 0.0:
+        u, s, vt = np.linalg.svd(matrix, full_matrices=False)
+        return (vt.T * (s / (s * s + damping * damping))) @ u.T
+    return np.linalg.pinv(matrix, rcond=rcond)
+
+
+def hierarchy_matrix(jacobians: Sequence[np.ndarray], compensated: bool = False, damping: float = 0.0,
+                     rcond: float = PINV_RCOND) -> np.ndarray:
+    """The candidate hierarchy ``A`` (nv, sum m_k) of tasks in priority order (6.5, 6.8).
+
+    Args:
+        jacobians: ``J_1..J_NT``, each (m_k, nv), highest priority first.
+        compensated: False for the thesis's ``[J_1^+, N_1 J_2^+, ...]``; True for the
+            exact strict solution (the secondary compensates the primary's effect).
+        damping: optional damping of the pseudo-inverses (0: truncated SVD).
+    """
+    nv = jacobians[0].shape[1]
+    sizes = [j.shape[0] for j in jacobians]
+    out = np.zeros((nv, sum(sizes)))
+    projector = np.eye(nv)
+    offset = 0
+    for k, jac in enumerate(jacobians):
+        block = slice(offset, offset + sizes[k])
+        if compensated:
+            projected = jac @ projector
+            pinv = damped_pinv(projected, damping, rcond)
+            # v_k = v_{k-1} + (J_k N)^+ (xdot_k - J_k v_{k-1}); v_{k-1} = out[:, :offset] xdot.
+            out[:, :offset] -= pinv @ (jac @ out[:, :offset])
+            out[:, block] = pinv
+            projector = projector - pinv @ projected
+        else:
+            out[:, block] = projector @ damped_pinv(jac, damping, rcond)
+            stacked = np.vstack(jacobians[: k + 1])
+            projector = np.eye(nv) - damped_pinv(stacked, damping, rcond) @ stacked
+        offset += sizes[k]
+    return out
+
+
+class HierarchyTask(Task):
+    """One candidate strict hierarchy of ``tasks`` (priority order) with precision Gamma.
+
+    Args:
+        tasks: the ordered tasks (frames bound by the controller; their own weights are not
+            used, only their Jacobians and desired rates).
+        precision: Gamma (m, m), m = sum of the tasks' dimensions: scalar, vector or full PSD
+            (e.g. ``w I`` of thesis §6.3.4, or a learned precision). It is this task's weight.
+        form: ``"thesis"`` (6.6 as printed) or ``"joint"`` (see the module docstring).
+        compensated, damping: passed to :func:`hierarchy_matrix`.
+        name: label.
+
+    Attributes:
+        hierarchy: (nv, m) the matrix A_j of the last evaluation.
+        offset: (m,) learned offset added to the stacked task rates (default zero).
+    """
+
+    def __init__(self, tasks: Sequence[Task], precision: object = 1.0, form: str = "thesis",
+                 compensated: bool = False, damping: float = 0.0, name: str | None = None):
+        tasks = list(tasks)
+        if len(tasks) < 1 or not all(isinstance(t, Task) for t in tasks):
+            raise TaskDefinitionError("tasks", "a non-empty sequence of Task objects", repr(tasks))
+        if form not in FORMS:
+            raise TaskDefinitionError("form", f"one of {', '.join(FORMS)}", repr(form))
+        if not (np.isfinite(damping) and damping >= 0):
+            raise TaskDefinitionError("damping", "a finite value >= 0", repr(damping))
+        self.tasks = tasks
+        self.form = form
+        self.compensated = compensated
+        self.pinv_damping = float(damping)
+        dim = sum(t.dim for t in tasks)
+        super().__init__(dim, precision, 0.0, 0.0, name or "hierarchy:" + ">".join(t.name for t in tasks))
+        self.offset = np.zeros(self.dim)
+        self.hierarchy = np.zeros((0, self.dim))
+
+    @property
+    def precision(self) -> np.ndarray:
+        return self.weight
+
+    def set_precision(self, precision: object) -> None:
+        """Gamma: scalar, (m,) or (m, m) symmetric PSD."""
+        self.set_weight(precision)
+
+    def set_offset(self, offset: object) -> None:
+        """Learned offset (m,) added to the stacked task rates (the frame's local mean)."""
+        self.offset = as_array(offset, f"{self.name}.offset", (self.dim,)).copy()
+
+    def bind(self, model: "ControlModel") -> None:
+        for task in self.tasks:
+            task.bind(model)
+        super().bind(model)
+        self.hierarchy = np.zeros((model.nv, self.dim))
+
+    def _evaluate(self, model: "ControlModel") -> None:
+        return None
+
+    def compute(self, model: "ControlModel", dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Matrix ``A_j^T`` (m, nv) and target ``mu_j`` (m,) (form "thesis"), or
+        ``A_j^T`` and ``A_j^T A_j mu_j`` (form "joint": the weighted rows then give the
+        joint-space weight ``A_j Gamma A_j^T`` and target ``A_j mu_j``)."""
+        jacobians, mu = [], self.target_velocity
+        offset = 0
+        for task in self.tasks:
+            jac, b = task.compute(model, dt)
+            jacobians.append(jac)
+            mu[offset: offset + task.dim] = b
+            offset += task.dim
+        mu += self.offset
+        self.hierarchy = hierarchy_matrix(jacobians, self.compensated, self.pinv_damping)
+        self.jacobian = self.hierarchy.T
+        if self.form == "joint":
+            mu[:] = self.jacobian @ (self.hierarchy @ mu)
+        return self.jacobian, mu

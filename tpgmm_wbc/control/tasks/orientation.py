@@ -1,0 +1,86 @@
+"""Orientation task: the orientation of one frame (3-D)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ...checks import as_array
+from .. import lie
+from ..errors import TaskDefinitionError
+from .targets import as_orientation
+from .task import Task, require_target
+
+if TYPE_CHECKING:
+    from ..model import ControlModel
+
+WEIGHT_AXES = ("target", "world")
+
+
+class OrientationTask(Task):
+    """Drive the orientation ``R_b`` of ``frame`` to a target ``R_t``.
+
+    Error ``e = log(R_t^T R_b)`` (3,) rad, the rotation vector in the target's axes (the
+    rotation rows of :class:`FramePoseTask`); Jacobian ``J = Jr^-1(e) R_b^T J_w,angular``;
+    feed-forward: the desired world angular velocity ``omega`` (3,) rad/s.
+
+    Args:
+        weight_axes: ``"target"`` or ``"world"`` (W given in world axes).
+    """
+
+    def __init__(self, frame: str, weight: object = 1.0, gain: float | None = None, lm_damping: float = 0.0,
+                 weight_axes: str = "target", name: str | None = None):
+        if weight_axes not in WEIGHT_AXES:
+            raise TaskDefinitionError("weight_axes", f"one of {', '.join(WEIGHT_AXES)}", repr(weight_axes))
+        self.frame = frame
+        self.weight_axes = weight_axes
+        self.target: np.ndarray | None = None  # wxyz_xyz with zero translation
+        self._handle = -1
+        self._rotated_factor: np.ndarray | None = None
+        self._frame_pose = np.zeros(7)
+        self._ff_map = np.zeros((3, 3))
+        super().__init__(3, weight, gain, lm_damping, name or f"orientation:{frame}")
+
+    def bind(self, model: "ControlModel") -> None:
+        super().bind(model)
+        self._handle = model.frame(self.frame)
+
+    def set_target(self, orientation: object) -> None:
+        """Target orientation: unit quaternion ``[w, x, y, z]`` or rotation matrix (3, 3)."""
+        self.target = lie.pose_vector(np.zeros(3), as_orientation(orientation, f"{self.name}.target"))
+        self._weight_changed()
+
+    def set_target_from_configuration(self, model: "ControlModel") -> None:
+        if self._handle < 0:
+            self.bind(model)
+        self.target = lie.pose_vector(np.zeros(3), model.frame_pose(self._handle)[:4])
+        self._weight_changed()
+
+    def set_gaussian(self, mean: object, covariance: object, scale: float = 1.0) -> None:
+        """Learned orientation: mean quaternion (4,), covariance (3, 3) rad^2 on the rotation
+        vector (see :func:`tpgmm_wbc.control.quaternion_covariance_to_tangent`)."""
+        self.set_target(mean)
+        self.set_weight_from_covariance(covariance, scale)
+
+    def _weight_changed(self) -> None:
+        if self.weight_axes == "world" and self.target is not None:
+            from ... import quaternion as quat
+
+            self._rotated_factor = self._factor @ quat.to_matrix(self.target[:4])
+        else:
+            self._rotated_factor = None
+
+    def effective_factor(self) -> np.ndarray:
+        return self._factor if self._rotated_factor is None else self._rotated_factor
+
+    def _evaluate(self, model: "ControlModel") -> np.ndarray:
+        require_target(self, self.target)
+        frame_pose = self._frame_pose
+        frame_pose[:4] = model.frame_pose(self._handle)[:4]
+        # SE(3) helpers with zero translations: the angular part is the SO(3) log / jlog.
+        relative = lie.inverse_multiply(self.target, frame_pose)
+        self.error[:] = lie.log(relative)[3:]
+        np.matmul(lie.jlog(relative)[3:, 3:], model.frame_rotation(self._handle).T, out=self._ff_map)
+        np.matmul(self._ff_map, model.frame_jacobian(self._handle)[3:], out=self.jacobian)
+        return self._ff_map
