@@ -60,13 +60,8 @@ class Controller:
             raise TaskDefinitionError("damping", "a finite value >= 0", repr(damping))
         self.damping = float(damping)
         options = dict(solver_options or {})
-        if isinstance(solver, QPSolver):
-            first = solver
-            self._make_solver = lambda: make_solver(solver.name, **solver.options) if solver.name in (
-                "daqp", "proxqp", "osqp") else solver
-        else:
-            first = make_solver(solver, **options)
-            self._make_solver = lambda: make_solver(solver, **options)
+        first = make_solver(solver, **options)
+        self._make_solver = first.clone
         self.solver_name = first.name
         self.limits = list(limits)
         bad = [lim for lim in self.limits if not isinstance(lim, Limit)]
@@ -88,6 +83,8 @@ class Controller:
                               solvers=[first])
         self.profile = profile
         self.last_result: SolveResult | None = None
+        self._q_shape = (self.model.nq,)
+        self._levels = len(self.priority.levels)
 
     @property
     def tasks(self) -> list[Task]:
@@ -105,32 +102,52 @@ class Controller:
         Updates the kinematics at ``q``, evaluates every task and limit, builds and solves
         the QP(s). Never raises; see :class:`SolveStatus` for the fallbacks.
         """
-        model = self.model
-        start = time.perf_counter() if self.profile else 0.0
+        if self.profile:
+            return self._solve_profiled(q)
         q = np.asarray(q, dtype=float)
-        if q.shape != (model.nq,) or not math.isfinite(q.sum()):
-            return self._hold(SolveStatus.NONFINITE, f"configuration q: expected ({model.nq},) finite values, got "
-                              f"shape {q.shape}" + ("" if q.shape != (model.nq,) else " with NaN/inf"))
+        if q.shape != self._q_shape or not math.isfinite(np.dot(q, q)):
+            return self._bad_configuration(q)
         try:
-            model.update(q)
-            t_kin = time.perf_counter() if self.profile else 0.0
+            self.model.update(q)
             self._build_limits()
-            t_lim = time.perf_counter() if self.profile else 0.0
             outcome = self.priority.solve(self._ctx)
         except Exception as exc:  # a task or limit error must not escape the tick
             return self._hold(SolveStatus.ERROR, f"{type(exc).__name__}: {exc}")
+        return self._result(outcome)
+
+    def _solve_profiled(self, q: np.ndarray) -> SolveResult:
+        start = time.perf_counter()
+        q = np.asarray(q, dtype=float)
+        if q.shape != self._q_shape or not math.isfinite(np.dot(q, q)):
+            return self._bad_configuration(q)
+        try:
+            self.model.update(q)
+            t_kin = time.perf_counter()
+            self._build_limits()
+            t_lim = time.perf_counter()
+            outcome = self.priority.solve(self._ctx)
+        except Exception as exc:
+            return self._hold(SolveStatus.ERROR, f"{type(exc).__name__}: {exc}")
+        result = self._result(outcome)
+        end = time.perf_counter()
+        result.timings = {"kinematics": t_kin - start, "limits": t_lim - t_kin, "solve": end - t_lim,
+                          "total": end - start}
+        return result
+
+    def _result(self, outcome) -> SolveResult:
         velocity = outcome.velocity
-        if not math.isfinite(velocity.sum()):
+        if not math.isfinite(np.dot(velocity, velocity)):
             return self._hold(SolveStatus.NONFINITE, "non-finite velocity (NaN/inf in a task target, weight or "
                               "the QP data)")
-        result = SolveResult(velocity, outcome.status, outcome.message, outcome.levels_solved, self.levels,
+        result = SolveResult(velocity, outcome.status, outcome.message, outcome.levels_solved, self._levels,
                              outcome.iterations)
-        if self.profile:
-            end = time.perf_counter()
-            result.timings = {"kinematics": t_kin - start, "limits": t_lim - t_kin, "solve": end - t_lim,
-                              "total": end - start}
         self.last_result = result
         return result
+
+    def _bad_configuration(self, q: np.ndarray) -> SolveResult:
+        got = f"shape {q.shape}" if q.shape != self._q_shape else "NaN/inf values"
+        return self._hold(SolveStatus.NONFINITE, f"configuration q: expected ({self.model.nq},) finite values, "
+                          f"got {got}")
 
     def step(self, q: np.ndarray) -> tuple[np.ndarray, SolveResult]:
         """:meth:`solve` then :meth:`integrate`: ``(q_next, result)``."""
@@ -146,7 +163,7 @@ class Controller:
     # -- internals ------------------------------------------------------------------------
 
     def _hold(self, status: SolveStatus, message: str) -> SolveResult:
-        result = SolveResult(np.zeros(self.model.nv), status, message, 0, self.levels)
+        result = SolveResult(np.zeros(self.model.nv), status, message, 0, self._levels)
         self.last_result = result
         return result
 

@@ -189,7 +189,8 @@ class ControlLoop:
         stack: the tasks, limits and controller (:func:`tpgmm_wbc.control.stack_file.load_stack`).
         plant: a :class:`Simulator` (wrapped in :class:`SimulatedPlant`), or a plant.
         targets: task name -> function of the loop time t (s) returning the task's target
-            (what its ``set_target`` takes: a point, angles, or a tuple of arguments).
+            (what its ``set_target`` takes: a point, angles, or a tuple of arguments). A
+            provider with a ``velocity(t)`` method also sets the task's feed-forward.
         update: ``f(loop)`` called every tick after the target providers and before the
             models, with the kinematics at the measured state (``loop.model``): set task
             targets, feed-forwards, learned models' frames (``model.set_frames``).
@@ -210,7 +211,8 @@ class ControlLoop:
         self.controller = stack.controller
         self.model = self.controller.model
         self.plant = SimulatedPlant(plant, stack.dt) if isinstance(plant, Simulator) else plant
-        self.targets = {name: (stack.task(name), provider) for name, provider in (targets or {}).items()}
+        self.targets = [(stack.task(name), provider, getattr(provider, "velocity", None))
+                        for name, provider in (targets or {}).items()]
         self.update = update
         self.timing = timing
         self.controller.profile = timing
@@ -224,6 +226,11 @@ class ControlLoop:
         self.q, self.v = self.plant.state()
         self.last: TickReport | None = None
         self.started = False
+
+    @property
+    def elapsed(self) -> float:
+        """Plant time since :meth:`start`, s (after the last tick's physics)."""
+        return self.plant.time - self._t0
 
     def start(self) -> None:
         """Targets of the ``current`` tasks (and the hard ones: the feet) from the measured
@@ -257,9 +264,11 @@ class ControlLoop:
             for model in self.stack.models.values():
                 if model.time_input:
                     model.set_input((t,))
-            for task, provider in self.targets.values():
+            for task, provider, velocity in self.targets:
                 target = provider(t)
                 task.set_target(*target) if isinstance(target, tuple) else task.set_target(target)
+                if velocity is not None:
+                    task.set_feedforward(velocity(t))
             if self.update is not None:
                 self.update(self)
             clock.lap("targets")

@@ -60,6 +60,8 @@ class ControlModel:
         self._rotations: list[np.ndarray] = []
         self._positions: list[np.ndarray] = []
         self._jacobians: list[np.ndarray] = []
+        self._local_stamp: list[int] = []
+        self._local_jacobians: list[np.ndarray] = []
         self._com_stamp = -1
         self._com = np.zeros(3)
         self._com_jacobian = np.zeros((3, self.nv))
@@ -115,6 +117,8 @@ class ControlModel:
         self._rotations.append(np.eye(3))
         self._positions.append(np.zeros(3))
         self._jacobians.append(np.zeros((6, self.nv)))
+        self._local_stamp.append(-1)
+        self._local_jacobians.append(np.zeros((6, self.nv)))
         return handle
 
     def frame_name(self, handle: int) -> str:
@@ -152,8 +156,9 @@ class ControlModel:
         ident = self._ids[handle]
         if self.backend == "pinocchio":
             placement = pin.updateFramePlacement(self._pin_model, self._pin_data, ident)
-            # copies: the bindings return views into the data, overwritten by the next update
-            rotation, position = placement.rotation.copy(), placement.translation.copy()
+            # copies (C order): the bindings return views into the data, overwritten later
+            rotation = np.array(placement.rotation, order="C")
+            position = np.array(placement.translation)
         elif self._is_site[handle]:
             rotation = self._mj_data.site_xmat[ident].reshape(3, 3).copy()
             position = self._mj_data.site_xpos[ident].copy()
@@ -197,7 +202,7 @@ class ControlModel:
                 out[:, 3:6] = jac[:, 3:6]
                 out[:, 6:] = jac[:, self._pin_v_index]
             else:
-                np.take(jac, self._pin_v_index, axis=1, out=out)
+                jac.take(self._pin_v_index, axis=1, out=out)
         else:
             if self._is_site[handle]:
                 mujoco.mj_jacSite(self._mj_model, self._mj_data, self._jacp, self._jacr, ident)
@@ -206,6 +211,28 @@ class ControlModel:
             np.take(self._jacp, self._mj_dofs, axis=1, out=out[:3])
             np.take(self._jacr, self._mj_dofs, axis=1, out=out[3:])
         self._jac_stamp[handle] = self._stamp
+        return out
+
+    def frame_jacobian_local(self, handle: int) -> np.ndarray:
+        """Body Jacobian (6, nv) ``blkdiag(R^T, R^T) J_w``: the frame's twist in its own axes
+        (mink's ``get_frame_jacobian``) (do not modify)."""
+        if self._local_stamp[handle] == self._stamp:
+            return self._local_jacobians[handle]
+        out = self._local_jacobians[handle]
+        if self.backend == "pinocchio":
+            jac = pin.getFrameJacobian(self._pin_model, self._pin_data, self._ids[handle], pin.LOCAL)
+            if self.floating:
+                np.matmul(jac[:, :3], self._base_rotation().T, out=out[:, :3])
+                out[:, 3:6] = jac[:, 3:6]
+                out[:, 6:] = jac[:, self._pin_v_index]
+            else:
+                jac.take(self._pin_v_index, axis=1, out=out)
+        else:
+            world = self.frame_jacobian(handle)
+            rotation_t = self.frame_rotation(handle).T
+            np.matmul(rotation_t, world[:3], out=out[:3])
+            np.matmul(rotation_t, world[3:], out=out[3:])
+        self._local_stamp[handle] = self._stamp
         return out
 
     def _base_rotation(self) -> np.ndarray:

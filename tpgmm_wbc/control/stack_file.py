@@ -341,13 +341,24 @@ class TaskStack:
 
 
 # ------------------------------------------------------------------------- loading
+def tasks_dir() -> Path:
+    """The repository's folder of task-stack files, ``tasks/``."""
+    return Path(__file__).resolve().parents[2] / "tasks"
+
+
+def available_stacks() -> list[str]:
+    """Names of the stack files in :func:`tasks_dir`."""
+    return sorted(p.stem for p in tasks_dir().glob("*.yaml"))
+
+
 def load_stack(source: str | Path | Mapping[str, Any], robot: Robot | None = None,
                build_controller: bool = True) -> TaskStack:
     """Read, validate and build a task-stack file.
 
     Args:
-        source: a YAML file, or the same content as a mapping (relative model paths are
-            then relative to the current directory).
+        source: a YAML file, the name of one in ``tasks/`` (e.g. ``"talos_standing"``), or
+            the same content as a mapping (relative model paths are then relative to the
+            current directory).
         robot: an already loaded robot to use (its name and base must match the file's).
         build_controller: also build the core's controller (False: tasks and limits only).
 
@@ -358,9 +369,12 @@ def load_stack(source: str | Path | Mapping[str, Any], robot: Robot | None = Non
         path, folder, content = "<dict>", Path.cwd(), dict(source)
     else:
         path = Path(source)
+        if not path.is_file() and path.suffix == "" and (tasks_dir() / f"{path}.yaml").is_file():
+            path = tasks_dir() / f"{path}.yaml"
         folder = path.resolve().parent
         if not path.is_file():
-            raise StackFileError(path, "(file)", "an existing task-stack file", "no such file")
+            raise StackFileError(path, "(file)", f"an existing task-stack file or one of {', '.join(available_stacks())}",
+                                 "no such file")
         try:
             content = yaml.safe_load(path.read_text())
         except yaml.YAMLError as exc:

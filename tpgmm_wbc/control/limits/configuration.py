@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Sequence
 import numpy as np
 
 from ..errors import LimitDefinitionError
+from ..tasks.task import index_or_slice
 from .limit import BoxLimit
 
 if TYPE_CHECKING:
@@ -47,8 +48,8 @@ class ConfigurationLimit(BoxLimit):
         if (lower[finite] > upper[finite]).any():
             raise LimitDefinitionError("margin", "smaller than half of every joint range", repr(self.margin))
         index, lower, upper = index[finite], lower[finite], upper[finite]
-        self._q_index = model.n_base_q + index
-        self._v_index = model.n_base_v + index
+        self._q_index = index_or_slice(model.n_base_q + index)
+        self._v_index = index_or_slice(model.n_base_v + index)
         self._lower, self._upper = lower, upper
         self._scratch = np.empty(len(index))
 
@@ -57,7 +58,17 @@ class ConfigurationLimit(BoxLimit):
         scale = self.gain / dt
         s = self._scratch
         v = self._v_index
-        np.multiply(self._upper - q, scale, out=s)
+        np.subtract(self._upper, q, out=s)
+        s *= scale
+        if isinstance(v, slice):  # views: intersect in place
+            view = upper[v]
+            np.minimum(view, s, out=view)
+            np.subtract(self._lower, q, out=s)
+            s *= scale
+            view = lower[v]
+            np.maximum(view, s, out=view)
+            return
         upper[v] = np.minimum(upper[v], s)
-        np.multiply(self._lower - q, scale, out=s)
+        np.subtract(self._lower, q, out=s)
+        s *= scale
         lower[v] = np.maximum(lower[v], s)

@@ -22,38 +22,79 @@ if TYPE_CHECKING:
 
 
 class Objective:
-    """Assembles ``(H, c)`` of a fixed list of tasks into preallocated buffers."""
+    """Assembles ``(H, c)`` of a fixed list of tasks into preallocated buffers.
 
-    def __init__(self, tasks: Sequence["Task"], nv: int):
+    Args:
+        tasks: the tasks summed.
+        nv: number of velocity coordinates.
+        fuse_constant: add tasks whose Jacobian does not depend on q (posture) through a
+            cached ``J^T W J`` and ``J^T W`` instead of stacking their rows (then ``rows``
+            holds only the other tasks' rows; strict stacks need every row and pass False).
+    """
+
+    def __init__(self, tasks: Sequence["Task"], nv: int, fuse_constant: bool = False):
         self.tasks = list(tasks)
         self.nv = nv
-        sizes = [t.dim for t in self.tasks]
-        self._slices = []
-        offset = 0
-        for size in sizes:
-            self._slices.append(slice(offset, offset + size))
-            offset += size
+        self._varying = [t for t in self.tasks if t.jacobian_varies or not fuse_constant]
+        self._constant = [t for t in self.tasks if not (t.jacobian_varies or not fuse_constant)]
+        offset = sum(task.dim for task in self._varying)
         self.rows = np.zeros((offset, nv))
         self.rhs = np.zeros(offset)
+        # (task, its rows, its rhs) with the views built once
+        self._blocks = []
+        offset = 0
+        for task in self._varying:
+            self._blocks.append((task, self.rows[offset: offset + task.dim], self.rhs[offset: offset + task.dim]))
+            offset += task.dim
         self.H = np.zeros((nv, nv))
         self.c = np.zeros(nv)
         self._diagonal = self.H.reshape(-1)[:: nv + 1]
+        # Cache of the constant tasks' J^T W J (summed) and J^T W (nv, m), keyed by the
+        # identity of each task's factor and Jacobian arrays (replaced, never mutated).
+        self._constant_key: list[object] = [None] * len(self._constant)
+        self._constant_H = np.zeros((nv, nv))
+        self._constant_maps: list[np.ndarray] = [np.zeros((nv, t.dim)) for t in self._constant]
+        self._scratch = np.zeros(nv)
+
+    def _refresh_constant(self) -> None:
+        self._constant_H[:] = 0.0
+        for i, task in enumerate(self._constant):
+            weighted = task.effective_factor() @ task.jacobian
+            self._constant_H += weighted.T @ weighted
+            self._constant_maps[i] = weighted.T @ task.effective_factor()
+            self._constant_key[i] = (task.effective_factor(), task.jacobian)
 
     def assemble(self, model: "ControlModel", dt: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
         """``(H (nv, nv), c (nv,))`` at the model's configuration (buffers reused)."""
-        rows, rhs = self.rows, self.rhs
+        rows, rhs, H, c = self.rows, self.rhs, self.H, self.c
         mu = damping
-        for task, block in zip(self.tasks, self._slices):
-            mu += task.weighted_rows(model, dt, rows[block], rhs[block])
+        for task, task_rows, task_rhs in self._blocks:
+            mu += task.weighted_rows(model, dt, task_rows, task_rhs)
         if rows.shape[0]:
-            np.matmul(rows.T, rows, out=self.H)
-            np.matmul(rhs, rows, out=self.c)
-            np.negative(self.c, out=self.c)
+            np.matmul(rows.T, rows, out=H)
+            np.matmul(rhs, rows, out=c)
+            np.negative(c, out=c)
         else:
-            self.H[:] = 0.0
-            self.c[:] = 0.0
+            H[:] = 0.0
+            c[:] = 0.0
+        if self._constant:
+            stale = False
+            for i, task in enumerate(self._constant):
+                jac, _ = task.compute(model, dt)
+                key = self._constant_key[i]
+                stale = stale or key is None or key[0] is not task.effective_factor() or key[1] is not jac
+            if stale:  # a weight (or a task's matrix) was replaced
+                self._refresh_constant()
+            for i, task in enumerate(self._constant):
+                b = task.target_velocity
+                np.matmul(self._constant_maps[i], b, out=self._scratch)
+                c -= self._scratch
+                if task.lm_damping > 0.0:
+                    weighted = task.effective_factor() @ b
+                    mu += task.lm_damping * dt * dt * float(weighted @ weighted)
+            H += self._constant_H
         self._diagonal += mu
-        return self.H, self.c
+        return H, c
 
 
 @dataclass

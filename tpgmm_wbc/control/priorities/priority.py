@@ -16,7 +16,7 @@ if TYPE_CHECKING:
     from .context import QPContext
 
 
-@dataclass
+@dataclass(slots=True)
 class Outcome:
     """What a priority scheme returns to the controller."""
 

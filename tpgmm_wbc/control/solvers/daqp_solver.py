@@ -25,11 +25,14 @@ class DaqpSolver(QPSolver):
 
     name = "daqp"
 
-    def __init__(self, warm_start: bool = True, **options: object):
-        super().__init__(**options)
+    def __init__(self, warm_start: bool = True, unconstrained_first: bool = True, **options: object):
+        super().__init__(unconstrained_first, **options)
         self.warm_start = warm_start
         self._shape: tuple[int, int, int] | None = None
         self._model: daqp.Model | None = None
+
+    def clone(self) -> "DaqpSolver":
+        return DaqpSolver(self.warm_start, self.unconstrained_first, **self.options)
 
     def _arrays(self, n: int, k: int, r: int) -> None:
         m = n + k + r

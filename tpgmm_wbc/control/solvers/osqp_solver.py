@@ -13,16 +13,22 @@ from .solver import QPSolution, QPSolver
 class OsqpSolver(QPSolver):
     """OSQP with a dense pattern (upper triangle of H; bounds, G and A rows stacked).
 
-    Options are OSQP settings; defaults: ``eps_abs = eps_rel = 1e-9``, polishing on (the
-    polished solution is exact on the detected active set), ``max_iter`` 20000.
+    Options are OSQP settings; defaults: ``eps_abs = eps_rel = 1e-9``, ``max_iter`` 20000.
+    Polishing (exact solution on the detected active set) runs as a second, warm-started
+    solve only when some constraint is active: OSQP prints a line on every polish attempt
+    without an active set, whatever ``verbose`` says.
     """
 
     name = "osqp"
 
-    def __init__(self, **options: object):
-        settings = {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True, "max_iter": 20000, "verbose": False}
+    def clone(self) -> "OsqpSolver":
+        return OsqpSolver(self.unconstrained_first, polishing=self.polish, **self.options)
+
+    def __init__(self, unconstrained_first: bool = True, **options: object):
+        settings = {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 20000, "verbose": False}
         settings.update(options)
-        super().__init__(**settings)
+        self.polish = bool(settings.pop("polishing", True))
+        super().__init__(unconstrained_first, **settings)
         self._shape: tuple[int, int, int] | None = None
         self._solver: osqp.OSQP | None = None
 
@@ -69,11 +75,15 @@ class OsqpSolver(QPSolver):
             P = sp.csc_matrix((px, self._p_rows, indptr_p), shape=(n, n))
             Acsc = sp.csc_matrix((ax, self._a_rows, indptr_a), shape=(m, n))
             self._solver = osqp.OSQP()
-            self._solver.setup(P=P, q=c, A=Acsc, l=l, u=u, **self.options)
+            self._solver.setup(P=P, q=c, A=Acsc, l=l, u=u, polishing=False, **self.options)
             self._shape = shape
         else:
             self._solver.update(Px=px, q=c, Ax=ax, l=l, u=u)
         result = self._solver.solve()
+        if self.polish and result.info.status_val == 1 and np.abs(result.y).max(initial=0.0) > 1e-9:
+            self._solver.update_settings(polishing=True)
+            result = self._solver.solve()
+            self._solver.update_settings(polishing=False)
         x = result.x
         found = result.info.status_val == 1 and x is not None and np.isfinite(x).all()
         if not found:

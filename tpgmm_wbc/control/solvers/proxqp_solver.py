@@ -21,11 +21,15 @@ class ProxqpSolver(QPSolver):
 
     name = "proxqp"
 
-    def __init__(self, warm_start: bool = True, eps_abs: float = 1e-9, eps_rel: float = 0.0, **options: object):
-        super().__init__(eps_abs=eps_abs, eps_rel=eps_rel, **options)
+    def __init__(self, warm_start: bool = True, unconstrained_first: bool = True, eps_abs: float = 1e-9,
+                 eps_rel: float = 0.0, **options: object):
+        super().__init__(unconstrained_first, eps_abs=eps_abs, eps_rel=eps_rel, **options)
         self.warm_start = warm_start
         self._shape: tuple[int, int, int] | None = None
         self._qp = None
+
+    def clone(self) -> "ProxqpSolver":
+        return ProxqpSolver(self.warm_start, self.unconstrained_first, **self.options)
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:
         n = c.shape[0]

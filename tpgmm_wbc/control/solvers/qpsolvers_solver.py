@@ -11,10 +11,13 @@ from .solver import QPSolution, QPSolver
 class QpsolversSolver(QPSolver):
     """``qpsolvers.solve_problem`` with the given backend name (e.g. "daqp", "osqp")."""
 
-    def __init__(self, backend: str, **options: object):
-        super().__init__(**options)
+    def __init__(self, backend: str, unconstrained_first: bool = True, **options: object):
+        super().__init__(unconstrained_first, **options)
         self.backend = backend
         self.name = f"qpsolvers:{backend}"
+
+    def clone(self) -> "QpsolversSolver":
+        return QpsolversSolver(self.backend, self.unconstrained_first, **self.options)
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:
         problem = qpsolvers.Problem(H, c, G, h, A, b, lower, upper)

@@ -44,7 +44,6 @@ class FramePoseTask(Task):
         self.weight_axes = weight_axes
         self.target: np.ndarray | None = None
         self._handle = -1
-        self._rotated_factor: np.ndarray | None = None
         self._ff_map = np.zeros((6, 6))
         super().__init__(6, weight, gain, lm_damping, name or f"pose:{frame}")
 
@@ -82,24 +81,39 @@ class FramePoseTask(Task):
     def _weight_changed(self) -> None:
         if self.weight_axes == "world" and self.target is not None:
             # e_world ~ B_t e: W_target = B_t^T W B_t, so F_target = F B_t.
-            self._rotated_factor = self._factor @ block_rotation(pose_rotation(self.target))
+            self._effective = self._factor @ block_rotation(pose_rotation(self.target))
         else:
-            self._rotated_factor = None
-
-    def effective_factor(self) -> np.ndarray:
-        return self._factor if self._rotated_factor is None else self._rotated_factor
+            self._effective = self._factor
 
     # -- evaluation -----------------------------------------------------------------------
 
-    def _evaluate(self, model: "ControlModel") -> np.ndarray:
+    def _parts(self, model: "ControlModel") -> tuple[np.ndarray, np.ndarray]:
+        """Fill ``error``; return ``jlog(T_t^-1 T_b)`` (6, 6) and the body Jacobian (6, nv)."""
         require_target(self, self.target)
-        frame_pose = model.frame_pose(self._handle)
-        rotation_t = model.frame_rotation(self._handle).T
-        relative = lie.inverse_multiply(self.target, frame_pose)
-        self.error[:] = lie.log(relative)
+        relative = lie.inverse_multiply(self.target, model.frame_pose(self._handle))
+        self.error = lie.log(relative)
+        return lie.jlog(relative), model.frame_jacobian_local(self._handle)
+
+    def _evaluate(self, model: "ControlModel") -> np.ndarray:
+        jlog, body_jacobian = self._parts(model)
+        np.matmul(jlog, body_jacobian, out=self.jacobian)
+        # Feed-forward: world [p_dot; omega] -> body twist (B_b^T) -> error rate (jlog).
+        return jlog @ block_rotation(model.frame_rotation(self._handle).T)
+
+    def weighted_rows(self, model: "ControlModel", dt: float, rows: np.ndarray, rhs: np.ndarray) -> float:
+        # Fused per-tick path: rows = (F jlog) J_body; the same numbers as F @ compute().
+        require_target(self, self.target)
+        handle = self._handle
+        relative = lie.inverse_multiply(self.target, model.frame_pose(handle))
+        self.error = error = lie.log(relative)
         jlog = lie.jlog(relative)
-        ff_map = self._ff_map
-        np.matmul(jlog[:, :3], rotation_t, out=ff_map[:, :3])
-        np.matmul(jlog[:, 3:], rotation_t, out=ff_map[:, 3:])
-        np.matmul(ff_map, model.frame_jacobian(self._handle), out=self.jacobian)
-        return ff_map
+        factor = self._effective
+        np.matmul(factor @ jlog, model.frame_jacobian_local(handle), out=rows)
+        # rhs = F b with b = M xi_ff - K e (target_velocity is refreshed by compute() only)
+        np.matmul(factor, error, out=rhs)
+        rhs *= -(1.0 / dt if self._gain is None else self._gain)
+        if self._feedforward is not None:
+            rhs += factor @ (jlog @ (block_rotation(model.frame_rotation(handle).T) @ self._feedforward))
+        if self._lm_damping > 0.0:
+            return self._lm_damping * dt * dt * float(rhs @ rhs)
+        return 0.0

@@ -37,7 +37,6 @@ class OrientationTask(Task):
         self.weight_axes = weight_axes
         self.target: np.ndarray | None = None  # wxyz_xyz with zero translation
         self._handle = -1
-        self._rotated_factor: np.ndarray | None = None
         self._frame_pose = np.zeros(7)
         self._ff_map = np.zeros((3, 3))
         super().__init__(3, weight, gain, lm_damping, name or f"orientation:{frame}")
@@ -67,12 +66,9 @@ class OrientationTask(Task):
         if self.weight_axes == "world" and self.target is not None:
             from ... import quaternion as quat
 
-            self._rotated_factor = self._factor @ quat.to_matrix(self.target[:4])
+            self._effective = self._factor @ quat.to_matrix(self.target[:4])
         else:
-            self._rotated_factor = None
-
-    def effective_factor(self) -> np.ndarray:
-        return self._factor if self._rotated_factor is None else self._rotated_factor
+            self._effective = self._factor
 
     def _evaluate(self, model: "ControlModel") -> np.ndarray:
         require_target(self, self.target)

@@ -8,7 +8,7 @@ import numpy as np
 
 from ...checks import as_array
 from ..errors import TaskDefinitionError
-from .task import Task, require_target
+from .task import Task, index_or_slice, require_target
 
 if TYPE_CHECKING:
     from ..model import ControlModel
@@ -52,7 +52,7 @@ class PostureTask(Task):
             self.target_velocity = np.zeros(self.dim)
             self.set_weight(self._pending_weight)
         super().bind(model)
-        self._q_index = model.n_base_q + indices
+        self._q_index = index_or_slice(model.n_base_q + indices)
         self.jacobian[:] = 0.0
         self.jacobian[np.arange(self.dim), model.n_base_v + indices] = 1.0
 

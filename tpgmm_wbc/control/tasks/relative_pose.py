@@ -44,7 +44,6 @@ class RelativePoseTask(Task):
         self.weight_axes = weight_axes
         self.target: np.ndarray | None = None
         self._handle = self._root_handle = -1
-        self._rotated_factor: np.ndarray | None = None
         self._ff_map = np.zeros((6, 6))
         super().__init__(6, weight, gain, lm_damping, name or f"relative:{frame}@{root}")
 
@@ -78,12 +77,9 @@ class RelativePoseTask(Task):
 
     def _weight_changed(self) -> None:
         if self.weight_axes == "root" and self.target is not None:
-            self._rotated_factor = self._factor @ block_rotation(pose_rotation(self.target))
+            self._effective = self._factor @ block_rotation(pose_rotation(self.target))
         else:
-            self._rotated_factor = None
-
-    def effective_factor(self) -> np.ndarray:
-        return self._factor if self._rotated_factor is None else self._rotated_factor
+            self._effective = self._factor
 
     def _evaluate(self, model: "ControlModel") -> np.ndarray:
         require_target(self, self.target)

@@ -51,7 +51,8 @@ class Task(ABC):
 
     Attributes:
         error: (m,) error at the last evaluation.
-        jacobian: (m, nv) task Jacobian at the last evaluation.
+        jacobian: (m, nv) task Jacobian at the last :meth:`compute` (the fused per-tick path
+            :meth:`weighted_rows` of some tasks does not refresh it).
         target_velocity: (m,) ``b`` at the last evaluation.
     """
 
@@ -119,6 +120,7 @@ class Task(ABC):
         """
         self._weight = weight_matrix(weight, self.dim, f"{self.name}.weight")
         self._factor = weight_factor(self._weight)
+        self._effective = self._factor
         self._weight_changed()
 
     def set_weight_from_covariance(self, covariance: object, scale: float = 1.0) -> None:
@@ -134,10 +136,11 @@ class Task(ABC):
         """
         self._factor = precision_factor(covariance, self.dim, scale, f"{self.name}.covariance")
         self._weight = self._factor.T @ self._factor
+        self._effective = self._factor
         self._weight_changed()
 
     def _weight_changed(self) -> None:
-        """Hook for tasks that cache products of the factor."""
+        """Hook for tasks whose rows use a rotated factor (they set ``self._effective``)."""
 
     @property
     def feedforward(self) -> np.ndarray | None:
@@ -183,7 +186,7 @@ class Task(ABC):
         """Write ``F J`` into ``rows`` (m, nv) and ``F b`` into ``rhs`` (m,); return the LM
         damping term for the Hessian diagonal (0 unless ``lm_damping`` > 0)."""
         jacobian, b = self.compute(model, dt)
-        factor = self.effective_factor()
+        factor = self._effective
         np.matmul(factor, jacobian, out=rows)
         np.matmul(factor, b, out=rhs)
         if self._lm_damping > 0.0:
@@ -191,11 +194,19 @@ class Task(ABC):
         return 0.0
 
     def effective_factor(self) -> np.ndarray:
-        """Factor applied to this tick's rows (tasks with weights in rotated axes override)."""
-        return self._factor
+        """Factor applied to this tick's rows (the weight's, or rotated into the error's axes)."""
+        return self._effective
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, dim={self.dim})"
+
+
+def index_or_slice(indices: np.ndarray) -> np.ndarray | slice:
+    """A slice when ``indices`` are contiguous and increasing (a view, no copy per tick)."""
+    indices = np.asarray(indices, dtype=int)
+    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
+        return slice(int(indices[0]), int(indices[0]) + indices.size)
+    return indices
 
 
 def require_target(task: Task, target: object) -> None:
