@@ -12,7 +12,7 @@ tasks:
     type: frame_pose
     frame: left_foot
     hard: true       # J v = -K e exactly: the foot stays where it stands
-    gain: 20.0
+    gain: 20.0       # 1/s: corrects contact creep without fighting the contact (100 does)
   - name: right_foot
     type: frame_pose
     frame: right_foot
@@ -20,17 +20,17 @@ tasks:
     gain: 20.0
   - name: com
     type: com
-    gain: 10.0
+    gain: 50.0
     weight: [100.0, 100.0, 10.0]   # horizontal CoM (balance) before height
   - name: left_hand
     type: position
     frame: left_tool
-    gain: 20.0
+    gain: 100.0      # K dt = 0.2 at the 2 ms tick; the feed-forward does the rest
     weight: 10.0
   - name: right_hand
     type: position
     frame: right_tool
-    gain: 20.0
+    gain: 100.0      # K dt = 0.2 at the 2 ms tick; the feed-forward does the rest
     weight: 10.0
   - name: torso
     type: orientation

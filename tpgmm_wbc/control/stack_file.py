@@ -553,12 +553,14 @@ class _Builder:
             self._learned(task, kind, node)
             return
         value = node.array()
+        m = task.dim
         try:
-            task.set_weight(weight_matrix(value, task.dim, node.key))
+            task.set_weight(weight_matrix(value, m, node.key))
         except InputError as exc:
-            raise node.error(f"{exc.expected} (task dimension {task.dim}: a scalar, a ({task.dim},) vector or a "
-                             f"symmetric positive semi-definite ({task.dim}, {task.dim}) matrix)",
-                             exc.got) from None
+            raise node.error(f"a non-negative scalar, a non-negative ({m},) vector or a symmetric positive "
+                             f"semi-definite ({m}, {m}) matrix (the task's dimension is {m})",
+                             exc.got if exc.expected.startswith("a scalar") else f"{exc.got} (not {exc.expected})"
+                             ) from None
 
     def _target(self, task: tk.Task, kind: str, node: _Node | None) -> None:
         """Constant targets; ``current`` (the default) is set when the loop starts."""
