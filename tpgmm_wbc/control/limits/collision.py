@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from typing import TYPE_CHECKING, Sequence
 
 import mink
@@ -14,6 +15,10 @@ if TYPE_CHECKING:
     from ..model import ControlModel
 
 
+# Collision bit given to the chosen geoms in the limit's private model copy.
+_BIT = 1 << 30
+
+
 class CollisionAvoidanceLimit(InequalityLimit):
     """Keep the collision geoms of body groups apart (rows ``G v <= h``).
 
@@ -21,8 +26,12 @@ class CollisionAvoidanceLimit(InequalityLimit):
     the closest-point normal is bounded: ``d_dot >= -gain (d - minimum_distance) / dt``, so
     the distance never drops below ``minimum_distance`` within a tick. Built on mink's
     ``CollisionAvoidanceLimit`` (geom filtering, narrow phase ``mj_geomDistance``) evaluated
-    on a mink ``Configuration`` of the robot's MuJoCo model; columns are mapped to the
-    canonical velocity. Its rows are already velocity bounds (mink divides by dt).
+    on a mink ``Configuration``; columns are mapped to the canonical velocity. Its rows are
+    already velocity bounds (mink divides by dt). The robot models disable self-contacts
+    (contype/conaffinity), and mink skips pairs that cannot collide, so the limit runs on a
+    copy of the MuJoCo model whose chosen collision geoms (``contype != 0``) may collide with
+    each other: the choice of bodies is the filter. Pairs on the same or on parent-child
+    bodies are still skipped (mink's rule).
 
     Args:
         body_pairs: pairs of body (URDF link) groups, e.g.
@@ -48,7 +57,7 @@ class CollisionAvoidanceLimit(InequalityLimit):
 
     def _geoms(self, model: "ControlModel", bodies: list[str]) -> list[int]:
         mj = model.robot.mj_model
-        out = []
+        out: list[int] = []
         for body in bodies:
             try:
                 body_id = mj.body(body).id
@@ -60,8 +69,11 @@ class CollisionAvoidanceLimit(InequalityLimit):
 
     def bind(self, model: "ControlModel") -> None:
         super().bind(model)
-        mj = model.robot.mj_model
         pairs = [(self._geoms(model, a), self._geoms(model, b)) for a, b in self.body_pairs]
+        mj = copy.deepcopy(model.robot.mj_model)
+        chosen = sorted({g for a, b in pairs for g in a + b})
+        mj.geom_contype[chosen] |= _BIT
+        mj.geom_conaffinity[chosen] |= _BIT
         self._limit = mink.CollisionAvoidanceLimit(
             mj, pairs, gain=self.gain, minimum_distance_from_collisions=self.minimum_distance,
             collision_detection_distance=self.detection_distance)

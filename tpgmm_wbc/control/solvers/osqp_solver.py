@@ -79,10 +79,10 @@ class OsqpSolver(QPSolver):
             self._shape = shape
         else:
             self._solver.update(Px=px, q=c, Ax=ax, l=l, u=u)
-        result = self._solver.solve()
+        result = self._solver.solve(raise_error=False)
         if self.polish and result.info.status_val == 1 and np.abs(result.y).max(initial=0.0) > 1e-9:
             self._solver.update_settings(polishing=True)
-            result = self._solver.solve()
+            result = self._solver.solve(raise_error=False)
             self._solver.update_settings(polishing=False)
         x = result.x
         found = result.info.status_val == 1 and x is not None and np.isfinite(x).all()

@@ -13,7 +13,9 @@ _SOLVED = {proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED}
 
 
 class ProxqpSolver(QPSolver):
-    """ProxQP. Options: ``eps_abs`` (default 1e-9), ``eps_rel`` (0), ``max_iter``...
+    """ProxQP. Options: ``eps_abs`` (default 1e-9; the error on v is about eps_abs divided by
+    the smallest eigenvalue of H), ``eps_rel`` (0), ``max_iter`` (default 1000: an infeasible
+    problem is reported in a few ms instead of ProxQP's default of seconds)...
 
     Args:
         warm_start: start from the previous solution.
@@ -22,8 +24,8 @@ class ProxqpSolver(QPSolver):
     name = "proxqp"
 
     def __init__(self, warm_start: bool = True, unconstrained_first: bool = True, eps_abs: float = 1e-9,
-                 eps_rel: float = 0.0, **options: object):
-        super().__init__(unconstrained_first, eps_abs=eps_abs, eps_rel=eps_rel, **options)
+                 eps_rel: float = 0.0, max_iter: int = 1000, **options: object):
+        super().__init__(unconstrained_first, eps_abs=eps_abs, eps_rel=eps_rel, max_iter=max_iter, **options)
         self.warm_start = warm_start
         self._shape: tuple[int, int, int] | None = None
         self._qp = None

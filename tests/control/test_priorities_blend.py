@@ -1,0 +1,95 @@
+"""Soft weighting of strict hierarchies: the QP equals (6.6) with the same damping; candidate
+hierarchy matrices (6.5, 6.8) have the strict task-space effect (6.2, 6.4)."""
+
+import numpy as np
+import pytest
+
+from tpgmm_wbc.control import (Controller, HierarchyBlend, HierarchyTask, PositionTask, VelocityLimit,
+                               hierarchy_matrix)
+from tpgmm_wbc.robots import load_robot
+
+DT = 0.002
+# Each A_j Gamma_j A_j^T has rank 6 of 32: lambda sets the conditioning of the QP (with 1e-3
+# its condition number is ~1e5, so that two exact solvers agree to ~1e-11).
+DAMPING = 1e-3
+
+
+@pytest.fixture(scope="module")
+def setup():
+    robot = load_robot("talos", base="fixed")
+    left, right = PositionTask("left_tool", gain=20.0), PositionTask("right_tool", gain=20.0)
+    return robot, left, right
+
+
+def _targets(controller, left, right):
+    for task, offset in ((left, [0.05, 0.1, 0.05]), (right, [0.05, -0.1, -0.05])):
+        task.set_target_from_configuration(controller.model)
+        task.set_target(task.target + np.array(offset))
+
+
+def _spd(rng, n):
+    a = rng.normal(size=(n, n))
+    return a @ a.T + 0.5 * np.eye(n)
+
+
+@pytest.mark.parametrize("form", ["thesis", "joint"])
+def test_blend_equals_equation_6_6(setup, form):
+    robot, left, right = setup
+    rng = np.random.default_rng(3)
+    gammas = [_spd(rng, 6), 0.3 * _spd(rng, 6)]  # learned-looking full precisions
+    candidates = [HierarchyTask([left, right], precision=gammas[0], form=form),
+                  HierarchyTask([right, left], precision=gammas[1], form=form)]
+    controller = Controller(robot, HierarchyBlend(candidates), [VelocityLimit(50.0)], dt=DT, damping=DAMPING,
+                            solver_options={"unconstrained_first": False})
+    _targets(controller, left, right)
+    result = controller.solve(robot.home)
+    assert result.ok, result.message
+
+    (JL, bL), (JR, bR) = left.compute(controller.model, DT), right.compute(controller.model, DT)
+    A1 = np.hstack([np.linalg.pinv(JL), (np.eye(JL.shape[1]) - np.linalg.pinv(JL) @ JL) @ np.linalg.pinv(JR)])
+    A2 = np.hstack([np.linalg.pinv(JR), (np.eye(JR.shape[1]) - np.linalg.pinv(JR) @ JR) @ np.linalg.pinv(JL)])
+    mu1, mu2 = np.concatenate([bL, bR]), np.concatenate([bR, bL])  # each candidate's task order
+    H = A1 @ gammas[0] @ A1.T + A2 @ gammas[1] @ A2.T + DAMPING * np.eye(JL.shape[1])
+    if form == "thesis":  # (6.6) as printed
+        g = A1 @ gammas[0] @ mu1 + A2 @ gammas[1] @ mu2
+    else:  # targets A_j mu_j with joint-space weights A_j Gamma_j A_j^T
+        g = A1 @ gammas[0] @ A1.T @ A1 @ mu1 + A2 @ gammas[1] @ A2.T @ A2 @ mu2
+    expected = np.linalg.solve(H, g)
+    assert np.abs(result.velocity - expected).max() < 1e-8
+    assert np.abs(expected).max() > 1e-2
+
+
+def test_a_dominant_candidate_gives_its_strict_hierarchy(setup):
+    """Weights (1, 0), joint form: the blend is the strict solution A_1 mu (left first)."""
+    robot, left, right = setup
+    blend = HierarchyBlend.from_orders([left, right], orders=[(0, 1), (1, 0)], weights=(1.0, 0.0), form="joint")
+    controller = Controller(robot, blend, dt=DT, damping=1e-6)
+    _targets(controller, left, right)
+    result = controller.solve(robot.home)
+    (JL, bL), (JR, bR) = left.compute(controller.model, DT), right.compute(controller.model, DT)
+    strict = hierarchy_matrix([JL, JR]) @ np.concatenate([bL, bR])
+    # the damping shrinks A_1 mu by lambda / (s^2 + lambda), s the singular values of A_1 (>~1)
+    assert np.abs(result.velocity - strict).max() < 1e-5
+    assert np.abs(JL @ result.velocity - bL).max() < 1e-5
+    assert np.abs(JR @ result.velocity - bR).max() > 1e-3  # (6.2): the uncompensated secondary is off
+
+
+def test_hierarchy_matrices_have_the_strict_task_space_effect():
+    """Jbar A_1 = [[I, 0], [J2 J1^+, J2 N1 J2^+]] (6.2); the compensated form solves the
+    strict problem exactly: J1 v = x1 and v = J1^+ x1 + N1 (J2 N1)^+ (x2 - J2 J1^+ x1)."""
+    rng = np.random.default_rng(4)
+    J1, J2, J3 = rng.normal(size=(2, 7)), rng.normal(size=(3, 7)), rng.normal(size=(1, 7))
+    A = hierarchy_matrix([J1, J2])
+    J1p = np.linalg.pinv(J1)
+    N1 = np.eye(7) - J1p @ J1
+    effect = np.vstack([J1, J2]) @ A
+    assert np.abs(effect[:2, :2] - np.eye(2)).max() < 1e-12 and np.abs(effect[:2, 2:]).max() < 1e-12
+    assert np.abs(effect[2:, :2] - J2 @ J1p).max() < 1e-12
+    assert np.abs(effect[2:, 2:] - J2 @ N1 @ np.linalg.pinv(J2)).max() < 1e-12
+    x = rng.normal(size=5)
+    exact = hierarchy_matrix([J1, J2], compensated=True) @ x
+    assert np.abs(exact - (J1p @ x[:2] + N1 @ np.linalg.pinv(J2 @ N1) @ (x[2:] - J2 @ J1p @ x[:2]))).max() < 1e-12
+    # three tasks (6.8): the third acts only in the null space of the first two
+    A3 = hierarchy_matrix([J1, J2, J3])
+    stacked = np.vstack([J1, J2])
+    assert np.abs(stacked @ A3[:, 5:]).max() < 1e-12
