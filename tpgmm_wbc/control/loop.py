@@ -12,8 +12,8 @@ Each tick (:meth:`ControlLoop.tick`, read it top to bottom):
 5. build and solve the QP (:meth:`tpgmm_wbc.control.Controller.solve`; it never raises:
    a failed solve returns the core's fallback, zero velocity, with a status);
 6. command the joints: velocity ``v*`` and position ``q*_j = q_j + v*_j dt`` (the pose the
-   joints reach at the end of the tick), i.e. the PD targets of
-   :class:`tpgmm_wbc.simulation.JointController`;
+   joints reach at the end of the tick, clipped to the joint limits), i.e. the PD targets
+   of :class:`tpgmm_wbc.simulation.JointController`;
 7. step the physics for one tick (``dt / 1 ms`` physics steps).
 
 A *hold* commands zero velocity at the last commanded (else measured) joint positions
@@ -220,6 +220,7 @@ class ControlLoop:
         self.n_base_q = self.model.n_base_q
         self.n_base_v = self.model.n_base_v
         self._zero = np.zeros(self.model.nv)
+        self._lower, self._upper = self.model.limits.lower, self.model.limits.upper
         self._t0 = 0.0
         self._ticks = 0
         self.time = 0.0
@@ -286,8 +287,11 @@ class ControlLoop:
                 return self._hold(TickStatus.HOLD_SOLVER, f"{result.status.value}: {result.message}", clock, result)
 
             # 6. command: joint velocity, and the joint positions reached at the end of the tick
+            # (clipped: a joint that physics pushed past its limit is not commanded beyond it)
             velocity = result.velocity
-            self.plant.command(q[self.n_base_q:] + velocity[self.n_base_v:] * self.dt, velocity)
+            target = q[self.n_base_q:] + velocity[self.n_base_v:] * self.dt
+            np.clip(target, self._lower, self._upper, out=target)
+            self.plant.command(target, velocity)
             clock.lap("command")
 
             # 7. physics

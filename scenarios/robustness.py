@@ -1,0 +1,168 @@
+"""Robustness of the control loop over a long run with random reachable and unreachable targets.
+
+    python scenarios/robustness.py [--ticks 100000] [--stack talos_hands] [--kinematic] [--out out/robustness]
+
+Talos on a fixed base (``tasks/talos_hands.yaml``: both tool poses + posture, 2 ms tick) in
+MuJoCo physics (or, with ``--kinematic``, on a kinematic plant). Every 0.5 s both hand
+targets jump to a new random pose: half of them reachable (the tool poses of a random
+configuration within the joint limits), half unreachable (1.5-3 m from the shoulder, or
+100 m away, random orientation). Counted over the run: non-finite values (commanded
+velocity, joint targets, measured state), exceptions escaping a tick, joint-limit violations
+(commanded targets beyond the limits by more than 1e-9 rad; measured joints beyond them by
+more than 1e-3 rad: the physics' soft limits), tick statuses, and memory (tracemalloc's
+traced bytes and the process RSS after a warm-up and at the end). Prints and saves
+``metrics.json``. The test suite runs a 2 000-tick version (tests/control/test_robustness.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import os
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+from tpgmm_wbc.control.loop import ControlLoop, KinematicPlant, TickStatus
+from tpgmm_wbc.control.stack_file import load_stack
+from tpgmm_wbc.simulation import Simulator
+
+HANDS = {"left_hand": "left_tool", "right_hand": "right_tool"}
+SHOULDERS = {"left_hand": "arm_left_1_link", "right_hand": "arm_right_1_link"}
+TARGET_PERIOD = 250  # ticks between target jumps (0.5 s at 2 ms)
+WARMUP = 1000        # ticks before the memory baseline
+MEASURED_LIMIT_TOLERANCE = 1e-3  # rad: MuJoCo's joint limits are soft constraints
+COMMANDED_LIMIT_TOLERANCE = 1e-9
+
+
+def rss_bytes() -> int:
+    """Resident set size of this process now (Linux /proc), bytes."""
+    with open("/proc/self/statm") as stream:
+        return int(stream.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+class RandomTargets:
+    """Draws hand pose targets: reachable ones from random configurations, unreachable ones
+    far from the shoulders."""
+
+    def __init__(self, stack, rng: np.random.Generator):
+        self.stack = stack
+        self.rng = rng
+        self.robot = stack.robot
+        self.kinematics = self.robot.kinematics("pinocchio")
+        self.kinematics.update(self.robot.home)
+        self.shoulders = {h: self.kinematics.frame_pose(link).position for h, link in SHOULDERS.items()}
+        self.reachable = 0
+        self.unreachable = 0
+
+    def draw(self) -> None:
+        """Set new targets on both hand tasks."""
+        rng = self.rng
+        if rng.random() < 0.5:
+            self.kinematics.update(self.robot.random_configuration(rng))
+            for hand, frame in HANDS.items():
+                pose = self.kinematics.frame_pose(frame)
+                self.stack.task(hand).set_target(pose.position, pose.rotation)
+            self.reachable += 1
+        else:
+            for hand in HANDS:
+                direction = rng.normal(size=3)
+                direction /= np.linalg.norm(direction)
+                distance = 100.0 if rng.random() < 0.1 else rng.uniform(1.5, 3.0)
+                quaternion = rng.normal(size=4)
+                self.stack.task(hand).set_target(self.shoulders[hand] + distance * direction,
+                                                 quaternion / np.linalg.norm(quaternion))
+            self.unreachable += 1
+
+
+def run(ticks: int = 100_000, stack_name: str = "talos_hands", physics: bool = True, seed: int = 0,
+        trace_memory: bool = True) -> dict:
+    """The long run; returns its metrics (see the module docstring)."""
+    stack = load_stack(stack_name)
+    plant = Simulator(stack.robot) if physics else KinematicPlant(stack)
+    loop = ControlLoop(stack, plant)
+    loop.start()
+    sim = loop.plant.sim if physics else None
+    targets = RandomTargets(stack, np.random.default_rng(seed))
+    limits = stack.controller.model.limits
+    n_base_q = stack.controller.model.n_base_q
+    counts = {"nonfinite": 0, "exceptions": 0, "commanded_violations": 0, "measured_violations": 0}
+    statuses: dict[str, int] = {}
+    reasons: dict[str, str] = {}
+    worst_commanded = worst_measured = 0.0
+    measured_excess = np.zeros(ticks)  # per tick, the largest excess of a measured joint (rad)
+    memory: dict[str, float] = {}
+    start = time.perf_counter()
+    for tick in range(ticks):
+        if tick == WARMUP or (ticks <= WARMUP and tick == ticks // 4):
+            gc.collect()
+            if trace_memory:
+                tracemalloc.start()
+                memory["traced_start_bytes"] = tracemalloc.get_traced_memory()[0]
+            memory["rss_start_bytes"] = rss_bytes()
+            memory["start_tick"] = tick
+        if tick == (ticks + memory.get("start_tick", 0)) // 2 and "start_tick" in memory:
+            gc.collect()
+            if trace_memory:
+                memory["traced_mid_bytes"] = tracemalloc.get_traced_memory()[0]
+            memory["rss_mid_bytes"] = rss_bytes()
+        if tick % TARGET_PERIOD == 0:
+            targets.draw()
+        try:
+            report = loop.tick()
+        except Exception as exc:  # must never happen: the tick catches everything
+            counts["exceptions"] += 1
+            reasons.setdefault("exception", f"{type(exc).__name__}: {exc}")
+            continue
+        statuses[report.status.value] = statuses.get(report.status.value, 0) + 1
+        if report.status is not TickStatus.OK:
+            reasons.setdefault(report.status.value, report.reason)
+        commanded = plant.controller.q_target if physics else loop.plant.q[n_base_q:]
+        q, v = loop.plant.state()
+        if not (np.isfinite(report.velocity).all() and np.isfinite(commanded).all() and np.isfinite(q).all()
+                and np.isfinite(v).all()):
+            counts["nonfinite"] += 1
+        excess = max(float((limits.lower - commanded).max()), float((commanded - limits.upper).max()))
+        worst_commanded = max(worst_commanded, excess)
+        counts["commanded_violations"] += excess > COMMANDED_LIMIT_TOLERANCE
+        joints = q[n_base_q:]
+        excess = max(float((limits.lower - joints).max()), float((joints - limits.upper).max()))
+        worst_measured = max(worst_measured, excess)
+        measured_excess[tick] = excess
+        counts["measured_violations"] += excess > MEASURED_LIMIT_TOLERANCE
+    wall = time.perf_counter() - start
+    gc.collect()
+    if trace_memory and tracemalloc.is_tracing():
+        memory["traced_end_bytes"] = tracemalloc.get_traced_memory()[0]
+        memory["traced_peak_bytes"] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    memory["rss_end_bytes"] = rss_bytes()
+    return {
+        "ticks": ticks, "stack": stack_name, "plant": "mujoco physics (1 kHz)" if physics else "kinematic",
+        "simulated_s": ticks * stack.dt, "wall_s": wall, "wall_per_tick_ms": 1e3 * wall / ticks,
+        "target_draws": {"reachable": targets.reachable, "unreachable": targets.unreachable},
+        **counts, "worst_commanded_excess_rad": worst_commanded, "worst_measured_excess_rad": worst_measured,
+        "measured_excess_rad_p50_p99": [float(np.percentile(measured_excess, p)) for p in (50, 99)],
+        "ticks_measured_excess_over_1e-2_rad": int((measured_excess > 1e-2).sum()),
+        "statuses": statuses, "first_reasons": reasons, "memory": memory,
+        "fallen": bool(sim.is_fallen()) if sim is not None else False,
+    }
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--ticks", type=int, default=100_000)
+    parser.add_argument("--stack", default="talos_hands")
+    parser.add_argument("--kinematic", action="store_true", help="kinematic plant instead of MuJoCo physics")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-tracemalloc", action="store_true", help="RSS only (tracing slows the run)")
+    parser.add_argument("--out", default="out/robustness")
+    args = parser.parse_args()
+    metrics = run(args.ticks, args.stack, not args.kinematic, args.seed, not args.no_tracemalloc)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    print(json.dumps(metrics, indent=2))
