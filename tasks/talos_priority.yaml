@@ -26,3 +26,6 @@ levels:
   - [posture]
 limits:
   configuration: {gain: 0.95}
+  # Without velocity limits an unreachable right-hand target asks for metres per tick; the
+  # first-order null space of the left hand then no longer holds over the step.
+  velocity: {scale: 1.0}

@@ -230,3 +230,22 @@ def test_kinematic_plant_integrates_the_commanded_velocity(talos_fixed):
     # the weak posture (1e-3) leaves a residual of a fraction of a millimetre
     assert np.linalg.norm(loop.model.frame_position(loop.model.frame("left_tool")) - target) < 5e-4
     assert abs(plant.time - 0.5) < 1e-9
+
+
+def test_priority_stack_file_keeps_the_left_hand_when_the_targets_pull_apart(talos_fixed):
+    """tasks/talos_priority.yaml: hands pulled 0.35 and 0.8 m outwards, so both cannot be
+    reached (the torso is shared); the left (first level) still is, the right is not."""
+    stack = load_stack("talos_priority", robot=talos_fixed)
+    plant = KinematicPlant(stack)
+    loop = ControlLoop(stack, plant)
+    loop.start()
+    model = loop.model
+    left = model.frame_position(model.frame("left_tool")) + [0.0, 0.35, 0.0]
+    right = model.frame_position(model.frame("right_tool")) + [0.0, -0.8, 0.0]
+    stack.task("left_hand").set_target(left)
+    stack.task("right_hand").set_target(right)
+    reports = [loop.tick() for _ in range(1000)]
+    assert all(r.status in (TickStatus.OK, TickStatus.PARTIAL) for r in reports)
+    model.update(plant.q)
+    assert np.linalg.norm(model.frame_position(model.frame("left_tool")) - left) < 1e-3
+    assert np.linalg.norm(model.frame_position(model.frame("right_tool")) - right) > 0.05

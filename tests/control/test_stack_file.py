@@ -249,3 +249,18 @@ def test_learned_weight_sets_target_and_precision_from_the_model(tmp_path, talos
     task = stack.task("left_hand")
     np.testing.assert_allclose(task.target, mean, atol=1e-12)
     np.testing.assert_allclose(task.weight, 0.01 * np.linalg.inv(cov), rtol=1e-8)
+
+
+def test_collision_limit_in_a_file(tmp_path, talos_fixed):
+    pairs = [[["arm_left_7_link", "gripper_left_base_link"], ["torso_2_link"]]]
+    stack = load_stack(_variant(limits={"collision": {"pairs": pairs, "minimum_distance": 0.01}}), robot=talos_fixed)
+    (limit,) = stack.limits
+    assert type(limit).__name__ == "CollisionAvoidanceLimit" and limit.minimum_distance == 0.01
+    with pytest.raises(StackFileError) as info:
+        load_stack(_write(tmp_path, _variant(limits={"collision": {"pairs": [[["elbow"], ["torso_2_link"]]]}})),
+                   robot=talos_fixed)
+    assert info.value.key == "limits.collision.pairs[0][0]" and "links of talos" in info.value.expected
+    with pytest.raises(StackFileError) as info:  # links without collision geoms: only the core can tell
+        load_stack(_write(tmp_path, _variant(limits={"collision": {"pairs": [[["base_link"], ["base_link"]]]}})),
+                   robot=talos_fixed)
+    assert info.value.key == "limits" and "collision geoms" in info.value.got

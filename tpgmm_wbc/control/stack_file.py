@@ -38,6 +38,7 @@ from ..tpgmm import TPGMM
 from . import limits as lim
 from . import tasks as tk
 from .controller import Controller
+from .errors import LimitDefinitionError
 from .priorities import HierarchyBlend, Priority, SoftPriority, StrictPriority
 from .weights import weight_matrix
 
@@ -733,7 +734,8 @@ class _Builder:
         try:
             return build_controller(stack, backend)
         except (InputError, TpgmmWbcError) as exc:  # what only the core can check (e.g. collision geoms)
-            raise root.error("a stack the controller accepts", str(exc)) from None
+            key = "limits" if isinstance(exc, LimitDefinitionError) else "tasks"
+            raise StackFileError(self.path, key, "a stack the controller accepts", str(exc)) from None
 
 
 def build_controller(stack: TaskStack, backend: str = "pinocchio", profile: bool = False) -> Controller:
