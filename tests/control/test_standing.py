@@ -51,3 +51,9 @@ def test_the_same_robot_falls_when_the_com_target_leaves_the_feet():
         if sim.is_fallen():
             break
     assert sim.is_fallen()
+
+
+def test_scenario_run_saves_metrics_and_plot(tmp_path):
+    metrics = talos_standing.run(tmp_path, duration=0.5)
+    assert (tmp_path / "metrics.json").is_file() and (tmp_path / "talos_standing.png").stat().st_size > 10_000
+    assert metrics["ticks"] == 250 and not metrics["fallen"] and set(metrics["tick_time_ms"]) >= {"qp", "physics"}

@@ -249,7 +249,7 @@ class ControlLoop:
         """One control tick (see the module docstring); never raises."""
         if not self.started:
             self.start()
-        clock = _Clock(self.timing)
+        clock = _Clock(True) if self.timing else _NO_CLOCK
         self.time = t = self.plant.time - self._t0
         try:
             # 1. measured state
@@ -375,6 +375,9 @@ class _Clock:
         out = TickTiming(**self.laps, total=self.last - self.start)
         out.solve = None if result is None else result.timings
         return out
+
+
+_NO_CLOCK = _Clock(False)  # shared: an untimed tick allocates no timer
 
 
 def _nonfinite_reason(q: np.ndarray, v: np.ndarray) -> str:

@@ -140,7 +140,7 @@ def _metrics(stack, data: dict[str, np.ndarray], log: _Log, fell_at: float | Non
     q, q_target = data["q"], data["q_target"]
     margin = np.minimum(q - limits.lower, limits.upper - q)             # measured (T, n), rad
     target_margin = np.minimum(q_target - limits.lower, limits.upper - q_target)
-    settled = data["time"] >= SETTLE
+    settled = data["time"] >= min(SETTLE, 0.5 * duration)
     hands = {}
     for hand in HANDS:
         error = np.linalg.norm(data[hand] - data[f"{hand}_target"], axis=1)[settled]
