@@ -40,6 +40,7 @@ from . import tasks as tk
 from .controller import Controller
 from .errors import LimitDefinitionError
 from .priorities import HierarchyBlend, Priority, SoftPriority, StrictPriority
+from .solvers import available_solvers
 from .weights import weight_matrix
 
 TOP_KEYS = ("robot", "base", "tick", "solver", "damping", "kinematics", "tasks", "limits", "levels", "description")
@@ -406,7 +407,7 @@ class _Builder:
         task_nodes = entries["tasks"].items(minimum=1)
         specs = [self._task_header(node) for node in task_nodes]
         names = [name for name, _, _ in specs]
-        for (name, _, node), i in zip(specs, range(len(specs))):
+        for i, (name, _, node) in enumerate(specs):
             if names.index(name) != i:
                 raise node.child("name", name).error("a task name not used before", repr(name))
         # Hierarchy tasks refer to other tasks: build those first.
@@ -453,8 +454,6 @@ class _Builder:
             raise (base_node or node).error(exc.expected, exc.got) from None
 
     def _solver(self, node: _Node) -> str:
-        from .solvers import available_solvers
-
         return node.string(available_solvers())
 
     # -- tasks ---------------------------------------------------------------------------
