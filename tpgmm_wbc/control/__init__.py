@@ -22,14 +22,15 @@ from .priorities import HierarchyBlend, Priority, SoftPriority, StrictPriority, 
 from .result import SolveResult, SolveStatus
 from .solvers import QPSolution, QPSolver, available_solvers, make_solver
 from .tasks import (ComTask, FramePoseTask, HierarchyTask, LinearTask, OrientationTask, PositionTask, PostureTask,
-                    RelativePoseTask, Task, damped_pinv, hierarchy_matrix)
+                    RelativePoseTask, SelectionTask, Task, damped_pinv, hierarchy_matrix)
 from .weights import precision_factor, quaternion_covariance_to_tangent, weight_factor, weight_matrix
 
 __all__ = [
     "BoxLimit", "CollisionAvoidanceLimit", "ComTask", "ConfigurationLimit", "ControlModel", "Controller",
     "EqualityConstraint", "EqualityLimit", "FramePoseTask", "HierarchyBlend", "HierarchyTask", "InequalityLimit",
     "Limit", "LimitDefinitionError", "LinearTask", "OrientationTask", "PositionTask", "PostureTask", "Priority",
-    "QPSolution", "QPSolver", "RelativePoseTask", "SoftPriority", "SolveResult", "SolveStatus", "SolverError",
+    "QPSolution", "QPSolver", "RelativePoseTask", "SelectionTask", "SoftPriority", "SolveResult", "SolveStatus",
+    "SolverError",
     "StrictPriority", "TargetNotSetError", "Task", "TaskDefinitionError", "VelocityLimit", "WeightError",
     "available_solvers", "damped_pinv", "hierarchy_matrix", "make_solver", "nullspace_solution",
     "precision_factor", "quaternion_covariance_to_tangent", "weight_factor", "weight_matrix",

@@ -78,7 +78,8 @@ class CollisionAvoidanceLimit(InequalityLimit):
             mj, pairs, gain=self.gain, minimum_distance_from_collisions=self.minimum_distance,
             collision_detection_distance=self.detection_distance)
         if self._limit.max_num_contacts == 0:
-            raise LimitDefinitionError("body_pairs", "bodies with collision geoms that can touch", repr(self.body_pairs))
+            raise LimitDefinitionError("body_pairs", "bodies with collision geoms that can touch",
+                                       repr(self.body_pairs))
         self._configuration = mink.Configuration(mj)
         self._qpos = mj.qpos0.copy()
         self._dofs = np.asarray(model.joint_map.mj_dof_index)

@@ -30,7 +30,7 @@ class HierarchyBlend(SoftPriority):
 
     @classmethod
     def from_orders(cls, tasks: Sequence[Task], orders: Sequence[Sequence[int]], weights: Sequence[float],
-                    form: str = "thesis", compensated: bool = False, extra: Sequence[Task] = ()) -> "HierarchyBlend":
+                    form: str = "joint", compensated: bool = False, extra: Sequence[Task] = ()) -> "HierarchyBlend":
         """Candidates ordering ``tasks`` as given by ``orders`` (index lists), with precisions
         ``Gamma_j = w_j I`` (thesis §6.3.4)."""
         if len(orders) != len(weights):

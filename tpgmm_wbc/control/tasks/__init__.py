@@ -8,9 +8,10 @@ from .orientation import OrientationTask
 from .position import PositionTask
 from .posture import PostureTask
 from .relative_pose import RelativePoseTask
+from .selection import SelectionTask
 from .task import Task
 
 __all__ = [
     "ComTask", "FramePoseTask", "HierarchyTask", "LinearTask", "OrientationTask", "PositionTask", "PostureTask",
-    "RelativePoseTask", "Task", "damped_pinv", "hierarchy_matrix",
+    "RelativePoseTask", "SelectionTask", "Task", "damped_pinv", "hierarchy_matrix",
 ]

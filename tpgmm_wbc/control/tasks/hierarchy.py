@@ -9,19 +9,26 @@ velocities, ``v = A_j xdot`` (6.1, 6.3), with
 (``N_1..k`` the null-space projector of the stacked ``[J_1; ...; J_k]``), or, with
 ``compensated=True``, the exact recursive strict solution
 ``v = J_1^+ xdot_1 + (J_2 N_1)^+ (xdot_2 - J_2 J_1^+ xdot_1) + ...``.
-Given a precision ``Gamma_j`` (m, m) (learned from the projected data (6.9)), the soft
-weighting of hierarchies (6.6) is
+Given a precision ``Gamma_j`` (m, m) (learned from the projected data (6.9)), each candidate
+is one term of the QP, whose Hessian is the QP weight ``A_j Gamma_j A_j^T`` (rank <= m, hence
+the damping ``lambda``, the controller's ``damping``). Two forms:
 
-    v = (sum_j A_j Gamma_j A_j^T + lambda I)^-1 sum_j A_j Gamma_j mu_j,
+* ``form="joint"`` (default): the candidate proposes its strict solution ``A_j mu_j`` with the
+  joint-space weight ``A_j Gamma_j A_j^T``; the blend minimises
+  ``sum_j || v - A_j mu_j ||^2_{A_j Gamma_j A_j^T} + lambda ||v||^2`` (equations.md §6), the
+  product of the candidates' joint-space Gaussians:
+  ``v = (sum_j A_j Gamma_j A_j^T + lambda I)^-1 sum_j A_j Gamma_j A_j^T A_j mu_j``.
+  One dominant candidate gives exactly its strict solution.
+* ``form="thesis"``: (6.6) as printed,
+  ``v = (sum_j A_j Gamma_j A_j^T + lambda I)^-1 sum_j A_j Gamma_j mu_j``, the minimiser of
+  ``sum_j || A_j^T v - mu_j ||^2_Gamma_j + lambda ||v||^2`` (a linear task with matrix
+  ``A_j^T``). It equals the joint form when ``A_j^T A_j = I``; otherwise it rescales each
+  column of ``A_j`` by the inverse of its squared norm, which amplifies a secondary task near
+  a singularity (where its column ``N_1 J_2^+`` vanishes): on the planar arm of §6.3.4 it
+  never leaves the orientation-first solution (:mod:`tpgmm_wbc.scenarios.planar_priorities`).
 
-the minimiser of ``sum_j || A_j^T v - mu_j ||^2_Gamma_j + lambda ||v||^2``: each candidate is
-a linear task with matrix ``A_j^T`` (m, nv), target ``mu_j`` and weight ``Gamma_j``, whose
-Hessian is the QP weight ``A_j Gamma_j A_j^T`` (rank <= m, hence the damping ``lambda``,
-the controller's ``damping``). ``form="joint"`` instead uses the target joint velocity
-``A_j mu_j`` with the joint-space weight ``A_j Gamma_j A_j^T`` (linear term
-``A_j Gamma_j A_j^T A_j mu_j``): it returns exactly the strict solution ``A_j mu_j`` when one
-candidate dominates. ``mu_j`` is the stacked desired task rates ``b_k`` of the ordered tasks
-(their ``M xi_ff - K e``), plus an optional learned offset (the local mean of frame j; the
+``mu_j`` is the stacked desired task rates ``b_k`` of the ordered tasks (their
+``M xi_ff - K e``), plus an optional learned offset (the local mean of frame j; the
 thesis's ``b_j = A_j [x^O - x]`` of (6.7), (6.10) is this with ``mu = K (x^O - x)``).
 """
 
@@ -61,7 +68,11 @@ def hierarchy_matrix(jacobians: Sequence[np.ndarray], compensated: bool = False,
         jacobians: ``J_1..J_NT``, each (m_k, nv), highest priority first.
         compensated: False for the thesis's ``[J_1^+, N_1 J_2^+, ...]``; True for the
             exact strict solution (the secondary compensates the primary's effect).
-        damping: optional damping of the pseudo-inverses (0: truncated SVD).
+        damping: damping of the pseudo-inverses that map task velocities (0: truncated SVD),
+            for robustness near singularities. The null-space projectors stay exact
+            orthogonal projectors (truncated SVD with ``rcond``), so that a lower task never
+            leaks into a higher one: ``J_1 N_1 = 0`` whatever the damping.
+        rcond: relative singular-value cut-off of the truncated SVDs.
     """
     nv = jacobians[0].shape[1]
     sizes = [j.shape[0] for j in jacobians]
@@ -70,17 +81,20 @@ def hierarchy_matrix(jacobians: Sequence[np.ndarray], compensated: bool = False,
     offset = 0
     for k, jac in enumerate(jacobians):
         block = slice(offset, offset + sizes[k])
+        last = k + 1 == len(jacobians)  # the last task needs no projector
         if compensated:
             projected = jac @ projector
             pinv = damped_pinv(projected, damping, rcond)
             # v_k = v_{k-1} + (J_k N)^+ (xdot_k - J_k v_{k-1}); v_{k-1} = out[:, :offset] xdot.
             out[:, :offset] -= pinv @ (jac @ out[:, :offset])
             out[:, block] = pinv
-            projector = projector - pinv @ projected
+            if not last:
+                projector = projector - np.linalg.pinv(projected, rcond=rcond) @ projected
         else:
             out[:, block] = projector @ damped_pinv(jac, damping, rcond)
-            stacked = np.vstack(jacobians[: k + 1])
-            projector = np.eye(nv) - damped_pinv(stacked, damping, rcond) @ stacked
+            if not last:
+                stacked = np.vstack(jacobians[: k + 1])
+                projector = np.eye(nv) - np.linalg.pinv(stacked, rcond=rcond) @ stacked
         offset += sizes[k]
     return out
 
@@ -93,8 +107,8 @@ class HierarchyTask(Task):
             used, only their Jacobians and desired rates).
         precision: Gamma (m, m), m = sum of the tasks' dimensions: scalar, vector or full PSD
             (e.g. ``w I`` of thesis §6.3.4, or a learned precision). It is this task's weight.
-        form: ``"thesis"`` (6.6 as printed) or ``"joint"`` (see the module docstring).
-        compensated, damping: passed to :func:`hierarchy_matrix`.
+        form: ``"joint"`` (default) or ``"thesis"`` (6.6 as printed); see the module docstring.
+        compensated, damping, rcond: passed to :func:`hierarchy_matrix`.
         name: label.
 
     Attributes:
@@ -102,8 +116,9 @@ class HierarchyTask(Task):
         offset: (m,) learned offset added to the stacked task rates (default zero).
     """
 
-    def __init__(self, tasks: Sequence[Task], precision: object = 1.0, form: str = "thesis",
-                 compensated: bool = False, damping: float = 0.0, name: str | None = None):
+    def __init__(self, tasks: Sequence[Task], precision: object = 1.0, form: str = "joint",
+                 compensated: bool = False, damping: float = 0.0, rcond: float = PINV_RCOND,
+                 name: str | None = None):
         tasks = list(tasks)
         if len(tasks) < 1 or not all(isinstance(t, Task) for t in tasks):
             raise TaskDefinitionError("tasks", "a non-empty sequence of Task objects", repr(tasks))
@@ -115,6 +130,9 @@ class HierarchyTask(Task):
         self.form = form
         self.compensated = compensated
         self.pinv_damping = float(damping)
+        if not 0.0 < rcond < 1.0:
+            raise TaskDefinitionError("rcond", "a value in (0, 1)", repr(rcond))
+        self.rcond = float(rcond)
         dim = sum(t.dim for t in tasks)
         super().__init__(dim, precision, 0.0, 0.0, name or "hierarchy:" + ">".join(t.name for t in tasks))
         self.offset = np.zeros(self.dim)
@@ -153,7 +171,7 @@ class HierarchyTask(Task):
             mu[offset: offset + task.dim] = b
             offset += task.dim
         mu += self.offset
-        self.hierarchy = hierarchy_matrix(jacobians, self.compensated, self.pinv_damping)
+        self.hierarchy = hierarchy_matrix(jacobians, self.compensated, self.pinv_damping, self.rcond)
         self.jacobian = self.hierarchy.T
         if self.form == "joint":
             mu[:] = self.jacobian @ (self.hierarchy @ mu)

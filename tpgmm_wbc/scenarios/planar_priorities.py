@@ -1,0 +1,274 @@
+"""Soft weighting of strict hierarchies on the planar 3-link arm (thesis §6.3.4, Figs. 6.9, 6.10).
+
+Two tasks on the arm's tool: "vertical position" (its height, the z row of a position task)
+and "pointing down" (its rotation about the arm's axis, the y row of an orientation task with
+the target tool x-axis along -z). Two candidate strict hierarchies: orientation first
+(precision ``Gamma_orient = w_orient I_2``) and position first (``Gamma_pos = w_pos I_2``),
+blended by the controller's QP (eq. 6.6, ``form="joint"``: each candidate proposes its strict
+solution ``A_j mu_j`` with the joint-space weight ``A_j Gamma_j A_j^T``). The weights are
+swept from ``(w_orient, w_pos) = (1, 0)`` to ``(0, 1)``:
+
+* **conflict** (``z_ref`` = 0.8 m above the shoulder: pointing down the tool reaches at most
+  0.6 m): every weight pair starts from ``q_init = [pi/2+0.5, -1, -pi/2+0.5]`` and runs to
+  convergence; the equilibrium moves from the orientation task (pointing down, 0.6 m) to the
+  position task (0.8 m, pointing 20 degrees below the horizontal). Starting each pair from the
+  previous solution would keep the arm at the (1, 0) solution, links 1-2 straight up and link
+  3 down: that configuration is a critical point of both task maps (the height's Jacobian is
+  zero there), hence an equilibrium of every hierarchy, which first-order IK never leaves;
+* **feasible** (``z_ref`` = 0.3 m): as in the thesis, each pair starts where the previous one
+  ended; both errors stay negligible for every pair.
+
+``run(out_dir)`` saves ``fig_6_9_conflict.png`` and ``fig_6_10_feasible.png`` and returns the
+numbers (also used by the tests).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..control import (ConfigurationLimit, Controller, HierarchyBlend, HierarchyTask, OrientationTask, PositionTask,
+                       SelectionTask, VelocityLimit)
+from ..robots import load_robot
+
+Q_INIT = np.array([np.pi / 2 + 0.5, -1.0, -np.pi / 2 + 0.5])
+SHOULDER_HEIGHT = 1.3         # m, joint 1 above the floor (robots/planar_3link.yaml)
+LINKS = (0.5, 0.4, 0.3)       # m
+POINTING_DOWN = -np.pi / 2    # rad, tool angle in the x-z plane (0: along +x, +pi/2: up)
+Z_CONFLICT, Z_FEASIBLE = 0.8, 0.3  # m above the shoulder
+
+DT = 0.01                     # s
+GAIN = 5.0                    # 1/s, both tasks
+DAMPING = 1e-2                # lambda of the QP (rank-2 candidate weights on 3 joints)
+PINV_DAMPING = 0.05           # damped pseudo-inverses inside the hierarchies (singularities)
+MAX_TICKS = 2500              # per weight pair (25 s)
+CONVERGED = 1e-8              # rad/s: a pair is done when |v| falls below this
+
+
+def weight_sweep(n: int = 41) -> np.ndarray:
+    """(w_orient, w_pos) pairs from (1, 0) to (0, 1); w_pos = s^2 (denser near (1, 0), where
+    the conflict's equilibrium moves fastest)."""
+    s = np.linspace(0.0, 1.0, n) ** 2
+    return np.column_stack([1.0 - s, s])
+
+
+class PlanarPriorities:
+    """The arm, its two tasks, the two candidate hierarchies and the controller."""
+
+    def __init__(self) -> None:
+        self.robot = load_robot("planar_3link")
+        position = PositionTask("tool", gain=GAIN)
+        orientation = OrientationTask("tool", gain=GAIN)
+        # tool x-axis along -z: a rotation of +pi/2 about world y (joints turn about -y)
+        c, s = np.cos(-POINTING_DOWN), np.sin(-POINTING_DOWN)
+        orientation.set_target(np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]))
+        self.position, self.orientation = position, orientation
+        vertical = SelectionTask(position, [2], name="vertical position")
+        pointing = SelectionTask(orientation, [1], name="pointing down")
+        self.candidates = [
+            HierarchyTask([pointing, vertical], precision=1.0, form="joint", damping=PINV_DAMPING,
+                          name="orientation first"),
+            HierarchyTask([vertical, pointing], precision=0.0, form="joint", damping=PINV_DAMPING,
+                          name="position first"),
+        ]
+        self.blend = HierarchyBlend(self.candidates)
+        self.controller = Controller(self.robot, self.blend, [ConfigurationLimit(), VelocityLimit()], dt=DT,
+                                     damping=DAMPING)
+        self.tool = self.controller.model.frame("tool")
+
+    def tool_state(self, q: np.ndarray) -> tuple[float, float]:
+        """Tool height above the shoulder (m) and tool angle in the x-z plane (rad)."""
+        model = self.controller.model
+        model.update(q)
+        rotation = model.frame_rotation(self.tool)
+        return float(model.frame_position(self.tool)[2] - SHOULDER_HEIGHT), float(np.arctan2(rotation[2, 0],
+                                                                                               rotation[0, 0]))
+
+    def converge(self, q: np.ndarray, weights: tuple[float, float]) -> tuple[np.ndarray, dict]:
+        """Run the blended controller at fixed weights until the velocity vanishes."""
+        self.blend.set_weights(weights)
+        limits = self.controller.model.limits
+        worst_limit, ticks, speed = -np.inf, 0, np.inf
+        statuses = set()
+        for ticks in range(1, MAX_TICKS + 1):
+            result = self.controller.solve(q)
+            statuses.add(result.status.value)
+            q = self.controller.integrate(q, result.velocity)
+            worst_limit = max(worst_limit, float((q - limits.upper).max()), float((limits.lower - q).max()))
+            speed = float(np.abs(result.velocity).max())
+            if speed < CONVERGED:
+                break
+        return q, {"ticks": ticks, "final_speed": speed, "limit_excess": worst_limit, "statuses": sorted(statuses)}
+
+    def sweep(self, z_ref: float, weights: np.ndarray, restart: bool) -> dict:
+        """Equilibria along the weights; ``restart``: each pair from q_init, else continuation."""
+        self.position.set_target([0.0, 0.0, SHOULDER_HEIGHT + z_ref])
+        q = Q_INIT.copy()
+        heights, angles, configurations, infos = [], [], [], []
+        for pair in weights:
+            if restart:
+                q = Q_INIT.copy()
+            q, info = self.converge(q, (float(pair[0]), float(pair[1])))
+            z, angle = self.tool_state(q)
+            heights.append(z)
+            angles.append(angle)
+            configurations.append(q.copy())
+            infos.append(info)
+        return {"z_ref": z_ref, "weights": weights, "height": np.array(heights), "angle": np.array(angles),
+                "q": np.array(configurations), "info": infos}
+
+
+def _arm_points(q: np.ndarray) -> np.ndarray:
+    """Joint and tool positions (4, 2) in the x-z plane, m above the shoulder."""
+    angles = np.cumsum(q)
+    steps = np.column_stack([np.cos(angles), np.sin(angles)]) * np.array(LINKS)[:, None]
+    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+
+
+def _summary(result: dict) -> dict:
+    z, angle = result["height"], result["angle"]
+    infos = result["info"]
+    return {
+        "z_ref": result["z_ref"],
+        "pairs": len(z),
+        "height_first_last": [float(z[0]), float(z[-1])],
+        "angle_first_last": [float(angle[0]), float(angle[-1])],
+        "position_error_first_last": [float(abs(z[0] - result["z_ref"])), float(abs(z[-1] - result["z_ref"]))],
+        "orientation_error_first_last": [float(abs(angle[0] - POINTING_DOWN)), float(abs(angle[-1] - POINTING_DOWN))],
+        "max_position_error": float(np.abs(z - result["z_ref"]).max()),
+        "max_orientation_error": float(np.abs(angle - POINTING_DOWN).max()),
+        "largest_height_step": float(np.abs(np.diff(z)).max()),
+        "largest_angle_step": float(np.abs(np.diff(angle)).max()),
+        "height_monotone": bool((np.diff(z) >= -1e-9).all()),
+        "angle_monotone": bool((np.diff(angle) >= -1e-9).all()),
+        "max_final_speed": float(max(i["final_speed"] for i in infos)),
+        "max_ticks": int(max(i["ticks"] for i in infos)),
+        "joint_limit_excess": float(max(i["limit_excess"] for i in infos)),
+        "statuses": sorted({s for i in infos for s in i["statuses"]}),
+    }
+
+
+def _plot_weights_axis(ax, weights: np.ndarray) -> None:
+    ticks = np.linspace(0.0, 1.0, 5)
+    ax.set_xticks(ticks)
+    ax.set_xticklabels([f"({1 - t:.2g}, {t:.2g})" for t in ticks], fontsize=8)
+    ax.set_xlabel("weights (w_orient, w_pos)")
+    ax.set_xlim(0.0, 1.0)
+
+
+def _draw_arm(ax, q: np.ndarray, color: str, label: str, width: float = 3.0, style: str = "-") -> None:
+    points = _arm_points(q)
+    ax.plot(points[:, 0], points[:, 1], style, marker="o", color=color, lw=width, ms=5, label=label)
+    ax.annotate("", xy=points[-1], xytext=points[-1] - 0.4 * (points[-1] - points[-2]),
+                arrowprops={"arrowstyle": "->", "color": color, "lw": 1.5})
+
+
+def _arm_axes(ax, z_ref: float, title: str) -> None:
+    ax.axhline(z_ref, color="red", ls="--", lw=1, label="height reference")
+    ax.set_aspect("equal")
+    ax.set_xlim(-0.7, 0.7)
+    ax.set_ylim(-0.2, 1.25)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z above the shoulder (m)")
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=7, loc="lower left")
+
+
+def _figure_conflict(result: dict, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    weights, z, angle = result["weights"], result["height"], result["angle"]
+    fig = plt.figure(figsize=(12, 7.5))
+    grid = fig.add_gridspec(2, 6)
+    for column, index, color, title in ((0, 0, "tab:orange", "(1, 0): orientation first"),
+                                        (2, -1, "tab:blue", "(0, 1): position first")):
+        ax = fig.add_subplot(grid[0, column: column + 2])
+        _draw_arm(ax, Q_INIT, "0.7", "q_init", width=2.0)
+        _draw_arm(ax, result["q"][index], color, "converged")
+        _arm_axes(ax, result["z_ref"], title)
+    ax = fig.add_subplot(grid[0, 4:])
+    ax.plot(angle, z, "-", color="tab:blue", lw=2)
+    ax.plot(angle, z, ".", color="tab:blue", ms=4)
+    ax.plot([POINTING_DOWN], [result["z_ref"]], "o", color="red", ms=8, label="references")
+    ax.annotate("(1, 0)", (angle[0], z[0]), textcoords="offset points", xytext=(8, -4), fontsize=8)
+    ax.annotate("(0, 1)", (angle[-1], z[-1]), textcoords="offset points", xytext=(-30, -12), fontsize=8)
+    ax.set_xlabel("tool angle (rad)")
+    ax.set_ylabel("tool height (m)")
+    ax.set_title("end-effector state as the weights vary", fontsize=10)
+    ax.legend(fontsize=8)
+    ax = fig.add_subplot(grid[1, :3])
+    ax.plot(weights[:, 1], angle, "-", color="tab:blue", lw=2)
+    ax.axhline(POINTING_DOWN, color="red", lw=1)
+    ax.set_ylabel("tool angle (rad)")
+    ax.set_title("orientation (reference: pointing down)", fontsize=10)
+    _plot_weights_axis(ax, weights)
+    ax = fig.add_subplot(grid[1, 3:])
+    ax.plot(weights[:, 1], z, "-", color="tab:blue", lw=2)
+    ax.axhline(result["z_ref"], color="red", lw=1)
+    ax.set_ylabel("tool height (m)")
+    ax.set_title("vertical position", fontsize=10)
+    _plot_weights_axis(ax, weights)
+    fig.suptitle("Fig. 6.9 - conflicting tasks: hierarchy weights swept from (1, 0) to (0, 1), each pair from q_init")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _figure_feasible(result: dict, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    weights, z, angle = result["weights"], result["height"], result["angle"]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5))
+    ax = axes[0, 0]
+    _draw_arm(ax, Q_INIT, "0.7", "q_init", width=2.0)
+    _draw_arm(ax, result["q"][-1], "tab:blue", "every weight pair")
+    _arm_axes(ax, result["z_ref"], "both tasks fulfilled")
+    ax = axes[0, 1]
+    position_error = np.maximum(np.abs(z - result["z_ref"]), 1e-16)
+    orientation_error = np.maximum(np.abs(angle - POINTING_DOWN), 1e-16)
+    ax.semilogy(weights[:, 1], position_error, "-o", ms=3, label="|height error| (m)")
+    ax.semilogy(weights[:, 1], orientation_error, "-s", ms=3, label="|angle error| (rad)")
+    ax.set_title("tracking errors (log scale)")
+    ax.legend(fontsize=8)
+    _plot_weights_axis(ax, weights)
+    ax = axes[1, 0]
+    ax.plot(weights[:, 1], angle, "-", color="tab:blue", lw=2)
+    ax.axhline(POINTING_DOWN, color="red", lw=1, ls="--")
+    ax.set_ylim(POINTING_DOWN - 0.5, POINTING_DOWN + 0.5)
+    ax.set_ylabel("tool angle (rad)")
+    ax.set_title("orientation")
+    _plot_weights_axis(ax, weights)
+    ax = axes[1, 1]
+    ax.plot(weights[:, 1], z, "-", color="tab:blue", lw=2)
+    ax.axhline(result["z_ref"], color="red", lw=1, ls="--")
+    ax.set_ylim(result["z_ref"] - 0.2, result["z_ref"] + 0.2)
+    ax.set_ylabel("tool height (m)")
+    ax.set_title("vertical position")
+    _plot_weights_axis(ax, weights)
+    fig.suptitle("Fig. 6.10 - both tasks achievable: each weight pair starts where the previous ended")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run(out_dir: str | Path = "docs/controller", pairs: int = 41, plots: bool = True) -> dict:
+    """Both sweeps; save the two figures in ``out_dir`` (if ``plots``); return the numbers."""
+    scenario = PlanarPriorities()
+    weights = weight_sweep(pairs)
+    conflict = scenario.sweep(Z_CONFLICT, weights, restart=True)
+    feasible = scenario.sweep(Z_FEASIBLE, weights, restart=False)
+    metrics = {"conflict": _summary(conflict), "feasible": _summary(feasible),
+               "weights_w_pos": [float(w) for w in weights[:, 1]],
+               "conflict_height": [float(v) for v in conflict["height"]],
+               "conflict_angle": [float(v) for v in conflict["angle"]]}
+    if plots:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        _figure_conflict(conflict, out / "fig_6_9_conflict.png")
+        _figure_feasible(feasible, out / "fig_6_10_feasible.png")
+        metrics["figures"] = [str(out / "fig_6_9_conflict.png"), str(out / "fig_6_10_feasible.png")]
+    return metrics
