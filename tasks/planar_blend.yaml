@@ -1,28 +1,39 @@
-# Planar 3-link arm of thesis 6.3.4: "vertical position" and "point downwards" blended as
-# two candidate strict hierarchies (6.6) with precisions w1 I and w2 I (set per run with
-# set_precision / HierarchyBlend.set_weights). The two tasks are only components of the
-# hierarchies, not objectives of their own.
+# Planar 3-link arm of thesis 6.3.4: "vertical position" (the tool's height) and "point
+# downwards" (the tool's rotation about the arm's axis) blended as two candidate strict
+# hierarchies (6.6) with precisions w_orient I and w_pos I. Sweep the weights at run time
+# with stack.controller.priority.set_weights((w_orient, w_pos)) (HierarchyBlend). The two
+# tasks are components of the hierarchies only, not objectives of their own. The numbers
+# are those of tpgmm_wbc/scenarios/planar_priorities.py (Figs. 6.9, 6.10).
 description: Planar 3-link arm, soft weighting of two strict hierarchies
 robot: planar_3link
 tick: 0.01
 solver: daqp
-damping: 1.0e-6
+damping: 1.0e-2          # the candidates' weights A Gamma A^T have rank 2 on 3 joints
 tasks:
   - name: vertical
-    type: linear            # the tool's height: A = the z row of the tool Jacobian, set per tick
-    dim: 1
-    gain: 10.0
-  - name: pointing
-    type: orientation       # the tool points down
+    type: position
     frame: tool
-    gain: 10.0
-  - name: vertical_first
-    type: hierarchy
-    order: [vertical, pointing]
-    weight: 1.0
-  - name: pointing_first
+    rows: [2]            # the height only
+    gain: 5.0
+    target: [0.0, 0.0, 2.1]   # 0.8 m above the shoulder (1.3 m): out of reach when pointing down
+  - name: pointing
+    type: orientation
+    frame: tool
+    rows: [1]            # the rotation about the arm's axis (world y)
+    gain: 5.0
+    target: [0.7071067811865476, 0.0, 0.7071067811865476, 0.0]   # tool x axis along -z
+  - name: orientation_first
     type: hierarchy
     order: [pointing, vertical]
-    weight: 0.0
+    form: joint
+    pinv_damping: 0.05
+    weight: 1.0          # Gamma = w_orient I_2
+  - name: position_first
+    type: hierarchy
+    order: [vertical, pointing]
+    form: joint
+    pinv_damping: 0.05
+    weight: 0.0          # Gamma = w_pos I_2
 limits:
   configuration: {gain: 0.95}
+  velocity: {scale: 1.0}

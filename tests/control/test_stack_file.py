@@ -44,7 +44,7 @@ def test_shipped_stacks_load_into_the_core_objects():
     blend = load_stack("planar_blend")
     assert isinstance(blend.controller.priority, HierarchyBlend)
     candidates = blend.controller.priority.candidates
-    assert [[t.name for t in c.tasks] for c in candidates] == [["vertical", "pointing"], ["pointing", "vertical"]]
+    assert [[t.name for t in c.tasks] for c in candidates] == [["pointing", "vertical"], ["vertical", "pointing"]]
     assert np.allclose(candidates[1].precision, 0.0)
 
 
@@ -264,3 +264,38 @@ def test_collision_limit_in_a_file(tmp_path, talos_fixed):
         load_stack(_write(tmp_path, _variant(limits={"collision": {"pairs": [[["base_link"], ["base_link"]]]}})),
                    robot=talos_fixed)
     assert info.value.key == "limits" and "collision geoms" in info.value.got
+
+
+def test_planar_blend_file_is_the_thesis_experiment_of_the_planar_scenario():
+    """tasks/planar_blend.yaml builds the same QP as tpgmm_wbc.scenarios.planar_priorities
+    (the Python build of thesis 6.3.4) for every weight pair, and its selections are 1-D."""
+    from tpgmm_wbc.scenarios.planar_priorities import Q_INIT, SHOULDER_HEIGHT, Z_CONFLICT, PlanarPriorities
+
+    stack = load_stack("planar_blend")
+    assert stack.task("vertical").dim == 1 and stack.task("pointing").dim == 1
+    assert stack.current_targets == []
+    reference = PlanarPriorities()
+    reference.position.set_target([0.0, 0.0, SHOULDER_HEIGHT + Z_CONFLICT])
+    q = Q_INIT.copy()
+    for weights in ((1.0, 0.0), (0.5, 0.5), (0.0, 1.0)):
+        stack.controller.priority.set_weights(weights)
+        reference.blend.set_weights(weights)
+        ours, theirs = stack.controller.solve(q), reference.controller.solve(q)
+        assert ours.ok and theirs.ok
+        np.testing.assert_allclose(ours.velocity, theirs.velocity, atol=1e-12, rtol=0)
+        q = stack.controller.integrate(q, ours.velocity)
+
+
+def test_rows_select_coordinates_and_keep_targets_on_the_full_task(tmp_path, talos_fixed):
+    stack = load_stack(_variant(tasks=[{"name": "height", "type": "position", "frame": "left_tool", "rows": [2],
+                                        "weight": 4.0},
+                                       {"name": "posture", "type": "posture", "weight": 1e-3}]), robot=talos_fixed)
+    height = stack.task("height")
+    assert height.dim == 1 and np.allclose(height.weight, 4.0)
+    assert stack.target_of("height") is height.task and stack.current_targets == ["height", "posture"]
+    stack.set_current_targets()
+    assert stack.target_of("height").target is not None
+    bad = _variant(task0_rows=[3])
+    with pytest.raises(StackFileError) as info:
+        load_stack(_write(tmp_path, bad), robot=talos_fixed)
+    assert info.value.key == "tasks[0].rows" and "[0, 3)" in info.value.expected

@@ -211,7 +211,7 @@ class ControlLoop:
         self.controller = stack.controller
         self.model = self.controller.model
         self.plant = SimulatedPlant(plant, stack.dt) if isinstance(plant, Simulator) else plant
-        self.targets = [(stack.task(name), provider, getattr(provider, "velocity", None))
+        self.targets = [(stack.target_of(name), provider, getattr(provider, "velocity", None))
                         for name, provider in (targets or {}).items()]
         self.update = update
         self.timing = timing

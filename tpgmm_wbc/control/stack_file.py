@@ -47,7 +47,7 @@ TOP_KEYS = ("robot", "base", "tick", "solver", "damping", "kinematics", "tasks",
 TASK_TYPES = ("frame_pose", "position", "orientation", "relative_pose", "posture", "com", "linear", "hierarchy")
 LEARNED_TYPES = ("position", "com", "posture", "linear", "hierarchy")
 # Keys every task accepts, and the extra keys of each type.
-COMMON_TASK_KEYS = ("name", "type", "gain", "weight", "lm_damping", "hard", "target")
+COMMON_TASK_KEYS = ("name", "type", "gain", "weight", "lm_damping", "hard", "target", "rows")
 TYPE_KEYS = {
     "frame_pose": ("frame", "weight_axes"),
     "position": ("frame",),
@@ -333,7 +333,13 @@ class TaskStack:
         loop calls it once with the measured state; hard tasks then hold where they are)."""
         model = self.controller.model
         for name in self.current_targets:
-            self.tasks[name].set_target_from_configuration(model)
+            self.target_of(name).set_target_from_configuration(model)
+
+    def target_of(self, name: str) -> tk.Task:
+        """The task whose ``set_target`` sets task ``name``'s target: the task itself, or the
+        task a selection (``rows``) takes its coordinates from."""
+        task = self.task(name)
+        return task.task if isinstance(task, tk.SelectionTask) else task
 
     def task(self, name: str) -> tk.Task:
         """A task by name (``InputError`` listing the names otherwise)."""
@@ -515,13 +521,23 @@ class _Builder:
             task = tk.LinearTask(dim, matrix, gain=gain, lm_damping=lm, name=name)
             if "velocity" in entries:
                 task.set(velocity=entries["velocity"].array((dim,)))
+        self._target(task, kind, entries.get("target"))
+        if "rows" in entries:  # some coordinates only (e.g. the height of a position task)
+            task = self._selection(task, entries["rows"], lm)
         if hard:
             if "weight" in entries:
                 raise entries["weight"].error("no weight on a hard task (it is an equality constraint)")
         elif "weight" in entries:
+            if "rows" in entries and isinstance(entries["weight"].value, Mapping):
+                raise entries["weight"].error("a constant weight on a task with rows", "a learned weight")
             self._weight(task, kind, entries["weight"])
-        self._target(task, kind, entries.get("target"))
         return task
+
+    def _selection(self, task: tk.Task, node: _Node, lm: float) -> tk.SelectionTask:
+        rows = [item.integer() for item in node.items(minimum=1)]
+        if len(set(rows)) != len(rows) or max(rows) >= task.dim:
+            raise node.error(f"distinct coordinates of the task, each in [0, {task.dim})", str(rows))
+        return tk.SelectionTask(task, rows, lm_damping=lm, name=task.name)
 
     def _gain(self, node: _Node | None) -> float | None:
         if node is None or node.value == "deadbeat":
