@@ -299,3 +299,35 @@ def test_rows_select_coordinates_and_keep_targets_on_the_full_task(tmp_path, tal
     with pytest.raises(StackFileError) as info:
         load_stack(_write(tmp_path, bad), robot=talos_fixed)
     assert info.value.key == "tasks[0].rows" and "[0, 3)" in info.value.expected
+
+
+def test_learned_orientation_weight_from_a_quaternion_output(tmp_path, talos_fixed):
+    """A quaternion block of a model output: target = normalised mean, weight = scale times
+    the inverse of the rotation-vector covariance."""
+    from tpgmm_wbc.control import quaternion_covariance_to_tangent
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 1.0, 80)
+    demos = []
+    for _ in range(5):
+        e = np.column_stack([np.cos(0.3 * t), np.sin(0.3 * t), np.zeros_like(t), np.zeros_like(t)])
+        e += 0.01 * rng.normal(size=e.shape)
+        demos.append(np.column_stack([t, e / np.linalg.norm(e, axis=1, keepdims=True)]))
+    save_model(tmp_path / "turn.npz", TPGMM.fit([np.vstack(demos)], 2), {"outputs": {"grip": [1, 2, 3, 4]}})
+    content = _variant(tasks=[{"name": "grip", "type": "orientation", "frame": "left_tool",
+                               "weight": {"model": "turn.npz", "output": "grip", "scale": 1e-3}},
+                              {"name": "posture", "type": "posture"}])
+    stack = load_stack(_write(tmp_path, content), robot=talos_fixed)
+    (learned,) = stack.learned
+    learned.model.set_input([0.5])
+    learned.model.evaluate()
+    learned.apply()
+    mean, cov = learned.model.output(learned.dims)
+    e = mean / np.linalg.norm(mean)
+    task = stack.task("grip")
+    np.testing.assert_allclose(task.target[:4], e, atol=1e-12)
+    np.testing.assert_allclose(task.weight, 1e-3 * np.linalg.inv(quaternion_covariance_to_tangent(e, cov)), rtol=1e-8)
+    wrong = _variant(tasks=[{"name": "grip", "type": "orientation", "frame": "left_tool",
+                             "weight": {"model": "turn.npz", "output": [1, 2, 3]}}])
+    with pytest.raises(StackFileError, match="a quaternion"):
+        load_stack(_write(tmp_path, wrong), robot=talos_fixed)

@@ -41,11 +41,11 @@ from .controller import Controller
 from .errors import LimitDefinitionError
 from .priorities import HierarchyBlend, Priority, SoftPriority, StrictPriority
 from .solvers import available_solvers
-from .weights import weight_matrix
+from .weights import quaternion_covariance_to_tangent, weight_matrix
 
 TOP_KEYS = ("robot", "base", "tick", "solver", "damping", "kinematics", "tasks", "limits", "levels", "description")
 TASK_TYPES = ("frame_pose", "position", "orientation", "relative_pose", "posture", "com", "linear", "hierarchy")
-LEARNED_TYPES = ("position", "com", "posture", "linear", "hierarchy")
+LEARNED_TYPES = ("position", "orientation", "com", "posture", "linear", "hierarchy")
 # Keys every task accepts, and the extra keys of each type.
 COMMON_TASK_KEYS = ("name", "type", "gain", "weight", "lm_damping", "hard", "target", "rows")
 TYPE_KEYS = {
@@ -285,7 +285,12 @@ class LearnedWeight:
     def apply(self) -> None:
         """Push the model's last output into the task (raises on a non-PD covariance)."""
         mean, covariance = self.model.output(self.dims)
-        if isinstance(self.task, tk.HierarchyTask):
+        if isinstance(self.task, tk.OrientationTask):
+            # a quaternion output (4,): its covariance mapped to rotation vectors in the
+            # axes of the (normalised) mean, the target axes of the orientation task
+            quaternion = mean / np.linalg.norm(mean)
+            self.task.set_gaussian(quaternion, quaternion_covariance_to_tangent(quaternion, covariance), self.scale)
+        elif isinstance(self.task, tk.HierarchyTask):
             self.task.set_offset(mean)
             self.task.set_weight_from_covariance(covariance, self.scale)
         else:
@@ -621,8 +626,10 @@ class _Builder:
         if not set(dims.tolist()) <= free or len(set(dims.tolist())) != len(dims):
             raise out_node.error(f"distinct output dimensions of the model (not its inputs {model.inputs.tolist()}): "
                                  f"a subset of {sorted(free)}", str(dims.tolist()))
-        if len(dims) != task.dim:
-            raise out_node.error(f"an output of the task's dimension {task.dim}",
+        size = 4 if kind == "orientation" else task.dim  # orientation: a quaternion [w, x, y, z]
+        if len(dims) != size:
+            raise out_node.error(f"an output of dimension {size}" + (" (a quaternion)" if kind == "orientation" else
+                                                                     " (the task's)"),
                                  f"{label} of dimension {len(dims)} in {model.path.name}")
         scale = entries["scale"].number(minimum=0.0, strict=True) if "scale" in entries else 1.0
         self.learned.append(LearnedWeight(task, model, label, dims, scale, node.key))
