@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tpgmm_wbc import quaternion as Q
-from tpgmm_wbc.errors import InputError, QuaternionError, ShapeError
+from tpgmm_wbc.errors import InputError, NonFiniteError, QuaternionError, ShapeError
 from tpgmm_wbc.online import OnlineTPGMR
 from tpgmm_wbc.pose_frames import PoseFrameBuilder, pose_task_parameters
 from tpgmm_wbc.tpgmm import TPGMM, local_data
@@ -77,6 +77,8 @@ def test_online_bad_input(bimanual_model):
     bad[0, 3] = np.nan
     with pytest.raises(InputError, match="finite"):
         regressor.step(A, bad, [1.0])
+    with pytest.raises(NonFiniteError):
+        regressor.step(A, b + 1e200, [1.0])  # overflows: an error, never a silent zero
     p, q = random_poses(np.random.default_rng(5))
     with pytest.raises(InputError, match="unit quaternions"):
         PoseFrameBuilder(2).build(p, 2 * q)

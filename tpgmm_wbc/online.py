@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from .checks import as_array
-from .errors import InputError, ShapeError, SingularMatrixError
+from .errors import InputError, NonFiniteError, ShapeError, SingularMatrixError
 from .gaussian import LOG_2PI, precision_cholesky
 from .gmr import dims_complement
 from .tpgmm import PRODUCT_REG, TPGMM
@@ -91,7 +91,12 @@ class OnlineTPGMR:
             )
         if not (np.isfinite(W).all() and np.isfinite(b).all() and np.isfinite(x).all()):
             raise InputError("A_pinv, b, x_in", "finite values")
-        W = W[:, :, self._order]
+        # Overflow (absurd task parameters) surfaces as the typed error below, not as
+        # floating-point warnings.
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._reproduce(W[:, :, self._order], b, x)
+
+    def _reproduce(self, W: np.ndarray, b: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # Information form of every frame's transformed component (see
         # TaskParameters.information): Lambda = W^T P W, eta = W^T (P mu + P W b).
         pw = self._precision @ W[:, None]  # (P, K, d, D)
@@ -129,6 +134,8 @@ class OnlineTPGMR:
                 raise SingularMatrixError("input marginal", "a positive definite marginal precision of the input")
             diff = x - np.linalg.solve(s, rhs_i[..., None])[..., 0]
             log_h = self._log_priors + 0.5 * log_det - 0.5 * np.einsum("ki,kij,kj->k", diff, s, diff)
+        if not np.isfinite(log_h).all():
+            raise NonFiniteError("activations", "finite log-activations (task parameters too large?)", f"{log_h}")
         h = np.exp(log_h - log_h.max())
         # Only components that carry weight need their conditional covariance
         # Lambda_OO^-1 (3.42); below ACTIVE of the largest activation a component changes
@@ -140,4 +147,6 @@ class OnlineTPGMR:
         mean = h @ means  # (3.44)
         spread = means - mean
         covariance = np.einsum("k,kij->ij", h, cond_cov) + (spread.T * h) @ spread  # (3.45, 3.46)
+        if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
+            raise NonFiniteError("output", "a finite mean and covariance (task parameters too large?)")
         return mean, covariance
