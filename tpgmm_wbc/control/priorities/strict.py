@@ -1,13 +1,17 @@
 """Strict (lexicographic) priorities: a sequence of QPs, or null-space projection.
 
 Sequential QPs (``method="qp"``): level i minimises its tasks' weighted sum (plus the
-damping) subject to the limits and to keeping the optimum of every level above:
-``Jbar_<i (v - v*_{i-1}) = 0``, with ``Jbar_<i`` the stacked weighted Jacobians of the levels
-above (and the hard equalities). The kept rows are passed to the solver as an orthonormal
-basis of their row space (SVD, directions with singular value below ``rank_tolerance``
-times the largest are dropped), so redundant or rank-deficient levels never make the
-equalities degenerate. When the stack leaves freedom, a last QP takes the minimum-norm
-velocity in it (well conditioned, unlike a tiny damping).
+damping) subject to the limits and to keeping the optimum of every level above,
+``Jbar_<i (v - v*_{i-1}) = 0`` with ``Jbar_<i`` the stacked weighted Jacobians of the levels
+above and the hard equalities. The kept rows are handled by a change of variables
+``v = v*_{i-1} + Z z`` (Z an orthonormal basis of their null space, from one SVD; directions
+with singular values below ``rank_tolerance`` times the largest count as free), so each
+level's QP has no equality rows, the bounds become inequality rows, and ``z = 0`` is always
+feasible. (With the kept equalities and active bounds together, DAQP and ProxQP report such
+near-singular problems infeasible.) Directions a level does not see get a small weight towards
+the previous solution (a tie-break; see ``NULL_REGULARIZATION``); a level whose QP still
+fails is retried once damped. When the stack leaves freedom, a last QP takes the
+minimum-norm velocity in it. Every level's solution is clipped into the exact bounds.
 
 Null-space projection (``method="nullspace"``; no inequalities or bounds allowed), the
 closed form that the QPs reproduce when no inequality is active:
@@ -18,6 +22,11 @@ closed form that the QPs reproduce when no inequality is active:
 i.e. ``v = J_1^+ b_1 + N_1 (J_2 N_1)^+ (b_2 - J_2 J_1^+ b_1)`` for two levels (rows weighted by
 ``F_k``; hard equalities as level 0). ``method="auto"`` picks null-space projection when the
 controller has no bounds or inequality limits.
+
+Near singular configurations (an arm stretched towards an unreachable target) an undamped
+level asks for velocities beyond the limits and chatters; give that level a ``damping``
+(e.g. 1.0 for a secondary hand task): it changes neither the levels above nor where the level
+settles, only how fast it gets there.
 """
 
 from __future__ import annotations
@@ -39,6 +48,20 @@ if TYPE_CHECKING:
     from .context import QPContext
 
 METHODS = ("qp", "nullspace", "auto")
+
+#: Slack (rad/s) on the bounds and inequality rows from level 2 on: the kept optimum sits on
+#: active bounds; the slack keeps the next QP away from a degenerate vertex. Each level's
+#: solution is clipped back into the exact bounds.
+INEQUALITY_RELAXATION = 1e-9
+
+#: Weight of the directions a level does not see, relative to its Hessian's largest diagonal
+#: entry; "does not see": singular values of its rows below NULL_SINGULAR times the largest
+#: (so a near-singular direction is damped like in damped least squares).
+NULL_REGULARIZATION = 1e-4
+NULL_SINGULAR = 1e-3
+
+#: Damping (relative to the Hessian's largest diagonal entry) of the one retry of a failed level.
+RETRY_DAMPING = 1e-2
 
 
 def orthonormal_rows(matrix: np.ndarray, tolerance: float) -> np.ndarray:
@@ -120,33 +143,107 @@ class StrictPriority(Priority):
 
     def _solve_qp(self, ctx: "QPContext") -> Outcome:
         nv = ctx.model.nv
-        kept = ctx.A if ctx.A is not None else np.zeros((0, nv))
-        kept_rhs = ctx.b if ctx.b is not None else np.zeros(0)
-        velocity, iterations = None, 0
+        velocity = np.zeros(nv)
+        basis = None          # Z (nv, k): free directions left by the levels solved so far
+        kept = np.zeros((0, nv))
+        iterations = 0
+        if ctx.A is not None:  # hard equalities: exact at every level, as level "-1"
+            velocity = np.linalg.lstsq(ctx.A, ctx.b, rcond=None)[0]
+            basis, kept = self._reduce(kept, ctx.A)
         for i, objective in enumerate(self._objectives):
             H, c = objective.assemble(ctx.model, ctx.dt, ctx.damping + self.dampings[i])
-            solution = ctx.solve(i, H, c, kept if kept.shape[0] else None, kept_rhs if kept.shape[0] else None)
+            solution = self._solve_level(ctx, i, H, c, velocity, basis, objective.rows)
             iterations += max(solution.iterations, 0)
             if not solution.found:
-                if velocity is None:
+                if i == 0:
                     return Outcome(np.zeros(nv), SolveStatus.FAILED, f"level 0 QP failed: {solution.status}", 0,
                                    iterations)
                 return Outcome(velocity, SolveStatus.PARTIAL, f"level {i} QP failed: {solution.status}", i,
                                iterations)
             velocity = solution.x
-            # Keep this level's optimum: the rows of every level so far, orthonormalised.
-            kept = orthonormal_rows(np.vstack([kept, objective.rows]), self.rank_tolerance)
-            kept_rhs = kept @ velocity
-        if self.minimum_norm and kept.shape[0] < nv:
-            solution = ctx.solve(len(self._objectives), self._identity, self._zeros,
-                                 kept if kept.shape[0] else None, kept_rhs if kept.shape[0] else None)
+            basis, kept = self._reduce(kept, objective.rows)
+            if basis.shape[1] == 0:  # fully determined: the lower levels have no freedom left
+                return Outcome(velocity, SolveStatus.SOLVED, "", len(self._objectives), iterations)
+        if self.minimum_norm:
+            # min 1/2 ||v||^2 over the freedom left, i.e. over z with v = v* + Z z
+            k = basis.shape[1]
+            solution = self._solve_level(ctx, len(self._objectives), np.eye(nv), np.zeros(nv), velocity, basis,
+                                         None, reduced=(np.eye(k), basis.T @ velocity))
             iterations += max(solution.iterations, 0)
-            if solution.found:
-                velocity = solution.x
-            else:
+            if not solution.found:
                 return Outcome(velocity, SolveStatus.PARTIAL, f"minimum-norm QP failed: {solution.status}",
                                len(self._objectives), iterations)
+            velocity = np.clip(solution.x, ctx.lower, ctx.upper)
         return Outcome(velocity, SolveStatus.SOLVED, "", len(self._objectives), iterations)
+
+    def _null_regularization(self, H: np.ndarray, rows: np.ndarray | None) -> np.ndarray:
+        """``eps P_n``: P_n the projector on the null space of ``rows`` (the level's weighted
+        Jacobian in the current coordinates), eps relative to H's mean diagonal."""
+        n = H.shape[0]
+        if rows is None or rows.shape[0] == 0:
+            return np.zeros((n, n))
+        _, s, vt = np.linalg.svd(rows, full_matrices=True)
+        rank = int(np.count_nonzero(s > NULL_SINGULAR * s[0])) if s.size and s[0] > 0 else 0
+        null = vt[rank:]
+        scale = max(float(np.diagonal(H).max()), 1e-300)
+        return (NULL_REGULARIZATION * scale) * (null.T @ null)
+
+    def _reduce(self, kept: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Keep ``rows`` too: the free basis Z (nv, k) and the orthonormal kept rows (r, nv),
+        from one SVD of the stacked rows."""
+        _, s, vt = np.linalg.svd(np.vstack([kept, rows]), full_matrices=True)
+        rank = int(np.count_nonzero(s > self.rank_tolerance * s[0])) if s.size and s[0] > 0 else 0
+        return vt[rank:].T, vt[:rank]
+
+    def _solve_level(self, ctx: "QPContext", level: int, H: np.ndarray, c: np.ndarray, velocity: np.ndarray,
+                     basis: np.ndarray | None, rows: np.ndarray | None,
+                     reduced: tuple[np.ndarray, np.ndarray] | None = None):
+        """The level's QP: over v (first level, no hard equalities), or over z with
+        v = v* + Z z, so that the kept optimum ``Jbar (v - v*) = 0`` holds by construction.
+
+        The reduced form needs no equality rows: with active bounds and the kept equalities
+        together, active-set solvers (DAQP, ProxQP) report near-singular problems
+        infeasible; in z the bounds become inequality rows and ``z = 0`` is feasible.
+        Directions the level's tasks do not see (the null space of its rows) only carry the
+        tiny damping, which makes the Hessian near-singular (the same false infeasibility):
+        they get a small weight ``NULL_REGULARIZATION * max(diag H)`` towards the previous
+        solution, a tie-break that the levels below override and that leaves the level's own
+        optimum unchanged unless bounds couple the two."""
+        solver = ctx.solver(level)
+        if basis is None:
+            H = H + self._null_regularization(H, rows)
+            solution = solver.solve(H, c, ctx.lower, ctx.upper, ctx.G, ctx.h)
+            if solution.found:
+                solution.x = np.clip(solution.x, ctx.lower, ctx.upper)
+            return solution
+        if reduced is None:
+            Hz, cz = basis.T @ H @ basis, basis.T @ (H @ velocity + c)
+            Hz += self._null_regularization(Hz, rows @ basis)
+        else:
+            Hz, cz = reduced
+        relax = INEQUALITY_RELAXATION
+        rows, rhs = [], []
+        upper_finite, lower_finite = np.isfinite(ctx.upper), np.isfinite(ctx.lower)
+        if upper_finite.any():
+            rows.append(basis[upper_finite])
+            rhs.append(ctx.upper[upper_finite] - velocity[upper_finite] + relax)
+        if lower_finite.any():
+            rows.append(-basis[lower_finite])
+            rhs.append(velocity[lower_finite] - ctx.lower[lower_finite] + relax)
+        if ctx.G is not None:
+            rows.append(ctx.G @ basis)
+            rhs.append(ctx.h - ctx.G @ velocity + relax)
+        G = np.vstack(rows) if rows else None
+        h = np.concatenate(rhs) if rhs else None
+        solution = solver.solve(Hz, cz, None, None, G, h)
+        if not solution.found:
+            # z = 0 is feasible, so a failure is numerical (ill-conditioning near a singular
+            # configuration): retry once with the whole level damped.
+            retry = Hz + (RETRY_DAMPING * max(float(np.diagonal(Hz).max()), 1e-300)) * np.eye(Hz.shape[0])
+            solution = solver.solve(retry, cz, None, None, G, h)
+        if solution.found:
+            solution.x = np.clip(velocity + basis @ solution.x, ctx.lower, ctx.upper)
+        return solution
 
     def _solve_nullspace(self, ctx: "QPContext") -> Outcome:
         jacobians, targets = [], []
