@@ -12,6 +12,9 @@ from ..tasks import Task
 from .context import Objective
 from .priority import Outcome, Priority
 
+#: Damping (relative to the Hessian's largest diagonal entry) of the one retry of a failed QP.
+RETRY_DAMPING = 1e-2
+
 if TYPE_CHECKING:
     from ..model import ControlModel
     from .context import QPContext
@@ -48,7 +51,15 @@ class SoftPriority(Priority):
     def solve(self, ctx: "QPContext") -> Outcome:
         H, c = self._objective.assemble(ctx.model, ctx.dt, ctx.damping)
         solution = ctx.solve(0, H, c, ctx.A, ctx.b)
+        message = ""
         if not solution.found:
-            return Outcome(np.zeros(ctx.model.nv), SolveStatus.FAILED, f"QP failed: {solution.status}", 0,
-                           solution.iterations)
-        return Outcome(solution.x, SolveStatus.SOLVED, "", 1, solution.iterations)
+            # A near-singular H (no regularising task, tiny damping) with active bounds can make
+            # active-set solvers report a feasible problem infeasible: retry once damped.
+            first = solution.status
+            retry = H + (RETRY_DAMPING * max(float(np.diagonal(H).max()), 1e-300)) * np.eye(H.shape[0])
+            solution = ctx.solve(0, retry, c, ctx.A, ctx.b)
+            if not solution.found:
+                return Outcome(np.zeros(ctx.model.nv), SolveStatus.FAILED, f"QP failed: {first}", 0,
+                               solution.iterations)
+            message = f"solved by the damped retry (first attempt: {first})"
+        return Outcome(solution.x, SolveStatus.SOLVED, message, 1, solution.iterations)

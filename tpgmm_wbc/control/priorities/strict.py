@@ -41,7 +41,7 @@ from ..tasks import Task
 from ..tasks.hierarchy import damped_pinv
 from .context import Objective
 from .priority import Outcome, Priority
-from .soft import check_tasks
+from .soft import RETRY_DAMPING, check_tasks
 
 if TYPE_CHECKING:
     from ..model import ControlModel
@@ -49,10 +49,13 @@ if TYPE_CHECKING:
 
 METHODS = ("qp", "nullspace", "auto")
 
-#: Slack (rad/s) on the bounds and inequality rows from level 2 on: the kept optimum sits on
-#: active bounds; the slack keeps the next QP away from a degenerate vertex. Each level's
-#: solution is clipped back into the exact bounds.
-INEQUALITY_RELAXATION = 1e-9
+#: Slack (rad/s) on the bounds and inequality rows of the levels solved in the null space of
+#: the kept rows. The kept optimum often sits on many active bounds (velocity-limited ticks);
+#: without slack the feasible set around it is a sliver that active-set solvers call
+#: infeasible (0.2 % of ticks in a 20 000-tick random-target run with 1e-9, none with 1e-6).
+#: Each level's solution is clipped back into the exact bounds, so the slack only lets a
+#: kept level's rate move by up to ~1e-6 (units of its rows) when bounds are active.
+INEQUALITY_RELAXATION = 1e-6
 
 #: Weight of the directions a level does not see, relative to its Hessian's largest diagonal
 #: entry; "does not see": singular values of its rows below NULL_SINGULAR times the largest
@@ -60,8 +63,6 @@ INEQUALITY_RELAXATION = 1e-9
 NULL_REGULARIZATION = 1e-4
 NULL_SINGULAR = 1e-3
 
-#: Damping (relative to the Hessian's largest diagonal entry) of the one retry of a failed level.
-RETRY_DAMPING = 1e-2
 
 
 def orthonormal_rows(matrix: np.ndarray, tolerance: float) -> np.ndarray:
