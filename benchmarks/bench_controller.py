@@ -156,7 +156,46 @@ def run(ticks: int = 2000, warmup: int = 200) -> dict:
         "ticks": ticks,
         "warmup": warmup,
     }
+    report["breakdown_us"] = breakdown(robot, ticks)
     return report
+
+
+def breakdown(robot, ticks: int) -> dict:
+    """Median time of each stage of a tick (a separate, sequential run after the comparison):
+    where mink's abstractions spend the tick, and where ours does."""
+    import qpsolvers
+
+    clock = time.perf_counter
+    reference = Mink(robot)
+    stages = {"update": [], "build": [], "solve": [], "integrate": []}
+    for k in range(ticks):
+        reference.set_targets(k * DT)
+        configuration = reference.configuration
+        t0 = clock()
+        configuration.update()
+        t1 = clock()
+        problem = mink.build_ik(configuration, reference.tasks, DT, limits=reference.limits)
+        t2 = clock()
+        solution = qpsolvers.solve_problem(problem, solver="daqp")
+        t3 = clock()
+        configuration.integrate_inplace(solution.x / DT, DT)  # (it runs the kinematics again)
+        t4 = clock()
+        for name, value in zip(stages, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
+            stages[name].append(value)
+    out = {f"mink.{name}": 1e6 * float(np.median(v)) for name, v in stages.items()}
+    ours = Ours(robot)
+    ours.controller.profile = True
+    parts = {"kinematics": [], "limits": [], "solve": [], "integrate": []}
+    for k in range(ticks):
+        ours.set_targets(k * DT)
+        result = ours.controller.solve(ours.q)
+        t0 = clock()
+        ours.q = ours.controller.integrate(ours.q, result.velocity)
+        parts["integrate"].append(clock() - t0)
+        for name in ("kinematics", "limits", "solve"):
+            parts[name].append(result.timings[name])
+    out.update({f"ours.{name}": 1e6 * float(np.median(v)) for name, v in parts.items()})
+    return out
 
 
 def main() -> None:
@@ -177,6 +216,8 @@ def main() -> None:
     print(f"solver failures: {report['failures']}")
     print("share of ticks answered by the unconstrained fast path: "
           + ", ".join(f"{k} {v:.2f}" for k, v in report["fast_path_share"].items()))
+    print("stage medians (us, separate sequential run): "
+          + ", ".join(f"{k} {v:.1f}" for k, v in report["breakdown_us"].items()))
 
 
 if __name__ == "__main__":

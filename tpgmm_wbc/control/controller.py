@@ -171,12 +171,11 @@ class Controller:
         ctx, model, dt = self._ctx, self.model, self.dt
         lower, upper = self._lower, self._upper
         if self._boxes:
-            lower.fill(-np.inf)
-            upper.fill(np.inf)
-            for box in self._boxes:
+            self._boxes[0].assign_bounds(model, dt, lower, upper)
+            for box in self._boxes[1:]:
                 box.bounds(model, dt, lower, upper)
-            empty = lower > upper
-            if empty.any():
+            empty = lower > upper if len(self._boxes) > 1 else None  # one limit: never empty
+            if empty is not None and empty.any():
                 # Outside a position limit by more than the velocity limit allows to recover in
                 # one tick: move back as fast as the velocity limit allows (bound nearest 0).
                 fix = np.where(np.abs(lower) < np.abs(upper), lower, upper)

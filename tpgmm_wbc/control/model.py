@@ -23,6 +23,10 @@ from ..robots.errors import UnknownFrameError
 from . import lie
 
 
+# Reorders Pinocchio's SE3ToXYZQUAT output into mink's wxyz_xyz.
+_XYZQUAT_TO_WXYZ_XYZ = np.array([6, 3, 4, 5, 0, 1, 2])
+
+
 class ControlModel:
     """Kinematics of one robot at the configuration of the last :meth:`update`.
 
@@ -55,6 +59,7 @@ class ControlModel:
         self._is_site: list[bool] = []
         self._stamp = 0
         self._pose_stamp: list[int] = []
+        self._rotation_stamp: list[int] = []
         self._jac_stamp: list[int] = []
         self._poses: list[np.ndarray] = []  # wxyz_xyz (7,) per frame
         self._rotations: list[np.ndarray] = []
@@ -112,6 +117,7 @@ class ControlModel:
         self._ids.append(ident)
         self._is_site.append(site)
         self._pose_stamp.append(-1)
+        self._rotation_stamp.append(-1)
         self._jac_stamp.append(-1)
         self._poses.append(np.zeros(7))
         self._rotations.append(np.eye(3))
@@ -156,10 +162,13 @@ class ControlModel:
         ident = self._ids[handle]
         if self.backend == "pinocchio":
             placement = pin.updateFramePlacement(self._pin_model, self._pin_data, ident)
-            # copies (C order): the bindings return views into the data, overwritten later
-            rotation = np.array(placement.rotation, order="C")
-            position = np.array(placement.translation)
-        elif self._is_site[handle]:
+            # [x, y, z, qx, qy, qz, qw] -> [w, x, y, z, px, py, pz] (a copy: the bindings'
+            # arrays are views into the data). The SE(3) log and jlog ignore the sign of q.
+            self._poses[handle] = pin.SE3ToXYZQUAT(placement)[_XYZQUAT_TO_WXYZ_XYZ]
+            self._pose_stamp[handle] = self._stamp
+            self._rotation_stamp[handle] = -1  # rotation and position copied on demand
+            return
+        if self._is_site[handle]:
             rotation = self._mj_data.site_xmat[ident].reshape(3, 3).copy()
             position = self._mj_data.site_xpos[ident].copy()
         else:
@@ -168,7 +177,16 @@ class ControlModel:
         self._rotations[handle] = rotation
         self._positions[handle] = position
         self._poses[handle] = lie.pose_from_matrix(rotation, position)
-        self._pose_stamp[handle] = self._stamp
+        self._pose_stamp[handle] = self._rotation_stamp[handle] = self._stamp
+
+    def _place_matrices(self, handle: int) -> None:
+        if self._pose_stamp[handle] != self._stamp:
+            self._place(handle)
+        if self._rotation_stamp[handle] != self._stamp:
+            placement = self._pin_data.oMf[self._ids[handle]]  # placed this tick by _place
+            self._rotations[handle] = np.array(placement.rotation, order="C")
+            self._positions[handle] = np.array(placement.translation)
+            self._rotation_stamp[handle] = self._stamp
 
     def frame_pose(self, handle: int) -> np.ndarray:
         """World pose ``wxyz_xyz`` (7,) of a frame (do not modify)."""
@@ -178,14 +196,14 @@ class ControlModel:
 
     def frame_rotation(self, handle: int) -> np.ndarray:
         """World rotation (3, 3) of a frame (do not modify)."""
-        if self._pose_stamp[handle] != self._stamp:
-            self._place(handle)
+        if self._rotation_stamp[handle] != self._stamp:
+            self._place_matrices(handle)
         return self._rotations[handle]
 
     def frame_position(self, handle: int) -> np.ndarray:
         """World position (3,) m of a frame origin (do not modify)."""
-        if self._pose_stamp[handle] != self._stamp:
-            self._place(handle)
+        if self._rotation_stamp[handle] != self._stamp:
+            self._place_matrices(handle)
         return self._positions[handle]
 
     def frame_jacobian(self, handle: int) -> np.ndarray:

@@ -52,6 +52,24 @@ class ConfigurationLimit(BoxLimit):
         self._v_index = index_or_slice(model.n_base_v + index)
         self._lower, self._upper = lower, upper
         self._scratch = np.empty(len(index))
+        # every joint limited and contiguous: assign_bounds writes without intersecting
+        self._covers_joints = isinstance(self._v_index, slice) and len(index) == len(model.joint_map.joint_names)
+        self._base = slice(0, model.n_base_v)
+
+    def assign_bounds(self, model: "ControlModel", dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
+        if not self._covers_joints:
+            return super().assign_bounds(model, dt, lower, upper)
+        q = model.q[self._q_index]
+        scale = self.gain / dt
+        v = self._v_index
+        lower[self._base] = -np.inf
+        upper[self._base] = np.inf
+        view = upper[v]
+        np.subtract(self._upper, q, out=view)
+        view *= scale
+        view = lower[v]
+        np.subtract(self._lower, q, out=view)
+        view *= scale
 
     def bounds(self, model: "ControlModel", dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
         q = model.q[self._q_index]

@@ -36,6 +36,13 @@ class BoxLimit(Limit):
     def bounds(self, model: "ControlModel", dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
         """Intersect this limit's bounds into ``lower`` and ``upper`` (nv,) in place (rad/s)."""
 
+    def assign_bounds(self, model: "ControlModel", dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
+        """Write this limit's bounds into ``lower``/``upper`` (``-inf``/``inf`` elsewhere): the
+        first box limit of a tick (subclasses may skip the intersection)."""
+        lower.fill(-np.inf)
+        upper.fill(np.inf)
+        self.bounds(model, dt, lower, upper)
+
 
 class InequalityLimit(Limit):
     """Rows ``G v <= h``."""
