@@ -10,7 +10,7 @@ from tpgmm_wbc.control import ConfigurationLimit, Controller, PositionTask, Post
 from tpgmm_wbc.robots import load_robot
 
 DT = 0.002
-TICKS = 1500          # 3 s
+TICKS = 2500          # 5 s
 DIRECTION = np.array([1.0, 0.2, 0.0])  # forward and outwards (left; mirrored for the right)
 REACHABLE, CONFLICT = (0.2, 0.35), 0.48  # m along DIRECTION
 
