@@ -130,15 +130,6 @@ class QPContext:
         return self.solvers[level]
 
     def solve(self, level: int, H: np.ndarray, c: np.ndarray, A: np.ndarray | None = None,
-              b: np.ndarray | None = None, relax: float = 0.0) -> QPSolution:
-        """One QP with the tick's bounds and inequalities and the given equalities; ``relax``
-        loosens the bounds and the inequality rows by that much (rad/s): the levels of a
-        strict stack keep an optimum at which bounds are active, and the kept equalities with
-        the active bounds make a degenerate vertex that active-set solvers may call
-        infeasible; a relaxation far below any physical meaning removes the degeneracy."""
-        while len(self.solvers) <= level:
-            self.solvers.append(self.make_solver())
-        if relax == 0.0:
-            return self.solvers[level].solve(H, c, self.lower, self.upper, self.G, self.h, A, b)
-        h = None if self.h is None else self.h + relax
-        return self.solvers[level].solve(H, c, self.lower - relax, self.upper + relax, self.G, h, A, b)
+              b: np.ndarray | None = None) -> QPSolution:
+        """One QP with the tick's bounds and inequalities and the given equalities."""
+        return self.solver(level).solve(H, c, self.lower, self.upper, self.G, self.h, A, b)

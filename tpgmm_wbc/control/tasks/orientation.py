@@ -6,7 +6,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ...checks import as_array
 from .. import lie
 from ..errors import TaskDefinitionError
 from .targets import as_orientation
