@@ -7,7 +7,9 @@ import pytest
 from tpgmm_wbc.control import Controller, FramePoseTask, LinearTask, VelocityLimit
 from tpgmm_wbc.robots import load_robot
 
-DAMPING = 1e-4
+# lambda; with 1e-3 H has a condition number ~1e5 and every backend (OSQP included: ADMM at
+# eps 1e-9, no polishing without an active set) lands within ~1e-10 of the closed form.
+DAMPING = 1e-3
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +33,11 @@ def test_linear_task_with_full_weight_equals_closed_form(talos, solver):
     J, W, b = rng.normal(size=(6, nv)), _random_spd(rng, 6), rng.normal(size=6)
     task = LinearTask(6, J, weight=W)
     task.set(velocity=b)
-    controller = Controller(talos, [task], dt=0.002, solver=solver, damping=DAMPING)
+    # the backend itself, not the unconstrained fast path (there are no limits here)
+    options = {"unconstrained_first": False}
+    if solver == "proxqp":
+        options["eps_abs"] = 1e-13
+    controller = Controller(talos, [task], dt=0.002, solver=solver, damping=DAMPING, solver_options=options)
     result = controller.solve(talos.home)
     assert result.ok, result.message
     assert np.abs(result.velocity - _closed_form(J, W, b, DAMPING)).max() < 1e-9
@@ -44,7 +50,7 @@ def test_frame_task_with_full_weight_equals_closed_form_under_inactive_bounds(ta
     rng = np.random.default_rng(1)
     task = FramePoseTask("left_tool", gain=10.0)
     options = {"unconstrained_first": False}
-    if solver == "proxqp":  # its v error is about eps_abs / lambda_min(H) (here lambda = 1e-4)
+    if solver == "proxqp":  # its v error is about eps_abs / lambda_min(H) (here lambda = 1e-3)
         options["eps_abs"] = 1e-13
     controller = Controller(talos, [task], [VelocityLimit(100.0)], dt=0.002, solver=solver, damping=DAMPING,
                             solver_options=options)
