@@ -323,7 +323,8 @@ class ControlLoop:
             try:
                 model.evaluate()
             except Exception as exc:
-                return f"model {model.path.name}: {type(exc).__name__}: {exc}"
+                served = ", ".join(f"output {l.output} of task {l.task.name}" for l in self.stack.learned if l.model is model)
+                return f"model {model.path.name} ({served}): {type(exc).__name__}: {exc}"
         for learned in self.stack.learned:
             mean, covariance = learned.model.output(learned.dims)
             if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):

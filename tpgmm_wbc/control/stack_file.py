@@ -671,7 +671,7 @@ class _Builder:
             if member in hard or member in order:
                 raise item.error("a soft task listed once in this order")
             order.append(member)
-        form = entries["form"].string(("thesis", "joint")) if "form" in entries else "thesis"
+        form = entries["form"].string(("thesis", "joint")) if "form" in entries else "joint"
         compensated = entries["compensated"].boolean() if "compensated" in entries else False
         damping = entries["pinv_damping"].number(minimum=0.0) if "pinv_damping" in entries else 0.0
         task = tk.HierarchyTask([tasks[m] for m in order], form=form, compensated=compensated, damping=damping,
