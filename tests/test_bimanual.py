@@ -51,20 +51,20 @@ def test_attractor_demonstration_rolls_back_to_the_demonstration():
     assert len(one_frame.frames) == 1
 
 
-def test_angular_covariance_matches_sampling():
+@pytest.mark.parametrize("axes", ["world", "local"])
+def test_tangent_covariance_matches_sampling(axes):
     rng = np.random.default_rng(1)
     mu = 1.3 * Q.normalize(rng.normal(size=4))
     m = rng.normal(size=(4, 4)) * 1e-3
     sigma = m @ m.T
-    samples = rng.multivariate_normal(mu, sigma, size=200_000)
+    samples = Q.normalize(rng.multivariate_normal(mu, sigma, size=200_000))
     e_hat = mu / np.linalg.norm(mu)
-    rotations = 2.0 * Q.log(Q.multiply(Q.normalize(samples), Q.conjugate(e_hat)))
-    empirical = np.cov(rotations.T)
-    closed = bimanual.angular_covariance(mu, sigma)
+    relative = Q.multiply(samples, Q.conjugate(e_hat)) if axes == "world" else Q.multiply(Q.conjugate(e_hat), samples)
+    empirical = np.cov((2.0 * Q.log(relative)).T)
+    closed = Q.tangent_covariance(mu, sigma, axes)
     np.testing.assert_allclose(closed, empirical, atol=0.02 * np.abs(closed).max())
     # The radial direction (the norm) carries no rotation.
-    radial = np.outer(mu, mu)
-    np.testing.assert_allclose(bimanual.angular_covariance(mu, radial), 0.0, atol=1e-12)
+    np.testing.assert_allclose(Q.tangent_covariance(mu, np.outer(mu, mu), axes), 0.0, atol=1e-12)
 
 
 def test_split_output_normalises_and_picks_the_nearest_sign():

@@ -14,7 +14,8 @@ frames (4.3.2):
 
 At run time the GMR output (14-D) splits back into per-hand attractors with covariances;
 the orientation covariance, learned in quaternion space, maps into the space of angular
-velocities where the controller's orientation task lives (:func:`angular_covariance`).
+velocities where the controller's orientation task lives
+(:func:`tpgmm_wbc.quaternion.tangent_covariance`).
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ class HandTarget:
         orientation: attractor ``e_hat`` (4,), unit quaternion (normalised GMR output).
         position_covariance: (3, 3), m^2.
         orientation_covariance: (3, 3), rad^2, in angular-velocity (rotation-vector)
-            coordinates; see :func:`angular_covariance`.
+            coordinates, world axes; see :func:`tpgmm_wbc.quaternion.tangent_covariance`.
     """
 
     position: np.ndarray
@@ -148,28 +149,6 @@ def attractor_demonstration(
     return Demonstration(t, data, frames, metadata=meta)
 
 
-def angular_covariance(mean: object, covariance: object) -> np.ndarray:
-    """Covariance of a GMR quaternion output in rotation-vector coordinates (rad^2).
-
-    The normalised attractor ``e_hat = mu / |mu|``; a perturbation ``d mu`` rotates it by
-    (base frame) ``d theta = 2 vec(d e_hat * conj(e_hat))`` (3.29, 5.5 with the factor 2 of
-    equations.md §5), to first order ``d theta = J d mu`` with
-    ``J = 2 [0 I_3] Hminus(conj(e_hat)) / |mu|``, whose null space is the radial direction
-    (the norm, which normalisation removes). Returns ``J Sigma J^T`` (3, 3).
-
-    Args:
-        mean: the GMR mean of the quaternion block ``mu`` (4,) (not necessarily unit).
-        covariance: its covariance (4, 4).
-    """
-    mu = as_array(mean, "mean", (4,))
-    sigma = as_array(covariance, "covariance", (4, 4))
-    norm = check_positive(np.linalg.norm(mu), "|mean|")
-    e = mu / norm
-    jac = 2.0 * quat._hminus(quat._conj(e))[1:, :] / norm
-    out = jac @ sigma @ jac.T
-    return 0.5 * (out + out.T)
-
-
 def split_output(mean: object, covariance: object, reference: tuple[object, object] | None = None) -> tuple[HandTarget, HandTarget]:
     """Per-hand attractors and covariances from a GMR output over ``xi[1:]`` (14-D).
 
@@ -192,5 +171,5 @@ def split_output(mean: object, covariance: object, reference: tuple[object, obje
         e = mu[os] / check_positive(np.linalg.norm(mu[os]), "|quaternion mean|")
         if reference is not None:
             e = quat.nearest_sign(e, reference[i])
-        out.append(HandTarget(mu[ps].copy(), e, sigma[ps, ps].copy(), angular_covariance(mu[os], sigma[os, os])))
+        out.append(HandTarget(mu[ps].copy(), e, sigma[ps, ps].copy(), quat.tangent_covariance(mu[os], sigma[os, os], axes="world")))
     return out[0], out[1]

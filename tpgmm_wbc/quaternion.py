@@ -437,3 +437,38 @@ def nearest_sign(e: object, reference: object) -> np.ndarray:
     reference = as_array(reference, "reference", (..., 4))
     _broadcast(e, reference, "e, reference")
     return np.where(np.sum(e * reference, axis=-1, keepdims=True) < 0, -e, e)
+
+
+# ------------------------------------------------------------- covariances
+
+
+def tangent_covariance(mean: object, covariance: object, axes: str = "world") -> np.ndarray:
+    """Covariance (3, 3) rad^2 of rotation vectors from a Gaussian over quaternion components.
+
+    A GMR output ``N(mu, Sigma)`` over quaternions is used through its normalised mean
+    ``e = mu / |mu|``. To first order a perturbation ``d mu`` changes it by ``d e = d mu / |mu|``
+    (its radial part vanishes below), which is the rotation
+
+    - ``axes="world"``: ``d theta = 2 vec(d e * conj(e))``, base-frame axes (3.29, 3.32);
+    - ``axes="local"``: ``d theta = 2 vec(conj(e) * d e)``, the axes of ``e`` (e.g. the
+      target frame of an orientation task).
+
+    Returns ``J Sigma J^T`` with that linear map ``J`` (3, 4).
+
+    Args:
+        mean: ``mu`` (4,), not necessarily unit.
+        covariance: ``Sigma`` (4, 4).
+        axes: ``"world"`` or ``"local"``.
+    """
+    mu = as_array(mean, "mean", (4,))
+    sigma = as_array(covariance, "covariance", (4, 4))
+    if axes not in ("world", "local"):
+        raise InputError("axes", "'world' or 'local'", repr(axes))
+    norm = float(np.linalg.norm(mu))
+    if norm < 1e-12:
+        raise QuaternionError("mean", "a non-zero quaternion mean", f"norm {norm:.3g}")
+    conj = _conj(mu / norm)
+    operator = _hminus(conj) if axes == "world" else _hplus(conj)
+    jacobian = 2.0 * operator[1:, :] / norm
+    out = jacobian @ sigma @ jacobian.T
+    return 0.5 * (out + out.T)

@@ -326,7 +326,7 @@ def test_learned_orientation_weight_from_a_quaternion_output(tmp_path, talos_fix
     e = mean / np.linalg.norm(mean)
     task = stack.task("grip")
     np.testing.assert_allclose(task.target[:4], e, atol=1e-12)
-    np.testing.assert_allclose(task.weight, 1e-3 * np.linalg.inv(quaternion_covariance_to_tangent(e, cov)), rtol=1e-8)
+    np.testing.assert_allclose(task.weight, 1e-3 * np.linalg.inv(quaternion_covariance_to_tangent(mean, cov)), rtol=1e-8)
     wrong = _variant(tasks=[{"name": "grip", "type": "orientation", "frame": "left_tool",
                              "weight": {"model": "turn.npz", "output": [1, 2, 3]}}])
     with pytest.raises(StackFileError, match="a quaternion"):

@@ -289,7 +289,7 @@ class LearnedWeight:
             # a quaternion output (4,): its covariance mapped to rotation vectors in the
             # axes of the (normalised) mean, the target axes of the orientation task
             quaternion = mean / np.linalg.norm(mean)
-            self.task.set_gaussian(quaternion, quaternion_covariance_to_tangent(quaternion, covariance), self.scale)
+            self.task.set_gaussian(quaternion, quaternion_covariance_to_tangent(mean, covariance), self.scale)
         elif isinstance(self.task, tk.HierarchyTask):
             self.task.set_offset(mean)
             self.task.set_weight_from_covariance(covariance, self.scale)

@@ -104,19 +104,12 @@ def is_diagonal(matrix: np.ndarray) -> bool:
 
 
 def quaternion_covariance_to_tangent(quaternion: object, covariance: object) -> np.ndarray:
-    """Covariance (3, 3) rad^2 of the rotation vector from a covariance (4, 4) of quaternion
-    components around the unit quaternion ``[w, x, y, z]`` (e.g. a GMR output).
+    """Covariance (3, 3) rad^2 of the rotation vector, in the axes of ``quaternion``, from a
+    covariance (4, 4) of quaternion components (e.g. a GMR output and its mean).
 
-    First order: a perturbation ``de`` of ``e`` is the rotation ``delta = 2 vec(conj(e) de)``
-    (axes of ``e``, i.e. the target frame of the orientation tasks); ``Sigma_delta =
-    G Sigma_e G^T`` with ``G = 2 Hminus-like`` (3, 4) rows of ``conj(e) *``.
+    ``delta = 2 vec(conj(e) de)`` to first order, ``e`` the normalised ``quaternion``: the
+    target axes of the orientation tasks. See :func:`tpgmm_wbc.quaternion.tangent_covariance`.
     """
-    from ..checks import as_array
+    from ..quaternion import tangent_covariance
 
-    e = as_array(quaternion, "quaternion", (4,))
-    e = e / np.linalg.norm(e)
-    sigma = as_array(covariance, "covariance", (4, 4))
-    w, x, y, z = e
-    # Rows of vec(conj(e) * de) as a linear map of de.
-    G = 2.0 * np.array([[-x, w, z, -y], [-y, -z, w, x], [-z, y, -x, w]])
-    return G @ sigma @ G.T
+    return tangent_covariance(quaternion, covariance, axes="local")
