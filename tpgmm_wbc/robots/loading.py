@@ -32,6 +32,7 @@ from .source import RobotSource, example_robot_data_version, read_source
 
 #: Physics step of every model, s (1 kHz).
 TIMESTEP = 0.001
+LIMIT_TIME_CONSTANT = 0.002  # s, of the joint-limit constraints (MuJoCo solref); 2 x TIMESTEP, the stiffest MuJoCo allows
 #: Offscreen framebuffer, pixels (the default 640 x 480 is too small for documentation).
 OFFSCREEN_SIZE = (1280, 960)
 FRAME_SITE_SIZE = 0.01
@@ -217,6 +218,10 @@ def _edit_robot(spec: mujoco.MjSpec, definition: RobotDefinition, joint_names: S
         joint = spec.joint(name)
         joint.armature, joint.frictionloss = gains.armature, gains.frictionloss
         joint.damping = [gains.damping, 0.0, 0.0]  # MuJoCo 4: polynomial damping, linear term first
+        # Joint limits as stiff as the 1 kHz step allows (time constant 2 ms instead of
+        # MuJoCo's 20 ms): a joint pressed against its stop by gravity or a saturated
+        # actuator then stays within about a milliradian of it.
+        joint.solref_limit = [LIMIT_TIME_CONSTANT, 1.0]
         # force = kp ctrl - kp q - kd q_dot; the simulation's joint controller chooses ctrl so
         # that force = kp (q* - q) + kd (v* - v) + tau_ff.
         actuator = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
