@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import sys
 from typing import Callable
@@ -10,9 +11,13 @@ from typing import Callable
 
 def _scenarios() -> dict[str, Callable[..., dict]]:
     # Imported lazily so `tpgmm-wbc --help` stays fast.
-    from .scenarios import two_frames
+    from .scenarios import planar_priorities, talos_standing, two_frames
 
-    return {"two_frames": two_frames.run}
+    return {
+        "two_frames": two_frames.run,  # TP-GMM between two moving frames (ch. 3)
+        "planar_priorities": planar_priorities.run,  # hierarchy blends, Figs. 6.9 and 6.10
+        "talos_standing": talos_standing.run,  # floating-base QP control in MuJoCo physics
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -22,9 +27,16 @@ def main(argv: list[str] | None = None) -> int:
     run = sub.add_parser("run", help="run a scenario end to end")
     run.add_argument("scenario", choices=sorted(scenarios), help="which scenario")
     run.add_argument("--out", default=None, help="output folder (default: out/SCENARIO)")
+    run.add_argument("--video", action="store_true", help="also save an MP4 (scenarios in MuJoCo)")
     args = parser.parse_args(argv)
     out = args.out or f"out/{args.scenario}"
-    metrics = scenarios[args.scenario](out_dir=out)
+    scenario = scenarios[args.scenario]
+    options = {}
+    if args.video:
+        if "video" not in inspect.signature(scenario).parameters:
+            parser.error(f"scenario {args.scenario!r} makes no video")
+        options["video"] = True
+    metrics = scenario(out_dir=out, **options)
     json.dump(metrics, sys.stdout, indent=2)
     print(f"\nwrote {out}/")
     return 0
