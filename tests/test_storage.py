@@ -113,3 +113,12 @@ def test_bad_containers_raise_named_errors(dataset):
         Demonstration(demo.time, demo.data, demo.frames, metadata={"f": object()})
     with pytest.raises(ShapeError, match=r"local\[0\]"):
         Demonstration(demo.time, demo.data, demo.frames, [np.zeros((3, 3)), np.zeros((3, 3))])
+
+
+def test_written_files_get_the_usual_permissions(tmp_path, dataset):
+    import os
+
+    path = storage.save_dataset(tmp_path / "demos.npz", dataset)
+    mask = os.umask(0)
+    os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~mask

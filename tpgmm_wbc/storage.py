@@ -33,6 +33,12 @@ HEADER_KEY = "__header__"
 PathLike = Union[str, os.PathLike]
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_archive(path: PathLike, kind: str, arrays: dict[str, np.ndarray], metadata: dict | None = None) -> Path:
     """Atomically write ``arrays`` and a header of ``kind`` to ``path`` (``.npz``)."""
     path = Path(path)
@@ -46,6 +52,8 @@ def write_archive(path: PathLike, kind: str, arrays: dict[str, np.ndarray], meta
             np.savez(stream, **payload)
             stream.flush()
             os.fsync(stream.fileno())
+        # mkstemp creates the file readable by its owner only; give it the usual mode.
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
