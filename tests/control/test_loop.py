@@ -249,3 +249,21 @@ def test_priority_stack_file_keeps_the_left_hand_when_the_targets_pull_apart(tal
     model.update(plant.q)
     assert np.linalg.norm(model.frame_position(model.frame("left_tool")) - left) < 1e-3
     assert np.linalg.norm(model.frame_position(model.frame("right_tool")) - right) > 0.05
+
+
+def test_kinematics_update_is_skipped_only_for_the_same_configuration():
+    """The loop and the controller both update the kinematics each tick; the second call
+    with the same q is free, a changed q (even in the caller's reused array) is not."""
+    from tpgmm_wbc.control.model import ControlModel
+    from tpgmm_wbc.robots import load_robot
+
+    model = ControlModel(load_robot("planar_3link", base="fixed"))
+    q = model.q.copy()
+    hand = model.frame("tool")
+    model.update(q)
+    stamp, before = model._stamp, model.frame_position(hand).copy()
+    model.update(q)
+    assert model._stamp == stamp
+    q[0] += 0.3  # same array, new values
+    model.update(q)
+    assert model._stamp == stamp + 1 and not np.allclose(model.frame_position(hand), before)

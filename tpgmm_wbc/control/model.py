@@ -58,6 +58,7 @@ class ControlModel:
         self._ids: list[int] = []          # backend ids (pinocchio frame id / mujoco site or body id)
         self._is_site: list[bool] = []
         self._stamp = 0
+        self._computed = False  # whether the kinematics hold the quantities of self.q
         self._pose_stamp: list[int] = []
         self._rotation_stamp: list[int] = []
         self._jac_stamp: list[int] = []
@@ -140,8 +141,15 @@ class ControlModel:
     # -- update ---------------------------------------------------------------------------
 
     def update(self, q: np.ndarray) -> None:
-        """Forward kinematics at ``q`` (nq,), canonical coordinates (not validated here)."""
-        self.q = q
+        """Forward kinematics at ``q`` (nq,), canonical coordinates (not validated here).
+
+        A second call with the same configuration is free (the control loop updates the
+        kinematics for its targets, then the controller asks again for the QP).
+        """
+        if self._computed and np.array_equal(q, self.q):
+            return
+        self.q = np.array(q, dtype=float)  # a copy: the caller may reuse its array
+        self._computed = False  # until the backend has succeeded
         self._stamp += 1
         if self.backend == "pinocchio":
             qp = self._q_pin
@@ -157,6 +165,7 @@ class ControlModel:
             self._mj_data.qpos[self.joint_map.mj_qpos_index] = q
             mujoco.mj_kinematics(self._mj_model, self._mj_data)
             mujoco.mj_comPos(self._mj_model, self._mj_data)
+        self._computed = True
 
     def _place(self, handle: int) -> None:
         ident = self._ids[handle]
