@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tpgmm_wbc import storage
-from tpgmm_wbc.demonstration import Dataset, Demonstration
+from tpgmm_wbc.demonstration import Demonstration
 from tpgmm_wbc.errors import FileFormatError, InputError, ShapeError
 from tpgmm_wbc.gmm import GMM
 from tpgmm_wbc.scenarios.two_frames import make_demonstrations

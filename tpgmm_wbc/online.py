@@ -24,9 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import as_array
 from .errors import InputError, NonFiniteError, ShapeError, SingularMatrixError
-from .gaussian import LOG_2PI, precision_cholesky
 from .gmr import dims_complement
 from .tpgmm import PRODUCT_REG, TPGMM
 

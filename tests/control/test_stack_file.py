@@ -9,12 +9,12 @@ import pytest
 import yaml
 
 from tpgmm_wbc.control import (ConfigurationLimit, Controller, EqualityConstraint, FramePoseTask, HierarchyBlend,
-                               PositionTask, PostureTask, SoftPriority, StrictPriority, VelocityLimit)
+                               PostureTask, SoftPriority, StrictPriority, VelocityLimit)
 from tpgmm_wbc.control.stack_file import StackFileError, available_stacks, load_stack, tasks_dir
 from tpgmm_wbc.errors import InputError
 from tpgmm_wbc.gmm import GMM
 from tpgmm_wbc.robots import load_robot
-from tpgmm_wbc.storage import save_dataset, save_model
+from tpgmm_wbc.storage import save_model
 from tpgmm_wbc.tpgmm import TPGMM
 
 

@@ -6,19 +6,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ...checks import as_array
 from .. import lie
-from ..errors import TaskDefinitionError
-from .targets import as_pose, block_rotation, pose_rotation
-from .task import Task, require_target
+from .pose_target import PoseTargetTask
+from .targets import block_rotation
+from .task import require_target
 
 if TYPE_CHECKING:
     from ..model import ControlModel
 
-WEIGHT_AXES = ("target", "world")
 
-
-class FramePoseTask(Task):
+class FramePoseTask(PoseTargetTask):
     """Drive frame ``b`` to a target pose ``T_t`` (6-D, mink's ``FrameTask`` up to sign).
 
     Error ``e = log(T_t^-1 T_b)`` (6,) ``[translation (m); rotation (rad)]``, the SE(3) log
@@ -36,16 +33,13 @@ class FramePoseTask(Task):
             ``B_t`` whenever the target changes).
     """
 
+    OTHER_AXES = "world"
+
     def __init__(self, frame: str, weight: object = 1.0, gain: float | None = None, lm_damping: float = 0.0,
                  weight_axes: str = "target", name: str | None = None):
-        if weight_axes not in WEIGHT_AXES:
-            raise TaskDefinitionError("weight_axes", f"one of {', '.join(WEIGHT_AXES)}", repr(weight_axes))
         self.frame = frame
-        self.weight_axes = weight_axes
-        self.target: np.ndarray | None = None
         self._handle = -1
-        self._ff_map = np.zeros((6, 6))
-        super().__init__(6, weight, gain, lm_damping, name or f"pose:{frame}")
+        super().__init__(weight_axes, weight, gain, lm_damping, name or f"pose:{frame}")
 
     def bind(self, model: "ControlModel") -> None:
         super().bind(model)
@@ -53,37 +47,12 @@ class FramePoseTask(Task):
 
     # -- targets --------------------------------------------------------------------------
 
-    def set_target(self, position: object, orientation: object) -> None:
-        """Target position (3,) m (world) and orientation (unit quaternion wxyz or (3, 3))."""
-        self.target = as_pose(position, orientation, f"{self.name}.target")
-        self._weight_changed()
-
-    def set_target_pose(self, pose: object) -> None:
-        """Target as ``[w, x, y, z, px, py, pz]`` (7,) (mink's ``wxyz_xyz``)."""
-        pose = as_array(pose, f"{self.name}.target", (7,))
-        self.set_target(pose[4:], pose[:4])
-
     def set_target_from_configuration(self, model: "ControlModel") -> None:
         """Target = the frame's pose at the model's current configuration."""
         if self._handle < 0:
             self.bind(model)
         self.target = model.frame_pose(self._handle).copy()
         self._weight_changed()
-
-    def set_gaussian(self, mean: object, covariance: object, scale: float = 1.0) -> None:
-        """A learned pose Gaussian: ``mean = [p (3), e (4, wxyz)]`` -> target,
-        ``W = scale * covariance^-1`` with ``covariance`` (6, 6) on ``[m; rad]`` in
-        ``weight_axes`` (see :func:`tpgmm_wbc.control.quaternion_covariance_to_tangent`)."""
-        mean = as_array(mean, f"{self.name}.mean", (7,))
-        self.target = as_pose(mean[:3], mean[3:], f"{self.name}.mean")
-        self.set_weight_from_covariance(covariance, scale)
-
-    def _weight_changed(self) -> None:
-        if self.weight_axes == "world" and self.target is not None:
-            # e_world ~ B_t e: W_target = B_t^T W B_t, so F_target = F B_t.
-            self._effective = self._factor @ block_rotation(pose_rotation(self.target))
-        else:
-            self._effective = self._factor
 
     # -- evaluation -----------------------------------------------------------------------
 

@@ -6,19 +6,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ...checks import as_array
 from .. import lie
 from ..errors import TaskDefinitionError
-from .targets import as_pose, block_rotation, pose_rotation
-from .task import Task, require_target
+from .pose_target import PoseTargetTask
+from .targets import block_rotation, pose_rotation
+from .task import require_target
 
 if TYPE_CHECKING:
     from ..model import ControlModel
 
-WEIGHT_AXES = ("target", "root")
 
-
-class RelativePoseTask(Task):
+class RelativePoseTask(PoseTargetTask):
     """Drive the pose ``T_rb`` of frame ``b`` in frame ``r`` (the root) to a target ``T_rt``.
 
     Error ``e = log(T_rt^-1 T_rb)`` (6,) ``[m; rad]`` in the target's axes. Jacobian
@@ -34,33 +32,20 @@ class RelativePoseTask(Task):
         weight_axes: ``"target"`` or ``"root"`` (W in the root's axes).
     """
 
+    OTHER_AXES = "root"
+
     def __init__(self, frame: str, root: str, weight: object = 1.0, gain: float | None = None,
                  lm_damping: float = 0.0, weight_axes: str = "target", name: str | None = None):
-        if weight_axes not in WEIGHT_AXES:
-            raise TaskDefinitionError("weight_axes", f"one of {', '.join(WEIGHT_AXES)}", repr(weight_axes))
         if frame == root:
             raise TaskDefinitionError("root", f"a frame other than {frame!r}", repr(root))
         self.frame, self.root = frame, root
-        self.weight_axes = weight_axes
-        self.target: np.ndarray | None = None
         self._handle = self._root_handle = -1
-        self._ff_map = np.zeros((6, 6))
-        super().__init__(6, weight, gain, lm_damping, name or f"relative:{frame}@{root}")
+        super().__init__(weight_axes, weight, gain, lm_damping, name or f"relative:{frame}@{root}")
 
     def bind(self, model: "ControlModel") -> None:
         super().bind(model)
         self._handle = model.frame(self.frame)
         self._root_handle = model.frame(self.root)
-
-    def set_target(self, position: object, orientation: object) -> None:
-        """Target pose of ``frame`` in ``root``: position (3,) m, orientation (wxyz or (3, 3))."""
-        self.target = as_pose(position, orientation, f"{self.name}.target")
-        self._weight_changed()
-
-    def set_target_pose(self, pose: object) -> None:
-        """Target as ``wxyz_xyz`` (7,) in the root frame."""
-        pose = as_array(pose, f"{self.name}.target", (7,))
-        self.set_target(pose[4:], pose[:4])
 
     def set_target_from_configuration(self, model: "ControlModel") -> None:
         """Target = the current relative pose."""
@@ -68,18 +53,6 @@ class RelativePoseTask(Task):
             self.bind(model)
         self.target = lie.inverse_multiply(model.frame_pose(self._root_handle), model.frame_pose(self._handle))
         self._weight_changed()
-
-    def set_gaussian(self, mean: object, covariance: object, scale: float = 1.0) -> None:
-        """Learned relative pose: ``mean = [p (3), e (4)]`` in the root frame, covariance (6, 6)."""
-        mean = as_array(mean, f"{self.name}.mean", (7,))
-        self.target = as_pose(mean[:3], mean[3:], f"{self.name}.mean")
-        self.set_weight_from_covariance(covariance, scale)
-
-    def _weight_changed(self) -> None:
-        if self.weight_axes == "root" and self.target is not None:
-            self._effective = self._factor @ block_rotation(pose_rotation(self.target))
-        else:
-            self._effective = self._factor
 
     def _evaluate(self, model: "ControlModel") -> np.ndarray:
         require_target(self, self.target)
