@@ -11,7 +11,7 @@ import warnings
 import numpy as np
 from scipy.cluster.vq import kmeans2
 
-from .em import MixtureParameters
+from .em import MixtureParameters, maximization
 from .errors import DegenerateDataError, InputError
 
 
@@ -24,8 +24,6 @@ def _from_labels(data: list[np.ndarray], labels: np.ndarray, n_components: int, 
         )
     resp = np.zeros((labels.size, n_components))
     resp[np.arange(labels.size), labels] = 1.0
-    from .em import maximization
-
     return maximization(data, resp, regs)
 
 

@@ -58,6 +58,17 @@ class FramePose:
         return out
 
 
+def mujoco_frame_pose(data: mujoco.MjData, sites: dict[str, int], bodies: dict[str, int], name: str) -> FramePose | None:
+    """World pose of the site or body ``name`` in MuJoCo's ``data`` (sites first), or None."""
+    if name in sites:
+        i = sites[name]
+        return FramePose(data.site_xpos[i].copy(), data.site_xmat[i].reshape(3, 3).copy())
+    if name in bodies:
+        i = bodies[name]
+        return FramePose(data.xpos[i].copy(), data.xmat[i].reshape(3, 3).copy())
+    return None
+
+
 @dataclass(frozen=True)
 class JointLimits:
     """Limits of the actuated joints, canonical order, each (n,): rad, rad/s, N m."""
@@ -221,13 +232,10 @@ class MujocoKinematics(Kinematics):
 
     def frame_pose(self, name: str) -> FramePose:
         self._require()
-        if name in self._sites:
-            i = self._sites[name]
-            return FramePose(self.data.site_xpos[i].copy(), self.data.site_xmat[i].reshape(3, 3).copy())
-        if name in self._bodies:
-            i = self._bodies[name]
-            return FramePose(self.data.xpos[i].copy(), self.data.xmat[i].reshape(3, 3).copy())
-        raise self._unknown(name)
+        pose = mujoco_frame_pose(self.data, self._sites, self._bodies, name)
+        if pose is None:
+            raise self._unknown(name)
+        return pose
 
     def frame_jacobian(self, name: str) -> np.ndarray:
         self._require()

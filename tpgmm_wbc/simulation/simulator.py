@@ -16,6 +16,7 @@ import numpy as np
 from ..checks import as_array, check_positive
 from ..errors import InputError
 from ..robots import FramePose, Robot, UnknownFrameError
+from ..robots.kinematics import mujoco_frame_pose
 from .controller import JointController
 from .disturbance import ExternalWrench
 
@@ -76,13 +77,10 @@ class Simulator:
 
     def frame_pose(self, name: str) -> FramePose:
         """World pose of a site (robot frame or object frame) or body, in the current state."""
-        if name in self._sites:
-            i = self._sites[name]
-            return FramePose(self.data.site_xpos[i].copy(), self.data.site_xmat[i].reshape(3, 3).copy())
-        if name in self._bodies:
-            i = self._bodies[name]
-            return FramePose(self.data.xpos[i].copy(), self.data.xmat[i].reshape(3, 3).copy())
-        raise UnknownFrameError(name, list(self._sites) + list(self._bodies))
+        pose = mujoco_frame_pose(self.data, self._sites, self._bodies, name)
+        if pose is None:
+            raise UnknownFrameError(name, list(self._sites) + list(self._bodies))
+        return pose
 
     def body_id(self, name: str) -> int:
         if name not in self._bodies:
