@@ -6,7 +6,7 @@ from __future__ import annotations
 import daqp
 import numpy as np
 
-from .solver import QPSolution, QPSolver
+from .solver import QPSolution, QPSolver, problem_shape
 
 # DAQP treats |bound| >= 1e30 as infinite.
 _INF = 1e30
@@ -44,10 +44,7 @@ class DaqpSolver(QPSolver):
         self._rows = np.empty((k + r, n))
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:
-        n = c.shape[0]
-        k = 0 if G is None else G.shape[0]
-        r = 0 if A is None else A.shape[0]
-        shape = (n, k, r)
+        shape = n, k, r = problem_shape(c, G, A)
         new = shape != self._shape
         if new:
             self._arrays(n, k, r)

@@ -7,7 +7,7 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-from .solver import QPSolution, QPSolver
+from .solver import QPSolution, QPSolver, problem_shape
 
 
 class OsqpSolver(QPSolver):
@@ -49,10 +49,7 @@ class OsqpSolver(QPSolver):
         self._l[n: n + k] = -np.inf
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:
-        n = c.shape[0]
-        k = 0 if G is None else G.shape[0]
-        r = 0 if A is None else A.shape[0]
-        shape = (n, k, r)
+        shape = n, k, r = problem_shape(c, G, A)
         new = shape != self._shape
         if new:
             self._setup_pattern(n, k, r)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import proxsuite
 
-from .solver import QPSolution, QPSolver
+from .solver import QPSolution, QPSolver, problem_shape
 
 _INF = 1e20
 _SOLVED = {proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED}
@@ -34,13 +34,10 @@ class ProxqpSolver(QPSolver):
         return ProxqpSolver(self.warm_start, self.unconstrained_first, **self.options)
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:
-        n = c.shape[0]
-        k = 0 if G is None else G.shape[0]
-        r = 0 if A is None else A.shape[0]
+        shape = n, k, r = problem_shape(c, G, A)
         lbox = np.full(n, -_INF) if lower is None else np.maximum(lower, -_INF)
         ubox = np.full(n, _INF) if upper is None else np.minimum(upper, _INF)
         lin = None if k == 0 else np.full(k, -_INF)
-        shape = (n, k, r)
         if shape != self._shape:
             qp = proxsuite.proxqp.dense.QP(n, r, k, True)
             for key, value in self.options.items():

@@ -36,6 +36,12 @@ class QPSolution:
     iterations: int = -1
 
 
+def problem_shape(c: np.ndarray, G: np.ndarray | None, A: np.ndarray | None) -> tuple[int, int, int]:
+    """``(n, k, r)``: variables, inequality rows and equality rows of a QP; a solver that
+    keeps a workspace rebuilds it when this changes."""
+    return c.shape[0], 0 if G is None else G.shape[0], 0 if A is None else A.shape[0]
+
+
 class QPSolver(ABC):
     """One QP backend; subclasses implement :meth:`_solve`.
 
