@@ -27,7 +27,7 @@ from .tpgmm import TPGMM
 
 FORMAT = "tpgmm-wbc"
 # Bump when the layout changes; loaders accept every version up to their own.
-VERSIONS = {"dataset": 1, "gmm": 1, "tpgmm": 1}
+VERSIONS = {"dataset": 1, "gmm": 1, "tpgmm": 1, "bimanual_recording": 1}
 HEADER_KEY = "__header__"
 
 PathLike = Union[str, os.PathLike]

@@ -10,7 +10,10 @@ the thesis's torque-controlled, compliant robots. The PD part is MuJoCo's affine
 stable at 1 kHz); this class picks ``ctrl = q* + (kd v* + tau_g + tau_ff) / kp``.
 
 Gravity compensation ``tau_g``: the actuated rows of MuJoCo's bias force (gravity plus
-Coriolis). A floating-base robot standing on its feet needs more: its legs carry the body.
+Coriolis) of the robot's own bodies. Objects mounted on the robot (a broom on a ball joint
+at a hand) are loads the robot's model does not know: their weight ``J_c^T m g`` is taken
+out of the bias (the robot carries it, as a real robot carries an unmodelled tool; MuJoCo's
+bias would otherwise treat a jointed tool as rigidly attached). A floating-base robot standing on its feet needs more: its legs carry the body.
 With support frames (the feet), the base rows of the bias force are balanced by foot wrenches
 ``f = pinv(J_cb^T) g_b`` (least norm), and the joints supply ``tau_g = g_a - J_ca^T f``.
 """
@@ -66,6 +69,8 @@ class JointController:
         self._support_sites = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, robot.check_frame(f))
                                for f in support_frames]
         self._contact_jacobian = np.zeros((6 * len(self._support_sites), self.model.nv))
+        self._loads = _mounted_bodies(self.model, robot.mj_body_ids)
+        self._load_jacobian = np.zeros((3, self.model.nv))
 
     @property
     def support_frames(self) -> list[str]:
@@ -86,6 +91,9 @@ class JointController:
         """``tau_g`` (n,) at the state of the last ``mj_forward``/``mj_step``, N m."""
         bias = self.data.qfrc_bias
         torques = bias[self._joint_dofs].copy()
+        for body in self._loads:  # remove the weight of mounted objects (see the module docstring)
+            mujoco.mj_jacBodyCom(self.model, self.data, self._load_jacobian, None, body)
+            torques += self.model.body_mass[body] * (self.model.opt.gravity @ self._load_jacobian[:, self._joint_dofs])
         if self._support_sites:
             contact = self._contact_jacobian
             for k, site in enumerate(self._support_sites):  # one wrench [force; torque] per frame
@@ -102,3 +110,18 @@ class JointController:
         if self.gravity_compensation:
             effort = effort + self.gravity_torques()
         self.data.ctrl[self._actuators] = self.q_target + effort / self._kp
+
+
+def _mounted_bodies(model: mujoco.MjModel, robot_bodies: Sequence[int]) -> list[int]:
+    """Bodies outside the robot whose parent chain reaches a robot body (mounted objects)."""
+    robot = set(int(b) for b in robot_bodies)
+    out = []
+    for body in range(1, model.nbody):
+        if body in robot:
+            continue
+        parent = int(model.body_parentid[body])
+        while parent != 0 and parent not in robot:
+            parent = int(model.body_parentid[parent])
+        if parent in robot:
+            out.append(body)
+    return out

@@ -260,6 +260,9 @@ class Broom:
         name: also the broom's frame (at the grip, z along the handle towards the head).
         grip, held_by: robot frames (e.g. ``"left_hand"``, ``"right_hand"``).
         length: handle length, m; head: (3,) full extents of the head, m; mass: kg.
+        collides: whether the broom touches the floor and objects (False: a visual broom
+            whose head may brush through the floor without friction, for skills that sweep
+            just above it).
     """
 
     name: str
@@ -269,9 +272,12 @@ class Broom:
     head: tuple[float, float, float] = (0.3, 0.07, 0.05)
     handle_radius: float = 0.013
     mass: float = 0.8
+    collides: bool = True
 
     def __post_init__(self):
         object.__setattr__(self, "head", _vector(self.head, f"{self.name}.head", 3))
+        if not isinstance(self.collides, bool):
+            raise InputError(f"{self.name}.collides", "true or false", repr(self.collides))
         for attribute in ("length", "handle_radius", "mass"):
             check_positive(getattr(self, attribute), f"{self.name}.{attribute}")
 
@@ -310,7 +316,7 @@ class Broom:
                              pos=[0, 0, self.length + self.head[2] / 2], mass=self.mass - handle_mass,
                              rgba=[0.85, 0.2, 0.15, 1], group=cg.OBJECT_GROUP)
         for geom in (handle, head):
-            geom.contype, geom.conaffinity = cg.HELD_TOOL_MASKS
+            geom.contype, geom.conaffinity = cg.HELD_TOOL_MASKS if self.collides else cg.VISUAL_MASKS
         _inertia_from_geoms(body)
         _frame_site(body, self.name)
         _frame_site(body, self.tip_site, pos=[0, 0, self.length + self.head[2]])
