@@ -18,6 +18,7 @@ tasks:
   - name: left_orientation
     type: orientation
     frame: left_tool
+    weight_axes: world   # learned covariances are in world axes (quaternion.tangent_covariance)
     gain: 50.0
     weight: 1.0
   - name: right_position
@@ -28,6 +29,7 @@ tasks:
   - name: right_orientation
     type: orientation
     frame: right_tool
+    weight_axes: world
     gain: 50.0
     weight: 1.0
   - name: posture

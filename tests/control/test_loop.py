@@ -59,7 +59,8 @@ def test_hand_reaches_a_static_target_in_physics_and_timing_breakdown(talos_fixe
     stages = ("kinematics", "targets", "models", "qp", "command", "physics")
     assert all(getattr(timing, s) > 0 for s in stages)
     assert sum(getattr(timing, s) for s in stages) <= timing.total + 1e-9
-    assert set(timing.solve) == {"kinematics", "limits", "solve", "total"}  # the controller's own split
+    assert set(timing.solve) == {"kinematics", "limits", "solve", "build", "qp_solver", "total"}  # the controller's own split
+    assert timing.solve["build"] + timing.solve["qp_solver"] == pytest.approx(timing.solve["solve"])
     # the physics ran at 1 kHz under the 2 ms tick: two steps per tick
     assert loop.plant.steps == 2 and abs(sim.time - 3.0) < 1e-9
 

@@ -125,13 +125,15 @@ class Controller:
             t_kin = time.perf_counter()
             self._build_limits()
             t_lim = time.perf_counter()
+            self._ctx.solver_seconds = 0.0
             outcome = self.priority.solve(self._ctx)
         except Exception as exc:
             return self._hold(SolveStatus.ERROR, f"{type(exc).__name__}: {exc}")
         result = self._result(outcome)
         end = time.perf_counter()
+        solver = self._ctx.solver_seconds
         result.timings = {"kinematics": t_kin - start, "limits": t_lim - t_kin, "solve": end - t_lim,
-                          "total": end - start}
+                          "build": end - t_lim - solver, "qp_solver": solver, "total": end - start}
         return result
 
     def _result(self, outcome) -> SolveResult:

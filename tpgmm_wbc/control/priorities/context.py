@@ -9,6 +9,7 @@ tasks, as mink does). Buffers are allocated once per task list.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable, Sequence
 
@@ -109,6 +110,8 @@ class QPContext:
         lower, upper: (nv,) merged box bounds (rad/s).
         G, h: stacked inequality rows, or None.
         A, b: stacked hard equality rows, or None.
+        solver_seconds: time spent inside the QP backends this tick (the rest of a solve is
+            building the problem).
     """
 
     model: "ControlModel"
@@ -122,6 +125,7 @@ class QPContext:
     A: np.ndarray | None = None
     b: np.ndarray | None = None
     solvers: list[QPSolver] = field(default_factory=list)
+    solver_seconds: float = 0.0
 
     def solver(self, level: int) -> QPSolver:
         """The QP backend of one level (created on first use; each keeps its warm start)."""
@@ -132,4 +136,7 @@ class QPContext:
     def solve(self, level: int, H: np.ndarray, c: np.ndarray, A: np.ndarray | None = None,
               b: np.ndarray | None = None) -> QPSolution:
         """One QP with the tick's bounds and inequalities and the given equalities."""
-        return self.solver(level).solve(H, c, self.lower, self.upper, self.G, self.h, A, b)
+        start = time.perf_counter()
+        solution = self.solver(level).solve(H, c, self.lower, self.upper, self.G, self.h, A, b)
+        self.solver_seconds += time.perf_counter() - start
+        return solution

@@ -1,0 +1,217 @@
+"""Per-tick reproduction of a learned bimanual skill (thesis ch. 4): measured poses in,
+desired hand velocities and task weights out.
+
+Every tick (:meth:`BimanualSkill.step`, top to bottom):
+
+1. **task parameters** from the measured hand poses: frame 1, "the other hand"
+   (``b_1 = [0, x^R, 0, x^L, 0]``, ``A_1 = blkdiag(1, R^R, H+(e^R), R^L, H+(e^L))``, 4.3.2)
+   and frame 2, the object (static, built once). The measured quaternions first get the
+   sign of the hemisphere the model was trained on (nearest to the last attractor): frame
+   1 multiplies one hand's quaternion by the other's, so a sign flip of ``e^R`` (forward
+   kinematics may return either sign) would flip the left hand's data in that frame and
+   the product of frames would average ``q`` with ``-q``;
+2. **TP-GMM product and GMR** at the current time (3.56, 3.41–3.46, information form,
+   :class:`tpgmm_wbc.online.OnlineTPGMR`): the attractors ``x_hat``, ``e_hat`` of both
+   hands with their covariances; each quaternion attractor is normalised and given the
+   sign nearest to the measured orientation (ch. 4.2.2, 4.3.1); its covariance is mapped
+   into rotation-vector (angular velocity) coordinates, world axes
+   (:func:`tpgmm_wbc.quaternion.tangent_covariance`);
+3. **spring–dampers** (4.6, 4.8): ``a = Kp (x_hat - x) - Kv v`` and
+   ``w_dot = Ko 2 log(e_hat * conj(e)) - Kw w``, integrated once per tick (semi-implicit
+   Euler) into the desired pose ``x``, ``e`` and velocities ``v``, ``w``. The state starts
+   at the measured pose and, with ``compliance`` > 0, is drawn towards the measured pose
+   every tick, so that a push displaces it and the learned spring pulls it back.
+
+The caller puts the result into its QP: each hand's desired pose as the target of its
+position and orientation tasks (with a feedback gain), its velocity as their feed-forward,
+and each task's weight as the learned precision ``Sigma^-1`` (see ``scenarios/sweeping``).
+(Driving the QP with the spring acting on the measured pose alone, ``compliance=1``, is
+unstable on our position-servoed joints: their lag enters the spring–damper loop.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from time import perf_counter
+
+import numpy as np
+
+from . import attractor as ds
+from . import quaternion as quat
+from .bimanual import Gains, HandTarget, split_output
+from .checks import as_array, check_positive
+from .errors import InputError
+from .online import OnlineTPGMR
+from .pose_frames import PoseFrameBuilder
+from .tpgmm import TPGMM
+
+
+@dataclass
+class HandCommand:
+    """One hand's output of a tick.
+
+    Attributes:
+        target: the attractor and its covariances (:class:`~tpgmm_wbc.bimanual.HandTarget`).
+        position: (3,) m and orientation: (4,): the desired pose (the spring–damper's state).
+        velocity: (3,) m/s and angular_velocity: (3,) rad/s, world axes: desired velocities.
+    """
+
+    target: HandTarget
+    position: np.ndarray
+    orientation: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+
+
+@dataclass
+class SkillTiming:
+    """Seconds of the last step: task parameters, TP-GMM (product + GMR), spring–dampers."""
+
+    frames: float = 0.0
+    tpgmm: float = 0.0
+    dynamics: float = 0.0
+
+
+class BimanualSkill:
+    """A learned bimanual TP-GMM over ``[t, x^L, e^L, x^R, e^R]`` driving both hands.
+
+    Args:
+        model: the TP-GMM (15-D, frames: ``(other hand, object)`` when P = 2, ``(object,)``
+            when P = 1).
+        object_position: (3,) m; object_orientation: (4,): the object's pose (base frame).
+        gains: the spring–dampers' gains (default: the thesis's, §4.3.1).
+        compliance: per tick, the fraction by which the spring–damper's pose moves to the
+            measured pose before it is stepped (0: the state evolves on its own and the QP
+            tracks it; 1: the spring acts on the measured pose itself). In between, a push
+            that displaces the hand displaces the state too, and the learned dynamics pull
+            it back.
+
+    Attributes:
+        left_velocity, right_velocity (3,) m/s; left_angular_velocity,
+        right_angular_velocity (3,) rad/s: the state of the spring–dampers.
+        timing: the last step's :class:`SkillTiming`.
+    """
+
+    def __init__(self, model: TPGMM, object_position: object, object_orientation: object, gains: Gains = Gains(),
+                 compliance: float = 0.0, frames_from: str = "state"):
+        if not (0.0 <= compliance <= 1.0):
+            raise InputError("compliance", "a fraction in [0, 1]", repr(compliance))
+        if frames_from not in ("state", "measured"):
+            raise InputError("frames_from", "'state' or 'measured'", repr(frames_from))
+        self.frames_from = frames_from
+        self.compliance = float(compliance)
+        if model.n_frames not in (1, 2) or set(model.local_dims) != {15}:
+            raise InputError("model", "a 15-D bimanual TP-GMM with 1 (object) or 2 (other hand, object) frames",
+                             f"{model.n_frames} frames of dimensions {model.local_dims}")
+        self.model = model
+        self.with_other_hand = model.n_frames == 2
+        self.gains = gains
+        self._online = OnlineTPGMR(model, in_dims=(0,))
+        self._builder = PoseFrameBuilder(2)
+        self.set_object(object_position, object_orientation)
+        self._kp = {"left": ds.as_gain(gains.left_kp, "left_kp"), "right": ds.as_gain(gains.right_kp, "right_kp")}
+        self._kv = {"left": ds.as_gain(gains.left_kv, "left_kv"), "right": ds.as_gain(gains.right_kv, "right_kv")}
+        self._ko, self._kw = ds.as_gain(gains.ko, "ko"), ds.as_gain(gains.kw, "kw")
+        self._checked_dt: set[float] = set()
+        self.timing = SkillTiming()
+        self._hemisphere = self._model_orientations()
+        self.reset()
+
+    def set_object(self, position: object, orientation: object) -> None:
+        """Move the object frame (frame 2, or the only frame when P = 1)."""
+        p = as_array(position, "object_position", (3,))
+        e = quat.check_unit(orientation, "object_orientation")
+        A, b = self._builder.build(np.array([[p, p]]), np.array([[e, e]]))
+        self._object = (np.swapaxes(A, -1, -2)[0], b[0])
+        self.object_position, self.object_orientation = p.copy(), e.copy()
+
+    def reset(self) -> None:
+        """Spring–dampers at rest; measured quaternion signs referred to the model again."""
+        self.velocity = {"left": np.zeros(3), "right": np.zeros(3)}
+        self.angular_velocity = {"left": np.zeros(3), "right": np.zeros(3)}
+        self.position: dict[str, np.ndarray | None] = {"left": None, "right": None}
+        self.orientation: dict[str, np.ndarray | None] = {"left": None, "right": None}
+        self._reference = dict(self._hemisphere)
+
+    def _model_orientations(self) -> dict[str, np.ndarray]:
+        """Each hand's mean orientation in the base frame as the object frame sees it (the
+        prior-weighted mean of the components' local quaternions): the training hemisphere."""
+        j = self.model.n_frames - 1  # the object frame
+        local = self.model.priors @ self.model.means[j]
+        out = {}
+        for side, block in (("left", slice(4, 8)), ("right", slice(11, 15))):
+            q = local[block] / check_positive(np.linalg.norm(local[block]), f"model's mean {side} quaternion")
+            out[side] = quat.multiply(self.object_orientation, q)
+        return out
+
+    def attractors(self, time: float, left_position: object, left_orientation: object, right_position: object,
+                   right_orientation: object) -> tuple[HandTarget, HandTarget]:
+        """Steps 1–2: the frames from the measured poses and the GMR attractors at ``time`` s."""
+        start = perf_counter()
+        xl, xr = as_array(left_position, "left_position", (3,)), as_array(right_position, "right_position", (3,))
+        el = quat.nearest_sign(quat.check_unit(left_orientation, "left_orientation"), self._reference["left"])
+        er = quat.nearest_sign(quat.check_unit(right_orientation, "right_orientation"), self._reference["right"])
+        W_obj, b_obj = self._object
+        if self.with_other_hand:
+            # the left hand's block takes the right hand's pose and vice versa (4.3.2)
+            A, b = self._builder.build(np.array([[xr, xl]]), np.array([[er, el]]))
+            W = np.stack([np.swapaxes(A[0], -1, -2), W_obj])
+            b = np.stack([b[0], b_obj])
+        else:
+            W, b = W_obj[None], b_obj[None]
+        middle = perf_counter()
+        mean, covariance = self._online.step(W, b, [float(time)])
+        left, right = split_output(mean, covariance, reference=(el, er))
+        self._reference = {"left": left.orientation, "right": right.orientation}
+        end = perf_counter()
+        self.timing.frames, self.timing.tpgmm = middle - start, end - middle
+        return left, right
+
+    def step(self, time: float, dt: float, left_position: object, left_orientation: object, right_position: object,
+             right_orientation: object) -> tuple[HandCommand, HandCommand]:
+        """One tick: attractors (steps 1–2), then the spring–dampers (step 3) over ``dt`` s.
+
+        Args:
+            time: s since the skill started (the model's input).
+            dt: s, the control tick.
+            left_position, right_position: measured (3,) m, base frame.
+            left_orientation, right_orientation: measured unit quaternions (4,).
+
+        Returns:
+            ``(left, right)`` :class:`HandCommand`.
+        """
+        dt = check_positive(dt, "dt")
+        if dt not in self._checked_dt:
+            for side in ("left", "right"):
+                ds.check_stable(self._kp[side], self._kv[side], dt)
+            ds.check_stable(self._ko, self._kw, dt)
+            self._checked_dt.add(dt)
+        if self.frames_from == "state" and self.position["left"] is not None:
+            targets = self.attractors(time, self.position["left"], self.orientation["left"], self.position["right"],
+                                      self.orientation["right"])
+        else:
+            targets = self.attractors(time, left_position, left_orientation, right_position, right_orientation)
+        start = perf_counter()
+        measured = {"left": (np.asarray(left_position, float), np.asarray(left_orientation, float)),
+                    "right": (np.asarray(right_position, float), np.asarray(right_orientation, float))}
+        beta = self.compliance
+        out = []
+        for side, target in zip(("left", "right"), targets):
+            x_m, e_m = measured[side]
+            if self.position[side] is None:  # the state starts at the measured pose, at rest
+                self.position[side], self.orientation[side] = x_m.copy(), quat.nearest_sign(e_m, target.orientation)
+            x, e = self.position[side], self.orientation[side]
+            if beta > 0.0:  # the state gives way to the measured pose (an admittance)
+                x = x + beta * (x_m - x)
+                e = quat._mul(quat._exp(beta * quat._log(quat.nearest_sign(quat._mul(e_m, quat._conj(e)), quat.IDENTITY))), e)
+            v, w = self.velocity[side], self.angular_velocity[side]
+            # (4.6), (4.8), semi-implicit Euler: velocity first, then the pose with it
+            v = v + dt * ds._position_acceleration(x, v, target.position, self._kp[side], self._kv[side])
+            w = w + dt * ds._orientation_acceleration(e, w, target.orientation, self._ko, self._kw)
+            x = x + dt * v
+            e = quat._integrate(e, w, dt)
+            self.position[side], self.orientation[side] = x, e
+            self.velocity[side], self.angular_velocity[side] = v, w
+            out.append(HandCommand(target, x.copy(), e.copy(), v.copy(), w.copy()))
+        self.timing.dynamics = perf_counter() - start
+        return out[0], out[1]

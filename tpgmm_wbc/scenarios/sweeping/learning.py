@@ -1,0 +1,59 @@
+"""Learning the sweeping skill: recordings -> attractor data -> TP-GMM (thesis §4.3.2).
+
+Each recording becomes attractor data (4.7, 4.9; the thesis's gains) with quaternion sign
+continuity, and the frames of (4.3.2): P = 2 (the other hand, the area) or P = 1 (the area
+alone, the comparison model of §4.3.3). One 15-D TP-GMM encodes both arms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...demonstration import Dataset
+from ...recording import BimanualRecording
+from ...tpgmm import TPGMM
+
+N_COMPONENTS = 10          # the thesis's K
+REGULARISATION = 1e-4      # m^2 (1 cm) on positions; the same on quaternion and time coordinates
+
+
+@dataclass
+class LearnedSkill:
+    """A fitted model with its learning data and the EM/BIC figures."""
+
+    model: TPGMM
+    dataset: Dataset
+    n_frames: int
+    bic: dict[int, float]
+
+
+def dataset(recordings: list[BimanualRecording], with_other_hand: bool = True) -> Dataset:
+    """Learning data of all recordings (frames: other hand + area, or the area alone).
+
+    Quaternion signs: each hand's first sample is taken on the hemisphere of the identity
+    (``w >= 0``) and each sequence is made continuous (ch. 4.3.1); the demonstrations' hand
+    orientations differ by a few degrees, so this puts them all on one hemisphere.
+    """
+    demos = [r.demonstration(with_other_hand=with_other_hand) for r in recordings]
+    frames = "other hand, area" if with_other_hand else "area"
+    return Dataset(demos, metadata={"skill": "bimanual sweeping", "frames": frames, "layout": "[t, xL, eL, xR, eR]"})
+
+
+def learn(recordings: list[BimanualRecording], n_components: int | None = N_COMPONENTS, with_other_hand: bool = True,
+          candidates: tuple[int, ...] = (6, 8, 10, 12, 14), seed: int = 0) -> LearnedSkill:
+    """Fit the TP-GMM; with ``n_components=None`` K is chosen by BIC among ``candidates``."""
+    data = dataset(recordings, with_other_hand)
+    local = data.local_data()
+    bic: dict[int, float] = {}
+    if n_components is None:
+        models = {}
+        for k in candidates:
+            models[k] = TPGMM.fit(local, k, reg=REGULARISATION, seed=seed)
+            bic[k] = float(models[k].bic(local))
+        best = min(bic, key=bic.get)
+        return LearnedSkill(models[best], data, 2 if with_other_hand else 1, bic)
+    model = TPGMM.fit(local, n_components, reg=REGULARISATION, seed=seed)
+    bic[n_components] = float(model.bic(local))
+    return LearnedSkill(model, data, 2 if with_other_hand else 1, bic)

@@ -1,0 +1,227 @@
+"""The learned sweeping skill on the simulated robot: one closed-loop run.
+
+Every control tick (2 ms), in :class:`_SkillDriver` called by the loop:
+
+1. measured hand poses from the kinematics at the measured joints;
+2. :meth:`tpgmm_wbc.bimanual_skill.BimanualSkill.step`: task parameters, TP-GMM product +
+   GMR, spring–dampers (4.6, 4.8) -> desired hand velocities and the attractors'
+   covariances;
+3. the QP tasks: each hand's position and orientation task gets its velocity as
+   feed-forward and its learned precision ``Sigma^-1`` as weight (orientation: the
+   rotation-vector covariance, world axes); a low-weight posture and the joint limits
+   complete the QP (``tasks/talos_sweeping.yaml``);
+
+then the loop solves the QP, commands the joints and steps MuJoCo. A push is an external
+wrench on the right tool frame (:meth:`tpgmm_wbc.simulation.Simulator.apply_wrench`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from time import perf_counter
+from typing import Callable
+
+import numpy as np
+
+from ... import quaternion as quat
+from ...bimanual_skill import BimanualSkill
+from ...control.loop import ControlLoop, TickReport
+from ...control.stack_file import TaskStack
+from ...tpgmm import TPGMM
+from .motion import AreaPose
+from .scene import BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, place, start_posture
+
+SETTLE = 0.2  # s at the start pose (the skill's time input held at 0)
+TRACKING_GAIN = 50.0  # 1/s: the QP's feedback on the spring-dampers' pose (the teacher's)
+COMPLIANCE = 0.0
+
+
+@dataclass(frozen=True)
+class Push:
+    """A wrench on the right hand: ``force`` (3,) N and ``torque`` (3,) N m, world axes,
+    from ``start`` s (skill time) for ``duration`` s."""
+
+    force: tuple[float, float, float] = (0.0, -40.0, 0.0)
+    torque: tuple[float, float, float] = (0.0, 0.0, 4.0)
+    start: float = 3.0
+    duration: float = 1.0
+    frame: str = HAND_FRAMES["right"]
+
+
+@dataclass
+class RunLog:
+    """What a run recorded at every tick (skill time ``t`` from 0; base frame)."""
+
+    rows: dict[str, list] = field(default_factory=lambda: {k: [] for k in (
+        "time", "left_position", "left_orientation", "right_position", "right_orientation",
+        "left_attractor", "left_attractor_orientation", "right_attractor", "right_attractor_orientation",
+        "left_velocity", "right_velocity", "head", "q", "q_target", "force", "torque")})
+    statuses: dict[str, int] = field(default_factory=dict)
+    reasons: list[str] = field(default_factory=list)
+    timings: list[list[float]] = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.array(v) for k, v in self.rows.items()}
+
+
+TIMING_STAGES = ("kinematics", "task_parameters", "tpgmm", "spring_dampers", "qp_build", "qp_solve", "command",
+                 "physics", "total")
+
+
+class _SkillDriver:
+    """The loop's per-tick update: measured poses -> skill -> QP tasks."""
+
+    def __init__(self, skill: BimanualSkill, stack: TaskStack, settle: float):
+        self.skill = skill
+        self.settle = settle
+        self.tasks = {side: (stack.task(p), stack.task(o)) for side, (p, o) in HAND_TASKS.items()}
+        for pos, ori in self.tasks.values():
+            pos.gain = ori.gain = TRACKING_GAIN
+        self.handles: dict[str, int] = {}
+        self.last: dict[str, object] = {}
+
+    def __call__(self, loop: ControlLoop) -> None:
+        model = loop.model
+        if not self.handles:
+            self.handles = {side: model.frame(frame) for side, frame in HAND_FRAMES.items()}
+        poses = {side: model.frame_pose(h) for side, h in self.handles.items()}  # wxyz_xyz, measured
+        t = max(loop.time - self.settle, 0.0)
+        left, right = self.skill.step(t, loop.dt, poses["left"][4:], poses["left"][:4], poses["right"][4:],
+                                      poses["right"][:4])
+        for side, command in (("left", left), ("right", right)):
+            pos, ori = self.tasks[side]
+            target = command.target
+            pos.set_target(command.position)
+            pos.set_weight_from_covariance(target.position_covariance)
+            pos.set_feedforward(command.velocity)
+            ori.set_target(command.orientation)
+            ori.set_weight_from_covariance(target.orientation_covariance)
+            ori.set_feedforward(command.angular_velocity)
+        self.last = {"left": left, "right": right, "t": t}
+
+
+def initial_posture(scene: SweepScene, model: TPGMM, area: AreaPose, stack: TaskStack, iterations: int = 3) -> np.ndarray:
+    """Joints (n,) at rest at the skill's start for ``area``: IK onto the model's attractors
+    at t = 0 (which depend on the hands' poses through frame 1: a few fixed-point rounds),
+    starting from the teacher's nominal start pose for this area."""
+    q = start_posture(scene.motion, area, stack, q=scene.home, orientation=True)
+    skill = BimanualSkill(model, area.position, area.quaternion)
+    kin = stack.controller.model
+    handles = {side: kin.frame(f) for side, f in HAND_FRAMES.items()}
+    for _ in range(iterations):
+        kin.update(q)
+        poses = {side: kin.frame_pose(h).copy() for side, h in handles.items()}
+        left, right = skill.attractors(0.0, poses["left"][4:], poses["left"][:4], poses["right"][4:], poses["right"][:4])
+        motion = _Fixed(left.position, left.orientation, right.position, right.orientation)
+        q = _ik_to(stack, q, motion)
+    return q
+
+
+@dataclass(frozen=True)
+class _Fixed:
+    left_position: np.ndarray
+    left_orientation: np.ndarray
+    right_position: np.ndarray
+    right_orientation: np.ndarray
+
+
+def _ik_to(stack: TaskStack, q: np.ndarray, pose: _Fixed) -> np.ndarray:
+    from ...control.loop import KinematicPlant
+
+    plant = KinematicPlant(stack, q)
+    loop = ControlLoop(stack, plant)
+    loop.start()
+    saved = {}
+    for side, (p, o) in HAND_TASKS.items():
+        pos, ori = stack.task(p), stack.task(o)
+        saved[p], saved[o] = (pos.gain, pos.weight), (ori.gain, ori.weight)
+        pos.gain = ori.gain = 20.0
+        pos.set_weight(10.0)
+        ori.set_weight(1.0)
+        pos.set_target(getattr(pose, f"{side}_position"))
+        ori.set_target(getattr(pose, f"{side}_orientation"))
+        pos.set_feedforward(None)
+        ori.set_feedforward(None)
+    for _ in range(300):
+        loop.tick()
+    for name, (gain, weight) in saved.items():
+        stack.task(name).gain = gain
+        stack.task(name).set_weight(weight)
+    return plant.q.copy()
+
+
+def run(scene: SweepScene, model: TPGMM, area: AreaPose, duration: float, q0: np.ndarray | None = None,
+        push: Push | None = None, sim=None, stack: TaskStack | None = None, observer: Callable | None = None,
+        progress: Callable[[float], None] | None = None, compliance: float = COMPLIANCE) -> RunLog:
+    """One reproduction of ``duration`` s (skill time) for ``area``; returns the log.
+
+    Args:
+        q0: start joints (default: :func:`initial_posture`).
+        push: an optional wrench on the right hand.
+        observer: called after every tick with the simulator (e.g. a video writer's frame grab).
+    """
+    sim = sim or scene.simulator()
+    stack = stack or scene.stack()
+    if q0 is None:
+        q0 = initial_posture(scene, model, area, stack)
+    place(sim, area, q0)
+    skill = BimanualSkill(model, area.position, area.quaternion, compliance=compliance)
+    driver = _SkillDriver(skill, stack, SETTLE)
+    loop = ControlLoop(stack, sim, update=driver, timing=True)
+    loop.start()
+    if push is not None:
+        sim.apply_wrench(push.frame, force=push.force, torque=push.torque, duration=push.duration,
+                         start=sim.time + SETTLE + push.start)
+    log = RunLog()
+    rows = log.rows
+    ticks = int(round((SETTLE + duration) / stack.dt))
+    for k in range(ticks):
+        report = loop.tick()
+        log.statuses[report.status.value] = log.statuses.get(report.status.value, 0) + 1
+        if report.status.value != "ok" and len(log.reasons) < 10:
+            log.reasons.append(f"tick {report.tick}: {report.status.value}: {report.reason}")
+        if observer is not None:
+            observer(sim)
+        if progress is not None and k % 250 == 0:
+            progress(k / ticks)
+        if loop.time < SETTLE or not driver.last:
+            continue
+        _record(log, loop, driver, sim, report, push)
+    return log
+
+
+def _record(log: RunLog, loop: ControlLoop, driver: _SkillDriver, sim, report: TickReport, push: Push | None) -> None:
+    rows = log.rows
+    t = driver.last["t"]
+    rows["time"].append(t)
+    for side, frame in HAND_FRAMES.items():
+        pose = sim.frame_pose(frame)  # measured after the tick's physics
+        rows[f"{side}_position"].append(pose.position)
+        rows[f"{side}_orientation"].append(pose.quaternion)
+        command = driver.last[side]
+        rows[f"{side}_attractor"].append(command.target.position)
+        rows[f"{side}_attractor_orientation"].append(command.target.orientation)
+        rows[f"{side}_velocity"].append(command.velocity)
+    rows["head"].append(sim.frame_pose(f"{BROOM}_head").position)
+    q, _ = sim.robot_state()
+    rows["q"].append(q)
+    rows["q_target"].append(sim.controller.q_target.copy())
+    active = push is not None and push.start <= t < push.start + push.duration
+    rows["force"].append(np.array(push.force) if active else np.zeros(3))
+    rows["torque"].append(np.array(push.torque) if active else np.zeros(3))
+    timing = report.timing
+    if timing is not None and timing.solve is not None:
+        st = driver.skill.timing
+        solve = timing.solve
+        log.timings.append([timing.kinematics, st.frames, st.tpgmm, st.dynamics,
+                            solve.get("build", 0.0) + solve.get("limits", 0.0) + solve.get("kinematics", 0.0),
+                            solve.get("qp_solver", 0.0), timing.command, timing.physics, timing.total])
+
+
+def relative_pose(left_position: np.ndarray, left_orientation: np.ndarray, right_position: np.ndarray,
+                  right_orientation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The right hand seen from the left: position ``R_L^T (x_R - x_L)`` (T, 3) m and
+    quaternion ``conj(e_L) * e_R`` (T, 4) (the thesis's Fig. 4.8 quantity)."""
+    rotations = quat.to_matrix(left_orientation)
+    position = np.einsum("tji,tj->ti", rotations, right_position - left_position)
+    return position, quat.multiply(quat.conjugate(left_orientation), right_orientation)
