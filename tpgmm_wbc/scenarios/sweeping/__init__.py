@@ -1,0 +1,175 @@
+"""Bimanual sweeping (thesis ch. 4): demonstrations, learning and the three experiments.
+
+``run(out_dir, experiment="all")`` does everything end to end on Talos in MuJoCo:
+
+1. the scene (:mod:`.scene`) and 4 scripted demonstrations of 8 s at 100 Hz, each for its
+   own area pose (:mod:`.teacher`), saved as recordings and as a learning dataset;
+2. learning (:mod:`.learning`): the 15-D TP-GMM with P = 2 (other hand, area) and the
+   comparison model with P = 1 (area), K = 10, with the BIC of other K reported;
+3. the experiments (:mod:`.experiments`): ``reproduce``, ``perturb``, ``extrapolate``;
+4. ``metrics.json``, the figures (:mod:`.figures`) and, on request, an MP4 of each
+   experiment or an interactive viewer.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ...storage import save_dataset, save_model
+from . import experiments as ex
+from . import learning
+from .scene import NOMINAL_AREA, build_scene
+from .teacher import demonstration_areas, demonstrations
+
+EXPERIMENTS = ("reproduce", "perturb", "extrapolate")
+N_DEMONSTRATIONS = 4
+
+
+class _Progress:
+    """A one-line progress bar on stderr (overall fraction over the planned stages)."""
+
+    def __init__(self, stages: list[str], stream=sys.stderr, enabled: bool = True):
+        self.stages, self.stream, self.enabled = stages, stream, enabled
+        self.index, self.start = 0, time.perf_counter()
+
+    def __call__(self, fraction: float) -> None:
+        if not self.enabled:
+            return
+        done = (self.index + min(max(fraction, 0.0), 1.0)) / len(self.stages)
+        bar = "#" * int(30 * done)
+        name = self.stages[min(self.index, len(self.stages) - 1)]
+        self.stream.write(f"\r[{bar:<30}] {100 * done:5.1f}%  {name:<28} {time.perf_counter() - self.start:6.1f} s")
+        self.stream.flush()
+
+    def next(self) -> None:
+        self.index += 1
+        self(0.0)
+
+    def close(self) -> None:
+        if self.enabled:
+            self.stream.write("\n")
+
+
+def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bool = False, viewer: bool = False,
+        duration: float | None = None, n_demonstrations: int = N_DEMONSTRATIONS, progress: bool = True,
+        bic: bool = True) -> dict:
+    """Run the sweeping scenario; returns the metrics (also written to ``metrics.json``).
+
+    Args:
+        experiment: one of ``reproduce``, ``perturb``, ``extrapolate`` or ``all``.
+        video: write ``<experiment>.mp4`` for reproduce and extrapolate.
+        viewer: open MuJoCo's interactive viewer on the reproduction (needs a display).
+        duration: s of each reproduction (default: the demonstrations' 8 s); shorter runs
+            are for tests.
+        bic: also fit K in (6, 8, 12, 14) and report their BIC (K = 10 is used).
+    """
+    chosen = EXPERIMENTS if experiment == "all" else (experiment,)
+    if any(e not in EXPERIMENTS for e in chosen):
+        from ...errors import InputError
+
+        raise InputError("experiment", f"one of {', '.join(EXPERIMENTS)} or all", repr(experiment))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    stages = [f"demonstration {i + 1}/{n_demonstrations}" for i in range(n_demonstrations)] + ["learning"] + list(chosen)
+    bar = _Progress(stages, enabled=progress)
+    wall = time.perf_counter()
+
+    scene = build_scene()
+    areas = demonstration_areas(n_demonstrations, NOMINAL_AREA)
+    runs = []
+    sim, stack = scene.simulator(), scene.stack()
+    rng = np.random.default_rng(1)
+    from .motion import varied
+    from .teacher import demonstrate
+
+    for i, area in enumerate(areas):
+        runs.append(demonstrate(scene, varied(scene.motion, rng), area, sim, stack, progress=bar))
+        bar.next()
+    recordings = [r.recording for r in runs]
+    for i, recording in enumerate(recordings):
+        recording.save(out / "demonstrations" / f"demonstration_{i}.npz")
+
+    skills = {"P2": learning.learn(recordings, learning.N_COMPONENTS, with_other_hand=True),
+              "P1": learning.learn(recordings, learning.N_COMPONENTS, with_other_hand=False)}
+    metrics: dict = {"scenario": "sweeping", "robot": "talos (fixed base)", "demonstrations": len(recordings),
+                     "demonstration_rate_hz": recordings[0].rate, "demonstration_duration_s": float(recordings[0].time[-1]),
+                     "teacher": {f"demonstration_{i}": {"statuses": r.statuses} for i, r in enumerate(runs)},
+                     "learning": {}}
+    for name, skill in skills.items():
+        save_dataset(out / f"dataset_{name}.npz", skill.dataset)
+        save_model(out / f"model_{name}.npz", skill.model, metadata={"skill": "sweeping", "frames": skill.dataset.metadata["frames"]})
+        info = {"n_components": skill.model.n_components, "components_with_weight": int((skill.model.priors > 0).sum()),
+                "em_iterations": int(skill.model.fit_result.n_iter), "bic": skill.bic}
+        if bic and name == "P2":
+            info["bic"] = {**learning.learn(recordings, None, with_other_hand=True).bic}
+        metrics["learning"][name] = info
+    bar.next()
+
+    logs = {}
+    video_observer = None
+    for name in chosen:
+        writer = None
+        if video and name in ("reproduce", "extrapolate"):
+            from ...simulation import SceneRenderer, VideoWriter
+
+            writer = VideoWriter(SceneRenderer(sim, 640, 480), out / f"{name}.mp4", fps=30)
+            video_observer = writer
+        observer = _viewer_observer(sim) if viewer and name == "reproduce" else video_observer if writer else None
+        if name == "reproduce":
+            result = ex.reproduce(scene, skills["P2"], recordings, duration=duration, stack=stack, sim=sim,
+                                  progress=bar, observer=observer)
+        elif name == "perturb":
+            push = ex.rp.Push()
+            if duration is not None:
+                push = ex.rp.Push(start=min(push.start, 0.3 * duration), duration=min(push.duration, 0.3 * duration))
+            result = ex.perturb(scene, skills, recordings, push=push, duration=duration, stack=stack, sim=sim,
+                                progress=bar)
+        else:
+            result = ex.extrapolate(scene, skills["P2"], recordings, NOMINAL_AREA, duration=duration, stack=stack,
+                                    sim=sim, progress=bar, observer=observer)
+        if writer is not None:
+            writer.close()
+            result.metrics["video"] = str(out / f"{name}.mp4")
+        metrics[name] = result.metrics
+        logs[name] = result.logs
+        bar.next()
+    bar.close()
+
+    from . import figures
+
+    metrics["figures"] = [str(p) for p in figures.save_all(out, recordings, logs, skills)]
+    metrics["wall_time_s"] = time.perf_counter() - wall
+    simulated = sum(len(l["time"]) for exp in logs.values() for k, l in exp.items() if isinstance(l, dict) and "time" in l)
+    metrics["simulated_control_s"] = simulated * stack.dt
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
+    return metrics
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(type(value).__name__)
+
+
+def _viewer_observer(sim) -> Callable | None:
+    """A passive MuJoCo viewer synced after every tick, or None (with a message) without a display."""
+    import os
+
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        print("\n--viewer: no display here (DISPLAY unset); running without the viewer", file=sys.stderr)
+        return None
+    import mujoco.viewer
+
+    handle = mujoco.viewer.launch_passive(sim.model, sim.data)
+    return lambda _sim: handle.sync() if handle.is_running() else None
+
+
+__all__ = ["EXPERIMENTS", "run"]

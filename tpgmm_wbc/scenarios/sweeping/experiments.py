@@ -1,0 +1,199 @@
+"""The three experiments of thesis §4.3 on Talos in MuJoCo, and their metrics.
+
+* ``reproduce``: a demonstrated area pose; time-aligned RMSE of both hands against that
+  demonstration (position, orientation angle), joint limits, QP statuses (Figs. 4.5, 4.6).
+* ``perturb``: the same push on the right hand (along -y of the base, twist about z) for
+  P = 1 and P = 2; the error of the relative pose between the hands against the unpushed
+  run of the same model, during the push, and the recovery time (Figs. 4.7, 4.8).
+* ``extrapolate``: the area turned by -45 deg about the robot's vertical (torso) axis, a
+  pose outside the demonstrations; the hands' yaw offset in the base frame, the match with
+  the demonstrations in the area frame, the broom head's distance to the new sweep point
+  (Figs. 4.9, 4.10).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ... import quaternion as quat
+from ...recording import BimanualRecording
+from . import reproduction as rp
+from .learning import LearnedSkill
+from .motion import AreaPose
+from .scene import SweepScene, TORSO_AXIS
+
+EXTRAPOLATION_TURN = float(np.deg2rad(-45.0))  # rad about the torso axis (clockwise, as the thesis)
+RECOVERED = 0.01  # m: a hand within this of the unpushed run counts as recovered
+
+
+def area_of(recording: BimanualRecording) -> AreaPose:
+    area = recording.metadata["area"]
+    return AreaPose(tuple(area["center"]), float(area["yaw"]))
+
+
+def _aligned(log: dict[str, np.ndarray], times: np.ndarray, dt: float) -> np.ndarray:
+    """Indices of the log's ticks at ``times`` (s)."""
+    idx = np.round((times - log["time"][0]) / dt).astype(int)
+    return idx[(idx >= 0) & (idx < len(log["time"]))]
+
+
+def tracking_errors(log: dict[str, np.ndarray], recording: BimanualRecording, dt: float) -> dict:
+    """Time-aligned RMSE and maximum of both hands' positions (m) and orientation angles
+    (deg) against ``recording``."""
+    idx = _aligned(log, recording.time, dt)
+    n = idx.size
+    out = {}
+    for side in ("left", "right"):
+        e = np.linalg.norm(log[f"{side}_position"][idx] - getattr(recording, f"{side}_position")[:n], axis=1)
+        a = np.rad2deg(quat.angle_between(log[f"{side}_orientation"][idx], getattr(recording, f"{side}_orientation")[:n]))
+        out[side] = {"position_rmse_m": float(np.sqrt(np.mean(e**2))), "position_max_m": float(e.max()),
+                     "orientation_rmse_deg": float(np.sqrt(np.mean(a**2))), "orientation_max_deg": float(a.max())}
+    return out
+
+
+def limit_report(scene: SweepScene, log: dict[str, np.ndarray], stack) -> dict:
+    limits = stack.controller.model.limits
+    q, qt = log["q"], log["q_target"]
+    margin = np.minimum(q - limits.lower, limits.upper - q)
+    commanded = np.minimum(qt - limits.lower, limits.upper - qt)
+    return {"measured_margin_min_rad": float(margin.min()),
+            "measured_beyond_limit_ticks": int((margin.min(axis=1) < -1e-3).sum()),
+            "commanded_beyond_limit_ticks": int((commanded.min(axis=1) < -1e-9).sum())}
+
+
+def timing_report(run: rp.RunLog) -> dict:
+    if not run.timings:
+        return {}
+    median = np.median(np.array(run.timings), axis=0)
+    return {name: float(1e3 * m) for name, m in zip(rp.TIMING_STAGES, median)}
+
+
+@dataclass
+class ExperimentResult:
+    metrics: dict
+    logs: dict[str, dict[str, np.ndarray]]
+
+
+def reproduce(scene: SweepScene, skill: LearnedSkill, recordings: list[BimanualRecording], index: int = 0,
+              duration: float | None = None, stack=None, sim=None, progress=None, observer=None) -> ExperimentResult:
+    recording = recordings[index]
+    duration = duration or float(recording.time[-1])
+    stack = stack or scene.stack()
+    run = rp.run(scene, skill.model, area_of(recording), duration, q0=recording.q[0], stack=stack, sim=sim,
+                 progress=progress, observer=observer)
+    log = run.arrays()
+    metrics = {"demonstration": index, "area": recording.metadata["area"], "duration_s": duration,
+               "tracking": tracking_errors(log, recording, stack.dt), "joint_limits": limit_report(scene, log, stack),
+               "statuses": run.statuses, "unusual_ticks": run.reasons, "tick_time_ms": timing_report(run)}
+    return ExperimentResult(metrics, {"P2": log})
+
+
+def _relative_errors(log: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Relative pose between the hands vs a reference run: position (m), angle (rad)."""
+    n = min(len(log["time"]), len(reference["time"]))
+    p, e = rp.relative_pose(*(log[k][:n] for k in ("left_position", "left_orientation", "right_position", "right_orientation")))
+    p0, e0 = rp.relative_pose(*(reference[k][:n] for k in ("left_position", "left_orientation", "right_position",
+                                                            "right_orientation")))
+    return np.linalg.norm(p - p0, axis=1), quat.angle_between(e, e0)
+
+
+def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list[BimanualRecording], push: rp.Push = rp.Push(),
+            index: int = 0, duration: float | None = None, stack=None, sim=None, progress=None,
+            baselines: dict[str, dict[str, np.ndarray]] | None = None) -> ExperimentResult:
+    """Pushed and unpushed runs of each model on one demonstrated area."""
+    recording = recordings[index]
+    duration = duration or float(recording.time[-1])
+    stack = stack or scene.stack()
+    area = area_of(recording)
+    logs, metrics = {}, {"push": {"force_N": list(push.force), "torque_Nm": list(push.torque), "start_s": push.start,
+                                  "duration_s": push.duration, "frame": push.frame}}
+    for name, skill in skills.items():
+        base = (baselines or {}).get(name)
+        if base is None:
+            base = rp.run(scene, skill.model, area, duration, q0=recording.q[0], stack=stack, sim=sim).arrays()
+        pushed_run = rp.run(scene, skill.model, area, duration, q0=recording.q[0], push=push, stack=stack, sim=sim)
+        pushed = pushed_run.arrays()
+        logs[name], logs[f"{name}_unpushed"] = pushed, base
+        position, angle = _relative_errors(pushed, base)
+        t = pushed["time"][: position.size]
+        during = (t >= push.start) & (t < push.start + push.duration)
+        after = t >= push.start + push.duration
+        right = np.linalg.norm(pushed["right_position"][: t.size] - base["right_position"][: t.size], axis=1)
+        left = np.linalg.norm(pushed["left_position"][: t.size] - base["left_position"][: t.size], axis=1)
+        off = np.flatnonzero(after & ((right > RECOVERED) | (left > RECOVERED)))
+        release = push.start + push.duration
+        recovery = float(t[off[-1]] - release + stack.dt) if off.size else 0.0
+        metrics[name] = {
+            "relative_position_error_mean_m": float(position[during].mean()),
+            "relative_position_error_max_m": float(position[during].max()),
+            "relative_angle_error_mean_deg": float(np.rad2deg(angle[during].mean())),
+            "relative_angle_error_max_deg": float(np.rad2deg(angle[during].max())),
+            "right_hand_displacement_max_m": float(right[during].max()),
+            "left_hand_displacement_max_m": float(left[during].max()),
+            "recovery_time_s": recovery, "recovered": bool(off.size == 0 or off[-1] < t.size - 1),
+            "statuses": pushed_run.statuses,
+        }
+    if "P1" in metrics and "P2" in metrics:
+        metrics["P2_over_P1"] = {
+            "relative_position_error_mean": metrics["P2"]["relative_position_error_mean_m"] / max(metrics["P1"]["relative_position_error_mean_m"], 1e-12),
+            "relative_angle_error_mean": metrics["P2"]["relative_angle_error_mean_deg"] / max(metrics["P1"]["relative_angle_error_mean_deg"], 1e-12),
+        }
+    return ExperimentResult(metrics, logs)
+
+
+def euler_zyx(q: np.ndarray) -> np.ndarray:
+    """(T, 3) Euler angles ``(alpha, beta, gamma)`` about z, y, x (rad), as the thesis's figures."""
+    w, x, y, z = np.moveaxis(np.asarray(q), -1, 0)
+    alpha = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    beta = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    gamma = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    return np.stack([alpha, beta, gamma], axis=-1)
+
+
+def _yaw(q: np.ndarray) -> np.ndarray:
+    """Heading (rad) of a frame's x axis projected on the floor... of the hand's rotation about z."""
+    return np.unwrap(euler_zyx(q)[:, 0])
+
+
+def extrapolate(scene: SweepScene, skill: LearnedSkill, recordings: list[BimanualRecording], base_area: AreaPose,
+                turn: float = EXTRAPOLATION_TURN, duration: float | None = None, stack=None, sim=None, progress=None,
+                observer=None) -> ExperimentResult:
+    """The area turned by ``turn`` rad about the torso axis; compare with the demonstrations."""
+    duration = duration or float(recordings[0].time[-1])
+    stack = stack or scene.stack()
+    area = base_area.rotated_about(TORSO_AXIS, turn)
+    run = rp.run(scene, skill.model, area, duration, stack=stack, sim=sim, progress=progress, observer=observer)
+    log = run.arrays()
+    metrics = {"area": {"center": list(area.center), "yaw": area.yaw},
+               "turn_about_torso_axis_deg": float(np.rad2deg(turn)),
+               "shift_of_area_m": [float(area.center[0] - base_area.center[0]), float(area.center[1] - base_area.center[1])],
+               "statuses": run.statuses, "joint_limits": limit_report(scene, log, stack)}
+    # Yaw offset in the base frame against the demonstrations (time-aligned, mean over time).
+    yaw_offsets, area_frame = {}, {}
+    for side in ("left", "right"):
+        offsets, pos_err, ang_err = [], [], []
+        for rec in recordings:
+            idx = _aligned(log, rec.time, stack.dt)
+            n = idx.size
+            demo_q = quat.nearest_sign(getattr(rec, f"{side}_orientation")[:n], log[f"{side}_orientation"][idx])
+            offsets.append(np.mean(np.unwrap(_yaw(log[f"{side}_orientation"][idx]) - _yaw(demo_q))))
+            demo_area = area_of(rec)
+            p_demo, q_demo = demo_area.to_area(getattr(rec, f"{side}_position")[:n], getattr(rec, f"{side}_orientation")[:n])
+            p_run, q_run = area.to_area(log[f"{side}_position"][idx], log[f"{side}_orientation"][idx])
+            pos_err.append(np.sqrt(np.mean(np.sum((p_run - p_demo) ** 2, axis=1))))
+            ang_err.append(np.rad2deg(np.sqrt(np.mean(quat.angle_between(q_run, q_demo) ** 2))))
+        offset = float(np.mean(offsets))
+        offset = float((offset + np.pi) % (2 * np.pi) - np.pi)
+        yaw_offsets[side] = offset
+        area_frame[side] = {"position_rmse_m_mean_over_demos": float(np.mean(pos_err)),
+                            "orientation_rmse_deg_mean_over_demos": float(np.mean(ang_err))}
+    metrics["yaw_offset_rad"] = yaw_offsets
+    metrics["demonstrated_area_yaw_offsets_rad"] = [float(area_of(r).yaw - base_area.yaw) for r in recordings]
+    metrics["area_frame_match"] = area_frame
+    head = log["head"]
+    metrics["head_to_sweep_point_min_m"] = float(np.linalg.norm(head[:, :2] - area.position[:2], axis=1).min())
+    metrics["head_height_range_m"] = [float(head[:, 2].min()), float(head[:, 2].max())]
+    metrics["tick_time_ms"] = timing_report(run)
+    return ExperimentResult(metrics, {"P2": log, "area": {"center": np.array(area.center), "yaw": np.array(area.yaw)}})
