@@ -25,7 +25,7 @@ from ...storage import save_dataset, save_model
 from . import experiments as ex
 from . import learning
 from .scene import NOMINAL_AREA, build_scene
-from .teacher import demonstration_areas, demonstrations
+from .teacher import demonstration_areas
 
 EXPERIMENTS = ("reproduce", "perturb", "extrapolate")
 N_DEMONSTRATIONS = 4

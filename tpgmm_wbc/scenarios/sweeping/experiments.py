@@ -101,19 +101,23 @@ def _relative_errors(log: dict[str, np.ndarray], reference: dict[str, np.ndarray
 
 def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list[BimanualRecording], push: rp.Push = rp.Push(),
             index: int = 0, duration: float | None = None, stack=None, sim=None, progress=None,
-            baselines: dict[str, dict[str, np.ndarray]] | None = None) -> ExperimentResult:
-    """Pushed and unpushed runs of each model on one demonstrated area."""
+            baselines: dict[str, dict[str, np.ndarray]] | None = None, compliance: float = rp.PUSH_COMPLIANCE) -> ExperimentResult:
+    """Pushed and unpushed runs of each model on one demonstrated area (with the skill's
+    state giving way to the measured pose by ``compliance`` per tick, so that the push
+    reaches the learned dynamics and, with P = 2, the other hand's frame)."""
     recording = recordings[index]
     duration = duration or float(recording.time[-1])
     stack = stack or scene.stack()
     area = area_of(recording)
-    logs, metrics = {}, {"push": {"force_N": list(push.force), "torque_Nm": list(push.torque), "start_s": push.start,
+    logs, metrics = {}, {"compliance": compliance, "push": {"force_N": list(push.force), "torque_Nm": list(push.torque), "start_s": push.start,
                                   "duration_s": push.duration, "frame": push.frame}}
     for name, skill in skills.items():
         base = (baselines or {}).get(name)
         if base is None:
-            base = rp.run(scene, skill.model, area, duration, q0=recording.q[0], stack=stack, sim=sim).arrays()
-        pushed_run = rp.run(scene, skill.model, area, duration, q0=recording.q[0], push=push, stack=stack, sim=sim)
+            base = rp.run(scene, skill.model, area, duration, q0=recording.q[0], stack=stack, sim=sim,
+                          compliance=compliance).arrays()
+        pushed_run = rp.run(scene, skill.model, area, duration, q0=recording.q[0], push=push, stack=stack, sim=sim,
+                            compliance=compliance)
         pushed = pushed_run.arrays()
         logs[name], logs[f"{name}_unpushed"] = pushed, base
         position, angle = _relative_errors(pushed, base)

@@ -18,7 +18,6 @@ wrench on the right tool frame (:meth:`tpgmm_wbc.simulation.Simulator.apply_wren
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from time import perf_counter
 from typing import Callable
 
 import numpy as np
@@ -33,7 +32,8 @@ from .scene import BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, place, start_post
 
 SETTLE = 0.2  # s at the start pose (the skill's time input held at 0)
 TRACKING_GAIN = 50.0  # 1/s: the QP's feedback on the spring-dampers' pose (the teacher's)
-COMPLIANCE = 0.0
+COMPLIANCE = 0.0       # reproduce/extrapolate: the QP tracks the spring-dampers' own state
+PUSH_COMPLIANCE = 0.05  # perturb: per tick, the state moves this fraction towards the measured pose
 
 
 @dataclass(frozen=True)
@@ -173,7 +173,6 @@ def run(scene: SweepScene, model: TPGMM, area: AreaPose, duration: float, q0: np
         sim.apply_wrench(push.frame, force=push.force, torque=push.torque, duration=push.duration,
                          start=sim.time + SETTLE + push.start)
     log = RunLog()
-    rows = log.rows
     ticks = int(round((SETTLE + duration) / stack.dt))
     for k in range(ticks):
         report = loop.tick()

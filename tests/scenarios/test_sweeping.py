@@ -1,0 +1,56 @@
+"""The sweeping scenario end to end, shortened: 4 demonstrations of 8 s, learning, and 3 s
+of each experiment on Talos in MuJoCo; thresholds from the issue (looser for the short run)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tpgmm_wbc.recording import BimanualRecording
+from tpgmm_wbc.scenarios import sweeping
+from tpgmm_wbc.storage import load_dataset, load_model
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweeping")
+    metrics = sweeping.run(out, "all", duration=3.0, progress=False, bic=False)
+    return out, metrics
+
+
+def test_files_round_trip(result):
+    out, metrics = result
+    assert json.loads((out / "metrics.json").read_text())["reproduce"]["statuses"] == metrics["reproduce"]["statuses"]
+    recording = BimanualRecording.load(out / "demonstrations" / "demonstration_0.npz")
+    assert recording.rate == pytest.approx(100.0) and recording.time[-1] == pytest.approx(8.0)
+    dataset = load_dataset(out / "dataset_P2.npz")
+    assert len(dataset) == 4 and dataset[0].data.shape[1] == 15 and len(dataset[0].frames) == 2
+    assert load_model(out / "model_P1.npz").n_frames == 1
+    assert all((out / name).is_file() for name in ("fig_4_5_positions.png", "fig_4_8_push_orientation.png",
+                                                   "fig_4_10_extrapolation_area.png"))
+
+
+def test_reproduce_follows_the_demonstration(result):
+    m = result[1]["reproduce"]
+    assert set(m["statuses"]) == {"ok"}
+    assert m["joint_limits"]["commanded_beyond_limit_ticks"] == 0
+    for hand in ("left", "right"):
+        assert m["tracking"][hand]["position_rmse_m"] < 0.03
+        assert m["tracking"][hand]["orientation_rmse_deg"] < 8.0
+
+
+def test_perturb_other_hand_frame_keeps_the_hands_together(result):
+    m = result[1]["perturb"]
+    assert m["P2"]["right_hand_displacement_max_m"] > 0.03  # the push moved the hand
+    # With P = 2 the left hand follows the displaced right hand (Fig. 4.7).
+    assert m["P2"]["left_hand_displacement_max_m"] > 1.5 * m["P1"]["left_hand_displacement_max_m"]
+    assert m["P2_over_P1"]["relative_position_error_mean"] < 0.7
+
+
+def test_extrapolate_turns_the_hands_with_the_area(result):
+    m = result[1]["extrapolate"]
+    assert set(m["statuses"]) == {"ok"}
+    for hand in ("left", "right"):
+        assert m["yaw_offset_rad"][hand] == pytest.approx(np.deg2rad(-45.0), abs=0.25)
+        assert m["area_frame_match"][hand]["position_rmse_m_mean_over_demos"] < 0.03
+    assert m["head_to_sweep_point_min_m"] < 0.05
