@@ -25,10 +25,12 @@ from ...storage import save_dataset, save_model
 from . import experiments as ex
 from . import learning
 from .scene import NOMINAL_AREA, build_scene
-from .teacher import demonstration_areas
+from .reproduction import Push
+from .teacher import demonstration_areas, demonstrations
 
 EXPERIMENTS = ("reproduce", "perturb", "extrapolate")
 N_DEMONSTRATIONS = 4
+BIC_CANDIDATES = (6, 8, 10, 12, 14)
 
 
 class _Progress:
@@ -48,8 +50,12 @@ class _Progress:
         self.stream.flush()
 
     def next(self) -> None:
-        self.index += 1
-        self(0.0)
+        self.at(self.index + 1, 0.0)
+
+    def at(self, index: int, fraction: float) -> None:
+        """Stage ``index`` is ``fraction`` done."""
+        self.index = index
+        self(fraction)
 
     def close(self) -> None:
         if self.enabled:
@@ -67,7 +73,7 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
         viewer: open MuJoCo's interactive viewer on the reproduction (needs a display).
         duration: s of each reproduction (default: the demonstrations' 8 s); shorter runs
             are for tests.
-        bic: also fit K in (6, 8, 12, 14) and report their BIC (K = 10 is used).
+        bic: also fit the other K of :data:`BIC_CANDIDATES` and report their BIC (K = 10 is used).
     """
     chosen = EXPERIMENTS if experiment == "all" else (experiment,)
     if any(e not in EXPERIMENTS for e in chosen):
@@ -81,21 +87,14 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
     wall = time.perf_counter()
 
     scene = build_scene()
-    areas = demonstration_areas(n_demonstrations, NOMINAL_AREA)
-    runs = []
-    sim, stack = scene.simulator(), scene.stack()
-    rng = np.random.default_rng(1)
-    from .motion import varied
-    from .teacher import demonstrate
-
-    for i, area in enumerate(areas):
-        runs.append(demonstrate(scene, varied(scene.motion, rng), area, sim, stack, progress=bar))
-        bar.next()
+    runs = demonstrations(scene, demonstration_areas(n_demonstrations, NOMINAL_AREA), seed=1, progress=bar.at)
     recordings = [r.recording for r in runs]
     for i, recording in enumerate(recordings):
         recording.save(out / "demonstrations" / f"demonstration_{i}.npz")
+    bar.at(n_demonstrations, 0.0)
 
-    skills = {"P2": learning.learn(recordings, learning.N_COMPONENTS, with_other_hand=True),
+    candidates = BIC_CANDIDATES if bic else ()
+    skills = {"P2": learning.learn(recordings, learning.N_COMPONENTS, with_other_hand=True, candidates=candidates),
               "P1": learning.learn(recordings, learning.N_COMPONENTS, with_other_hand=False)}
     metrics: dict = {"scenario": "sweeping", "robot": "talos (fixed base)", "demonstrations": len(recordings),
                      "demonstration_rate_hz": recordings[0].rate, "demonstration_duration_s": float(recordings[0].time[-1]),
@@ -104,30 +103,27 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
     for name, skill in skills.items():
         save_dataset(out / f"dataset_{name}.npz", skill.dataset)
         save_model(out / f"model_{name}.npz", skill.model, metadata={"skill": "sweeping", "frames": skill.dataset.metadata["frames"]})
-        info = {"n_components": skill.model.n_components, "components_with_weight": int((skill.model.priors > 0).sum()),
-                "em_iterations": int(skill.model.fit_result.n_iter), "bic": skill.bic}
-        if bic and name == "P2":
-            info["bic"] = {**learning.learn(recordings, None, with_other_hand=True).bic}
-        metrics["learning"][name] = info
+        metrics["learning"][name] = {
+            "n_components": skill.model.n_components, "components_with_weight": int((skill.model.priors > 0).sum()),
+            "em_iterations": int(skill.model.fit_result.n_iter), "bic": skill.bic}
     bar.next()
 
+    sim, stack = scene.simulator(), scene.stack()
     logs = {}
-    video_observer = None
     for name in chosen:
         writer = None
         if video and name in ("reproduce", "extrapolate"):
             from ...simulation import SceneRenderer, VideoWriter
 
             writer = VideoWriter(SceneRenderer(sim, 640, 480), out / f"{name}.mp4", fps=30)
-            video_observer = writer
-        observer = _viewer_observer(sim) if viewer and name == "reproduce" else video_observer if writer else None
+        observer = _viewer_observer(sim) if viewer and name == "reproduce" else writer
         if name == "reproduce":
             result = ex.reproduce(scene, skills["P2"], recordings, duration=duration, stack=stack, sim=sim,
                                   progress=bar, observer=observer)
         elif name == "perturb":
-            push = ex.rp.Push()
+            push = Push()
             if duration is not None:
-                push = ex.rp.Push(start=min(push.start, 0.3 * duration), duration=min(push.duration, 0.3 * duration))
+                push = Push(start=min(push.start, 0.3 * duration), duration=min(push.duration, 0.3 * duration))
             result = ex.perturb(scene, skills, recordings, push=push, duration=duration, stack=stack, sim=sim,
                                 progress=bar)
         else:
@@ -143,7 +139,7 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
 
     from . import figures
 
-    metrics["figures"] = [str(p) for p in figures.save_all(out, recordings, logs, skills)]
+    metrics["figures"] = [str(p) for p in figures.save_all(out, recordings, logs)]
     metrics["wall_time_s"] = time.perf_counter() - wall
     simulated = sum(len(l["time"]) for exp in logs.values() for k, l in exp.items() if isinstance(l, dict) and "time" in l)
     metrics["simulated_control_s"] = simulated * stack.dt

@@ -53,7 +53,9 @@ def tracking_errors(log: dict[str, np.ndarray], recording: BimanualRecording, dt
     return out
 
 
-def limit_report(scene: SweepScene, log: dict[str, np.ndarray], stack) -> dict:
+def limit_report(log: dict[str, np.ndarray], stack) -> dict:
+    """Measured joints' smallest margin (rad) and the ticks with a measured joint more than
+    1 mrad, or a commanded target at all, beyond a limit."""
     limits = stack.controller.model.limits
     q, qt = log["q"], log["q_target"]
     margin = np.minimum(q - limits.lower, limits.upper - q)
@@ -85,7 +87,7 @@ def reproduce(scene: SweepScene, skill: LearnedSkill, recordings: list[BimanualR
                  progress=progress, observer=observer)
     log = run.arrays()
     metrics = {"demonstration": index, "area": recording.metadata["area"], "duration_s": duration,
-               "tracking": tracking_errors(log, recording, stack.dt), "joint_limits": limit_report(scene, log, stack),
+               "tracking": tracking_errors(log, recording, stack.dt), "joint_limits": limit_report(log, stack),
                "statuses": run.statuses, "unusual_ticks": run.reasons, "tick_time_ms": timing_report(run)}
     return ExperimentResult(metrics, {"P2": log})
 
@@ -157,7 +159,7 @@ def euler_zyx(q: np.ndarray) -> np.ndarray:
 
 
 def _yaw(q: np.ndarray) -> np.ndarray:
-    """Heading (rad) of a frame's x axis projected on the floor... of the hand's rotation about z."""
+    """The rotation about z (rad, ZYX Euler ``alpha``) along a sequence, unwrapped."""
     return np.unwrap(euler_zyx(q)[:, 0])
 
 
@@ -173,7 +175,7 @@ def extrapolate(scene: SweepScene, skill: LearnedSkill, recordings: list[Bimanua
     metrics = {"area": {"center": list(area.center), "yaw": area.yaw},
                "turn_about_torso_axis_deg": float(np.rad2deg(turn)),
                "shift_of_area_m": [float(area.center[0] - base_area.center[0]), float(area.center[1] - base_area.center[1])],
-               "statuses": run.statuses, "joint_limits": limit_report(scene, log, stack)}
+               "statuses": run.statuses, "joint_limits": limit_report(log, stack)}
     # Yaw offset in the base frame against the demonstrations (time-aligned, mean over time).
     yaw_offsets, area_frame = {}, {}
     for side in ("left", "right"):

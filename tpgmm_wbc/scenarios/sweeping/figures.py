@@ -44,7 +44,6 @@ def fig_4_5_4_6(out: Path, recordings, log: dict, area: AreaPose) -> list[Path]:
     for kind, dims, name in (("position", 3, "fig_4_5_positions.png"), ("orientation", 4, "fig_4_6_quaternions.png")):
         fig, axes = plt.subplots(dims, 2, figsize=(10, 2.1 * dims), sharex=True)
         for col, side in enumerate(("left", "right")):
-            ref = None
             run_p, run_q = _in_area(area, log[f"{side}_position"], log[f"{side}_orientation"])
             att_p, att_q = _in_area(area, log[f"{side}_attractor"], log[f"{side}_attractor_orientation"], run_q)
             run = run_p if kind == "position" else run_q
@@ -62,13 +61,12 @@ def fig_4_5_4_6(out: Path, recordings, log: dict, area: AreaPose) -> list[Path]:
                 axes[d, col].set_ylabel(f"{side[0].upper()} {label}")
             axes[0, col].set_title(f"{side} hand ({'m' if kind == 'position' else 'quaternion'}, sweep-area frame)")
             axes[-1, col].set_xlabel("t, s")
-            del ref
         axes[0, 0].legend(fontsize=7, loc="upper right")
         paths.append(_save(fig, out / name))
     return paths
 
 
-def fig_4_7_4_8(out: Path, recordings, logs: dict, push: dict) -> list[Path]:
+def fig_4_7_4_8(out: Path, recordings, logs: dict) -> list[Path]:
     """Response to the push: y of both hands (4.7) and the relative orientation as Euler
     angles (4.8), P = 1 dashed and P = 2 solid."""
     plt = _plt()
@@ -139,12 +137,13 @@ def fig_4_9_4_10(out: Path, recordings, log: dict, area: AreaPose) -> list[Path]
     return paths
 
 
-def save_all(out: Path, recordings, logs: dict, skills) -> list[Path]:
+def save_all(out: Path, recordings, logs: dict) -> list[Path]:
+    """The figures of the experiments in ``logs`` (experiment -> run logs), into ``out``."""
     paths = []
     if "reproduce" in logs:
         paths += fig_4_5_4_6(out, recordings, logs["reproduce"]["P2"], area_of(recordings[0]))
     if "perturb" in logs:
-        paths += fig_4_7_4_8(out, recordings, logs["perturb"], {})
+        paths += fig_4_7_4_8(out, recordings, logs["perturb"])
     if "extrapolate" in logs:
         info = logs["extrapolate"]["area"]
         area = AreaPose(tuple(map(float, info["center"])), float(info["yaw"]))

@@ -41,18 +41,18 @@ def dataset(recordings: list[BimanualRecording], with_other_hand: bool = True) -
 
 
 def learn(recordings: list[BimanualRecording], n_components: int | None = N_COMPONENTS, with_other_hand: bool = True,
-          candidates: tuple[int, ...] = (6, 8, 10, 12, 14), seed: int = 0) -> LearnedSkill:
-    """Fit the TP-GMM; with ``n_components=None`` K is chosen by BIC among ``candidates``."""
+          candidates: tuple[int, ...] = (), seed: int = 0) -> LearnedSkill:
+    """Fit the TP-GMM with ``n_components`` Gaussians (None: the K of lowest BIC among
+    ``candidates``); the BIC of every K fitted (``n_components`` and ``candidates``, each
+    fitted once) is reported in ``LearnedSkill.bic``."""
+    if n_components is None and not candidates:
+        from ...errors import InputError
+
+        raise InputError("candidates", "at least one K when n_components is None", "none")
     data = dataset(recordings, with_other_hand)
     local = data.local_data()
-    bic: dict[int, float] = {}
-    if n_components is None:
-        models = {}
-        for k in candidates:
-            models[k] = TPGMM.fit(local, k, reg=REGULARISATION, seed=seed)
-            bic[k] = float(models[k].bic(local))
-        best = min(bic, key=bic.get)
-        return LearnedSkill(models[best], data, 2 if with_other_hand else 1, bic)
-    model = TPGMM.fit(local, n_components, reg=REGULARISATION, seed=seed)
-    bic[n_components] = float(model.bic(local))
-    return LearnedSkill(model, data, 2 if with_other_hand else 1, bic)
+    ks = sorted(set(candidates) | ({n_components} if n_components is not None else set()))
+    models = {k: TPGMM.fit(local, k, reg=REGULARISATION, seed=seed) for k in ks}
+    bic = {k: float(model.bic(local)) for k, model in models.items()}
+    chosen = min(bic, key=bic.get) if n_components is None else n_components
+    return LearnedSkill(models[chosen], data, 2 if with_other_hand else 1, bic)

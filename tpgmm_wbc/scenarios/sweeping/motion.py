@@ -26,9 +26,11 @@ from ...checks import check_positive
 from ...errors import InputError
 
 
-def yaw_quaternion(yaw: float) -> np.ndarray:
-    """Rotation by ``yaw`` rad about z, ``[w, x, y, z]``."""
-    return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+def yaw_quaternion(yaw: object) -> np.ndarray:
+    """Rotation by ``yaw`` rad about z, ``[w, x, y, z]``: shape ``(..., 4)`` for ``yaw`` ``(...)``."""
+    half = 0.5 * np.asarray(yaw, dtype=float)
+    zero = np.zeros_like(half)
+    return np.stack([np.cos(half), zero, zero, np.sin(half)], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -152,13 +154,12 @@ class SweepMotion:
         u = np.column_stack([st * np.cos(psi), st * np.sin(psi), -ct * np.ones_like(psi)])  # handle direction
         pivot = np.column_stack([-self.radius * np.ones_like(psi), -self.sway * np.sin(psi) / max(self.amplitude, 1e-9),
                                  self.pivot_height * np.ones_like(psi)])
-        turn = lambda angle: np.column_stack([np.cos(angle / 2), 0 * angle, 0 * angle, np.sin(angle / 2)])
         return {
             "right_position": pivot,
             "left_position": pivot + self.span * u,
             "head": pivot + self.reach * u,
-            "right_orientation": quat.multiply(turn(self.pivot_turn * psi), np.asarray(self.right_rest)),
-            "left_orientation": quat.multiply(turn(psi), np.asarray(self.left_rest)),
+            "right_orientation": quat.multiply(yaw_quaternion(self.pivot_turn * psi), np.asarray(self.right_rest)),
+            "left_orientation": quat.multiply(yaw_quaternion(psi), np.asarray(self.left_rest)),
         }
 
     def velocities(self, t: float, h: float = 1e-4) -> dict[str, np.ndarray]:

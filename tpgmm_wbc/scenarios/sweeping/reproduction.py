@@ -28,7 +28,7 @@ from ...control.loop import ControlLoop, TickReport
 from ...control.stack_file import TaskStack
 from ...tpgmm import TPGMM
 from .motion import AreaPose
-from .scene import BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, place, start_posture
+from .scene import BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, place, reach, start_posture
 
 SETTLE = 0.2  # s at the start pose (the skill's time input held at 0)
 TRACKING_GAIN = 50.0  # 1/s: the QP's feedback on the spring-dampers' pose (the teacher's)
@@ -112,42 +112,10 @@ def initial_posture(scene: SweepScene, model: TPGMM, area: AreaPose, stack: Task
         kin.update(q)
         poses = {side: kin.frame_pose(h).copy() for side, h in handles.items()}
         left, right = skill.attractors(0.0, poses["left"][4:], poses["left"][:4], poses["right"][4:], poses["right"][:4])
-        motion = _Fixed(left.position, left.orientation, right.position, right.orientation)
-        q = _ik_to(stack, q, motion)
+        targets = {"left_position": left.position, "left_orientation": left.orientation,
+                   "right_position": right.position, "right_orientation": right.orientation}
+        q = reach(stack, targets, q, tolerance=None)
     return q
-
-
-@dataclass(frozen=True)
-class _Fixed:
-    left_position: np.ndarray
-    left_orientation: np.ndarray
-    right_position: np.ndarray
-    right_orientation: np.ndarray
-
-
-def _ik_to(stack: TaskStack, q: np.ndarray, pose: _Fixed) -> np.ndarray:
-    from ...control.loop import KinematicPlant
-
-    plant = KinematicPlant(stack, q)
-    loop = ControlLoop(stack, plant)
-    loop.start()
-    saved = {}
-    for side, (p, o) in HAND_TASKS.items():
-        pos, ori = stack.task(p), stack.task(o)
-        saved[p], saved[o] = (pos.gain, pos.weight), (ori.gain, ori.weight)
-        pos.gain = ori.gain = 20.0
-        pos.set_weight(10.0)
-        ori.set_weight(1.0)
-        pos.set_target(getattr(pose, f"{side}_position"))
-        ori.set_target(getattr(pose, f"{side}_orientation"))
-        pos.set_feedforward(None)
-        ori.set_feedforward(None)
-    for _ in range(300):
-        loop.tick()
-    for name, (gain, weight) in saved.items():
-        stack.task(name).gain = gain
-        stack.task(name).set_weight(weight)
-    return plant.q.copy()
 
 
 def run(scene: SweepScene, model: TPGMM, area: AreaPose, duration: float, q0: np.ndarray | None = None,

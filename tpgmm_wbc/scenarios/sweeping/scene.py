@@ -68,10 +68,11 @@ class SweepScene:
         return Simulator(self.robot)
 
     def stack(self) -> TaskStack:
-        return load_stack(STACK, robot=self.robot)
+        return sweeping_stack(self.robot)
 
 
-def ik_stack(robot: Robot | None = None) -> TaskStack:
+def sweeping_stack(robot: Robot | None = None) -> TaskStack:
+    """The sweeping task stack (``tasks/talos_sweeping.yaml``) on ``robot``."""
     return load_stack(STACK, robot=robot)
 
 
@@ -87,7 +88,7 @@ def hand_targets(motion: SweepMotion, area: AreaPose, t: float) -> dict[str, np.
 
 def start_posture(motion: SweepMotion, area: AreaPose, stack: TaskStack, q: np.ndarray | None = None,
                   orientation: bool = True) -> np.ndarray:
-    """Joint angles (n,) with both hands at the motion's first poses (IK on a kinematic plant).
+    """Joint angles (n,) with both hands at the motion's first poses (:func:`reach`).
 
     Args:
         stack: the sweeping stack (its own robot model: no scene needed).
@@ -97,42 +98,55 @@ def start_posture(motion: SweepMotion, area: AreaPose, stack: TaskStack, q: np.n
     Raises:
         UnreachableStartError: a hand stays more than 1 mm / 1 mrad from its target.
     """
+    return reach(stack, hand_targets(motion, area, 0.0), q, orientation=orientation)
+
+
+def reach(stack: TaskStack, targets: dict[str, np.ndarray], q: np.ndarray | None = None, orientation: bool = True,
+          tolerance: float | None = IK_TOLERANCE) -> np.ndarray:
+    """Joint angles (n,) with both hands at ``targets`` (``{side}_position``,
+    ``{side}_orientation``, base frame): IK with the stack's hand tasks (position weight 10,
+    orientation 1 or 0) on a kinematic plant from ``q`` (default the robot's home). The
+    hand tasks' gains and weights are restored afterwards.
+
+    Raises:
+        UnreachableStartError: with a ``tolerance``, a hand stays further than it (m, rad).
+    """
     plant = KinematicPlant(stack, q)
     loop = ControlLoop(stack, plant)
     loop.start()
-    targets = hand_targets(motion, area, 0.0)
     saved = {}
     for side, (pos_name, ori_name) in HAND_TASKS.items():
         pos, ori = stack.task(pos_name), stack.task(ori_name)
         saved[pos_name], saved[ori_name] = (pos.gain, pos.weight), (ori.gain, ori.weight)
         pos.gain, ori.gain = 20.0, 20.0
+        pos.set_weight(10.0)
+        ori.set_weight(1.0 if orientation else 0.0)
         pos.set_target(targets[f"{side}_position"])
         ori.set_target(targets[f"{side}_orientation"])
         pos.set_feedforward(None)
         ori.set_feedforward(None)
-        if not orientation:
-            ori.set_weight(0.0)
     for _ in range(IK_TICKS):
         loop.tick()
     for name, (gain, weight) in saved.items():
         stack.task(name).gain = gain
         stack.task(name).set_weight(weight)
-    model = loop.model
-    model.update(plant.q)
-    for side, (pos_name, ori_name) in HAND_TASKS.items():
-        handle = model.frame(HAND_FRAMES[side])
-        error = np.linalg.norm(model.frame_position(handle) - targets[f"{side}_position"])
-        angle = float(quat.angle_between(model.frame_pose(handle)[:4], targets[f"{side}_orientation"])) if orientation else 0.0
-        if error > IK_TOLERANCE or angle > IK_TOLERANCE:
-            raise UnreachableStartError(f"{side} hand start", f"a reachable pose (within {IK_TOLERANCE})",
-                                        f"{error * 1e3:.1f} mm and {np.rad2deg(angle):.2f} deg away")
+    if tolerance is not None:
+        model = loop.model
+        model.update(plant.q)
+        for side, frame in HAND_FRAMES.items():
+            handle = model.frame(frame)
+            error = np.linalg.norm(model.frame_position(handle) - targets[f"{side}_position"])
+            angle = float(quat.angle_between(model.frame_pose(handle)[:4], targets[f"{side}_orientation"])) if orientation else 0.0
+            if error > tolerance or angle > tolerance:
+                raise UnreachableStartError(f"{side} hand start", f"a reachable pose (within {tolerance})",
+                                            f"{error * 1e3:.1f} mm and {np.rad2deg(angle):.2f} deg away")
     return plant.q.copy()
 
 
 def build_scene(motion: SweepMotion = SweepMotion(), area: AreaPose = NOMINAL_AREA) -> SweepScene:
     """Compile the scene at the nominal start posture; the hands' rest orientations (area
     frame) are those the position-only IK settles in."""
-    stack = ik_stack(load_robot(ROBOT, base="fixed"))
+    stack = sweeping_stack(load_robot(ROBOT, base="fixed"))
     q = start_posture(motion, area, stack, orientation=False)
     model = stack.controller.model
     model.update(q)

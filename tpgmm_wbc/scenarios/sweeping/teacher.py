@@ -3,7 +3,8 @@
 The teacher is independent of the learner: it tracks the parametric motion of
 :mod:`.motion` (moved with the area) with the whole-body controller in MuJoCo physics, the
 hand tasks at gain 50/s plus the motion's velocities as feed-forward. What is recorded is
-what was *measured* (the tool frames' poses and the joints, at 100 Hz), as a kinesthetic
+what was *measured* (the tool frames' poses and the joints, at 100 Hz, by a
+:class:`~tpgmm_wbc.simulation.Recorder`), as a kinesthetic
 demonstration would be; each demonstration has its own area pose and a human-like
 variation of the motion (:func:`.motion.varied`).
 """
@@ -18,7 +19,7 @@ import numpy as np
 from ...control.loop import ControlLoop
 from ...control.stack_file import TaskStack
 from ...recording import BimanualRecording
-from ...simulation import Simulator
+from ...simulation import Recorder, Simulator
 from .motion import AreaPose, SweepMotion, varied
 from .scene import (AREA, BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, TORSO_AXIS, hand_targets, place,
                     start_posture)
@@ -83,38 +84,26 @@ def demonstrate(scene: SweepScene, motion: SweepMotion, area: AreaPose, sim: Sim
 
     loop.update = follow
     loop.start()
-    ticks_per_sample = int(round(1.0 / (RATE * stack.dt)))
     settle_ticks = int(round(SETTLE / stack.dt))
     motion_ticks = int(round(motion.duration / stack.dt))
-    rows: dict[str, list] = {k: [] for k in ("time", "left_position", "left_orientation", "right_position",
-                                             "right_orientation", "q", "v", "head")}
+    total = settle_ticks + motion_ticks
     statuses: dict[str, int] = {}
-
-    def sample() -> None:
-        q, v = sim.robot_state()
-        rows["time"].append(loop.elapsed - SETTLE)
-        for side, frame in HAND_FRAMES.items():
-            pose = sim.frame_pose(frame)
-            rows[f"{side}_position"].append(pose.position)
-            rows[f"{side}_orientation"].append(pose.quaternion)
-        rows["q"].append(q)
-        rows["v"].append(v)
-        rows["head"].append(sim.frame_pose(f"{BROOM}_head").position)
-
-    for k in range(settle_ticks + motion_ticks):
-        if k == settle_ticks:
-            sample()
+    recorder = None
+    for k in range(total):
+        if k == settle_ticks:  # samples the state now, then every 1 / RATE s of physics
+            recorder = Recorder(sim, frames=list(HAND_FRAMES.values()), objects=[f"{BROOM}_head"],
+                                every=int(round(1.0 / (RATE * sim.timestep))))
         report = loop.tick()
         statuses[report.status.value] = statuses.get(report.status.value, 0) + 1
-        if k >= settle_ticks and (k + 1 - settle_ticks) % ticks_per_sample == 0:
-            sample()
         if progress is not None and k % 500 == 0:
-            progress(k / (settle_ticks + motion_ticks))
-    data = {k: np.array(v) for k, v in rows.items()}
+            progress(k / total)
+    recorder.detach()
+    data = recorder.arrays()
+    pose = {side: (data[f"{frame}/position"], data[f"{frame}/quaternion"]) for side, frame in HAND_FRAMES.items()}
     recording = BimanualRecording(
         time=np.arange(len(data["time"])) / RATE,  # exact stamps (the sampled clock, to 1e-12)
-        left_position=data["left_position"], left_orientation=data["left_orientation"],
-        right_position=data["right_position"], right_orientation=data["right_orientation"],
+        left_position=pose["left"][0], left_orientation=pose["left"][1],
+        right_position=pose["right"][0], right_orientation=pose["right"][1],
         q=data["q"], v=data["v"], object_position=area.position, object_orientation=area.quaternion,
         metadata={"robot": scene.robot.name, "base": "fixed", "joint_names": list(scene.robot.joint_names),
                   "frames": dict(HAND_FRAMES), "object": AREA, "teacher": "scripted sweep (tpgmm_wbc.scenarios.sweeping)",
@@ -123,7 +112,7 @@ def demonstrate(scene: SweepScene, motion: SweepMotion, area: AreaPose, sim: Sim
     )
     if np.abs(recording.time - (data["time"] - data["time"][0])).max() > 1e-6:
         raise RuntimeError("recording clock drifted from the sampling rate")  # a bug, not an input error
-    return TeacherRun(recording, motion, area, data["head"], statuses)
+    return TeacherRun(recording, motion, area, data[f"{BROOM}_head/position"], statuses)
 
 
 def demonstrations(scene: SweepScene, areas: list[AreaPose], seed: int = 1,
