@@ -3,24 +3,36 @@ desired hand velocities and task weights out.
 
 Every tick (:meth:`BimanualSkill.step`, top to bottom):
 
-1. **task parameters** from the measured hand poses: frame 1, "the other hand"
-   (``b_1 = [0, x^R, 0, x^L, 0]``, ``A_1 = blkdiag(1, R^R, H+(e^R), R^L, H+(e^L))``, 4.3.2)
-   and frame 2, the object (static, built once). The measured quaternions first get the
-   sign of the hemisphere the model was trained on (nearest to the last attractor): frame
-   1 multiplies one hand's quaternion by the other's, so a sign flip of ``e^R`` (forward
-   kinematics may return either sign) would flip the left hand's data in that frame and
-   the product of frames would average ``q`` with ``-q``;
-2. **TP-GMM product and GMR** at the current time (3.56, 3.41–3.46, information form,
-   :class:`tpgmm_wbc.online.OnlineTPGMR`): the attractors ``x_hat``, ``e_hat`` of both
-   hands with their covariances; each quaternion attractor is normalised and given the
+1. **task parameters** from the measured hand poses: frame 1, "the other hand" (the
+   right hand's pose for the left arm and vice versa, 4.3.2), and frame 2, the object
+   (static, built once). The measured quaternions first get the sign of the hemisphere
+   the model was trained on (nearest to the last attractor): frame 1 multiplies one
+   hand's quaternion by the other's, so a sign flip of ``e^R`` (forward kinematics may
+   return either sign) would flip the left hand's data in that frame and the product of
+   frames would average ``q`` with ``-q``;
+2. **TP-GMM product and GMR, per arm** at the current time (3.56, 3.41–3.46, information
+   form, :class:`tpgmm_wbc.online.OnlineTPGMR`): the attractor ``x_hat``, ``e_hat`` of
+   each hand with its covariance; each quaternion attractor is normalised and given the
    sign nearest to the measured orientation (ch. 4.2.2, 4.3.1); its covariance is mapped
    into rotation-vector (angular velocity) coordinates, world axes
    (:func:`tpgmm_wbc.quaternion.tangent_covariance`);
 3. **spring–dampers** (4.6, 4.8): ``a = Kp (x_hat - x) - Kv v`` and
    ``w_dot = Ko 2 log(e_hat * conj(e)) - Kw w``, integrated once per tick (semi-implicit
    Euler) into the desired pose ``x``, ``e`` and velocities ``v``, ``w``. The state starts
-   at the measured pose and, with ``compliance`` > 0, is drawn towards the measured pose
-   every tick, so that a push displaces it and the learned spring pulls it back.
+   at the measured pose; with ``compliance`` > 0 it is also drawn towards the measured
+   pose every tick.
+
+**Per arm.** The thesis learns one 15-D model of both arms "for compactness", in place of
+one TP-GMM per arm (§4.3.2). We learn that one model (one EM, shared components) and
+reproduce each arm from its marginal ``[t, x, e]`` in every frame (:func:`arm_model`):
+the two per-arm TP-GMMs it stands for. Taking the product of the frames in all 15
+dimensions instead is not the same: in frame 1 the two arms' local data are one relative
+pose seen from either hand, so the model learns their near-deterministic correlation, and
+with frame 1 moving with the measured hands the product then pins the *sum* of both
+hands' motions to wherever the pair already is. That neutral direction, precise up to the
+regularisation, lets the pair drift together and went unstable in physics with a
+regularisation of 1e-5. With P = 1 the two ways give the same attractors (GMR of a fixed
+frame only uses the marginals), which the tests check.
 
 The caller puts the result into its QP: each hand's desired pose as the target of its
 position and orientation tasks (with a feedback gain), its velocity as their feed-forward,
@@ -72,6 +84,20 @@ class SkillTiming:
     dynamics: float = 0.0
 
 
+SIDES = ("left", "right")
+# Each arm's coordinates in the 15-D layout [t, x^L, e^L, x^R, e^R] (time first).
+ARM_DIMS = {"left": np.r_[0, 1:8], "right": np.r_[0, 8:15]}
+
+
+def arm_model(model: TPGMM, side: str) -> TPGMM:
+    """The marginal of a 15-D bimanual TP-GMM over one arm's ``[t, x, e]`` (8-D) in every
+    frame: same priors, the arm's rows of each component's means and covariances."""
+    if side not in ARM_DIMS:
+        raise InputError("side", "'left' or 'right'", repr(side))
+    dims = ARM_DIMS[side]
+    return TPGMM(model.priors, [m[:, dims] for m in model.means], [c[:, dims[:, None], dims] for c in model.covariances])
+
+
 class BimanualSkill:
     """A learned bimanual TP-GMM over ``[t, x^L, e^L, x^R, e^R]`` driving both hands.
 
@@ -82,32 +108,27 @@ class BimanualSkill:
         gains: the spring–dampers' gains (default: the thesis's, §4.3.1).
         compliance: per tick, the fraction by which the spring–damper's pose moves to the
             measured pose before it is stepped (0: the state evolves on its own and the QP
-            tracks it; 1: the spring acts on the measured pose itself). In between, a push
-            that displaces the hand displaces the state too, and the learned dynamics pull
-            it back.
+            tracks it; 1: the spring acts on the measured pose itself).
 
     Attributes:
-        left_velocity, right_velocity (3,) m/s; left_angular_velocity,
-        right_angular_velocity (3,) rad/s: the state of the spring–dampers.
+        position, orientation, velocity, angular_velocity: per side (``"left"``,
+            ``"right"``), the spring–dampers' state: (3,) m, (4,), (3,) m/s, (3,) rad/s.
         timing: the last step's :class:`SkillTiming`.
     """
 
     def __init__(self, model: TPGMM, object_position: object, object_orientation: object, gains: Gains = Gains(),
-                 compliance: float = 0.0, frames_from: str = "state"):
+                 compliance: float = 0.0):
         if not (0.0 <= compliance <= 1.0):
             raise InputError("compliance", "a fraction in [0, 1]", repr(compliance))
-        if frames_from not in ("state", "measured"):
-            raise InputError("frames_from", "'state' or 'measured'", repr(frames_from))
-        self.frames_from = frames_from
-        self.compliance = float(compliance)
         if model.n_frames not in (1, 2) or set(model.local_dims) != {15}:
             raise InputError("model", "a 15-D bimanual TP-GMM with 1 (object) or 2 (other hand, object) frames",
                              f"{model.n_frames} frames of dimensions {model.local_dims}")
+        self.compliance = float(compliance)
         self.model = model
         self.with_other_hand = model.n_frames == 2
         self.gains = gains
-        self._online = OnlineTPGMR(model, in_dims=(0,))
-        self._builder = PoseFrameBuilder(2)
+        self._arms = {side: OnlineTPGMR(arm_model(model, side), in_dims=(0,)) for side in SIDES}
+        self._builder = PoseFrameBuilder(1)  # frames of one pose block: [t, x, e]
         self.set_object(object_position, object_orientation)
         self._kp = {"left": ds.as_gain(gains.left_kp, "left_kp"), "right": ds.as_gain(gains.right_kp, "right_kp")}
         self._kv = {"left": ds.as_gain(gains.left_kv, "left_kv"), "right": ds.as_gain(gains.right_kv, "right_kv")}
@@ -121,16 +142,16 @@ class BimanualSkill:
         """Move the object frame (frame 2, or the only frame when P = 1)."""
         p = as_array(position, "object_position", (3,))
         e = quat.check_unit(orientation, "object_orientation")
-        A, b = self._builder.build(np.array([[p, p]]), np.array([[e, e]]))
-        self._object = (np.swapaxes(A, -1, -2)[0], b[0])
+        A, b = self._builder.build(p[None, None], e[None, None])
+        self._object = (np.swapaxes(A, -1, -2)[0], b[0])  # A^+ = A^T (pose frames are orthogonal)
         self.object_position, self.object_orientation = p.copy(), e.copy()
 
     def reset(self) -> None:
         """Spring–dampers at rest; measured quaternion signs referred to the model again."""
-        self.velocity = {"left": np.zeros(3), "right": np.zeros(3)}
-        self.angular_velocity = {"left": np.zeros(3), "right": np.zeros(3)}
-        self.position: dict[str, np.ndarray | None] = {"left": None, "right": None}
-        self.orientation: dict[str, np.ndarray | None] = {"left": None, "right": None}
+        self.velocity = {side: np.zeros(3) for side in SIDES}
+        self.angular_velocity = {side: np.zeros(3) for side in SIDES}
+        self.position: dict[str, np.ndarray | None] = {side: None for side in SIDES}
+        self.orientation: dict[str, np.ndarray | None] = {side: None for side in SIDES}
         self._reference = dict(self._hemisphere)
 
     def _model_orientations(self) -> dict[str, np.ndarray]:
@@ -153,14 +174,17 @@ class BimanualSkill:
         er = quat.nearest_sign(quat.check_unit(right_orientation, "right_orientation"), self._reference["right"])
         W_obj, b_obj = self._object
         if self.with_other_hand:
-            # the left hand's block takes the right hand's pose and vice versa (4.3.2)
-            A, b = self._builder.build(np.array([[xr, xl]]), np.array([[er, el]]))
-            W = np.stack([np.swapaxes(A[0], -1, -2), W_obj])
-            b = np.stack([b[0], b_obj])
+            # frame 1: the left arm's is the right hand's pose and vice versa (4.3.2)
+            A, b = self._builder.build(np.array([[xr], [xl]]), np.array([[er], [el]]))
+            W = np.swapaxes(A, -1, -2)
+            frames = {side: (np.stack([W[i], W_obj]), np.stack([b[i], b_obj])) for i, side in enumerate(SIDES)}
         else:
-            W, b = W_obj[None], b_obj[None]
+            frames = {side: (W_obj[None], b_obj[None]) for side in SIDES}
         middle = perf_counter()
-        mean, covariance = self._online.step(W, b, [float(time)])
+        mean, covariance = np.zeros(14), np.zeros((14, 14))
+        for i, side in enumerate(SIDES):
+            block = slice(7 * i, 7 * i + 7)
+            mean[block], covariance[block, block] = self._arms[side].step(*frames[side], [float(time)])
         left, right = split_output(mean, covariance, reference=(el, er))
         self._reference = {"left": left.orientation, "right": right.orientation}
         end = perf_counter()
@@ -182,21 +206,17 @@ class BimanualSkill:
         """
         dt = check_positive(dt, "dt")
         if dt not in self._checked_dt:
-            for side in ("left", "right"):
+            for side in SIDES:
                 ds.check_stable(self._kp[side], self._kv[side], dt)
             ds.check_stable(self._ko, self._kw, dt)
             self._checked_dt.add(dt)
-        if self.frames_from == "state" and self.position["left"] is not None:
-            targets = self.attractors(time, self.position["left"], self.orientation["left"], self.position["right"],
-                                      self.orientation["right"])
-        else:
-            targets = self.attractors(time, left_position, left_orientation, right_position, right_orientation)
+        targets = self.attractors(time, left_position, left_orientation, right_position, right_orientation)
         start = perf_counter()
         measured = {"left": (np.asarray(left_position, float), np.asarray(left_orientation, float)),
                     "right": (np.asarray(right_position, float), np.asarray(right_orientation, float))}
         beta = self.compliance
         out = []
-        for side, target in zip(("left", "right"), targets):
+        for side, target in zip(SIDES, targets):
             x_m, e_m = measured[side]
             if self.position[side] is None:  # the state starts at the measured pose, at rest
                 self.position[side], self.orientation[side] = x_m.copy(), quat.nearest_sign(e_m, target.orientation)

@@ -103,10 +103,10 @@ def _relative_errors(log: dict[str, np.ndarray], reference: dict[str, np.ndarray
 
 def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list[BimanualRecording], push: rp.Push = rp.Push(),
             index: int = 0, duration: float | None = None, stack=None, sim=None, progress=None,
-            baselines: dict[str, dict[str, np.ndarray]] | None = None, compliance: float = rp.PUSH_COMPLIANCE) -> ExperimentResult:
-    """Pushed and unpushed runs of each model on one demonstrated area (with the skill's
-    state giving way to the measured pose by ``compliance`` per tick, so that the push
-    reaches the learned dynamics and, with P = 2, the other hand's frame)."""
+            baselines: dict[str, dict[str, np.ndarray]] | None = None, compliance: float = rp.COMPLIANCE) -> ExperimentResult:
+    """Pushed and unpushed runs of each model on one demonstrated area. The push displaces
+    the right hand; with P = 2 the left arm's frame 1 is the measured right hand, so its
+    attractor follows (``compliance``: see :class:`~tpgmm_wbc.bimanual_skill.BimanualSkill`)."""
     recording = recordings[index]
     duration = duration or float(recording.time[-1])
     stack = stack or scene.stack()

@@ -32,8 +32,7 @@ from .scene import BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, place, reach, sta
 
 SETTLE = 0.2  # s at the start pose (the skill's time input held at 0)
 TRACKING_GAIN = 50.0  # 1/s: the QP's feedback on the spring-dampers' pose (the teacher's)
-COMPLIANCE = 0.0       # reproduce/extrapolate: the QP tracks the spring-dampers' own state
-PUSH_COMPLIANCE = 0.05  # perturb: per tick, the state moves this fraction towards the measured pose
+COMPLIANCE = 0.0       # the QP tracks the spring-dampers' own state (see BimanualSkill)
 
 
 @dataclass(frozen=True)
