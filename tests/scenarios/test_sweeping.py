@@ -30,6 +30,14 @@ def test_files_round_trip(result):
                                                    "fig_4_10_extrapolation_area.png"))
 
 
+def test_both_models_keep_their_components(result):
+    """EM must not merge the mixture into a few broad components (the GMR would lose the
+    sweep): at least half of K = 10 keep a weight, none takes more than 40 %."""
+    for name in ("P1", "P2"):
+        learned = result[1]["learning"][name]
+        assert learned["components_with_weight"] >= 5 and learned["largest_prior"] < 0.4, name
+
+
 def test_reproduce_follows_the_demonstration(result):
     m = result[1]["reproduce"]
     assert set(m["statuses"]) == {"ok"}

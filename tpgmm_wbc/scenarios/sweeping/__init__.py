@@ -104,7 +104,8 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
         save_dataset(out / f"dataset_{name}.npz", skill.dataset)
         save_model(out / f"model_{name}.npz", skill.model, metadata={"skill": "sweeping", "frames": skill.dataset.metadata["frames"]})
         metrics["learning"][name] = {
-            "n_components": skill.model.n_components, "components_with_weight": int((skill.model.priors > 0).sum()),
+            "n_components": skill.model.n_components, "components_with_weight": int((skill.model.priors > 1e-6).sum()),
+            "largest_prior": float(skill.model.priors.max()),
             "em_iterations": int(skill.model.fit_result.n_iter), "bic": skill.bic}
     bar.next()
 

@@ -15,7 +15,10 @@ from ...recording import BimanualRecording
 from ...tpgmm import TPGMM
 
 N_COMPONENTS = 10          # the thesis's K
-REGULARISATION = 1e-4      # m^2 (1 cm) on positions; the same on quaternion and time coordinates
+# m^2 on positions (7 mm), the same on quaternion and time coordinates. EM's regulariser is
+# a prior that weighs more on rarely used components (tpgmm_wbc.em): at 1e-4 the P = 1
+# model's components merged into one within 300 iterations (no sweep left in its GMR).
+REGULARISATION = 5e-5
 
 
 @dataclass
