@@ -131,7 +131,19 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
         off = np.flatnonzero(after & ((right > RECOVERED) | (left > RECOVERED)))
         release = push.start + push.duration
         recovery = float(t[off[-1]] - release + stack.dt) if off.size else 0.0
+        # The thesis's Fig. 4.8 reading: the relative pose against the demonstration's
+        # (time-aligned samples of the recording, 100 Hz) during the push.
+        idx = _aligned(pushed, recording.time, stack.dt)
+        demo = {"time": recording.time[: idx.size]} | {
+            k: getattr(recording, k)[: idx.size] for k in ("left_position", "left_orientation", "right_position", "right_orientation")}
+        demo_position, demo_angle = _relative_errors({k: v[idx] for k, v in pushed.items()}, demo)
+        demo_during = (demo["time"] >= push.start) & (demo["time"] < push.start + push.duration)
+        base_position, base_angle = _relative_errors({k: v[idx] for k, v in base.items()}, demo)
         metrics[name] = {
+            "relative_position_error_vs_demonstration_mean_m": float(demo_position[demo_during].mean()),
+            "relative_angle_error_vs_demonstration_mean_deg": float(np.rad2deg(demo_angle[demo_during].mean())),
+            "unpushed_relative_position_error_vs_demonstration_mean_m": float(base_position[demo_during].mean()),
+            "unpushed_relative_angle_error_vs_demonstration_mean_deg": float(np.rad2deg(base_angle[demo_during].mean())),
             "relative_position_error_mean_m": float(position[during].mean()),
             "relative_position_error_max_m": float(position[during].max()),
             "relative_angle_error_mean_deg": float(np.rad2deg(angle[during].mean())),
@@ -145,6 +157,10 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
         metrics["P2_over_P1"] = {
             "relative_position_error_mean": metrics["P2"]["relative_position_error_mean_m"] / max(metrics["P1"]["relative_position_error_mean_m"], 1e-12),
             "relative_angle_error_mean": metrics["P2"]["relative_angle_error_mean_deg"] / max(metrics["P1"]["relative_angle_error_mean_deg"], 1e-12),
+            "relative_position_error_vs_demonstration_mean": metrics["P2"]["relative_position_error_vs_demonstration_mean_m"]
+            / max(metrics["P1"]["relative_position_error_vs_demonstration_mean_m"], 1e-12),
+            "relative_angle_error_vs_demonstration_mean": metrics["P2"]["relative_angle_error_vs_demonstration_mean_deg"]
+            / max(metrics["P1"]["relative_angle_error_vs_demonstration_mean_deg"], 1e-12),
         }
     return ExperimentResult(metrics, logs)
 
