@@ -21,6 +21,7 @@ import numpy as np
 from tpgmm_wbc import quaternion as Q
 from tpgmm_wbc.em import EMData, check_regulariser, expectation, fit_em
 from tpgmm_wbc.initialization import time_bins
+from tpgmm_wbc.bimanual_skill import BimanualSkill
 from tpgmm_wbc.online import OnlineTPGMR
 from tpgmm_wbc.pose_frames import PoseFrameBuilder, pose_task_parameters
 from tpgmm_wbc.tpgmm import TPGMM, local_data
@@ -110,6 +111,11 @@ def main() -> None:
     W = np.swapaxes(A, -1, -2)
     step_only = median_time(lambda: regressor.step(W, bb, t_now[0]), 5000)
 
+    # The per-tick path of the bimanual skill: each arm from its marginal (two 8-D products
+    # and GMRs), frames from the measured poses, sign alignment and the output split.
+    skill = BimanualSkill(model, obj_p[0], obj_q[0])
+    arms = median_time(lambda: skill.attractors(3.2, poses_p[1], poses_q[1], poses_p[0], poses_q[0]), 5000)
+
     rows = [
         ("EM iteration (N=3200, D=15, P=2, K=10)", em * 1e3, "ms", 3.0, 32.0),
         ("product + GMR, 800 steps, fixed frames", fixed * 1e3, "ms", 1.0, 9.0),
@@ -118,12 +124,14 @@ def main() -> None:
         ("online step, OnlineTPGMR (frames + product + GMR)", tick * 1e6, "us", 50.0, None),
         ("  of which: both frames from poses", frames_only * 1e6, "us", None, None),
         ("  of which: product + GMR", step_only * 1e6, "us", None, None),
+        ("BimanualSkill.attractors (per arm, frames + split)", arms * 1e6, "us", 50.0, None),
     ]
     print(f"{'case':55s} {'median':>10s} {'target':>8s} {'reference':>10s}")
     for name, value, unit, target, ref in rows:
         ref_text = f"{ref:.0f} {unit}" if ref is not None else "-"
         target_text = f"{target:6.0f} {unit}" if target is not None else "-"
         print(f"{name:55s} {value:8.3f} {unit} {target_text:>9s} {ref_text:>10s}")
+    print(f"ratio per-arm skill tick / joint 15-D OnlineTPGMR tick: {arms / tick:.2f}")
     print("reference: the figures quoted in issue 2 for a widely used implementation on this machine class")
 
 
