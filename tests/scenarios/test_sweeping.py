@@ -31,10 +31,11 @@ def test_files_round_trip(result):
 
 
 def test_both_models_keep_their_components(result):
-    """EM must not merge the mixture into a few broad components (the GMR would lose the
-    sweep): at least half of K = 10 keep a weight, none takes more than 40 %."""
+    """EM, run to convergence, must not merge the mixture into a few broad components (the
+    GMR would lose the sweep): at least half of K = 10 keep a weight, none more than 40 %."""
     for name in ("P1", "P2"):
         learned = result[1]["learning"][name]
+        assert learned["em_converged"], name
         assert learned["components_with_weight"] >= 5 and learned["largest_prior"] < 0.4, name
 
 

@@ -138,6 +138,19 @@ def test_render_mp4(tmp_path):
     assert path.read_bytes()[4:8] == b"ftyp"
 
 
+def test_mp4_follows_the_clock_after_a_reset(tmp_path):
+    """A writer created late in one run keeps recording a run after sim.reset()."""
+    sim = Simulator(load_robot("planar_3link"))
+    sim.run(2.0)
+    with SceneRenderer(sim, width=160, height=120) as renderer:
+        writer = VideoWriter(renderer, tmp_path / "two_runs.mp4", fps=25)
+        sim.observers.append(writer)
+        sim.reset()
+        sim.run(0.5)
+        writer.close()
+    assert writer.frames == 13  # t = 0, 0.04, ..., 0.48
+
+
 def test_mp4_without_encoder_is_a_clear_error(monkeypatch, tmp_path):
     monkeypatch.setenv("PATH", str(tmp_path))  # a machine without ffmpeg
     if find_ffmpeg() is not None:

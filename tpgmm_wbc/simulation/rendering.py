@@ -94,7 +94,8 @@ class VideoWriter:
 
     Attach it to a simulator (``sim.observers.append(writer)``) to grab a frame every
     ``1 / fps`` s of simulation time, or call :meth:`add_frame` yourself; :meth:`close` ends
-    the file.
+    the file. A reset of the simulator (its clock going back) restarts the frame clock, so
+    one writer may span several runs.
 
     Raises:
         VideoEncoderUnavailableError: no ffmpeg executable.
@@ -118,6 +119,8 @@ class VideoWriter:
             stdin=subprocess.PIPE, stderr=subprocess.PIPE)
 
     def __call__(self, sim: Simulator) -> None:
+        if sim.time + 1e-9 < self._next_time - 1.0 / self.fps:
+            self._next_time = sim.time  # the simulator was reset (time 0): follow its new clock
         if sim.time + 1e-9 >= self._next_time:
             self.add_frame()
             self._next_time += 1.0 / self.fps

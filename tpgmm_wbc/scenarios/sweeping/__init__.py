@@ -106,7 +106,7 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
         metrics["learning"][name] = {
             "n_components": skill.model.n_components, "components_with_weight": int((skill.model.priors > 1e-6).sum()),
             "largest_prior": float(skill.model.priors.max()),
-            "em_iterations": int(skill.model.fit_result.n_iter), "bic": skill.bic}
+            "em_iterations": int(skill.model.fit_result.n_iter), "em_converged": bool(skill.model.fit_result.converged), "bic": skill.bic}
     bar.next()
 
     sim, stack = scene.simulator(), scene.stack()

@@ -15,10 +15,12 @@ from ...recording import BimanualRecording
 from ...tpgmm import TPGMM
 
 N_COMPONENTS = 10          # the thesis's K
-# m^2 on positions (7 mm), the same on quaternion and time coordinates. EM's regulariser is
-# a prior that weighs more on rarely used components (tpgmm_wbc.em): at 1e-4 the P = 1
-# model's components merged into one within 300 iterations (no sweep left in its GMR).
-REGULARISATION = 5e-5
+# m^2 on positions (5.5 mm), the same on quaternion and time coordinates. EM's regulariser
+# is a prior that weighs more on rarely used components (tpgmm_wbc.em): at 5e-5 and above,
+# the P = 1 model's EM, run to convergence, merges all components into one (its GMR no
+# longer sweeps). Much lower values make frame 1 so precise that, with P = 2, the pair of
+# hands follows itself away under a push (1e-5: no recovery within 4 s).
+REGULARISATION = 3e-5
 
 
 @dataclass

@@ -181,7 +181,7 @@ def varied(motion: SweepMotion, rng: np.random.Generator) -> SweepMotion:
     return replace(
         motion,
         amplitude=motion.amplitude * (1 + 0.08 * rng.uniform(-1, 1)),
-        frequency=motion.frequency * (1 + 0.04 * rng.uniform(-1, 1)),
+        frequency=motion.frequency * (1 + 0.01 * rng.uniform(-1, 1)),  # a steady rhythm: GMR on time cannot align phases
         pivot_height=motion.pivot_height + 0.015 * rng.uniform(-1, 1),
         sway=motion.sway * (1 + 0.3 * rng.uniform(-1, 1)),
         right_rest=tuple(quat.multiply(tilt(), np.asarray(motion.right_rest))),
