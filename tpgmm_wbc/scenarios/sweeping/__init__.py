@@ -31,6 +31,9 @@ from .teacher import demonstration_areas, demonstrations
 EXPERIMENTS = ("reproduce", "perturb", "extrapolate")
 N_DEMONSTRATIONS = 4
 BIC_CANDIDATES = (6, 8, 10, 12, 14)
+# The videos' free camera: in front of the robot, to its left, framing the robot and both
+# the demonstrated and the extrapolated area (m, degrees).
+VIDEO_VIEW = {"lookat": (0.5, 0.2, 0.6), "distance": 3.6, "azimuth": 160.0, "elevation": -22.0}
 
 
 class _Progress:
@@ -116,7 +119,9 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
         if video and name in ("reproduce", "extrapolate"):
             from ...simulation import SceneRenderer, VideoWriter
 
-            writer = VideoWriter(SceneRenderer(sim, 640, 480), out / f"{name}.mp4", fps=30)
+            renderer = SceneRenderer(sim, 640, 480, camera=None)
+            renderer.look_at(**VIDEO_VIEW)
+            writer = VideoWriter(renderer, out / f"{name}.mp4", fps=30)
         observer = _viewer_observer(sim) if viewer and name == "reproduce" else writer
         if name == "reproduce":
             result = ex.reproduce(scene, skills["P2"], recordings, duration=duration, stack=stack, sim=sim,
