@@ -1,5 +1,5 @@
 """The sweeping scenario end to end, shortened: 4 demonstrations of 8 s, learning, and 3 s
-of each experiment on Talos in MuJoCo; thresholds from the issue (looser for the short run)."""
+of each experiment on Talos in MuJoCo; thresholds from the issue where the short run meets them."""
 
 import json
 
@@ -44,8 +44,8 @@ def test_reproduce_follows_the_demonstration(result):
     assert set(m["statuses"]) == {"ok"}
     assert m["joint_limits"]["commanded_beyond_limit_ticks"] == 0
     for hand in ("left", "right"):
-        assert m["tracking"][hand]["position_rmse_m"] < 0.03
-        assert m["tracking"][hand]["orientation_rmse_deg"] < 8.0
+        assert m["tracking"][hand]["position_rmse_m"] < 0.02       # the issue's aim
+        assert m["tracking"][hand]["orientation_rmse_deg"] < 5.0  # the issue's aim
 
 
 def test_perturb_other_hand_frame_keeps_the_hands_together(result):
@@ -53,13 +53,13 @@ def test_perturb_other_hand_frame_keeps_the_hands_together(result):
     assert m["P2"]["right_hand_displacement_max_m"] > 0.03  # the push moved the hand
     # With P = 2 the left hand follows the displaced right hand (Fig. 4.7).
     assert m["P2"]["left_hand_displacement_max_m"] > 1.5 * m["P1"]["left_hand_displacement_max_m"]
-    assert m["P2_over_P1"]["relative_position_error_mean"] < 0.7
+    assert m["P2_over_P1"]["relative_position_error_mean"] < 0.6
 
 
 def test_extrapolate_turns_the_hands_with_the_area(result):
     m = result[1]["extrapolate"]
     assert set(m["statuses"]) == {"ok"}
     for hand in ("left", "right"):
-        assert m["yaw_offset_rad"][hand] == pytest.approx(np.deg2rad(-45.0), abs=0.25)
-        assert m["area_frame_match"][hand]["position_rmse_m_mean_over_demos"] < 0.03
-    assert m["head_to_sweep_point_min_m"] < 0.05
+        assert m["yaw_offset_rad"][hand] == pytest.approx(np.deg2rad(-45.0), abs=0.1)
+        assert m["area_frame_match"][hand]["position_rmse_m_mean_over_demos"] < 0.02
+    assert m["head_to_sweep_point_min_m"] < 0.03
