@@ -149,27 +149,36 @@ def attractor_demonstration(
     return Demonstration(t, data, frames, metadata=meta)
 
 
+def hand_target(mean: object, covariance: object, reference: object | None = None) -> HandTarget:
+    """One hand's attractor and covariances from a GMR output over its ``[x, e]`` (7-D).
+
+    Args:
+        mean: (7,) GMR mean of ``[x, e]``.
+        covariance: (7, 7).
+        reference: optional measured orientation (4,): the attractor's sign is chosen
+            nearest to it, so the orientation task never turns the long way round (ch. 4.3.1).
+    """
+    mu = as_array(mean, "mean", (7,))
+    sigma = as_array(covariance, "covariance", (7, 7))
+    e = mu[3:] / check_positive(np.linalg.norm(mu[3:]), "|quaternion mean|")
+    if reference is not None:
+        e = quat.nearest_sign(e, reference)
+    return HandTarget(mu[:3].copy(), e, sigma[:3, :3].copy(), quat.tangent_covariance(mu[3:], sigma[3:, 3:], axes="world"))
+
+
 def split_output(mean: object, covariance: object, reference: tuple[object, object] | None = None) -> tuple[HandTarget, HandTarget]:
     """Per-hand attractors and covariances from a GMR output over ``xi[1:]`` (14-D).
 
     Args:
         mean: (14,) GMR mean of ``[x^L, e^L, x^R, e^R]``.
         covariance: (14, 14).
-        reference: optional ``(e^L, e^R)`` measured orientations: each attractor's sign is
-            chosen nearest to it, so the orientation task never turns the long way round
-            (ch. 4.3.1).
+        reference: optional ``(e^L, e^R)`` measured orientations (see :func:`hand_target`).
 
     Returns:
         ``(left, right)`` :class:`HandTarget`.
     """
     mu = as_array(mean, "mean", (DIM - 1,))
     sigma = as_array(covariance, "covariance", (DIM - 1, DIM - 1))
-    out = []
-    for i, (ps, os) in enumerate(((LEFT_POSITION, LEFT_ORIENTATION), (RIGHT_POSITION, RIGHT_ORIENTATION))):
-        ps = slice(ps.start - 1, ps.stop - 1)
-        os = slice(os.start - 1, os.stop - 1)
-        e = mu[os] / check_positive(np.linalg.norm(mu[os]), "|quaternion mean|")
-        if reference is not None:
-            e = quat.nearest_sign(e, reference[i])
-        out.append(HandTarget(mu[ps].copy(), e, sigma[ps, ps].copy(), quat.tangent_covariance(mu[os], sigma[os, os], axes="world")))
-    return out[0], out[1]
+    left, right = slice(0, 7), slice(7, 14)
+    return (hand_target(mu[left], sigma[left, left], None if reference is None else reference[0]),
+            hand_target(mu[right], sigma[right, right], None if reference is None else reference[1]))

@@ -50,7 +50,7 @@ import numpy as np
 
 from . import attractor as ds
 from . import quaternion as quat
-from .bimanual import Gains, HandTarget, split_output
+from .bimanual import LEFT_ORIENTATION, LEFT_POSITION, RIGHT_ORIENTATION, RIGHT_POSITION, TIME, Gains, HandTarget, hand_target
 from .checks import as_array, check_positive
 from .errors import InputError
 from .online import OnlineTPGMR
@@ -85,8 +85,9 @@ class SkillTiming:
 
 
 SIDES = ("left", "right")
-# Each arm's coordinates in the 15-D layout [t, x^L, e^L, x^R, e^R] (time first).
-ARM_DIMS = {"left": np.r_[0, 1:8], "right": np.r_[0, 8:15]}
+# Each arm's coordinates [t, x, e] in the 15-D layout [t, x^L, e^L, x^R, e^R].
+ARM_DIMS = {"left": np.r_[TIME, LEFT_POSITION.start:LEFT_ORIENTATION.stop],
+            "right": np.r_[TIME, RIGHT_POSITION.start:RIGHT_ORIENTATION.stop]}
 
 
 def arm_model(model: TPGMM, side: str) -> TPGMM:
@@ -143,7 +144,11 @@ class BimanualSkill:
         p = as_array(position, "object_position", (3,))
         e = quat.check_unit(orientation, "object_orientation")
         A, b = self._builder.build(p[None, None], e[None, None])
-        self._object = (np.swapaxes(A, -1, -2)[0], b[0])  # A^+ = A^T (pose frames are orthogonal)
+        # Each arm's frames as OnlineTPGMR takes them, (2 arms, P, 8, 8) and (2, P, 8); the
+        # object is the last frame; frame 1 (P = 2) is written every tick. A^+ = A^T.
+        n = self.model.n_frames
+        self._W = np.repeat(np.swapaxes(A, -1, -2)[None], 2 * n, axis=0).reshape(2, n, 8, 8)
+        self._b = np.repeat(b[None], 2 * n, axis=0).reshape(2, n, 8)
         self.object_position, self.object_orientation = p.copy(), e.copy()
 
     def reset(self) -> None:
@@ -160,7 +165,7 @@ class BimanualSkill:
         j = self.model.n_frames - 1  # the object frame
         local = self.model.priors @ self.model.means[j]
         out = {}
-        for side, block in (("left", slice(4, 8)), ("right", slice(11, 15))):
+        for side, block in (("left", LEFT_ORIENTATION), ("right", RIGHT_ORIENTATION)):
             q = local[block] / check_positive(np.linalg.norm(local[block]), f"model's mean {side} quaternion")
             out[side] = quat.multiply(self.object_orientation, q)
         return out
@@ -172,20 +177,13 @@ class BimanualSkill:
         xl, xr = as_array(left_position, "left_position", (3,)), as_array(right_position, "right_position", (3,))
         el = quat.nearest_sign(quat.check_unit(left_orientation, "left_orientation"), self._reference["left"])
         er = quat.nearest_sign(quat.check_unit(right_orientation, "right_orientation"), self._reference["right"])
-        W_obj, b_obj = self._object
         if self.with_other_hand:
             # frame 1: the left arm's is the right hand's pose and vice versa (4.3.2)
             A, b = self._builder.build(np.array([[xr], [xl]]), np.array([[er], [el]]))
-            W = np.swapaxes(A, -1, -2)
-            frames = {side: (np.stack([W[i], W_obj]), np.stack([b[i], b_obj])) for i, side in enumerate(SIDES)}
-        else:
-            frames = {side: (W_obj[None], b_obj[None]) for side in SIDES}
+            self._W[:, 0], self._b[:, 0] = np.swapaxes(A, -1, -2), b
         middle = perf_counter()
-        mean, covariance = np.zeros(14), np.zeros((14, 14))
-        for i, side in enumerate(SIDES):
-            block = slice(7 * i, 7 * i + 7)
-            mean[block], covariance[block, block] = self._arms[side].step(*frames[side], [float(time)])
-        left, right = split_output(mean, covariance, reference=(el, er))
+        left, right = [hand_target(*self._arms[side].step(self._W[i], self._b[i], [float(time)]), reference=e)
+                       for i, (side, e) in enumerate(zip(SIDES, (el, er)))]
         self._reference = {"left": left.orientation, "right": right.orientation}
         end = perf_counter()
         self.timing.frames, self.timing.tpgmm = middle - start, end - middle

@@ -25,6 +25,7 @@ from .motion import AreaPose
 from .scene import SweepScene, TORSO_AXIS
 
 EXTRAPOLATION_TURN = float(np.deg2rad(-45.0))  # rad about the torso axis (clockwise, as the thesis)
+POSES = ("left_position", "left_orientation", "right_position", "right_orientation")  # log and recording keys
 RECOVERED = 0.01  # m: a hand within this of the unpushed run counts as recovered
 
 
@@ -95,9 +96,8 @@ def reproduce(scene: SweepScene, skill: LearnedSkill, recordings: list[BimanualR
 def _relative_errors(log: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """Relative pose between the hands vs a reference run: position (m), angle (rad)."""
     n = min(len(log["time"]), len(reference["time"]))
-    p, e = rp.relative_pose(*(log[k][:n] for k in ("left_position", "left_orientation", "right_position", "right_orientation")))
-    p0, e0 = rp.relative_pose(*(reference[k][:n] for k in ("left_position", "left_orientation", "right_position",
-                                                            "right_orientation")))
+    p, e = rp.relative_pose(*(log[k][:n] for k in POSES))
+    p0, e0 = rp.relative_pose(*(reference[k][:n] for k in POSES))
     return np.linalg.norm(p - p0, axis=1), quat.angle_between(e, e0)
 
 
@@ -134,11 +134,10 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
         # The thesis's Fig. 4.8 reading: the relative pose against the demonstration's
         # (time-aligned samples of the recording, 100 Hz) during the push.
         idx = _aligned(pushed, recording.time, stack.dt)
-        demo = {"time": recording.time[: idx.size]} | {
-            k: getattr(recording, k)[: idx.size] for k in ("left_position", "left_orientation", "right_position", "right_orientation")}
-        demo_position, demo_angle = _relative_errors({k: v[idx] for k, v in pushed.items()}, demo)
+        demo = {k: getattr(recording, k)[: idx.size] for k in ("time",) + POSES}
+        demo_position, demo_angle = _relative_errors({k: pushed[k][idx] for k in demo}, demo)
+        base_position, base_angle = _relative_errors({k: base[k][idx] for k in demo}, demo)
         demo_during = (demo["time"] >= push.start) & (demo["time"] < push.start + push.duration)
-        base_position, base_angle = _relative_errors({k: v[idx] for k, v in base.items()}, demo)
         metrics[name] = {
             "relative_position_error_vs_demonstration_mean_m": float(demo_position[demo_during].mean()),
             "relative_angle_error_vs_demonstration_mean_deg": float(np.rad2deg(demo_angle[demo_during].mean())),
@@ -155,13 +154,11 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
         }
     if "P1" in metrics and "P2" in metrics:
         metrics["P2_over_P1"] = {
-            "relative_position_error_mean": metrics["P2"]["relative_position_error_mean_m"] / max(metrics["P1"]["relative_position_error_mean_m"], 1e-12),
-            "relative_angle_error_mean": metrics["P2"]["relative_angle_error_mean_deg"] / max(metrics["P1"]["relative_angle_error_mean_deg"], 1e-12),
-            "relative_position_error_vs_demonstration_mean": metrics["P2"]["relative_position_error_vs_demonstration_mean_m"]
-            / max(metrics["P1"]["relative_position_error_vs_demonstration_mean_m"], 1e-12),
-            "relative_angle_error_vs_demonstration_mean": metrics["P2"]["relative_angle_error_vs_demonstration_mean_deg"]
-            / max(metrics["P1"]["relative_angle_error_vs_demonstration_mean_deg"], 1e-12),
-        }
+            ratio: metrics["P2"][key] / max(metrics["P1"][key], 1e-12) for ratio, key in (
+                ("relative_position_error_mean", "relative_position_error_mean_m"),
+                ("relative_angle_error_mean", "relative_angle_error_mean_deg"),
+                ("relative_position_error_vs_demonstration_mean", "relative_position_error_vs_demonstration_mean_m"),
+                ("relative_angle_error_vs_demonstration_mean", "relative_angle_error_vs_demonstration_mean_deg"))}
     return ExperimentResult(metrics, logs)
 
 
