@@ -5,7 +5,7 @@ import pytest
 
 from tpgmm_wbc import bimanual
 from tpgmm_wbc import quaternion as Q
-from tpgmm_wbc.bimanual_skill import BimanualSkill, arm_model
+from tpgmm_wbc.bimanual_skill import BimanualSkill, arm_model, without_pose_coupling
 from tpgmm_wbc.demonstration import Dataset
 from tpgmm_wbc.errors import InputError, ShapeError
 from tpgmm_wbc.pose_frames import pose_task_parameters
@@ -64,16 +64,18 @@ def test_with_one_frame_per_arm_equals_the_15d_gmr(models):
     np.testing.assert_allclose(left.position_covariance, joint.covariance[0][0:3, 0:3], atol=1e-14)
 
 
-def test_per_tick_path_equals_the_batch_regression_of_each_arm(models):
+@pytest.mark.parametrize("coupling", [False, True])
+def test_per_tick_path_equals_the_batch_regression_of_each_arm(models, coupling):
     """The cached per-tick product (OnlineTPGMR, PoseFrameBuilder) against TPGMM.regress with
     frames built and checked by pose_task_parameters: frame 1 of the left arm is the right hand."""
-    skill = BimanualSkill(models[2], *OBJECT)
+    skill = BimanualSkill(models[2], *OBJECT, pose_coupling=coupling)
     xl, el, xr, er = measured()
     left, right = skill.attractors(1.0, xl, el, xr, er)
     obj = pose_task_parameters(OBJECT[0][None], OBJECT[1][None])
     for hand, (x_other, e_other) in ((left, (xr, er)), (right, (xl, el))):
         side = "left" if hand is left else "right"
-        batch = arm_model(models[2], side).regress([pose_task_parameters(x_other[None], e_other[None]), obj], [[1.0]])
+        arm = arm_model(models[2], side) if coupling else without_pose_coupling(arm_model(models[2], side))
+        batch = arm.regress([pose_task_parameters(x_other[None], e_other[None]), obj], [[1.0]])
         np.testing.assert_allclose(hand.position, batch.mean[0, :3], atol=1e-10)
         np.testing.assert_allclose(hand.position_covariance, batch.covariance[0, :3, :3], atol=1e-14)
         own = el if side == "left" else er
@@ -90,6 +92,35 @@ def test_left_attractor_follows_a_displaced_right_hand_only_with_the_other_hand_
         follow[p] = (after.position - before.position) @ push / (push @ push)
     assert follow[1] == pytest.approx(0.0, abs=1e-12)   # the area alone: the left hand keeps its attractor
     assert 0.3 < follow[2] <= 1.0 + 1e-9                 # the other hand's frame: it follows (Fig. 4.7)
+
+
+def test_without_pose_coupling_a_displaced_hand_does_not_turn_the_other_hands_attractor(models):
+    """One component (no mixture weights to shift): without the position-orientation
+    covariance, the other hand's displacement moves the left hand's position attractor and
+    leaves its orientation attractor exactly; with it, the product turns the orientation."""
+    one = TPGMM(np.ones(1), [m[:1] for m in models[2].means], [c[:1] for c in models[2].covariances])
+    xl, el, xr, er = measured()
+    turn, shift = {}, {}
+    for coupling in (False, True):
+        before, _ = BimanualSkill(one, *OBJECT, pose_coupling=coupling).attractors(1.0, xl, el, xr, er)
+        after, _ = BimanualSkill(one, *OBJECT, pose_coupling=coupling).attractors(1.0, xl, el, xr + [0.0, -0.05, 0.0], er)
+        turn[coupling] = float(Q.angle_between(before.orientation, after.orientation))
+        shift[coupling] = float(np.linalg.norm(after.position - before.position))
+    assert turn[False] < 1e-12
+    assert turn[True] > 1e-3                     # rad: the coupling this option removes
+    assert shift[False] > 0.01 and shift[True] > 0.01  # m: the position follows either way
+
+
+def test_pose_coupling_does_not_change_a_fixed_frame_model(models):
+    """P = 1: GMR of one fixed frame uses each block's marginal only."""
+    xl, el, xr, er = measured()
+    a = BimanualSkill(models[1], *OBJECT, pose_coupling=False).attractors(1.0, xl, el, xr, er)
+    b = BimanualSkill(models[1], *OBJECT, pose_coupling=True).attractors(1.0, xl, el, xr, er)
+    for u, v in zip(a, b):
+        np.testing.assert_allclose(u.position, v.position, atol=1e-12)
+        np.testing.assert_allclose(u.orientation, v.orientation, atol=1e-12)
+        np.testing.assert_allclose(u.position_covariance, v.position_covariance, atol=1e-15)
+        np.testing.assert_allclose(u.orientation_covariance, v.orientation_covariance, atol=1e-15)
 
 
 def test_sign_of_measured_quaternions_does_not_change_the_attractors(models):
@@ -124,6 +155,8 @@ def test_bad_inputs_are_refused(models):
         BimanualSkill(models[2], *OBJECT, compliance=1.5)
     with pytest.raises(InputError, match="model"):
         BimanualSkill(arm_model(models[2], "left"), *OBJECT)
+    with pytest.raises(InputError, match="arm"):
+        without_pose_coupling(models[2])
     skill = BimanualSkill(models[2], *OBJECT)
     xl, el, xr, er = measured()
     with pytest.raises(ShapeError, match="left_position"):

@@ -5,7 +5,7 @@ import pytest
 from scipy.stats import multivariate_normal
 
 from tpgmm_wbc import gaussian
-from tpgmm_wbc.errors import SingularMatrixError
+from tpgmm_wbc.errors import InputError, SingularMatrixError
 
 
 def random_spd(rng, dim, n=None):
@@ -68,3 +68,28 @@ def test_information_form_without_information_raises_or_regularises():
         gaussian.from_information(precision, np.array([2.0, 0.0]))
     mean, cov = gaussian.from_information(precision, np.array([2.0, 0.0]), reg=1e-9)
     assert np.isfinite(cov).all() and mean == pytest.approx([2.0, 0.0], abs=1e-6)
+
+
+def test_independent_given_keeps_the_marginals_and_zeroes_the_conditional_cross_covariance():
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(4, 8, 8))
+    covariances = a @ np.swapaxes(a, -1, -2) + 0.1 * np.eye(8)
+    given, first, second = [0], [1, 2, 3], [4, 5, 6, 7]
+    out = gaussian.independent_given(covariances, given, first, second)
+    for keep in ([0, 1, 2, 3], [0, 4, 5, 6, 7]):  # (given, first) and (given, second) marginals
+        np.testing.assert_allclose(out[:, keep][:, :, keep], covariances[:, keep][:, :, keep], atol=1e-12)
+    for k in range(4):
+        _, conditional = gaussian.condition(np.zeros(8), out[k], np.array(given), np.arange(1, 8), np.zeros((1, 1)))
+        np.testing.assert_allclose(conditional[:3, 3:], 0.0, atol=1e-10)
+        _, before = gaussian.condition(np.zeros(8), covariances[k], np.array(given), np.arange(1, 8), np.zeros((1, 1)))
+        np.testing.assert_allclose(conditional[:3, :3], before[:3, :3], atol=1e-10)  # p(f | g) unchanged
+        assert np.abs(before[:3, 3:]).max() > 0.1  # ... and there was a cross-covariance to remove
+    assert np.linalg.eigvalsh(out).min() > 0.0
+    np.testing.assert_allclose(gaussian.independent_given(out, given, first, second), out, atol=1e-12)  # a projection
+
+
+def test_independent_given_needs_a_partition():
+    with pytest.raises(InputError, match="partition"):
+        gaussian.independent_given(np.eye(4), [0], [1], [2])
+    with pytest.raises(InputError, match="partition"):
+        gaussian.independent_given(np.eye(4), [0], [1, 2], [2, 3])

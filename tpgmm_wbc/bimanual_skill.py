@@ -34,6 +34,18 @@ regularisation, lets the pair drift together and went unstable in physics with a
 regularisation of 1e-5. With P = 1 the two ways give the same attractors (GMR of a fixed
 frame only uses the marginals), which the tests check.
 
+**Position and orientation, per frame.** By default, in every frame each hand's position
+and orientation are independent given time (:func:`without_pose_coupling`; the frames'
+``[t, x]`` and ``[t, e]`` marginals are the learned ones). With the learned cross-covariance
+(``pose_coupling=True``), the product of frames trades position for orientation: in frame 1
+the other hand's orientation spread across the demonstrations swings a hand's local
+position on the lever arm between the hands, together with its local orientation, so the
+product reads a displaced other hand as a turned one and turns the hand's orientation
+attractor (on the sweeping model, about 0.8 rad per m of the right hand's displacement
+along y). Closed through the measured poses, that coupling is what made P = 2 keep the
+relative *angle* between the hands worse than P = 1 under a push (docs/sweeping.md).
+With P = 1 it changes nothing (one fixed frame).
+
 The caller puts the result into its QP: each hand's desired pose as the target of its
 position and orientation tasks (with a feedback gain), its velocity as their feed-forward,
 and each task's weight as the learned precision ``Sigma^-1`` (see ``scenarios/sweeping``).
@@ -53,6 +65,7 @@ from . import quaternion as quat
 from .bimanual import LEFT_ORIENTATION, LEFT_POSITION, RIGHT_ORIENTATION, RIGHT_POSITION, TIME, Gains, HandTarget, hand_target
 from .checks import as_array, check_positive
 from .errors import InputError
+from .gaussian import independent_given
 from .online import OnlineTPGMR
 from .pose_frames import PoseFrameBuilder
 from .tpgmm import TPGMM
@@ -99,6 +112,21 @@ def arm_model(model: TPGMM, side: str) -> TPGMM:
     return TPGMM(model.priors, [m[:, dims] for m in model.means], [c[:, dims[:, None], dims] for c in model.covariances])
 
 
+# An arm's coordinates [t, x, e] in its 8-D model.
+ARM_TIME, ARM_POSITION, ARM_ORIENTATION = np.arange(1), np.arange(1, 4), np.arange(4, 8)
+
+
+def without_pose_coupling(arm: TPGMM) -> TPGMM:
+    """An arm's model (8-D, :func:`arm_model`) with position and orientation independent
+    given time in every frame and component (:func:`tpgmm_wbc.gaussian.independent_given`):
+    each frame's ``[t, x]`` and ``[t, e]`` marginals, hence the GMR of every fixed frame,
+    are unchanged; only the product of frames no longer trades one for the other."""
+    if set(arm.local_dims) != {8}:
+        raise InputError("arm", "an arm's 8-D [t, x, e] model (arm_model)", f"dimensions {arm.local_dims}")
+    return TPGMM(arm.priors, arm.means,
+                 [independent_given(c, ARM_TIME, ARM_POSITION, ARM_ORIENTATION) for c in arm.covariances])
+
+
 class BimanualSkill:
     """A learned bimanual TP-GMM over ``[t, x^L, e^L, x^R, e^R]`` driving both hands.
 
@@ -110,6 +138,9 @@ class BimanualSkill:
         compliance: per tick, the fraction by which the spring–damper's pose moves to the
             measured pose before it is stepped (0: the state evolves on its own and the QP
             tracks it; 1: the spring acts on the measured pose itself).
+        pose_coupling: keep the learned covariance between each hand's position and
+            orientation given time in every frame (default False: independent, see the
+            module's docstring).
 
     Attributes:
         position, orientation, velocity, angular_velocity: per side (``"left"``,
@@ -118,7 +149,7 @@ class BimanualSkill:
     """
 
     def __init__(self, model: TPGMM, object_position: object, object_orientation: object, gains: Gains = Gains(),
-                 compliance: float = 0.0):
+                 compliance: float = 0.0, pose_coupling: bool = False):
         if not (0.0 <= compliance <= 1.0):
             raise InputError("compliance", "a fraction in [0, 1]", repr(compliance))
         if model.n_frames not in (1, 2) or set(model.local_dims) != {15}:
@@ -128,7 +159,11 @@ class BimanualSkill:
         self.model = model
         self.with_other_hand = model.n_frames == 2
         self.gains = gains
-        self._arms = {side: OnlineTPGMR(arm_model(model, side), in_dims=(0,)) for side in SIDES}
+        self.pose_coupling = bool(pose_coupling)
+        arms = {side: arm_model(model, side) for side in SIDES}
+        if not self.pose_coupling:
+            arms = {side: without_pose_coupling(arm) for side, arm in arms.items()}
+        self._arms = {side: OnlineTPGMR(arm, in_dims=(0,)) for side, arm in arms.items()}
         self._builder = PoseFrameBuilder(1)  # frames of one pose block: [t, x, e]
         self.set_object(object_position, object_orientation)
         self._kp = {"left": ds.as_gain(gains.left_kp, "left_kp"), "right": ds.as_gain(gains.right_kp, "right_kp")}

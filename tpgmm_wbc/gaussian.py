@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import SingularMatrixError
+from .errors import InputError, SingularMatrixError
 
 LOG_2PI = float(np.log(2.0 * np.pi))
 
@@ -166,3 +166,43 @@ def condition(
     cond_mean = mean[out_dims] + (x_in - mean[in_dims]) @ gain.T
     cond_cov = covariance[np.ix_(out_dims, out_dims)] - gain @ s_oi.T
     return cond_mean, 0.5 * (cond_cov + cond_cov.T)
+
+
+def independent_given(
+    covariances: np.ndarray, given: object, first: object, second: object
+) -> np.ndarray:
+    """Covariances under which blocks ``first`` and ``second`` are independent given ``given``.
+
+    The cross-covariance is replaced by the part of it that ``given`` explains,
+    ``Sigma_fs = Sigma_fg Sigma_gg^-1 Sigma_gs``, so the conditional cross-covariance
+    ``Sigma_fs|g`` is zero. The marginals over ``(given, first)`` and ``(given, second)``
+    are unchanged: it is the Gaussian ``p(g) p(f | g) p(s | g)`` built from them (the
+    maximum-likelihood covariance of the graphical model ``f - g - s`` for data with these
+    marginals), so it stays positive definite.
+
+    Args:
+        covariances: ``(..., D, D)``, SPD.
+        given, first, second: index arrays that together partition ``range(D)``.
+
+    Returns:
+        ``(..., D, D)``.
+
+    Raises:
+        InputError: if the three index sets do not partition the dimensions.
+        SingularMatrixError: if ``Sigma_gg`` is not positive definite.
+    """
+    covariances = np.asarray(covariances, dtype=float)
+    dim = covariances.shape[-1]
+    g, f, s = (np.asarray(i, dtype=int).ravel() for i in (given, first, second))
+    if np.sort(np.concatenate([g, f, s])).tolist() != list(range(dim)):
+        raise InputError("given, first, second", f"index sets that partition range({dim})",
+                         f"{g.tolist()}, {f.tolist()}, {s.tolist()}")
+    s_gg = covariances[..., g[:, None], g]
+    lower = cholesky(s_gg, "covariances[given, given]")
+    # Sigma_gg^-1 Sigma_gs through two triangular solves.
+    gain = np.linalg.solve(np.swapaxes(lower, -1, -2), np.linalg.solve(lower, covariances[..., g[:, None], s]))
+    cross = covariances[..., f[:, None], g] @ gain
+    out = covariances.copy()
+    out[..., f[:, None], s] = cross
+    out[..., s[:, None], f] = np.swapaxes(cross, -1, -2)
+    return out

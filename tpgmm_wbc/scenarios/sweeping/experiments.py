@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ... import quaternion as quat
+from ...bimanual_skill import BimanualSkill
 from ...recording import BimanualRecording
 from . import reproduction as rp
 from .learning import LearnedSkill
@@ -27,6 +28,8 @@ from .scene import SweepScene, TORSO_AXIS
 EXTRAPOLATION_TURN = float(np.deg2rad(-45.0))  # rad about the torso axis (clockwise, as the thesis)
 POSES = ("left_position", "left_orientation", "right_position", "right_orientation")  # log and recording keys
 RECOVERED = 0.01  # m: a hand within this of the unpushed run counts as recovered
+IDEAL_SHIFT = (0.0, -0.08, 0.0)  # m, base frame: the ideal-tracking push's displacement of the right hand
+IDEAL_TWIST = 5.0                # deg about the base's z: and its turn (about what the physical push does)
 
 
 def area_of(recording: BimanualRecording) -> AreaPose:
@@ -93,12 +96,14 @@ def reproduce(scene: SweepScene, skill: LearnedSkill, recordings: list[BimanualR
     return ExperimentResult(metrics, {"P2": log})
 
 
-def _relative_errors(log: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Relative pose between the hands vs a reference run: position (m), angle (rad)."""
+def _relative_errors(log: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Relative pose between the hands vs a reference run: position in the left hand's
+    frame (m), angle (rad), and position in the base frame (m, ``x_R - x_L``)."""
     n = min(len(log["time"]), len(reference["time"]))
     p, e = rp.relative_pose(*(log[k][:n] for k in POSES))
     p0, e0 = rp.relative_pose(*(reference[k][:n] for k in POSES))
-    return np.linalg.norm(p - p0, axis=1), quat.angle_between(e, e0)
+    base = (log["right_position"][:n] - log["left_position"][:n]) - (reference["right_position"][:n] - reference["left_position"][:n])
+    return np.linalg.norm(p - p0, axis=1), quat.angle_between(e, e0), np.linalg.norm(base, axis=1)
 
 
 def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list[BimanualRecording], push: rp.Push = rp.Push(),
@@ -122,7 +127,7 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
                             compliance=compliance)
         pushed = pushed_run.arrays()
         logs[name], logs[f"{name}_unpushed"] = pushed, base
-        position, angle = _relative_errors(pushed, base)
+        position, angle, position_base = _relative_errors(pushed, base)
         t = pushed["time"][: position.size]
         during = (t >= push.start) & (t < push.start + push.duration)
         after = t >= push.start + push.duration
@@ -135,8 +140,8 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
         # (time-aligned samples of the recording, 100 Hz) during the push.
         idx = _aligned(pushed, recording.time, stack.dt)
         demo = {k: getattr(recording, k)[: idx.size] for k in ("time",) + POSES}
-        demo_position, demo_angle = _relative_errors({k: pushed[k][idx] for k in demo}, demo)
-        base_position, base_angle = _relative_errors({k: base[k][idx] for k in demo}, demo)
+        demo_position, demo_angle, _ = _relative_errors({k: pushed[k][idx] for k in demo}, demo)
+        base_position, base_angle, _ = _relative_errors({k: base[k][idx] for k in demo}, demo)
         demo_during = (demo["time"] >= push.start) & (demo["time"] < push.start + push.duration)
         metrics[name] = {
             "relative_position_error_vs_demonstration_mean_m": float(demo_position[demo_during].mean()),
@@ -145,6 +150,7 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
             "unpushed_relative_angle_error_vs_demonstration_mean_deg": float(np.rad2deg(base_angle[demo_during].mean())),
             "relative_position_error_mean_m": float(position[during].mean()),
             "relative_position_error_max_m": float(position[during].max()),
+            "relative_position_error_base_frame_mean_m": float(position_base[during].mean()),
             "relative_angle_error_mean_deg": float(np.rad2deg(angle[during].mean())),
             "relative_angle_error_max_deg": float(np.rad2deg(angle[during].max())),
             "right_hand_displacement_max_m": float(right[during].max()),
@@ -152,14 +158,75 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
             "recovery_time_s": recovery, "recovered": bool(off.size == 0 or off[-1] < t.size - 1),
             "statuses": pushed_run.statuses,
         }
+    metrics["ideal_tracking"] = ideal_tracking_report({name: skill.model for name, skill in skills.items()}, recording,
+                                                      push, duration)
     if "P1" in metrics and "P2" in metrics:
         metrics["P2_over_P1"] = {
             ratio: metrics["P2"][key] / max(metrics["P1"][key], 1e-12) for ratio, key in (
                 ("relative_position_error_mean", "relative_position_error_mean_m"),
                 ("relative_angle_error_mean", "relative_angle_error_mean_deg"),
+                ("relative_position_error_base_frame_mean", "relative_position_error_base_frame_mean_m"),
                 ("relative_position_error_vs_demonstration_mean", "relative_position_error_vs_demonstration_mean_m"),
                 ("relative_angle_error_vs_demonstration_mean", "relative_angle_error_vs_demonstration_mean_deg"))}
     return ExperimentResult(metrics, logs)
+
+
+def ideal_tracking(model, recording: BimanualRecording, push: rp.Push = rp.Push(), duration: float | None = None,
+                   shift: tuple[float, float, float] = IDEAL_SHIFT, twist: float = IDEAL_TWIST,
+                   dt: float = 0.002, pose_coupling: bool = False) -> dict[str, np.ndarray]:
+    """The skill alone in closed loop, without the robot: each hand's measured pose is its
+    spring–damper's state (ideal tracking), and during ``push`` (its times only) the right
+    hand's measured pose is moved by ``shift`` (3,) m and turned by ``twist`` deg about the
+    base's z. What the learned coupling does with the arms' dynamics taken out; with
+    ``shift = 0`` and ``twist = 0``, the unpushed reference. ``pose_coupling``: see
+    :class:`~tpgmm_wbc.bimanual_skill.BimanualSkill`.
+
+    Returns:
+        a log with ``time`` (T,) s and the hands' measured poses (:data:`POSES`).
+    """
+    duration = duration or float(recording.time[-1])
+    area = area_of(recording)
+    skill = BimanualSkill(model, area.position, area.quaternion, pose_coupling=pose_coupling)
+    offset = np.asarray(shift, dtype=float)
+    turn = quat.exp(np.array([0.0, 0.0, 0.5 * np.deg2rad(twist)]))
+    pose = [recording.left_position[0], recording.left_orientation[0], recording.right_position[0], recording.right_orientation[0]]
+    rows: dict[str, list] = {k: [] for k in ("time",) + POSES}
+    for k in range(int(round(duration / dt))):
+        t = k * dt
+        xl, el, xr, er = pose
+        if push.start <= t < push.start + push.duration:
+            xr, er = xr + offset, quat.multiply(turn, er)
+        left, right = skill.step(t, dt, xl, el, xr, er)
+        pose = [left.position, left.orientation, right.position, right.orientation]
+        for key, value in zip(("time",) + POSES, (t, xl, el, xr, er)):
+            rows[key].append(value)
+    return {k: np.array(v) for k, v in rows.items()}
+
+
+def ideal_tracking_report(models: dict, recording: BimanualRecording, push: rp.Push, duration: float | None = None,
+                          pose_coupling: bool = False) -> dict:
+    """Relative pose errors during ``push`` and recovery of :func:`ideal_tracking`, per model,
+    and their ratios P2 / P1."""
+    out: dict = {"shift_m": list(IDEAL_SHIFT), "twist_deg": IDEAL_TWIST}
+    for name, model in models.items():
+        pushed = ideal_tracking(model, recording, push, duration, pose_coupling=pose_coupling)
+        base = ideal_tracking(model, recording, push, duration, shift=(0.0, 0.0, 0.0), twist=0.0, pose_coupling=pose_coupling)
+        position, angle, position_base = _relative_errors(pushed, base)
+        t = pushed["time"]
+        during = (t >= push.start) & (t < push.start + push.duration)
+        release = push.start + push.duration
+        left = np.linalg.norm(pushed["left_position"] - base["left_position"], axis=1)
+        off = np.flatnonzero((t >= release) & ((position > RECOVERED) | (left > RECOVERED)))
+        out[name] = {"relative_position_error_mean_m": float(position[during].mean()),
+                     "relative_position_error_base_frame_mean_m": float(position_base[during].mean()),
+                     "relative_angle_error_mean_deg": float(np.rad2deg(angle[during].mean())),
+                     "relative_angle_error_after_release_max_deg": float(np.rad2deg(angle[t >= release].max(initial=0.0))),
+                     "recovery_time_s": float(t[off[-1]] - release) if off.size else 0.0}
+    if "P1" in out and "P2" in out:
+        out["P2_over_P1"] = {key.removesuffix("_m").removesuffix("_deg"): out["P2"][key] / max(out["P1"][key], 1e-12)
+                             for key in ("relative_position_error_mean_m", "relative_position_error_base_frame_mean_m",
+                                         "relative_angle_error_mean_deg")}
+    return out
 
 
 def euler_zyx(q: np.ndarray) -> np.ndarray:
