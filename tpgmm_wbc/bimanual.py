@@ -160,10 +160,16 @@ def hand_target(mean: object, covariance: object, reference: object | None = Non
     """
     mu = as_array(mean, "mean", (7,))
     sigma = as_array(covariance, "covariance", (7, 7))
-    e = mu[3:] / check_positive(np.linalg.norm(mu[3:]), "|quaternion mean|")
+    norm = check_positive(float(np.linalg.norm(mu[3:])), "|quaternion mean|")
+    return _hand_target(mu, sigma, norm, None if reference is None else as_array(reference, "reference", (4,)))
+
+
+def _hand_target(mu: np.ndarray, sigma: np.ndarray, norm: float, reference: np.ndarray | None) -> HandTarget:
+    """:func:`hand_target` of checked inputs (the per-tick path), ``norm = |mu[3:]| > 0``."""
+    e = mu[3:] / norm
     if reference is not None:
-        e = quat.nearest_sign(e, reference)
-    return HandTarget(mu[:3].copy(), e, sigma[:3, :3].copy(), quat.tangent_covariance(mu[3:], sigma[3:, 3:], axes="world"))
+        e = quat._nearest_sign(e, reference)
+    return HandTarget(mu[:3].copy(), e, sigma[:3, :3].copy(), quat._tangent_covariance(mu[3:], sigma[3:, 3:], norm, "world"))
 
 
 def split_output(mean: object, covariance: object, reference: tuple[object, object] | None = None) -> tuple[HandTarget, HandTarget]:

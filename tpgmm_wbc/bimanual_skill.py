@@ -62,7 +62,7 @@ import numpy as np
 
 from . import attractor as ds
 from . import quaternion as quat
-from .bimanual import LEFT_ORIENTATION, LEFT_POSITION, RIGHT_ORIENTATION, RIGHT_POSITION, TIME, Gains, HandTarget, hand_target
+from .bimanual import LEFT_ORIENTATION, LEFT_POSITION, RIGHT_ORIENTATION, RIGHT_POSITION, TIME, Gains, HandTarget, _hand_target
 from .checks import as_array, check_positive
 from .errors import InputError
 from .gaussian import independent_given
@@ -210,15 +210,19 @@ class BimanualSkill:
         """Steps 1–2: the frames from the measured poses and the GMR attractors at ``time`` s."""
         start = perf_counter()
         xl, xr = as_array(left_position, "left_position", (3,)), as_array(right_position, "right_position", (3,))
-        el = quat.nearest_sign(quat.check_unit(left_orientation, "left_orientation"), self._reference["left"])
-        er = quat.nearest_sign(quat.check_unit(right_orientation, "right_orientation"), self._reference["right"])
+        el = quat._nearest_sign(quat.check_unit(left_orientation, "left_orientation"), self._reference["left"])
+        er = quat._nearest_sign(quat.check_unit(right_orientation, "right_orientation"), self._reference["right"])
         if self.with_other_hand:
             # frame 1: the left arm's is the right hand's pose and vice versa (4.3.2)
             A, b = self._builder.build(np.array([[xr], [xl]]), np.array([[er], [el]]))
             self._W[:, 0], self._b[:, 0] = np.swapaxes(A, -1, -2), b
         middle = perf_counter()
-        left, right = [hand_target(*self._arms[side].step(self._W[i], self._b[i], [float(time)]), reference=e)
-                       for i, (side, e) in enumerate(zip(SIDES, (el, er)))]
+        targets = []
+        for i, (side, e) in enumerate(zip(SIDES, (el, er))):
+            mean, covariance = self._arms[side].step(self._W[i], self._b[i], [float(time)])
+            norm = check_positive(float(np.linalg.norm(mean[3:])), f"|{side} quaternion attractor|")
+            targets.append(_hand_target(mean, covariance, norm, e))
+        left, right = targets
         self._reference = {"left": left.orientation, "right": right.orientation}
         end = perf_counter()
         self.timing.frames, self.timing.tpgmm = middle - start, end - middle

@@ -436,6 +436,10 @@ def nearest_sign(e: object, reference: object) -> np.ndarray:
     e = as_array(e, "e", (..., 4))
     reference = as_array(reference, "reference", (..., 4))
     _broadcast(e, reference, "e, reference")
+    return _nearest_sign(e, reference)
+
+
+def _nearest_sign(e: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.where(np.sum(e * reference, axis=-1, keepdims=True) < 0, -e, e)
 
 
@@ -467,6 +471,11 @@ def tangent_covariance(mean: object, covariance: object, axes: str = "world") ->
     norm = float(np.linalg.norm(mu))
     if norm < 1e-12:
         raise QuaternionError("mean", "a non-zero quaternion mean", f"norm {norm:.3g}")
+    return _tangent_covariance(mu, sigma, norm, axes)
+
+
+def _tangent_covariance(mu: np.ndarray, sigma: np.ndarray, norm: float, axes: str) -> np.ndarray:
+    """:func:`tangent_covariance` of checked inputs, ``norm = |mu| > 0``."""
     conj = _conj(mu / norm)
     operator = _hminus(conj) if axes == "world" else _hplus(conj)
     jacobian = 2.0 * operator[1:, :] / norm
