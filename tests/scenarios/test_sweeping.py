@@ -75,3 +75,16 @@ def test_extrapolate_turns_the_hands_with_the_area(result):
         assert m["yaw_offset_rad"][hand] == pytest.approx(np.deg2rad(-45.0), abs=0.1)
         assert m["area_frame_match"][hand]["position_rmse_m_mean_over_demos"] < 0.02
     assert m["head_to_sweep_point_min_m"] < 0.03
+
+
+def test_summary_gives_the_acceptance_numbers_and_the_tick_breakdown(result):
+    metrics = result[1]
+    text = sweeping.summary(metrics)
+    left = metrics["reproduce"]["tracking"]["left"]
+    assert f"left {100 * left['position_rmse_m']:.2f} cm" in text
+    assert f"relative angle {metrics['perturb']['P2_over_P1']['relative_angle_error_mean']:.2f}" in text
+    for stage in ("task parameters", "TP-GMM", "QP build", "QP solve", "physics", "total"):
+        assert stage in text
+    assert f"tick {metrics['control_tick_ms']:.2f}" in text
+    partial = {k: v for k, v in metrics.items() if k not in ("perturb", "extrapolate")}
+    assert "perturb" not in sweeping.summary(partial) and "reproduce" in sweeping.summary(partial)

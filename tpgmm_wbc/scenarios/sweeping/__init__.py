@@ -149,6 +149,7 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
     metrics["wall_time_s"] = time.perf_counter() - wall
     simulated = sum(len(l["time"]) for exp in logs.values() for k, l in exp.items() if isinstance(l, dict) and "time" in l)
     metrics["simulated_control_s"] = simulated * stack.dt
+    metrics["control_tick_ms"] = 1e3 * stack.dt
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
     return metrics
 
@@ -174,4 +175,46 @@ def _viewer_observer(sim) -> Callable | None:
     return lambda _sim: handle.sync() if handle.is_running() else None
 
 
-__all__ = ["EXPERIMENTS", "run"]
+_STAGE_NAMES = {"kinematics": "kinematics", "task_parameters": "task parameters", "tpgmm": "TP-GMM",
+                "spring_dampers": "spring-dampers", "qp_build": "QP build", "qp_solve": "QP solve",
+                "command": "command", "physics": "physics", "total": "total"}
+
+
+def summary(metrics: dict) -> str:
+    """A few lines of the run's main numbers (the issue's acceptance figures) for the
+    terminal; ``metrics.json`` has them all."""
+    lines = [f"sweeping, {metrics['robot']}: {metrics['demonstrations']} demonstrations; "
+             + "; ".join(f"{name} K = {m['n_components']} ({m['components_with_weight']} with weight, "
+                         f"EM {m['em_iterations']} iterations)" for name, m in metrics["learning"].items())]
+    if "reproduce" in metrics:
+        m = metrics["reproduce"]
+        hands = ", ".join(f"{side} {100 * t['position_rmse_m']:.2f} cm / {t['orientation_rmse_deg']:.1f} deg"
+                          for side, t in m["tracking"].items())
+        ok, total = m["statuses"].get("ok", 0), sum(m["statuses"].values())
+        lines.append(f"reproduce    RMSE {hands} (aim < 2 cm, < 5 deg); {ok}/{total} ticks ok; "
+                     f"{m['joint_limits']['measured_beyond_limit_ticks']} ticks beyond a joint limit")
+    if "perturb" in metrics:
+        m = metrics["perturb"]
+        r, ideal = m.get("P2_over_P1", {}), m["ideal_tracking"].get("P2_over_P1", {})
+        if r:
+            lines.append(f"perturb      P2/P1 relative angle {r['relative_angle_error_mean']:.2f}, relative position "
+                         f"{r['relative_position_error_mean']:.2f} (left hand's frame) / "
+                         f"{r['relative_position_error_base_frame_mean']:.2f} (base frame); recovery P1 "
+                         f"{m['P1']['recovery_time_s']:.2f} s, P2 {m['P2']['recovery_time_s']:.2f} s")
+        if ideal:
+            lines.append(f"             ideal tracking: P2/P1 relative angle {ideal['relative_angle_error_mean']:.2f}, "
+                         f"relative position {ideal['relative_position_error_mean']:.2f}")
+    if "extrapolate" in metrics:
+        m = metrics["extrapolate"]
+        yaw = ", ".join(f"{side} {v:+.3f}" for side, v in m["yaw_offset_rad"].items())
+        lines.append(f"extrapolate  yaw offsets {yaw} rad (area turned {m['turn_about_torso_axis_deg']:.0f} deg); "
+                     f"broom head {100 * m['head_to_sweep_point_min_m']:.1f} cm from the sweep point")
+    timing = next((metrics[e]["tick_time_ms"] for e in ("reproduce", "extrapolate") if metrics.get(e, {}).get("tick_time_ms")), None)
+    if timing:
+        stages = "  ".join(f"{_STAGE_NAMES.get(k, k)} {v:.2f}" for k, v in timing.items())
+        lines.append(f"per tick, median ms (tick {metrics['control_tick_ms']:.2f}): {stages}")
+    lines.append(f"wall time {metrics['wall_time_s']:.0f} s")
+    return "\n".join(lines)
+
+
+__all__ = ["EXPERIMENTS", "run", "summary"]
