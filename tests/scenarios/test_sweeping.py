@@ -88,3 +88,16 @@ def test_summary_gives_the_acceptance_numbers_and_the_tick_breakdown(result):
     assert f"tick {metrics['control_tick_ms']:.2f}" in text
     partial = {k: v for k, v in metrics.items() if k not in ("perturb", "extrapolate")}
     assert "perturb" not in sweeping.summary(partial) and "reproduce" in sweeping.summary(partial)
+
+
+def test_ideal_tracking_refuses_a_malformed_push(result):
+    from tpgmm_wbc.errors import NonFiniteError, ShapeError
+    from tpgmm_wbc.scenarios.sweeping import experiments
+
+    out = result[0]
+    model = load_model(out / "model_P2.npz")
+    recording = BimanualRecording.load(out / "demonstrations" / "demonstration_0.npz")
+    with pytest.raises(ShapeError, match="shift"):
+        experiments.ideal_tracking(model, recording, duration=0.01, shift=(0.0, -0.08))
+    with pytest.raises(NonFiniteError, match="twist"):
+        experiments.ideal_tracking(model, recording, duration=0.01, twist=float("nan"))

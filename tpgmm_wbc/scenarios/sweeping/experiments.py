@@ -19,6 +19,7 @@ import numpy as np
 
 from ... import quaternion as quat
 from ...bimanual_skill import BimanualSkill
+from ...checks import as_array
 from ...recording import BimanualRecording
 from . import reproduction as rp
 from .learning import LearnedSkill
@@ -187,8 +188,8 @@ def ideal_tracking(model, recording: BimanualRecording, push: rp.Push = rp.Push(
     duration = duration or float(recording.time[-1])
     area = area_of(recording)
     skill = BimanualSkill(model, area.position, area.quaternion, pose_coupling=pose_coupling)
-    offset = np.asarray(shift, dtype=float)
-    turn = quat.exp(np.array([0.0, 0.0, 0.5 * np.deg2rad(twist)]))
+    offset = as_array(shift, "shift", (3,))
+    turn = quat.exp(np.array([0.0, 0.0, 0.5 * np.deg2rad(float(as_array(twist, "twist", ())))]))
     pose = [recording.left_position[0], recording.left_orientation[0], recording.right_position[0], recording.right_orientation[0]]
     rows: dict[str, list] = {k: [] for k in ("time",) + POSES}
     for k in range(int(round(duration / dt))):
