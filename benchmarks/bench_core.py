@@ -112,7 +112,7 @@ def main() -> None:
     step_only = median_time(lambda: regressor.step(W, bb, t_now[0]), 5000)
 
     # The per-tick path of the bimanual skill: each arm from its marginal (two 8-D products
-    # and GMRs), frames from the measured poses, sign alignment and the output split.
+    # and GMRs), frames from the measured poses, sign alignment and each hand's target.
     skill = BimanualSkill(model, obj_p[0], obj_q[0])
     arms = median_time(lambda: skill.attractors(3.2, poses_p[1], poses_q[1], poses_p[0], poses_q[0]), 5000)
 
@@ -124,7 +124,7 @@ def main() -> None:
         ("online step, OnlineTPGMR (frames + product + GMR)", tick * 1e6, "us", 50.0, None),
         ("  of which: both frames from poses", frames_only * 1e6, "us", None, None),
         ("  of which: product + GMR", step_only * 1e6, "us", None, None),
-        ("BimanualSkill.attractors (per arm, frames + split)", arms * 1e6, "us", 50.0, None),
+        ("BimanualSkill.attractors (per arm, frames + targets)", arms * 1e6, "us", 50.0, None),
     ]
     print(f"{'case':55s} {'median':>10s} {'target':>8s} {'reference':>10s}")
     for name, value, unit, target, ref in rows:

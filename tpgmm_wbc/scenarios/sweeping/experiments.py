@@ -107,6 +107,12 @@ def _relative_errors(log: dict[str, np.ndarray], reference: dict[str, np.ndarray
     return np.linalg.norm(p - p0, axis=1), quat.angle_between(e, e0), np.linalg.norm(base, axis=1)
 
 
+def _p2_over_p1(metrics: dict, keys: tuple[str, ...]) -> dict[str, float]:
+    """P = 2's figure over P = 1's for each metric key, named without its unit suffix."""
+    return {key.removesuffix("_m").removesuffix("_deg"): metrics["P2"][key] / max(metrics["P1"][key], 1e-12)
+            for key in keys}
+
+
 def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list[BimanualRecording], push: rp.Push = rp.Push(),
             index: int = 0, duration: float | None = None, stack=None, sim=None, progress=None,
             baselines: dict[str, dict[str, np.ndarray]] | None = None, compliance: float = rp.COMPLIANCE) -> ExperimentResult:
@@ -162,13 +168,9 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
     metrics["ideal_tracking"] = ideal_tracking_report({name: skill.model for name, skill in skills.items()}, recording,
                                                       push, duration)
     if "P1" in metrics and "P2" in metrics:
-        metrics["P2_over_P1"] = {
-            ratio: metrics["P2"][key] / max(metrics["P1"][key], 1e-12) for ratio, key in (
-                ("relative_position_error_mean", "relative_position_error_mean_m"),
-                ("relative_angle_error_mean", "relative_angle_error_mean_deg"),
-                ("relative_position_error_base_frame_mean", "relative_position_error_base_frame_mean_m"),
-                ("relative_position_error_vs_demonstration_mean", "relative_position_error_vs_demonstration_mean_m"),
-                ("relative_angle_error_vs_demonstration_mean", "relative_angle_error_vs_demonstration_mean_deg"))}
+        metrics["P2_over_P1"] = _p2_over_p1(metrics, (
+            "relative_position_error_mean_m", "relative_angle_error_mean_deg", "relative_position_error_base_frame_mean_m",
+            "relative_position_error_vs_demonstration_mean_m", "relative_angle_error_vs_demonstration_mean_deg"))
     return ExperimentResult(metrics, logs)
 
 
@@ -224,9 +226,8 @@ def ideal_tracking_report(models: dict, recording: BimanualRecording, push: rp.P
                      "relative_angle_error_after_release_max_deg": float(np.rad2deg(angle[t >= release].max(initial=0.0))),
                      "recovery_time_s": float(t[off[-1]] - release) if off.size else 0.0}
     if "P1" in out and "P2" in out:
-        out["P2_over_P1"] = {key.removesuffix("_m").removesuffix("_deg"): out["P2"][key] / max(out["P1"][key], 1e-12)
-                             for key in ("relative_position_error_mean_m", "relative_position_error_base_frame_mean_m",
-                                         "relative_angle_error_mean_deg")}
+        out["P2_over_P1"] = _p2_over_p1(out, ("relative_position_error_mean_m", "relative_position_error_base_frame_mean_m",
+                                              "relative_angle_error_mean_deg"))
     return out
 
 
