@@ -66,6 +66,7 @@ from .bimanual import LEFT_ORIENTATION, LEFT_POSITION, RIGHT_ORIENTATION, RIGHT_
 from .checks import as_array, check_positive
 from .errors import InputError
 from .gaussian import independent_given
+from .hand_coupling import HandCoupling
 from .online import OnlineTPGMR
 from .pose_frames import PoseFrameBuilder
 from .tpgmm import TPGMM
@@ -227,6 +228,44 @@ class BimanualSkill:
         end = perf_counter()
         self.timing.frames, self.timing.tpgmm = middle - start, end - middle
         return left, right
+
+    def coupling(self, time: float, left_position: object, left_orientation: object, right_position: object,
+                 right_orientation: object, step: float = 1e-5) -> HandCoupling:
+        """How each hand's attractor follows the other hand's measured pose at ``time`` s and
+        these poses: central differences (``step`` m and rad) of :meth:`attractors`, on
+        positions and on rotation vectors, base-frame axes
+        (:class:`~tpgmm_wbc.hand_coupling.HandCoupling`). Zero with P = 1. The skill's state
+        (spring–dampers, quaternion sign references) is left as it was."""
+        step = check_positive(step, "step")
+        base = [as_array(left_position, "left_position", (3,)), quat.check_unit(left_orientation, "left_orientation"),
+                as_array(right_position, "right_position", (3,)), quat.check_unit(right_orientation, "right_orientation")]
+        saved, timing = dict(self._reference), SkillTiming(**vars(self.timing))
+
+        def attractor(side: str, pose: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+            self._reference = dict(saved)
+            targets = dict(zip(SIDES, self.attractors(time, *pose)))
+            return targets[side].position, targets[side].orientation
+
+        jacobians = {}
+        for moved, follower, offset in (("right", "left", 2), ("left", "right", 0)):
+            J = np.zeros((6, 6))
+            for j in range(6):
+                ends = []
+                for sign in (1.0, -1.0):
+                    pose = list(base)
+                    delta = np.zeros(3)
+                    delta[j % 3] = sign * step
+                    if j < 3:
+                        pose[offset] = base[offset] + delta
+                    else:  # a rotation by delta about the base axes: exp(delta / 2) * e
+                        pose[offset + 1] = quat._mul(quat._exp(0.5 * delta), base[offset + 1])
+                    ends.append(attractor(follower, pose))
+                (x_plus, e_plus), (x_minus, e_minus) = ends
+                J[:3, j] = (x_plus - x_minus) / (2 * step)
+                J[3:, j] = 2 * quat._log(quat._nearest_sign(quat._mul(e_plus, quat._conj(e_minus)), quat.IDENTITY)) / (2 * step)
+            jacobians[follower] = J
+        self._reference, self.timing = saved, timing
+        return HandCoupling(jacobians["left"], jacobians["right"])
 
     def step(self, time: float, dt: float, left_position: object, left_orientation: object, right_position: object,
              right_orientation: object) -> tuple[HandCommand, HandCommand]:

@@ -83,6 +83,8 @@ def test_summary_gives_the_acceptance_numbers_and_the_tick_breakdown(result):
     left = metrics["reproduce"]["tracking"]["left"]
     assert f"left {100 * left['position_rmse_m']:.2f} cm" in text
     assert f"relative angle {metrics['perturb']['P2_over_P1']['relative_angle_error_mean']:.2f}" in text
+    predicted = metrics["perturb"]["coupling"]["predicted_steady_state_P2_over_P1"]
+    assert f"steady state predicts P2/P1 angle {predicted['relative_angle_error']:.2f}" in text
     for stage in ("task parameters", "TP-GMM", "QP build", "QP solve", "physics", "total"):
         assert stage in text
     assert f"tick {metrics['control_tick_ms']:.2f}" in text
@@ -101,3 +103,35 @@ def test_ideal_tracking_refuses_a_malformed_push(result):
         experiments.ideal_tracking(model, recording, duration=0.01, shift=(0.0, -0.08))
     with pytest.raises(NonFiniteError, match="twist"):
         experiments.ideal_tracking(model, recording, duration=0.01, twist=float("nan"))
+
+
+@pytest.mark.parametrize("push", ["shift", "twist"])
+def test_learned_coupling_predicts_the_settled_ideal_tracking_ratio(result, push):
+    """Two ways to one number: the steady-state P2/P1 ratio of the relative pose's error that
+    the learned coupling predicts (linear, from the attractors' Jacobians, HandCoupling)
+    against the ideal-tracking closed loop, once the spring–dampers have settled (second
+    half of the push). Full run: 0.63 / 0.64 (shift), 0.50 / 0.51 (twist)."""
+    from tpgmm_wbc.scenarios.sweeping import experiments
+    from tpgmm_wbc.scenarios.sweeping.reproduction import Push
+
+    out, metrics = result
+    model = load_model(out / "model_P2.npz")
+    recording = BimanualRecording.load(out / "demonstrations" / "demonstration_0.npz")
+    p = metrics["perturb"]["push"]
+    window = Push(start=p["start_s"], duration=p["duration_s"])
+    only = {"shift": {"twist": 0.0}, "twist": {"shift": (0.0, 0.0, 0.0)}}[push]
+    pushed = experiments.ideal_tracking(model, recording, window, 3.0, **only)
+    base = experiments.ideal_tracking(model, recording, window, 3.0, shift=(0.0, 0.0, 0.0), twist=0.0)
+    _, angle, position = experiments._relative_errors(pushed, base)
+    t = pushed["time"]
+    settled = (t >= window.start + 0.5 * window.duration) & (t < window.start + window.duration)
+    if push == "shift":
+        measured = position[settled].mean() / np.linalg.norm(experiments.IDEAL_SHIFT)
+    else:
+        measured = angle[settled].mean() / np.deg2rad(experiments.IDEAL_TWIST)
+    predicted = experiments.coupling_report(model, base, experiments.area_of(recording), window)
+    key = {"shift": "relative_position_error", "twist": "relative_angle_error"}[push]
+    assert measured == pytest.approx(predicted["predicted_steady_state_P2_over_P1"][key], abs=0.05)
+    assert 0.2 < predicted["left_follows_right"]["position"][1] < 0.95  # the left follows (Fig. 4.7), not fully
+    assert metrics["perturb"]["coupling"]["predicted_steady_state_P2_over_P1"][key] == pytest.approx(
+        predicted["predicted_steady_state_P2_over_P1"][key], abs=0.1)

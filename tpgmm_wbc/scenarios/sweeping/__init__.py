@@ -204,6 +204,14 @@ def summary(metrics: dict) -> str:
         if ideal:
             lines.append(f"             ideal tracking: P2/P1 relative angle {ideal['relative_angle_error_mean']:.2f}, "
                          f"relative position {ideal['relative_position_error_mean']:.2f}")
+        if "coupling" in m:
+            c = m["coupling"]
+            lz, rz = c["left_follows_right"]["rotation"][2], c["right_follows_left"]["rotation"][2]
+            pred = c["predicted_steady_state_P2_over_P1"]
+            lines.append(f"             coupling: left attractor follows the right hand {c['left_follows_right']['position'][1]:.2f} "
+                         f"along y, {lz:.2f} about z; right follows left {c['right_follows_left']['position'][1]:.2f}, {rz:.2f}; "
+                         f"steady state predicts P2/P1 angle {pred['relative_angle_error']:.2f}, "
+                         f"position {pred['relative_position_error']:.2f}")
     if "extrapolate" in metrics:
         m = metrics["extrapolate"]
         yaw = ", ".join(f"{side} {v:+.3f}" for side, v in m["yaw_offset_rad"].items())

@@ -20,6 +20,7 @@ import numpy as np
 from ... import quaternion as quat
 from ...bimanual_skill import BimanualSkill
 from ...checks import as_array
+from ...hand_coupling import mean_coupling
 from ...recording import BimanualRecording
 from . import reproduction as rp
 from .learning import LearnedSkill
@@ -165,6 +166,8 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
             "recovery_time_s": recovery, "recovered": bool(off.size == 0 or off[-1] < t.size - 1),
             "statuses": pushed_run.statuses,
         }
+    if "P2" in skills:
+        metrics["coupling"] = coupling_report(skills["P2"].model, logs["P2_unpushed"], area, push)
     metrics["ideal_tracking"] = ideal_tracking_report({name: skill.model for name, skill in skills.items()}, recording,
                                                       push, duration)
     if "P1" in metrics and "P2" in metrics:
@@ -229,6 +232,28 @@ def ideal_tracking_report(models: dict, recording: BimanualRecording, push: rp.P
         out["P2_over_P1"] = _p2_over_p1(out, ("relative_position_error_mean_m", "relative_position_error_base_frame_mean_m",
                                               "relative_angle_error_mean_deg"))
     return out
+
+
+def coupling_report(model, log: dict[str, np.ndarray], area: AreaPose, push: rp.Push, every: float = 0.1) -> dict:
+    """How much each hand's attractor follows the other (P = 2 model), averaged over the
+    push window at the measured poses of the unpushed run ``log``, every ``every`` s
+    (:meth:`~tpgmm_wbc.bimanual_skill.BimanualSkill.coupling`): the diagonals of ``J_LR``
+    and ``J_RL`` (base axes x, y, z), and the steady-state P2/P1 ratios of the relative
+    pose's error that they predict for the ideal-tracking push (:data:`IDEAL_SHIFT`,
+    :data:`IDEAL_TWIST`, each alone; :class:`~tpgmm_wbc.hand_coupling.HandCoupling`)."""
+    skill = BimanualSkill(model, area.position, area.quaternion)
+    times = np.arange(push.start, push.start + push.duration, every)
+    idx = np.clip(np.round((times - log["time"][0]) / (log["time"][1] - log["time"][0])).astype(int), 0, len(log["time"]) - 1)
+    c = mean_coupling([skill.coupling(float(log["time"][i]), *(log[k][i] for k in POSES)) for i in idx])
+    shift = np.r_[IDEAL_SHIFT, np.zeros(3)]
+    twist = np.r_[np.zeros(5), np.deg2rad(IDEAL_TWIST)]
+    return {"times_s": [float(log["time"][i]) for i in idx],
+            "left_follows_right": {"position": np.diag(c.left_from_right)[:3].tolist(),
+                                   "rotation": np.diag(c.left_from_right)[3:].tolist()},
+            "right_follows_left": {"position": np.diag(c.right_from_left)[:3].tolist(),
+                                   "rotation": np.diag(c.right_from_left)[3:].tolist()},
+            "predicted_steady_state_P2_over_P1": {"relative_position_error": c.relative_error_ratio(shift),
+                                                  "relative_angle_error": c.relative_error_ratio(twist)}}
 
 
 def euler_zyx(q: np.ndarray) -> np.ndarray:
