@@ -284,16 +284,17 @@ def to_matrix(e: object) -> np.ndarray:
 
 
 def _to_matrix(e: np.ndarray) -> np.ndarray:
-    w, x, y, z = np.moveaxis(e, -1, 0)
+    w, x, y, z = e[..., 0], e[..., 1], e[..., 2], e[..., 3]
     xx, yy, zz = x * x, y * y, z * z
     xy, xz, yz = x * y, x * z, y * z
     wx, wy, wz = w * x, w * y, w * z
-    rows = [
-        [1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)],
-        [2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)],
-        [2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)],
-    ]
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    # Filled entry by entry: a control tick converts single quaternions, where stacking
+    # nine scalars costs more than the arithmetic.
+    out = np.empty(np.shape(w) + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 0, 2] = 1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)
+    out[..., 1, 0], out[..., 1, 1], out[..., 1, 2] = 2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)
+    out[..., 2, 0], out[..., 2, 1], out[..., 2, 2] = 2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)
+    return out
 
 
 def from_matrix(matrix: object, atol: float = ROTATION_ATOL) -> np.ndarray:

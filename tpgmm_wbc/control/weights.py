@@ -94,8 +94,13 @@ def precision_factor(covariance: object, m: int, scale: float = 1.0, name: str =
         lower = np.linalg.cholesky(0.5 * (array + array.T))
     except np.linalg.LinAlgError:
         raise WeightError(name, "a symmetric positive definite covariance", "a singular or indefinite matrix") from None
-    # F = sqrt(scale) L^-1: then F^T F = scale L^-T L^-1 = scale Sigma^-1.
-    return np.sqrt(scale) * scipy.linalg.solve_triangular(lower, np.eye(m), lower=True)
+    # F = sqrt(scale) L^-1: then F^T F = scale L^-T L^-1 = scale Sigma^-1. LAPACK's
+    # triangular inverse directly: called for every learned task at every tick, and the
+    # checks of scipy.linalg.solve_triangular cost more than the 3 x 3 solve.
+    inverse, info = scipy.linalg.lapack.dtrtri(lower, lower=1)
+    if info != 0:
+        raise WeightError(name, "a symmetric positive definite covariance", "a singular Cholesky factor")
+    return np.sqrt(scale) * inverse
 
 
 def is_diagonal(matrix: np.ndarray) -> bool:

@@ -65,7 +65,8 @@ class OrientationTask(Task):
         if self.weight_axes == "world" and self.target is not None:
             from ... import quaternion as quat
 
-            self._effective = self._factor @ quat.to_matrix(self.target[:4])
+            # the target was checked by set_target (as_orientation)
+            self._effective = self._factor @ quat._to_matrix(self.target[:4])
         else:
             self._effective = self._factor
 
