@@ -68,6 +68,34 @@ def test_online_step_equals_general_regression(bimanual_model, t):
     np.testing.assert_allclose(cov, want.covariance[0], rtol=1e-7, atol=1e-12 * np.abs(cov).max())
 
 
+def test_a_batch_of_models_equals_each_model_alone(bimanual_model):
+    """Two models (here: the fixture and a copy with other means), each with its own frames
+    and input, reproduced together give what each gives alone."""
+    other = TPGMM(bimanual_model.priors, [m + 0.05 for m in bimanual_model.means], bimanual_model.covariances)
+    rng = np.random.default_rng(7)
+    frames = [PoseFrameBuilder(2).build(*random_poses(rng)) for _ in range(2)]
+    W = np.stack([np.swapaxes(A, -1, -2) for A, _ in frames])
+    b = np.stack([b for _, b in frames])
+    means, covs = OnlineTPGMR([bimanual_model, other]).step(W, b, [[0.7], [2.9]])
+    assert means.shape == (2, 14) and covs.shape == (2, 14, 14)
+    for i, (model, t) in enumerate(((bimanual_model, 0.7), (other, 2.9))):
+        mean, cov = OnlineTPGMR(model).step(W[i], b[i], [t])
+        np.testing.assert_allclose(means[i], mean, atol=1e-12)
+        np.testing.assert_allclose(covs[i], cov, rtol=1e-10, atol=1e-14 * np.abs(cov).max())
+
+
+def test_a_batch_needs_models_of_one_structure(bimanual_model):
+    fewer = TPGMM.fit([x[:, :15] for x in [np.random.default_rng(8).normal(size=(60, 15))] * 2], 2, reg=1e-3)
+    with pytest.raises(InputError, match=r"model\[1\]"):
+        OnlineTPGMR([bimanual_model, fewer])
+    with pytest.raises(InputError, match="sequence"):
+        OnlineTPGMR([])
+    regressor = OnlineTPGMR([bimanual_model, bimanual_model])
+    A, b = PoseFrameBuilder(2).build(*random_poses(np.random.default_rng(9)))
+    with pytest.raises(ShapeError, match="A_pinv"):
+        regressor.step(A, b, [1.0])  # one model's frames for a batch of two
+
+
 def test_online_bad_input(bimanual_model):
     regressor = OnlineTPGMR(bimanual_model)
     A, b = PoseFrameBuilder(2).build(*random_poses(np.random.default_rng(4)))

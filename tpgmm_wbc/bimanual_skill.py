@@ -164,7 +164,8 @@ class BimanualSkill:
         arms = {side: arm_model(model, side) for side in SIDES}
         if not self.pose_coupling:
             arms = {side: without_pose_coupling(arm) for side, arm in arms.items()}
-        self._arms = {side: OnlineTPGMR(arm, in_dims=(0,)) for side, arm in arms.items()}
+        # Both arms in one batch: one set of array operations per tick for the two products.
+        self._arms = OnlineTPGMR([arms[side] for side in SIDES], in_dims=(0,))
         self._builder = PoseFrameBuilder(1)  # frames of one pose block: [t, x, e]
         self.set_object(object_position, object_orientation)
         self._kp = {"left": ds.as_gain(gains.left_kp, "left_kp"), "right": ds.as_gain(gains.right_kp, "right_kp")}
@@ -218,9 +219,9 @@ class BimanualSkill:
             A, b = self._builder.build(np.array([[xr], [xl]]), np.array([[er], [el]]))
             self._W[:, 0], self._b[:, 0] = np.swapaxes(A, -1, -2), b
         middle = perf_counter()
+        means, covariances = self._arms.step(self._W, self._b, [[float(time)], [float(time)]])
         targets = []
-        for i, (side, e) in enumerate(zip(SIDES, (el, er))):
-            mean, covariance = self._arms[side].step(self._W[i], self._b[i], [float(time)])
+        for side, mean, covariance, e in zip(SIDES, means, covariances, (el, er)):
             norm = check_positive(float(np.linalg.norm(mean[3:])), f"|{side} quaternion attractor|")
             targets.append(_hand_target(mean, covariance, norm, e))
         left, right = targets
