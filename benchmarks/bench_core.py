@@ -124,14 +124,14 @@ def main() -> None:
         ("online step, OnlineTPGMR (frames + product + GMR)", tick * 1e6, "us", 50.0, None),
         ("  of which: both frames from poses", frames_only * 1e6, "us", None, None),
         ("  of which: product + GMR", step_only * 1e6, "us", None, None),
-        ("BimanualSkill.attractors (per arm, frames + targets)", arms * 1e6, "us", 50.0, None),
+        ("BimanualSkill.attractors (arm marginals, one batch)", arms * 1e6, "us", 50.0, None),
     ]
     print(f"{'case':55s} {'median':>10s} {'target':>8s} {'reference':>10s}")
     for name, value, unit, target, ref in rows:
         ref_text = f"{ref:.0f} {unit}" if ref is not None else "-"
         target_text = f"{target:6.0f} {unit}" if target is not None else "-"
         print(f"{name:55s} {value:8.3f} {unit} {target_text:>9s} {ref_text:>10s}")
-    print(f"ratio per-arm skill tick / joint 15-D OnlineTPGMR tick: {arms / tick:.2f}")
+    print(f"ratio BimanualSkill.attractors (two arm marginals) / joint 15-D OnlineTPGMR tick: {arms / tick:.2f}")
     print("reference: the figures quoted in issue 2 for a widely used implementation on this machine class")
 
 
