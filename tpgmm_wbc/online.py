@@ -105,7 +105,10 @@ class OnlineTPGMR:
         p, n = self.n_frames, self._log_priors.shape[0]
         lead = (n,) if self.batched else ()
         D = W.shape[-1] if W.ndim else 0
-        x = x.reshape(lead + (-1,)) if x.size == n * self.in_idx.size or not self.batched else x
+        if not self.batched:  # one input (|I|,), in any shape holding |I| values
+            x = x.reshape(-1)
+        elif x.size == n * self.in_idx.size:  # one input per model
+            x = x.reshape(n, -1)
         if W.shape != lead + (p, self.dim, D) or b.shape != lead + (p, D) or x.shape != lead + self.in_idx.shape:
             batch = f"{n}, " if self.batched else ""
             raise ShapeError(
