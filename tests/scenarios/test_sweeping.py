@@ -27,7 +27,7 @@ def test_files_round_trip(result):
     assert len(dataset) == 4 and dataset[0].data.shape[1] == 15 and len(dataset[0].frames) == 2
     assert load_model(out / "model_P1.npz").n_frames == 1
     assert all((out / name).is_file() for name in ("fig_4_5_positions.png", "fig_4_8_push_orientation.png",
-                                                   "fig_4_10_extrapolation_area.png"))
+                                                   "fig_perturb_relative_error.png", "fig_4_10_extrapolation_area.png"))
 
 
 def test_both_models_keep_their_components(result):

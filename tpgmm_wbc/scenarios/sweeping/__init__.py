@@ -145,7 +145,7 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
 
     from . import figures
 
-    metrics["figures"] = [str(p) for p in figures.save_all(out, recordings, logs)]
+    metrics["figures"] = [str(p) for p in figures.save_all(out, recordings, logs, metrics)]
     metrics["wall_time_s"] = time.perf_counter() - wall
     simulated = sum(len(l["time"]) for exp in logs.values() for k, l in exp.items() if isinstance(l, dict) and "time" in l)
     metrics["simulated_control_s"] = simulated * stack.dt

@@ -108,6 +108,39 @@ def fig_4_7_4_8(out: Path, recordings, logs: dict) -> list[Path]:
     return paths
 
 
+def fig_relative_error(out: Path, logs: dict, predicted: dict | None = None) -> Path:
+    """The error of the relative pose between the hands against the unpushed run, over
+    time: angle and base-frame position, P = 1 dashed, P = 2 solid; with ``predicted``
+    (``perturb.coupling.predicted_steady_state_P2_over_P1``), P = 1's error times the
+    ratios the learned coupling predicts at steady state (dotted), the level P = 2 could
+    reach with ideal tracking once settled."""
+    from .experiments import _relative_errors
+
+    plt = _plt()
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    errors = {}
+    for name, style in (("P1", "--"), ("P2", "-")):
+        _, angle, position = _relative_errors(logs[name], logs[f"{name}_unpushed"])
+        t = logs[name]["time"][: angle.size]
+        errors[name] = (t, angle, position)
+        axes[0].plot(t, np.rad2deg(angle), style, color=BLUE, lw=1.2, label=name)
+        axes[1].plot(t, 100 * position, style, color=BLUE, lw=1.2, label=name)
+    if predicted:
+        t, angle, position = errors["P1"]
+        pushed = np.any(logs["P1"]["force"][: t.size] != 0, axis=1) | np.any(logs["P1"]["torque"][: t.size] != 0, axis=1)
+        for ax, values, key in ((axes[0], np.rad2deg(angle), "relative_angle_error"), (axes[1], 100 * position, "relative_position_error")):
+            ax.plot(t[pushed], predicted[key] * values[pushed], ":", color=RED, lw=1.5,
+                    label=f"P1 x predicted steady-state ratio {predicted[key]:.2f}")
+    axes[0].set_ylabel("relative angle error, deg")
+    axes[1].set_ylabel("relative position error\n(base frame), cm")
+    for ax in axes:
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t, s")
+    fig.suptitle("Relative pose between the hands under the push, against the unpushed run")
+    return _save(fig, out / "fig_perturb_relative_error.png")
+
+
 def fig_4_9_4_10(out: Path, recordings, log: dict, area: AreaPose) -> list[Path]:
     """Euler angles of both hands for the turned area: base frame (4.9), area frame (4.10)."""
     plt = _plt()
@@ -137,13 +170,17 @@ def fig_4_9_4_10(out: Path, recordings, log: dict, area: AreaPose) -> list[Path]
     return paths
 
 
-def save_all(out: Path, recordings, logs: dict) -> list[Path]:
-    """The figures of the experiments in ``logs`` (experiment -> run logs), into ``out``."""
+def save_all(out: Path, recordings, logs: dict, metrics: dict | None = None) -> list[Path]:
+    """The figures of the experiments in ``logs`` (experiment -> run logs), into ``out``;
+    ``metrics`` (experiment -> metrics) adds what the figures quote from them."""
     paths = []
     if "reproduce" in logs:
         paths += fig_4_5_4_6(out, recordings, logs["reproduce"]["P2"], area_of(recordings[0]))
     if "perturb" in logs:
         paths += fig_4_7_4_8(out, recordings, logs["perturb"])
+        if {"P1", "P2"} <= set(logs["perturb"]):
+            coupling = (metrics or {}).get("perturb", {}).get("coupling", {})
+            paths.append(fig_relative_error(out, logs["perturb"], coupling.get("predicted_steady_state_P2_over_P1")))
     if "extrapolate" in logs:
         info = logs["extrapolate"]["area"]
         area = AreaPose(tuple(map(float, info["center"])), float(info["yaw"]))
