@@ -248,7 +248,8 @@ class BimanualSkill:
             return targets[side].position, targets[side].orientation
 
         jacobians = {}
-        for moved, follower, offset in (("right", "left", 2), ("left", "right", 0)):
+        # The left attractor against the right hand's pose (pose[2:4]), and the other way round.
+        for follower, offset in (("left", 2), ("right", 0)):
             J = np.zeros((6, 6))
             for j in range(6):
                 ends = []

@@ -56,12 +56,16 @@ class OnlineTPGMR:
         if not models or not all(isinstance(m, TPGMM) for m in models):
             raise InputError("model", "a TPGMM or a non-empty sequence of them", repr(model))
         first = models[0]
+
+        def structure(m: TPGMM) -> tuple[int, int, int]:  # frames, local dimension, weighted components
+            return m.n_frames, m.local_dims[0], int((m.priors > 0).sum())
+
         for i, m in enumerate(models):
             if len(set(m.local_dims)) != 1:
                 raise InputError("model", "frames of one local dimension (use TPGMM.regress otherwise)", f"local dims {m.local_dims}")
-            if (m.n_frames, m.local_dims[0], int((m.priors > 0).sum())) != (first.n_frames, first.local_dims[0], int((first.priors > 0).sum())):
+            if structure(m) != structure(first):
                 raise InputError(f"model[{i}]", "the same frames, local dimension and number of weighted components as model[0]",
-                                 f"{m.n_frames} frames of dimension {m.local_dims[0]}, {int((m.priors > 0).sum())} components")
+                                 "{} frames of dimension {}, {} components".format(*structure(m)))
         self.model = model
         self.n_frames = first.n_frames
         self.dim = first.local_dims[0]

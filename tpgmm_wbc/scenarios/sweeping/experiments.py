@@ -243,7 +243,7 @@ def coupling_report(model, log: dict[str, np.ndarray], area: AreaPose, push: rp.
     :data:`IDEAL_TWIST`, each alone; :class:`~tpgmm_wbc.hand_coupling.HandCoupling`)."""
     skill = BimanualSkill(model, area.position, area.quaternion)
     times = np.arange(push.start, push.start + push.duration, every)
-    idx = np.clip(np.round((times - log["time"][0]) / (log["time"][1] - log["time"][0])).astype(int), 0, len(log["time"]) - 1)
+    idx = _aligned(log, times, float(log["time"][1] - log["time"][0]))
     c = mean_coupling([skill.coupling(float(log["time"][i]), *(log[k][i] for k in POSES)) for i in idx])
     shift = np.r_[IDEAL_SHIFT, np.zeros(3)]
     twist = np.r_[np.zeros(5), np.deg2rad(IDEAL_TWIST)]
