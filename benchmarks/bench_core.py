@@ -18,13 +18,13 @@ import time
 
 import numpy as np
 
-from tpgmm_wbc import quaternion as Q
-from tpgmm_wbc.em import EMData, check_regulariser, expectation, fit_em
-from tpgmm_wbc.initialization import time_bins
-from tpgmm_wbc.bimanual_skill import BimanualSkill
-from tpgmm_wbc.online import OnlineTPGMR
-from tpgmm_wbc.pose_frames import PoseFrameBuilder, pose_task_parameters
-from tpgmm_wbc.tpgmm import TPGMM, local_data
+from tpgmm_wbc.geometry import quaternion as Q
+from tpgmm_wbc.learning.em import EMData, check_regulariser, expectation, fit_em
+from tpgmm_wbc.learning.initialization import time_bins
+from tpgmm_wbc.skills.bimanual.skill import BimanualSkill
+from tpgmm_wbc.learning.online import OnlineTPGMR
+from tpgmm_wbc.learning.pose_frames import PoseFrameBuilder, pose_task_parameters
+from tpgmm_wbc.learning.tpgmm import TPGMM, local_data
 
 K, N_DEMOS, N_STEPS = 10, 4, 800
 

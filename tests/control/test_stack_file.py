@@ -12,10 +12,10 @@ from tpgmm_wbc.control import (ConfigurationLimit, Controller, EqualityConstrain
                                PostureTask, SoftPriority, StrictPriority, VelocityLimit)
 from tpgmm_wbc.control.stack_file import StackFileError, available_stacks, load_stack, tasks_dir
 from tpgmm_wbc.errors import InputError
-from tpgmm_wbc.gmm import GMM
+from tpgmm_wbc.learning.gmm import GMM
 from tpgmm_wbc.robots import load_robot
-from tpgmm_wbc.storage import save_model
-from tpgmm_wbc.tpgmm import TPGMM
+from tpgmm_wbc.learning.storage import save_model
+from tpgmm_wbc.learning.tpgmm import TPGMM
 
 
 @pytest.fixture(scope="module")
@@ -242,7 +242,7 @@ def test_learned_weight_sets_target_and_precision_from_the_model(tmp_path, talos
     model.set_input([0.7])
     model.evaluate()
     learned.apply()
-    from tpgmm_wbc.task_parameters import TaskParameters
+    from tpgmm_wbc.learning.task_parameters import TaskParameters
 
     reference = model.model.regress([TaskParameters(np.eye(4), np.zeros(4))], np.array([[0.7]]))
     mean, cov = reference.mean[0], reference.covariance[0]

@@ -4,7 +4,7 @@ constraints, CoM task) while both hands track moving targets for 10 s."""
 import numpy as np
 import pytest
 
-from tpgmm_wbc.control.loop import ControlLoop, TickStatus
+from tpgmm_wbc.runtime.loop import ControlLoop, TickStatus
 from tpgmm_wbc.control.stack_file import load_stack
 from tpgmm_wbc.scenarios import talos_standing
 from tpgmm_wbc.simulation import Simulator

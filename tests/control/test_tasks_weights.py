@@ -8,7 +8,7 @@ from tpgmm_wbc.control import (ControlModel, Controller, FramePoseTask, Hierarch
                                OrientationTask, PositionTask, PostureTask, SolveStatus, TaskDefinitionError,
                                WeightError, quaternion_covariance_to_tangent, weight_matrix)
 from tpgmm_wbc.errors import ShapeError
-from tpgmm_wbc.quaternion import to_matrix
+from tpgmm_wbc.geometry.quaternion import to_matrix
 from tpgmm_wbc.robots import UnknownFrameError, load_robot
 
 

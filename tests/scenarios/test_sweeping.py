@@ -6,9 +6,9 @@ import json
 import numpy as np
 import pytest
 
-from tpgmm_wbc.recording import BimanualRecording
+from tpgmm_wbc.skills.bimanual.recording import BimanualRecording
 from tpgmm_wbc.scenarios import sweeping
-from tpgmm_wbc.storage import load_dataset, load_model
+from tpgmm_wbc.learning.storage import load_dataset, load_model
 
 
 @pytest.fixture(scope="module")

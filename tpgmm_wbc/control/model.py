@@ -20,7 +20,7 @@ import pinocchio as pin
 from ..errors import InputError
 from ..robots import JointLimits, Robot
 from ..robots.errors import UnknownFrameError
-from . import lie
+from ..geometry import se3 as lie
 
 
 # Reorders Pinocchio's SE3ToXYZQUAT output into mink's wxyz_xyz.

@@ -14,7 +14,7 @@ as ``tasks[2].weight``) and the expected form, e.g.::
     tasks/bad.yaml: tasks[2].weight: expected a positive semi-definite (3, 3) matrix, got eigenvalue -1
 
 A *learned* weight ``{model: file.npz, output: name, scale: s}`` takes a task's target and
-weight from a TP-GMM (:func:`tpgmm_wbc.storage.save_model`) at every tick: the GMR mean of
+weight from a TP-GMM (:func:`tpgmm_wbc.learning.storage.save_model`) at every tick: the GMR mean of
 the output's dimensions becomes the target, ``scale * covariance^-1`` the weight
 (:class:`LearnedModel`, :class:`LearnedWeight`; evaluated by the control loop).
 """
@@ -29,12 +29,12 @@ import numpy as np
 import yaml
 
 from ..errors import FileFormatError, InputError, TpgmmWbcError
-from ..online import OnlineTPGMR
+from ..learning.online import OnlineTPGMR
 from ..robots import Robot, UnknownFrameError, UnknownRobotError, available_robots, load_robot
-from ..storage import read_archive
-from ..storage import load_model as _load_tpgmm
-from ..task_parameters import TaskParameters
-from ..tpgmm import TPGMM
+from ..learning.storage import read_archive
+from ..learning.storage import load_model as _load_tpgmm
+from ..learning.task_parameters import TaskParameters
+from ..learning.tpgmm import TPGMM
 from . import limits as lim
 from . import tasks as tk
 from .controller import Controller

@@ -113,8 +113,8 @@ def quaternion_covariance_to_tangent(quaternion: object, covariance: object) -> 
     covariance (4, 4) of quaternion components (e.g. a GMR output and its mean).
 
     ``delta = 2 vec(conj(e) de)`` to first order, ``e`` the normalised ``quaternion``: the
-    target axes of the orientation tasks. See :func:`tpgmm_wbc.quaternion.tangent_covariance`.
+    target axes of the orientation tasks. See :func:`tpgmm_wbc.geometry.quaternion.tangent_covariance`.
     """
-    from ..quaternion import tangent_covariance
+    from ..geometry.quaternion import tangent_covariance
 
     return tangent_covariance(quaternion, covariance, axes="local")

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control.loop import ControlLoop, TickReport, TickStatus
+from ..runtime.loop import ControlLoop, TickReport, TickStatus
 from ..control.stack_file import load_stack
 from ..simulation import Simulator
 

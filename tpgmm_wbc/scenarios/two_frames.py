@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..demonstration import Dataset, Demonstration
-from ..task_parameters import TaskParameters
-from ..tpgmm import TPGMM
+from ..learning.demonstration import Dataset, Demonstration
+from ..learning.task_parameters import TaskParameters
+from ..learning.tpgmm import TPGMM
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,7 @@ def run(out_dir: str | Path = "out/two_frames", n_components: int = 4, seed: int
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..storage import save_dataset, save_model
+    from ..learning.storage import save_dataset, save_model
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .. import lie
+from ...geometry import se3 as lie
 from .pose_target import PoseTargetTask
 from .targets import block_rotation
 from .task import require_target

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .. import lie
+from ...geometry import se3 as lie
 from ..errors import TaskDefinitionError
 from .targets import as_orientation
 from .task import Task, require_target
@@ -63,7 +63,7 @@ class OrientationTask(Task):
 
     def _weight_changed(self) -> None:
         if self.weight_axes == "world" and self.target is not None:
-            from ... import quaternion as quat
+            from ...geometry import quaternion as quat
 
             # the target was checked by set_target (as_orientation)
             self._effective = self._factor @ quat._to_matrix(self.target[:4])

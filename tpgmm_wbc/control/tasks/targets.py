@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ... import quaternion as quat
+from ...geometry import quaternion as quat
 from ...checks import as_array
 from ...errors import ShapeError
-from .. import lie
+from ...geometry import se3 as lie
 
 
 def as_orientation(value: object, name: str) -> np.ndarray:

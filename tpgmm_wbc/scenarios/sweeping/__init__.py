@@ -21,7 +21,7 @@ from typing import Callable
 
 import numpy as np
 
-from ...storage import save_dataset, save_model
+from ...learning.storage import save_dataset, save_model
 from . import experiments as ex
 from . import learning
 from .scene import NOMINAL_AREA, build_scene

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ... import quaternion as quat
-from ...bimanual_skill import BimanualSkill
+from ...geometry import quaternion as quat
+from ...skills.bimanual.skill import BimanualSkill
 from ...checks import as_array
-from ...hand_coupling import mean_coupling
-from ...recording import BimanualRecording
+from ...skills.bimanual.coupling import mean_coupling
+from ...skills.bimanual.recording import BimanualRecording
 from . import reproduction as rp
 from .learning import LearnedSkill
 from .motion import AreaPose
@@ -119,7 +119,7 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
             baselines: dict[str, dict[str, np.ndarray]] | None = None, compliance: float = rp.COMPLIANCE) -> ExperimentResult:
     """Pushed and unpushed runs of each model on one demonstrated area. The push displaces
     the right hand; with P = 2 the left arm's frame 1 is the measured right hand, so its
-    attractor follows (``compliance``: see :class:`~tpgmm_wbc.bimanual_skill.BimanualSkill`)."""
+    attractor follows (``compliance``: see :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`)."""
     recording = recordings[index]
     duration = duration or float(recording.time[-1])
     stack = stack or scene.stack()
@@ -185,7 +185,7 @@ def ideal_tracking(model, recording: BimanualRecording, push: rp.Push = rp.Push(
     hand's measured pose is moved by ``shift`` (3,) m and turned by ``twist`` deg about the
     base's z. What the learned coupling does with the arms' dynamics taken out; with
     ``shift = 0`` and ``twist = 0``, the unpushed reference. ``pose_coupling``: see
-    :class:`~tpgmm_wbc.bimanual_skill.BimanualSkill`.
+    :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`.
 
     Returns:
         a log with ``time`` (T,) s and the hands' measured poses (:data:`POSES`).
@@ -237,10 +237,10 @@ def ideal_tracking_report(models: dict, recording: BimanualRecording, push: rp.P
 def coupling_report(model, log: dict[str, np.ndarray], area: AreaPose, push: rp.Push, every: float = 0.1) -> dict:
     """How much each hand's attractor follows the other (P = 2 model), averaged over the
     push window at the measured poses of the unpushed run ``log``, every ``every`` s
-    (:meth:`~tpgmm_wbc.bimanual_skill.BimanualSkill.coupling`): the diagonals of ``J_LR``
+    (:meth:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill.coupling`): the diagonals of ``J_LR``
     and ``J_RL`` (base axes x, y, z), and the steady-state P2/P1 ratios of the relative
     pose's error that they predict for the ideal-tracking push (:data:`IDEAL_SHIFT`,
-    :data:`IDEAL_TWIST`, each alone; :class:`~tpgmm_wbc.hand_coupling.HandCoupling`)."""
+    :data:`IDEAL_TWIST`, each alone; :class:`~tpgmm_wbc.skills.bimanual.coupling.HandCoupling`)."""
     skill = BimanualSkill(model, area.position, area.quaternion)
     times = np.arange(push.start, push.start + push.duration, every)
     idx = _aligned(log, times, float(log["time"][1] - log["time"][0]))

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ... import quaternion as quat
+from ...geometry import quaternion as quat
 from . import reproduction as rp
 from .experiments import area_of, euler_zyx
 from .motion import AreaPose

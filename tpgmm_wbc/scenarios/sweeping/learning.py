@@ -10,13 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
-from ...demonstration import Dataset
-from ...recording import BimanualRecording
-from ...tpgmm import TPGMM
+from ...learning.demonstration import Dataset
+from ...skills.bimanual.recording import BimanualRecording
+from ...learning.tpgmm import TPGMM
 
 N_COMPONENTS = 10          # the thesis's K
 # m^2 on positions (5.5 mm), the same on quaternion and time coordinates. EM's regulariser
-# is a prior that weighs more on rarely used components (tpgmm_wbc.em): at 5e-5 and above,
+# is a prior that weighs more on rarely used components (tpgmm_wbc.learning.em): at 5e-5 and above,
 # the P = 1 model's EM, run to convergence, merges all components into one (its GMR no
 # longer sweeps). Much lower values make frame 1 so precise that, with P = 2, the pair of
 # hands follows itself away under a push (1e-5: no recovery within 4 s).

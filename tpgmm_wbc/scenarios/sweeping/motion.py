@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ... import quaternion as quat
+from ...geometry import quaternion as quat
 from ...checks import check_positive
 from ...errors import InputError
 

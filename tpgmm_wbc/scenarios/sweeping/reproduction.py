@@ -3,7 +3,7 @@
 Every control tick (2 ms), in :class:`_SkillDriver` called by the loop:
 
 1. measured hand poses from the kinematics at the measured joints;
-2. :meth:`tpgmm_wbc.bimanual_skill.BimanualSkill.step`: task parameters, TP-GMM product +
+2. :meth:`tpgmm_wbc.skills.bimanual.skill.BimanualSkill.step`: task parameters, TP-GMM product +
    GMR, spring–dampers (4.6, 4.8) -> desired hand velocities and the attractors'
    covariances;
 3. the QP tasks: each hand's position and orientation task gets its velocity as
@@ -22,11 +22,11 @@ from typing import Callable
 
 import numpy as np
 
-from ... import quaternion as quat
-from ...bimanual_skill import BimanualSkill
-from ...control.loop import ControlLoop, TickReport
+from ...geometry import quaternion as quat
+from ...skills.bimanual.skill import BimanualSkill
+from ...runtime.loop import ControlLoop, TickReport
 from ...control.stack_file import TaskStack
-from ...tpgmm import TPGMM
+from ...learning.tpgmm import TPGMM
 from .motion import AreaPose
 from .scene import BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, place, reach, start_posture
 

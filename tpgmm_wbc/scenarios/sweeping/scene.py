@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ... import quaternion as quat
-from ...control.loop import ControlLoop, KinematicPlant
+from ...geometry import quaternion as quat
+from ...runtime.loop import ControlLoop, KinematicPlant
 from ...control.stack_file import TaskStack, load_stack
 from ...errors import InputError
 from ...robots import Robot, load_robot

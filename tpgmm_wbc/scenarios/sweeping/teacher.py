@@ -16,9 +16,9 @@ from typing import Callable
 
 import numpy as np
 
-from ...control.loop import ControlLoop
+from ...runtime.loop import ControlLoop
 from ...control.stack_file import TaskStack
-from ...recording import BimanualRecording
+from ...skills.bimanual.recording import BimanualRecording
 from ...simulation import Recorder, Simulator
 from .motion import AreaPose, SweepMotion, varied
 from .scene import (AREA, BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, TORSO_AXIS, hand_targets, place,

@@ -1,0 +1,165 @@
+"""The per-tick bimanual skill (thesis ch. 4): per-arm TP-GMR with frames from measured poses."""
+
+import numpy as np
+import pytest
+
+from tpgmm_wbc.skills.bimanual import layout as bimanual
+from tpgmm_wbc.geometry import quaternion as Q
+from tpgmm_wbc.skills.bimanual.skill import BimanualSkill, arm_model, without_pose_coupling
+from tpgmm_wbc.learning.demonstration import Dataset
+from tpgmm_wbc.errors import InputError, ShapeError
+from tpgmm_wbc.learning.pose_frames import pose_task_parameters
+from tpgmm_wbc.learning.tpgmm import TPGMM
+
+OBJECT = (np.array([0.6, 0.0, 0.0]), Q.exp(np.array([0.0, 0.0, 0.1])))
+T = np.arange(0.0, 3.0, 0.02)
+
+
+def poses(t, phase, grip):
+    """The right hand on a path; the left hand at a fixed pose relative to it (``grip`` (3,) m,
+    in the right hand's frame), as two hands on one rigid object."""
+    right = np.column_stack([0.45 + 0.05 * np.sin(t + phase), -0.2 + 0.04 * np.cos(t), 0.9 + 0.02 * np.sin(2 * t)])
+    e_r = Q.exp(np.column_stack([0.1 * np.sin(t + phase), 0.05 * np.cos(t), 0.2 * np.sin(0.5 * t)]))
+    left = right + np.einsum("tij,j->ti", Q.to_matrix(e_r), grip)
+    e_l = Q.multiply(e_r, Q.exp(np.array([0.0, 0.0, 0.3])))
+    return left, e_l, right, e_r
+
+
+@pytest.fixture(scope="module")
+def models():
+    demos = {2: [], 1: []}
+    for phase, grip in ((0.0, (0.0, 0.4, 0.0)), (0.3, (0.01, 0.39, 0.0)), (0.6, (0.0, 0.41, 0.01))):
+        left, e_l, right, e_r = poses(T, phase, np.array(grip))
+        for p in (2, 1):
+            demos[p].append(bimanual.attractor_demonstration(T, left, e_l, right, e_r, *OBJECT, with_other_hand=p == 2))
+    return {p: TPGMM.fit(Dataset(d).local_data(), 4, reg=1e-5, seed=0) for p, d in demos.items()}
+
+
+def measured(t=1.0, phase=0.2):
+    left, e_l, right, e_r = poses(np.array([t]), phase, np.array([0.0, 0.4, 0.0]))
+    return left[0], e_l[0], right[0], e_r[0]
+
+
+def test_arm_model_is_the_marginal(models):
+    model = models[2]
+    left = arm_model(model, "left")
+    assert left.local_dims == [8, 8]
+    np.testing.assert_array_equal(left.means[0], model.means[0][:, :8])
+    np.testing.assert_array_equal(arm_model(model, "right").covariances[1][:, 1:, 1:], model.covariances[1][:, 8:, 8:])
+    np.testing.assert_array_equal(arm_model(model, "right").covariances[1][:, 0, 1:], model.covariances[1][:, 0, 8:])
+    with pytest.raises(InputError, match="side"):
+        arm_model(model, "middle")
+
+
+def test_with_one_frame_per_arm_equals_the_15d_gmr(models):
+    """A fixed frame: GMR only uses each arm's marginal, so per arm = the joint model."""
+    skill = BimanualSkill(models[1], *OBJECT)
+    xl, el, xr, er = measured()
+    left, right = skill.attractors(1.0, xl, el, xr, er)
+    joint = models[1].regress([bimanual.object_frame(*OBJECT)], [[1.0]])
+    mean = joint.mean[0]
+    np.testing.assert_allclose(left.position, mean[0:3], atol=1e-10)
+    np.testing.assert_allclose(right.position, mean[7:10], atol=1e-10)
+    np.testing.assert_allclose(left.orientation, Q.nearest_sign(Q.normalize(mean[3:7]), el), atol=1e-10)
+    np.testing.assert_allclose(left.position_covariance, joint.covariance[0][0:3, 0:3], atol=1e-14)
+
+
+@pytest.mark.parametrize("coupling", [False, True])
+def test_per_tick_path_equals_the_batch_regression_of_each_arm(models, coupling):
+    """The cached per-tick product (OnlineTPGMR, PoseFrameBuilder) against TPGMM.regress with
+    frames built and checked by pose_task_parameters: frame 1 of the left arm is the right hand."""
+    skill = BimanualSkill(models[2], *OBJECT, pose_coupling=coupling)
+    xl, el, xr, er = measured()
+    left, right = skill.attractors(1.0, xl, el, xr, er)
+    obj = pose_task_parameters(OBJECT[0][None], OBJECT[1][None])
+    for hand, (x_other, e_other) in ((left, (xr, er)), (right, (xl, el))):
+        side = "left" if hand is left else "right"
+        arm = arm_model(models[2], side) if coupling else without_pose_coupling(arm_model(models[2], side))
+        batch = arm.regress([pose_task_parameters(x_other[None], e_other[None]), obj], [[1.0]])
+        np.testing.assert_allclose(hand.position, batch.mean[0, :3], atol=1e-10)
+        np.testing.assert_allclose(hand.position_covariance, batch.covariance[0, :3, :3], atol=1e-14)
+        own = el if side == "left" else er
+        np.testing.assert_allclose(hand.orientation, Q.nearest_sign(Q.normalize(batch.mean[0, 3:]), own), atol=1e-10)
+
+
+def test_left_attractor_follows_a_displaced_right_hand_only_with_the_other_hand_frame(models):
+    xl, el, xr, er = measured()
+    push = np.array([0.0, -0.05, 0.0])
+    follow = {}
+    for p in (2, 1):
+        before, _ = BimanualSkill(models[p], *OBJECT).attractors(1.0, xl, el, xr, er)
+        after, _ = BimanualSkill(models[p], *OBJECT).attractors(1.0, xl, el, xr + push, er)
+        follow[p] = (after.position - before.position) @ push / (push @ push)
+    assert follow[1] == pytest.approx(0.0, abs=1e-12)   # the area alone: the left hand keeps its attractor
+    assert 0.3 < follow[2] <= 1.0 + 1e-9                 # the other hand's frame: it follows (Fig. 4.7)
+
+
+def test_without_pose_coupling_a_displaced_hand_does_not_turn_the_other_hands_attractor(models):
+    """One component (no mixture weights to shift): without the position-orientation
+    covariance, the other hand's displacement moves the left hand's position attractor and
+    leaves its orientation attractor exactly; with it, the product turns the orientation."""
+    one = TPGMM(np.ones(1), [m[:1] for m in models[2].means], [c[:1] for c in models[2].covariances])
+    xl, el, xr, er = measured()
+    turn, shift = {}, {}
+    for coupling in (False, True):
+        before, _ = BimanualSkill(one, *OBJECT, pose_coupling=coupling).attractors(1.0, xl, el, xr, er)
+        after, _ = BimanualSkill(one, *OBJECT, pose_coupling=coupling).attractors(1.0, xl, el, xr + [0.0, -0.05, 0.0], er)
+        turn[coupling] = float(Q.angle_between(before.orientation, after.orientation))
+        shift[coupling] = float(np.linalg.norm(after.position - before.position))
+    assert turn[False] < 1e-12
+    assert turn[True] > 1e-3                     # rad: the coupling this option removes
+    assert shift[False] > 0.01 and shift[True] > 0.01  # m: the position follows either way
+
+
+def test_pose_coupling_does_not_change_a_fixed_frame_model(models):
+    """P = 1: GMR of one fixed frame uses each block's marginal only."""
+    xl, el, xr, er = measured()
+    a = BimanualSkill(models[1], *OBJECT, pose_coupling=False).attractors(1.0, xl, el, xr, er)
+    b = BimanualSkill(models[1], *OBJECT, pose_coupling=True).attractors(1.0, xl, el, xr, er)
+    for u, v in zip(a, b):
+        np.testing.assert_allclose(u.position, v.position, atol=1e-12)
+        np.testing.assert_allclose(u.orientation, v.orientation, atol=1e-12)
+        np.testing.assert_allclose(u.position_covariance, v.position_covariance, atol=1e-15)
+        np.testing.assert_allclose(u.orientation_covariance, v.orientation_covariance, atol=1e-15)
+
+
+def test_sign_of_measured_quaternions_does_not_change_the_attractors(models):
+    xl, el, xr, er = measured()
+    a = BimanualSkill(models[2], *OBJECT).attractors(1.0, xl, el, xr, er)
+    b = BimanualSkill(models[2], *OBJECT).attractors(1.0, xl, -el, xr, -er)
+    for u, v in zip(a, b):
+        np.testing.assert_allclose(u.position, v.position, atol=1e-12)
+        np.testing.assert_allclose(u.orientation, v.orientation, atol=1e-12)
+
+
+def test_closed_loop_at_a_fixed_time_settles_on_its_attractors(models):
+    """Hands that track the desired pose perfectly (measured = state): with frames from the
+    measured poses each arm's attractor moves with the other hand, and the loop must still
+    converge to a pose that is its own attractor. Here both hands are held rigidly to each
+    other in the data, so the pair's common motion is held by the object frame alone and
+    settles slowly (a time constant near 1.4 s): 30 s of ticks."""
+    skill = BimanualSkill(models[2], *OBJECT)
+    xl, el, xr, er = measured()
+    xl = xl + np.array([0.03, 0.0, -0.02])
+    for _ in range(15000):
+        left, right = skill.step(1.0, 0.002, xl, el, xr, er)
+        xl, el, xr, er = left.position, left.orientation, right.position, right.orientation
+    for hand in (left, right):
+        assert np.linalg.norm(hand.target.position - hand.position) < 1e-4
+        assert Q.angle_between(hand.target.orientation, hand.orientation) < 1e-4
+        assert np.linalg.norm(hand.velocity) < 1e-4
+
+
+def test_bad_inputs_are_refused(models):
+    with pytest.raises(InputError, match="compliance"):
+        BimanualSkill(models[2], *OBJECT, compliance=1.5)
+    with pytest.raises(InputError, match="model"):
+        BimanualSkill(arm_model(models[2], "left"), *OBJECT)
+    with pytest.raises(InputError, match="arm"):
+        without_pose_coupling(models[2])
+    skill = BimanualSkill(models[2], *OBJECT)
+    xl, el, xr, er = measured()
+    with pytest.raises(ShapeError, match="left_position"):
+        skill.attractors(1.0, xl[:2], el, xr, er)
+    with pytest.raises(InputError, match="right_orientation"):
+        skill.attractors(1.0, xl, el, xr, 2 * er)

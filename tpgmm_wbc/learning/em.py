@@ -1,0 +1,332 @@
+"""Expectation-maximisation for a mixture observed in P frames (3.35–3.38, 3.51–3.54).
+
+A GMM is the case ``P = 1``. The data of frame ``j`` is ``X_j (N, d_j)``; every datapoint
+is seen in every frame and the frames share the responsibilities ``h_{t,k}`` (3.51), whose
+log is ``log pi_k + sum_j log N(X_t^(j) | mu_k^(j), Sigma_k^(j))`` — computed in log space,
+since a product of P densities in 15 dimensions underflows quickly.
+
+The covariance regulariser ``r`` (per frame, per dimension) is a prior: each covariance
+has the density ``p(Sigma) ∝ exp(-1/2 tr(Psi Sigma^-1))`` with ``Psi = (N / K) diag(r)``,
+and the M-step is the exact MAP update ``Sigma_k = S_k + (N / (K N_k)) diag(r)`` — the
+plain ``S_k + diag(r)`` of pbdlib for a component of average weight ``N_k = N / K``, more
+for rarely used components. EM therefore never decreases its objective, the mean
+log-likelihood plus the log-prior per datapoint (``EMResult.objective``); the mean
+log-likelihood alone (``EMResult.log_likelihood``) is non-decreasing for ``r = 0``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..checks import as_array
+from ..errors import DegenerateDataError, InputError, ShapeError
+from .gaussian import LOG_2PI, exp_normalised, log_sum_exp, precision_cholesky
+
+
+@dataclass
+class MixtureParameters:
+    """Parameters of a K-component mixture seen in P frames.
+
+    Attributes:
+        priors: ``(K,)``, summing to one.
+        means: P arrays ``(K, d_j)``.
+        covariances: P arrays ``(K, d_j, d_j)``.
+    """
+
+    priors: np.ndarray
+    means: list[np.ndarray]
+    covariances: list[np.ndarray]
+
+    @property
+    def n_components(self) -> int:
+        return self.priors.shape[0]
+
+    def copy(self) -> "MixtureParameters":
+        return MixtureParameters(self.priors.copy(), [m.copy() for m in self.means], [c.copy() for c in self.covariances])
+
+
+@dataclass
+class EMResult:
+    """Outcome of :func:`fit_em`.
+
+    Attributes:
+        parameters: the fitted mixture.
+        log_likelihood: mean log-likelihood per datapoint, one entry per E-step; the last
+            entry is that of ``parameters``.
+        objective: what EM maximises: ``log_likelihood`` plus the regulariser's
+            log-prior per datapoint (see the module docstring); non-decreasing.
+        converged: whether the relative gain of ``objective`` fell below the tolerance.
+        n_iter: number of M-steps performed.
+    """
+
+    parameters: MixtureParameters
+    log_likelihood: list[float] = field(default_factory=list)
+    objective: list[float] = field(default_factory=list)
+    converged: bool = False
+    n_iter: int = 0
+
+
+class EMData:
+    """The data of all P frames with their second-order features, computed once per fit.
+
+    For frame ``j`` with ``X_j (N, d_j)``, ``features_j[n] = [x_i x_j for i <= j]``. Both
+    EM steps then become one matrix product each over all frames at once: the quadratic
+    forms ``x^T P_k x`` are ``features @ c_k`` with ``c_k`` the upper triangle of
+    ``P_k`` (off-diagonal entries doubled), and the weighted second moments of the
+    M-step are ``h^T features``. Data should be centred (the model classes do it), which
+    keeps ``E[x x^T] - mu mu^T`` and ``x^T P x - 2 mu^T P x + mu^T P mu`` accurate in
+    double precision.
+
+    Args:
+        data: P arrays ``(N, d_j)``.
+    """
+
+    def __init__(self, data: list[np.ndarray]):
+        self.dims = [x.shape[1] for x in data]
+        self.triu = [np.triu_indices(d) for d in self.dims]
+        features = [x[:, r] * x[:, c] for x, (r, c) in zip(data, self.triu)]
+        # One block [X_1 .. X_P | F_1 .. F_P]: the M-step's moments in one product.
+        self.stacked = np.concatenate([*data, *features], axis=1)
+        sizes = self.dims + [f.shape[1] for f in features]
+        bounds = np.cumsum([0, *sizes])
+        n_frames = len(data)
+        self.x_slices = [slice(bounds[j], bounds[j + 1]) for j in range(n_frames)]
+        self.f_slices = [slice(bounds[n_frames + j], bounds[n_frames + j + 1]) for j in range(n_frames)]
+        self.doubling = [np.where(r == c, 1.0, 2.0) for r, c in self.triu]
+
+    @property
+    def n_points(self) -> int:
+        return self.stacked.shape[0]
+
+    def frame(self, j: int) -> np.ndarray:
+        """``X_j (N, d_j)``."""
+        return self.stacked[:, self.x_slices[j]]
+
+    def log_joint(self, params: MixtureParameters, regs: list[np.ndarray] | None = None) -> tuple[np.ndarray, float]:
+        """``log pi_k + sum_j log N(X_j | mu_k^(j), Sigma_k^(j))``, ``(N, K)`` (3.51), and
+        the regulariser's log-prior ``-1/2 sum_jk tr(Psi_j Sigma_jk^-1)`` (0 without
+        ``regs``)."""
+        log_prior = 0.0
+        coefficients = np.zeros((params.n_components, self.stacked.shape[1]))
+        constant = np.zeros(params.n_components)
+        for j, (r, c) in enumerate(self.triu):
+            u = precision_cholesky(params.covariances[j], f"covariances[frame {j}]")
+            precision = u @ np.swapaxes(u, -1, -2)
+            p_mu = np.einsum("kij,kj->ki", precision, params.means[j])
+            coefficients[:, self.f_slices[j]] = -0.5 * precision[:, r, c] * self.doubling[j]
+            coefficients[:, self.x_slices[j]] = p_mu
+            log_det_prec = np.log(np.diagonal(u, axis1=-2, axis2=-1)).sum(-1)
+            if regs is not None:
+                # tr(Psi Sigma^-1) with diag(Sigma^-1) = row norms of U squared.
+                scale = self.n_points / params.n_components
+                log_prior -= 0.5 * scale * float(np.einsum("kij,kij,i->", u, u, regs[j]))
+            constant += log_det_prec - 0.5 * (np.einsum("ki,ki->k", p_mu, params.means[j]) + self.dims[j] * LOG_2PI)
+        with np.errstate(divide="ignore"):
+            constant += np.log(params.priors)
+        return self.stacked @ coefficients.T + constant, log_prior
+
+    def moments(self, resp: np.ndarray, regs: list[np.ndarray]) -> MixtureParameters:
+        """MAP M-step (3.36–3.38, 3.52–3.54): ``(N / (K N_k)) regs[j]`` is added to the
+        diagonal of every covariance (see the module docstring)."""
+        weights = resp.sum(axis=0)  # (K,)
+        # A component that lost all its points keeps a tiny weight instead of dividing by 0.
+        safe = np.maximum(weights, 1e-300)
+        averages = (resp.T @ self.stacked) / safe[:, None]
+        prior_weight = self.n_points / (resp.shape[1] * safe)  # (K,)
+        means, covariances = [], []
+        for j, (r, c) in enumerate(self.triu):
+            mean = averages[:, self.x_slices[j]]
+            second = averages[:, self.f_slices[j]]
+            cov = np.empty((resp.shape[1], self.dims[j], self.dims[j]))
+            cov[:, r, c] = second
+            cov[:, c, r] = second
+            cov -= mean[:, :, None] * mean[:, None, :]
+            diag = np.arange(self.dims[j])
+            cov[:, diag, diag] += prior_weight[:, None] * regs[j]
+            means.append(mean)
+            covariances.append(cov)
+        return MixtureParameters(weights / weights.sum(), means, covariances)
+
+
+def _em_data(data: "list[np.ndarray] | EMData") -> EMData:
+    return data if isinstance(data, EMData) else EMData(list(data))
+
+
+def expectation(
+    data: "list[np.ndarray] | EMData", params: MixtureParameters, regs: list[np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """E-step: responsibilities ``h (N, K)`` (3.51), ``log p (N,)`` of every datapoint,
+    computed in log space (a product of P densities in 15-D underflows quickly), and the
+    regulariser's log-prior."""
+    joint, log_prior = _em_data(data).log_joint(params, regs)
+    peak = joint.max(axis=1, keepdims=True)
+    peak[~np.isfinite(peak)] = 0.0
+    resp = exp_normalised(joint - peak)
+    total = resp.sum(axis=1, keepdims=True)
+    resp /= total
+    return resp, (peak + np.log(total))[:, 0], log_prior
+
+
+def log_responsibilities(data: "list[np.ndarray] | EMData", params: MixtureParameters) -> tuple[np.ndarray, np.ndarray]:
+    """``(log h (N, K), log p (N,))`` (3.51), in log space."""
+    joint, _ = _em_data(data).log_joint(params)
+    log_p = log_sum_exp(joint, axis=1)
+    return joint - log_p[:, None], log_p
+
+
+def maximization(data: "list[np.ndarray] | EMData", resp: np.ndarray, regs: list[np.ndarray]) -> MixtureParameters:
+    """MAP M-step (3.36–3.38, 3.52–3.54); see :meth:`EMData.moments`."""
+    return _em_data(data).moments(resp, regs)
+
+
+def fit_em(
+    data: list[np.ndarray],
+    initial: MixtureParameters,
+    regs: list[np.ndarray],
+    *,
+    max_iter: int = 100,
+    min_iter: int = 5,
+    tol: float = 1e-6,
+    n_iter: int | None = None,
+) -> EMResult:
+    """Run EM from ``initial``.
+
+    Stops when the relative gain of the objective (mean log-likelihood plus log-prior),
+    ``(L_i - L_{i-1}) / |L_{i-1}|``, is below ``tol`` after at least ``min_iter``
+    M-steps, or after ``max_iter`` M-steps. With ``n_iter`` it performs exactly that many
+    M-steps (no convergence test): from given parameters the run is reproducible bit for
+    bit.
+
+    ``data``: P arrays ``(N, d_j)`` (or :class:`EMData`), centred per dimension by
+    the caller (the model classes do it).
+    """
+    for key, value in (("max_iter", max_iter), ("min_iter", min_iter)):
+        if int(value) != value or value < 0:
+            raise InputError(key, "a non-negative integer", repr(value))
+    if n_iter is not None and (int(n_iter) != n_iter or n_iter < 0):
+        raise InputError("n_iter", "a non-negative integer or None", repr(n_iter))
+    data = _em_data(data)  # features computed once for all iterations
+    params = initial
+    result = EMResult(params)
+    steps = n_iter if n_iter is not None else max_iter
+    for step in range(steps + 1):
+        resp, log_p, log_prior = expectation(data, params, regs)
+        result.log_likelihood.append(float(log_p.mean()))
+        result.objective.append(result.log_likelihood[-1] + log_prior / data.n_points)
+        if n_iter is None and step >= max(min_iter, 1):
+            previous, current = result.objective[-2:]
+            if (current - previous) / max(abs(previous), 1e-300) < tol:
+                result.converged = True
+                break
+        if step == steps:
+            break
+        params = data.moments(resp, regs)
+        result.n_iter += 1
+    result.parameters = params
+    return result
+
+
+def n_free_parameters(local_dims: list[int], n_components: int) -> int:
+    """Free parameters of a mixture in P frames: ``K-1`` priors, and per component and
+    frame ``d`` mean entries and ``d(d+1)/2`` covariance entries (for BIC)."""
+    per_component = sum(d + d * (d + 1) // 2 for d in local_dims)
+    return n_components - 1 + n_components * per_component
+
+
+# ------------------------------------------------------------ fitting entry point
+INITS = ("time", "kmeans")
+
+
+def check_components(n_components: object) -> int:
+    """``n_components`` as a positive int, else :class:`InputError`."""
+    if isinstance(n_components, bool) or int(n_components) != n_components or n_components < 1:
+        raise InputError("n_components", "a positive integer", repr(n_components))
+    return int(n_components)
+
+
+def check_regulariser(reg: object, dim: int, name: str = "reg") -> np.ndarray:
+    """A diagonal regulariser ``(dim,)`` from a scalar or a vector of non-negative values."""
+    values = as_array(reg, name)
+    if values.ndim == 0:
+        values = np.full(dim, float(values))
+    if values.shape != (dim,) or (values < 0).any():
+        raise InputError(name, f"a non-negative scalar or a vector of {dim}", repr(reg))
+    return values
+
+
+def check_training_data(x: np.ndarray, n_components: int, name: str, allow_constant: bool) -> None:
+    """Raise for too few points or (unless allowed) constant dimensions."""
+    if x.shape[0] < max(n_components, 2):
+        raise DegenerateDataError(name, f"at least max(K, 2) = {max(n_components, 2)} datapoints", f"{x.shape[0]}")
+    if not allow_constant:
+        span = np.ptp(x, axis=0)
+        flat = np.flatnonzero(span <= 1e-12 * np.maximum(1.0, np.abs(x).max(axis=0)))
+        if flat.size:
+            raise DegenerateDataError(
+                name,
+                "no zero-variance dimension (pass allow_constant=True to rely on the regulariser)",
+                f"constant dimension(s) {flat.tolist()}",
+            )
+
+
+def fit_mixture(
+    data: list[object],
+    names: list[str],
+    n_components: object,
+    init: "str | MixtureParameters",
+    regs: list[object],
+    *,
+    time_dim: int = 0,
+    seed: int = 0,
+    max_iter: int = 100,
+    min_iter: int = 5,
+    tol: float = 1e-6,
+    n_iter: int | None = None,
+    allow_constant: bool = False,
+) -> EMResult:
+    """Validate training data, initialise and run EM; what ``GMM.fit`` and
+    ``TPGMM.fit`` share.
+
+    Args:
+        data: P arrays ``(N, d_j)`` (named ``names[j]`` in errors).
+        init: ``"time"``, ``"kmeans"`` or starting parameters (in data coordinates).
+        regs: one regulariser per frame (scalar or ``(d_j,)``).
+
+    EM runs on data centred per frame (covariances are shift-invariant; the means shift
+    back), so the returned parameters are in the data's coordinates.
+    """
+    arrays = [as_array(x, name, (None, None)) for x, name in zip(data, names)]
+    n = arrays[0].shape[0]
+    for x, name in zip(arrays, names):
+        if x.shape[0] != n:
+            raise ShapeError(name, f"{n} datapoints like {names[0]}", f"{x.shape[0]}")
+    k = check_components(n_components)
+    for x, name in zip(arrays, names):
+        check_training_data(x, k, name, allow_constant)
+    if len(regs) != len(arrays):
+        raise ShapeError("reg", f"one regulariser per frame ({len(arrays)})", f"{len(regs)}")
+    reg_name = "reg" if len(regs) == 1 else "reg[{}]"
+    checked = [check_regulariser(r, x.shape[1], reg_name.format(j)) for j, (r, x) in enumerate(zip(regs, arrays))]
+    offsets = [x.mean(axis=0) for x in arrays]
+    centred = [x - o for x, o in zip(arrays, offsets)]
+    if isinstance(init, MixtureParameters):
+        dims = [x.shape[1] for x in arrays]
+        if init.n_components != k or [m.shape[1] for m in init.means] != dims:
+            raise ShapeError("init", f"a model with K={k} and dimensions {dims}", f"K={init.n_components}, dimensions {[m.shape[1] for m in init.means]}")
+        start = MixtureParameters(init.priors.copy(), [m - o for m, o in zip(init.means, offsets)], [c.copy() for c in init.covariances])
+    elif init == "time":
+        from .initialization import time_bins
+
+        start = time_bins(centred, k, checked, time_dim)
+    elif init == "kmeans":
+        from .initialization import kmeans
+
+        start = kmeans(centred, k, checked, seed)
+    else:
+        raise InputError("init", f"one of {INITS} or a model of the same kind", repr(init))
+    result = fit_em(centred, start, checked, max_iter=max_iter, min_iter=min_iter, tol=tol, n_iter=n_iter)
+    p = result.parameters
+    result.parameters = MixtureParameters(p.priors, [m + o for m, o in zip(p.means, offsets)], p.covariances)
+    return result

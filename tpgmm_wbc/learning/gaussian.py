@@ -1,0 +1,208 @@
+"""Pure functions on (batches of) Gaussians: Cholesky factors, log-densities, products,
+conditioning.
+
+Conventions: a batch of ``K`` Gaussians in ``D`` dimensions is ``means (..., K, D)`` and
+``covariances (..., K, D, D)``. Precisions are represented by their Cholesky factor
+``U`` with ``Sigma^-1 = U U^T`` (``U = L^-T`` where ``Sigma = L L^T``), so a Mahalanobis
+distance is ``|(x - mu) @ U|^2`` and no covariance is ever inverted explicitly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError, SingularMatrixError
+
+LOG_2PI = float(np.log(2.0 * np.pi))
+
+
+def cholesky(covariances: np.ndarray, name: str = "covariance") -> np.ndarray:
+    """Lower Cholesky factors of a batch of SPD matrices ``(..., D, D)``.
+
+    Raises:
+        SingularMatrixError: if a matrix is not (numerically) positive definite; the
+            message names ``name`` and the index of the first failing matrix.
+    """
+    try:
+        return np.linalg.cholesky(covariances)
+    except np.linalg.LinAlgError:
+        batch = covariances.reshape(-1, *covariances.shape[-2:])
+        for index, matrix in enumerate(batch):
+            try:
+                np.linalg.cholesky(matrix)
+            except np.linalg.LinAlgError:
+                where = np.unravel_index(index, covariances.shape[:-2]) if covariances.ndim > 2 else ()
+                raise SingularMatrixError(
+                    f"{name}{list(int(i) for i in where) if where else ''}",
+                    "a symmetric positive definite matrix (increase the regulariser?)",
+                    f"smallest eigenvalue {np.linalg.eigvalsh(0.5 * (matrix + matrix.T))[0]:.3g}",
+                ) from None
+        raise  # pragma: no cover - cholesky failed on the batch but on no single matrix
+
+
+def precision_cholesky(covariances: np.ndarray, name: str = "covariance") -> np.ndarray:
+    """``U (..., D, D)`` with ``Sigma^-1 = U U^T``: the transposed inverse Cholesky factor."""
+    lower = cholesky(covariances, name)
+    return np.swapaxes(np.linalg.inv(lower), -1, -2)
+
+
+def log_density(x: np.ndarray, means: np.ndarray, prec_chol: np.ndarray) -> np.ndarray:
+    """Log-densities of ``N`` points under ``K`` Gaussians, ``(N, K)``.
+
+    Args:
+        x: points, ``(N, D)``.
+        means: ``(K, D)``.
+        prec_chol: precision Cholesky factors ``(K, D, D)`` (see :func:`precision_cholesky`).
+
+    One matrix product ``x @ [U_1 ... U_K]`` whitens the points for all components at
+    once, which is what makes the E-step fast.
+    """
+    n_components, dim = means.shape
+    stacked = np.transpose(prec_chol, (1, 0, 2)).reshape(dim, n_components * dim)
+    whitened = (x @ stacked).reshape(-1, n_components, dim)
+    whitened -= np.einsum("kd,kde->ke", means, prec_chol)
+    mahalanobis = np.einsum("nkd,nkd->nk", whitened, whitened)
+    log_det_prec = np.log(np.diagonal(prec_chol, axis1=-2, axis2=-1)).sum(-1)
+    return -0.5 * (mahalanobis + dim * LOG_2PI) + log_det_prec
+
+
+def log_sum_exp(values: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``log(sum(exp(values)))`` along ``axis`` without overflow or underflow."""
+    peak = np.max(values, axis=axis, keepdims=True)
+    peak = np.where(np.isfinite(peak), peak, 0.0)
+    return np.squeeze(peak, axis) + np.log(np.sum(exp_normalised(values - peak), axis=axis))
+
+
+def exp_normalised(log_values: np.ndarray) -> np.ndarray:
+    """``exp(log_values)`` for log-probabilities, with values below ``e^-500`` set to 0.
+
+    Both the ``exp`` of very negative numbers and later products with the tiny results
+    fall into the subnormal range, where the CPU is 10-100x slower; below ``e^-500``
+    (~1e-217) a probability is as good as zero, and products of what remains with
+    ordinary numbers stay normal.
+    """
+    clipped = np.maximum(log_values, -500.0)
+    values = np.exp(clipped)
+    values[clipped <= -500.0] = 0.0
+    return values
+
+
+def product(
+    means: np.ndarray, covariances: np.ndarray, reg: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Product of ``P`` full-rank Gaussians along axis ``-3`` of ``covariances`` (3.56).
+
+    Args:
+        means: ``(..., P, D)``.
+        covariances: ``(..., P, D, D)``, each SPD.
+        reg: added to the diagonal of the summed precision.
+
+    Returns:
+        ``(mean (..., D), covariance (..., D, D))`` of the (renormalised) product,
+        ``Sigma = (sum_j Sigma_j^-1)^-1``, ``mu = Sigma sum_j Sigma_j^-1 mu_j``.
+
+    For rank-deficient transformed Gaussians use
+    :meth:`tpgmm_wbc.learning.task_parameters.TaskParameters.information` and :func:`from_information`.
+    """
+    u = precision_cholesky(covariances, "covariances")
+    precisions = u @ np.swapaxes(u, -1, -2)
+    information = np.einsum("...ij,...j->...i", precisions, means)
+    return from_information(precisions.sum(-3), information.sum(-2), reg)
+
+
+def from_information(
+    precision: np.ndarray, information: np.ndarray, reg: float = 0.0, name: str = "precision"
+) -> tuple[np.ndarray, np.ndarray]:
+    """Moment form ``(mu, Sigma)`` of a Gaussian given in information form.
+
+    Args:
+        precision: ``Lambda (..., D, D)``, symmetric positive semi-definite.
+        information: ``eta = Lambda mu``, ``(..., D)``.
+        reg: ``Lambda + reg I`` is inverted: a weak zero-mean prior of variance ``1/reg``
+            that keeps the result defined where no factor carries information.
+
+    Raises:
+        SingularMatrixError: if ``Lambda + reg I`` is singular.
+    """
+    dim = precision.shape[-1]
+    if reg:
+        precision = precision + reg * np.eye(dim)
+    rhs = np.concatenate([np.broadcast_to(np.eye(dim), precision.shape), information[..., None]], axis=-1)
+    try:
+        solution = np.linalg.solve(precision, rhs)
+    except np.linalg.LinAlgError:
+        raise SingularMatrixError(
+            name, "an invertible summed precision (no direction may be unconstrained; use reg > 0)"
+        ) from None
+    covariance = solution[..., :dim]
+    covariance = 0.5 * (covariance + np.swapaxes(covariance, -1, -2))
+    mean = solution[..., dim]
+    if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
+        raise SingularMatrixError(name, "a well-conditioned summed precision (use reg > 0)")
+    return mean, covariance
+
+
+def condition(
+    mean: np.ndarray,
+    covariance: np.ndarray,
+    in_dims: np.ndarray,
+    out_dims: np.ndarray,
+    x_in: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Conditional ``N(x_O | x_I)`` of one Gaussian (3.41, 3.42).
+
+    Args:
+        mean: ``(D,)``; covariance: ``(D, D)``; in_dims, out_dims: index arrays;
+        x_in: ``(..., |I|)``.
+
+    Returns:
+        ``(mean (..., |O|), covariance (|O|, |O|))``.
+    """
+    s_ii = covariance[np.ix_(in_dims, in_dims)]
+    s_oi = covariance[np.ix_(out_dims, in_dims)]
+    lower = cholesky(s_ii, "covariance[in, in]")
+    # gain = S_OI S_II^-1 through two triangular solves.
+    gain = np.linalg.solve(lower.T, np.linalg.solve(lower, s_oi.T)).T
+    cond_mean = mean[out_dims] + (x_in - mean[in_dims]) @ gain.T
+    cond_cov = covariance[np.ix_(out_dims, out_dims)] - gain @ s_oi.T
+    return cond_mean, 0.5 * (cond_cov + cond_cov.T)
+
+
+def independent_given(
+    covariances: np.ndarray, given: object, first: object, second: object
+) -> np.ndarray:
+    """Covariances under which blocks ``first`` and ``second`` are independent given ``given``.
+
+    The cross-covariance is replaced by the part of it that ``given`` explains,
+    ``Sigma_fs = Sigma_fg Sigma_gg^-1 Sigma_gs``, so the conditional cross-covariance
+    ``Sigma_fs|g`` is zero. The marginals over ``(given, first)`` and ``(given, second)``
+    are unchanged: it is the Gaussian ``p(g) p(f | g) p(s | g)`` built from them (the
+    maximum-likelihood covariance of the graphical model ``f - g - s`` for data with these
+    marginals), so it stays positive definite.
+
+    Args:
+        covariances: ``(..., D, D)``, SPD.
+        given, first, second: index arrays that together partition ``range(D)``.
+
+    Returns:
+        ``(..., D, D)``.
+
+    Raises:
+        InputError: if the three index sets do not partition the dimensions.
+        SingularMatrixError: if ``Sigma_gg`` is not positive definite.
+    """
+    covariances = np.asarray(covariances, dtype=float)
+    dim = covariances.shape[-1]
+    g, f, s = (np.asarray(i, dtype=int).ravel() for i in (given, first, second))
+    if np.sort(np.concatenate([g, f, s])).tolist() != list(range(dim)):
+        raise InputError("given, first, second", f"index sets that partition range({dim})",
+                         f"{g.tolist()}, {f.tolist()}, {s.tolist()}")
+    s_gg = covariances[..., g[:, None], g]
+    lower = cholesky(s_gg, "covariances[given, given]")
+    # Sigma_gg^-1 Sigma_gs through two triangular solves.
+    gain = np.linalg.solve(np.swapaxes(lower, -1, -2), np.linalg.solve(lower, covariances[..., g[:, None], s]))
+    cross = covariances[..., f[:, None], g] @ gain
+    out = covariances.copy()
+    out[..., f[:, None], s] = cross
+    out[..., s[:, None], f] = np.swapaxes(cross, -1, -2)
+    return out

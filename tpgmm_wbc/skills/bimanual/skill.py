@@ -1,0 +1,315 @@
+"""Per-tick reproduction of a learned bimanual skill (thesis ch. 4): measured poses in,
+desired hand velocities and task weights out.
+
+Every tick (:meth:`BimanualSkill.step`, top to bottom):
+
+1. **task parameters** from the measured hand poses: frame 1, "the other hand" (the
+   right hand's pose for the left arm and vice versa, 4.3.2), and frame 2, the object
+   (static, built once). The measured quaternions first get the sign of the hemisphere
+   the model was trained on (nearest to the last attractor): frame 1 multiplies one
+   hand's quaternion by the other's, so a sign flip of ``e^R`` (forward kinematics may
+   return either sign) would flip the left hand's data in that frame and the product of
+   frames would average ``q`` with ``-q``;
+2. **TP-GMM product and GMR, per arm** at the current time (3.56, 3.41–3.46, information
+   form, :class:`tpgmm_wbc.learning.online.OnlineTPGMR`): the attractor ``x_hat``, ``e_hat`` of
+   each hand with its covariance; each quaternion attractor is normalised and given the
+   sign nearest to the measured orientation (ch. 4.2.2, 4.3.1); its covariance is mapped
+   into rotation-vector (angular velocity) coordinates, world axes
+   (:func:`tpgmm_wbc.geometry.quaternion.tangent_covariance`);
+3. **spring–dampers** (4.6, 4.8): ``a = Kp (x_hat - x) - Kv v`` and
+   ``w_dot = Ko 2 log(e_hat * conj(e)) - Kw w``, integrated once per tick (semi-implicit
+   Euler) into the desired pose ``x``, ``e`` and velocities ``v``, ``w``. The state starts
+   at the measured pose; with ``compliance`` > 0 it is also drawn towards the measured
+   pose every tick.
+
+**Per arm.** The thesis learns one 15-D model of both arms "for compactness", in place of
+one TP-GMM per arm (§4.3.2). We learn that one model (one EM, shared components) and
+reproduce each arm from its marginal ``[t, x, e]`` in every frame (:func:`arm_model`):
+the two per-arm TP-GMMs it stands for. Taking the product of the frames in all 15
+dimensions instead is not the same: in frame 1 the two arms' local data are one relative
+pose seen from either hand, so the model learns their near-deterministic correlation, and
+with frame 1 moving with the measured hands the product then pins the *sum* of both
+hands' motions to wherever the pair already is. That neutral direction, precise up to the
+regularisation, lets the pair drift together and went unstable in physics with a
+regularisation of 1e-5. With P = 1 the two ways give the same attractors (GMR of a fixed
+frame only uses the marginals), which the tests check.
+
+**Position and orientation, per frame.** By default, in every frame each hand's position
+and orientation are independent given time (:func:`without_pose_coupling`; the frames'
+``[t, x]`` and ``[t, e]`` marginals are the learned ones). With the learned cross-covariance
+(``pose_coupling=True``), the product of frames trades position for orientation: in frame 1
+the other hand's orientation spread across the demonstrations swings a hand's local
+position on the lever arm between the hands, together with its local orientation, so the
+product reads a displaced other hand as a turned one and turns the hand's orientation
+attractor (on the sweeping model, about 0.8 rad per m of the right hand's displacement
+along y). Closed through the measured poses, that coupling is what made P = 2 keep the
+relative *angle* between the hands worse than P = 1 under a push (docs/sweeping.md).
+With P = 1 it changes nothing (one fixed frame).
+
+The caller puts the result into its QP: each hand's desired pose as the target of its
+position and orientation tasks (with a feedback gain), its velocity as their feed-forward,
+and each task's weight as the learned precision ``Sigma^-1`` (see ``scenarios/sweeping``).
+(Driving the QP with the spring acting on the measured pose alone, ``compliance=1``, is
+unstable on our position-servoed joints: their lag enters the spring–damper loop.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from time import perf_counter
+
+import numpy as np
+
+from ...learning import attractor as ds
+from ...geometry import quaternion as quat
+from .layout import LEFT_ORIENTATION, LEFT_POSITION, RIGHT_ORIENTATION, RIGHT_POSITION, TIME, Gains, HandTarget, _hand_target
+from ...checks import as_array, check_positive
+from ...errors import InputError
+from ...learning.gaussian import independent_given
+from .coupling import HandCoupling
+from ...learning.online import OnlineTPGMR
+from ...learning.pose_frames import PoseFrameBuilder
+from ...learning.tpgmm import TPGMM
+
+
+@dataclass
+class HandCommand:
+    """One hand's output of a tick.
+
+    Attributes:
+        target: the attractor and its covariances (:class:`~tpgmm_wbc.skills.bimanual.layout.HandTarget`).
+        position: (3,) m and orientation: (4,): the desired pose (the spring–damper's state).
+        velocity: (3,) m/s and angular_velocity: (3,) rad/s, world axes: desired velocities.
+    """
+
+    target: HandTarget
+    position: np.ndarray
+    orientation: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+
+
+@dataclass
+class SkillTiming:
+    """Seconds of the last step: task parameters, TP-GMM (product + GMR), spring–dampers."""
+
+    frames: float = 0.0
+    tpgmm: float = 0.0
+    dynamics: float = 0.0
+
+
+SIDES = ("left", "right")
+# Each arm's coordinates [t, x, e] in the 15-D layout [t, x^L, e^L, x^R, e^R].
+ARM_DIMS = {"left": np.r_[TIME, LEFT_POSITION.start:LEFT_ORIENTATION.stop],
+            "right": np.r_[TIME, RIGHT_POSITION.start:RIGHT_ORIENTATION.stop]}
+
+
+def arm_model(model: TPGMM, side: str) -> TPGMM:
+    """The marginal of a 15-D bimanual TP-GMM over one arm's ``[t, x, e]`` (8-D) in every
+    frame: same priors, the arm's rows of each component's means and covariances."""
+    if side not in ARM_DIMS:
+        raise InputError("side", "'left' or 'right'", repr(side))
+    dims = ARM_DIMS[side]
+    return TPGMM(model.priors, [m[:, dims] for m in model.means], [c[:, dims[:, None], dims] for c in model.covariances])
+
+
+# An arm's coordinates [t, x, e] in its 8-D model.
+ARM_TIME, ARM_POSITION, ARM_ORIENTATION = np.arange(1), np.arange(1, 4), np.arange(4, 8)
+
+
+def without_pose_coupling(arm: TPGMM) -> TPGMM:
+    """An arm's model (8-D, :func:`arm_model`) with position and orientation independent
+    given time in every frame and component (:func:`tpgmm_wbc.learning.gaussian.independent_given`):
+    each frame's ``[t, x]`` and ``[t, e]`` marginals, hence the GMR of every fixed frame,
+    are unchanged; only the product of frames no longer trades one for the other."""
+    if set(arm.local_dims) != {8}:
+        raise InputError("arm", "an arm's 8-D [t, x, e] model (arm_model)", f"dimensions {arm.local_dims}")
+    return TPGMM(arm.priors, arm.means,
+                 [independent_given(c, ARM_TIME, ARM_POSITION, ARM_ORIENTATION) for c in arm.covariances])
+
+
+class BimanualSkill:
+    """A learned bimanual TP-GMM over ``[t, x^L, e^L, x^R, e^R]`` driving both hands.
+
+    Args:
+        model: the TP-GMM (15-D, frames: ``(other hand, object)`` when P = 2, ``(object,)``
+            when P = 1).
+        object_position: (3,) m; object_orientation: (4,): the object's pose (base frame).
+        gains: the spring–dampers' gains (default: the thesis's, §4.3.1).
+        compliance: per tick, the fraction by which the spring–damper's pose moves to the
+            measured pose before it is stepped (0: the state evolves on its own and the QP
+            tracks it; 1: the spring acts on the measured pose itself).
+        pose_coupling: keep the learned covariance between each hand's position and
+            orientation given time in every frame (default False: independent, see the
+            module's docstring).
+
+    Attributes:
+        position, orientation, velocity, angular_velocity: per side (``"left"``,
+            ``"right"``), the spring–dampers' state: (3,) m, (4,), (3,) m/s, (3,) rad/s.
+        timing: the last step's :class:`SkillTiming`.
+    """
+
+    def __init__(self, model: TPGMM, object_position: object, object_orientation: object, gains: Gains = Gains(),
+                 compliance: float = 0.0, pose_coupling: bool = False):
+        if not (0.0 <= compliance <= 1.0):
+            raise InputError("compliance", "a fraction in [0, 1]", repr(compliance))
+        if model.n_frames not in (1, 2) or set(model.local_dims) != {15}:
+            raise InputError("model", "a 15-D bimanual TP-GMM with 1 (object) or 2 (other hand, object) frames",
+                             f"{model.n_frames} frames of dimensions {model.local_dims}")
+        self.compliance = float(compliance)
+        self.model = model
+        self.with_other_hand = model.n_frames == 2
+        self.gains = gains
+        self.pose_coupling = bool(pose_coupling)
+        arms = {side: arm_model(model, side) for side in SIDES}
+        if not self.pose_coupling:
+            arms = {side: without_pose_coupling(arm) for side, arm in arms.items()}
+        # Both arms in one batch: one set of array operations per tick for the two products.
+        self._arms = OnlineTPGMR([arms[side] for side in SIDES], in_dims=(0,))
+        self._builder = PoseFrameBuilder(1)  # frames of one pose block: [t, x, e]
+        self.set_object(object_position, object_orientation)
+        self._kp = {"left": ds.as_gain(gains.left_kp, "left_kp"), "right": ds.as_gain(gains.right_kp, "right_kp")}
+        self._kv = {"left": ds.as_gain(gains.left_kv, "left_kv"), "right": ds.as_gain(gains.right_kv, "right_kv")}
+        self._ko, self._kw = ds.as_gain(gains.ko, "ko"), ds.as_gain(gains.kw, "kw")
+        self._checked_dt: set[float] = set()
+        self.timing = SkillTiming()
+        self._hemisphere = self._model_orientations()
+        self.reset()
+
+    def set_object(self, position: object, orientation: object) -> None:
+        """Move the object frame (frame 2, or the only frame when P = 1)."""
+        p = as_array(position, "object_position", (3,))
+        e = quat.check_unit(orientation, "object_orientation")
+        A, b = self._builder.build(p[None, None], e[None, None])
+        # Each arm's frames as OnlineTPGMR takes them, (2 arms, P, 8, 8) and (2, P, 8); the
+        # object is the last frame; frame 1 (P = 2) is written every tick. A^+ = A^T.
+        n = self.model.n_frames
+        self._W = np.repeat(np.swapaxes(A, -1, -2)[None], 2 * n, axis=0).reshape(2, n, 8, 8)
+        self._b = np.repeat(b[None], 2 * n, axis=0).reshape(2, n, 8)
+        self.object_position, self.object_orientation = p.copy(), e.copy()
+
+    def reset(self) -> None:
+        """Spring–dampers at rest; measured quaternion signs referred to the model again."""
+        self.velocity = {side: np.zeros(3) for side in SIDES}
+        self.angular_velocity = {side: np.zeros(3) for side in SIDES}
+        self.position: dict[str, np.ndarray | None] = {side: None for side in SIDES}
+        self.orientation: dict[str, np.ndarray | None] = {side: None for side in SIDES}
+        self._reference = dict(self._hemisphere)
+
+    def _model_orientations(self) -> dict[str, np.ndarray]:
+        """Each hand's mean orientation in the base frame as the object frame sees it (the
+        prior-weighted mean of the components' local quaternions): the training hemisphere."""
+        j = self.model.n_frames - 1  # the object frame
+        local = self.model.priors @ self.model.means[j]
+        out = {}
+        for side, block in (("left", LEFT_ORIENTATION), ("right", RIGHT_ORIENTATION)):
+            q = local[block] / check_positive(np.linalg.norm(local[block]), f"model's mean {side} quaternion")
+            out[side] = quat.multiply(self.object_orientation, q)
+        return out
+
+    def attractors(self, time: float, left_position: object, left_orientation: object, right_position: object,
+                   right_orientation: object) -> tuple[HandTarget, HandTarget]:
+        """Steps 1–2: the frames from the measured poses and the GMR attractors at ``time`` s."""
+        start = perf_counter()
+        xl, xr = as_array(left_position, "left_position", (3,)), as_array(right_position, "right_position", (3,))
+        el = quat._nearest_sign(quat.check_unit(left_orientation, "left_orientation"), self._reference["left"])
+        er = quat._nearest_sign(quat.check_unit(right_orientation, "right_orientation"), self._reference["right"])
+        if self.with_other_hand:
+            # frame 1: the left arm's is the right hand's pose and vice versa (4.3.2)
+            A, b = self._builder.build(np.array([[xr], [xl]]), np.array([[er], [el]]))
+            self._W[:, 0], self._b[:, 0] = np.swapaxes(A, -1, -2), b
+        middle = perf_counter()
+        means, covariances = self._arms.step(self._W, self._b, [[float(time)], [float(time)]])
+        targets = []
+        for side, mean, covariance, e in zip(SIDES, means, covariances, (el, er)):
+            norm = check_positive(float(np.linalg.norm(mean[3:])), f"|{side} quaternion attractor|")
+            targets.append(_hand_target(mean, covariance, norm, e))
+        left, right = targets
+        self._reference = {"left": left.orientation, "right": right.orientation}
+        end = perf_counter()
+        self.timing.frames, self.timing.tpgmm = middle - start, end - middle
+        return left, right
+
+    def coupling(self, time: float, left_position: object, left_orientation: object, right_position: object,
+                 right_orientation: object, step: float = 1e-5) -> HandCoupling:
+        """How each hand's attractor follows the other hand's measured pose at ``time`` s and
+        these poses: central differences (``step`` m and rad) of :meth:`attractors`, on
+        positions and on rotation vectors, base-frame axes
+        (:class:`~tpgmm_wbc.skills.bimanual.coupling.HandCoupling`). Zero with P = 1. The skill's state
+        (spring–dampers, quaternion sign references) is left as it was."""
+        step = check_positive(step, "step")
+        base = [as_array(left_position, "left_position", (3,)), quat.check_unit(left_orientation, "left_orientation"),
+                as_array(right_position, "right_position", (3,)), quat.check_unit(right_orientation, "right_orientation")]
+        saved, timing = dict(self._reference), SkillTiming(**vars(self.timing))
+
+        def attractor(side: str, pose: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+            self._reference = dict(saved)
+            targets = dict(zip(SIDES, self.attractors(time, *pose)))
+            return targets[side].position, targets[side].orientation
+
+        jacobians = {}
+        # The left attractor against the right hand's pose (pose[2:4]), and the other way round.
+        for follower, offset in (("left", 2), ("right", 0)):
+            J = np.zeros((6, 6))
+            for j in range(6):
+                ends = []
+                for sign in (1.0, -1.0):
+                    pose = list(base)
+                    delta = np.zeros(3)
+                    delta[j % 3] = sign * step
+                    if j < 3:
+                        pose[offset] = base[offset] + delta
+                    else:  # a rotation by delta about the base axes: exp(delta / 2) * e
+                        pose[offset + 1] = quat._mul(quat._exp(0.5 * delta), base[offset + 1])
+                    ends.append(attractor(follower, pose))
+                (x_plus, e_plus), (x_minus, e_minus) = ends
+                J[:3, j] = (x_plus - x_minus) / (2 * step)
+                J[3:, j] = 2 * quat._log(quat._nearest_sign(quat._mul(e_plus, quat._conj(e_minus)), quat.IDENTITY)) / (2 * step)
+            jacobians[follower] = J
+        self._reference, self.timing = saved, timing
+        return HandCoupling(jacobians["left"], jacobians["right"])
+
+    def step(self, time: float, dt: float, left_position: object, left_orientation: object, right_position: object,
+             right_orientation: object) -> tuple[HandCommand, HandCommand]:
+        """One tick: attractors (steps 1–2), then the spring–dampers (step 3) over ``dt`` s.
+
+        Args:
+            time: s since the skill started (the model's input).
+            dt: s, the control tick.
+            left_position, right_position: measured (3,) m, base frame.
+            left_orientation, right_orientation: measured unit quaternions (4,).
+
+        Returns:
+            ``(left, right)`` :class:`HandCommand`.
+        """
+        dt = check_positive(dt, "dt")
+        if dt not in self._checked_dt:
+            for side in SIDES:
+                ds.check_stable(self._kp[side], self._kv[side], dt)
+            ds.check_stable(self._ko, self._kw, dt)
+            self._checked_dt.add(dt)
+        targets = self.attractors(time, left_position, left_orientation, right_position, right_orientation)
+        start = perf_counter()
+        measured = {"left": (np.asarray(left_position, float), np.asarray(left_orientation, float)),
+                    "right": (np.asarray(right_position, float), np.asarray(right_orientation, float))}
+        beta = self.compliance
+        out = []
+        for side, target in zip(SIDES, targets):
+            x_m, e_m = measured[side]
+            if self.position[side] is None:  # the state starts at the measured pose, at rest
+                self.position[side], self.orientation[side] = x_m.copy(), quat.nearest_sign(e_m, target.orientation)
+            x, e = self.position[side], self.orientation[side]
+            if beta > 0.0:  # the state gives way to the measured pose (an admittance)
+                x = x + beta * (x_m - x)
+                e = quat._mul(quat._exp(beta * quat._log(quat.nearest_sign(quat._mul(e_m, quat._conj(e)), quat.IDENTITY))), e)
+            v, w = self.velocity[side], self.angular_velocity[side]
+            # (4.6), (4.8), semi-implicit Euler: velocity first, then the pose with it
+            v = v + dt * ds._position_acceleration(x, v, target.position, self._kp[side], self._kv[side])
+            w = w + dt * ds._orientation_acceleration(e, w, target.orientation, self._ko, self._kw)
+            x = x + dt * v
+            e = quat._integrate(e, w, dt)
+            self.position[side], self.orientation[side] = x, e
+            self.velocity[side], self.angular_velocity[side] = v, w
+            out.append(HandCommand(target, x.copy(), e.copy(), v.copy(), w.copy()))
+        self.timing.dynamics = perf_counter() - start
+        return out[0], out[1]
