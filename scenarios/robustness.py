@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from tpgmm_wbc.runtime.loop import ControlLoop, KinematicPlant, TickStatus
-from tpgmm_wbc.control.stack_file import load_stack
+from tpgmm_wbc.runtime import load_stack
 from tpgmm_wbc.simulation import Simulator
 
 HANDS = {"left_hand": "left_tool", "right_hand": "right_tool"}

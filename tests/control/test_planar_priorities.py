@@ -7,6 +7,8 @@ import pytest
 
 from tpgmm_wbc.scenarios.planar_priorities import POINTING_DOWN, run
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def metrics(tmp_path_factory):

@@ -10,7 +10,10 @@ import yaml
 
 from tpgmm_wbc.control import (ConfigurationLimit, Controller, EqualityConstraint, FramePoseTask, HierarchyBlend,
                                PostureTask, SoftPriority, StrictPriority, VelocityLimit)
-from tpgmm_wbc.control.stack_file import StackFileError, available_stacks, load_stack, tasks_dir
+from tpgmm_wbc.control.stack import StackFileError, available_stacks
+from tpgmm_wbc.resources import tasks_dir
+from tpgmm_wbc.runtime import load_stack
+from tpgmm_wbc.skills import apply
 from tpgmm_wbc.errors import InputError
 from tpgmm_wbc.learning.gmm import GMM
 from tpgmm_wbc.robots import load_robot
@@ -235,13 +238,13 @@ def test_learned_weight_sets_target_and_precision_from_the_model(tmp_path, talos
     path = _reach_model(tmp_path)
     content = _variant(task0_weight={"model": "reach.npz", "output": "left_hand", "scale": 0.01})
     stack = load_stack(_write(tmp_path, content), robot=talos_fixed)
-    (learned,) = stack.learned
+    (model,) = stack.skills
+    (learned,) = model.bindings
     assert learned.task is stack.task("left_hand") and learned.scale == 0.01 and learned.dims.tolist() == [1, 2, 3]
-    model = learned.model
     assert model.path == path.resolve() and model.time_input
     model.set_input([0.7])
     model.evaluate()
-    learned.apply()
+    apply(model.command(learned), learned.task)
     from tpgmm_wbc.learning.task_parameters import TaskParameters
 
     reference = model.model.regress([TaskParameters(np.eye(4), np.zeros(4))], np.array([[0.7]]))
@@ -304,7 +307,7 @@ def test_rows_select_coordinates_and_keep_targets_on_the_full_task(tmp_path, tal
 def test_learned_orientation_weight_from_a_quaternion_output(tmp_path, talos_fixed):
     """A quaternion block of a model output: target = normalised mean, weight = scale times
     the inverse of the rotation-vector covariance."""
-    from tpgmm_wbc.control import quaternion_covariance_to_tangent
+    from tpgmm_wbc.geometry.quaternion import tangent_covariance
 
     rng = np.random.default_rng(3)
     t = np.linspace(0.0, 1.0, 80)
@@ -318,15 +321,16 @@ def test_learned_orientation_weight_from_a_quaternion_output(tmp_path, talos_fix
                                "weight": {"model": "turn.npz", "output": "grip", "scale": 1e-3}},
                               {"name": "posture", "type": "posture"}])
     stack = load_stack(_write(tmp_path, content), robot=talos_fixed)
-    (learned,) = stack.learned
-    learned.model.set_input([0.5])
-    learned.model.evaluate()
-    learned.apply()
-    mean, cov = learned.model.output(learned.dims)
+    (model,) = stack.skills
+    (learned,) = model.bindings
+    model.set_input([0.5])
+    model.evaluate()
+    apply(model.command(learned), learned.task)
+    mean, cov = model.output(learned.dims)
     e = mean / np.linalg.norm(mean)
     task = stack.task("grip")
     np.testing.assert_allclose(task.target[:4], e, atol=1e-12)
-    np.testing.assert_allclose(task.weight, 1e-3 * np.linalg.inv(quaternion_covariance_to_tangent(mean, cov)), rtol=1e-8)
+    np.testing.assert_allclose(task.weight, 1e-3 * np.linalg.inv(tangent_covariance(mean, cov, axes="local")), rtol=1e-8)
     wrong = _variant(tasks=[{"name": "grip", "type": "orientation", "frame": "left_tool",
                              "weight": {"model": "turn.npz", "output": [1, 2, 3]}}])
     with pytest.raises(StackFileError, match="a quaternion"):

@@ -5,9 +5,11 @@ import numpy as np
 import pytest
 
 from tpgmm_wbc.runtime.loop import ControlLoop, TickStatus
-from tpgmm_wbc.control.stack_file import load_stack
+from tpgmm_wbc.runtime import load_stack
 from tpgmm_wbc.scenarios import talos_standing
 from tpgmm_wbc.simulation import Simulator
+
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")

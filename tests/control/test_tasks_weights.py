@@ -6,9 +6,9 @@ import pytest
 
 from tpgmm_wbc.control import (ControlModel, Controller, FramePoseTask, HierarchyTask, LinearTask,
                                OrientationTask, PositionTask, PostureTask, SolveStatus, TaskDefinitionError,
-                               WeightError, quaternion_covariance_to_tangent, weight_matrix)
+                               WeightError, weight_matrix)
 from tpgmm_wbc.errors import ShapeError
-from tpgmm_wbc.geometry.quaternion import to_matrix
+from tpgmm_wbc.geometry.quaternion import tangent_covariance, to_matrix
 from tpgmm_wbc.robots import UnknownFrameError, load_robot
 
 
@@ -103,7 +103,7 @@ def test_quaternion_covariance_maps_to_rotation_vector():
     sigma_delta = _spd(rng, 3) * 1e-6
     de = 0.5 * hplus[:, 1:]  # d(e * [1, delta/2]) / d delta
     sigma_e = de @ sigma_delta @ de.T
-    assert np.abs(quaternion_covariance_to_tangent(e, sigma_e) - sigma_delta).max() < 1e-15
+    assert np.abs(tangent_covariance(e, sigma_e, axes="local") - sigma_delta).max() < 1e-15
 
 
 def test_definition_errors_name_the_input(model):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from tpgmm_wbc.runtime.loop import ControlLoop, KinematicPlant, SimulatedPlant, TickStatus
-from tpgmm_wbc.control.stack_file import load_stack
+from tpgmm_wbc.runtime import load_stack
 from tpgmm_wbc.errors import InputError
 from tpgmm_wbc.robots import load_robot
 from tpgmm_wbc.scenarios.talos_standing import CircleTarget
@@ -137,8 +137,9 @@ def test_learned_weight_drives_the_hand_along_the_model(tmp_path, talos_fixed):
     sim = Simulator(talos_fixed)
     loop = ControlLoop(stack, sim, timing=True)
     assert loop.run(500) == []  # 1 s along the learned path
-    (learned,) = stack.learned
-    mean, _ = learned.model.output(learned.dims)
+    (model,) = stack.skills
+    (learned,) = model.bindings
+    mean, _ = model.output(learned.dims)
     np.testing.assert_allclose(stack.task("left_hand").target, mean)
     assert loop.last.timing.models > 0
     # the model's input is the loop time: the target at the end is the path's point at t ~ 1 s
@@ -150,8 +151,7 @@ def test_learned_weight_drives_the_hand_along_the_model(tmp_path, talos_fixed):
 def test_nan_or_degenerate_model_output_holds_the_robot_and_says_why(tmp_path, talos_fixed):
     stack = _learned_stack(tmp_path, talos_fixed)
     sim = Simulator(talos_fixed)
-    (learned,) = stack.learned
-    model = learned.model
+    (model,) = stack.skills
     frames = {"b": np.zeros((1, 4))}
 
     def update(loop):  # the model's frame comes from a (faulty) measurement

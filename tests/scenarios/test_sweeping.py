@@ -10,6 +10,8 @@ from tpgmm_wbc.skills.bimanual.recording import BimanualRecording
 from tpgmm_wbc.scenarios import sweeping
 from tpgmm_wbc.learning.storage import load_dataset, load_model
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):

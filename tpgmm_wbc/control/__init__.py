@@ -23,7 +23,7 @@ from .result import SolveResult, SolveStatus
 from .solvers import QPSolution, QPSolver, available_solvers, make_solver
 from .tasks import (ComTask, FramePoseTask, HierarchyTask, LinearTask, OrientationTask, PositionTask, PostureTask,
                     RelativePoseTask, SelectionTask, Task, damped_pinv, hierarchy_matrix)
-from .weights import precision_factor, quaternion_covariance_to_tangent, weight_factor, weight_matrix
+from .weights import precision_factor, weight_factor, weight_matrix
 
 __all__ = [
     "BoxLimit", "CollisionAvoidanceLimit", "ComTask", "ConfigurationLimit", "ControlModel", "Controller",
@@ -33,5 +33,5 @@ __all__ = [
     "SolverError",
     "StrictPriority", "TargetNotSetError", "Task", "TaskDefinitionError", "VelocityLimit", "WeightError",
     "available_solvers", "damped_pinv", "hierarchy_matrix", "make_solver", "nullspace_solution",
-    "precision_factor", "quaternion_covariance_to_tangent", "weight_factor", "weight_matrix",
+    "precision_factor", "weight_factor", "weight_matrix",
 ]

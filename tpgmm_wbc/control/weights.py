@@ -106,15 +106,3 @@ def precision_factor(covariance: object, m: int, scale: float = 1.0, name: str =
 def is_diagonal(matrix: np.ndarray) -> bool:
     """Whether a square matrix has no off-diagonal entries."""
     return np.count_nonzero(matrix - np.diag(np.diagonal(matrix))) == 0
-
-
-def quaternion_covariance_to_tangent(quaternion: object, covariance: object) -> np.ndarray:
-    """Covariance (3, 3) rad^2 of the rotation vector, in the axes of ``quaternion``, from a
-    covariance (4, 4) of quaternion components (e.g. a GMR output and its mean).
-
-    ``delta = 2 vec(conj(e) de)`` to first order, ``e`` the normalised ``quaternion``: the
-    target axes of the orientation tasks. See :func:`tpgmm_wbc.geometry.quaternion.tangent_covariance`.
-    """
-    from ..geometry.quaternion import tangent_covariance
-
-    return tangent_covariance(quaternion, covariance, axes="local")

@@ -16,8 +16,9 @@ Equation numbers are the thesis's (ch. 3.2.1, 5.9):
 Functions whose result only makes sense for unit quaternions (``log``, ``to_matrix``,
 ``integrate``, ...) check the unit norm at the boundary and raise :class:`QuaternionError`
 naming the argument; ``multiply``, ``conjugate`` and the Hamilton operators are linear
-algebra and accept any quaternion. The private ``_``-functions skip all checks, for use in
-inner loops of this package after the inputs have been validated once.
+algebra and accept any quaternion. The same operations without any checks, for inner loops
+and control ticks after the inputs have been validated once, are the kernels of
+:mod:`tpgmm_wbc.geometry.quaternion_kernels` (which this module calls).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 
 from ..checks import as_array, check_positive
 from ..errors import InputError, QuaternionError, ShapeError
+from . import quaternion_kernels as qk
 
 #: Tolerance on ``| |q| - 1 |`` for a quaternion to count as unit.
 UNIT_ATOL = 1e-6
@@ -36,11 +38,6 @@ ROTATION_ATOL = 1e-6
 #: The identity rotation ``[1, 0, 0, 0]`` (read-only).
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 IDENTITY.setflags(write=False)
-
-# Below this norm of the vector part (log) or of the rotation vector (exp), the Taylor
-# branches are used: they avoid 0/0 and are exact to double precision there.
-_SMALL = 1e-4
-
 
 # --------------------------------------------------------------------------- checks
 
@@ -124,44 +121,17 @@ def multiply(a: object, b: object) -> np.ndarray:
     a = as_array(a, "a", (..., 4))
     b = as_array(b, "b", (..., 4))
     _broadcast(a, b, "a, b")
-    return _mul(a, b)
-
-
-def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    # hplus(a) @ b with hplus built by a gather and a sign table: a few numpy calls whatever
-    # the batch size, so a single product (every control tick) costs microseconds.
-    return np.matmul(_hplus(a), b[..., None])[..., 0]
-
-
-# hplus(a)[i, j] = _HPLUS_SIGN[i, j] * a[_HPLUS_INDEX[i, j]], hminus likewise (3.20, 3.21).
-_HPLUS_INDEX = np.array([[0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 2, 1, 0]])
-_HPLUS_SIGN = np.array([[1.0, -1, -1, -1], [1, 1, -1, 1], [1, 1, 1, -1], [1, -1, 1, 1]])
-_HMINUS_SIGN = np.array([[1.0, -1, -1, -1], [1, 1, 1, -1], [1, -1, 1, 1], [1, 1, -1, 1]])
-
-
-def _hplus(a: np.ndarray) -> np.ndarray:
-    return a[..., _HPLUS_INDEX] * _HPLUS_SIGN
-
-
-def _hminus(b: np.ndarray) -> np.ndarray:
-    return b[..., _HPLUS_INDEX] * _HMINUS_SIGN
+    return qk.mul(a, b)
 
 
 def conjugate(e: object) -> np.ndarray:
     """Conjugate ``[w, -x, -y, -z]`` (3.28), shape ``(..., 4)``; the inverse of a unit quaternion."""
-    return _conj(as_array(e, "e", (..., 4)))
-
-
-_CONJ_SIGN = np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def _conj(e: np.ndarray) -> np.ndarray:
-    return e * _CONJ_SIGN
+    return qk.conj(as_array(e, "e", (..., 4)))
 
 
 def hplus(a: object) -> np.ndarray:
     """Left Hamilton operator (3.20): ``hplus(a) @ b == multiply(a, b)``; shape ``(..., 4, 4)``."""
-    return _hplus(as_array(a, "a", (..., 4)))
+    return qk.hplus(as_array(a, "a", (..., 4)))
 
 
 def hminus(b: object) -> np.ndarray:
@@ -169,7 +139,7 @@ def hminus(b: object) -> np.ndarray:
 
     ``hplus(a)`` and ``hminus(b)`` commute for all ``a, b`` (associativity of the product).
     """
-    return _hminus(as_array(b, "b", (..., 4)))
+    return qk.hminus(as_array(b, "b", (..., 4)))
 
 
 def vec(x: object, matrix: bool = False) -> np.ndarray:
@@ -218,28 +188,7 @@ def log(e: object) -> np.ndarray:
         ``(pi/2, pi]``; apply :func:`nearest_sign` (or ``shortest=True`` in
         :func:`angular_velocity_between`) first to get the shortest rotation.
     """
-    return _log(check_unit(e, "e"))
-
-
-def _log(e: np.ndarray) -> np.ndarray:
-    v = e[..., 0]
-    u = e[..., 1:]
-    s = np.sqrt(np.sum(u * u, axis=-1))
-    # arctan2(s, v) equals arccos(v) for unit quaternions but keeps full precision near
-    # v = +-1, where arccos is ill-conditioned.
-    angle = np.arctan2(s, v)
-    small = s < _SMALL
-    if not small.any():  # the common case, without the branches below
-        return (angle / s)[..., None] * u
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        scale = angle / s
-        # Small |u|, v > 0: arctan(s/v)/s = (1/v)(1 - (s/v)^2/3 + (s/v)^4/5 - ...), exact here.
-        r2 = (s / v) ** 2
-        taylor = (1.0 - r2 / 3.0 + r2 * r2 / 5.0) / v
-        # Small |u|, v < 0 (a rotation by nearly 2 pi): norm ~pi along u/|u|; 0 if u = 0 (3.30).
-        far = np.where(s > 0, scale, 0.0)
-    scale = np.where(small, np.where(v > 0, taylor, far), scale)
-    return scale[..., None] * u
+    return qk.log(check_unit(e, "e"))
 
 
 def exp(n: object) -> np.ndarray:
@@ -252,23 +201,7 @@ def exp(n: object) -> np.ndarray:
     Returns:
         unit quaternions, shape ``(..., 4)``.
     """
-    return _exp(as_array(n, "n", (..., 3)))
-
-
-def _exp(n: np.ndarray) -> np.ndarray:
-    r = np.sqrt(np.sum(n * n, axis=-1))
-    out = np.empty(n.shape[:-1] + (4,))
-    out[..., 0] = np.cos(r)
-    small = r < _SMALL
-    if not small.any():
-        out[..., 1:] = (np.sin(r) / r)[..., None] * n
-        return out
-    r2 = r * r
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # sin(r)/r; Taylor to r^4 below _SMALL (next term r^6/5040 < 1e-27).
-        sinc = np.where(small, 1.0 - r2 / 6.0 + r2 * r2 / 120.0, np.sin(r) / r)
-    out[..., 1:] = sinc[..., None] * n
-    return out
+    return qk.exp(as_array(n, "n", (..., 3)))
 
 
 # ------------------------------------------------------------ rotation matrices
@@ -280,21 +213,7 @@ def to_matrix(e: object) -> np.ndarray:
     ``to_matrix(multiply(a, b)) == to_matrix(a) @ to_matrix(b)``; ``e`` and ``-e`` give
     the same matrix.
     """
-    return _to_matrix(check_unit(e, "e"))
-
-
-def _to_matrix(e: np.ndarray) -> np.ndarray:
-    w, x, y, z = e[..., 0], e[..., 1], e[..., 2], e[..., 3]
-    xx, yy, zz = x * x, y * y, z * z
-    xy, xz, yz = x * y, x * z, y * z
-    wx, wy, wz = w * x, w * y, w * z
-    # Filled entry by entry: a control tick converts single quaternions, where stacking
-    # nine scalars costs more than the arithmetic.
-    out = np.empty(np.shape(w) + (3, 3))
-    out[..., 0, 0], out[..., 0, 1], out[..., 0, 2] = 1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)
-    out[..., 1, 0], out[..., 1, 1], out[..., 1, 2] = 2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)
-    out[..., 2, 0], out[..., 2, 1], out[..., 2, 2] = 2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)
-    return out
+    return qk.to_matrix(check_unit(e, "e"))
 
 
 def from_matrix(matrix: object, atol: float = ROTATION_ATOL) -> np.ndarray:
@@ -359,13 +278,7 @@ def integrate(e: object, omega: object, dt: float) -> np.ndarray:
     omega = as_array(omega, "omega", (..., 3))
     _broadcast(e, omega, "e, omega")
     dt = check_positive(dt, "dt")
-    return _integrate(e, omega, dt)
-
-
-def _integrate(e: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
-    q = _mul(_exp(0.5 * dt * omega), e)
-    # Renormalise so that rounding does not accumulate over long rollouts.
-    return q / np.sqrt(np.sum(q * q, axis=-1, keepdims=True))
+    return qk.integrate(e, omega, dt)
 
 
 def angular_velocity_between(e1: object, e2: object, dt: float = 1.0, shortest: bool = False) -> np.ndarray:
@@ -386,10 +299,10 @@ def angular_velocity_between(e1: object, e2: object, dt: float = 1.0, shortest: 
     e2 = check_unit(e2, "e2")
     _broadcast(e1, e2, "e1, e2")
     dt = check_positive(dt, "dt")
-    d = _mul(e2, _conj(e1))
+    d = qk.mul(e2, qk.conj(e1))
     if shortest:
         d = np.where(d[..., :1] < 0, -d, d)
-    return 2.0 * _log(d) / dt
+    return 2.0 * qk.log(d) / dt
 
 
 def angle_between(e1: object, e2: object) -> np.ndarray:
@@ -400,7 +313,7 @@ def angle_between(e1: object, e2: object) -> np.ndarray:
     e1 = check_unit(e1, "e1")
     e2 = check_unit(e2, "e2")
     _broadcast(e1, e2, "e1, e2")
-    d = _mul(e2, _conj(e1))
+    d = qk.mul(e2, qk.conj(e1))
     return 2.0 * np.arctan2(np.linalg.norm(d[..., 1:], axis=-1), np.abs(d[..., 0]))
 
 
@@ -437,11 +350,7 @@ def nearest_sign(e: object, reference: object) -> np.ndarray:
     e = as_array(e, "e", (..., 4))
     reference = as_array(reference, "reference", (..., 4))
     _broadcast(e, reference, "e, reference")
-    return _nearest_sign(e, reference)
-
-
-def _nearest_sign(e: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    return np.where(np.sum(e * reference, axis=-1, keepdims=True) < 0, -e, e)
+    return qk.nearest_sign(e, reference)
 
 
 # ------------------------------------------------------------- covariances
@@ -472,13 +381,4 @@ def tangent_covariance(mean: object, covariance: object, axes: str = "world") ->
     norm = float(np.linalg.norm(mu))
     if norm < 1e-12:
         raise QuaternionError("mean", "a non-zero quaternion mean", f"norm {norm:.3g}")
-    return _tangent_covariance(mu, sigma, norm, axes)
-
-
-def _tangent_covariance(mu: np.ndarray, sigma: np.ndarray, norm: float, axes: str) -> np.ndarray:
-    """:func:`tangent_covariance` of checked inputs, ``norm = |mu| > 0``."""
-    conj = _conj(mu / norm)
-    operator = _hminus(conj) if axes == "world" else _hplus(conj)
-    jacobian = 2.0 * operator[1:, :] / norm
-    out = jacobian @ sigma @ jacobian.T
-    return 0.5 * (out + out.T)
+    return qk.tangent_covariance(mu, sigma, norm, axes)

@@ -47,9 +47,10 @@ from typing import NamedTuple
 import numpy as np
 from scipy.signal import savgol_filter
 
-from ..geometry import quaternion as quat
 from ..checks import as_array, check_positive
 from ..errors import DegenerateDataError, InputError, ShapeError, SingularMatrixError
+from ..geometry import quaternion as quat
+from ..geometry import quaternion_kernels as qk
 
 # Thesis gains (ch. 4.3.1, bimanual sweeping with two WAM arms); scalars multiply I_3.
 LEFT_ARM_KP = 500.0  #: left-arm position stiffness (1/s^2, unit mass)
@@ -236,8 +237,8 @@ def angular_derivatives(
         e = savgol_filter(e, samples, polyorder, axis=0, mode="interp")
         e = e / np.linalg.norm(e, axis=-1, keepdims=True)
     # r[i, k] = rotation vector 2 log(e[k + i] * conj(e[k])) for i = 1, 2.
-    r1 = 2.0 * quat._log(quat._mul(e[1:], quat._conj(e[:-1])))
-    r2 = 2.0 * quat._log(quat._mul(e[2:], quat._conj(e[:-2])))
+    r1 = 2.0 * qk.log(qk.mul(e[1:], qk.conj(e[:-1])))
+    r2 = 2.0 * qk.log(qk.mul(e[2:], qk.conj(e[:-2])))
     w = np.empty((e.shape[0], 3))
     w[1:-1] = r2 / (2.0 * dt)  # centred (3.29)
     # One-sided second order, f'(0) = (4 (f1 - f0) - (f2 - f0)) / (2 dt), and mirrored.
@@ -303,7 +304,7 @@ def orientation_attractor(
 
 
 def _orientation_attractor(e: np.ndarray, w: np.ndarray, wd: np.ndarray, Ko: np.ndarray, Kw: np.ndarray) -> np.ndarray:
-    return quat._mul(quat._exp(0.5 * _solve(Ko, wd + w @ Kw.T)), e)
+    return qk.mul(qk.exp(0.5 * _solve(Ko, wd + w @ Kw.T)), e)
 
 
 def _solve(K: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -392,9 +393,9 @@ def orientation_acceleration(e: object, angular_velocity: object, attractor: obj
 
 
 def _orientation_acceleration(e, w, target, Ko, Kw):
-    error = quat._mul(target, quat._conj(e))
+    error = qk.mul(target, qk.conj(e))
     error = np.where(error[..., :1] < 0, -error, error)
-    return (2.0 * quat._log(error)) @ Ko.T - w @ Kw.T
+    return (2.0 * qk.log(error)) @ Ko.T - w @ Kw.T
 
 
 def position_step(
@@ -437,7 +438,7 @@ def orientation_step(
 
 def _orientation_step(e, w, target, dt, Ko, Kw):
     w = w + dt * _orientation_acceleration(e, w, target, Ko, Kw)
-    return quat._integrate(e, w, dt), w
+    return qk.integrate(e, w, dt), w
 
 
 def rollout_position(

@@ -22,29 +22,17 @@ import numpy as np
 
 from ..checks import as_array
 from ..errors import DegenerateDataError, InputError, ShapeError
-from .gaussian import LOG_2PI, exp_normalised, log_sum_exp, precision_cholesky
+from .gaussian import exp_normalised, log_sum_exp
+from .initialization import kmeans, time_bins
+from .mixture import EMData, MixtureParameters, as_em_data, maximization
 
-
-@dataclass
-class MixtureParameters:
-    """Parameters of a K-component mixture seen in P frames.
-
-    Attributes:
-        priors: ``(K,)``, summing to one.
-        means: P arrays ``(K, d_j)``.
-        covariances: P arrays ``(K, d_j, d_j)``.
-    """
-
-    priors: np.ndarray
-    means: list[np.ndarray]
-    covariances: list[np.ndarray]
-
-    @property
-    def n_components(self) -> int:
-        return self.priors.shape[0]
-
-    def copy(self) -> "MixtureParameters":
-        return MixtureParameters(self.priors.copy(), [m.copy() for m in self.means], [c.copy() for c in self.covariances])
+# MixtureParameters, EMData and the M-step live in .mixture (shared with .initialization)
+# and are part of this module's API too.
+__all__ = [
+    "INITS", "EMData", "EMResult", "MixtureParameters", "check_components", "check_regulariser",
+    "check_training_data", "expectation", "fit_em", "fit_mixture", "log_responsibilities", "maximization",
+    "n_free_parameters",
+]
 
 
 @dataclass
@@ -68,99 +56,13 @@ class EMResult:
     n_iter: int = 0
 
 
-class EMData:
-    """The data of all P frames with their second-order features, computed once per fit.
-
-    For frame ``j`` with ``X_j (N, d_j)``, ``features_j[n] = [x_i x_j for i <= j]``. Both
-    EM steps then become one matrix product each over all frames at once: the quadratic
-    forms ``x^T P_k x`` are ``features @ c_k`` with ``c_k`` the upper triangle of
-    ``P_k`` (off-diagonal entries doubled), and the weighted second moments of the
-    M-step are ``h^T features``. Data should be centred (the model classes do it), which
-    keeps ``E[x x^T] - mu mu^T`` and ``x^T P x - 2 mu^T P x + mu^T P mu`` accurate in
-    double precision.
-
-    Args:
-        data: P arrays ``(N, d_j)``.
-    """
-
-    def __init__(self, data: list[np.ndarray]):
-        self.dims = [x.shape[1] for x in data]
-        self.triu = [np.triu_indices(d) for d in self.dims]
-        features = [x[:, r] * x[:, c] for x, (r, c) in zip(data, self.triu)]
-        # One block [X_1 .. X_P | F_1 .. F_P]: the M-step's moments in one product.
-        self.stacked = np.concatenate([*data, *features], axis=1)
-        sizes = self.dims + [f.shape[1] for f in features]
-        bounds = np.cumsum([0, *sizes])
-        n_frames = len(data)
-        self.x_slices = [slice(bounds[j], bounds[j + 1]) for j in range(n_frames)]
-        self.f_slices = [slice(bounds[n_frames + j], bounds[n_frames + j + 1]) for j in range(n_frames)]
-        self.doubling = [np.where(r == c, 1.0, 2.0) for r, c in self.triu]
-
-    @property
-    def n_points(self) -> int:
-        return self.stacked.shape[0]
-
-    def frame(self, j: int) -> np.ndarray:
-        """``X_j (N, d_j)``."""
-        return self.stacked[:, self.x_slices[j]]
-
-    def log_joint(self, params: MixtureParameters, regs: list[np.ndarray] | None = None) -> tuple[np.ndarray, float]:
-        """``log pi_k + sum_j log N(X_j | mu_k^(j), Sigma_k^(j))``, ``(N, K)`` (3.51), and
-        the regulariser's log-prior ``-1/2 sum_jk tr(Psi_j Sigma_jk^-1)`` (0 without
-        ``regs``)."""
-        log_prior = 0.0
-        coefficients = np.zeros((params.n_components, self.stacked.shape[1]))
-        constant = np.zeros(params.n_components)
-        for j, (r, c) in enumerate(self.triu):
-            u = precision_cholesky(params.covariances[j], f"covariances[frame {j}]")
-            precision = u @ np.swapaxes(u, -1, -2)
-            p_mu = np.einsum("kij,kj->ki", precision, params.means[j])
-            coefficients[:, self.f_slices[j]] = -0.5 * precision[:, r, c] * self.doubling[j]
-            coefficients[:, self.x_slices[j]] = p_mu
-            log_det_prec = np.log(np.diagonal(u, axis1=-2, axis2=-1)).sum(-1)
-            if regs is not None:
-                # tr(Psi Sigma^-1) with diag(Sigma^-1) = row norms of U squared.
-                scale = self.n_points / params.n_components
-                log_prior -= 0.5 * scale * float(np.einsum("kij,kij,i->", u, u, regs[j]))
-            constant += log_det_prec - 0.5 * (np.einsum("ki,ki->k", p_mu, params.means[j]) + self.dims[j] * LOG_2PI)
-        with np.errstate(divide="ignore"):
-            constant += np.log(params.priors)
-        return self.stacked @ coefficients.T + constant, log_prior
-
-    def moments(self, resp: np.ndarray, regs: list[np.ndarray]) -> MixtureParameters:
-        """MAP M-step (3.36–3.38, 3.52–3.54): ``(N / (K N_k)) regs[j]`` is added to the
-        diagonal of every covariance (see the module docstring)."""
-        weights = resp.sum(axis=0)  # (K,)
-        # A component that lost all its points keeps a tiny weight instead of dividing by 0.
-        safe = np.maximum(weights, 1e-300)
-        averages = (resp.T @ self.stacked) / safe[:, None]
-        prior_weight = self.n_points / (resp.shape[1] * safe)  # (K,)
-        means, covariances = [], []
-        for j, (r, c) in enumerate(self.triu):
-            mean = averages[:, self.x_slices[j]]
-            second = averages[:, self.f_slices[j]]
-            cov = np.empty((resp.shape[1], self.dims[j], self.dims[j]))
-            cov[:, r, c] = second
-            cov[:, c, r] = second
-            cov -= mean[:, :, None] * mean[:, None, :]
-            diag = np.arange(self.dims[j])
-            cov[:, diag, diag] += prior_weight[:, None] * regs[j]
-            means.append(mean)
-            covariances.append(cov)
-        return MixtureParameters(weights / weights.sum(), means, covariances)
-
-
-def _em_data(data: "list[np.ndarray] | EMData") -> EMData:
-    return data if isinstance(data, EMData) else EMData(list(data))
-
-
 def expectation(
     data: "list[np.ndarray] | EMData", params: MixtureParameters, regs: list[np.ndarray] | None = None
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """E-step: responsibilities ``h (N, K)`` (3.51), ``log p (N,)`` of every datapoint,
     computed in log space (a product of P densities in 15-D underflows quickly), and the
     regulariser's log-prior."""
-    joint, log_prior = _em_data(data).log_joint(params, regs)
+    joint, log_prior = as_em_data(data).log_joint(params, regs)
     peak = joint.max(axis=1, keepdims=True)
     peak[~np.isfinite(peak)] = 0.0
     resp = exp_normalised(joint - peak)
@@ -171,14 +73,9 @@ def expectation(
 
 def log_responsibilities(data: "list[np.ndarray] | EMData", params: MixtureParameters) -> tuple[np.ndarray, np.ndarray]:
     """``(log h (N, K), log p (N,))`` (3.51), in log space."""
-    joint, _ = _em_data(data).log_joint(params)
+    joint, _ = as_em_data(data).log_joint(params)
     log_p = log_sum_exp(joint, axis=1)
     return joint - log_p[:, None], log_p
-
-
-def maximization(data: "list[np.ndarray] | EMData", resp: np.ndarray, regs: list[np.ndarray]) -> MixtureParameters:
-    """MAP M-step (3.36–3.38, 3.52–3.54); see :meth:`EMData.moments`."""
-    return _em_data(data).moments(resp, regs)
 
 
 def fit_em(
@@ -207,7 +104,7 @@ def fit_em(
             raise InputError(key, "a non-negative integer", repr(value))
     if n_iter is not None and (int(n_iter) != n_iter or n_iter < 0):
         raise InputError("n_iter", "a non-negative integer or None", repr(n_iter))
-    data = _em_data(data)  # features computed once for all iterations
+    data = as_em_data(data)  # features computed once for all iterations
     params = initial
     result = EMResult(params)
     steps = n_iter if n_iter is not None else max_iter
@@ -317,12 +214,8 @@ def fit_mixture(
             raise ShapeError("init", f"a model with K={k} and dimensions {dims}", f"K={init.n_components}, dimensions {[m.shape[1] for m in init.means]}")
         start = MixtureParameters(init.priors.copy(), [m - o for m, o in zip(init.means, offsets)], [c.copy() for c in init.covariances])
     elif init == "time":
-        from .initialization import time_bins
-
         start = time_bins(centred, k, checked, time_dim)
     elif init == "kmeans":
-        from .initialization import kmeans
-
         start = kmeans(centred, k, checked, seed)
     else:
         raise InputError("init", f"one of {INITS} or a model of the same kind", repr(init))

@@ -1,7 +1,8 @@
 """Initial mixture parameters for EM: equal time bins, or seeded k-means.
 
 Both work on data seen in P frames (a GMM is ``P = 1``) and return
-:class:`~tpgmm_wbc.learning.em.MixtureParameters` with the regulariser already on every diagonal.
+:class:`~tpgmm_wbc.learning.mixture.MixtureParameters` with the regulariser already on every diagonal
+(the M-step of :func:`~tpgmm_wbc.learning.mixture.maximization` on hard labels).
 """
 
 from __future__ import annotations
@@ -9,10 +10,9 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy.cluster.vq import kmeans2
 
-from .em import MixtureParameters, maximization
 from ..errors import DegenerateDataError, InputError
+from .mixture import MixtureParameters, maximization
 
 
 def _from_labels(data: list[np.ndarray], labels: np.ndarray, n_components: int, regs: list[np.ndarray], what: str) -> MixtureParameters:
@@ -48,6 +48,8 @@ def time_bins(data: list[np.ndarray], n_components: int, regs: list[np.ndarray],
 def kmeans(data: list[np.ndarray], n_components: int, regs: list[np.ndarray], seed: int = 0) -> MixtureParameters:
     """k-means++ on the concatenated local data of all frames (scipy's ``kmeans2``),
     seeded: the same seed gives the same initialisation."""
+    from scipy.cluster.vq import kmeans2  # imported when used: scipy.cluster costs ~0.4 s to import
+
     stacked = np.concatenate(data, axis=1)
     # Scale each column so no unit dominates the Euclidean distance.
     scale = stacked.std(axis=0)

@@ -21,7 +21,8 @@ import numpy as np
 
 from ..checks import as_array
 from ..errors import InputError, ShapeError
-from ..geometry.quaternion import UNIT_ATOL, _hplus, _to_matrix, check_unit
+from ..geometry import quaternion_kernels as qk
+from ..geometry.quaternion import UNIT_ATOL, check_unit
 from .task_parameters import TaskParameters
 
 
@@ -54,8 +55,8 @@ def pose_task_parameters(
     b = np.zeros((*lead, dim))
     if with_time:
         A[..., 0, 0] = 1.0
-    rotations = _to_matrix(q)  # (..., n, 3, 3)
-    hamilton = _hplus(q)  # (..., n, 4, 4)
+    rotations = qk.to_matrix(q)  # (..., n, 3, 3)
+    hamilton = qk.hplus(q)  # (..., n, 4, 4)
     for i in range(n):
         s = offset + 7 * i
         A[..., s : s + 3, s : s + 3] = rotations[..., i, :, :]
@@ -106,7 +107,7 @@ class PoseFrameBuilder:
         if with_time:
             table[0, 0, 0] = 1.0
         rotation = _rotation_table().reshape(16, 3, 3)
-        hplus_table = _hplus(np.eye(4))  # hplus is linear: hplus(q) = sum_a q_a hplus(e_a)
+        hplus_table = qk.hplus(np.eye(4))  # hplus is linear: hplus(q) = sum_a q_a hplus(e_a)
         self._b_index = []
         for i in range(self.n_blocks):
             s = offset + 7 * i

@@ -19,24 +19,14 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
+from ..resources import robots_dir
 from .errors import RobotDefinitionError, UnknownRobotError
-
-#: Environment variable that points to another folder of robot definitions.
-ROBOTS_DIR_ENV = "TPGMM_WBC_ROBOTS_DIR"
 
 BASE_MODES = ("fixed", "floating")
 FRAME_ROLES = ("hand", "foot", "tool", "other")
 SOURCE_PACKAGES = ("example-robot-data", "project")
 GAIN_KEYS = ("kp", "kd", "armature", "damping", "frictionloss")
 TOP_KEYS = ("name", "description", "source", "base", "joint_groups", "frames", "home", "actuators", "view")
-
-
-def robots_dir() -> Path:
-    """The folder of robot definitions: ``$TPGMM_WBC_ROBOTS_DIR`` or the repository's ``robots/``."""
-    override = os.environ.get(ROBOTS_DIR_ENV)
-    if override:
-        return Path(override)
-    return Path(__file__).resolve().parents[2] / "robots"
 
 
 def available_robots(directory: Path | None = None) -> list[str]:

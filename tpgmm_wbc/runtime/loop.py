@@ -6,9 +6,11 @@ Each tick (:meth:`ControlLoop.tick`, read it top to bottom):
    integrator); a NaN/inf there holds the robot;
 2. update the kinematics at the measured ``q``;
 3. update the task targets: the target providers (task name -> function of time) and the
-   user's update callback (which may also set the learned models' task parameters);
-4. evaluate the learned models and push their Gaussians into the tasks; a NaN/inf or an
-   error there holds the robot;
+   user's update callback (which may also set a learned model's task parameters);
+4. the skills (:class:`tpgmm_wbc.skills.Skill`: the stack file's learned models and any
+   skill given to the loop): each reads the measured state and returns, per task, a
+   target, a feed-forward and a covariance, which :func:`tpgmm_wbc.skills.apply` pushes
+   into the task (weight ``scale * Sigma^-1``); a NaN/inf or an error there holds the robot;
 5. build and solve the QP (:meth:`tpgmm_wbc.control.Controller.solve`; it never raises:
    a failed solve returns the core's fallback, zero velocity, with a status);
 6. command the joints: velocity ``v*`` and position ``q*_j = q_j + v*_j dt`` (the pose the
@@ -30,14 +32,15 @@ import math
 import time
 from dataclasses import dataclass
 from enum import Enum
-from typing import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..control.result import SolveResult, SolveStatus
+from ..control.stack import TaskStack
 from ..errors import InputError
 from ..simulation import Simulator
-from ..control.result import SolveResult, SolveStatus
-from ..control.stack_file import TaskStack
+from ..skills.skill import Skill, apply
 
 #: The physics step and the tick must agree to this relative tolerance.
 TICK_TOLERANCE = 1e-9
@@ -49,7 +52,7 @@ class TickStatus(str, Enum):
     * ``OK``: the QP's solution;
     * ``PARTIAL``: a strict stack solved only its upper levels; their solution is commanded;
     * ``HOLD_STATE``: NaN/inf in the measured state: held;
-    * ``HOLD_MODEL``: NaN/inf or an error in a learned model's output: held;
+    * ``HOLD_MODEL``: NaN/inf or an error in a skill's output (a learned model's): held;
     * ``HOLD_SOLVER``: the QP failed (or returned the core's zero-velocity fallback): held;
     * ``HOLD_ERROR``: an exception in a target provider, the callback or the loop: held.
     """
@@ -72,7 +75,7 @@ class TickTiming:
 
     kinematics: float = 0.0
     targets: float = 0.0
-    models: float = 0.0
+    models: float = 0.0      # the skills' update and their commands into the tasks
     qp: float = 0.0          # the controller's solve: limits, task assembly and QP(s)
     command: float = 0.0
     physics: float = 0.0
@@ -186,14 +189,15 @@ class ControlLoop:
     """Runs a :class:`TaskStack` on a plant.
 
     Args:
-        stack: the tasks, limits and controller (:func:`tpgmm_wbc.control.stack_file.load_stack`).
+        stack: the tasks, limits and controller (:func:`tpgmm_wbc.runtime.load_stack`).
         plant: a :class:`Simulator` (wrapped in :class:`SimulatedPlant`), or a plant.
         targets: task name -> function of the loop time t (s) returning the task's target
             (what its ``set_target`` takes: a point, angles, or a tuple of arguments). A
             provider with a ``velocity(t)`` method also sets the task's feed-forward.
         update: ``f(loop)`` called every tick after the target providers and before the
-            models, with the kinematics at the measured state (``loop.model``): set task
+            skills, with the kinematics at the measured state (``loop.model``): set task
             targets, feed-forwards, learned models' frames (``model.set_frames``).
+        skills: skills to evaluate every tick besides the stack's own (``stack.skills``).
         timing: record per-stage timings in each report.
 
     Attributes:
@@ -204,7 +208,8 @@ class ControlLoop:
 
     def __init__(self, stack: TaskStack, plant: Plant | Simulator,
                  targets: Mapping[str, TargetProvider] | None = None,
-                 update: Callable[["ControlLoop"], None] | None = None, timing: bool = False):
+                 update: Callable[["ControlLoop"], None] | None = None, skills: Sequence[Skill] = (),
+                 timing: bool = False):
         if stack.controller is None:
             raise InputError("stack", "a stack with its controller (load_stack(..., build_controller=True))", "none")
         self.stack = stack
@@ -214,6 +219,10 @@ class ControlLoop:
         self.targets = [(stack.target_of(name), provider, getattr(provider, "velocity", None))
                         for name, provider in (targets or {}).items()]
         self.update = update
+        self.skills: list[Skill] = [*stack.skills, *skills]
+        for skill in self.skills:
+            for name in skill.task_names:
+                stack.task(name)  # every task a skill drives exists (InputError naming it otherwise)
         self.timing = timing
         self.controller.profile = timing
         self.dt = stack.dt
@@ -241,6 +250,8 @@ class ControlLoop:
             raise InputError("measured state", "finite values to start from", "NaN/inf")
         self.model.update(q)
         self.stack.set_current_targets()
+        for skill in self.skills:
+            skill.start(self.model)
         self._t0 = self.plant.time
         self.started = True
 
@@ -261,10 +272,7 @@ class ControlLoop:
             self.model.update(q)
             clock.lap("kinematics")
 
-            # 3. targets: providers, then the user's callback (models' inputs default to t)
-            for model in self.stack.models.values():
-                if model.time_input:
-                    model.set_input((t,))
+            # 3. targets: providers, then the user's callback
             for task, provider, velocity in self.targets:
                 target = provider(t)
                 task.set_target(*target) if isinstance(target, tuple) else task.set_target(target)
@@ -274,8 +282,8 @@ class ControlLoop:
                 self.update(self)
             clock.lap("targets")
 
-            # 4. learned models -> task targets and weights
-            reason = self._evaluate_models(t)
+            # 4. skills -> task targets, feed-forwards and weights
+            reason = self._evaluate_skills(t)
             clock.lap("models")
             if reason:
                 return self._hold(TickStatus.HOLD_MODEL, reason, clock, None)
@@ -315,25 +323,20 @@ class ControlLoop:
         return unusual
 
     # -- internals -------------------------------------------------------------------------
-    def _evaluate_models(self, t: float) -> str:
-        """Evaluate each learned model once and feed its tasks; the reason to hold, or ''."""
-        if not self.stack.models:
-            return ""
-        for model in self.stack.models.values():
+    def _evaluate_skills(self, t: float) -> str:
+        """Update each skill once and push its commands into the tasks; the reason to hold, or ''."""
+        for skill in self.skills:
             try:
-                model.evaluate()
+                commands = skill.update(t, self.dt, self.model)
             except Exception as exc:
-                served = ", ".join(f"output {l.output} of task {l.task.name}" for l in self.stack.learned if l.model is model)
-                return f"model {model.path.name} ({served}): {type(exc).__name__}: {exc}"
-        for learned in self.stack.learned:
-            mean, covariance = learned.model.output(learned.dims)
-            if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
-                return (f"model {learned.model.path.name}, output {learned.output} of task {learned.task.name}: "
-                        "non-finite mean or covariance")
-            try:
-                learned.apply()
-            except Exception as exc:
-                return f"model {learned.model.path.name}, output {learned.output}: {type(exc).__name__}: {exc}"
+                return f"{skill.describe()}: {type(exc).__name__}: {exc}"
+            for name, command in commands.items():
+                if not command.finite():
+                    return f"{skill.describe(name)}: non-finite target, feed-forward or covariance"
+                try:
+                    apply(command, self.stack.task(name))
+                except Exception as exc:
+                    return f"{skill.describe(name)}: {type(exc).__name__}: {exc}"
         return ""
 
     def _hold(self, status: TickStatus, reason: str, clock: "_Clock", result: SolveResult | None,

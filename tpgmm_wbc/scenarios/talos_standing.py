@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..runtime.loop import ControlLoop, TickReport, TickStatus
-from ..control.stack_file import load_stack
+from ..runtime.stack_file import load_stack
 from ..simulation import Simulator
 
 STACK = "talos_standing"

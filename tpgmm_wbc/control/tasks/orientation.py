@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...geometry import quaternion_kernels as qk
 from ...geometry import se3 as lie
 from ..errors import TaskDefinitionError
 from .targets import as_orientation
@@ -57,16 +58,15 @@ class OrientationTask(Task):
 
     def set_gaussian(self, mean: object, covariance: object, scale: float = 1.0) -> None:
         """Learned orientation: mean quaternion (4,), covariance (3, 3) rad^2 on the rotation
-        vector (see :func:`tpgmm_wbc.control.quaternion_covariance_to_tangent`)."""
+        vector in ``weight_axes`` (a skill's world-axes covariance enters through
+        :func:`tpgmm_wbc.skills.apply`)."""
         self.set_target(mean)
         self.set_weight_from_covariance(covariance, scale)
 
     def _weight_changed(self) -> None:
         if self.weight_axes == "world" and self.target is not None:
-            from ...geometry import quaternion as quat
-
             # the target was checked by set_target (as_orientation)
-            self._effective = self._factor @ quat._to_matrix(self.target[:4])
+            self._effective = self._factor @ qk.to_matrix(self.target[:4])
         else:
             self._effective = self._factor
 

@@ -45,7 +45,8 @@ class PoseTargetTask(Task):
     def set_gaussian(self, mean: object, covariance: object, scale: float = 1.0) -> None:
         """A learned pose Gaussian: ``mean = [p (3), e (4, wxyz)]`` -> target,
         ``W = scale * covariance^-1`` with ``covariance`` (6, 6) on ``[m; rad]`` in
-        ``weight_axes`` (see :func:`tpgmm_wbc.control.quaternion_covariance_to_tangent`)."""
+        ``weight_axes`` (rotation part: the rotation vector's covariance, see
+        :func:`tpgmm_wbc.geometry.quaternion.tangent_covariance`)."""
         mean = as_array(mean, f"{self.name}.mean", (7,))
         self.target = as_pose(mean[:3], mean[3:], f"{self.name}.mean")
         self.set_weight_from_covariance(covariance, scale)

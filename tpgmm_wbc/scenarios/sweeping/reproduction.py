@@ -1,15 +1,15 @@
 """The learned sweeping skill on the simulated robot: one closed-loop run.
 
-Every control tick (2 ms), in :class:`_SkillDriver` called by the loop:
+Every control tick (2 ms), the loop evaluates the skill at its stage 4
+(:class:`tpgmm_wbc.skills.bimanual.skill.BimanualSkill`, a :class:`tpgmm_wbc.skills.Skill`):
 
 1. measured hand poses from the kinematics at the measured joints;
-2. :meth:`tpgmm_wbc.skills.bimanual.skill.BimanualSkill.step`: task parameters, TP-GMM product +
-   GMR, spring–dampers (4.6, 4.8) -> desired hand velocities and the attractors'
-   covariances;
-3. the QP tasks: each hand's position and orientation task gets its velocity as
-   feed-forward and its learned precision ``Sigma^-1`` as weight (orientation: the
-   rotation-vector covariance, world axes); a low-weight posture and the joint limits
-   complete the QP (``tasks/talos_sweeping.yaml``);
+2. task parameters, TP-GMM product + GMR, spring–dampers (4.6, 4.8) -> desired hand poses
+   and velocities and the attractors' covariances;
+3. through :func:`tpgmm_wbc.skills.apply`, each hand's position and orientation task gets
+   the desired pose as target, its velocity as feed-forward and its learned precision
+   ``Sigma^-1`` as weight (orientation: the rotation-vector covariance, world axes); a
+   low-weight posture and the joint limits complete the QP (``tasks/talos_sweeping.yaml``);
 
 then the loop solves the QP, commands the joints and steps MuJoCo. A push is an external
 wrench on the right tool frame (:meth:`tpgmm_wbc.simulation.Simulator.apply_wrench`).
@@ -25,7 +25,7 @@ import numpy as np
 from ...geometry import quaternion as quat
 from ...skills.bimanual.skill import BimanualSkill
 from ...runtime.loop import ControlLoop, TickReport
-from ...control.stack_file import TaskStack
+from ...control.stack import TaskStack
 from ...learning.tpgmm import TPGMM
 from .motion import AreaPose
 from .scene import BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, place, reach, start_posture
@@ -67,38 +67,6 @@ TIMING_STAGES = ("kinematics", "task_parameters", "tpgmm", "spring_dampers", "qp
                  "physics", "total")
 
 
-class _SkillDriver:
-    """The loop's per-tick update: measured poses -> skill -> QP tasks."""
-
-    def __init__(self, skill: BimanualSkill, stack: TaskStack, settle: float):
-        self.skill = skill
-        self.settle = settle
-        self.tasks = {side: (stack.task(p), stack.task(o)) for side, (p, o) in HAND_TASKS.items()}
-        for pos, ori in self.tasks.values():
-            pos.gain = ori.gain = TRACKING_GAIN
-        self.handles: dict[str, int] = {}
-        self.last: dict[str, object] = {}
-
-    def __call__(self, loop: ControlLoop) -> None:
-        model = loop.model
-        if not self.handles:
-            self.handles = {side: model.frame(frame) for side, frame in HAND_FRAMES.items()}
-        poses = {side: model.frame_pose(h) for side, h in self.handles.items()}  # wxyz_xyz, measured
-        t = max(loop.time - self.settle, 0.0)
-        left, right = self.skill.step(t, loop.dt, poses["left"][4:], poses["left"][:4], poses["right"][4:],
-                                      poses["right"][:4])
-        for side, command in (("left", left), ("right", right)):
-            pos, ori = self.tasks[side]
-            target = command.target
-            pos.set_target(command.position)
-            pos.set_weight_from_covariance(target.position_covariance)
-            pos.set_feedforward(command.velocity)
-            ori.set_target(command.orientation)
-            ori.set_weight_from_covariance(target.orientation_covariance)
-            ori.set_feedforward(command.angular_velocity)
-        self.last = {"left": left, "right": right, "t": t}
-
-
 def initial_posture(scene: SweepScene, model: TPGMM, area: AreaPose, stack: TaskStack, iterations: int = 3) -> np.ndarray:
     """Joints (n,) at rest at the skill's start for ``area``: IK onto the model's attractors
     at t = 0 (which depend on the hands' poses through frame 1: a few fixed-point rounds),
@@ -132,9 +100,11 @@ def run(scene: SweepScene, model: TPGMM, area: AreaPose, duration: float, q0: np
     if q0 is None:
         q0 = initial_posture(scene, model, area, stack)
     place(sim, area, q0)
-    skill = BimanualSkill(model, area.position, area.quaternion, compliance=compliance)
-    driver = _SkillDriver(skill, stack, SETTLE)
-    loop = ControlLoop(stack, sim, update=driver, timing=True)
+    skill = BimanualSkill(model, area.position, area.quaternion, compliance=compliance, tasks=HAND_TASKS,
+                          frames=HAND_FRAMES, delay=SETTLE)
+    for name in skill.task_names:
+        stack.task(name).gain = TRACKING_GAIN
+    loop = ControlLoop(stack, sim, skills=[skill], timing=True)
     loop.start()
     if push is not None:
         sim.apply_wrench(push.frame, force=push.force, torque=push.torque, duration=push.duration,
@@ -150,21 +120,21 @@ def run(scene: SweepScene, model: TPGMM, area: AreaPose, duration: float, q0: np
             observer(sim)
         if progress is not None and k % 250 == 0:
             progress(k / ticks)
-        if loop.time < SETTLE or not driver.last:
+        if loop.time < SETTLE or not skill.last:
             continue
-        _record(log, loop, driver, sim, report, push)
+        _record(log, skill, sim, report, push)
     return log
 
 
-def _record(log: RunLog, loop: ControlLoop, driver: _SkillDriver, sim, report: TickReport, push: Push | None) -> None:
+def _record(log: RunLog, skill: BimanualSkill, sim, report: TickReport, push: Push | None) -> None:
     rows = log.rows
-    t = driver.last["t"]
+    t = skill.last["t"]
     rows["time"].append(t)
     for side, frame in HAND_FRAMES.items():
         pose = sim.frame_pose(frame)  # measured after the tick's physics
         rows[f"{side}_position"].append(pose.position)
         rows[f"{side}_orientation"].append(pose.quaternion)
-        command = driver.last[side]
+        command = skill.last[side]
         rows[f"{side}_attractor"].append(command.target.position)
         rows[f"{side}_attractor_orientation"].append(command.target.orientation)
         rows[f"{side}_velocity"].append(command.velocity)
@@ -177,7 +147,7 @@ def _record(log: RunLog, loop: ControlLoop, driver: _SkillDriver, sim, report: T
     rows["torque"].append(np.array(push.torque) if active else np.zeros(3))
     timing = report.timing
     if timing is not None and timing.solve is not None:
-        st = driver.skill.timing
+        st = skill.timing
         solve = timing.solve
         log.timings.append([timing.kinematics, st.frames, st.tpgmm, st.dynamics,
                             solve.get("build", 0.0) + solve.get("limits", 0.0) + solve.get("kinematics", 0.0),

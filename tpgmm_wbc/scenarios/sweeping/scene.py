@@ -19,7 +19,8 @@ import numpy as np
 
 from ...geometry import quaternion as quat
 from ...runtime.loop import ControlLoop, KinematicPlant
-from ...control.stack_file import TaskStack, load_stack
+from ...control.stack import TaskStack
+from ...runtime.stack_file import load_stack
 from ...errors import InputError
 from ...robots import Robot, load_robot
 from ...simulation import Broom, FloorArea, Simulator

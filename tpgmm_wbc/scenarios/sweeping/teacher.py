@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from ...runtime.loop import ControlLoop
-from ...control.stack_file import TaskStack
+from ...control.stack import TaskStack
 from ...skills.bimanual.recording import BimanualRecording
 from ...simulation import Recorder, Simulator
 from .motion import AreaPose, SweepMotion, varied

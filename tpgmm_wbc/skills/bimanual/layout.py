@@ -26,6 +26,7 @@ import numpy as np
 
 from ...learning import attractor as ds
 from ...geometry import quaternion as quat
+from ...geometry import quaternion_kernels as qk
 from ...checks import as_array, check_positive
 from ...learning.demonstration import Demonstration
 from ...errors import InputError
@@ -161,15 +162,16 @@ def hand_target(mean: object, covariance: object, reference: object | None = Non
     mu = as_array(mean, "mean", (7,))
     sigma = as_array(covariance, "covariance", (7, 7))
     norm = check_positive(float(np.linalg.norm(mu[3:])), "|quaternion mean|")
-    return _hand_target(mu, sigma, norm, None if reference is None else as_array(reference, "reference", (4,)))
+    return hand_target_of_checked(mu, sigma, norm, None if reference is None else as_array(reference, "reference", (4,)))
 
 
-def _hand_target(mu: np.ndarray, sigma: np.ndarray, norm: float, reference: np.ndarray | None) -> HandTarget:
-    """:func:`hand_target` of checked inputs (the per-tick path), ``norm = |mu[3:]| > 0``."""
+def hand_target_of_checked(mu: np.ndarray, sigma: np.ndarray, norm: float, reference: np.ndarray | None) -> HandTarget:
+    """:func:`hand_target` of inputs already checked (the per-tick path): ``mu`` (7,),
+    ``sigma`` (7, 7), ``norm = |mu[3:]| > 0``, ``reference`` (4,) or None."""
     e = mu[3:] / norm
     if reference is not None:
-        e = quat._nearest_sign(e, reference)
-    return HandTarget(mu[:3].copy(), e, sigma[:3, :3].copy(), quat._tangent_covariance(mu[3:], sigma[3:, 3:], norm, "world"))
+        e = qk.nearest_sign(e, reference)
+    return HandTarget(mu[:3].copy(), e, sigma[:3, :3].copy(), qk.tangent_covariance(mu[3:], sigma[3:, 3:], norm, "world"))
 
 
 def split_output(mean: object, covariance: object, reference: tuple[object, object] | None = None) -> tuple[HandTarget, HandTarget]:

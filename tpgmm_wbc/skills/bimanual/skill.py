@@ -57,19 +57,26 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from time import perf_counter
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ...learning import attractor as ds
-from ...geometry import quaternion as quat
-from .layout import LEFT_ORIENTATION, LEFT_POSITION, RIGHT_ORIENTATION, RIGHT_POSITION, TIME, Gains, HandTarget, _hand_target
 from ...checks import as_array, check_positive
 from ...errors import InputError
+from ...geometry import quaternion as quat
+from ...geometry import quaternion_kernels as qk
+from ...learning.attractor import OrientationSpringDamper, PositionSpringDamper
 from ...learning.gaussian import independent_given
-from .coupling import HandCoupling
 from ...learning.online import OnlineTPGMR
 from ...learning.pose_frames import PoseFrameBuilder
 from ...learning.tpgmm import TPGMM
+from ..skill import Skill, TaskCommand
+from .coupling import HandCoupling
+from .layout import (LEFT_ORIENTATION, LEFT_POSITION, RIGHT_ORIENTATION, RIGHT_POSITION, TIME, Gains, HandTarget,
+                     hand_target_of_checked)
+
+if TYPE_CHECKING:
+    from ...control.model import ControlModel
 
 
 @dataclass
@@ -128,8 +135,14 @@ def without_pose_coupling(arm: TPGMM) -> TPGMM:
                  [independent_given(c, ARM_TIME, ARM_POSITION, ARM_ORIENTATION) for c in arm.covariances])
 
 
-class BimanualSkill:
+class BimanualSkill(Skill):
     """A learned bimanual TP-GMM over ``[t, x^L, e^L, x^R, e^R]`` driving both hands.
+
+    As a :class:`~tpgmm_wbc.skills.skill.Skill` (:meth:`update`, called by the control loop
+    each tick) it reads both hands' measured poses from the kinematics and returns, for each
+    hand's position and orientation task, the spring–damper's pose as the target, its
+    velocity as the feed-forward and the attractor's covariance (orientation: rotation
+    vector, world axes) for the weight.
 
     Args:
         model: the TP-GMM (15-D, frames: ``(other hand, object)`` when P = 2, ``(object,)``
@@ -142,15 +155,27 @@ class BimanualSkill:
         pose_coupling: keep the learned covariance between each hand's position and
             orientation given time in every frame (default False: independent, see the
             module's docstring).
+        frames: the hands' frames of the robot, per side (default :attr:`FRAMES`).
+        tasks: per side, the names of the hand's position and orientation tasks (default
+            :attr:`TASKS`).
+        delay: s of loop time before the skill's clock starts (its time input is held at 0:
+            the robot settles at the start pose).
 
     Attributes:
-        position, orientation, velocity, angular_velocity: per side (``"left"``,
-            ``"right"``), the spring–dampers' state: (3,) m, (4,), (3,) m/s, (3,) rad/s.
+        springs: per side, the position and orientation spring–dampers (4.6, 4.8)
+            (:class:`~tpgmm_wbc.learning.attractor.PositionSpringDamper`,
+            :class:`~tpgmm_wbc.learning.attractor.OrientationSpringDamper`); None until the
+            first step, which starts them at the measured pose, at rest.
         timing: the last step's :class:`SkillTiming`.
+        last: the last :meth:`update`'s ``{"left": HandCommand, "right": HandCommand, "t": s}``.
     """
 
+    FRAMES = {"left": "left_tool", "right": "right_tool"}
+    TASKS = {"left": ("left_position", "left_orientation"), "right": ("right_position", "right_orientation")}
+
     def __init__(self, model: TPGMM, object_position: object, object_orientation: object, gains: Gains = Gains(),
-                 compliance: float = 0.0, pose_coupling: bool = False):
+                 compliance: float = 0.0, pose_coupling: bool = False, frames: dict[str, str] | None = None,
+                 tasks: dict[str, tuple[str, str]] | None = None, delay: float = 0.0, name: str = "bimanual"):
         if not (0.0 <= compliance <= 1.0):
             raise InputError("compliance", "a fraction in [0, 1]", repr(compliance))
         if model.n_frames not in (1, 2) or set(model.local_dims) != {15}:
@@ -168,11 +193,19 @@ class BimanualSkill:
         self._arms = OnlineTPGMR([arms[side] for side in SIDES], in_dims=(0,))
         self._builder = PoseFrameBuilder(1)  # frames of one pose block: [t, x, e]
         self.set_object(object_position, object_orientation)
-        self._kp = {"left": ds.as_gain(gains.left_kp, "left_kp"), "right": ds.as_gain(gains.right_kp, "right_kp")}
-        self._kv = {"left": ds.as_gain(gains.left_kv, "left_kv"), "right": ds.as_gain(gains.right_kv, "right_kv")}
-        self._ko, self._kw = ds.as_gain(gains.ko, "ko"), ds.as_gain(gains.kw, "kw")
-        self._checked_dt: set[float] = set()
+        self._gains = {"left": (gains.left_kp, gains.left_kv), "right": (gains.right_kp, gains.right_kv)}
+        self.frames = dict(self.FRAMES if frames is None else frames)
+        self.tasks = dict(self.TASKS if tasks is None else tasks)
+        if set(self.frames) != set(SIDES) or set(self.tasks) != set(SIDES):
+            raise InputError("frames, tasks", "one entry per side (left, right)", f"{sorted(self.frames)}, {sorted(self.tasks)}")
+        self.task_names = tuple(name for side in SIDES for name in self.tasks[side])
+        if not (np.isfinite(delay) and delay >= 0.0):
+            raise InputError("delay", "a non-negative number of seconds", repr(delay))
+        self.delay = float(delay)
+        self.name = name
         self.timing = SkillTiming()
+        self.last: dict[str, object] = {}
+        self._handles: dict[str, int] = {}
         self._hemisphere = self._model_orientations()
         self.reset()
 
@@ -189,12 +222,15 @@ class BimanualSkill:
         self.object_position, self.object_orientation = p.copy(), e.copy()
 
     def reset(self) -> None:
-        """Spring–dampers at rest; measured quaternion signs referred to the model again."""
-        self.velocity = {side: np.zeros(3) for side in SIDES}
-        self.angular_velocity = {side: np.zeros(3) for side in SIDES}
-        self.position: dict[str, np.ndarray | None] = {side: None for side in SIDES}
-        self.orientation: dict[str, np.ndarray | None] = {side: None for side in SIDES}
+        """Spring–dampers unset (the next step starts them at the measured pose, at rest);
+        measured quaternion signs referred to the model again."""
+        self.springs: dict[str, tuple[PositionSpringDamper, OrientationSpringDamper] | None] = {s: None for s in SIDES}
         self._reference = dict(self._hemisphere)
+
+    def _start_springs(self, side: str, position: np.ndarray, orientation: np.ndarray) -> None:
+        kp, kv = self._gains[side]
+        self.springs[side] = (PositionSpringDamper(kp, kv, position),
+                              OrientationSpringDamper(self.gains.ko, self.gains.kw, orientation))
 
     def _model_orientations(self) -> dict[str, np.ndarray]:
         """Each hand's mean orientation in the base frame as the object frame sees it (the
@@ -212,8 +248,8 @@ class BimanualSkill:
         """Steps 1–2: the frames from the measured poses and the GMR attractors at ``time`` s."""
         start = perf_counter()
         xl, xr = as_array(left_position, "left_position", (3,)), as_array(right_position, "right_position", (3,))
-        el = quat._nearest_sign(quat.check_unit(left_orientation, "left_orientation"), self._reference["left"])
-        er = quat._nearest_sign(quat.check_unit(right_orientation, "right_orientation"), self._reference["right"])
+        el = qk.nearest_sign(quat.check_unit(left_orientation, "left_orientation"), self._reference["left"])
+        er = qk.nearest_sign(quat.check_unit(right_orientation, "right_orientation"), self._reference["right"])
         if self.with_other_hand:
             # frame 1: the left arm's is the right hand's pose and vice versa (4.3.2)
             A, b = self._builder.build(np.array([[xr], [xl]]), np.array([[er], [el]]))
@@ -223,7 +259,7 @@ class BimanualSkill:
         targets = []
         for side, mean, covariance, e in zip(SIDES, means, covariances, (el, er)):
             norm = check_positive(float(np.linalg.norm(mean[3:])), f"|{side} quaternion attractor|")
-            targets.append(_hand_target(mean, covariance, norm, e))
+            targets.append(hand_target_of_checked(mean, covariance, norm, e))
         left, right = targets
         self._reference = {"left": left.orientation, "right": right.orientation}
         end = perf_counter()
@@ -260,11 +296,11 @@ class BimanualSkill:
                     if j < 3:
                         pose[offset] = base[offset] + delta
                     else:  # a rotation by delta about the base axes: exp(delta / 2) * e
-                        pose[offset + 1] = quat._mul(quat._exp(0.5 * delta), base[offset + 1])
+                        pose[offset + 1] = qk.mul(qk.exp(0.5 * delta), base[offset + 1])
                     ends.append(attractor(follower, pose))
                 (x_plus, e_plus), (x_minus, e_minus) = ends
                 J[:3, j] = (x_plus - x_minus) / (2 * step)
-                J[3:, j] = 2 * quat._log(quat._nearest_sign(quat._mul(e_plus, quat._conj(e_minus)), quat.IDENTITY)) / (2 * step)
+                J[3:, j] = 2 * qk.log(qk.nearest_sign(qk.mul(e_plus, qk.conj(e_minus)), quat.IDENTITY)) / (2 * step)
             jacobians[follower] = J
         self._reference, self.timing = saved, timing
         return HandCoupling(jacobians["left"], jacobians["right"])
@@ -283,11 +319,6 @@ class BimanualSkill:
             ``(left, right)`` :class:`HandCommand`.
         """
         dt = check_positive(dt, "dt")
-        if dt not in self._checked_dt:
-            for side in SIDES:
-                ds.check_stable(self._kp[side], self._kv[side], dt)
-            ds.check_stable(self._ko, self._kw, dt)
-            self._checked_dt.add(dt)
         targets = self.attractors(time, left_position, left_orientation, right_position, right_orientation)
         start = perf_counter()
         measured = {"left": (np.asarray(left_position, float), np.asarray(left_orientation, float)),
@@ -296,20 +327,41 @@ class BimanualSkill:
         out = []
         for side, target in zip(SIDES, targets):
             x_m, e_m = measured[side]
-            if self.position[side] is None:  # the state starts at the measured pose, at rest
-                self.position[side], self.orientation[side] = x_m.copy(), quat.nearest_sign(e_m, target.orientation)
-            x, e = self.position[side], self.orientation[side]
+            if self.springs[side] is None:  # the state starts at the measured pose, at rest
+                self._start_springs(side, x_m, quat.nearest_sign(e_m, target.orientation))
+            position, orientation = self.springs[side]
             if beta > 0.0:  # the state gives way to the measured pose (an admittance)
-                x = x + beta * (x_m - x)
-                e = quat._mul(quat._exp(beta * quat._log(quat.nearest_sign(quat._mul(e_m, quat._conj(e)), quat.IDENTITY))), e)
-            v, w = self.velocity[side], self.angular_velocity[side]
+                position.position = position.position + beta * (x_m - position.position)
+                e = orientation.orientation
+                pull = qk.log(quat.nearest_sign(qk.mul(e_m, qk.conj(e)), quat.IDENTITY))
+                orientation.orientation = qk.mul(qk.exp(beta * pull), e)
             # (4.6), (4.8), semi-implicit Euler: velocity first, then the pose with it
-            v = v + dt * ds._position_acceleration(x, v, target.position, self._kp[side], self._kv[side])
-            w = w + dt * ds._orientation_acceleration(e, w, target.orientation, self._ko, self._kw)
-            x = x + dt * v
-            e = quat._integrate(e, w, dt)
-            self.position[side], self.orientation[side] = x, e
-            self.velocity[side], self.angular_velocity[side] = v, w
-            out.append(HandCommand(target, x.copy(), e.copy(), v.copy(), w.copy()))
+            x, v = position.step(target.position, dt)
+            e, w = orientation.step(target.orientation, dt)
+            out.append(HandCommand(target, x, e, v, w))
         self.timing.dynamics = perf_counter() - start
         return out[0], out[1]
+
+    # -- the control loop's stage 4 (tpgmm_wbc.skills.skill.Skill) -------------------------
+    def start(self, model: ControlModel) -> None:
+        """Resolve the hands' frames in the loop's kinematics; spring–dampers unset."""
+        self._handles = {side: model.frame(frame) for side, frame in self.frames.items()}
+        self.reset()
+
+    def update(self, time: float, dt: float, model: ControlModel) -> dict[str, TaskCommand]:
+        """One tick from the measured hand poses (``model`` at the measured joints): the skill's
+        time is ``max(time - delay, 0)``; returns the four hand tasks' commands."""
+        if not self._handles:
+            self._handles = {side: model.frame(frame) for side, frame in self.frames.items()}
+        poses = {side: model.frame_pose(h) for side, h in self._handles.items()}  # wxyz_xyz, measured
+        t = max(time - self.delay, 0.0)
+        commands = self.step(t, dt, poses["left"][4:], poses["left"][:4], poses["right"][4:], poses["right"][:4])
+        self.last = {"left": commands[0], "right": commands[1], "t": t}
+        out = {}
+        for side, command in zip(SIDES, commands):
+            position_task, orientation_task = self.tasks[side]
+            target = command.target
+            out[position_task] = TaskCommand(command.position, command.velocity, target.position_covariance)
+            out[orientation_task] = TaskCommand(command.orientation, command.angular_velocity,
+                                                target.orientation_covariance)
+        return out

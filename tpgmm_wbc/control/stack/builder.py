@@ -1,300 +1,54 @@
-"""Task-stack files: a whole-body controller described in YAML (``tasks/*.yaml``).
+"""Task-stack files, the builder: a validated file becomes tasks, limits, levels and a controller.
 
 A stack file names the robot, the control tick, the QP solver, the tasks (type, frames,
-gain, constant or learned weight), the limits, and optionally strict priority levels and
-candidate hierarchies for the soft weighting of hierarchies (6.6). :func:`load_stack`
-validates it completely before anything runs and builds the controller core's Python
-objects (:mod:`tpgmm_wbc.control.tasks`, :mod:`tpgmm_wbc.control.limits`,
+gain, constant weight), the limits, and optionally strict priority levels and candidate
+hierarchies for the soft weighting of hierarchies (6.6). :class:`StackBuilder` validates it
+completely before anything runs and builds the controller core's Python objects
+(:mod:`tpgmm_wbc.control.tasks`, :mod:`tpgmm_wbc.control.limits`,
 :class:`tpgmm_wbc.control.Controller`); the same stack can be built from Python with those
-classes directly. The format, key by key, is in ``docs/task_stacks.md``.
+classes directly.
 
-Every problem in a file raises :class:`StackFileError` naming the file, the key (a path such
-as ``tasks[2].weight``) and the expected form, e.g.::
-
-    tasks/bad.yaml: tasks[2].weight: expected a positive semi-definite (3, 3) matrix, got eigenvalue -1
-
-A *learned* weight ``{model: file.npz, output: name, scale: s}`` takes a task's target and
-weight from a TP-GMM (:func:`tpgmm_wbc.learning.storage.save_model`) at every tick: the GMR mean of
-the output's dimensions becomes the target, ``scale * covariance^-1`` the weight
-(:class:`LearnedModel`, :class:`LearnedWeight`; evaluated by the control loop).
+What is learned stays out of this room: a weight given as a mapping (``{model: ...,
+output: ...}``) and the top-level ``skills`` list are handed to the builder's
+:class:`StackExtensions` (the runtime's :func:`tpgmm_wbc.runtime.load_stack` gives the
+skills' one, :mod:`tpgmm_wbc.skills.stack_entries`); without one, such entries are refused.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Protocol
 
-import numpy as np
 import yaml
 
-from ..errors import FileFormatError, InputError, TpgmmWbcError
-from ..learning.online import OnlineTPGMR
-from ..robots import Robot, UnknownFrameError, UnknownRobotError, available_robots, load_robot
-from ..learning.storage import read_archive
-from ..learning.storage import load_model as _load_tpgmm
-from ..learning.task_parameters import TaskParameters
-from ..learning.tpgmm import TPGMM
-from . import limits as lim
-from . import tasks as tk
-from .controller import Controller
-from .errors import LimitDefinitionError
-from .priorities import HierarchyBlend, Priority, SoftPriority, StrictPriority
-from .solvers import available_solvers
-from .weights import quaternion_covariance_to_tangent, weight_matrix
-
-TOP_KEYS = ("robot", "base", "tick", "solver", "damping", "kinematics", "tasks", "limits", "levels", "description")
-TASK_TYPES = ("frame_pose", "position", "orientation", "relative_pose", "posture", "com", "linear", "hierarchy")
-LEARNED_TYPES = ("position", "orientation", "com", "posture", "linear", "hierarchy")
-# Keys every task accepts, and the extra keys of each type.
-COMMON_TASK_KEYS = ("name", "type", "gain", "weight", "lm_damping", "hard", "target", "rows")
-TYPE_KEYS = {
-    "frame_pose": ("frame", "weight_axes"),
-    "position": ("frame",),
-    "orientation": ("frame", "weight_axes"),
-    "relative_pose": ("frame", "root", "weight_axes"),
-    "posture": ("joints",),
-    "com": (),
-    "linear": ("dim", "matrix", "velocity"),
-    "hierarchy": ("order", "form", "compensated", "pinv_damping"),
-}
-LIMIT_KEYS = {
-    "configuration": ("gain", "margin", "joints"),
-    "velocity": ("scale", "velocities"),
-    "collision": ("pairs", "gain", "minimum_distance", "detection_distance"),
-}
-LEARNED_KEYS = ("model", "output", "scale")
+from ...errors import InputError, TpgmmWbcError
+from ...resources import tasks_dir
+from ...robots import Robot, UnknownFrameError, UnknownRobotError, available_robots, load_robot
+from .. import limits as lim
+from .. import tasks as tk
+from ..controller import Controller
+from ..errors import LimitDefinitionError
+from ..priorities import HierarchyBlend, Priority, SoftPriority, StrictPriority
+from ..solvers import available_solvers
+from ..weights import weight_matrix
+from .schema import COMMON_TASK_KEYS, LIMIT_KEYS, TASK_TYPES, TOP_KEYS, TYPE_KEYS, Node, StackFileError
 
 
-class StackFileError(InputError):
-    """A task-stack file is malformed.
+class StackExtensions(Protocol):
+    """What a stack file may hold beyond the QP: learned weights and skills.
 
-    Args:
-        path: the file (or ``"<dict>"`` for a stack given as a mapping).
-        key: where in the file, e.g. ``"tasks[2].weight"`` (``"(file)"`` for the whole file).
-        expected: the expected form, in words.
-        got: what was found, in words.
+    The builder calls ``learned_weight`` for each weight given as a mapping (after the task
+    is built) and ``skills`` once for the top-level ``skills`` list (after all tasks are
+    built; ``node`` is None when the file has no such list, and the result is every skill of
+the file, those behind learned weights included); each raises :class:`StackFileError`
+for a bad node.
     """
 
-    def __init__(self, path: object, key: str, expected: str, got: str | None = None):
-        self.path = path
-        self.key = key
-        super().__init__(f"{path}: {key}", expected, got)
+    def learned_weight(self, builder: StackBuilder, task: tk.Task, kind: str, node: Node) -> None: ...
 
-
-def _describe(value: object) -> str:
-    """A short description of a YAML value for error messages."""
-    if value is None:
-        return "nothing (null)"
-    if isinstance(value, (bool, int, float)):
-        return repr(value)
-    if isinstance(value, str):
-        return repr(value) if len(value) < 60 else repr(value[:57] + "...")
-    if isinstance(value, Mapping):
-        return "a mapping with keys " + ", ".join(map(str, value))
-    if isinstance(value, (list, tuple)):
-        try:
-            array = np.asarray(value, dtype=float)
-            return f"shape {array.shape}"
-        except (TypeError, ValueError):
-            return f"a list of {len(value)}"
-    return type(value).__name__
-
-
-@dataclass(frozen=True)
-class _Node:
-    """A value of the file with its key path, for validation with located errors."""
-
-    file: object
-    key: str
-    value: Any
-
-    def error(self, expected: str, got: str | None = None) -> StackFileError:
-        return StackFileError(self.file, self.key, expected, _describe(self.value) if got is None else got)
-
-    def child(self, name: str | int, value: Any) -> "_Node":
-        key = f"{self.key}[{name}]" if isinstance(name, int) else (f"{self.key}.{name}" if self.key else name)
-        return _Node(self.file, key, value)
-
-    def mapping(self, allowed: Iterable[str], required: Iterable[str] = ()) -> dict[str, "_Node"]:
-        """The entries of a mapping; unknown keys (typos) and missing required ones raise."""
-        if not isinstance(self.value, Mapping):
-            raise self.error("a mapping")
-        allowed = tuple(allowed)
-        for name in self.value:
-            if name not in allowed:
-                raise self.child(str(name), self.value[name]).error(
-                    f"a known key here (one of {', '.join(allowed)})", f"unknown key {name!r}")
-        for name in required:
-            if name not in self.value:
-                raise self.child(name, None).error(f"a value (required key of {self.key or 'the file'})", "nothing")
-        return {name: self.child(name, value) for name, value in self.value.items()}
-
-    def items(self, minimum: int = 0) -> list["_Node"]:
-        if not isinstance(self.value, (list, tuple)) or len(self.value) < minimum:
-            raise self.error(f"a list of at least {minimum}" if minimum else "a list")
-        return [self.child(i, v) for i, v in enumerate(self.value)]
-
-    def string(self, choices: Sequence[str] | None = None) -> str:
-        if not isinstance(self.value, str) or (choices is not None and self.value not in choices):
-            raise self.error(f"one of {', '.join(choices)}" if choices is not None else "a string")
-        return self.value
-
-    def strings(self) -> list[str]:
-        return [item.string() for item in self.items(minimum=1)]
-
-    def number(self, minimum: float | None = None, maximum: float | None = None, strict: bool = False) -> float:
-        value = self.value
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
-        if ok and minimum is not None:
-            ok = value > minimum if strict else value >= minimum
-        if ok and maximum is not None:
-            ok = value <= maximum
-        if not ok:
-            bounds = ""
-            if minimum is not None:
-                bounds += f" {'>' if strict else '>='} {minimum}"
-            if maximum is not None:
-                bounds += f"{' and' if bounds else ''} <= {maximum}"
-            raise self.error("a finite number" + bounds)
-        return float(value)
-
-    def integer(self, minimum: int = 0) -> int:
-        if not isinstance(self.value, int) or isinstance(self.value, bool) or self.value < minimum:
-            raise self.error(f"an integer >= {minimum}")
-        return int(self.value)
-
-    def boolean(self) -> bool:
-        if not isinstance(self.value, bool):
-            raise self.error("true or false")
-        return self.value
-
-    def array(self, shape: tuple[int, ...] | None = None) -> np.ndarray:
-        try:
-            array = np.asarray(self.value, dtype=float)
-        except (TypeError, ValueError):
-            raise self.error("numbers" if shape is None else f"numbers of shape {shape}") from None
-        if isinstance(self.value, (str, bool)) or array.dtype == object:
-            raise self.error("numbers")
-        if shape is not None and array.shape != shape:
-            raise self.error(f"numbers of shape {shape}", f"shape {array.shape}")
-        if not np.isfinite(array).all():
-            raise self.error("finite numbers", "NaN or infinity")
-        return array
-
-
-# ----------------------------------------------------------------------- learned models
-class LearnedModel:
-    """A TP-GMM of a stack file, reproduced once per tick for every task that uses it.
-
-    The file's metadata may name output blocks, ``{"outputs": {"left_hand": [1, 2, 3]},
-    "inputs": [0]}`` (global dimensions of the model's data); without ``inputs`` the input
-    is dimension 0 (time, s, since the loop started). Task parameters default to identity
-    frames (``A = I, b = 0``: the model's local coordinates are the world's); the loop's
-    update callback sets the current ones with :meth:`set_frames` (the measured hand poses
-    for the bimanual model, an object's pose, ...).
-
-    Args:
-        path: the model file (``.npz`` of kind ``tpgmm``).
-        model: the loaded model.
-        inputs: input dimensions.
-        outputs: named output blocks (global dimensions).
-
-    Attributes:
-        time_input: whether the loop sets the input to its time each tick (default: a
-            single input dimension; the update callback may still override it).
-        mean: (D,) mean of the last evaluation over all global dimensions (inputs NaN).
-        covariance: (D, D) likewise.
-    """
-
-    def __init__(self, path: Path, model: TPGMM, inputs: Sequence[int], outputs: Mapping[str, Sequence[int]]):
-        self.path = path
-        self.model = model
-        self.inputs = np.asarray(inputs, dtype=int)
-        self.outputs = {name: np.asarray(dims, dtype=int) for name, dims in outputs.items()}
-        self.regressor = OnlineTPGMR(model, in_dims=self.inputs)
-        self.dim = self.regressor.dim
-        p = model.n_frames
-        self.A_pinv = np.repeat(np.eye(self.dim)[None], p, axis=0)
-        self.b = np.zeros((p, self.dim))
-        self.input = np.zeros(self.inputs.size)
-        self.time_input = self.inputs.size == 1
-        self.mean = np.full(self.dim, np.nan)
-        self.covariance = np.full((self.dim, self.dim), np.nan)
-        self._out = self.regressor.out_idx
-        self._position = np.full(self.dim, -1, dtype=int)  # global dim -> row of the GMR output
-        self._position[self._out] = np.arange(self._out.size)
-
-    @property
-    def n_frames(self) -> int:
-        return self.model.n_frames
-
-    def set_frames(self, frames: Sequence[TaskParameters] | None = None, A_pinv: object | None = None,
-                   b: object | None = None) -> None:
-        """Current task parameters: a list of :class:`TaskParameters` (one per frame), or
-        their arrays ``A_pinv (P, d, D)`` and ``b (P, D)`` (cheaper in a tick)."""
-        if frames is not None:
-            A_pinv = np.stack([f.A_pinv for f in frames])
-            b = np.stack([f.b for f in frames])
-        if A_pinv is not None:
-            self.A_pinv = np.asarray(A_pinv, dtype=float)
-        if b is not None:
-            self.b = np.asarray(b, dtype=float)
-
-    def set_input(self, value: object) -> None:
-        """The regression input ``(|I|,)`` (overrides the loop's time for this tick)."""
-        self.input = np.asarray(value, dtype=float).reshape(-1)
-
-    def evaluate(self) -> None:
-        """Product of the frames and GMR at the current input; fills ``mean``/``covariance``.
-
-        Raises what :meth:`OnlineTPGMR.step` raises (non-finite or mis-shaped frames); the
-        loop turns that, and a non-finite output, into a hold with a reason.
-        """
-        mean, covariance = self.regressor.step(self.A_pinv, self.b, self.input)
-        out = self._out
-        self.mean[out] = mean
-        self.covariance[np.ix_(out, out)] = covariance
-
-    def output(self, dims: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Mean (k,) and covariance (k, k) of some output dimensions at the last evaluation."""
-        return self.mean[dims], self.covariance[np.ix_(dims, dims)]
-
-
-@dataclass
-class LearnedWeight:
-    """One task fed by a model output each tick: target <- mean, weight <- scale Sigma^-1.
-
-    Attributes:
-        task: the task (a hierarchy task takes the mean as its offset and the inverse
-            covariance as its precision Gamma).
-        model: the :class:`LearnedModel`.
-        output: the output's name (or its dimensions, written out).
-        dims: (k,) global dimensions of the output.
-        scale: importance factor (> 0) multiplying the learned precision.
-        key: where the weight was given in the file.
-    """
-
-    task: tk.Task
-    model: LearnedModel
-    output: str
-    dims: np.ndarray
-    scale: float
-    key: str = ""
-
-    def apply(self) -> None:
-        """Push the model's last output into the task (raises on a non-PD covariance)."""
-        mean, covariance = self.model.output(self.dims)
-        if isinstance(self.task, tk.OrientationTask):
-            # a quaternion output (4,): its covariance mapped to rotation vectors in the
-            # axes of the (normalised) mean, the target axes of the orientation task
-            quaternion = mean / np.linalg.norm(mean)
-            self.task.set_gaussian(quaternion, quaternion_covariance_to_tangent(mean, covariance), self.scale)
-        elif isinstance(self.task, tk.HierarchyTask):
-            self.task.set_offset(mean)
-            self.task.set_weight_from_covariance(covariance, self.scale)
-        else:
-            self.task.set_gaussian(mean, covariance, self.scale)
+    def skills(self, builder: StackBuilder, node: Node | None, tasks: Mapping[str, tk.Task]) -> list[Any]: ...
 
 
 # ------------------------------------------------------------------------ the stack
@@ -311,8 +65,8 @@ class TaskStack:
         levels: objectives by priority level, highest first (one level: a soft stack).
         constraints: hard equality constraints (e.g. feet).
         limits: box and inequality limits.
-        learned: tasks fed by learned models each tick.
-        models: the learned models, by file.
+        skills: what the control loop evaluates each tick to feed tasks (skills from
+            :mod:`tpgmm_wbc.skills`; the controller itself never reads them).
         current_targets: names of the tasks whose target is taken from the configuration
             when the loop starts (``target: current``, the default).
         controller: the core's controller built from the above.
@@ -327,8 +81,7 @@ class TaskStack:
     levels: list[list[tk.Task]]
     constraints: list[lim.EqualityConstraint] = field(default_factory=list)
     limits: list[lim.Limit] = field(default_factory=list)
-    learned: list[LearnedWeight] = field(default_factory=list)
-    models: dict[Path, LearnedModel] = field(default_factory=dict)
+    skills: list[Any] = field(default_factory=list)
     current_targets: list[str] = field(default_factory=list)
     controller: Controller | None = None
     path: Path | None = None
@@ -354,60 +107,64 @@ class TaskStack:
 
 
 # ------------------------------------------------------------------------- loading
-def tasks_dir() -> Path:
-    """The repository's folder of task-stack files, ``tasks/``."""
-    return Path(__file__).resolve().parents[2] / "tasks"
-
-
 def available_stacks() -> list[str]:
-    """Names of the stack files in :func:`tasks_dir`."""
+    """Names of the stack files in :func:`tpgmm_wbc.resources.tasks_dir`."""
     return sorted(p.stem for p in tasks_dir().glob("*.yaml"))
 
 
-def load_stack(source: str | Path | Mapping[str, Any], robot: Robot | None = None,
-               build_controller: bool = True) -> TaskStack:
-    """Read, validate and build a task-stack file.
+def read_stack(source: str | Path | Mapping[str, Any]) -> tuple[object, Path, Any]:
+    """``(path, folder, content)`` of a stack: a YAML file, the name of a shipped one
+    (e.g. ``"talos_standing"``), or the content as a mapping (path ``"<dict>"``, folder the
+    current directory)."""
+    if isinstance(source, Mapping):
+        return "<dict>", Path.cwd(), dict(source)
+    path = Path(source)
+    if not path.is_file() and path.suffix == "" and (tasks_dir() / f"{path}.yaml").is_file():
+        path = tasks_dir() / f"{path}.yaml"
+    if not path.is_file():
+        raise StackFileError(path, "(file)", f"an existing task-stack file or one of {', '.join(available_stacks())}",
+                             "no such file")
+    try:
+        content = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise StackFileError(path, "(file)", "valid YAML", str(exc).replace("\n", " ")) from None
+    return path, path.resolve().parent, content
+
+
+def build_stack(source: str | Path | Mapping[str, Any], robot: Robot | None = None, build_controller: bool = True,
+                extensions: StackExtensions | None = None) -> TaskStack:
+    """Read, validate and build a task-stack file (the QP part; see the module docstring).
 
     Args:
-        source: a YAML file, the name of one in ``tasks/`` (e.g. ``"talos_standing"``), or
-            the same content as a mapping (relative model paths are then relative to the
-            current directory).
+        source: see :func:`read_stack`.
         robot: an already loaded robot to use (its name and base must match the file's).
         build_controller: also build the core's controller (False: tasks and limits only).
+        extensions: what reads learned weights and skills (None: such entries are refused).
 
     Raises:
         StackFileError: anything malformed, naming the file, the key and the expected form.
     """
-    if isinstance(source, Mapping):
-        path, folder, content = "<dict>", Path.cwd(), dict(source)
-    else:
-        path = Path(source)
-        if not path.is_file() and path.suffix == "" and (tasks_dir() / f"{path}.yaml").is_file():
-            path = tasks_dir() / f"{path}.yaml"
-        folder = path.resolve().parent
-        if not path.is_file():
-            raise StackFileError(path, "(file)", f"an existing task-stack file or one of {', '.join(available_stacks())}",
-                                 "no such file")
-        try:
-            content = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            raise StackFileError(path, "(file)", "valid YAML", str(exc).replace("\n", " ")) from None
-    return _Builder(path, folder, robot).build(_Node(path, "", content), build_controller)
+    path, folder, content = read_stack(source)
+    return StackBuilder(path, folder, robot, extensions).build(Node(path, "", content), build_controller)
 
 
-class _Builder:
-    """Validates the nodes of one file and builds the stack's objects."""
+class StackBuilder:
+    """Validates the nodes of one file and builds the stack's objects.
 
-    def __init__(self, path: object, folder: Path, robot: Robot | None):
+    Attributes:
+        path: the file (``"<dict>"`` for a mapping); folder: where relative paths in it start.
+        robot: the stack's robot (set by :meth:`build` when not given).
+    """
+
+    def __init__(self, path: object, folder: Path, robot: Robot | None, extensions: StackExtensions | None = None):
         self.path = path
         self.folder = folder
         self.robot = robot
-        self.models: dict[Path, LearnedModel] = {}
-        self.learned: list[LearnedWeight] = []
+        self.extensions = extensions
         self.current: list[str] = []
 
     # -- top level -----------------------------------------------------------------------
-    def build(self, root: _Node, build_controller: bool) -> TaskStack:
+    def build(self, root: Node, build_controller: bool) -> TaskStack:
         entries = root.mapping(TOP_KEYS, required=("robot", "tick", "tasks"))
         self.robot = self._robot(entries["robot"], entries.get("base"))
         dt = entries["tick"].number(minimum=0.0, maximum=1.0, strict=True)
@@ -441,13 +198,14 @@ class _Builder:
         levels = self._levels(entries["levels"], order, tasks) if "levels" in entries else [[tasks[n] for n in order]]
         limits = self._limits(entries["limits"]) if "limits" in entries else [lim.ConfigurationLimit()]
         constraints = [lim.EqualityConstraint(tasks[n]) for n in hard]
-        stack = TaskStack(self.robot, dt, solver, damping, tasks, levels, constraints, limits, self.learned,
-                          self.models, self.current, path=None if self.path == "<dict>" else Path(self.path))
+        skills = self._skills(entries.get("skills"), tasks)
+        stack = TaskStack(self.robot, dt, solver, damping, tasks, levels, constraints, limits, skills, self.current,
+                          path=None if self.path == "<dict>" else Path(self.path))
         if build_controller:
             stack.controller = self._controller(stack, backend, root)
         return stack
 
-    def _robot(self, node: _Node, base_node: _Node | None) -> Robot:
+    def _robot(self, node: Node, base_node: Node | None) -> Robot:
         name = node.string()
         base = base_node.string(("fixed", "floating")) if base_node is not None else None
         if self.robot is not None:
@@ -464,11 +222,11 @@ class _Builder:
         except InputError as exc:  # e.g. a base mode the robot does not allow
             raise (base_node or node).error(exc.expected, exc.got) from None
 
-    def _solver(self, node: _Node) -> str:
+    def _solver(self, node: Node) -> str:
         return node.string(available_solvers())
 
     # -- tasks ---------------------------------------------------------------------------
-    def _task_header(self, node: _Node) -> tuple[str, str, _Node]:
+    def _task_header(self, node: Node) -> tuple[str, str, Node]:
         if not isinstance(node.value, Mapping):
             raise node.error("a task mapping with at least name and type")
         if "type" not in node.value:
@@ -478,14 +236,14 @@ class _Builder:
         name = node.child("name", node.value["name"]).string()
         return name, kind, node
 
-    def _frame(self, node: _Node) -> str:
+    def _frame(self, node: Node) -> str:
         name = node.string()
         try:
             return self.robot.check_frame(name)
         except UnknownFrameError as exc:
             raise node.error(f"a frame or link of {self.robot.name}: {exc.expected}") from None
 
-    def _task(self, name: str, kind: str, node: _Node) -> tk.Task:
+    def _task(self, name: str, kind: str, node: Node) -> tk.Task:
         entries = node.mapping(COMMON_TASK_KEYS + TYPE_KEYS[kind], required=("name", "type"))
         hard = entries["hard"].boolean() if "hard" in entries else False
         gain = self._gain(entries.get("gain"))
@@ -538,18 +296,18 @@ class _Builder:
             self._weight(task, kind, entries["weight"])
         return task
 
-    def _selection(self, task: tk.Task, node: _Node, lm: float) -> tk.SelectionTask:
+    def _selection(self, task: tk.Task, node: Node, lm: float) -> tk.SelectionTask:
         rows = [item.integer() for item in node.items(minimum=1)]
         if len(set(rows)) != len(rows) or max(rows) >= task.dim:
             raise node.error(f"distinct coordinates of the task, each in [0, {task.dim})", str(rows))
         return tk.SelectionTask(task, rows, lm_damping=lm, name=task.name)
 
-    def _gain(self, node: _Node | None) -> float | None:
+    def _gain(self, node: Node | None) -> float | None:
         if node is None or node.value == "deadbeat":
             return None
         return node.number(minimum=0.0)
 
-    def _joints(self, node: _Node) -> list[str]:
+    def _joints(self, node: Node) -> list[str]:
         """Joint names from names and group names (or the word ``all``)."""
         robot = self.robot
         if node.value == "all":
@@ -569,9 +327,12 @@ class _Builder:
                                  f"joints: {', '.join(robot.joint_names)})")
         return out
 
-    def _weight(self, task: tk.Task, kind: str, node: _Node) -> None:
+    def _weight(self, task: tk.Task, kind: str, node: Node) -> None:
         if isinstance(node.value, Mapping):
-            self._learned(task, kind, node)
+            if self.extensions is None:
+                raise node.error("a constant weight (learned weights are read by tpgmm_wbc.load_stack)",
+                                 "a learned weight")
+            self.extensions.learned_weight(self, task, kind, node)
             return
         value = node.array()
         m = task.dim
@@ -583,7 +344,7 @@ class _Builder:
                              exc.got if exc.expected.startswith("a scalar") else f"{exc.got} (not {exc.expected})"
                              ) from None
 
-    def _target(self, task: tk.Task, kind: str, node: _Node | None) -> None:
+    def _target(self, task: tk.Task, kind: str, node: Node | None) -> None:
         """Constant targets; ``current`` (the default) is set when the loop starts."""
         if node is None or node.value == "current":
             if kind not in ("linear", "hierarchy"):
@@ -606,58 +367,8 @@ class _Builder:
         except InputError as exc:
             raise node.error(exc.expected, exc.got) from None
 
-    # -- learned weights -----------------------------------------------------------------
-    def _learned(self, task: tk.Task, kind: str, node: _Node) -> None:
-        entries = node.mapping(LEARNED_KEYS, required=("model", "output"))
-        if kind not in LEARNED_TYPES:
-            raise node.error(f"a constant weight: learned weights are for {', '.join(LEARNED_TYPES)} tasks",
-                             "a learned weight")
-        model = self._model(entries["model"])
-        out_node = entries["output"]
-        if isinstance(out_node.value, str):
-            if out_node.value not in model.outputs:
-                names = ", ".join(model.outputs) or "none: the model's metadata names no outputs, give dimensions"
-                raise out_node.error(f"an output named in {model.path.name} ({names})")
-            dims, label = model.outputs[out_node.value], out_node.value
-        else:
-            dims = np.array([item.integer() for item in out_node.items(minimum=1)], dtype=int)
-            label = str(dims.tolist())
-        free = set(model.regressor.out_idx.tolist())
-        if not set(dims.tolist()) <= free or len(set(dims.tolist())) != len(dims):
-            raise out_node.error(f"distinct output dimensions of the model (not its inputs {model.inputs.tolist()}): "
-                                 f"a subset of {sorted(free)}", str(dims.tolist()))
-        size = 4 if kind == "orientation" else task.dim  # orientation: a quaternion [w, x, y, z]
-        if len(dims) != size:
-            raise out_node.error(f"an output of dimension {size}" + (" (a quaternion)" if kind == "orientation" else
-                                                                     " (the task's)"),
-                                 f"{label} of dimension {len(dims)} in {model.path.name}")
-        scale = entries["scale"].number(minimum=0.0, strict=True) if "scale" in entries else 1.0
-        self.learned.append(LearnedWeight(task, model, label, dims, scale, node.key))
-
-    def _model(self, node: _Node) -> LearnedModel:
-        path = Path(node.string())
-        if not path.is_absolute():
-            path = (self.folder / path).resolve()
-        if path in self.models:
-            return self.models[path]
-        try:
-            model = _load_tpgmm(path, "tpgmm")
-            _, header = read_archive(path, "tpgmm")
-        except FileFormatError as exc:
-            raise node.error("an existing tpgmm-wbc TP-GMM file (storage.save_model)", exc.problem) from None
-        metadata = header.get("metadata", {}) or {}
-        inputs = metadata.get("inputs", [0])
-        outputs = metadata.get("outputs", {})
-        try:
-            learned = LearnedModel(path, model, inputs, outputs if isinstance(outputs, Mapping) else {})
-        except (InputError, TypeError, ValueError) as exc:
-            raise node.error("a TP-GMM whose frames share one local dimension and whose metadata 'inputs' are "
-                             "dimensions of it", str(exc)) from None
-        self.models[path] = learned
-        return learned
-
     # -- hierarchies and levels ----------------------------------------------------------
-    def _hierarchy(self, name: str, node: _Node, tasks: dict[str, tk.Task], hard: list[str]
+    def _hierarchy(self, name: str, node: Node, tasks: dict[str, tk.Task], hard: list[str]
                    ) -> tuple[tk.Task, list[str]]:
         entries = node.mapping(COMMON_TASK_KEYS + TYPE_KEYS["hierarchy"], required=("name", "type", "order"))
         for key in ("hard", "target", "gain", "lm_damping"):
@@ -680,7 +391,7 @@ class _Builder:
             self._weight(task, "hierarchy", entries["weight"])
         return task, order
 
-    def _levels(self, node: _Node, order: list[str], tasks: dict[str, tk.Task]) -> list[list[tk.Task]]:
+    def _levels(self, node: Node, order: list[str], tasks: dict[str, tk.Task]) -> list[list[tk.Task]]:
         levels, seen = [], []
         for level in node.items(minimum=1):
             members = []
@@ -698,8 +409,16 @@ class _Builder:
             raise node.error("every objective task in one level", f"{', '.join(missing)} in none")
         return levels
 
+    # -- skills --------------------------------------------------------------------------
+    def _skills(self, node: Node | None, tasks: Mapping[str, tk.Task]) -> list[Any]:
+        if self.extensions is None:
+            if node is not None:
+                raise node.error("no skills here (skills are read by tpgmm_wbc.load_stack)", "a skills list")
+            return []
+        return self.extensions.skills(self, node, tasks)
+
     # -- limits --------------------------------------------------------------------------
-    def _limits(self, node: _Node) -> list[lim.Limit]:
+    def _limits(self, node: Node) -> list[lim.Limit]:
         entries = node.mapping(tuple(LIMIT_KEYS))
         out: list[lim.Limit] = []
         for kind, item in entries.items():
@@ -712,7 +431,7 @@ class _Builder:
                 raise item.error(exc.expected, exc.got) from None
         return out
 
-    def _limit(self, kind: str, o: dict[str, _Node]) -> lim.Limit:
+    def _limit(self, kind: str, o: dict[str, Node]) -> lim.Limit:
         if kind == "configuration":
             return lim.ConfigurationLimit(
                 gain=o["gain"].number(minimum=0.0, maximum=1.0, strict=True) if "gain" in o else 0.95,
@@ -752,7 +471,7 @@ class _Builder:
             detection_distance=o["detection_distance"].number(minimum=0.0) if "detection_distance" in o else 0.05)
 
     # -- the controller ------------------------------------------------------------------
-    def _controller(self, stack: TaskStack, backend: str, root: _Node) -> Controller:
+    def _controller(self, stack: TaskStack, backend: str, root: Node) -> Controller:
         try:
             return build_controller(stack, backend)
         except (InputError, TpgmmWbcError) as exc:  # what only the core can check (e.g. collision geoms)

@@ -1,0 +1,164 @@
+"""Task-stack files, the format: key names and located validation of YAML values.
+
+Every problem in a file raises :class:`StackFileError` naming the file, the key (a path such
+as ``tasks[2].weight``) and the expected form, e.g.::
+
+    tasks/bad.yaml: tasks[2].weight: expected a positive semi-definite (3, 3) matrix, got eigenvalue -1
+
+:class:`Node` is a value of the file with its key path; its readers (``mapping``,
+``number``, ``array``, ...) validate and raise such errors. The builder
+(:mod:`tpgmm_wbc.control.stack.builder`) and the skills' entries
+(:mod:`tpgmm_wbc.skills.stack_entries`) read files with it. The format, key by key, is in
+``docs/task_stacks.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...errors import InputError
+
+
+TOP_KEYS = ("robot", "base", "tick", "solver", "damping", "kinematics", "tasks", "limits", "levels", "description",
+            "skills")
+TASK_TYPES = ("frame_pose", "position", "orientation", "relative_pose", "posture", "com", "linear", "hierarchy")
+LEARNED_TYPES = ("position", "orientation", "com", "posture", "linear", "hierarchy")
+# Keys every task accepts, and the extra keys of each type.
+COMMON_TASK_KEYS = ("name", "type", "gain", "weight", "lm_damping", "hard", "target", "rows")
+TYPE_KEYS = {
+    "frame_pose": ("frame", "weight_axes"),
+    "position": ("frame",),
+    "orientation": ("frame", "weight_axes"),
+    "relative_pose": ("frame", "root", "weight_axes"),
+    "posture": ("joints",),
+    "com": (),
+    "linear": ("dim", "matrix", "velocity"),
+    "hierarchy": ("order", "form", "compensated", "pinv_damping"),
+}
+LIMIT_KEYS = {
+    "configuration": ("gain", "margin", "joints"),
+    "velocity": ("scale", "velocities"),
+    "collision": ("pairs", "gain", "minimum_distance", "detection_distance"),
+}
+LEARNED_KEYS = ("model", "output", "scale")
+
+
+class StackFileError(InputError):
+    """A task-stack file is malformed.
+
+    Args:
+        path: the file (or ``"<dict>"`` for a stack given as a mapping).
+        key: where in the file, e.g. ``"tasks[2].weight"`` (``"(file)"`` for the whole file).
+        expected: the expected form, in words.
+        got: what was found, in words.
+    """
+
+    def __init__(self, path: object, key: str, expected: str, got: str | None = None):
+        self.path = path
+        self.key = key
+        super().__init__(f"{path}: {key}", expected, got)
+
+
+def describe(value: object) -> str:
+    """A short description of a YAML value for error messages."""
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, (bool, int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return repr(value) if len(value) < 60 else repr(value[:57] + "...")
+    if isinstance(value, Mapping):
+        return "a mapping with keys " + ", ".join(map(str, value))
+    if isinstance(value, (list, tuple)):
+        try:
+            array = np.asarray(value, dtype=float)
+            return f"shape {array.shape}"
+        except (TypeError, ValueError):
+            return f"a list of {len(value)}"
+    return type(value).__name__
+
+
+@dataclass(frozen=True)
+class Node:
+    """A value of the file with its key path, for validation with located errors."""
+
+    file: object
+    key: str
+    value: Any
+
+    def error(self, expected: str, got: str | None = None) -> StackFileError:
+        return StackFileError(self.file, self.key, expected, describe(self.value) if got is None else got)
+
+    def child(self, name: str | int, value: Any) -> "Node":
+        key = f"{self.key}[{name}]" if isinstance(name, int) else (f"{self.key}.{name}" if self.key else name)
+        return Node(self.file, key, value)
+
+    def mapping(self, allowed: Iterable[str], required: Iterable[str] = ()) -> dict[str, "Node"]:
+        """The entries of a mapping; unknown keys (typos) and missing required ones raise."""
+        if not isinstance(self.value, Mapping):
+            raise self.error("a mapping")
+        allowed = tuple(allowed)
+        for name in self.value:
+            if name not in allowed:
+                raise self.child(str(name), self.value[name]).error(
+                    f"a known key here (one of {', '.join(allowed)})", f"unknown key {name!r}")
+        for name in required:
+            if name not in self.value:
+                raise self.child(name, None).error(f"a value (required key of {self.key or 'the file'})", "nothing")
+        return {name: self.child(name, value) for name, value in self.value.items()}
+
+    def items(self, minimum: int = 0) -> list["Node"]:
+        if not isinstance(self.value, (list, tuple)) or len(self.value) < minimum:
+            raise self.error(f"a list of at least {minimum}" if minimum else "a list")
+        return [self.child(i, v) for i, v in enumerate(self.value)]
+
+    def string(self, choices: Sequence[str] | None = None) -> str:
+        if not isinstance(self.value, str) or (choices is not None and self.value not in choices):
+            raise self.error(f"one of {', '.join(choices)}" if choices is not None else "a string")
+        return self.value
+
+    def strings(self) -> list[str]:
+        return [item.string() for item in self.items(minimum=1)]
+
+    def number(self, minimum: float | None = None, maximum: float | None = None, strict: bool = False) -> float:
+        value = self.value
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
+        if ok and minimum is not None:
+            ok = value > minimum if strict else value >= minimum
+        if ok and maximum is not None:
+            ok = value <= maximum
+        if not ok:
+            bounds = ""
+            if minimum is not None:
+                bounds += f" {'>' if strict else '>='} {minimum}"
+            if maximum is not None:
+                bounds += f"{' and' if bounds else ''} <= {maximum}"
+            raise self.error("a finite number" + bounds)
+        return float(value)
+
+    def integer(self, minimum: int = 0) -> int:
+        if not isinstance(self.value, int) or isinstance(self.value, bool) or self.value < minimum:
+            raise self.error(f"an integer >= {minimum}")
+        return int(self.value)
+
+    def boolean(self) -> bool:
+        if not isinstance(self.value, bool):
+            raise self.error("true or false")
+        return self.value
+
+    def array(self, shape: tuple[int, ...] | None = None) -> np.ndarray:
+        try:
+            array = np.asarray(self.value, dtype=float)
+        except (TypeError, ValueError):
+            raise self.error("numbers" if shape is None else f"numbers of shape {shape}") from None
+        if isinstance(self.value, (str, bool)) or array.dtype == object:
+            raise self.error("numbers")
+        if shape is not None and array.shape != shape:
+            raise self.error(f"numbers of shape {shape}", f"shape {array.shape}")
+        if not np.isfinite(array).all():
+            raise self.error("finite numbers", "NaN or infinity")
+        return array

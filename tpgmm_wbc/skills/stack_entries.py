@@ -1,0 +1,155 @@
+"""What a task-stack file says about skills: learned weights and the ``skills`` list.
+
+The control room's builder (:mod:`tpgmm_wbc.control.stack.builder`) hands these entries to
+:class:`SkillEntries`; :func:`tpgmm_wbc.runtime.load_stack` connects the two.
+
+* A task's ``weight: {model: file.npz, output: name | [dims], scale: s}`` binds the task to
+  an output of a TP-GMM file (:class:`~tpgmm_wbc.skills.learned_model.LearnedModel`, one per
+  file).
+* ``skills: [{type: bimanual, model: file.npz, ...}]`` builds a skill of a registered type
+  (:data:`SKILL_TYPES`) over tasks of the file; see ``docs/task_stacks.md`` for the keys.
+
+Relative model paths are relative to the stack file's folder. Every problem raises
+:class:`~tpgmm_wbc.control.stack.StackFileError` naming the key.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control.stack import Node, StackBuilder
+from ..control.stack.schema import LEARNED_KEYS, LEARNED_TYPES
+from ..control.tasks import OrientationTask, PositionTask, Task
+from ..errors import FileFormatError, InputError
+from ..learning.storage import load_model, read_archive
+from ..learning.tpgmm import TPGMM
+from .bimanual.skill import BimanualSkill
+from .learned_model import LearnedModel
+from .skill import Skill
+
+
+def _model_path(builder: StackBuilder, node: Node) -> Path:
+    path = Path(node.string())
+    return path if path.is_absolute() else (builder.folder / path).resolve()
+
+
+def _read_model(node: Node, path: Path) -> tuple[TPGMM, dict[str, Any]]:
+    """A TP-GMM file and its metadata, or a located error."""
+    try:
+        model = load_model(path, "tpgmm")
+        _, header = read_archive(path, "tpgmm")
+    except FileFormatError as exc:
+        raise node.error("an existing tpgmm-wbc TP-GMM file (storage.save_model)", exc.problem) from None
+    metadata = header.get("metadata", {}) or {}
+    return model, metadata if isinstance(metadata, Mapping) else {}
+
+
+# ----------------------------------------------------------------------- skill types
+def _bimanual(builder: StackBuilder, node: Node, entries: dict[str, Node], model: TPGMM,
+              tasks: Mapping[str, Task]) -> Skill:
+    """``type: bimanual``: :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`."""
+    obj = entries["object"].mapping(("position", "orientation"), required=("position", "orientation"))
+    frames = dict(BimanualSkill.FRAMES)
+    if "frames" in entries:
+        for side, item in entries["frames"].mapping(("left", "right")).items():
+            name = item.string()
+            try:
+                frames[side] = builder.robot.check_frame(name)
+            except InputError as exc:
+                raise item.error(f"a frame or link of {builder.robot.name}: {exc.expected}") from None
+    names = dict(BimanualSkill.TASKS)
+    if "tasks" in entries:
+        for side, item in entries["tasks"].mapping(("left", "right")).items():
+            pair = item.strings()
+            if len(pair) != 2:
+                raise item.error("[position task, orientation task]")
+            names[side] = (pair[0], pair[1])
+    for side, (position, orientation) in names.items():
+        for name, kind in ((position, "position"), (orientation, "orientation")):
+            if not isinstance(tasks.get(name), PositionTask if kind == "position" else OrientationTask):
+                raise node.child("tasks", names).error(f"the name of a {kind} task of this file for the {side} hand",
+                                                        repr(name))
+    options: dict[str, Any] = {}
+    if "delay" in entries:
+        options["delay"] = entries["delay"].number(minimum=0.0)
+    if "compliance" in entries:
+        options["compliance"] = entries["compliance"].number(minimum=0.0, maximum=1.0)
+    try:
+        return BimanualSkill(model, obj["position"].array((3,)), obj["orientation"].array((4,)), frames=frames,
+                             tasks=names, **options)
+    except InputError as exc:
+        raise node.error(exc.expected, exc.got) from None
+
+
+#: Skill types a stack file may name: type -> (extra keys, required keys, builder).
+SKILL_TYPES: dict[str, tuple[tuple[str, ...], tuple[str, ...], Callable[..., Skill]]] = {
+    "bimanual": (("object", "frames", "tasks", "delay", "compliance"), ("object",), _bimanual),
+}
+
+
+class SkillEntries:
+    """The :class:`~tpgmm_wbc.control.stack.StackExtensions` of the skills room."""
+
+    def __init__(self) -> None:
+        self.models: dict[Path, LearnedModel] = {}
+
+    # -- learned weights -----------------------------------------------------------------
+    def learned_weight(self, builder: StackBuilder, task: Task, kind: str, node: Node) -> None:
+        entries = node.mapping(LEARNED_KEYS, required=("model", "output"))
+        if kind not in LEARNED_TYPES:
+            raise node.error(f"a constant weight: learned weights are for {', '.join(LEARNED_TYPES)} tasks",
+                             "a learned weight")
+        model = self._learned_model(builder, entries["model"])
+        out_node = entries["output"]
+        if isinstance(out_node.value, str):
+            if out_node.value not in model.outputs:
+                names = ", ".join(model.outputs) or "none: the model's metadata names no outputs, give dimensions"
+                raise out_node.error(f"an output named in {model.path.name} ({names})")
+            dims, label = model.outputs[out_node.value], out_node.value
+        else:
+            dims = np.array([item.integer() for item in out_node.items(minimum=1)], dtype=int)
+            label = str(dims.tolist())
+        free = set(model.regressor.out_idx.tolist())
+        if not set(dims.tolist()) <= free or len(set(dims.tolist())) != len(dims):
+            raise out_node.error(f"distinct output dimensions of the model (not its inputs {model.inputs.tolist()}): "
+                                 f"a subset of {sorted(free)}", str(dims.tolist()))
+        size = 4 if kind == "orientation" else task.dim  # orientation: a quaternion [w, x, y, z]
+        if len(dims) != size:
+            what = " (a quaternion)" if kind == "orientation" else " (the task's)"
+            raise out_node.error(f"an output of dimension {size}{what}",
+                                 f"{label} of dimension {len(dims)} in {model.path.name}")
+        scale = entries["scale"].number(minimum=0.0, strict=True) if "scale" in entries else 1.0
+        model.bind(task, label, dims, scale, node.key)
+
+    def _learned_model(self, builder: StackBuilder, node: Node) -> LearnedModel:
+        path = _model_path(builder, node)
+        if path in self.models:
+            return self.models[path]
+        model, metadata = _read_model(node, path)
+        inputs = metadata.get("inputs", [0])
+        outputs = metadata.get("outputs", {})
+        try:
+            learned = LearnedModel(path, model, inputs, outputs if isinstance(outputs, Mapping) else {})
+        except (InputError, TypeError, ValueError) as exc:
+            raise node.error("a TP-GMM whose frames share one local dimension and whose metadata 'inputs' are "
+                             "dimensions of it", str(exc)) from None
+        self.models[path] = learned
+        return learned
+
+    # -- skills --------------------------------------------------------------------------
+    def skills(self, builder: StackBuilder, node: Node | None, tasks: Mapping[str, Task]) -> list[Skill]:
+        """The learned models of the file's weights, then the skills of its ``skills`` list."""
+        out: list[Skill] = list(self.models.values())
+        for item in [] if node is None else node.items():
+            if not isinstance(item.value, Mapping) or "type" not in item.value:
+                raise item.error(f"a skill mapping with a type (one of {', '.join(SKILL_TYPES)})")
+            kind = item.child("type", item.value["type"]).string(tuple(SKILL_TYPES))
+            extra, required, build = SKILL_TYPES[kind]
+            entries = item.mapping(("type", "model", *extra), required=("type", "model", *required))
+            model, _ = _read_model(entries["model"], _model_path(builder, entries["model"]))
+            out.append(build(builder, item, entries, model, tasks))
+        return out
