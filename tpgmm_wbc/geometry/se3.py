@@ -3,70 +3,77 @@
 Conventions are mink's (its ``SE3`` class; Solà et al., "A micro Lie theory"): a pose is
 stored as ``wxyz_xyz`` (7,), tangent vectors are ``[linear (3); angular (3)]``, ``log`` is the
 SE(3) logarithm and ``jlog(T)`` the inverse right Jacobian ``Jr^-1(log T)``, so that
-``log(T exp(xi)) ~ log(T) + jlog(T) xi`` for a small body twist ``xi``.
+``log(T exp(xi)) ~ log(T) + jlog(T) xi`` for a small body twist ``xi``. The controller's pose
+errors and Jacobians are therefore mink's (the mink-equivalence test compares them).
 
-mink's compiled helpers (``mink.lie._lie_ops_c``) are used when present, with mink's
-pure-Python ``SE3`` as the fallback: the controller's pose errors and Jacobians are then the
-very numbers mink computes (the mink-equivalence test relies on it).
+Computed with Pinocchio's public functions (``log6_quat``, ``Jlog6``, ``SE3``), which are
+compiled: about 1-2.5 us per call against 10-100 us for mink's pure-Python ``SE3`` (see
+``benchmarks/bench_se3.py``). One convention is mink's rather than Pinocchio's: ``jlog`` is
+the identity for rotations with ``theta^2 < 1e-10`` (mink drops the translation coupling
+there; the exact Jacobian differs by ``-rho^ / 2`` in the upper-right block).
 
 Functions: ``pose_from_matrix(R, p)``, ``inverse_multiply(a, b) = a^-1 b``, ``log(T)`` (6,),
-``jlog(T)`` (6, 6), ``adjoint(T)`` (6, 6), ``inverse(T)``, ``pose_vector(p, e)``.
+``jlog(T)`` (6, 6), ``adjoint(T)`` (6, 6), ``inverse(T)``, ``pose_vector(p, e)``. Inputs are
+not validated (per-tick code): float arrays of the documented shapes, unit quaternions.
 """
 
 from __future__ import annotations
 
+from math import atan2, sqrt
+
 import numpy as np
+import pinocchio as pin
 
-try:  # compiled, ~0.5 us per call
-    from mink.lie import _lie_ops_c as _native
-except ImportError:  # pragma: no cover - depends on the mink build
-    _native = None
+__all__ = ["adjoint", "inverse", "inverse_multiply", "jlog", "log", "pose_from_matrix", "pose_vector"]
 
-from mink.lie import SE3, SO3
+# wxyz_xyz <-> Pinocchio's XYZQUAT [px, py, pz, x, y, z, w].
+_TO_XYZQUAT = np.array([4, 5, 6, 1, 2, 3, 0])
+_TO_WXYZ_XYZ = np.array([6, 3, 4, 5, 0, 1, 2])
+
+# mink's threshold on theta^2 below which jlog is the identity.
+_JLOG_IDENTITY_THETA_SQ = 1e-10
 
 
-def _pose_from_matrix_py(rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
-    return SE3.from_rotation_and_translation(SO3.from_matrix(rotation), position).wxyz_xyz
+def _placement(pose: np.ndarray) -> pin.SE3:
+    return pin.XYZQUATToSE3(pose[_TO_XYZQUAT])
+
+
+def _pose(placement: pin.SE3) -> np.ndarray:
+    return pin.SE3ToXYZQUAT(placement)[_TO_WXYZ_XYZ]
 
 
 def pose_from_matrix(rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
-    """``wxyz_xyz`` (7,) of a rotation (3, 3) (C order) and a position (3,) m."""
-    if _native is not None:
-        return _native.xmat_xpos_to_wxyz_xyz(rotation.reshape(9), position)
-    return _pose_from_matrix_py(rotation, position)
+    """``wxyz_xyz`` (7,) of a rotation (3, 3) and a position (3,) m."""
+    return _pose(pin.SE3(rotation, position))
 
 
-def _inverse_multiply_py(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a^-1 b`` of two poses ``wxyz_xyz``."""
-    return (SE3(wxyz_xyz=a).inverse() @ SE3(wxyz_xyz=b)).wxyz_xyz
+def inverse_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a^-1 b`` (7,) of two poses ``wxyz_xyz``."""
+    return _pose(_placement(a).actInv(_placement(b)))
 
 
-def _log_py(pose: np.ndarray) -> np.ndarray:
-    """SE(3) logarithm (6,) ``[linear; angular]`` of a pose ``wxyz_xyz``."""
-    return SE3(wxyz_xyz=pose).log()
+def log(pose: np.ndarray) -> np.ndarray:
+    """SE(3) logarithm (6,) ``[linear; angular]`` of a pose ``wxyz_xyz`` (the shortest rotation: sign-free)."""
+    return pin.log6_quat(pose[_TO_XYZQUAT]).vector
 
 
-def _jlog_py(pose: np.ndarray) -> np.ndarray:
-    """Inverse right Jacobian (6, 6) of the SE(3) logarithm at ``pose``."""
-    return SE3(wxyz_xyz=pose).jlog()
+def jlog(pose: np.ndarray) -> np.ndarray:
+    """Inverse right Jacobian (6, 6) of the SE(3) logarithm at ``pose``; the identity below mink's threshold."""
+    w, x, y, z = pose[:4].tolist()
+    theta = 2.0 * atan2(sqrt(x * x + y * y + z * z), abs(w))
+    if theta * theta < _JLOG_IDENTITY_THETA_SQ:
+        return np.eye(6)
+    return pin.Jlog6(_placement(pose))
 
 
-def _adjoint_py(pose: np.ndarray) -> np.ndarray:
-    """Adjoint (6, 6) of a pose, acting on ``[linear; angular]`` twists."""
-    return SE3(wxyz_xyz=pose).adjoint()
+def adjoint(pose: np.ndarray) -> np.ndarray:
+    """Adjoint (6, 6) of a pose, acting on ``[linear; angular]`` twists: ``[[R, p^ R], [0, R]]``."""
+    return _placement(pose).action
 
 
-def _inverse_py(pose: np.ndarray) -> np.ndarray:
+def inverse(pose: np.ndarray) -> np.ndarray:
     """Inverse pose ``wxyz_xyz``."""
-    return SE3(wxyz_xyz=pose).inverse().wxyz_xyz
-
-
-# Per-tick functions: the compiled ones themselves when available (no wrapper call).
-inverse_multiply = _native.se3_inverse_multiply if _native is not None else _inverse_multiply_py
-log = _native.se3_log if _native is not None else _log_py
-jlog = _native.se3_jlog if _native is not None else _jlog_py
-adjoint = _native.se3_adjoint if _native is not None else _adjoint_py
-inverse = _native.se3_inverse if _native is not None else _inverse_py
+    return _pose(_placement(pose).inverse())
 
 
 def pose_vector(position: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
