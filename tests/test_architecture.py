@@ -35,7 +35,7 @@ _BASE = frozenset({"errors", "checks"})
 LAYERS: dict[str, frozenset[str]] = {
     "errors": frozenset(),
     "checks": frozenset({"errors"}),
-    "resources": frozenset(),
+    "resources": _BASE,
     "geometry": _BASE,
     "learning": _BASE | {"geometry"},
     "robots": _BASE | {"geometry", "resources"},

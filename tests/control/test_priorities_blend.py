@@ -62,7 +62,7 @@ def test_blend_equals_equation_6_6(setup, form):
 def test_a_dominant_candidate_gives_its_strict_hierarchy(setup):
     """Weights (1, 0), joint form: the blend is the strict solution A_1 mu (left first)."""
     robot, left, right = setup
-    blend = HierarchyBlend.from_orders([left, right], orders=[(0, 1), (1, 0)], weights=(1.0, 0.0), form="joint")
+    blend = HierarchyBlend.from_orders([left, right], orders=[(0, 1), (1, 0)], weights=(1.0, 0.0))  # the joint form (default)
     controller = Controller(robot, blend, dt=DT, damping=1e-6)
     _targets(controller, left, right)
     result = controller.solve(robot.home)

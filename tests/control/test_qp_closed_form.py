@@ -1,5 +1,5 @@
 """One task with a full weight: the QP optimum equals the weighted least-squares closed form
-``(J^T W J + lambda I)^-1 J^T W b`` (eq. 3.61; equations.md §7), for every backend."""
+``(J^T W J + lambda I)^-1 J^T W b`` (eq. 3.61; docs/method.md §7), for every backend."""
 
 import numpy as np
 import pytest

@@ -17,10 +17,10 @@ from tpgmm_wbc.skills.bimanual import layout
 
 OBJECT_POSITION, OBJECT_ORIENTATION = np.array([0.6, 0.0, 0.3]), Q.exp(np.array([0.0, 0.0, 0.1]))
 HANDS = [
-    {"name": "left_position", "type": "position", "frame": "left_tool", "gain": 50.0, "weight": 10.0},
-    {"name": "left_orientation", "type": "orientation", "frame": "left_tool", "weight_axes": "world", "gain": 50.0},
-    {"name": "right_position", "type": "position", "frame": "right_tool", "gain": 50.0, "weight": 10.0},
-    {"name": "right_orientation", "type": "orientation", "frame": "right_tool", "gain": 50.0},
+    {"name": "lp", "type": "position", "frame": "left_tool", "gain": 50.0, "weight": 10.0},
+    {"name": "lo", "type": "orientation", "frame": "left_tool", "weight_axes": "world", "gain": 50.0},
+    {"name": "rp", "type": "position", "frame": "right_tool", "gain": 50.0, "weight": 10.0},
+    {"name": "ro", "type": "orientation", "frame": "right_tool", "gain": 50.0},
     {"name": "posture", "type": "posture", "gain": 1.0, "weight": 1e-3},
 ]
 
@@ -51,7 +51,11 @@ def model_file(tmp_path_factory, talos):
     return path
 
 
+TASKS = {"left": ["lp", "lo"], "right": ["rp", "ro"]}
+
+
 def _content(model_file, **skill):
+    skill.setdefault("tasks", TASKS)
     entry = {"type": "bimanual", "model": str(model_file),
              "object": {"position": OBJECT_POSITION.tolist(), "orientation": OBJECT_ORIENTATION.tolist()}, **skill}
     return {"robot": "talos", "base": "fixed", "tick": 0.002, "tasks": HANDS, "skills": [entry]}
@@ -61,10 +65,11 @@ def test_a_stack_file_names_the_skill_and_the_loop_feeds_its_commands(talos, mod
     stack = load_stack(_content(model_file, delay=0.1), robot=talos)
     (skill,) = stack.skills
     assert isinstance(skill, BimanualSkill) and skill.delay == 0.1
-    assert skill.task_names == ("left_position", "left_orientation", "right_position", "right_orientation")
+    assert skill.task_names == ("lp", "lo", "rp", "ro")
     # the same skill built in Python gives the same commands for the same measured state
     reference = BimanualSkill(TPGMM(skill.model.priors, skill.model.means, skill.model.covariances),
-                              OBJECT_POSITION, OBJECT_ORIENTATION, delay=0.1)
+                              OBJECT_POSITION, OBJECT_ORIENTATION, delay=0.1,
+                              tasks={side: tuple(names) for side, names in TASKS.items()})
     from tpgmm_wbc.control import ControlModel
 
     loop = ControlLoop(stack, KinematicPlant(stack), timing=True)
@@ -84,16 +89,16 @@ def test_a_stack_file_names_the_skill_and_the_loop_feeds_its_commands(talos, mod
     assert reference.last["t"] == pytest.approx(loop.time - 0.1) and loop.time > 0.1
     assert loop.last.timing.models > 0  # the skill runs in the loop's model stage
     # world-axes orientation covariance: as given for the world-axes task, rotated for the other
-    left_cov = expected["left_orientation"].covariance
-    np.testing.assert_allclose(stack.task("left_orientation").weight, np.linalg.inv(left_cov), rtol=1e-8)
-    R = Q.to_matrix(expected["right_orientation"].target)
-    right_cov = expected["right_orientation"].covariance
-    np.testing.assert_allclose(stack.task("right_orientation").weight, R.T @ np.linalg.inv(right_cov) @ R, rtol=1e-8)
+    left_cov = expected["lo"].covariance
+    np.testing.assert_allclose(stack.task("lo").weight, np.linalg.inv(left_cov), rtol=1e-8)
+    R = Q.to_matrix(expected["ro"].target)
+    right_cov = expected["ro"].covariance
+    np.testing.assert_allclose(stack.task("ro").weight, R.T @ np.linalg.inv(right_cov) @ R, rtol=1e-8)
 
 
 def test_bad_skill_entries_are_named(talos, model_file, tmp_path):
     with pytest.raises(StackFileError) as info:
-        load_stack(_content(model_file, tasks={"left": ["left_position", "posture"]}), robot=talos)
+        load_stack(_content(model_file, tasks={"left": ["lp", "posture"]}), robot=talos)
     assert info.value.key == "skills[0].tasks" and "orientation task" in info.value.expected
     with pytest.raises(StackFileError) as info:
         load_stack(_content(model_file, gain=3.0), robot=talos)
@@ -114,7 +119,7 @@ def test_bad_skill_entries_are_named(talos, model_file, tmp_path):
 
 class _Faulty(Skill):
     name = "faulty"
-    task_names = ("left_position",)
+    task_names = ("lp",)
 
     def __init__(self):
         self.mode = "ok"
@@ -123,7 +128,7 @@ class _Faulty(Skill):
         if self.mode == "raise":
             raise RuntimeError("sensor lost")
         value = np.nan if self.mode == "nan" else 0.0
-        return {"left_position": TaskCommand(feedforward=np.array([value, 0.0, 0.0]))}
+        return {"lp": TaskCommand(feedforward=np.array([value, 0.0, 0.0]))}
 
 
 def test_a_failing_skill_holds_the_robot_and_says_why(talos):
@@ -136,7 +141,7 @@ def test_a_failing_skill_holds_the_robot_and_says_why(talos):
     assert report.status is TickStatus.HOLD_MODEL and "faulty" in report.reason and "sensor lost" in report.reason
     skill.mode = "nan"
     report = loop.tick()
-    assert report.status is TickStatus.HOLD_MODEL and "task left_position" in report.reason and "non-finite" in report.reason
+    assert report.status is TickStatus.HOLD_MODEL and "task lp" in report.reason and "non-finite" in report.reason
     skill.mode = "ok"
     assert loop.tick().status is TickStatus.OK
     nowhere = _Faulty()

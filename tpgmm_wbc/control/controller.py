@@ -29,7 +29,7 @@ from .tasks import Task
 
 
 class Controller:
-    """Differential IK as a QP (eqs. 3.58-3.66, 6.2.1; equations.md §7) in joint velocity.
+    """Differential IK as a QP (eqs. 3.58-3.66, 6.2.1; docs/method.md §7) in joint velocity.
 
     Args:
         robot: a loaded :class:`~tpgmm_wbc.robots.Robot` or a :class:`ControlModel`.

@@ -1,7 +1,7 @@
 """Task weights: validation and the square-root factor used to build the QP.
 
 A task contributes ``1/2 || J v - b ||^2_W`` to the QP objective, with ``W`` an m x m
-symmetric positive semi-definite matrix (eq. 3.61; equations.md §7). The controller never
+symmetric positive semi-definite matrix (eq. 3.61; docs/method.md §7). The controller never
 forms ``J^T W J`` task by task: it stores a factor ``F`` (k x m, ``F^T F = W``) and stacks the
 weighted rows ``F J`` and ``F b``, so that ``H = A^T A`` is one product for all tasks.
 
@@ -101,8 +101,3 @@ def precision_factor(covariance: object, m: int, scale: float = 1.0, name: str =
     if info != 0:
         raise WeightError(name, "a symmetric positive definite covariance", "a singular Cholesky factor")
     return np.sqrt(scale) * inverse
-
-
-def is_diagonal(matrix: np.ndarray) -> bool:
-    """Whether a square matrix has no off-diagonal entries."""
-    return np.count_nonzero(matrix - np.diag(np.diagonal(matrix))) == 0

@@ -310,16 +310,13 @@ class ControlLoop:
         status = TickStatus.OK if result.status is SolveStatus.SOLVED else TickStatus.PARTIAL
         return self._report(status, result.message, velocity, result, clock)
 
-    def run(self, ticks: int, on_tick: Callable[[TickReport], None] | None = None) -> list[TickReport]:
-        """``ticks`` ticks; returns the reports whose status is not OK (holds, partial solves).
-        ``on_tick(report)`` is called after every tick (e.g. to record)."""
+    def run(self, ticks: int) -> list[TickReport]:
+        """``ticks`` ticks; returns the reports whose status is not OK (holds, partial solves)."""
         unusual = []
         for _ in range(int(ticks)):
             report = self.tick()
             if report.status is not TickStatus.OK:
                 unusual.append(report)
-            if on_tick is not None:
-                on_tick(report)
         return unusual
 
     # -- internals -------------------------------------------------------------------------

@@ -53,14 +53,6 @@ def _bimanual(builder: StackBuilder, node: Node, entries: dict[str, Node], model
               tasks: Mapping[str, Task]) -> Skill:
     """``type: bimanual``: :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`."""
     obj = entries["object"].mapping(("position", "orientation"), required=("position", "orientation"))
-    frames = dict(BimanualSkill.FRAMES)
-    if "frames" in entries:
-        for side, item in entries["frames"].mapping(("left", "right")).items():
-            name = item.string()
-            try:
-                frames[side] = builder.robot.check_frame(name)
-            except InputError as exc:
-                raise item.error(f"a frame or link of {builder.robot.name}: {exc.expected}") from None
     names = dict(BimanualSkill.TASKS)
     if "tasks" in entries:
         for side, item in entries["tasks"].mapping(("left", "right")).items():
@@ -73,21 +65,17 @@ def _bimanual(builder: StackBuilder, node: Node, entries: dict[str, Node], model
             if not isinstance(tasks.get(name), PositionTask if kind == "position" else OrientationTask):
                 raise node.child("tasks", names).error(f"the name of a {kind} task of this file for the {side} hand",
                                                         repr(name))
-    options: dict[str, Any] = {}
-    if "delay" in entries:
-        options["delay"] = entries["delay"].number(minimum=0.0)
-    if "compliance" in entries:
-        options["compliance"] = entries["compliance"].number(minimum=0.0, maximum=1.0)
+    delay = entries["delay"].number(minimum=0.0) if "delay" in entries else 0.0
     try:
-        return BimanualSkill(model, obj["position"].array((3,)), obj["orientation"].array((4,)), frames=frames,
-                             tasks=names, **options)
+        return BimanualSkill(model, obj["position"].array((3,)), obj["orientation"].array((4,)), tasks=names,
+                             delay=delay)
     except InputError as exc:
         raise node.error(exc.expected, exc.got) from None
 
 
 #: Skill types a stack file may name: type -> (extra keys, required keys, builder).
 SKILL_TYPES: dict[str, tuple[tuple[str, ...], tuple[str, ...], Callable[..., Skill]]] = {
-    "bimanual": (("object", "frames", "tasks", "delay", "compliance"), ("object",), _bimanual),
+    "bimanual": (("object", "tasks", "delay"), ("object",), _bimanual),
 }
 
 

@@ -1,4 +1,4 @@
-"""Soft priorities: one QP, the weighted sum of every task's term (eq. 3.61; equations.md §7)."""
+"""Soft priorities: one QP, the weighted sum of every task's term (eq. 3.61; docs/method.md §7)."""
 
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ class SoftPriority(Priority):
 
     The relative importance of tasks is their weights. Without active limits the optimum is
     ``v = (sum_k J_k^T W_k J_k + lambda I)^-1 sum_k J_k^T W_k b_k``, the product of the
-    tasks' Gaussians mapped to joint space (equations.md §7).
+    tasks' Gaussians mapped to joint space (docs/method.md §7).
     """
 
     def __init__(self, tasks: Sequence[Task]):

@@ -5,7 +5,7 @@ damping) subject to the limits and to keeping the optimum of every level above,
 ``Jbar_<i (v - v*_{i-1}) = 0`` with ``Jbar_<i`` the stacked weighted Jacobians of the levels
 above and the hard equalities. The kept rows are handled by a change of variables
 ``v = v*_{i-1} + Z z`` (Z an orthonormal basis of their null space, from one SVD; directions
-with singular values below ``rank_tolerance`` times the largest count as free), so each
+with singular values below ``RANK_TOLERANCE`` times the largest count as free), so each
 level's QP has no equality rows, the bounds become inequality rows, and ``z = 0`` is always
 feasible. (With the kept equalities and active bounds together, DAQP and ProxQP report such
 near-singular problems infeasible.) Directions a level does not see get a small weight towards
@@ -48,6 +48,8 @@ if TYPE_CHECKING:
     from .context import QPContext
 
 METHODS = ("qp", "nullspace", "auto")
+#: Relative singular-value cut-off for the kept rows and the pseudo-inverses.
+RANK_TOLERANCE = 1e-9
 
 #: Slack (rad/s) on the bounds and inequality rows of the levels solved in the null space of
 #: the kept rows. The kept optimum often sits on many active bounds (velocity-limited ticks);
@@ -103,12 +105,10 @@ class StrictPriority(Priority):
         method: ``"qp"``, ``"nullspace"`` or ``"auto"`` (see the module docstring).
         damping: per-level extra damping (added to the controller's); a float for all levels
             or one per level.
-        rank_tolerance: relative singular-value cut-off for the kept rows / pseudo-inverses.
-        minimum_norm: solve the final minimum-norm QP when the levels leave freedom.
     """
 
     def __init__(self, levels: Sequence[Task | Sequence[Task]], method: str = "qp",
-                 damping: float | Sequence[float] = 0.0, rank_tolerance: float = 1e-9, minimum_norm: bool = True):
+                 damping: float | Sequence[float] = 0.0):
         if method not in METHODS:
             raise TaskDefinitionError("method", f"one of {', '.join(METHODS)}", repr(method))
         levels = [check_tasks([lv] if isinstance(lv, Task) else lv, f"levels[{i}]") for i, lv in enumerate(levels)]
@@ -119,13 +119,9 @@ class StrictPriority(Priority):
         dampings = [float(damping)] * len(levels) if np.isscalar(damping) else [float(d) for d in damping]
         if len(dampings) != len(levels) or not all(np.isfinite(d) and d >= 0 for d in dampings):
             raise TaskDefinitionError("damping", f"a value >= 0 or {len(levels)} of them", repr(damping))
-        if not 0.0 < rank_tolerance < 1.0:
-            raise TaskDefinitionError("rank_tolerance", "a value in (0, 1)", repr(rank_tolerance))
         super().__init__(levels)
         self.method = method
         self.dampings = dampings
-        self.rank_tolerance = float(rank_tolerance)
-        self.minimum_norm = minimum_norm
 
     @property
     def supports_inequalities(self) -> bool:  # type: ignore[override]
@@ -165,16 +161,16 @@ class StrictPriority(Priority):
             basis, kept = self._reduce(kept, objective.rows)
             if basis.shape[1] == 0:  # fully determined: the lower levels have no freedom left
                 return Outcome(velocity, SolveStatus.SOLVED, "", len(self._objectives), iterations)
-        if self.minimum_norm:
-            # min 1/2 ||v||^2 over the freedom left, i.e. over z with v = v* + Z z
-            k = basis.shape[1]
-            solution = self._solve_level(ctx, len(self._objectives), np.eye(nv), np.zeros(nv), velocity, basis,
-                                         None, reduced=(np.eye(k), basis.T @ velocity))
-            iterations += max(solution.iterations, 0)
-            if not solution.found:
-                return Outcome(velocity, SolveStatus.PARTIAL, f"minimum-norm QP failed: {solution.status}",
-                               len(self._objectives), iterations)
-            velocity = np.clip(solution.x, ctx.lower, ctx.upper)
+        # the freedom the levels leave goes to the minimum-norm velocity
+        # min 1/2 ||v||^2 over the freedom left, i.e. over z with v = v* + Z z
+        k = basis.shape[1]
+        solution = self._solve_level(ctx, len(self._objectives), np.eye(nv), np.zeros(nv), velocity, basis,
+                                     None, reduced=(np.eye(k), basis.T @ velocity))
+        iterations += max(solution.iterations, 0)
+        if not solution.found:
+            return Outcome(velocity, SolveStatus.PARTIAL, f"minimum-norm QP failed: {solution.status}",
+                           len(self._objectives), iterations)
+        velocity = np.clip(solution.x, ctx.lower, ctx.upper)
         return Outcome(velocity, SolveStatus.SOLVED, "", len(self._objectives), iterations)
 
     def _null_regularization(self, H: np.ndarray, rows: np.ndarray | None) -> np.ndarray:
@@ -193,7 +189,7 @@ class StrictPriority(Priority):
         """Keep ``rows`` too: the free basis Z (nv, k) and the orthonormal kept rows (r, nv),
         from one SVD of the stacked rows."""
         _, s, vt = np.linalg.svd(np.vstack([kept, rows]), full_matrices=True)
-        rank = int(np.count_nonzero(s > self.rank_tolerance * s[0])) if s.size and s[0] > 0 else 0
+        rank = int(np.count_nonzero(s > RANK_TOLERANCE * s[0])) if s.size and s[0] > 0 else 0
         return vt[rank:].T, vt[:rank]
 
     def _solve_level(self, ctx: "QPContext", level: int, H: np.ndarray, c: np.ndarray, velocity: np.ndarray,
@@ -256,5 +252,5 @@ class StrictPriority(Priority):
             jacobians.append(objective.rows.copy())
             targets.append(objective.rhs.copy())
         damping = np.sqrt(ctx.damping + max(self.dampings)) if max(self.dampings) > 0 else 0.0
-        velocity = nullspace_solution(jacobians, targets, self.rank_tolerance, damping)
+        velocity = nullspace_solution(jacobians, targets, RANK_TOLERANCE, damping)
         return Outcome(velocity, SolveStatus.SOLVED, "", len(self._objectives), 0)

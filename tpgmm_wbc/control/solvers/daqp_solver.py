@@ -18,21 +18,17 @@ _STATUS = {1: "optimal", 2: "soft optimal", -1: "infeasible", -2: "cycling", -3:
 
 class DaqpSolver(QPSolver):
     """DAQP. Options are DAQP settings (``primal_tol``, ``dual_tol``, ``iter_limit``, ...).
-
-    Args:
-        warm_start: reuse the previous active set when the sizes are unchanged.
-    """
+    The previous active set is reused while the problem's sizes are unchanged."""
 
     name = "daqp"
 
-    def __init__(self, warm_start: bool = True, unconstrained_first: bool = True, **options: object):
+    def __init__(self, unconstrained_first: bool = True, **options: object):
         super().__init__(unconstrained_first, **options)
-        self.warm_start = warm_start
         self._shape: tuple[int, int, int] | None = None
         self._model: daqp.Model | None = None
 
     def clone(self) -> "DaqpSolver":
-        return DaqpSolver(self.warm_start, self.unconstrained_first, **self.options)
+        return DaqpSolver(self.unconstrained_first, **self.options)
 
     def _arrays(self, n: int, k: int, r: int) -> None:
         m = n + k + r
@@ -64,7 +60,7 @@ class DaqpSolver(QPSolver):
             bu[n + k:] = b
             bl[n + k:] = b
             rows[k:] = A
-        if new or not self.warm_start:
+        if new:
             self._model = daqp.Model()
             if self.options:
                 self._model.settings = dict(self.options)

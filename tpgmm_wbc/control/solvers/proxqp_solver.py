@@ -15,23 +15,19 @@ _SOLVED = {proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED}
 class ProxqpSolver(QPSolver):
     """ProxQP. Options: ``eps_abs`` (default 1e-9; the error on v is about eps_abs divided by
     the smallest eigenvalue of H), ``eps_rel`` (0), ``max_iter`` (default 1000: an infeasible
-    problem is reported in a few ms instead of ProxQP's default of seconds)...
-
-    Args:
-        warm_start: start from the previous solution.
-    """
+    problem is reported in a few ms instead of ProxQP's default of seconds)... Each solve
+    starts from the previous solution."""
 
     name = "proxqp"
 
-    def __init__(self, warm_start: bool = True, unconstrained_first: bool = True, eps_abs: float = 1e-9,
-                 eps_rel: float = 0.0, max_iter: int = 1000, **options: object):
-        super().__init__(unconstrained_first, eps_abs=eps_abs, eps_rel=eps_rel, max_iter=max_iter, **options)
-        self.warm_start = warm_start
+    def __init__(self, unconstrained_first: bool = True, eps_abs: float = 1e-9, **options: object):
+        options = {"eps_rel": 0.0, "max_iter": 1000, **options}
+        super().__init__(unconstrained_first, eps_abs=eps_abs, **options)
         self._shape: tuple[int, int, int] | None = None
         self._qp = None
 
     def clone(self) -> "ProxqpSolver":
-        return ProxqpSolver(self.warm_start, self.unconstrained_first, **self.options)
+        return ProxqpSolver(self.unconstrained_first, **self.options)
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:
         shape = n, k, r = problem_shape(c, G, A)
@@ -43,8 +39,7 @@ class ProxqpSolver(QPSolver):
             for key, value in self.options.items():
                 setattr(qp.settings, key, value)
             qp.settings.verbose = False
-            if self.warm_start:
-                qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             qp.init(H, c, A if r else None, b if r else None, G if k else None, lin, h if k else None, lbox, ubox)
             self._qp, self._shape = qp, shape
         else:

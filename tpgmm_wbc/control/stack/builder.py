@@ -479,7 +479,7 @@ class StackBuilder:
             raise StackFileError(self.path, key, "a stack the controller accepts", str(exc)) from None
 
 
-def build_controller(stack: TaskStack, backend: str = "pinocchio", profile: bool = False) -> Controller:
+def build_controller(stack: TaskStack, backend: str = "pinocchio") -> Controller:
     """The core's :class:`Controller` for a stack: strict levels when there are several,
     a :class:`HierarchyBlend` when the single level holds candidate hierarchies, else a
     :class:`SoftPriority`; hard tasks become :class:`EqualityConstraint` limits."""
@@ -491,4 +491,4 @@ def build_controller(stack: TaskStack, backend: str = "pinocchio", profile: bool
         others = [t for t in level if not isinstance(t, tk.HierarchyTask)]
         priority = HierarchyBlend(candidates, others) if candidates else SoftPriority(level)
     return Controller(stack.robot, priority, list(stack.limits) + list(stack.constraints), dt=stack.dt,
-                      solver=stack.solver, damping=stack.damping, backend=backend, profile=profile)
+                      solver=stack.solver, damping=stack.damping, backend=backend)

@@ -59,9 +59,8 @@ class FramePoseTask(PoseTargetTask):
     def _parts(self, model: "ControlModel") -> tuple[np.ndarray, np.ndarray]:
         """Fill ``error``; return ``jlog(T_t^-1 T_b)`` (6, 6) and the body Jacobian (6, nv)."""
         require_target(self, self.target)
-        relative = lie.inverse_multiply(self.target, model.frame_pose(self._handle))
-        self.error = lie.log(relative)
-        return lie.jlog(relative), model.frame_jacobian_local(self._handle)
+        self.error, jlog = lie.log_jlog(lie.inverse_multiply(self.target, model.frame_pose(self._handle)))
+        return jlog, model.frame_jacobian_local(self._handle)
 
     def _evaluate(self, model: "ControlModel") -> np.ndarray:
         jlog, body_jacobian = self._parts(model)
@@ -73,9 +72,8 @@ class FramePoseTask(PoseTargetTask):
         # Fused per-tick path: rows = (F jlog) J_body; the same numbers as F @ compute().
         require_target(self, self.target)
         handle = self._handle
-        relative = lie.inverse_multiply(self.target, model.frame_pose(handle))
-        self.error = error = lie.log(relative)
-        jlog = lie.jlog(relative)
+        error, jlog = lie.log_jlog(lie.inverse_multiply(self.target, model.frame_pose(handle)))
+        self.error = error
         factor = self._effective
         np.matmul(factor @ jlog, model.frame_jacobian_local(handle), out=rows)
         # rhs = F b with b = M xi_ff - K e (target_velocity is refreshed by compute() only)

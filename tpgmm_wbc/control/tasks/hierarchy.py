@@ -15,7 +15,7 @@ the damping ``lambda``, the controller's ``damping``). Two forms:
 
 * ``form="joint"`` (default): the candidate proposes its strict solution ``A_j mu_j`` with the
   joint-space weight ``A_j Gamma_j A_j^T``; the blend minimises
-  ``sum_j || v - A_j mu_j ||^2_{A_j Gamma_j A_j^T} + lambda ||v||^2`` (equations.md §6), the
+  ``sum_j || v - A_j mu_j ||^2_{A_j Gamma_j A_j^T} + lambda ||v||^2`` (docs/method.md §6), the
   product of the candidates' joint-space Gaussians:
   ``v = (sum_j A_j Gamma_j A_j^T + lambda I)^-1 sum_j A_j Gamma_j A_j^T A_j mu_j``.
   One dominant candidate gives exactly its strict solution.

@@ -75,8 +75,8 @@ class OrientationTask(Task):
         frame_pose = self._frame_pose
         frame_pose[:4] = model.frame_pose(self._handle)[:4]
         # SE(3) helpers with zero translations: the angular part is the SO(3) log / jlog.
-        relative = lie.inverse_multiply(self.target, frame_pose)
-        self.error[:] = lie.log(relative)[3:]
-        np.matmul(lie.jlog(relative)[3:, 3:], model.frame_rotation(self._handle).T, out=self._ff_map)
+        error, jlog = lie.log_jlog(lie.inverse_multiply(self.target, frame_pose))
+        self.error[:] = error[3:]
+        np.matmul(jlog[3:, 3:], model.frame_rotation(self._handle).T, out=self._ff_map)
         np.matmul(self._ff_map, model.frame_jacobian(self._handle)[3:], out=self.jacobian)
         return self._ff_map

@@ -60,8 +60,8 @@ class RelativePoseTask(PoseTargetTask):
         pose_r = model.frame_pose(self._root_handle)
         relative = lie.inverse_multiply(pose_r, pose_b)            # T_rb
         error_pose = lie.inverse_multiply(self.target, relative)   # T_tb
-        self.error[:] = lie.log(error_pose)
-        jlog = lie.jlog(error_pose)
+        error, jlog = lie.log_jlog(error_pose)
+        self.error[:] = error
         body_b = block_rotation(model.frame_rotation(self._handle).T)
         body_r = block_rotation(model.frame_rotation(self._root_handle).T)
         ad_br = lie.adjoint(lie.inverse(relative))

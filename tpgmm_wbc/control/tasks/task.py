@@ -16,7 +16,7 @@ DS-GMR spring-damper, eqs. 4.6-4.9), ``M`` the map from that velocity to error r
 (identity unless stated by the task), and the feedback gain ``K`` in 1/s (``gain``;
 ``None`` means dead-beat ``K = 1/dt``, i.e. mink's ``gain=1``; mink's ``alpha`` is ``K dt``).
 The QP term is ``1/2 (J v - b)^T W (J v - b)`` with the full symmetric PSD weight ``W``
-(m, m) (eq. 3.61, equations.md §7).
+(m, m) (eq. 3.61, docs/method.md §7).
 
 A learned Gaussian plugs in with :meth:`Task.set_weight_from_covariance` (``W = scale *
 Sigma^-1``, Cholesky) and the task's own ``set_gaussian`` (mean -> target).

@@ -98,9 +98,11 @@ def reproduce(scene: SweepScene, skill: LearnedSkill, recordings: list[BimanualR
     return ExperimentResult(metrics, {"P2": log})
 
 
-def _relative_errors(log: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Relative pose between the hands vs a reference run: position in the left hand's
-    frame (m), angle (rad), and position in the base frame (m, ``x_R - x_L``)."""
+def relative_errors(log: dict[str, np.ndarray],
+                    reference: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Error of the relative pose between the hands against a reference run, per sample of
+    the shorter log: position in the left hand's frame (m), angle (rad), and position in
+    the base frame (m, ``x_R - x_L``); each ``(n,)``."""
     n = min(len(log["time"]), len(reference["time"]))
     p, e = rp.relative_pose(*(log[k][:n] for k in POSES))
     p0, e0 = rp.relative_pose(*(reference[k][:n] for k in POSES))
@@ -135,7 +137,7 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
                             compliance=compliance)
         pushed = pushed_run.arrays()
         logs[name], logs[f"{name}_unpushed"] = pushed, base
-        position, angle, position_base = _relative_errors(pushed, base)
+        position, angle, position_base = relative_errors(pushed, base)
         t = pushed["time"][: position.size]
         during = (t >= push.start) & (t < push.start + push.duration)
         after = t >= push.start + push.duration
@@ -148,8 +150,8 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
         # (time-aligned samples of the recording, 100 Hz) during the push.
         idx = _aligned(pushed, recording.time, stack.dt)
         demo = {k: getattr(recording, k)[: idx.size] for k in ("time",) + POSES}
-        demo_position, demo_angle, _ = _relative_errors({k: pushed[k][idx] for k in demo}, demo)
-        base_position, base_angle, _ = _relative_errors({k: base[k][idx] for k in demo}, demo)
+        demo_position, demo_angle, _ = relative_errors({k: pushed[k][idx] for k in demo}, demo)
+        base_position, base_angle, _ = relative_errors({k: base[k][idx] for k in demo}, demo)
         demo_during = (demo["time"] >= push.start) & (demo["time"] < push.start + push.duration)
         metrics[name] = {
             "relative_position_error_vs_demonstration_mean_m": float(demo_position[demo_during].mean()),
@@ -217,7 +219,7 @@ def ideal_tracking_report(models: dict, recording: BimanualRecording, push: rp.P
     for name, model in models.items():
         pushed = ideal_tracking(model, recording, push, duration, pose_coupling=pose_coupling)
         base = ideal_tracking(model, recording, push, duration, shift=(0.0, 0.0, 0.0), twist=0.0, pose_coupling=pose_coupling)
-        position, angle, position_base = _relative_errors(pushed, base)
+        position, angle, position_base = relative_errors(pushed, base)
         t = pushed["time"]
         during = (t >= push.start) & (t < push.start + push.duration)
         release = push.start + push.duration

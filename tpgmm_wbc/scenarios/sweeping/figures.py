@@ -8,7 +8,7 @@ import numpy as np
 
 from ...geometry import quaternion as quat
 from . import reproduction as rp
-from .experiments import area_of, euler_zyx
+from .experiments import area_of, euler_zyx, relative_errors
 from .motion import AreaPose
 
 GREY, RED, BLUE = "0.6", "tab:red", "tab:blue"
@@ -114,13 +114,11 @@ def fig_relative_error(out: Path, logs: dict, predicted: dict | None = None) -> 
     (``perturb.coupling.predicted_steady_state_P2_over_P1``), P = 1's error times the
     ratios the learned coupling predicts at steady state (dotted), the level P = 2 could
     reach with ideal tracking once settled."""
-    from .experiments import _relative_errors
-
     plt = _plt()
     fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     errors = {}
     for name, style in (("P1", "--"), ("P2", "-")):
-        _, angle, position = _relative_errors(logs[name], logs[f"{name}_unpushed"])
+        _, angle, position = relative_errors(logs[name], logs[f"{name}_unpushed"])
         t = logs[name]["time"][: angle.size]
         errors[name] = (t, angle, position)
         axes[0].plot(t, np.rad2deg(angle), style, color=BLUE, lw=1.2, label=name)

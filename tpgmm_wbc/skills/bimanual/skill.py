@@ -170,12 +170,13 @@ class BimanualSkill(Skill):
         last: the last :meth:`update`'s ``{"left": HandCommand, "right": HandCommand, "t": s}``.
     """
 
+    name = "bimanual"
     FRAMES = {"left": "left_tool", "right": "right_tool"}
     TASKS = {"left": ("left_position", "left_orientation"), "right": ("right_position", "right_orientation")}
 
     def __init__(self, model: TPGMM, object_position: object, object_orientation: object, gains: Gains = Gains(),
                  compliance: float = 0.0, pose_coupling: bool = False, frames: dict[str, str] | None = None,
-                 tasks: dict[str, tuple[str, str]] | None = None, delay: float = 0.0, name: str = "bimanual"):
+                 tasks: dict[str, tuple[str, str]] | None = None, delay: float = 0.0):
         if not (0.0 <= compliance <= 1.0):
             raise InputError("compliance", "a fraction in [0, 1]", repr(compliance))
         if model.n_frames not in (1, 2) or set(model.local_dims) != {15}:
@@ -202,7 +203,6 @@ class BimanualSkill(Skill):
         if not (np.isfinite(delay) and delay >= 0.0):
             raise InputError("delay", "a non-negative number of seconds", repr(delay))
         self.delay = float(delay)
-        self.name = name
         self.timing = SkillTiming()
         self.last: dict[str, object] = {}
         self._handles: dict[str, int] = {}
