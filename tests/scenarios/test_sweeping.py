@@ -124,7 +124,7 @@ def test_learned_coupling_predicts_the_settled_ideal_tracking_ratio(result, push
     only = {"shift": {"twist": 0.0}, "twist": {"shift": (0.0, 0.0, 0.0)}}[push]
     pushed = experiments.ideal_tracking(model, recording, window, 3.0, **only)
     base = experiments.ideal_tracking(model, recording, window, 3.0, shift=(0.0, 0.0, 0.0), twist=0.0)
-    _, angle, position = experiments._relative_errors(pushed, base)
+    _, angle, position = experiments.relative_errors(pushed, base)
     t = pushed["time"]
     settled = (t >= window.start + 0.5 * window.duration) & (t < window.start + window.duration)
     if push == "shift":
