@@ -62,8 +62,13 @@ class Ours:
         self.hands = [FramePoseTask(h, weight=random_spd(rng, 6, 1.0) if full else 1.0) for h in HANDS]
         n = len(robot.joint_names)
         posture = PostureTask(weight=random_spd(rng, n, 1e-6) if full else 1e-6)
-        self.controller = Controller(robot, self.hands + [posture], [ConfigurationLimit()], dt=DT,
-                                     solver=make_solver(solver, unconstrained_first=fast_path))
+        self.controller = Controller(
+            robot,
+            self.hands + [posture],
+            [ConfigurationLimit()],
+            dt=DT,
+            solver=make_solver(solver, unconstrained_first=fast_path),
+        )
         self.q = start_configuration(robot)
         self.controller.model.update(self.q)
         for task in self.hands + [posture]:
@@ -150,9 +155,12 @@ def run(ticks: int = 2000, warmup: int = 200) -> dict:
         "final_joint_difference_daqp_vs_mink": float(np.abs(variants["ours-daqp"].q - mink_q).max()),
         "hand_travel": float(np.abs(mink_q - start_configuration(robot)).max()),
         "failures": {name: variants[name].failures for name in names if name != "mink"},
-        "fast_path_share": {name: variants[name].controller._ctx.solvers[0].fast_solves
-                            / max(variants[name].controller._ctx.solvers[0].calls, 1)
-                            for name in names if name != "mink"},
+        "fast_path_share": {
+            name: variants[name].controller._ctx.solvers[0].fast_solves
+            / max(variants[name].controller._ctx.solvers[0].calls, 1)
+            for name in names
+            if name != "mink"
+        },
         "ticks": ticks,
         "warmup": warmup,
     }
@@ -204,20 +212,28 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=200)
     args = parser.parse_args()
     report = run(args.ticks, args.warmup)
-    print(f"Talos fixed base, 2 hand pose tasks + posture, configuration limit, dt {DT * 1e3:.0f} ms, "
-          f"{report['warmup']} warm-up + {report['ticks']} timed ticks, interleaved")
+    print(
+        f"Talos fixed base, 2 hand pose tasks + posture, configuration limit, dt {DT * 1e3:.0f} ms, "
+        f"{report['warmup']} warm-up + {report['ticks']} timed ticks, interleaved"
+    )
     print(f"{'variant':14s} {'median us/tick':>15s} {'ratio to mink':>14s}")
     for name, value in report["median_us"].items():
         print(f"{name:14s} {value:15.1f} {report['ratio_to_mink'][name]:14.3f}")
     print(f"full-weight / diagonal-weight tick: {report['full_over_diagonal']:.3f}")
-    print(f"final joint angles, ours vs mink: max |dq| = {report['final_joint_difference_vs_mink']:.2e} rad "
-          f"(fast path off: {report['final_joint_difference_daqp_vs_mink']:.2e}); "
-          f"largest joint travel {report['hand_travel']:.3f} rad")
+    print(
+        f"final joint angles, ours vs mink: max |dq| = {report['final_joint_difference_vs_mink']:.2e} rad "
+        f"(fast path off: {report['final_joint_difference_daqp_vs_mink']:.2e}); "
+        f"largest joint travel {report['hand_travel']:.3f} rad"
+    )
     print(f"solver failures: {report['failures']}")
-    print("share of ticks answered by the unconstrained fast path: "
-          + ", ".join(f"{k} {v:.2f}" for k, v in report["fast_path_share"].items()))
-    print("stage medians (us, separate sequential run): "
-          + ", ".join(f"{k} {v:.1f}" for k, v in report["breakdown_us"].items()))
+    print(
+        "share of ticks answered by the unconstrained fast path: "
+        + ", ".join(f"{k} {v:.2f}" for k, v in report["fast_path_share"].items())
+    )
+    print(
+        "stage medians (us, separate sequential run): "
+        + ", ".join(f"{k} {v:.1f}" for k, v in report["breakdown_us"].items())
+    )
 
 
 if __name__ == "__main__":

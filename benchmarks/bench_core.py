@@ -21,10 +21,10 @@ import numpy as np
 from tpgmm_wbc.geometry import quaternion as Q
 from tpgmm_wbc.learning.em import EMData, check_regulariser, expectation, fit_em
 from tpgmm_wbc.learning.initialization import time_bins
-from tpgmm_wbc.skills.bimanual.skill import BimanualSkill
 from tpgmm_wbc.learning.online import OnlineTPGMR
 from tpgmm_wbc.learning.pose_frames import PoseFrameBuilder, pose_task_parameters
 from tpgmm_wbc.learning.tpgmm import TPGMM, local_data
+from tpgmm_wbc.skills.bimanual.skill import BimanualSkill
 
 K, N_DEMOS, N_STEPS = 10, 4, 800
 
@@ -44,7 +44,10 @@ def synthetic_bimanual(rng: np.random.Generator):
         obj_q = np.tile(Q.exp(np.array([0.0, 0.0, rng.uniform(-0.3, 0.3)])), (N_STEPS, 2, 1))
         other_p = np.stack([right, left], axis=1)
         other_q = np.stack([rot_r, rot_l], axis=1)
-        frames = [pose_task_parameters(other_p, other_q, name="other hand"), pose_task_parameters(obj_p, obj_q, name="object")]
+        frames = [
+            pose_task_parameters(other_p, other_q, name="other hand"),
+            pose_task_parameters(obj_p, obj_q, name="object"),
+        ]
         demos.append((data, frames))
     return demos
 
@@ -80,7 +83,12 @@ def main() -> None:
 
     _, frames = demos[0]
     t = demos[0][0][:, :1]
-    static = [pose_task_parameters(f.b[0, [1, 2, 3, 8, 9, 10]].reshape(2, 3), Q.normalize(np.stack([f.A[0, 4:8, 4], f.A[0, 11:15, 11]]))) for f in frames]
+    static = [
+        pose_task_parameters(
+            f.b[0, [1, 2, 3, 8, 9, 10]].reshape(2, 3), Q.normalize(np.stack([f.A[0, 4:8, 4], f.A[0, 11:15, 11]]))
+        )
+        for f in frames
+    ]
     fixed = median_time(lambda: model.regress(static, t), 30)
     moving = median_time(lambda: model.regress(frames, t), 10)
 

@@ -72,7 +72,10 @@ def main() -> None:
     print("Talos physics, 1 kHz        mj_step (x real time)   loop (x real time)   target")
     for base in ("fixed", "floating"):
         raw, loop = bench_physics(base)
-        print(f"talos ({base}){'':<{15 - len(base)}} {raw:>12.1f}            {loop:>12.1f}          >= 5x {'ok' if loop >= 5 else 'MISSED'}")
+        print(
+            f"talos ({base}){'':<{15 - len(base)}} {raw:>12.1f}            {loop:>12.1f}          "
+            f">= 5x {'ok' if loop >= 5 else 'MISSED'}"
+        )
 
 
 if __name__ == "__main__":

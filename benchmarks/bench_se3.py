@@ -103,9 +103,12 @@ def main() -> None:
         native = None
     if native is not None:
         candidates["mink compiled helpers (private)"] = {
-            "inverse_multiply": native.se3_inverse_multiply, "log": native.se3_log, "jlog": native.se3_jlog,
+            "inverse_multiply": native.se3_inverse_multiply,
+            "log": native.se3_log,
+            "jlog": native.se3_jlog,
             "log_jlog": lambda x: (native.se3_log(x), native.se3_jlog(x)),
-            "adjoint": native.se3_adjoint, "inverse": native.se3_inverse,
+            "adjoint": native.se3_adjoint,
+            "inverse": native.se3_inverse,
             "pose_from_matrix": lambda r, p: native.xmat_xpos_to_wxyz_xyz(r.reshape(9), p),
         }
     reference = candidates.get("mink compiled helpers (private)", MINK)
@@ -114,8 +117,9 @@ def main() -> None:
     samples = [_random_pose(rng, theta) for theta in np.geomspace(1e-12, 3.14, 60) for _ in range(20)]
     for label, functions in candidates.items():
         row = [microseconds(functions[name], args.get(name, (relative,))) for name in NAMES]
-        agreement = [max(_difference(functions[name](x), reference[name](x)) for x in samples)
-                     for name in ("log", "jlog")]
+        agreement = [
+            max(_difference(functions[name](x), reference[name](x)) for x in samples) for name in ("log", "jlog")
+        ]
         print(f"{label:34s}" + "".join(f"{value:17.2f}" for value in row) + f"{agreement[0]:15.1e}{agreement[1]:10.1e}")
 
 

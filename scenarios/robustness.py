@@ -26,14 +26,14 @@ from pathlib import Path
 
 import numpy as np
 
-from tpgmm_wbc.runtime.loop import ControlLoop, KinematicPlant, TickStatus
 from tpgmm_wbc.runtime import load_stack
+from tpgmm_wbc.runtime.loop import ControlLoop, KinematicPlant, TickStatus
 from tpgmm_wbc.simulation import Simulator
 
 HANDS = {"left_hand": "left_tool", "right_hand": "right_tool"}
 SHOULDERS = {"left_hand": "arm_left_1_link", "right_hand": "arm_right_1_link"}
 TARGET_PERIOD = 250  # ticks between target jumps (0.5 s at 2 ms)
-WARMUP = 1000        # ticks before the memory baseline
+WARMUP = 1000  # ticks before the memory baseline
 MEASURED_LIMIT_TOLERANCE = 1e-3  # rad: MuJoCo's joint limits are soft constraints
 COMMANDED_LIMIT_TOLERANCE = 1e-9
 
@@ -73,13 +73,19 @@ class RandomTargets:
                 direction /= np.linalg.norm(direction)
                 distance = 100.0 if rng.random() < 0.1 else rng.uniform(1.5, 3.0)
                 quaternion = rng.normal(size=4)
-                self.stack.task(hand).set_target(self.shoulders[hand] + distance * direction,
-                                                 quaternion / np.linalg.norm(quaternion))
+                self.stack.task(hand).set_target(
+                    self.shoulders[hand] + distance * direction, quaternion / np.linalg.norm(quaternion)
+                )
             self.unreachable += 1
 
 
-def run(ticks: int = 100_000, stack_name: str = "talos_hands", physics: bool = True, seed: int = 0,
-        trace_memory: bool = True) -> dict:
+def run(
+    ticks: int = 100_000,
+    stack_name: str = "talos_hands",
+    physics: bool = True,
+    seed: int = 0,
+    trace_memory: bool = True,
+) -> dict:
     """The long run; returns its metrics (see the module docstring)."""
     stack = load_stack(stack_name)
     plant = Simulator(stack.robot) if physics else KinematicPlant(stack)
@@ -122,8 +128,12 @@ def run(ticks: int = 100_000, stack_name: str = "talos_hands", physics: bool = T
             reasons.setdefault(report.status.value, report.reason)
         commanded = plant.controller.q_target if physics else loop.plant.q[n_base_q:]
         q, v = loop.plant.state()
-        if not (np.isfinite(report.velocity).all() and np.isfinite(commanded).all() and np.isfinite(q).all()
-                and np.isfinite(v).all()):
+        if not (
+            np.isfinite(report.velocity).all()
+            and np.isfinite(commanded).all()
+            and np.isfinite(q).all()
+            and np.isfinite(v).all()
+        ):
             counts["nonfinite"] += 1
         excess = max(float((limits.lower - commanded).max()), float((commanded - limits.upper).max()))
         worst_commanded = max(worst_commanded, excess)
@@ -141,13 +151,21 @@ def run(ticks: int = 100_000, stack_name: str = "talos_hands", physics: bool = T
         tracemalloc.stop()
     memory["rss_end_bytes"] = rss_bytes()
     return {
-        "ticks": ticks, "stack": stack_name, "plant": "mujoco physics (1 kHz)" if physics else "kinematic",
-        "simulated_s": ticks * stack.dt, "wall_s": wall, "wall_per_tick_ms": 1e3 * wall / ticks,
+        "ticks": ticks,
+        "stack": stack_name,
+        "plant": "mujoco physics (1 kHz)" if physics else "kinematic",
+        "simulated_s": ticks * stack.dt,
+        "wall_s": wall,
+        "wall_per_tick_ms": 1e3 * wall / ticks,
         "target_draws": {"reachable": targets.reachable, "unreachable": targets.unreachable},
-        **counts, "worst_commanded_excess_rad": worst_commanded, "worst_measured_excess_rad": worst_measured,
+        **counts,
+        "worst_commanded_excess_rad": worst_commanded,
+        "worst_measured_excess_rad": worst_measured,
         "measured_excess_rad_p50_p99": [float(np.percentile(measured_excess, p)) for p in (50, 99)],
         "ticks_measured_excess_over_1e-2_rad": int((measured_excess > 1e-2).sum()),
-        "statuses": statuses, "first_reasons": reasons, "memory": memory,
+        "statuses": statuses,
+        "first_reasons": reasons,
+        "memory": memory,
         "fallen": bool(sim.is_fallen()) if sim is not None else False,
     }
 

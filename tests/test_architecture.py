@@ -43,12 +43,22 @@ LAYERS: dict[str, frozenset[str]] = {
     "control": _BASE | {"geometry", "robots", "resources"},
     "skills": _BASE | {"geometry", "learning", "robots", "control", "resources"},
     "runtime": _BASE | {"geometry", "learning", "robots", "control", "skills", "simulation", "resources"},
-    "scenarios": _BASE | {"geometry", "learning", "robots", "control", "skills", "simulation", "runtime",
-                          "resources", "__init__"},
-    "cli": _BASE | {"geometry", "learning", "robots", "control", "skills", "simulation", "runtime", "scenarios",
-                    "resources", "__init__"},
-    "__init__": _BASE | {"geometry", "learning", "robots", "control", "skills", "simulation", "runtime",
-                         "resources"},
+    "scenarios": _BASE
+    | {"geometry", "learning", "robots", "control", "skills", "simulation", "runtime", "resources", "__init__"},
+    "cli": _BASE
+    | {
+        "geometry",
+        "learning",
+        "robots",
+        "control",
+        "skills",
+        "simulation",
+        "runtime",
+        "scenarios",
+        "resources",
+        "__init__",
+    },
+    "__init__": _BASE | {"geometry", "learning", "robots", "control", "skills", "simulation", "runtime", "resources"},
 }
 
 
@@ -57,9 +67,9 @@ LAYERS: dict[str, frozenset[str]] = {
 
 @dataclass(frozen=True)
 class Module:
-    name: str           # dotted, e.g. "tpgmm_wbc.control.model"
-    path: str           # e.g. "tpgmm_wbc/control/model.py"
-    is_package: bool    # an __init__.py
+    name: str  # dotted, e.g. "tpgmm_wbc.control.model"
+    path: str  # e.g. "tpgmm_wbc/control/model.py"
+    is_package: bool  # an __init__.py
     tree: ast.Module
 
 
@@ -67,13 +77,13 @@ class Module:
 class Import:
     """One imported module or name, as written in ``module`` at ``line``."""
 
-    module: str           # the importing module
+    module: str  # the importing module
     line: int
-    statement: str        # the source text of the import statement
-    base: str             # the absolute module imported from (``from base import name``) or imported
-    name: str | None      # the imported name, None for ``import base``
-    target: str           # the module this import executes: ``base.name`` if that is a module, else ``base``
-    runtime: bool         # False under ``if TYPE_CHECKING:``
+    statement: str  # the source text of the import statement
+    base: str  # the absolute module imported from (``from base import name``) or imported
+    name: str | None  # the imported name, None for ``import base``
+    target: str  # the module this import executes: ``base.name`` if that is a module, else ``base``
+    runtime: bool  # False under ``if TYPE_CHECKING:``
 
 
 @dataclass
@@ -105,7 +115,8 @@ def _module_name(path: str) -> tuple[str, bool]:
 
 def _is_type_checking(test: ast.expr) -> bool:
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
 
 
 def _import_nodes(tree: ast.AST, runtime: bool = True):
@@ -143,8 +154,9 @@ def parse_package(sources: dict[str, str]) -> Package:
             statement = ast.unparse(node)
             if isinstance(node, ast.Import):
                 for alias in node.names:
-                    package.imports.append(Import(module.name, node.lineno, statement, alias.name, None,
-                                                  alias.name, runtime))
+                    package.imports.append(
+                        Import(module.name, node.lineno, statement, alias.name, None, alias.name, runtime)
+                    )
                     if alias.asname:
                         bound[alias.asname] = alias.name
                     else:
@@ -158,8 +170,9 @@ def parse_package(sources: dict[str, str]) -> Package:
                     continue
                 full = f"{base}.{alias.name}"
                 is_module = full in modules if _internal(base) else _external_module(full)
-                package.imports.append(Import(module.name, node.lineno, statement, base, alias.name,
-                                              full if is_module else base, runtime))
+                package.imports.append(
+                    Import(module.name, node.lineno, statement, base, alias.name, full if is_module else base, runtime)
+                )
                 if is_module:
                     bound[alias.asname or alias.name] = full
     return package
@@ -195,8 +208,10 @@ def layering_violations(package: Package, layers: dict[str, frozenset[str]] = LA
     out = []
     for module in package.modules:
         if room(module) not in layers:
-            out.append(f"{package.modules[module].path}: room {room(module)!r} of {module} is not in the layering "
-                       f"table; add it to LAYERS with the rooms it may import")
+            out.append(
+                f"{package.modules[module].path}: room {room(module)!r} of {module} is not in the layering "
+                f"table; add it to LAYERS with the rooms it may import"
+            )
     for imp in package.imports:
         if not _internal(imp.target):
             continue
@@ -204,8 +219,10 @@ def layering_violations(package: Package, layers: dict[str, frozenset[str]] = LA
         if mine == theirs or mine not in layers or theirs in layers[mine]:
             continue
         allowed = ", ".join(sorted(layers[mine])) or "nothing"
-        out.append(f"{package.where(imp.module, imp.line)}: {imp.module} (room {mine}) imports {imp.target} "
-                   f"(room {theirs}) in `{imp.statement}`; {mine} may import: {allowed}")
+        out.append(
+            f"{package.where(imp.module, imp.line)}: {imp.module} (room {mine}) imports {imp.target} "
+            f"(room {theirs}) in `{imp.statement}`; {mine} may import: {allowed}"
+        )
     return out
 
 
@@ -258,11 +275,15 @@ def _private_uses(package: Package, internal: bool) -> list[str]:
         scope = imp.module if internal else ""
         private = _private_module_outside(imp.target, scope) or _private_module_outside(imp.base, scope)
         if private:
-            out.append(f"{package.where(imp.module, imp.line)}: {imp.module} imports the private module "
-                       f"{private} in `{imp.statement}`")
+            out.append(
+                f"{package.where(imp.module, imp.line)}: {imp.module} imports the private module "
+                f"{private} in `{imp.statement}`"
+            )
         elif imp.name and _private(imp.name) and imp.target == imp.base:
-            out.append(f"{package.where(imp.module, imp.line)}: {imp.module} imports the private name "
-                       f"{imp.name} of {imp.base} in `{imp.statement}`")
+            out.append(
+                f"{package.where(imp.module, imp.line)}: {imp.module} imports the private name "
+                f"{imp.name} of {imp.base} in `{imp.statement}`"
+            )
     for module in package.modules:
         for line, owner, attr, text in _attribute_uses(package, module):
             if _internal(owner) != internal or owner == module:
@@ -270,8 +291,7 @@ def _private_uses(package: Package, internal: bool) -> list[str]:
             sub = f"{owner}.{attr}"
             if internal and sub in package.modules and not _private_module_outside(sub, module):
                 continue  # a private module of the importer's own package
-            out.append(f"{package.where(module, line)}: {module} uses the private name {attr} of {owner} "
-                       f"as `{text}`")
+            out.append(f"{package.where(module, line)}: {module} uses the private name {attr} of {owner} as `{text}`")
     return out
 
 
@@ -297,8 +317,10 @@ def cycle_violations(package: Package) -> list[str]:
         if len(component) == 1 and start not in graph[start]:
             continue
         path = _cycle_through(graph, component, start)
-        steps = "\n".join(f"    {package.where(a, graph[a][b].line)}: {a} -> {b} (`{graph[a][b].statement}`)"
-                          for a, b in zip(path, path[1:]))
+        steps = "\n".join(
+            f"    {package.where(a, graph[a][b].line)}: {a} -> {b} (`{graph[a][b].statement}`)"
+            for a, b in zip(path, path[1:])
+        )
         out.append(f"import cycle {' -> '.join(path)}:\n{steps}")
     return out
 
@@ -419,75 +441,91 @@ def _synthetic(modules: dict[str, str]) -> Package:
 
 
 def test_layering_check_reports_an_upward_import():
-    package = _synthetic({
-        "tpgmm_wbc/control/model.py": "def f():\n    from ..skills.skill import Skill\n    return Skill\n",
-        "tpgmm_wbc/skills/skill.py": "from ..control.model import f\nclass Skill: pass\n",
-        "tpgmm_wbc/geometry/se3.py": "from ..errors import InputError\nfrom ..robots import Robot\n",
-        "tpgmm_wbc/errors.py": "class InputError(Exception): pass\n",
-        "tpgmm_wbc/robots/__init__.py": "class Robot: pass\n",
-        "tpgmm_wbc/runtime/loop.py": "import tpgmm_wbc.scenarios.sweeping\n",
-        "tpgmm_wbc/scenarios/sweeping.py": "",
-        "tpgmm_wbc/newroom.py": "",
-    })
+    package = _synthetic(
+        {
+            "tpgmm_wbc/control/model.py": "def f():\n    from ..skills.skill import Skill\n    return Skill\n",
+            "tpgmm_wbc/skills/skill.py": "from ..control.model import f\nclass Skill: pass\n",
+            "tpgmm_wbc/geometry/se3.py": "from ..errors import InputError\nfrom ..robots import Robot\n",
+            "tpgmm_wbc/errors.py": "class InputError(Exception): pass\n",
+            "tpgmm_wbc/robots/__init__.py": "class Robot: pass\n",
+            "tpgmm_wbc/runtime/loop.py": "import tpgmm_wbc.scenarios.sweeping\n",
+            "tpgmm_wbc/scenarios/sweeping.py": "",
+            "tpgmm_wbc/newroom.py": "",
+        }
+    )
     violations = sorted(layering_violations(package))
     assert len(violations) == 4, violations
     control, geometry, new_room, runtime = violations
-    assert control.startswith("tpgmm_wbc/control/model.py:2: tpgmm_wbc.control.model (room control) imports "
-                              "tpgmm_wbc.skills.skill (room skills) in `from ..skills.skill import Skill`")
+    assert control.startswith(
+        "tpgmm_wbc/control/model.py:2: tpgmm_wbc.control.model (room control) imports "
+        "tpgmm_wbc.skills.skill (room skills) in `from ..skills.skill import Skill`"
+    )
     assert geometry.startswith("tpgmm_wbc/geometry/se3.py:2:") and "(room robots)" in geometry
     assert new_room.startswith("tpgmm_wbc/newroom.py: room 'newroom'")
     assert runtime.startswith("tpgmm_wbc/runtime/loop.py:1:") and "(room scenarios)" in runtime
 
 
 def test_private_name_check_reports_imports_and_attributes():
-    package = _synthetic({
-        "tpgmm_wbc/geometry/quaternion.py": "def _mul(a, b): return a\ndef mul(a, b): return _mul(a, b)\n",
-        "tpgmm_wbc/learning/attractor.py": (
-            "from ..geometry import quaternion as quat\n"
-            "from ..geometry.quaternion import _mul, mul\n"
-            "def f(a):\n"
-            "    import tpgmm_wbc.geometry.quaternion\n"
-            "    return quat._mul(a, a), tpgmm_wbc.geometry.quaternion._mul(a, a), quat.mul(a, a)\n"),
-        "tpgmm_wbc/control/_helpers.py": "x = 1\n",
-        "tpgmm_wbc/control/model.py": "from . import _helpers\nfrom ._helpers import x\n",  # same package: fine
-        "tpgmm_wbc/skills/skill.py": "from ..control import _helpers\n",
-    })
+    package = _synthetic(
+        {
+            "tpgmm_wbc/geometry/quaternion.py": "def _mul(a, b): return a\ndef mul(a, b): return _mul(a, b)\n",
+            "tpgmm_wbc/learning/attractor.py": (
+                "from ..geometry import quaternion as quat\n"
+                "from ..geometry.quaternion import _mul, mul\n"
+                "def f(a):\n"
+                "    import tpgmm_wbc.geometry.quaternion\n"
+                "    return quat._mul(a, a), tpgmm_wbc.geometry.quaternion._mul(a, a), quat.mul(a, a)\n"
+            ),
+            "tpgmm_wbc/control/_helpers.py": "x = 1\n",
+            "tpgmm_wbc/control/model.py": "from . import _helpers\nfrom ._helpers import x\n",  # same package: fine
+            "tpgmm_wbc/skills/skill.py": "from ..control import _helpers\n",
+        }
+    )
     violations = sorted(private_name_violations(package))
     assert len(violations) == 4, violations
-    assert violations[0].startswith("tpgmm_wbc/learning/attractor.py:2: tpgmm_wbc.learning.attractor imports the "
-                                    "private name _mul of tpgmm_wbc.geometry.quaternion")
+    assert violations[0].startswith(
+        "tpgmm_wbc/learning/attractor.py:2: tpgmm_wbc.learning.attractor imports the "
+        "private name _mul of tpgmm_wbc.geometry.quaternion"
+    )
     assert violations[1].startswith("tpgmm_wbc/learning/attractor.py:5:") and "`quat._mul`" in violations[1]
     assert "`tpgmm_wbc.geometry.quaternion._mul`" in violations[2]
-    assert violations[3].startswith("tpgmm_wbc/skills/skill.py:1: tpgmm_wbc.skills.skill imports the private "
-                                    "module tpgmm_wbc.control._helpers")
+    assert violations[3].startswith(
+        "tpgmm_wbc/skills/skill.py:1: tpgmm_wbc.skills.skill imports the private module tpgmm_wbc.control._helpers"
+    )
 
 
 def test_cycle_check_reports_the_cycle_with_function_level_imports():
-    package = _synthetic({
-        "tpgmm_wbc/learning/em.py": "from .initialization import kmeans\n",
-        "tpgmm_wbc/learning/initialization.py": "def kmeans():\n    from .em import maximization\n",
-        "tpgmm_wbc/control/model.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
-                                      "    from .tasks import Task\n",
-        "tpgmm_wbc/control/tasks.py": "from .model import Model\n",
-    })
+    package = _synthetic(
+        {
+            "tpgmm_wbc/learning/em.py": "from .initialization import kmeans\n",
+            "tpgmm_wbc/learning/initialization.py": "def kmeans():\n    from .em import maximization\n",
+            "tpgmm_wbc/control/model.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
+            "    from .tasks import Task\n",
+            "tpgmm_wbc/control/tasks.py": "from .model import Model\n",
+        }
+    )
     violations = cycle_violations(package)
     assert len(violations) == 1, violations  # the TYPE_CHECKING import is no cycle
-    assert violations[0].startswith("import cycle tpgmm_wbc.learning.em -> tpgmm_wbc.learning.initialization -> "
-                                    "tpgmm_wbc.learning.em")
+    assert violations[0].startswith(
+        "import cycle tpgmm_wbc.learning.em -> tpgmm_wbc.learning.initialization -> tpgmm_wbc.learning.em"
+    )
     assert "tpgmm_wbc/learning/initialization.py:2:" in violations[0]
 
 
 def test_external_private_check_reports_modules_and_names():
-    package = _synthetic({
-        "tpgmm_wbc/geometry/se3.py": (
-            "from __future__ import annotations\n"
-            "from mink.lie import _lie_ops_c as native\n"
-            "from mink.lie import SE3\n"
-            "import numpy as np\n"
-            "import mink.lie._lie_ops_c\n"
-            "log = np._core\n"
-            "ok = np.linalg.norm, np.__version__\n"),
-    })
+    package = _synthetic(
+        {
+            "tpgmm_wbc/geometry/se3.py": (
+                "from __future__ import annotations\n"
+                "from mink.lie import _lie_ops_c as native\n"
+                "from mink.lie import SE3\n"
+                "import numpy as np\n"
+                "import mink.lie._lie_ops_c\n"
+                "log = np._core\n"
+                "ok = np.linalg.norm, np.__version__\n"
+            ),
+        }
+    )
     violations = external_private_violations(package)
     assert len(violations) == 3, violations
     # a private module if this mink has it, else a private name

@@ -7,7 +7,7 @@ deep inside a computation.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -54,7 +54,7 @@ def check_shape(array: np.ndarray, name: str, shape: ShapePattern) -> None:
     if pattern and pattern[0] is Ellipsis:
         tail = pattern[1:]
         ok = len(actual) >= len(tail) and all(
-            p is None or p == a for p, a in zip(tail, actual[len(actual) - len(tail):])
+            p is None or p == a for p, a in zip(tail, actual[len(actual) - len(tail) :])
         )
     else:
         ok = len(actual) == len(pattern) and all(p is None or p == a for p, a in zip(pattern, actual))

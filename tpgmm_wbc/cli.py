@@ -28,11 +28,14 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scenario end to end")
     run.add_argument("scenario", choices=sorted(scenarios), help="which scenario")
-    run.add_argument("experiment", nargs="?", default=None,
-                     help="sweeping: reproduce, perturb, extrapolate or all (default)")
+    run.add_argument(
+        "experiment", nargs="?", default=None, help="sweeping: reproduce, perturb, extrapolate or all (default)"
+    )
     run.add_argument("--out", default=None, help="output folder (default: out/SCENARIO)")
     run.add_argument("--video", action="store_true", help="also save an MP4 (scenarios in MuJoCo)")
-    run.add_argument("--viewer", action="store_true", help="interactive MuJoCo viewer where a display exists (sweeping)")
+    run.add_argument(
+        "--viewer", action="store_true", help="interactive MuJoCo viewer where a display exists (sweeping)"
+    )
     run.add_argument("--json", action="store_true", help="print all metrics as JSON instead of the summary")
     args = parser.parse_args(argv)
     out = args.out or f"out/{args.scenario}"

@@ -5,8 +5,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from tpgmm_wbc.control import (CollisionAvoidanceLimit, ComTask, ConfigurationLimit, Controller, EqualityConstraint,
-                               FramePoseTask, LimitDefinitionError, PositionTask, PostureTask, VelocityLimit)
+from tpgmm_wbc.control import (
+    CollisionAvoidanceLimit,
+    ComTask,
+    ConfigurationLimit,
+    Controller,
+    EqualityConstraint,
+    FramePoseTask,
+    LimitDefinitionError,
+    PositionTask,
+    PostureTask,
+    VelocityLimit,
+)
 from tpgmm_wbc.robots import load_robot
 
 DT = 0.002
@@ -24,7 +34,7 @@ def test_unreachable_targets_drive_joints_onto_their_limits_never_beyond(talos):
     limit = ConfigurationLimit()
     controller = Controller(talos, [left, right, posture], [limit], dt=DT)
     posture.set_target_from_configuration(controller.model)
-    left.set_target([1.5, 1.5, 2.0])      # far out of reach: the arms stretch onto limits
+    left.set_target([1.5, 1.5, 2.0])  # far out of reach: the arms stretch onto limits
     right.set_target([-1.0, -1.5, 0.0])
     limits = controller.model.limits
     q = talos.home.copy()
@@ -40,8 +50,7 @@ def test_unreachable_targets_drive_joints_onto_their_limits_never_beyond(talos):
 
 def test_velocity_limits_hold_and_bind(talos):
     hand = PositionTask("left_tool", gain=500.0)  # asks for far more than 1 rad/s
-    controller = Controller(talos, [hand, PostureTask(weight=1e-6)], [ConfigurationLimit(), VelocityLimit(1.0)],
-                            dt=DT)
+    controller = Controller(talos, [hand, PostureTask(weight=1e-6)], [ConfigurationLimit(), VelocityLimit(1.0)], dt=DT)
     for task in controller.tasks:
         task.set_target_from_configuration(controller.model)
     hand.set_target(hand.target + [0.1, 0.1, 0.1])
@@ -67,13 +76,17 @@ def test_feet_fixed_as_hard_constraints_on_a_floating_base():
     feet = [FramePoseTask(f, gain=100.0) for f in ("left_foot", "right_foot")]
     com, hand = ComTask(weight=10.0, gain=20.0), PositionTask("left_tool", gain=20.0)
     posture = PostureTask(weight=1e-4)
-    controller = Controller(robot, [com, hand, posture],
-                            [ConfigurationLimit(), VelocityLimit()] + [EqualityConstraint(f) for f in feet], dt=DT)
+    controller = Controller(
+        robot,
+        [com, hand, posture],
+        [ConfigurationLimit(), VelocityLimit()] + [EqualityConstraint(f) for f in feet],
+        dt=DT,
+    )
     model = controller.model
     for task in feet + [com, hand, posture]:
         task.set_target_from_configuration(model)
     start = [model.frame_pose(model.frame(f.frame)).copy() for f in feet]
-    com.set_target(com.target + [0.03, 0.0, -0.05])   # shift and lower the CoM
+    com.set_target(com.target + [0.03, 0.0, -0.05])  # shift and lower the CoM
     hand.set_target(hand.target + [0.15, 0.1, 0.1])
     q = robot.home.copy()
     for _ in range(500):
@@ -83,9 +96,9 @@ def test_feet_fixed_as_hard_constraints_on_a_floating_base():
     model.update(q)
     for f, pose in zip(feet, start):
         now = model.frame_pose(model.frame(f.frame))
-        assert np.abs(now[4:] - pose[4:]).max() < 1e-6          # m
+        assert np.abs(now[4:] - pose[4:]).max() < 1e-6  # m
         assert min(np.abs(now[:4] - pose[:4]).max(), np.abs(now[:4] + pose[:4]).max()) < 1e-6
-    assert np.abs(model.com() - com.target).max() < 5e-3       # 5 cm asked (soft, against the hand)
+    assert np.abs(model.com() - com.target).max() < 5e-3  # 5 cm asked (soft, against the hand)
     assert np.abs(q[:3] - robot.home[:3]).max() > 0.01
 
 
@@ -99,8 +112,10 @@ def _closest_distance(limit, robot, q):
 
 @pytest.mark.parametrize("avoid", [False, True])
 def test_collision_avoidance_keeps_the_hand_out_of_the_torso(talos, avoid):
-    bodies = (["arm_left_5_link", "arm_left_6_link", "arm_left_7_link", "gripper_left_base_link"],
-              ["torso_2_link", "base_link"])
+    bodies = (
+        ["arm_left_5_link", "arm_left_6_link", "arm_left_7_link", "gripper_left_base_link"],
+        ["torso_2_link", "base_link"],
+    )
     collision = CollisionAvoidanceLimit([bodies], minimum_distance=0.01, detection_distance=0.1)
     hand, posture = PositionTask("left_tool", gain=5.0), PostureTask(weight=1e-4)
     limits = [ConfigurationLimit()] + ([collision] if avoid else [])
@@ -119,7 +134,7 @@ def test_collision_avoidance_keeps_the_hand_out_of_the_torso(talos, avoid):
     if avoid:
         assert closest > 0.005  # the 1 cm margin, minus the linearisation of one tick
     else:
-        assert closest < 0.0    # without the limit the arm goes through the torso
+        assert closest < 0.0  # without the limit the arm goes through the torso
 
 
 def test_limit_definition_errors():
@@ -127,4 +142,5 @@ def test_limit_definition_errors():
         ConfigurationLimit(gain=1.5)
     with pytest.raises(LimitDefinitionError, match="body_pairs"):
         CollisionAvoidanceLimit([(["no_such_body"], ["torso_2_link"])]).bind(
-            Controller(load_robot("talos", base="fixed"), [PostureTask()]).model)
+            Controller(load_robot("talos", base="fixed"), [PostureTask()]).model
+        )

@@ -31,8 +31,11 @@ def test_trajectory_equals_mink(backend):
     qpos = mj.qpos0.copy()
     robot.joint_map.to_mujoco_qpos(robot.home, qpos)
     configuration.update(qpos)
-    mink_tasks = [mink.FrameTask("left_tool", "site", 1.0, 1.0), mink.FrameTask("right_tool", "site", 1.0, 1.0),
-                  mink.PostureTask(mj, 1e-3)]
+    mink_tasks = [
+        mink.FrameTask("left_tool", "site", 1.0, 1.0),
+        mink.FrameTask("right_tool", "site", 1.0, 1.0),
+        mink.PostureTask(mj, 1e-3),
+    ]
     for task in mink_tasks:
         task.set_target_from_configuration(configuration)
     limits = [mink.ConfigurationLimit(mj)]
@@ -82,8 +85,11 @@ def test_qp_equals_minks_qp_in_velocity_units():
     qpos = mj.qpos0.copy()
     robot.joint_map.to_mujoco_qpos(q, qpos)
     configuration.update(qpos)
-    tasks = [mink.FrameTask("left_tool", "site", 1.0, 1.0), mink.FrameTask("right_tool", "site", 1.0, 2.0),
-             mink.PostureTask(mj, 1e-3)]
+    tasks = [
+        mink.FrameTask("left_tool", "site", 1.0, 1.0),
+        mink.FrameTask("right_tool", "site", 1.0, 2.0),
+        mink.PostureTask(mj, 1e-3),
+    ]
     tasks[0].set_target(mink.SE3(left.target))
     tasks[1].set_target(mink.SE3(right.target))
     target_q = qpos.copy()

@@ -37,8 +37,8 @@ def test_conflicting_tasks_move_smoothly_from_orientation_to_position(metrics):
 
 def test_feasible_tasks_stay_fulfilled_for_every_weight_pair(metrics):
     feasible = metrics["feasible"]
-    assert feasible["max_position_error"] < 1e-6       # m
-    assert feasible["max_orientation_error"] < 1e-6    # rad
+    assert feasible["max_position_error"] < 1e-6  # m
+    assert feasible["max_orientation_error"] < 1e-6  # rad
     assert feasible["max_final_speed"] < 1e-6
     assert feasible["statuses"] == ["solved"]
 

@@ -4,8 +4,7 @@ hierarchy matrices (6.5, 6.8) have the strict task-space effect (6.2, 6.4)."""
 import numpy as np
 import pytest
 
-from tpgmm_wbc.control import (Controller, HierarchyBlend, HierarchyTask, PositionTask, VelocityLimit,
-                               hierarchy_matrix)
+from tpgmm_wbc.control import Controller, HierarchyBlend, HierarchyTask, PositionTask, VelocityLimit, hierarchy_matrix
 from tpgmm_wbc.robots import load_robot
 
 DT = 0.002
@@ -37,10 +36,18 @@ def test_blend_equals_equation_6_6(setup, form):
     robot, left, right = setup
     rng = np.random.default_rng(3)
     gammas = [_spd(rng, 6), 0.3 * _spd(rng, 6)]  # learned-looking full precisions
-    candidates = [HierarchyTask([left, right], precision=gammas[0], form=form),
-                  HierarchyTask([right, left], precision=gammas[1], form=form)]
-    controller = Controller(robot, HierarchyBlend(candidates), [VelocityLimit(50.0)], dt=DT, damping=DAMPING,
-                            solver_options={"unconstrained_first": False})
+    candidates = [
+        HierarchyTask([left, right], precision=gammas[0], form=form),
+        HierarchyTask([right, left], precision=gammas[1], form=form),
+    ]
+    controller = Controller(
+        robot,
+        HierarchyBlend(candidates),
+        [VelocityLimit(50.0)],
+        dt=DT,
+        damping=DAMPING,
+        solver_options={"unconstrained_first": False},
+    )
     _targets(controller, left, right)
     result = controller.solve(robot.home)
     assert result.ok, result.message
@@ -62,7 +69,9 @@ def test_blend_equals_equation_6_6(setup, form):
 def test_a_dominant_candidate_gives_its_strict_hierarchy(setup):
     """Weights (1, 0), joint form: the blend is the strict solution A_1 mu (left first)."""
     robot, left, right = setup
-    blend = HierarchyBlend.from_orders([left, right], orders=[(0, 1), (1, 0)], weights=(1.0, 0.0))  # the joint form (default)
+    blend = HierarchyBlend.from_orders(
+        [left, right], orders=[(0, 1), (1, 0)], weights=(1.0, 0.0)
+    )  # the joint form (default)
     controller = Controller(robot, blend, dt=DT, damping=1e-6)
     _targets(controller, left, right)
     result = controller.solve(robot.home)

@@ -4,8 +4,17 @@ inequality is active; with active bounds the higher level still wins; failures f
 import numpy as np
 import pytest
 
-from tpgmm_wbc.control import (ConfigurationLimit, Controller, EqualityConstraint, LinearTask, PositionTask,
-                               SolveStatus, StrictPriority, VelocityLimit, nullspace_solution)
+from tpgmm_wbc.control import (
+    ConfigurationLimit,
+    Controller,
+    EqualityConstraint,
+    LinearTask,
+    PositionTask,
+    SolveStatus,
+    StrictPriority,
+    VelocityLimit,
+    nullspace_solution,
+)
 from tpgmm_wbc.robots import load_robot
 
 DT = 0.002
@@ -37,8 +46,9 @@ def test_two_levels_equal_the_nullspace_closed_form(talos, solver):
     left, right = PositionTask("left_tool", gain=20.0), PositionTask("right_tool", gain=20.0)
     # Loose velocity bounds: present (so the QP path runs), inactive at the optimum.
     options = {"eps_abs": 1e-12} if solver == "proxqp" else {}
-    controller = Controller(talos, StrictPriority([[left], [right]]), [VelocityLimit(50.0)], dt=DT,
-                            solver=solver, solver_options=options)
+    controller = Controller(
+        talos, StrictPriority([[left], [right]]), [VelocityLimit(50.0)], dt=DT, solver=solver, solver_options=options
+    )
     _hand_tasks(controller, [np.array([0.05, 0.1, 0.05]), np.array([0.05, -0.1, -0.05])])
     result = controller.solve(talos.home)
     assert result.ok and result.levels_solved == 2, result.message
@@ -98,8 +108,9 @@ def test_active_bounds_keep_the_higher_level_and_the_limits(talos):
 def test_hard_equalities_hold_at_every_level(talos):
     left, right = PositionTask("left_tool", gain=20.0), PositionTask("right_tool", gain=20.0)
     hold = PositionTask("left_hand", gain=20.0)
-    controller = Controller(talos, StrictPriority([[left], [right]]),
-                            [ConfigurationLimit(), EqualityConstraint(hold)], dt=DT)
+    controller = Controller(
+        talos, StrictPriority([[left], [right]]), [ConfigurationLimit(), EqualityConstraint(hold)], dt=DT
+    )
     hold.set_target_from_configuration(controller.model)
     _hand_tasks(controller, [np.array([0.0, 0.05, 0.05]), np.array([0.05, -0.1, -0.05])])
     result = controller.solve(talos.home)

@@ -52,8 +52,9 @@ def test_frame_task_with_full_weight_equals_closed_form_under_inactive_bounds(ta
     options = {"unconstrained_first": False}
     if solver == "proxqp":  # its v error is about eps_abs / lambda_min(H) (here lambda = 1e-3)
         options["eps_abs"] = 1e-13
-    controller = Controller(talos, [task], [VelocityLimit(100.0)], dt=0.002, solver=solver, damping=DAMPING,
-                            solver_options=options)
+    controller = Controller(
+        talos, [task], [VelocityLimit(100.0)], dt=0.002, solver=solver, damping=DAMPING, solver_options=options
+    )
     controller.model.update(talos.home)
     task.set_target_from_configuration(controller.model)
     target = task.target.copy()

@@ -4,8 +4,18 @@ controller falls back to a defined, finite velocity with a status on every failu
 import numpy as np
 import pytest
 
-from tpgmm_wbc.control import (ConfigurationLimit, Controller, EqualityConstraint, LinearTask, PositionTask,
-                               PostureTask, SolverError, SolveStatus, available_solvers, make_solver)
+from tpgmm_wbc.control import (
+    ConfigurationLimit,
+    Controller,
+    EqualityConstraint,
+    LinearTask,
+    PositionTask,
+    PostureTask,
+    SolverError,
+    SolveStatus,
+    available_solvers,
+    make_solver,
+)
 from tpgmm_wbc.robots import load_robot
 
 BACKENDS = ["daqp", "proxqp", "osqp", "qpsolvers:daqp", "qpsolvers:proxqp"]

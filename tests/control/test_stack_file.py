@@ -8,17 +8,26 @@ import numpy as np
 import pytest
 import yaml
 
-from tpgmm_wbc.control import (ConfigurationLimit, Controller, EqualityConstraint, FramePoseTask, HierarchyBlend,
-                               PostureTask, SoftPriority, StrictPriority, VelocityLimit)
+from tpgmm_wbc.control import (
+    ConfigurationLimit,
+    Controller,
+    EqualityConstraint,
+    FramePoseTask,
+    HierarchyBlend,
+    PostureTask,
+    SoftPriority,
+    StrictPriority,
+    VelocityLimit,
+)
 from tpgmm_wbc.control.stack import StackFileError, available_stacks
-from tpgmm_wbc.resources import tasks_dir
-from tpgmm_wbc.runtime import load_stack
-from tpgmm_wbc.skills import apply
 from tpgmm_wbc.errors import InputError
 from tpgmm_wbc.learning.gmm import GMM
-from tpgmm_wbc.robots import load_robot
 from tpgmm_wbc.learning.storage import save_model
 from tpgmm_wbc.learning.tpgmm import TPGMM
+from tpgmm_wbc.resources import tasks_dir
+from tpgmm_wbc.robots import load_robot
+from tpgmm_wbc.runtime import load_stack
+from tpgmm_wbc.skills import apply
 
 
 @pytest.fixture(scope="module")
@@ -58,15 +67,23 @@ def test_file_and_python_build_the_same_qp(talos_fixed):
     left = FramePoseTask("left_tool", weight=1.0, gain=50.0, name="left_hand")
     right = FramePoseTask("right_tool", weight=1.0, gain=50.0, name="right_hand")
     posture = PostureTask(list(talos_fixed.joint_names), weight=1e-3, gain=5.0)
-    python = Controller(talos_fixed, [left, right, posture], [ConfigurationLimit(0.95), VelocityLimit(scale=1.0)],
-                        dt=0.002, solver="daqp", damping=1e-12)
+    python = Controller(
+        talos_fixed,
+        [left, right, posture],
+        [ConfigurationLimit(0.95), VelocityLimit(scale=1.0)],
+        dt=0.002,
+        solver="daqp",
+        damping=1e-12,
+    )
     q = talos_fixed.home.copy()
-    for controller, (l, r, p) in ((stack.controller, [stack.task(n) for n in ("left_hand", "right_hand", "posture")]),
-                                  (python, (left, right, posture))):
+    for controller, (lh, rh, p) in (
+        (stack.controller, [stack.task(n) for n in ("left_hand", "right_hand", "posture")]),
+        (python, (left, right, posture)),
+    ):
         controller.model.update(q)
         p.set_target_from_configuration(controller.model)
-        l.set_target([0.45, 0.3, 1.0], [1.0, 0.0, 0.0, 0.0])
-        r.set_target([0.45, -0.25, 0.8], [0.0, 1.0, 0.0, 0.0])
+        lh.set_target([0.45, 0.3, 1.0], [1.0, 0.0, 0.0, 0.0])
+        rh.set_target([0.45, -0.25, 0.8], [0.0, 1.0, 0.0, 0.0])
     a, b = stack.controller.solve(q), python.solve(q)
     assert a.ok and b.ok
     assert np.abs(a.velocity).max() > 0.1  # the targets are far: a real motion
@@ -75,12 +92,18 @@ def test_file_and_python_build_the_same_qp(talos_fixed):
 
 def test_full_weight_matrices_and_joint_groups_in_a_file(talos_fixed):
     weight = [[2.0, 0.5, 0.0], [0.5, 1.0, 0.2], [0.0, 0.2, 3.0]]
-    stack = load_stack({
-        "robot": "talos", "base": "fixed", "tick": 0.004,
-        "tasks": [
-            {"name": "hand", "type": "position", "frame": "left_tool", "weight": weight, "target": [0.4, 0.3, 1.0]},
-            {"name": "arms", "type": "posture", "joints": ["left_arm", "torso_1_joint"], "weight": 0.01},
-        ]}, robot=talos_fixed)
+    stack = load_stack(
+        {
+            "robot": "talos",
+            "base": "fixed",
+            "tick": 0.004,
+            "tasks": [
+                {"name": "hand", "type": "position", "frame": "left_tool", "weight": weight, "target": [0.4, 0.3, 1.0]},
+                {"name": "arms", "type": "posture", "joints": ["left_arm", "torso_1_joint"], "weight": 0.01},
+            ],
+        },
+        robot=talos_fixed,
+    )
     np.testing.assert_array_equal(stack.task("hand").weight, weight)
     np.testing.assert_array_equal(stack.task("hand").target, [0.4, 0.3, 1.0])
     assert stack.task("arms").joints == list(talos_fixed.definition.joint_groups["left_arm"]) + ["torso_1_joint"]
@@ -90,7 +113,10 @@ def test_full_weight_matrices_and_joint_groups_in_a_file(talos_fixed):
 
 # ---------------------------------------------------------------------- malformed files
 BASE = {
-    "robot": "talos", "base": "fixed", "tick": 0.002, "solver": "daqp",
+    "robot": "talos",
+    "base": "fixed",
+    "tick": 0.002,
+    "solver": "daqp",
     "tasks": [
         {"name": "left_hand", "type": "position", "frame": "left_tool", "weight": 1.0},
         {"name": "posture", "type": "posture", "weight": 1e-3},
@@ -133,9 +159,17 @@ def _reach_model(folder: Path, outputs: dict | None = None) -> Path:
     """A one-frame TP-GMM of ``[t, x, y, z]``: a hand path near Talos's left tool."""
     rng = np.random.default_rng(0)
     t = np.linspace(0.0, 2.0, 100)
-    demos = [np.column_stack([t, 0.45 + 0.05 * np.sin(np.pi * t) + 0.003 * rng.normal(size=t.size),
-                              0.35 + 0.01 * rng.normal() + 0.02 * t, 0.9 + 0.03 * np.cos(np.pi * t)])
-             for _ in range(4)]
+    demos = [
+        np.column_stack(
+            [
+                t,
+                0.45 + 0.05 * np.sin(np.pi * t) + 0.003 * rng.normal(size=t.size),
+                0.35 + 0.01 * rng.normal() + 0.02 * t,
+                0.9 + 0.03 * np.cos(np.pi * t),
+            ]
+        )
+        for _ in range(4)
+    ]
     model = TPGMM.fit([np.vstack(demos)], 3)
     metadata = {"outputs": outputs if outputs is not None else {"left_hand": [1, 2, 3]}, "inputs": [0]}
     return save_model(folder / "reach.npz", model, metadata)
@@ -143,13 +177,25 @@ def _reach_model(folder: Path, outputs: dict | None = None) -> Path:
 
 CASES = {
     "unknown task type": (_variant(task0_type="pose"), "tasks[0].type", "one of frame_pose, position"),
-    "wrong weight shape": (_variant(task0_weight=[[1.0, 0.0], [0.0, 1.0]]), "tasks[0].weight", "(3, 3) matrix",
-                           "shape (2, 2)"),
+    "wrong weight shape": (
+        _variant(task0_weight=[[1.0, 0.0], [0.0, 1.0]]),
+        "tasks[0].weight",
+        "(3, 3) matrix",
+        "shape (2, 2)",
+    ),
     "wrong weight vector": (_variant(task0_weight=[1.0, 2.0]), "tasks[0].weight", "(3,) vector", "shape (2,)"),
-    "non-PSD weight": (_variant(task0_weight=[[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
-                       "tasks[0].weight", "positive semi-definite", "eigenvalue -1"),
-    "asymmetric weight": (_variant(task0_weight=[[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
-                          "tasks[0].weight", "symmetric", "asymmetry 0.5"),
+    "non-PSD weight": (
+        _variant(task0_weight=[[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+        "tasks[0].weight",
+        "positive semi-definite",
+        "eigenvalue -1",
+    ),
+    "asymmetric weight": (
+        _variant(task0_weight=[[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+        "tasks[0].weight",
+        "symmetric",
+        "asymmetry 0.5",
+    ),
     "negative weight": (_variant(task0_weight=-1.0), "tasks[0].weight", "non-negative", "-1"),
     "missing frame": (_drop(_variant(), "frame"), "tasks[0].frame", "a frame of talos (required by position)"),
     "unknown frame": (_variant(task0_frame="left_palm"), "tasks[0].frame", "left_tool"),
@@ -162,18 +208,29 @@ CASES = {
     "typo in a task key": (_variant(task0_wieght=1.0), "tasks[0].wieght", "a known key here"),
     "unknown limit": (_variant(limits={"torque": {}}), "limits.torque", "one of configuration, velocity"),
     "bad limit gain": (_variant(limits={"configuration": {"gain": 1.5}}), "limits.configuration.gain", "<= 1.0"),
-    "unknown joint": (_variant(tasks=[BASE["tasks"][0], {"name": "p", "type": "posture", "joints": ["knee"]}]),
-                      "tasks[1].joints[0]", "a joint or joint group of talos"),
-    "duplicate task name": (_variant(tasks=[BASE["tasks"][0], BASE["tasks"][0]]), "tasks[1].name",
-                            "a task name not used before"),
-    "level naming an unknown task": (_variant(levels=[["left_hand"], ["right_hand"]]), "levels[1][0]",
-                                     "the name of an objective task"),
+    "unknown joint": (
+        _variant(tasks=[BASE["tasks"][0], {"name": "p", "type": "posture", "joints": ["knee"]}]),
+        "tasks[1].joints[0]",
+        "a joint or joint group of talos",
+    ),
+    "duplicate task name": (
+        _variant(tasks=[BASE["tasks"][0], BASE["tasks"][0]]),
+        "tasks[1].name",
+        "a task name not used before",
+    ),
+    "level naming an unknown task": (
+        _variant(levels=[["left_hand"], ["right_hand"]]),
+        "levels[1][0]",
+        "the name of an objective task",
+    ),
     "task in no level": (_variant(levels=[["left_hand"]]), "levels", "every objective task in one level"),
     "weight on a hard task": (_variant(task0_hard=True), "tasks[0].weight", "no weight on a hard task"),
     "bad target": (_variant(task0_target=[0.1, 0.2]), "tasks[0].target", "shape (3,)"),
-    "hierarchy of unknown task": (_variant(tasks=BASE["tasks"] + [{"name": "h", "type": "hierarchy",
-                                                                   "order": ["left_hand", "elbow"]}]),
-                                  "tasks[2].order[1]", "the name of a non-hierarchy task"),
+    "hierarchy of unknown task": (
+        _variant(tasks=BASE["tasks"] + [{"name": "h", "type": "hierarchy", "order": ["left_hand", "elbow"]}]),
+        "tasks[2].order[1]",
+        "the name of a non-hierarchy task",
+    ),
 }
 
 
@@ -201,13 +258,17 @@ def test_unparsable_and_missing_files(tmp_path):
         load_stack(tmp_path / "absent.yaml")
 
 
-@pytest.mark.parametrize("model, key, expected, got", [
-    ("missing.npz", "tasks[0].weight.model", "an existing tpgmm-wbc TP-GMM file", "no such file"),
-    ("gmm.npz", "tasks[0].weight.model", "an existing tpgmm-wbc TP-GMM file", "holds a 'gmm'"),
-    ("plain.npz", "tasks[0].weight.model", "an existing tpgmm-wbc TP-GMM file", "no tpgmm-wbc header"),
-])
-def test_learned_weight_pointing_to_a_missing_or_foreign_file(tmp_path, foreign_files, talos_fixed, model, key,
-                                                              expected, got):
+@pytest.mark.parametrize(
+    "model, key, expected, got",
+    [
+        ("missing.npz", "tasks[0].weight.model", "an existing tpgmm-wbc TP-GMM file", "no such file"),
+        ("gmm.npz", "tasks[0].weight.model", "an existing tpgmm-wbc TP-GMM file", "holds a 'gmm'"),
+        ("plain.npz", "tasks[0].weight.model", "an existing tpgmm-wbc TP-GMM file", "no tpgmm-wbc header"),
+    ],
+)
+def test_learned_weight_pointing_to_a_missing_or_foreign_file(
+    tmp_path, foreign_files, talos_fixed, model, key, expected, got
+):
     content = _variant(task0_weight={"model": str(foreign_files / model), "output": "left_hand"})
     with pytest.raises(StackFileError) as info:
         load_stack(_write(tmp_path, content), robot=talos_fixed)
@@ -226,8 +287,16 @@ def test_learned_weight_output_must_exist_and_fit_the_task(tmp_path, talos_fixed
     the_input = _variant(task0_weight={"model": "reach.npz", "output": [0, 1, 2]})
     with pytest.raises(StackFileError, match="not its inputs"):
         load_stack(_write(tmp_path, the_input), robot=talos_fixed)
-    not_learnable = _variant(tasks=[{"name": "h", "type": "frame_pose", "frame": "left_tool",
-                                     "weight": {"model": "reach.npz", "output": "left_hand"}}])
+    not_learnable = _variant(
+        tasks=[
+            {
+                "name": "h",
+                "type": "frame_pose",
+                "frame": "left_tool",
+                "weight": {"model": "reach.npz", "output": "left_hand"},
+            }
+        ]
+    )
     with pytest.raises(StackFileError, match="learned weights are for"):
         load_stack(_write(tmp_path, not_learnable), robot=talos_fixed)
 
@@ -260,12 +329,16 @@ def test_collision_limit_in_a_file(tmp_path, talos_fixed):
     (limit,) = stack.limits
     assert type(limit).__name__ == "CollisionAvoidanceLimit" and limit.minimum_distance == 0.01
     with pytest.raises(StackFileError) as info:
-        load_stack(_write(tmp_path, _variant(limits={"collision": {"pairs": [[["elbow"], ["torso_2_link"]]]}})),
-                   robot=talos_fixed)
+        load_stack(
+            _write(tmp_path, _variant(limits={"collision": {"pairs": [[["elbow"], ["torso_2_link"]]]}})),
+            robot=talos_fixed,
+        )
     assert info.value.key == "limits.collision.pairs[0][0]" and "links of talos" in info.value.expected
     with pytest.raises(StackFileError) as info:  # links without collision geoms: only the core can tell
-        load_stack(_write(tmp_path, _variant(limits={"collision": {"pairs": [[["base_link"], ["base_link"]]]}})),
-                   robot=talos_fixed)
+        load_stack(
+            _write(tmp_path, _variant(limits={"collision": {"pairs": [[["base_link"], ["base_link"]]]}})),
+            robot=talos_fixed,
+        )
     assert info.value.key == "limits" and "collision geoms" in info.value.got
 
 
@@ -290,9 +363,15 @@ def test_planar_blend_file_is_the_thesis_experiment_of_the_planar_scenario():
 
 
 def test_rows_select_coordinates_and_keep_targets_on_the_full_task(tmp_path, talos_fixed):
-    stack = load_stack(_variant(tasks=[{"name": "height", "type": "position", "frame": "left_tool", "rows": [2],
-                                        "weight": 4.0},
-                                       {"name": "posture", "type": "posture", "weight": 1e-3}]), robot=talos_fixed)
+    stack = load_stack(
+        _variant(
+            tasks=[
+                {"name": "height", "type": "position", "frame": "left_tool", "rows": [2], "weight": 4.0},
+                {"name": "posture", "type": "posture", "weight": 1e-3},
+            ]
+        ),
+        robot=talos_fixed,
+    )
     height = stack.task("height")
     assert height.dim == 1 and np.allclose(height.weight, 4.0)
     assert stack.target_of("height") is height.task and stack.current_targets == ["height", "posture"]
@@ -317,9 +396,17 @@ def test_learned_orientation_weight_from_a_quaternion_output(tmp_path, talos_fix
         e += 0.01 * rng.normal(size=e.shape)
         demos.append(np.column_stack([t, e / np.linalg.norm(e, axis=1, keepdims=True)]))
     save_model(tmp_path / "turn.npz", TPGMM.fit([np.vstack(demos)], 2), {"outputs": {"grip": [1, 2, 3, 4]}})
-    content = _variant(tasks=[{"name": "grip", "type": "orientation", "frame": "left_tool",
-                               "weight": {"model": "turn.npz", "output": "grip", "scale": 1e-3}},
-                              {"name": "posture", "type": "posture"}])
+    content = _variant(
+        tasks=[
+            {
+                "name": "grip",
+                "type": "orientation",
+                "frame": "left_tool",
+                "weight": {"model": "turn.npz", "output": "grip", "scale": 1e-3},
+            },
+            {"name": "posture", "type": "posture"},
+        ]
+    )
     stack = load_stack(_write(tmp_path, content), robot=talos_fixed)
     (model,) = stack.skills
     (learned,) = model.bindings
@@ -330,8 +417,18 @@ def test_learned_orientation_weight_from_a_quaternion_output(tmp_path, talos_fix
     e = mean / np.linalg.norm(mean)
     task = stack.task("grip")
     np.testing.assert_allclose(task.target[:4], e, atol=1e-12)
-    np.testing.assert_allclose(task.weight, 1e-3 * np.linalg.inv(tangent_covariance(mean, cov, axes="local")), rtol=1e-8)
-    wrong = _variant(tasks=[{"name": "grip", "type": "orientation", "frame": "left_tool",
-                             "weight": {"model": "turn.npz", "output": [1, 2, 3]}}])
+    np.testing.assert_allclose(
+        task.weight, 1e-3 * np.linalg.inv(tangent_covariance(mean, cov, axes="local")), rtol=1e-8
+    )
+    wrong = _variant(
+        tasks=[
+            {
+                "name": "grip",
+                "type": "orientation",
+                "frame": "left_tool",
+                "weight": {"model": "turn.npz", "output": [1, 2, 3]},
+            }
+        ]
+    )
     with pytest.raises(StackFileError, match="a quaternion"):
         load_stack(_write(tmp_path, wrong), robot=talos_fixed)

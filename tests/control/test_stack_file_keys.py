@@ -36,8 +36,10 @@ def _solve(stack, q, target=None):
 def test_kinematics_mujoco_gives_the_pinocchio_solution(talos):
     """`kinematics: mujoco`: the same QP from MuJoCo's kinematics of the same robot."""
     target = np.array([0.45, 0.35, 0.95])
-    velocities = [_solve(_stack(talos, [HAND, POSTURE], kinematics=backend), talos.home, target)
-                  for backend in ("pinocchio", "mujoco")]
+    velocities = [
+        _solve(_stack(talos, [HAND, POSTURE], kinematics=backend), talos.home, target)
+        for backend in ("pinocchio", "mujoco")
+    ]
     assert np.abs(velocities[0]).max() > 0.05
     np.testing.assert_allclose(velocities[1], velocities[0], atol=1e-6)
 
@@ -61,8 +63,11 @@ def test_configuration_limits_on_listed_joints_only(talos):
     q = talos.home.copy()
     q[index] = talos.kinematics("pinocchio").joint_limits().upper[index]
     for listed, blocked in (([joint], True), (["arm_left_1_joint"], False)):
-        stack = _stack(talos, [{"name": "bend", "type": "posture", "joints": [joint], "gain": 10.0, "weight": 1.0}],
-                       limits={"configuration": {"joints": listed}})
+        stack = _stack(
+            talos,
+            [{"name": "bend", "type": "posture", "joints": [joint], "gain": 10.0, "weight": 1.0}],
+            limits={"configuration": {"joints": listed}},
+        )
         stack.controller.model.update(q)
         stack.task("bend").set_target([q[index] + 0.5])
         v = stack.controller.solve(q).velocity

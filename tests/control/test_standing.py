@@ -4,8 +4,8 @@ constraints, CoM task) while both hands track moving targets for 10 s."""
 import numpy as np
 import pytest
 
-from tpgmm_wbc.runtime.loop import ControlLoop, TickStatus
 from tpgmm_wbc.runtime import load_stack
+from tpgmm_wbc.runtime.loop import ControlLoop, TickStatus
 from tpgmm_wbc.scenarios import talos_standing
 from tpgmm_wbc.simulation import Simulator
 
@@ -34,8 +34,8 @@ def test_talos_stands_10_s_while_both_hands_track_moving_targets(standing):
 def test_joint_limits_never_exceeded_in_the_standing_run(standing):
     metrics, data = standing
     assert metrics["joint_limit_violations"] == 0
-    assert metrics["joint_limit_margin_min_rad"] >= -1e-6       # measured joints (physics)
-    assert metrics["commanded_limit_margin_min_rad"] >= -1e-9   # commanded joint targets (QP)
+    assert metrics["joint_limit_margin_min_rad"] >= -1e-6  # measured joints (physics)
+    assert metrics["commanded_limit_margin_min_rad"] >= -1e-9  # commanded joint targets (QP)
 
 
 def test_the_same_robot_falls_when_the_com_target_leaves_the_feet():

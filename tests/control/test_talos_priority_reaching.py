@@ -10,7 +10,7 @@ from tpgmm_wbc.control import ConfigurationLimit, Controller, PositionTask, Post
 from tpgmm_wbc.robots import load_robot
 
 DT = 0.002
-TICKS = 2500          # 5 s
+TICKS = 2500  # 5 s
 DIRECTION = np.array([1.0, 0.2, 0.0])  # forward and outwards (left; mirrored for the right)
 REACHABLE, CONFLICT = (0.2, 0.35), 0.48  # m along DIRECTION
 
@@ -31,8 +31,9 @@ def _reach(robot, distance, first="left", both=True):
     # straight, where an undamped pseudo-inverse asks for more than the velocity limits and
     # chatters; the damping changes neither the primary nor where the secondary settles.
     damping = [0.0, 1.0, 0.0] if both else [0.0, 0.0]
-    controller = Controller(robot, StrictPriority(levels, damping=damping),
-                            [ConfigurationLimit(), VelocityLimit()], dt=DT)
+    controller = Controller(
+        robot, StrictPriority(levels, damping=damping), [ConfigurationLimit(), VelocityLimit()], dt=DT
+    )
     model = controller.model
     for task in (left, right, posture):
         task.set_target_from_configuration(model)
@@ -45,8 +46,10 @@ def _reach(robot, distance, first="left", both=True):
         q = controller.integrate(q, result.velocity)
         excess = max(excess, (q - limits.upper).max(), (limits.lower - q).max())
     model.update(q)
-    errors = {name: float(np.linalg.norm(model.frame_position(model.frame(task.frame)) - task.target))
-              for name, task in (("left", left), ("right", right))}
+    errors = {
+        name: float(np.linalg.norm(model.frame_position(model.frame(task.frame)) - task.target))
+        for name, task in (("left", left), ("right", right))
+    }
     return errors, excess
 
 
@@ -60,9 +63,9 @@ def test_both_hands_reach_reachable_targets(talos, distance):
 @pytest.mark.parametrize("first, other", [("left", "right"), ("right", "left")])
 def test_the_prioritised_hand_reaches_and_the_other_does_its_best(talos, first, other):
     errors, excess = _reach(talos, CONFLICT, first=first)
-    assert errors[first] < 1e-3, errors                 # the prioritised hand reaches
-    assert 0.01 < errors[other] < 0.06, errors           # the other cannot, but gets close
+    assert errors[first] < 1e-3, errors  # the prioritised hand reaches
+    assert 0.01 < errors[other] < 0.06, errors  # the other cannot, but gets close
     alone, _ = _reach(talos, CONFLICT, first=first, both=False)
-    assert alone[first] < 1e-3                          # (its target is reachable on its own)
-    assert errors[other] < 0.1 * alone[other]           # ... and it did try: 10x closer than idle
+    assert alone[first] < 1e-3  # (its target is reachable on its own)
+    assert errors[other] < 0.1 * alone[other]  # ... and it did try: 10x closer than idle
     assert excess < 1e-9

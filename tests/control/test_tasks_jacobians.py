@@ -4,8 +4,15 @@ random velocities, fixed and floating base), and its feed-forward map is exact."
 import numpy as np
 import pytest
 
-from tpgmm_wbc.control import (ComTask, ControlModel, FramePoseTask, OrientationTask, PositionTask, PostureTask,
-                               RelativePoseTask)
+from tpgmm_wbc.control import (
+    ComTask,
+    ControlModel,
+    FramePoseTask,
+    OrientationTask,
+    PositionTask,
+    PostureTask,
+    RelativePoseTask,
+)
 from tpgmm_wbc.robots import load_robot
 
 STEP = 1e-6
@@ -50,8 +57,9 @@ def test_jacobian_matches_finite_differences(model, name):
         model.update(q)
         J, _ = task.compute(model, 0.002)
         predicted = J @ v
-        numeric = (_error(task, model, model.integrate(q, v, STEP))
-                   - _error(task, model, model.integrate(q, v, -STEP))) / (2 * STEP)
+        numeric = (
+            _error(task, model, model.integrate(q, v, STEP)) - _error(task, model, model.integrate(q, v, -STEP))
+        ) / (2 * STEP)
         worst = max(worst, np.abs(predicted - numeric).max() / max(1.0, np.abs(numeric).max()))
     assert worst < 1e-6, worst
     assert np.abs(_error(task, model, q)).max() > 1e-3

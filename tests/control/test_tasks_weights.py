@@ -4,9 +4,20 @@ weights in world axes, and the fused per-tick rows equal F @ (J, b)."""
 import numpy as np
 import pytest
 
-from tpgmm_wbc.control import (ControlModel, Controller, FramePoseTask, HierarchyTask, LinearTask,
-                               OrientationTask, PositionTask, PostureTask, SolveStatus, TaskDefinitionError,
-                               WeightError, weight_matrix)
+from tpgmm_wbc.control import (
+    Controller,
+    ControlModel,
+    FramePoseTask,
+    HierarchyTask,
+    LinearTask,
+    OrientationTask,
+    PositionTask,
+    PostureTask,
+    SolveStatus,
+    TaskDefinitionError,
+    WeightError,
+    weight_matrix,
+)
 from tpgmm_wbc.errors import ShapeError
 from tpgmm_wbc.geometry.quaternion import tangent_covariance, to_matrix
 from tpgmm_wbc.robots import UnknownFrameError, load_robot
@@ -22,15 +33,18 @@ def _spd(rng, n):
     return a @ a.T + 0.1 * np.eye(n)
 
 
-@pytest.mark.parametrize("weight, problem", [
-    (-1.0, "non-negative"),
-    ([1, 2], "scalar"),
-    (np.array([[1.0, 2.0, 0], [0, 1, 0], [0, 0, 1]]), "symmetric"),
-    (np.diag([1.0, -1.0, 1.0]), "semi-definite"),
-    (np.array([[1.0, 2.0, 0], [2.0, 1.0, 0], [0, 0, 1]]), "semi-definite"),
-    (np.full((3, 3), np.nan), "finite"),
-    (np.eye(4), "scalar"),
-])
+@pytest.mark.parametrize(
+    "weight, problem",
+    [
+        (-1.0, "non-negative"),
+        ([1, 2], "scalar"),
+        (np.array([[1.0, 2.0, 0], [0, 1, 0], [0, 0, 1]]), "symmetric"),
+        (np.diag([1.0, -1.0, 1.0]), "semi-definite"),
+        (np.array([[1.0, 2.0, 0], [2.0, 1.0, 0], [0, 0, 1]]), "semi-definite"),
+        (np.full((3, 3), np.nan), "finite"),
+        (np.eye(4), "scalar"),
+    ],
+)
 def test_bad_weights_raise_named_errors(weight, problem):
     with pytest.raises(WeightError) as info:
         PositionTask("left_hand", weight=weight, name="reach")
@@ -72,11 +86,14 @@ def test_world_axes_weight_is_rotated_into_the_target_axes(model):
     assert np.abs(F.T @ F - R.T @ W @ R).max() < 1e-12
 
 
-@pytest.mark.parametrize("task", [
-    FramePoseTask("left_tool", weight=np.diag([1, 2, 3, 4, 5, 6.0]), gain=7.0),
-    FramePoseTask("left_tool", weight=np.diag([1, 1, 2, 3, 3, 1.0]), weight_axes="world"),
-    PostureTask(["arm_left_1_joint", "arm_left_2_joint"], weight=[[2.0, 0.5], [0.5, 1.0]]),
-])
+@pytest.mark.parametrize(
+    "task",
+    [
+        FramePoseTask("left_tool", weight=np.diag([1, 2, 3, 4, 5, 6.0]), gain=7.0),
+        FramePoseTask("left_tool", weight=np.diag([1, 1, 2, 3, 3, 1.0]), weight_axes="world"),
+        PostureTask(["arm_left_1_joint", "arm_left_2_joint"], weight=[[2.0, 0.5], [0.5, 1.0]]),
+    ],
+)
 def test_fused_rows_equal_factor_times_jacobian_and_target(model, task):
     rng = np.random.default_rng(9)
     model.update(model.robot.random_configuration(rng))

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from tpgmm_wbc.geometry import quaternion as Q
 from tpgmm_wbc.errors import InputError, NonFiniteError, QuaternionError, ShapeError
+from tpgmm_wbc.geometry import quaternion as Q
 
 N = 5000
 

@@ -40,8 +40,10 @@ def test_agrees_with_minks_se3(poses):
         assert np.abs(se3.adjoint(relative) - reference.adjoint()).max() < TOL
         assert same_pose(se3.inverse(relative), reference.inverse().wxyz_xyz)
         rotation = Q.to_matrix(a[:4])
-        assert same_pose(se3.pose_from_matrix(rotation, a[4:]),
-                         SE3.from_rotation_and_translation(SO3.from_matrix(rotation), a[4:]).wxyz_xyz)
+        assert same_pose(
+            se3.pose_from_matrix(rotation, a[4:]),
+            SE3.from_rotation_and_translation(SO3.from_matrix(rotation), a[4:]).wxyz_xyz,
+        )
 
 
 def test_jlog_is_the_first_order_map_of_the_log(poses):

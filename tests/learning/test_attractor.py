@@ -3,9 +3,16 @@
 import numpy as np
 import pytest
 
-from tpgmm_wbc.learning import attractor as A
+from tpgmm_wbc.errors import (
+    DegenerateDataError,
+    InputError,
+    NonFiniteError,
+    QuaternionError,
+    ShapeError,
+    SingularMatrixError,
+)
 from tpgmm_wbc.geometry import quaternion as Q
-from tpgmm_wbc.errors import DegenerateDataError, InputError, NonFiniteError, QuaternionError, ShapeError, SingularMatrixError
+from tpgmm_wbc.learning import attractor as A
 
 DURATION = 8.0  # s, as the thesis's demonstrations
 
@@ -194,7 +201,9 @@ def test_rollout_ignores_the_sign_of_the_attractor():
     demo = A.orientation_attractor_from_demonstration(e, dt, A.ORIENTATION_KO, A.ORIENTATION_KW)
     flipped = demo.attractor * np.where(np.arange(len(e)) % 3 == 0, -1.0, 1.0)[:, None]
     args = (demo.value[0], demo.velocity[0], dt, A.ORIENTATION_KO, A.ORIENTATION_KW)
-    np.testing.assert_allclose(A.rollout_orientation(flipped, *args)[0], A.rollout_orientation(demo.attractor, *args)[0], atol=1e-12)
+    np.testing.assert_allclose(
+        A.rollout_orientation(flipped, *args)[0], A.rollout_orientation(demo.attractor, *args)[0], atol=1e-12
+    )
 
 
 def test_check_stable():
@@ -234,29 +243,91 @@ def test_sign_flipped_demonstration_is_rejected_with_its_index():
     "call, error, name",
     [
         (lambda: A.position_attractor_from_demonstration(np.full((50, 3), np.nan), 0.01, 250, 35), NonFiniteError, "x"),
-        (lambda: A.position_attractor_from_demonstration(np.pad(np.zeros((49, 3)), ((0, 1), (0, 0)), constant_values=np.inf), 0.01, 250, 35), NonFiniteError, "x"),
+        (
+            lambda: A.position_attractor_from_demonstration(
+                np.pad(np.zeros((49, 3)), ((0, 1), (0, 0)), constant_values=np.inf), 0.01, 250, 35
+            ),
+            NonFiniteError,
+            "x",
+        ),
         (lambda: A.position_attractor_from_demonstration(np.zeros((50, 4)), 0.01, 250, 35), ShapeError, "x"),
         (lambda: A.position_attractor_from_demonstration(np.zeros(50), 0.01, 250, 35), ShapeError, "x"),
         (lambda: A.position_attractor_from_demonstration(np.zeros((4, 3)), 0.01, 250, 35), DegenerateDataError, "x"),
-        (lambda: A.position_attractor_from_demonstration(np.zeros((3, 3)), 0.01, 250, 35, window=None), DegenerateDataError, "x"),
+        (
+            lambda: A.position_attractor_from_demonstration(np.zeros((3, 3)), 0.01, 250, 35, window=None),
+            DegenerateDataError,
+            "x",
+        ),
         (lambda: A.position_attractor_from_demonstration(np.zeros((50, 3)), 0.0, 250, 35), InputError, "dt"),
         (lambda: A.position_attractor_from_demonstration(np.zeros((50, 3)), 0.01, -250, 35), InputError, "stiffness"),
-        (lambda: A.position_attractor_from_demonstration(np.zeros((50, 3)), 0.01, np.zeros((3, 3)), 35), SingularMatrixError, "stiffness"),
-        (lambda: A.position_attractor_from_demonstration(np.zeros((50, 3)), 0.01, 250, np.eye(2)), ShapeError, "damping"),
+        (
+            lambda: A.position_attractor_from_demonstration(np.zeros((50, 3)), 0.01, np.zeros((3, 3)), 35),
+            SingularMatrixError,
+            "stiffness",
+        ),
+        (
+            lambda: A.position_attractor_from_demonstration(np.zeros((50, 3)), 0.01, 250, np.eye(2)),
+            ShapeError,
+            "damping",
+        ),
         (lambda: A.position_attractor_from_demonstration(np.zeros((50, 3)), 0.01, 250, -1.0), InputError, "damping"),
-        (lambda: A.position_attractor_from_demonstration(np.zeros((50, 3)), 0.01, 250, np.nan), NonFiniteError, "damping"),
+        (
+            lambda: A.position_attractor_from_demonstration(np.zeros((50, 3)), 0.01, 250, np.nan),
+            NonFiniteError,
+            "damping",
+        ),
         (lambda: A.smooth_derivatives(np.zeros((50, 3)), 0.01, polyorder=0), InputError, "polyorder"),
-        (lambda: A.orientation_attractor_from_demonstration(np.tile([1.0, 0, 0, 0.1], (50, 1)), 0.01, 250, 35), QuaternionError, "e"),
-        (lambda: A.orientation_attractor_from_demonstration(np.tile([1.0, 0, np.nan, 0], (50, 1)), 0.01, 250, 35), NonFiniteError, "e"),
-        (lambda: A.orientation_attractor_from_demonstration(np.tile([1.0, 0, 0], (50, 1)), 0.01, 250, 35), ShapeError, "e"),
-        (lambda: A.orientation_attractor_from_demonstration(np.tile([1.0, 0, 0, 0], (50, 2, 1)), 0.01, 250, 35), ShapeError, "e"),
-        (lambda: A.orientation_attractor(Q.IDENTITY, np.zeros(3), np.zeros(4), 250, 35), ShapeError, "angular_acceleration"),
-        (lambda: A.position_attractor(np.zeros((5, 3)), np.zeros((4, 3)), np.zeros(3), 250, 35), ShapeError, "x, velocity, acceleration"),
+        (
+            lambda: A.orientation_attractor_from_demonstration(np.tile([1.0, 0, 0, 0.1], (50, 1)), 0.01, 250, 35),
+            QuaternionError,
+            "e",
+        ),
+        (
+            lambda: A.orientation_attractor_from_demonstration(np.tile([1.0, 0, np.nan, 0], (50, 1)), 0.01, 250, 35),
+            NonFiniteError,
+            "e",
+        ),
+        (
+            lambda: A.orientation_attractor_from_demonstration(np.tile([1.0, 0, 0], (50, 1)), 0.01, 250, 35),
+            ShapeError,
+            "e",
+        ),
+        (
+            lambda: A.orientation_attractor_from_demonstration(np.tile([1.0, 0, 0, 0], (50, 2, 1)), 0.01, 250, 35),
+            ShapeError,
+            "e",
+        ),
+        (
+            lambda: A.orientation_attractor(Q.IDENTITY, np.zeros(3), np.zeros(4), 250, 35),
+            ShapeError,
+            "angular_acceleration",
+        ),
+        (
+            lambda: A.position_attractor(np.zeros((5, 3)), np.zeros((4, 3)), np.zeros(3), 250, 35),
+            ShapeError,
+            "x, velocity, acceleration",
+        ),
         (lambda: A.rollout_position(np.zeros((5, 3)), np.zeros(3), np.zeros(2), 0.01, 250, 35), ShapeError, "v0"),
-        (lambda: A.rollout_position(np.zeros((5, 3)), [np.inf, 0, 0], np.zeros(3), 0.01, 250, 35), NonFiniteError, "x0"),
-        (lambda: A.rollout_orientation(np.tile(Q.IDENTITY, (5, 1)), [1.0, 0, 0, 0.5], np.zeros(3), 0.01, 250, 35), QuaternionError, "e0"),
-        (lambda: A.rollout_orientation(np.tile([2.0, 0, 0, 0], (5, 1)), Q.IDENTITY, np.zeros(3), 0.01, 250, 35), QuaternionError, "attractor"),
-        (lambda: A.orientation_step(Q.IDENTITY, np.zeros(3), [0.0, 0, 0, 0], 0.01, 250, 35), QuaternionError, "attractor"),
+        (
+            lambda: A.rollout_position(np.zeros((5, 3)), [np.inf, 0, 0], np.zeros(3), 0.01, 250, 35),
+            NonFiniteError,
+            "x0",
+        ),
+        (
+            lambda: A.rollout_orientation(np.tile(Q.IDENTITY, (5, 1)), [1.0, 0, 0, 0.5], np.zeros(3), 0.01, 250, 35),
+            QuaternionError,
+            "e0",
+        ),
+        (
+            lambda: A.rollout_orientation(np.tile([2.0, 0, 0, 0], (5, 1)), Q.IDENTITY, np.zeros(3), 0.01, 250, 35),
+            QuaternionError,
+            "attractor",
+        ),
+        (
+            lambda: A.orientation_step(Q.IDENTITY, np.zeros(3), [0.0, 0, 0, 0], 0.01, 250, 35),
+            QuaternionError,
+            "attractor",
+        ),
         (lambda: A.position_step(np.zeros(3), np.zeros(3), [0, np.nan, 0], 0.01, 250, 35), NonFiniteError, "attractor"),
         (lambda: A.OrientationSpringDamper(250, 35, [1.0, 1.0, 0, 0]), QuaternionError, "orientation"),
         (lambda: A.PositionSpringDamper(250, 35, np.zeros(4)), ShapeError, "position"),

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
 
-from tpgmm_wbc.learning import gaussian
 from tpgmm_wbc.errors import InputError, SingularMatrixError
+from tpgmm_wbc.learning import gaussian
 
 
 def random_spd(rng, dim, n=None):

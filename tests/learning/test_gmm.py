@@ -73,7 +73,11 @@ def test_em_recovers_separated_blobs_and_bic_picks_three():
     model = GMM.fit(data, 3, init="kmeans", seed=0)
     found = model.means[np.argsort(model.means @ [1.0, 10.0])]
     np.testing.assert_allclose(found, [[0, 0], [4, 0], [0, 4]], atol=0.15)
-    np.testing.assert_allclose(np.sort(model.priors), np.sort(np.bincount(np.argmin(((data[:, None] - found[None]) ** 2).sum(-1), 1)) / 600), atol=0.02)
+    np.testing.assert_allclose(
+        np.sort(model.priors),
+        np.sort(np.bincount(np.argmin(((data[:, None] - found[None]) ** 2).sum(-1), 1)) / 600),
+        atol=0.02,
+    )
 
 
 def test_convergence_stops_before_max_iter(trajectory_data):

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from tpgmm_wbc.learning import gaussian
 from tpgmm_wbc.errors import NonFiniteError, ShapeError
+from tpgmm_wbc.learning import gaussian
 from tpgmm_wbc.learning.gmr import gmr
 
 
@@ -34,7 +34,12 @@ def test_moment_matching_against_a_loop_over_components():
     result = gmr(priors, means, covs, x, [0])
     for n in range(7):
         conds = [gaussian.condition(means[k], covs[k], np.array([0]), np.array([1, 2, 3]), x[n]) for k in range(4)]
-        weights = np.array([priors[k] * np.exp(-0.5 * (x[n, 0] - means[k, 0]) ** 2 / covs[k, 0, 0]) / np.sqrt(covs[k, 0, 0]) for k in range(4)])
+        weights = np.array(
+            [
+                priors[k] * np.exp(-0.5 * (x[n, 0] - means[k, 0]) ** 2 / covs[k, 0, 0]) / np.sqrt(covs[k, 0, 0])
+                for k in range(4)
+            ]
+        )
         weights /= weights.sum()
         mu = sum(w * c[0] for w, c in zip(weights, conds))
         sigma = sum(w * (c[1] + np.outer(c[0], c[0])) for w, c in zip(weights, conds)) - np.outer(mu, mu)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from tpgmm_wbc.geometry import quaternion as Q
 from tpgmm_wbc.errors import InputError, NonFiniteError, QuaternionError, ShapeError
+from tpgmm_wbc.geometry import quaternion as Q
 from tpgmm_wbc.learning.online import OnlineTPGMR
 from tpgmm_wbc.learning.pose_frames import PoseFrameBuilder, pose_task_parameters
 from tpgmm_wbc.learning.tpgmm import TPGMM, local_data

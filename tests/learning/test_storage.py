@@ -6,13 +6,13 @@ import zipfile
 import numpy as np
 import pytest
 
+from tpgmm_wbc.errors import FileFormatError, InputError, ShapeError
 from tpgmm_wbc.learning import storage
 from tpgmm_wbc.learning.demonstration import Demonstration
-from tpgmm_wbc.errors import FileFormatError, InputError, ShapeError
 from tpgmm_wbc.learning.gmm import GMM
-from tpgmm_wbc.scenarios.two_frames import make_demonstrations
 from tpgmm_wbc.learning.task_parameters import TaskParameters
 from tpgmm_wbc.learning.tpgmm import TPGMM
+from tpgmm_wbc.scenarios.two_frames import make_demonstrations
 
 
 @pytest.fixture(scope="module")

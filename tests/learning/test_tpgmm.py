@@ -4,11 +4,11 @@ the two GMR orders, and bad input."""
 import numpy as np
 import pytest
 
-from tpgmm_wbc.learning import gaussian
 from tpgmm_wbc.errors import DegenerateDataError, NonFiniteError, ShapeError, SingularMatrixError
-from tpgmm_wbc.scenarios.two_frames import FramePose, make_demonstrations, task_parameters
+from tpgmm_wbc.learning import gaussian
 from tpgmm_wbc.learning.task_parameters import TaskParameters
 from tpgmm_wbc.learning.tpgmm import TPGMM, local_data
+from tpgmm_wbc.scenarios.two_frames import FramePose, make_demonstrations, task_parameters
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,9 @@ def test_product_in_information_form_equals_moment_form(model):
     frames = [task_parameters(FramePose((0.0, 0.2), 0.1)), task_parameters(FramePose((1.0, 0.0), 0.5))]
     svd_frames = [TaskParameters(f.A, f.b) for f in frames]  # pseudo-inverse computed, not given
     transformed = model.transform(frames)
-    want_mean, want_cov = gaussian.product(np.stack([m for m, _ in transformed], -2), np.stack([c for _, c in transformed], -3))
+    want_mean, want_cov = gaussian.product(
+        np.stack([m for m, _ in transformed], -2), np.stack([c for _, c in transformed], -3)
+    )
     for fr in (frames, svd_frames):
         mean, cov = model.product(fr, reg=0.0)
         np.testing.assert_allclose(mean, want_mean, atol=1e-10)
@@ -92,7 +94,11 @@ def test_rank_deficient_frame_precision_is_the_pseudo_inverse(rank_deficient):
 def test_product_with_a_rank_deficient_frame_stays_defined():
     # Frame 2 constrains only the first coordinate: the product must take the other
     # coordinate from frame 1 alone.
-    priors, means, covs = np.array([1.0]), [np.zeros((1, 2)), np.zeros((1, 1))], [np.eye(2)[None] * 0.5, np.eye(1)[None] * 0.1]
+    priors, means, covs = (
+        np.array([1.0]),
+        [np.zeros((1, 2)), np.zeros((1, 1))],
+        [np.eye(2)[None] * 0.5, np.eye(1)[None] * 0.1],
+    )
     model = TPGMM(priors, means, covs)
     f1 = TaskParameters(np.eye(2), np.array([1.0, 2.0]))
     f2 = TaskParameters(np.array([[1.0], [0.0]]), np.array([3.0, 0.0]))

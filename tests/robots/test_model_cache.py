@@ -13,8 +13,13 @@ from tpgmm_wbc.simulation import TargetSphere
 
 
 def _same_model(a, b):
-    return (a.nq == b.nq and a.nbody == b.nbody and np.array_equal(a.body_mass, b.body_mass)
-            and np.array_equal(a.qpos0, b.qpos0) and np.array_equal(a.actuator_gainprm, b.actuator_gainprm))
+    return (
+        a.nq == b.nq
+        and a.nbody == b.nbody
+        and np.array_equal(a.body_mass, b.body_mass)
+        and np.array_equal(a.qpos0, b.qpos0)
+        and np.array_equal(a.actuator_gainprm, b.actuator_gainprm)
+    )
 
 
 def test_second_load_hits_the_cache(tmp_path):
@@ -42,7 +47,8 @@ def test_changed_inputs_change_the_key():
     assert cache_key(_model_inputs(definition, source, "fixed", with_target)) != base
     moved = (TargetSphere("goal", (0.5, 0.0, 1.1)),)
     assert cache_key(_model_inputs(definition, source, "fixed", moved)) != cache_key(
-        _model_inputs(definition, source, "fixed", with_target))
+        _model_inputs(definition, source, "fixed", with_target)
+    )
     assert cache_key(_model_inputs(definition, source, "fixed", ())) == base  # deterministic
 
 

@@ -7,8 +7,15 @@ import pytest
 import yaml
 
 from tpgmm_wbc.errors import InputError, NonFiniteError, QuaternionError, ShapeError
-from tpgmm_wbc.robots import (RobotDefinitionError, UnknownFrameError, UnknownRobotError, available_robots,
-                              load_definition, load_robot, robots_dir)
+from tpgmm_wbc.robots import (
+    RobotDefinitionError,
+    UnknownFrameError,
+    UnknownRobotError,
+    available_robots,
+    load_definition,
+    load_robot,
+    robots_dir,
+)
 
 
 @pytest.fixture(scope="module")
@@ -58,17 +65,20 @@ def _g1_raw() -> dict:
     return yaml.safe_load((robots_dir() / "g1.yaml").read_text())
 
 
-@pytest.mark.parametrize("edit, key", [
-    (lambda d: d.pop("source"), "source"),
-    (lambda d: d.update(colour="red"), "colour"),
-    (lambda d: d["base"].update(mode="flying"), "base.mode"),
-    (lambda d: d["frames"]["left_hand"].update(role="paw"), "frames.left_hand.role"),
-    (lambda d: d["frames"]["left_hand"].update(position=[0.0, 0.1]), "frames.left_hand.position"),
-    (lambda d: d["actuators"]["default"].update(kp=-1.0), "actuators.default.kp"),
-    (lambda d: d["actuators"]["groups"].update(tail={"kp": 1.0}), "actuators.groups.tail"),
-    (lambda d: d["home"].update(left_knee_joint="bent"), "home.left_knee_joint"),
-    (lambda d: d.update(name="other"), "name"),
-])
+@pytest.mark.parametrize(
+    "edit, key",
+    [
+        (lambda d: d.pop("source"), "source"),
+        (lambda d: d.update(colour="red"), "colour"),
+        (lambda d: d["base"].update(mode="flying"), "base.mode"),
+        (lambda d: d["frames"]["left_hand"].update(role="paw"), "frames.left_hand.role"),
+        (lambda d: d["frames"]["left_hand"].update(position=[0.0, 0.1]), "frames.left_hand.position"),
+        (lambda d: d["actuators"]["default"].update(kp=-1.0), "actuators.default.kp"),
+        (lambda d: d["actuators"]["groups"].update(tail={"kp": 1.0}), "actuators.groups.tail"),
+        (lambda d: d["home"].update(left_knee_joint="bent"), "home.left_knee_joint"),
+        (lambda d: d.update(name="other"), "name"),
+    ],
+)
 def test_malformed_definition_names_the_key(tmp_path, edit, key):
     raw = _g1_raw()
     edit(raw)

@@ -7,14 +7,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tpgmm_wbc.runtime.loop import ControlLoop, KinematicPlant, SimulatedPlant, TickStatus
-from tpgmm_wbc.runtime import load_stack
 from tpgmm_wbc.errors import InputError
-from tpgmm_wbc.robots import load_robot
-from tpgmm_wbc.scenarios.talos_standing import CircleTarget
-from tpgmm_wbc.simulation import Simulator
 from tpgmm_wbc.learning.storage import save_model
 from tpgmm_wbc.learning.tpgmm import TPGMM
+from tpgmm_wbc.robots import load_robot
+from tpgmm_wbc.runtime import load_stack
+from tpgmm_wbc.runtime.loop import ControlLoop, KinematicPlant, SimulatedPlant, TickStatus
+from tpgmm_wbc.scenarios.talos_standing import CircleTarget
+from tpgmm_wbc.simulation import Simulator
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +59,14 @@ def test_hand_reaches_a_static_target_in_physics_and_timing_breakdown(talos_fixe
     stages = ("kinematics", "targets", "models", "qp", "command", "physics")
     assert all(getattr(timing, s) > 0 for s in stages)
     assert sum(getattr(timing, s) for s in stages) <= timing.total + 1e-9
-    assert set(timing.solve) == {"kinematics", "limits", "solve", "build", "qp_solver", "total"}  # the controller's own split
+    assert set(timing.solve) == {
+        "kinematics",
+        "limits",
+        "solve",
+        "build",
+        "qp_solver",
+        "total",
+    }  # the controller's own split
     assert timing.solve["build"] + timing.solve["qp_solver"] == pytest.approx(timing.solve["solve"])
     # the physics ran at 1 kHz under the 2 ms tick: two steps per tick
     assert loop.plant.steps == 2 and abs(sim.time - 3.0) < 1e-9
@@ -98,7 +105,7 @@ def test_nan_in_the_measured_state_holds_the_robot_and_says_why(talos_fixed):
     for _ in range(250):  # the 0.5 s glitch
         reports.append(loop.tick())
         deviation.append(np.linalg.norm(sim.frame_pose("left_tool").position - held_hand))
-        np.testing.assert_array_equal(sim.controller.v_target, 0.0)      # zero velocity ...
+        np.testing.assert_array_equal(sim.controller.v_target, 0.0)  # zero velocity ...
         np.testing.assert_array_equal(sim.controller.q_target, held_at)  # ... at the last commanded pose
     assert all(r.status is TickStatus.HOLD_STATE and not r.velocity.any() for r in reports)
     assert "measured state q" in reports[0].reason and "[10]" in reports[0].reason and "nan" in reports[0].reason
@@ -111,19 +118,36 @@ def test_nan_in_the_measured_state_holds_the_robot_and_says_why(talos_fixed):
 def _reach_model(folder: Path) -> Path:
     rng = np.random.default_rng(1)
     t = np.linspace(0.0, 2.0, 100)
-    demos = [np.column_stack([t, 0.45 + 0.04 * t + 0.002 * rng.normal(size=t.size), 0.36 + 0.002 * rng.normal(size=t.size),
-                              0.93 + 0.02 * np.sin(np.pi * t)]) for _ in range(4)]
-    return save_model(folder / "reach.npz", TPGMM.fit([np.vstack(demos)], 3),
-                      {"outputs": {"left_hand": [1, 2, 3]}})
+    demos = [
+        np.column_stack(
+            [
+                t,
+                0.45 + 0.04 * t + 0.002 * rng.normal(size=t.size),
+                0.36 + 0.002 * rng.normal(size=t.size),
+                0.93 + 0.02 * np.sin(np.pi * t),
+            ]
+        )
+        for _ in range(4)
+    ]
+    return save_model(folder / "reach.npz", TPGMM.fit([np.vstack(demos)], 3), {"outputs": {"left_hand": [1, 2, 3]}})
 
 
 def _learned_stack(tmp_path, robot):
     _reach_model(tmp_path)
     content = {
-        "robot": "talos", "base": "fixed", "tick": 0.002,
-        "tasks": [{"name": "left_hand", "type": "position", "frame": "left_tool", "gain": 50.0,
-                   "weight": {"model": "reach.npz", "output": "left_hand", "scale": 1e-4}},
-                  {"name": "posture", "type": "posture", "gain": 5.0, "weight": 1e-3}],
+        "robot": "talos",
+        "base": "fixed",
+        "tick": 0.002,
+        "tasks": [
+            {
+                "name": "left_hand",
+                "type": "position",
+                "frame": "left_tool",
+                "gain": 50.0,
+                "weight": {"model": "reach.npz", "output": "left_hand", "scale": 1e-4},
+            },
+            {"name": "posture", "type": "posture", "gain": 5.0, "weight": 1e-3},
+        ],
     }
     path = tmp_path / "learned.yaml"
     import yaml
@@ -175,12 +199,25 @@ def test_nan_or_degenerate_model_output_holds_the_robot_and_says_why(tmp_path, t
 
 def test_failed_qp_uses_the_core_fallback_and_holds(talos_fixed):
     """Hard equality targets outside the joint range: the QP is infeasible."""
-    stack = load_stack({
-        "robot": "talos", "base": "fixed", "tick": 0.002,
-        "tasks": [{"name": "elbow", "type": "posture", "joints": ["arm_left_4_joint"], "hard": True, "target": [1.5],
-                   "gain": 500.0},
-                  {"name": "posture", "type": "posture", "weight": 1e-3}],
-    }, robot=talos_fixed)
+    stack = load_stack(
+        {
+            "robot": "talos",
+            "base": "fixed",
+            "tick": 0.002,
+            "tasks": [
+                {
+                    "name": "elbow",
+                    "type": "posture",
+                    "joints": ["arm_left_4_joint"],
+                    "hard": True,
+                    "target": [1.5],
+                    "gain": 500.0,
+                },
+                {"name": "posture", "type": "posture", "weight": 1e-3},
+            ],
+        },
+        robot=talos_fixed,
+    )
     sim = Simulator(talos_fixed)
     loop = ControlLoop(stack, sim)
     report = loop.tick()
@@ -200,8 +237,9 @@ def test_errors_in_user_code_never_leave_the_tick(talos_fixed):
         if len(calls) == 2:
             raise RuntimeError("camera dropped a frame")
 
-    loop, sim = _loop(talos_fixed, update=update,
-                      targets={"left_hand": lambda t: ("not a target", [1.0, 0.0, 0.0, 0.0])})
+    loop, sim = _loop(
+        talos_fixed, update=update, targets={"left_hand": lambda t: ("not a target", [1.0, 0.0, 0.0, 0.0])}
+    )
     report = loop.tick()  # the provider fails (before the callback)
     assert report.status is TickStatus.HOLD_ERROR and "left_hand.target.position" in report.reason, report.reason
     loop.targets = []
@@ -212,8 +250,10 @@ def test_errors_in_user_code_never_leave_the_tick(talos_fixed):
 
 
 def test_tick_must_be_whole_physics_steps(talos_fixed):
-    stack = load_stack({"robot": "talos", "base": "fixed", "tick": 0.0025,
-                        "tasks": [{"name": "posture", "type": "posture"}]}, robot=talos_fixed)
+    stack = load_stack(
+        {"robot": "talos", "base": "fixed", "tick": 0.0025, "tasks": [{"name": "posture", "type": "posture"}]},
+        robot=talos_fixed,
+    )
     with pytest.raises(InputError, match="whole number of physics steps"):
         ControlLoop(stack, Simulator(talos_fixed))
 

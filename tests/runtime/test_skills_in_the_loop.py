@@ -56,8 +56,12 @@ TASKS = {"left": ["lp", "lo"], "right": ["rp", "ro"]}
 
 def _content(model_file, **skill):
     skill.setdefault("tasks", TASKS)
-    entry = {"type": "bimanual", "model": str(model_file),
-             "object": {"position": OBJECT_POSITION.tolist(), "orientation": OBJECT_ORIENTATION.tolist()}, **skill}
+    entry = {
+        "type": "bimanual",
+        "model": str(model_file),
+        "object": {"position": OBJECT_POSITION.tolist(), "orientation": OBJECT_ORIENTATION.tolist()},
+        **skill,
+    }
     return {"robot": "talos", "base": "fixed", "tick": 0.002, "tasks": HANDS, "skills": [entry]}
 
 
@@ -67,9 +71,13 @@ def test_a_stack_file_names_the_skill_and_the_loop_feeds_its_commands(talos, mod
     assert isinstance(skill, BimanualSkill) and skill.delay == 0.1
     assert skill.task_names == ("lp", "lo", "rp", "ro")
     # the same skill built in Python gives the same commands for the same measured state
-    reference = BimanualSkill(TPGMM(skill.model.priors, skill.model.means, skill.model.covariances),
-                              OBJECT_POSITION, OBJECT_ORIENTATION, delay=0.1,
-                              tasks={side: tuple(names) for side, names in TASKS.items()})
+    reference = BimanualSkill(
+        TPGMM(skill.model.priors, skill.model.means, skill.model.covariances),
+        OBJECT_POSITION,
+        OBJECT_ORIENTATION,
+        delay=0.1,
+        tasks={side: tuple(names) for side, names in TASKS.items()},
+    )
     from tpgmm_wbc.control import ControlModel
 
     loop = ControlLoop(stack, KinematicPlant(stack), timing=True)

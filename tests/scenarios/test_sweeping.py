@@ -6,9 +6,9 @@ import json
 import numpy as np
 import pytest
 
-from tpgmm_wbc.skills.bimanual.recording import BimanualRecording
-from tpgmm_wbc.scenarios import sweeping
 from tpgmm_wbc.learning.storage import load_dataset, load_model
+from tpgmm_wbc.scenarios import sweeping
+from tpgmm_wbc.skills.bimanual.recording import BimanualRecording
 
 pytestmark = pytest.mark.slow
 
@@ -28,8 +28,15 @@ def test_files_round_trip(result):
     dataset = load_dataset(out / "dataset_P2.npz")
     assert len(dataset) == 4 and dataset[0].data.shape[1] == 15 and len(dataset[0].frames) == 2
     assert load_model(out / "model_P1.npz").n_frames == 1
-    assert all((out / name).is_file() for name in ("fig_4_5_positions.png", "fig_4_8_push_orientation.png",
-                                                   "fig_perturb_relative_error.png", "fig_4_10_extrapolation_area.png"))
+    assert all(
+        (out / name).is_file()
+        for name in (
+            "fig_4_5_positions.png",
+            "fig_4_8_push_orientation.png",
+            "fig_perturb_relative_error.png",
+            "fig_4_10_extrapolation_area.png",
+        )
+    )
 
 
 def test_both_models_keep_their_components(result):
@@ -46,7 +53,7 @@ def test_reproduce_follows_the_demonstration(result):
     assert set(m["statuses"]) == {"ok"}
     assert m["joint_limits"]["commanded_beyond_limit_ticks"] == 0
     for hand in ("left", "right"):
-        assert m["tracking"][hand]["position_rmse_m"] < 0.02       # the issue's aim
+        assert m["tracking"][hand]["position_rmse_m"] < 0.02  # the issue's aim
         assert m["tracking"][hand]["orientation_rmse_deg"] < 5.0  # the issue's aim
 
 
@@ -65,8 +72,8 @@ def test_perturb_with_ideal_tracking_keeps_the_relative_pose(result):
     orientation covariance kept, ``pose_coupling=True``, the angle ratio is 1.4 here.)"""
     m = result[1]["perturb"]["ideal_tracking"]
     assert m["P1"]["relative_angle_error_mean_deg"] == pytest.approx(5.0)  # P = 1 does not follow at all
-    assert m["P2_over_P1"]["relative_angle_error_mean"] < 0.8              # short run: 0.64
-    assert m["P2_over_P1"]["relative_position_error_mean"] < 0.8           # short run: 0.62
+    assert m["P2_over_P1"]["relative_angle_error_mean"] < 0.8  # short run: 0.64
+    assert m["P2_over_P1"]["relative_position_error_mean"] < 0.8  # short run: 0.62
     assert m["P2"]["recovery_time_s"] < 1.0 and m["P2"]["relative_angle_error_after_release_max_deg"] < 4.0
 
 
@@ -136,4 +143,5 @@ def test_learned_coupling_predicts_the_settled_ideal_tracking_ratio(result, push
     assert measured == pytest.approx(predicted["predicted_steady_state_P2_over_P1"][key], abs=0.05)
     assert 0.2 < predicted["left_follows_right"]["position"][1] < 0.95  # the left follows (Fig. 4.7), not fully
     assert metrics["perturb"]["coupling"]["predicted_steady_state_P2_over_P1"][key] == pytest.approx(
-        predicted["predicted_steady_state_P2_over_P1"][key], abs=0.1)
+        predicted["predicted_steady_state_P2_over_P1"][key], abs=0.1
+    )

@@ -66,8 +66,9 @@ def test_steady_force_reaches_the_spring_equilibrium():
 
 
 def test_wrench_at_a_point_moves_to_the_centre_of_mass():
-    wrench = ExternalWrench(body=1, site=0, force=np.array([0.0, 0.0, 10.0]), torque=np.array([1.0, 0, 0]),
-                            start=0.0, duration=1.0)
+    wrench = ExternalWrench(
+        body=1, site=0, force=np.array([0.0, 0.0, 10.0]), torque=np.array([1.0, 0, 0]), start=0.0, duration=1.0
+    )
     at_com = wrench.at_com(point=np.array([0.5, 0.0, 0.0]), com=np.zeros(3))
     assert np.allclose(at_com, [0, 0, 10, 1, -5, 0])  # torque + r x F, r = (0.5, 0, 0)
 

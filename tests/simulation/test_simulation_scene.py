@@ -5,8 +5,15 @@ import pytest
 
 from tpgmm_wbc.errors import InputError
 from tpgmm_wbc.robots import UnknownFrameError, load_robot
-from tpgmm_wbc.simulation import (Recorder, SceneRenderer, Simulator, VideoEncoderUnavailableError, VideoWriter,
-                                  find_ffmpeg, scene_from_config)
+from tpgmm_wbc.simulation import (
+    Recorder,
+    SceneRenderer,
+    Simulator,
+    VideoEncoderUnavailableError,
+    VideoWriter,
+    find_ffmpeg,
+    scene_from_config,
+)
 
 SCENE = [
     {"type": "broom", "name": "broom", "grip": "left_tool", "held_by": "right_tool", "length": 1.3},
@@ -16,8 +23,13 @@ SCENE = [
     {"type": "floor_area", "name": "area", "center": [0.9, 0.2], "size": [0.6, 0.4], "yaw": 0.5},
 ]
 # Left hand forward and high, right hand lower: the broom slants down towards the floor.
-POSTURE = {"arm_left_1_joint": 0.3, "arm_left_4_joint": -1.6, "arm_right_1_joint": 0.2,
-           "arm_right_2_joint": -0.3, "arm_right_4_joint": -0.6}
+POSTURE = {
+    "arm_left_1_joint": 0.3,
+    "arm_left_4_joint": -1.6,
+    "arm_right_1_joint": 0.2,
+    "arm_right_2_joint": -0.3,
+    "arm_right_4_joint": -0.6,
+}
 
 
 @pytest.fixture(scope="module")
@@ -109,8 +121,15 @@ def test_scene_config_errors():
     with pytest.raises(InputError, match="colour"):
         scene_from_config([{"type": "target", "name": "t", "position": [0, 0, 1], "colour": "red"}])
     with pytest.raises(InputError, match="duplicates"):
-        load_robot("planar_3link", scene=scene_from_config([
-            {"type": "target", "name": "t", "position": [0, 0, 1]}, {"type": "target", "name": "t", "position": [0, 0, 2]}]))
+        load_robot(
+            "planar_3link",
+            scene=scene_from_config(
+                [
+                    {"type": "target", "name": "t", "position": [0, 0, 1]},
+                    {"type": "target", "name": "t", "position": [0, 0, 2]},
+                ]
+            ),
+        )
 
 
 def test_render_png(settled, tmp_path):

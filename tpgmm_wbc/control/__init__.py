@@ -15,23 +15,76 @@ See docs/controller.md.
 
 from .controller import Controller
 from .errors import LimitDefinitionError, SolverError, TargetNotSetError, TaskDefinitionError, WeightError
-from .limits import (BoxLimit, CollisionAvoidanceLimit, ConfigurationLimit, EqualityConstraint, EqualityLimit,
-                     InequalityLimit, Limit, VelocityLimit)
+from .limits import (
+    BoxLimit,
+    CollisionAvoidanceLimit,
+    ConfigurationLimit,
+    EqualityConstraint,
+    EqualityLimit,
+    InequalityLimit,
+    Limit,
+    VelocityLimit,
+)
 from .model import ControlModel
 from .priorities import HierarchyBlend, Priority, SoftPriority, StrictPriority, nullspace_solution
 from .result import SolveResult, SolveStatus
 from .solvers import QPSolution, QPSolver, available_solvers, make_solver
-from .tasks import (ComTask, FramePoseTask, HierarchyTask, LinearTask, OrientationTask, PositionTask, PostureTask,
-                    RelativePoseTask, SelectionTask, Task, damped_pinv, hierarchy_matrix)
+from .tasks import (
+    ComTask,
+    FramePoseTask,
+    HierarchyTask,
+    LinearTask,
+    OrientationTask,
+    PositionTask,
+    PostureTask,
+    RelativePoseTask,
+    SelectionTask,
+    Task,
+    damped_pinv,
+    hierarchy_matrix,
+)
 from .weights import precision_factor, weight_factor, weight_matrix
 
 __all__ = [
-    "BoxLimit", "CollisionAvoidanceLimit", "ComTask", "ConfigurationLimit", "ControlModel", "Controller",
-    "EqualityConstraint", "EqualityLimit", "FramePoseTask", "HierarchyBlend", "HierarchyTask", "InequalityLimit",
-    "Limit", "LimitDefinitionError", "LinearTask", "OrientationTask", "PositionTask", "PostureTask", "Priority",
-    "QPSolution", "QPSolver", "RelativePoseTask", "SelectionTask", "SoftPriority", "SolveResult", "SolveStatus",
+    "BoxLimit",
+    "CollisionAvoidanceLimit",
+    "ComTask",
+    "ConfigurationLimit",
+    "ControlModel",
+    "Controller",
+    "EqualityConstraint",
+    "EqualityLimit",
+    "FramePoseTask",
+    "HierarchyBlend",
+    "HierarchyTask",
+    "InequalityLimit",
+    "Limit",
+    "LimitDefinitionError",
+    "LinearTask",
+    "OrientationTask",
+    "PositionTask",
+    "PostureTask",
+    "Priority",
+    "QPSolution",
+    "QPSolver",
+    "RelativePoseTask",
+    "SelectionTask",
+    "SoftPriority",
+    "SolveResult",
+    "SolveStatus",
     "SolverError",
-    "StrictPriority", "TargetNotSetError", "Task", "TaskDefinitionError", "VelocityLimit", "WeightError",
-    "available_solvers", "damped_pinv", "hierarchy_matrix", "make_solver", "nullspace_solution",
-    "precision_factor", "weight_factor", "weight_matrix",
+    "StrictPriority",
+    "TargetNotSetError",
+    "Task",
+    "TaskDefinitionError",
+    "VelocityLimit",
+    "WeightError",
+    "available_solvers",
+    "damped_pinv",
+    "hierarchy_matrix",
+    "make_solver",
+    "nullspace_solution",
+    "precision_factor",
+    "weight_factor",
+    "weight_matrix",
 ]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -50,9 +50,18 @@ class Controller:
             construction, for anything malformed (never during :meth:`solve`).
     """
 
-    def __init__(self, robot: Robot | ControlModel, tasks: Priority | Sequence[Task], limits: Sequence[Limit] = (),
-                 dt: float = 0.002, solver: str | QPSolver = "daqp", damping: float = 1e-12,
-                 backend: str = "pinocchio", solver_options: dict | None = None, profile: bool = False):
+    def __init__(
+        self,
+        robot: Robot | ControlModel,
+        tasks: Priority | Sequence[Task],
+        limits: Sequence[Limit] = (),
+        dt: float = 0.002,
+        solver: str | QPSolver = "daqp",
+        damping: float = 1e-12,
+        backend: str = "pinocchio",
+        solver_options: dict | None = None,
+        profile: bool = False,
+    ):
         self.model = robot if isinstance(robot, ControlModel) else ControlModel(robot, backend)
         self.priority = tasks if isinstance(tasks, Priority) else SoftPriority(tasks)
         self.dt = check_positive(dt, "dt")
@@ -71,16 +80,20 @@ class Controller:
         self._inequalities = [lim for lim in self.limits if isinstance(lim, InequalityLimit)]
         self._equalities = [lim for lim in self.limits if isinstance(lim, EqualityLimit)]
         if not self.priority.supports_inequalities and (self._boxes or self._inequalities):
-            raise TaskDefinitionError("tasks", "a priority scheme that supports bounds and inequalities "
-                                      "(null-space projection does not)", type(self.priority).__name__)
+            raise TaskDefinitionError(
+                "tasks",
+                "a priority scheme that supports bounds and inequalities (null-space projection does not)",
+                type(self.priority).__name__,
+            )
         self.priority.bind(self.model)
         for limit in self.limits:
             limit.bind(self.model)
         nv = self.model.nv
         self._lower = np.full(nv, -np.inf)
         self._upper = np.full(nv, np.inf)
-        self._ctx = QPContext(self.model, self.dt, self.damping, self._make_solver, self._lower, self._upper,
-                              solvers=[first])
+        self._ctx = QPContext(
+            self.model, self.dt, self.damping, self._make_solver, self._lower, self._upper, solvers=[first]
+        )
         self.profile = profile
         self.last_result: SolveResult | None = None
         self._q_shape = (self.model.nq,)
@@ -132,24 +145,33 @@ class Controller:
         result = self._result(outcome)
         end = time.perf_counter()
         solver = self._ctx.solver_seconds
-        result.timings = {"kinematics": t_kin - start, "limits": t_lim - t_kin, "solve": end - t_lim,
-                          "build": end - t_lim - solver, "qp_solver": solver, "total": end - start}
+        result.timings = {
+            "kinematics": t_kin - start,
+            "limits": t_lim - t_kin,
+            "solve": end - t_lim,
+            "build": end - t_lim - solver,
+            "qp_solver": solver,
+            "total": end - start,
+        }
         return result
 
     def _result(self, outcome) -> SolveResult:
         velocity = outcome.velocity
         if not math.isfinite(np.dot(velocity, velocity)):
-            return self._hold(SolveStatus.NONFINITE, "non-finite velocity (NaN/inf in a task target, weight or "
-                              "the QP data)")
-        result = SolveResult(velocity, outcome.status, outcome.message, outcome.levels_solved, self._levels,
-                             outcome.iterations)
+            return self._hold(
+                SolveStatus.NONFINITE, "non-finite velocity (NaN/inf in a task target, weight or the QP data)"
+            )
+        result = SolveResult(
+            velocity, outcome.status, outcome.message, outcome.levels_solved, self._levels, outcome.iterations
+        )
         self.last_result = result
         return result
 
     def _bad_configuration(self, q: np.ndarray) -> SolveResult:
         got = f"shape {q.shape}" if q.shape != self._q_shape else "NaN/inf values"
-        return self._hold(SolveStatus.NONFINITE, f"configuration q: expected ({self.model.nq},) finite values, "
-                          f"got {got}")
+        return self._hold(
+            SolveStatus.NONFINITE, f"configuration q: expected ({self.model.nq},) finite values, got {got}"
+        )
 
     def step(self, q: np.ndarray) -> tuple[np.ndarray, SolveResult]:
         """:meth:`solve` then :meth:`integrate`: ``(q_next, result)``."""

@@ -18,10 +18,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError
+from ..geometry import se3 as lie
 from ..robots import JointLimits, Robot
 from ..robots.errors import UnknownFrameError
-from ..geometry import se3 as lie
-
 
 # Reorders Pinocchio's SE3ToXYZQUAT output into mink's wxyz_xyz.
 _XYZQUAT_TO_WXYZ_XYZ = np.array([6, 3, 4, 5, 0, 1, 2])
@@ -55,7 +54,7 @@ class ControlModel:
         self.q = robot.home.copy()
         self._names: list[str] = []
         self._handles: dict[str, int] = {}
-        self._ids: list[int] = []          # backend ids (pinocchio frame id / mujoco site or body id)
+        self._ids: list[int] = []  # backend ids (pinocchio frame id / mujoco site or body id)
         self._is_site: list[bool] = []
         self._stamp = 0
         self._computed = False  # whether the kinematics hold the quantities of self.q
@@ -264,11 +263,13 @@ class ControlModel:
 
     def _base_rotation(self) -> np.ndarray:
         w, x, y, z = self.q[3:7] / np.linalg.norm(self.q[3:7])
-        return np.array([
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ])
+        return np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+            ]
+        )
 
     # -- centre of mass -------------------------------------------------------------------
 

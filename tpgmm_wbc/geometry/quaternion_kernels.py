@@ -15,8 +15,18 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["conj", "exp", "hminus", "hplus", "integrate", "log", "mul", "nearest_sign", "tangent_covariance",
-           "to_matrix"]
+__all__ = [
+    "conj",
+    "exp",
+    "hminus",
+    "hplus",
+    "integrate",
+    "log",
+    "mul",
+    "nearest_sign",
+    "tangent_covariance",
+    "to_matrix",
+]
 
 # Below this norm of the vector part (log) or of the rotation vector (exp), the Taylor
 # branches are used: they avoid 0/0 and are exact to double precision there.

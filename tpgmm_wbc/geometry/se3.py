@@ -78,13 +78,17 @@ def inverse_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ax, ay, az = -ax, -ay, -az  # a^-1 = (conj(q_a), -conj(q_a) p_a)
     ix, iy, iz = _rotate(aw, ax, ay, az, -apx, -apy, -apz)
     rx, ry, rz = _rotate(aw, ax, ay, az, bpx, bpy, bpz)
-    return np.array((
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        rx + ix, ry + iy, rz + iz,
-    ))
+    return np.array(
+        (
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            rx + ix,
+            ry + iy,
+            rz + iz,
+        )
+    )
 
 
 def inverse(pose: np.ndarray) -> np.ndarray:
@@ -170,26 +174,76 @@ def _jlog(rx: float, ry: float, rz: float, ox: float, oy: float, oz: float) -> n
     q10, q11, q12 = sxy - axy + vz, 2.0 * B * ry * oy - e * oy * oy + d, syz + ayz - vx
     q20, q21, q22 = sxz - axz - vy, syz - ayz + vx, 2.0 * B * rz * oz - e * oz * oz + d
     # Z = -J (Q J), the upper-right block (mink's order of the products)
-    p00, p01, p02 = (q00 * j00 + q01 * j10 + q02 * j20, q00 * j01 + q01 * j11 + q02 * j21,
-                     q00 * j02 + q01 * j12 + q02 * j22)
-    p10, p11, p12 = (q10 * j00 + q11 * j10 + q12 * j20, q10 * j01 + q11 * j11 + q12 * j21,
-                     q10 * j02 + q11 * j12 + q12 * j22)
-    p20, p21, p22 = (q20 * j00 + q21 * j10 + q22 * j20, q20 * j01 + q21 * j11 + q22 * j21,
-                     q20 * j02 + q21 * j12 + q22 * j22)
-    z00, z01, z02 = (-(j00 * p00 + j01 * p10 + j02 * p20), -(j00 * p01 + j01 * p11 + j02 * p21),
-                     -(j00 * p02 + j01 * p12 + j02 * p22))
-    z10, z11, z12 = (-(j10 * p00 + j11 * p10 + j12 * p20), -(j10 * p01 + j11 * p11 + j12 * p21),
-                     -(j10 * p02 + j11 * p12 + j12 * p22))
-    z20, z21, z22 = (-(j20 * p00 + j21 * p10 + j22 * p20), -(j20 * p01 + j21 * p11 + j22 * p21),
-                     -(j20 * p02 + j21 * p12 + j22 * p22))
-    return np.array((
-        j00, j01, j02, z00, z01, z02,
-        j10, j11, j12, z10, z11, z12,
-        j20, j21, j22, z20, z21, z22,
-        0.0, 0.0, 0.0, j00, j01, j02,
-        0.0, 0.0, 0.0, j10, j11, j12,
-        0.0, 0.0, 0.0, j20, j21, j22,
-    )).reshape(6, 6)
+    p00, p01, p02 = (
+        q00 * j00 + q01 * j10 + q02 * j20,
+        q00 * j01 + q01 * j11 + q02 * j21,
+        q00 * j02 + q01 * j12 + q02 * j22,
+    )
+    p10, p11, p12 = (
+        q10 * j00 + q11 * j10 + q12 * j20,
+        q10 * j01 + q11 * j11 + q12 * j21,
+        q10 * j02 + q11 * j12 + q12 * j22,
+    )
+    p20, p21, p22 = (
+        q20 * j00 + q21 * j10 + q22 * j20,
+        q20 * j01 + q21 * j11 + q22 * j21,
+        q20 * j02 + q21 * j12 + q22 * j22,
+    )
+    z00, z01, z02 = (
+        -(j00 * p00 + j01 * p10 + j02 * p20),
+        -(j00 * p01 + j01 * p11 + j02 * p21),
+        -(j00 * p02 + j01 * p12 + j02 * p22),
+    )
+    z10, z11, z12 = (
+        -(j10 * p00 + j11 * p10 + j12 * p20),
+        -(j10 * p01 + j11 * p11 + j12 * p21),
+        -(j10 * p02 + j11 * p12 + j12 * p22),
+    )
+    z20, z21, z22 = (
+        -(j20 * p00 + j21 * p10 + j22 * p20),
+        -(j20 * p01 + j21 * p11 + j22 * p21),
+        -(j20 * p02 + j21 * p12 + j22 * p22),
+    )
+    return np.array(
+        (
+            j00,
+            j01,
+            j02,
+            z00,
+            z01,
+            z02,
+            j10,
+            j11,
+            j12,
+            z10,
+            z11,
+            z12,
+            j20,
+            j21,
+            j22,
+            z20,
+            z21,
+            z22,
+            0.0,
+            0.0,
+            0.0,
+            j00,
+            j01,
+            j02,
+            0.0,
+            0.0,
+            0.0,
+            j10,
+            j11,
+            j12,
+            0.0,
+            0.0,
+            0.0,
+            j20,
+            j21,
+            j22,
+        )
+    ).reshape(6, 6)
 
 
 def adjoint(pose: np.ndarray) -> np.ndarray:
@@ -199,14 +253,46 @@ def adjoint(pose: np.ndarray) -> np.ndarray:
     r00, r01, r02 = 1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy)
     r10, r11, r12 = 2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx)
     r20, r21, r22 = 2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy)
-    return np.array((
-        r00, r01, r02, py * r20 - pz * r10, py * r21 - pz * r11, py * r22 - pz * r12,
-        r10, r11, r12, pz * r00 - px * r20, pz * r01 - px * r21, pz * r02 - px * r22,
-        r20, r21, r22, px * r10 - py * r00, px * r11 - py * r01, px * r12 - py * r02,
-        0.0, 0.0, 0.0, r00, r01, r02,
-        0.0, 0.0, 0.0, r10, r11, r12,
-        0.0, 0.0, 0.0, r20, r21, r22,
-    )).reshape(6, 6)
+    return np.array(
+        (
+            r00,
+            r01,
+            r02,
+            py * r20 - pz * r10,
+            py * r21 - pz * r11,
+            py * r22 - pz * r12,
+            r10,
+            r11,
+            r12,
+            pz * r00 - px * r20,
+            pz * r01 - px * r21,
+            pz * r02 - px * r22,
+            r20,
+            r21,
+            r22,
+            px * r10 - py * r00,
+            px * r11 - py * r01,
+            px * r12 - py * r02,
+            0.0,
+            0.0,
+            0.0,
+            r00,
+            r01,
+            r02,
+            0.0,
+            0.0,
+            0.0,
+            r10,
+            r11,
+            r12,
+            0.0,
+            0.0,
+            0.0,
+            r20,
+            r21,
+            r22,
+        )
+    ).reshape(6, 6)
 
 
 def pose_vector(position: np.ndarray, quaternion: np.ndarray) -> np.ndarray:

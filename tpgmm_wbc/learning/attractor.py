@@ -255,7 +255,9 @@ def _check_sequence(e: object, name: str) -> np.ndarray:
 # ----------------------------------------------------------------------- attractors
 
 
-def position_attractor(x: object, velocity: object, acceleration: object, stiffness: object, damping: object) -> np.ndarray:
+def position_attractor(
+    x: object, velocity: object, acceleration: object, stiffness: object, damping: object
+) -> np.ndarray:
     """Position attractor (4.7): ``x_hat = Kp^-1 x_dd + Kp^-1 Kv x_d + x``.
 
     Args:
@@ -316,7 +318,9 @@ def _same_batch(arrays: tuple[np.ndarray, ...], names: str) -> None:
     try:
         np.broadcast_shapes(*(a.shape[:-1] for a in arrays))
     except ValueError:
-        raise ShapeError(names, "broadcast-compatible leading axes", ", ".join(f"shape {a.shape}" for a in arrays)) from None
+        raise ShapeError(
+            names, "broadcast-compatible leading axes", ", ".join(f"shape {a.shape}" for a in arrays)
+        ) from None
 
 
 def position_attractor_from_demonstration(
@@ -365,7 +369,9 @@ def orientation_attractor_from_demonstration(
 # ----------------------------------------------------------------- spring–dampers
 
 
-def position_acceleration(x: object, velocity: object, attractor: object, stiffness: object, damping: object) -> np.ndarray:
+def position_acceleration(
+    x: object, velocity: object, attractor: object, stiffness: object, damping: object
+) -> np.ndarray:
     """Unit-mass spring–damper (4.6): ``x_dd = Kp (x_hat - x) - Kv x_d``, shape ``(..., 3)`` (m/s^2)."""
     x = as_array(x, "x", (..., 3))
     v = as_array(velocity, "velocity", (..., 3))
@@ -378,7 +384,9 @@ def _position_acceleration(x, v, target, Kp, Kv):
     return (target - x) @ Kp.T - v @ Kv.T
 
 
-def orientation_acceleration(e: object, angular_velocity: object, attractor: object, stiffness: object, damping: object) -> np.ndarray:
+def orientation_acceleration(
+    e: object, angular_velocity: object, attractor: object, stiffness: object, damping: object
+) -> np.ndarray:
     """Rotational spring–damper (4.8): ``w_d = Ko 2 log(e_hat * conj(e)) - Kw w``, ``(..., 3)`` (rad/s^2).
 
     The error quaternion ``e_hat * conj(e)`` is taken with a non-negative scalar part, so
@@ -520,9 +528,15 @@ class PositionSpringDamper:
 
     def step(self, attractor: object, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Advance the state by ``dt`` towards ``attractor`` (semi-implicit Euler); return ``(position, velocity)``."""
-        target = as_array(attractor, "attractor", (3,))
+        return self.advance(as_array(attractor, "attractor", (3,)), dt)
+
+    def advance(self, attractor: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` for per-tick code whose attractor is already a finite float ``(3,)``
+        array (e.g. a GMR output): the same update without re-validating it."""
         dt = _checked_dt(self._stable_dt, self.stiffness, self.damping, dt)
-        self.position, self.velocity = _position_step(self.position, self.velocity, target, dt, self.stiffness, self.damping)
+        self.position, self.velocity = _position_step(
+            self.position, self.velocity, attractor, dt, self.stiffness, self.damping
+        )
         return self.position.copy(), self.velocity.copy()
 
 
@@ -534,7 +548,9 @@ class OrientationSpringDamper:
         orientation: unit quaternion ``(4,)``; angular_velocity: base frame (rad/s) ``(3,)``.
     """
 
-    def __init__(self, stiffness: object, damping: object, orientation: object, angular_velocity: object = (0.0, 0.0, 0.0)):
+    def __init__(
+        self, stiffness: object, damping: object, orientation: object, angular_velocity: object = (0.0, 0.0, 0.0)
+    ):
         self.stiffness = as_gain(stiffness, "stiffness", invertible=True)
         self.damping = as_gain(damping, "damping")
         self.orientation = quat.check_unit(as_array(orientation, "orientation", (4,)), "orientation").copy()
@@ -548,10 +564,14 @@ class OrientationSpringDamper:
 
     def step(self, attractor: object, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Advance by ``dt`` towards ``attractor``; return ``(orientation, angular_velocity)``."""
-        target = quat.check_unit(as_array(attractor, "attractor", (4,)), "attractor")
+        return self.advance(quat.check_unit(as_array(attractor, "attractor", (4,)), "attractor"), dt)
+
+    def advance(self, attractor: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` for per-tick code whose attractor is already a unit float ``(4,)``
+        array (e.g. a normalised GMR output): the same update without re-validating it."""
         dt = _checked_dt(self._stable_dt, self.stiffness, self.damping, dt)
         self.orientation, self.angular_velocity = _orientation_step(
-            self.orientation, self.angular_velocity, target, dt, self.stiffness, self.damping
+            self.orientation, self.angular_velocity, attractor, dt, self.stiffness, self.damping
         )
         return self.orientation.copy(), self.angular_velocity.copy()
 

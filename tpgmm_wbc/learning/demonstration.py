@@ -10,8 +10,8 @@ demonstrations, stacked). Files: :mod:`tpgmm_wbc.learning.storage`.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Iterator, Sequence
 
 import numpy as np
 
@@ -63,7 +63,8 @@ class Demonstration:
                 raise InputError(f"frames[{j}]", "a TaskParameters", type(f).__name__)
             if f.n_steps != n or f.global_dim != self.data.shape[1]:
                 raise ShapeError(
-                    f"frames[{j}]", f"{n} steps of {self.data.shape[1]} global dimensions",
+                    f"frames[{j}]",
+                    f"{n} steps of {self.data.shape[1]} global dimensions",
                     f"{f.n_steps} steps of {f.global_dim}",
                 )
         if self.local is not None:

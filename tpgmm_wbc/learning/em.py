@@ -29,8 +29,18 @@ from .mixture import EMData, MixtureParameters, as_em_data, maximization
 # MixtureParameters, EMData and the M-step live in .mixture (shared with .initialization)
 # and are part of this module's API too.
 __all__ = [
-    "INITS", "EMData", "EMResult", "MixtureParameters", "check_components", "check_regulariser",
-    "check_training_data", "expectation", "fit_em", "fit_mixture", "log_responsibilities", "maximization",
+    "INITS",
+    "EMData",
+    "EMResult",
+    "MixtureParameters",
+    "check_components",
+    "check_regulariser",
+    "check_training_data",
+    "expectation",
+    "fit_em",
+    "fit_mixture",
+    "log_responsibilities",
+    "maximization",
     "n_free_parameters",
 ]
 
@@ -57,7 +67,7 @@ class EMResult:
 
 
 def expectation(
-    data: "list[np.ndarray] | EMData", params: MixtureParameters, regs: list[np.ndarray] | None = None
+    data: list[np.ndarray] | EMData, params: MixtureParameters, regs: list[np.ndarray] | None = None
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """E-step: responsibilities ``h (N, K)`` (3.51), ``log p (N,)`` of every datapoint,
     computed in log space (a product of P densities in 15-D underflows quickly), and the
@@ -71,7 +81,7 @@ def expectation(
     return resp, (peak + np.log(total))[:, 0], log_prior
 
 
-def log_responsibilities(data: "list[np.ndarray] | EMData", params: MixtureParameters) -> tuple[np.ndarray, np.ndarray]:
+def log_responsibilities(data: list[np.ndarray] | EMData, params: MixtureParameters) -> tuple[np.ndarray, np.ndarray]:
     """``(log h (N, K), log p (N,))`` (3.51), in log space."""
     joint, _ = as_em_data(data).log_joint(params)
     log_p = log_sum_exp(joint, axis=1)
@@ -172,7 +182,7 @@ def fit_mixture(
     data: list[object],
     names: list[str],
     n_components: object,
-    init: "str | MixtureParameters",
+    init: str | MixtureParameters,
     regs: list[object],
     *,
     time_dim: int = 0,
@@ -211,8 +221,14 @@ def fit_mixture(
     if isinstance(init, MixtureParameters):
         dims = [x.shape[1] for x in arrays]
         if init.n_components != k or [m.shape[1] for m in init.means] != dims:
-            raise ShapeError("init", f"a model with K={k} and dimensions {dims}", f"K={init.n_components}, dimensions {[m.shape[1] for m in init.means]}")
-        start = MixtureParameters(init.priors.copy(), [m - o for m, o in zip(init.means, offsets)], [c.copy() for c in init.covariances])
+            raise ShapeError(
+                "init",
+                f"a model with K={k} and dimensions {dims}",
+                f"K={init.n_components}, dimensions {[m.shape[1] for m in init.means]}",
+            )
+        start = MixtureParameters(
+            init.priors.copy(), [m - o for m, o in zip(init.means, offsets)], [c.copy() for c in init.covariances]
+        )
     elif init == "time":
         start = time_bins(centred, k, checked, time_dim)
     elif init == "kmeans":

@@ -87,9 +87,7 @@ def exp_normalised(log_values: np.ndarray) -> np.ndarray:
     return values
 
 
-def product(
-    means: np.ndarray, covariances: np.ndarray, reg: float = 0.0
-) -> tuple[np.ndarray, np.ndarray]:
+def product(means: np.ndarray, covariances: np.ndarray, reg: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Product of ``P`` full-rank Gaussians along axis ``-3`` of ``covariances`` (3.56).
 
     Args:
@@ -168,9 +166,7 @@ def condition(
     return cond_mean, 0.5 * (cond_cov + cond_cov.T)
 
 
-def independent_given(
-    covariances: np.ndarray, given: object, first: object, second: object
-) -> np.ndarray:
+def independent_given(covariances: np.ndarray, given: object, first: object, second: object) -> np.ndarray:
     """Covariances under which blocks ``first`` and ``second`` are independent given ``given``.
 
     The cross-covariance is replaced by the part of it that ``given`` explains,
@@ -195,8 +191,11 @@ def independent_given(
     dim = covariances.shape[-1]
     g, f, s = (np.asarray(i, dtype=int).ravel() for i in (given, first, second))
     if np.sort(np.concatenate([g, f, s])).tolist() != list(range(dim)):
-        raise InputError("given, first, second", f"index sets that partition range({dim})",
-                         f"{g.tolist()}, {f.tolist()}, {s.tolist()}")
+        raise InputError(
+            "given, first, second",
+            f"index sets that partition range({dim})",
+            f"{g.tolist()}, {f.tolist()}, {s.tolist()}",
+        )
     s_gg = covariances[..., g[:, None], g]
     lower = cholesky(s_gg, "covariances[given, given]")
     # Sigma_gg^-1 Sigma_gs through two triangular solves.

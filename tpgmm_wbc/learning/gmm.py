@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..checks import as_array
-from .em import EMResult, MixtureParameters, fit_mixture, log_responsibilities, n_free_parameters
 from ..errors import InputError
+from .em import EMResult, MixtureParameters, fit_mixture, log_responsibilities, n_free_parameters
 from .gmr import GMRResult, gmr
+
 
 class GMM:
     """A Gaussian mixture ``sum_k pi_k N(mu_k, Sigma_k)`` (3.33).
@@ -41,7 +42,7 @@ class GMM:
         data: object,
         n_components: int,
         *,
-        init: str | "GMM" = "time",
+        init: str | GMM = "time",
         reg: object = 1e-8,
         time_dim: int = 0,
         seed: int = 0,
@@ -50,7 +51,7 @@ class GMM:
         tol: float = 1e-6,
         n_iter: int | None = None,
         allow_constant: bool = False,
-    ) -> "GMM":
+    ) -> GMM:
         """Fit by EM.
 
         Args:
@@ -69,8 +70,18 @@ class GMM:
         """
         start = MixtureParameters(init.priors, [init.means], [init.covariances]) if isinstance(init, GMM) else init
         result = fit_mixture(
-            [data], ["data"], n_components, start, [reg], time_dim=time_dim, seed=seed,
-            max_iter=max_iter, min_iter=min_iter, tol=tol, n_iter=n_iter, allow_constant=allow_constant,
+            [data],
+            ["data"],
+            n_components,
+            start,
+            [reg],
+            time_dim=time_dim,
+            seed=seed,
+            max_iter=max_iter,
+            min_iter=min_iter,
+            tol=tol,
+            n_iter=n_iter,
+            allow_constant=allow_constant,
         )
         p = result.parameters
         model = cls(p.priors, p.means[0], p.covariances[0])

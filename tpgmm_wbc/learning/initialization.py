@@ -15,7 +15,9 @@ from ..errors import DegenerateDataError, InputError
 from .mixture import MixtureParameters, maximization
 
 
-def _from_labels(data: list[np.ndarray], labels: np.ndarray, n_components: int, regs: list[np.ndarray], what: str) -> MixtureParameters:
+def _from_labels(
+    data: list[np.ndarray], labels: np.ndarray, n_components: int, regs: list[np.ndarray], what: str
+) -> MixtureParameters:
     counts = np.bincount(labels, minlength=n_components)
     if (counts < 2).any():
         k = int(np.argmin(counts))
@@ -27,7 +29,9 @@ def _from_labels(data: list[np.ndarray], labels: np.ndarray, n_components: int, 
     return maximization(data, resp, regs)
 
 
-def time_bins(data: list[np.ndarray], n_components: int, regs: list[np.ndarray], time_dim: int = 0) -> MixtureParameters:
+def time_bins(
+    data: list[np.ndarray], n_components: int, regs: list[np.ndarray], time_dim: int = 0
+) -> MixtureParameters:
     """Split the input axis by value into K equal intervals, one component each.
 
     As Calinon's ``init_tensorGMM_timeBased``: component k gets the points whose

@@ -37,8 +37,9 @@ class MixtureParameters:
         return self.priors.shape[0]
 
     def copy(self) -> MixtureParameters:
-        return MixtureParameters(self.priors.copy(), [m.copy() for m in self.means],
-                                 [c.copy() for c in self.covariances])
+        return MixtureParameters(
+            self.priors.copy(), [m.copy() for m in self.means], [c.copy() for c in self.covariances]
+        )
 
 
 class EMData:

@@ -22,7 +22,7 @@ non-negligible activation (see :data:`ACTIVE`) have their ``Lambda_OO`` inverted
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -62,10 +62,15 @@ class OnlineTPGMR:
 
         for i, m in enumerate(models):
             if len(set(m.local_dims)) != 1:
-                raise InputError("model", "frames of one local dimension (use TPGMM.regress otherwise)", f"local dims {m.local_dims}")
+                raise InputError(
+                    "model", "frames of one local dimension (use TPGMM.regress otherwise)", f"local dims {m.local_dims}"
+                )
             if structure(m) != structure(first):
-                raise InputError(f"model[{i}]", "the same frames, local dimension and number of weighted components as model[0]",
-                                 "{} frames of dimension {}, {} components".format(*structure(m)))
+                raise InputError(
+                    f"model[{i}]",
+                    "the same frames, local dimension and number of weighted components as model[0]",
+                    "{} frames of dimension {}, {} components".format(*structure(m)),
+                )
         self.model = model
         self.n_frames = first.n_frames
         self.dim = first.local_dims[0]
@@ -183,8 +188,9 @@ class OnlineTPGMR:
         means = y[:, active] - (z[:, active] @ x[:, None, :, None])[..., 0]  # conditional means (B, k, O), (3.41)
         mean = np.einsum("bk,bko->bo", h, means)  # (3.44)
         spread = means - mean[:, None]
-        covariance = (np.einsum("bk,bkij->bij", h, cond_cov)
-                      + np.einsum("bk,bki,bkj->bij", h, spread, spread))  # (3.45, 3.46)
+        covariance = np.einsum("bk,bkij->bij", h, cond_cov) + np.einsum(
+            "bk,bki,bkj->bij", h, spread, spread
+        )  # (3.45, 3.46)
         if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
             raise NonFiniteError("output", "a finite mean and covariance (task parameters too large?)")
         return mean, covariance

@@ -15,12 +15,11 @@ import os
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import Union
 
 import numpy as np
 
-from .demonstration import Dataset, Demonstration
 from ..errors import FileFormatError, InputError
+from .demonstration import Dataset, Demonstration
 from .gmm import GMM
 from .task_parameters import TaskParameters
 from .tpgmm import TPGMM
@@ -30,7 +29,7 @@ FORMAT = "tpgmm-wbc"
 VERSIONS = {"dataset": 1, "gmm": 1, "tpgmm": 1, "bimanual_recording": 1}
 HEADER_KEY = "__header__"
 
-PathLike = Union[str, os.PathLike]
+PathLike = str | os.PathLike
 
 
 def _umask() -> int:
@@ -78,7 +77,11 @@ def read_archive(path: PathLike, kind: str) -> tuple[dict[str, np.ndarray], dict
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise FileFormatError(path, f"corrupt header: {exc}") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
-        raise FileFormatError(path, f"header names format {header.get('format') if isinstance(header, dict) else header!r}, expected {FORMAT!r}")
+        raise FileFormatError(
+            path,
+            f"header names format {header.get('format') if isinstance(header, dict) else header!r}, "
+            f"expected {FORMAT!r}",
+        )
     if header.get("kind") != kind:
         raise FileFormatError(path, f"holds a {header.get('kind')!r}, expected a {kind!r}")
     version = header.get("version")

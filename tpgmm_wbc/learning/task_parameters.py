@@ -162,9 +162,7 @@ class TaskParameters:
             information = np.einsum("...ji,...j->...i", w, whitened)
             return precision, information
         if covariance is None:
-            raise SingularMatrixError(
-                f"{self.name}.A", "full column rank when only precision factors are given"
-            )
+            raise SingularMatrixError(f"{self.name}.A", "full column rank when only precision factors are given")
         u, s_inv, vt, keep = (self._expand(x, extra) for x in self._svd)
         v = np.swapaxes(vt, -1, -2)
         projected = vt @ covariance @ v
@@ -190,12 +188,12 @@ class TaskParameters:
         broadcast against ``(*M, ...)`` batches of local Gaussians."""
         core = 2 if array.ndim - (1 if self.n_steps is not None else 0) == 2 else 1
         lead = array.shape[: array.ndim - core]
-        return array.reshape(*lead, *([1] * extra), *array.shape[array.ndim - core:])
+        return array.reshape(*lead, *([1] * extra), *array.shape[array.ndim - core :])
 
     def _broadcast(self, extra: int) -> tuple[np.ndarray, np.ndarray]:
         return self._expand(self.A, extra), self._expand(self.b, extra)
 
-    def select(self, rows: np.ndarray, cols: np.ndarray) -> "TaskParameters":
+    def select(self, rows: np.ndarray, cols: np.ndarray) -> TaskParameters:
         """The sub-frame ``{A[rows, cols], b[rows]}`` (e.g. the output block for GMR)."""
         A = self.A[..., rows, :][..., :, cols]
         pinv = self.A_pinv[..., cols, :][..., :, rows] if self.pinv_given else None

@@ -9,14 +9,14 @@ apart (:meth:`TPGMM.regress_per_frame`), so that each becomes its own QP objecti
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
 from ..checks import as_array
-from .em import EMResult, MixtureParameters, fit_mixture, log_responsibilities, n_free_parameters
 from ..errors import InputError, ShapeError
+from .em import EMResult, MixtureParameters, fit_mixture, log_responsibilities, n_free_parameters
 from .gaussian import from_information, precision_cholesky
 from .gmr import GMRResult, dims_complement, gmr
 from .task_parameters import TaskParameters
@@ -68,7 +68,8 @@ class TPGMM:
             raise InputError("priors", "non-negative values summing to 1", f"sum {self.priors.sum():.6g}")
         self.means = [as_array(m, f"means[{j}]", (k, None)) for j, m in enumerate(means)]
         self.covariances = [
-            as_array(c, f"covariances[{j}]", (k, m.shape[1], m.shape[1])) for j, (m, c) in enumerate(zip(self.means, covariances))
+            as_array(c, f"covariances[{j}]", (k, m.shape[1], m.shape[1]))
+            for j, (m, c) in enumerate(zip(self.means, covariances))
         ]
         # Cached once: every reproduction reuses these factors.
         self.prec_chol = [precision_cholesky(c, f"covariances[{j}]") for j, c in enumerate(self.covariances)]
@@ -93,7 +94,7 @@ class TPGMM:
         local_data: Sequence[object],
         n_components: int,
         *,
-        init: "str | TPGMM" = "time",
+        init: str | TPGMM = "time",
         reg: object = 1e-8,
         time_dim: int = 0,
         seed: int = 0,
@@ -102,7 +103,7 @@ class TPGMM:
         tol: float = 1e-6,
         n_iter: int | None = None,
         allow_constant: bool = False,
-    ) -> "TPGMM":
+    ) -> TPGMM:
         """Fit by EM (3.51–3.54) on data already expressed in every frame.
 
         Args:
@@ -120,8 +121,17 @@ class TPGMM:
         regs = list(reg) if isinstance(reg, (list, tuple)) else [reg] * n_frames
         start = MixtureParameters(init.priors, init.means, init.covariances) if isinstance(init, TPGMM) else init
         result = fit_mixture(
-            list(local_data), [f"local_data[{j}]" for j in range(n_frames)], n_components, start, regs,
-            time_dim=time_dim, seed=seed, max_iter=max_iter, min_iter=min_iter, tol=tol, n_iter=n_iter,
+            list(local_data),
+            [f"local_data[{j}]" for j in range(n_frames)],
+            n_components,
+            start,
+            regs,
+            time_dim=time_dim,
+            seed=seed,
+            max_iter=max_iter,
+            min_iter=min_iter,
+            tol=tol,
+            n_iter=n_iter,
             allow_constant=allow_constant,
         )
         p = result.parameters
@@ -194,7 +204,10 @@ class TPGMM:
         for j, (f, m, c) in enumerate(zip(frames, self.means, self.covariances)):
             in_l, out_l = dims_complement(in_g, f.local_dim, f"in_dims (frame {j})")
             block = f.A[..., in_g[:, None], in_l]
-            if np.abs(f.A[..., in_g[:, None], out_l]).max(initial=0) > 1e-12 or np.abs(f.A[..., out_g[:, None], in_l]).max(initial=0) > 1e-12:
+            if (
+                np.abs(f.A[..., in_g[:, None], out_l]).max(initial=0) > 1e-12
+                or np.abs(f.A[..., out_g[:, None], in_l]).max(initial=0) > 1e-12
+            ):
                 raise InputError(f"frames[{j}].A", "block-diagonal between input and output dimensions, as (3.57)")
             local_x = np.linalg.solve(block, (x - f.b[..., in_g])[..., None])[..., 0]
             local = gmr(self.priors, m, c, local_x, in_l)

@@ -12,9 +12,10 @@ against the model when it is loaded (:mod:`tpgmm_wbc.robots.loading`).
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import yaml
@@ -55,8 +56,12 @@ class FrameDefinition:
     rotation: np.ndarray
 
     def as_dict(self) -> dict[str, Any]:
-        return {"link": self.link, "role": self.role, "position": self.position.tolist(),
-                "rotation": self.rotation.round(15).tolist()}
+        return {
+            "link": self.link,
+            "role": self.role,
+            "position": self.position.tolist(),
+            "rotation": self.rotation.round(15).tolist(),
+        }
 
 
 @dataclass(frozen=True)
@@ -146,8 +151,13 @@ class RobotDefinition:
         return {
             "name": self.name,
             "source": [self.source_package, self.source_path],
-            "base": [self.base_link, self.base_mode, list(self.base_modes), self.base_position.tolist(),
-                     self.fixed_clearance],
+            "base": [
+                self.base_link,
+                self.base_mode,
+                list(self.base_modes),
+                self.base_position.tolist(),
+                self.fixed_clearance,
+            ],
             "joint_groups": {k: list(v) for k, v in self.joint_groups.items()},
             "frames": {k: v.as_dict() for k, v in self.frames.items()},
             "home": dict(sorted(self.home.items())),
@@ -160,11 +170,13 @@ def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     """URDF roll-pitch-yaw (rad) to a rotation matrix, R = Rz(yaw) Ry(pitch) Rx(roll)."""
     r, p, y = rpy
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def load_definition(robot: str | os.PathLike) -> RobotDefinition:
@@ -223,8 +235,9 @@ class _Reader:
     def only_keys(self, value: Mapping[str, Any], key: str, allowed: tuple[str, ...]) -> None:
         unknown = sorted(set(value) - set(allowed))
         if unknown:
-            raise self.fail(f"{key}.{unknown[0]}" if key else unknown[0],
-                            f"unknown key; allowed keys are {', '.join(allowed)}")
+            raise self.fail(
+                f"{key}.{unknown[0]}" if key else unknown[0], f"unknown key; allowed keys are {', '.join(allowed)}"
+            )
 
     def required(self, value: Mapping[str, Any], key: str, name: str) -> Any:
         if name not in value:
@@ -307,8 +320,9 @@ def parse_definition(raw: Any, path: Path) -> RobotDefinition:
     group_gains: dict[str, JointGains] = {}
     for group, table in reader.mapping(actuators.get("groups", {}) or {}, "actuators.groups").items():
         if group not in groups:
-            raise reader.fail(f"actuators.groups.{group}",
-                              f"not a joint group; groups are {', '.join(groups) or '(none)'}")
+            raise reader.fail(
+                f"actuators.groups.{group}", f"not a joint group; groups are {', '.join(groups) or '(none)'}"
+            )
         group_gains[str(group)] = _gains(reader, table, f"actuators.groups.{group}", default)
 
     view_raw = reader.mapping(top.get("view", {}) or {}, "view")
@@ -322,9 +336,20 @@ def parse_definition(raw: Any, path: Path) -> RobotDefinition:
     )
 
     return RobotDefinition(
-        name=name, path=path, description=str(top.get("description", "")),
-        source_package=package, source_path=source_path,
-        base_link=base_link, base_mode=mode, base_modes=tuple(modes_raw), base_position=position,
-        fixed_clearance=clearance, joint_groups=groups, frames=frames, home=home,
-        default_gains=default, group_gains=group_gains, view=view,
+        name=name,
+        path=path,
+        description=str(top.get("description", "")),
+        source_package=package,
+        source_path=source_path,
+        base_link=base_link,
+        base_mode=mode,
+        base_modes=tuple(modes_raw),
+        base_position=position,
+        fixed_clearance=clearance,
+        joint_groups=groups,
+        frames=frames,
+        home=home,
+        default_gains=default,
+        group_gains=group_gains,
+        view=view,
     )

@@ -6,7 +6,7 @@ from the message alone.
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 from ..errors import FileFormatError, InputError
 

@@ -29,11 +29,13 @@ from .errors import RobotSourceError
 def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of a unit quaternion ``[w, x, y, z]`` (Hamilton convention)."""
     w, x, y, z = quaternion
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 @dataclass(frozen=True)
@@ -75,8 +77,9 @@ class JointMap:
         return self.n_base_v + len(self.joint_names)
 
     @classmethod
-    def build(cls, pin_model: pin.Model, mj_model: mujoco.MjModel, joint_names: tuple[str, ...],
-              base_joint: str | None) -> "JointMap":
+    def build(
+        cls, pin_model: pin.Model, mj_model: mujoco.MjModel, joint_names: tuple[str, ...], base_joint: str | None
+    ) -> JointMap:
         """Match joints by name. ``base_joint`` is the MuJoCo free joint's name, or None (fixed base).
 
         Raises:
@@ -100,8 +103,16 @@ class JointMap:
             base = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, base_joint)
             mj_q = list(range(mj_model.jnt_qposadr[base], mj_model.jnt_qposadr[base] + 7)) + mj_q
             mj_v = list(range(mj_model.jnt_dofadr[base], mj_model.jnt_dofadr[base] + 6)) + mj_v
-        return cls(tuple(joint_names), floating, pin_model.nq, pin_model.nv, np.array(pin_q, dtype=int),
-                   np.array(pin_v, dtype=int), np.array(mj_q, dtype=int), np.array(mj_v, dtype=int))
+        return cls(
+            tuple(joint_names),
+            floating,
+            pin_model.nq,
+            pin_model.nv,
+            np.array(pin_q, dtype=int),
+            np.array(pin_v, dtype=int),
+            np.array(mj_q, dtype=int),
+            np.array(mj_v, dtype=int),
+        )
 
     # -- configurations -------------------------------------------------------------------
 
@@ -111,7 +122,7 @@ class JointMap:
         if self.floating:
             out[:3] = q[:3]
             out[3:7] = q[[4, 5, 6, 3]]
-        out[self.pin_q_index] = q[self.n_base_q:]
+        out[self.pin_q_index] = q[self.n_base_q :]
         return out
 
     def from_pinocchio_q(self, q_pin: np.ndarray) -> np.ndarray:
@@ -120,7 +131,7 @@ class JointMap:
         if self.floating:
             out[:3] = q_pin[:3]
             out[3:7] = q_pin[[6, 3, 4, 5]]
-        out[self.n_base_q:] = q_pin[self.pin_q_index]
+        out[self.n_base_q :] = q_pin[self.pin_q_index]
         return out
 
     def to_mujoco_qpos(self, q: np.ndarray, qpos: np.ndarray) -> np.ndarray:
@@ -144,7 +155,7 @@ class JointMap:
         if self.floating:
             out[:3] = self._base_rotation(q).T @ v[:3]
             out[3:6] = v[3:6]
-        out[self.pin_v_index] = v[self.n_base_v:]
+        out[self.pin_v_index] = v[self.n_base_v :]
         return out
 
     def from_pinocchio_v(self, q: np.ndarray, v_pin: np.ndarray) -> np.ndarray:
@@ -153,7 +164,7 @@ class JointMap:
         if self.floating:
             out[:3] = self._base_rotation(q) @ v_pin[:3]
             out[3:6] = v_pin[3:6]
-        out[self.n_base_v:] = v_pin[self.pin_v_index]
+        out[self.n_base_v :] = v_pin[self.pin_v_index]
         return out
 
     def jacobian_from_pinocchio(self, q: np.ndarray, jacobian_pin: np.ndarray) -> np.ndarray:
@@ -166,5 +177,5 @@ class JointMap:
         if self.floating:
             out[:, :3] = jacobian_pin[:, :3] @ self._base_rotation(q).T
             out[:, 3:6] = jacobian_pin[:, 3:6]
-        out[:, self.n_base_v:] = jacobian_pin[:, self.pin_v_index]
+        out[:, self.n_base_v :] = jacobian_pin[:, self.pin_v_index]
         return out

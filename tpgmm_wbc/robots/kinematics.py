@@ -58,7 +58,9 @@ class FramePose:
         return out
 
 
-def mujoco_frame_pose(data: mujoco.MjData, sites: dict[str, int], bodies: dict[str, int], name: str) -> FramePose | None:
+def mujoco_frame_pose(
+    data: mujoco.MjData, sites: dict[str, int], bodies: dict[str, int], name: str
+) -> FramePose | None:
     """World pose of the site or body ``name`` in MuJoCo's ``data`` (sites first), or None."""
     if name in sites:
         i = sites[name]
@@ -82,7 +84,7 @@ class JointLimits:
 class Kinematics(ABC):
     """Kinematic queries of one robot at one configuration (set by :meth:`update`)."""
 
-    def __init__(self, robot: "Robot"):
+    def __init__(self, robot: Robot):
         self.robot = robot
         self.q: np.ndarray | None = None
 
@@ -144,7 +146,7 @@ class Kinematics(ABC):
 class PinocchioKinematics(Kinematics):
     """Kinematics from the robot's Pinocchio model (definition frames are OP_FRAMEs)."""
 
-    def __init__(self, robot: "Robot"):
+    def __init__(self, robot: Robot):
         super().__init__(robot)
         self.model = robot.pin_model
         self.data = self.model.createData()
@@ -212,7 +214,7 @@ class MujocoKinematics(Kinematics):
     objects (a broom's ball joint, a bottle's free joint) stay at their initial values.
     """
 
-    def __init__(self, robot: "Robot"):
+    def __init__(self, robot: Robot):
         super().__init__(robot)
         self.model = robot.mj_model
         self.data = mujoco.MjData(self.model)

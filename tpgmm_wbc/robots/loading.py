@@ -12,9 +12,10 @@ from __future__ import annotations
 import hashlib
 import inspect
 import sys
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Mapping, Protocol, Sequence
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -32,7 +33,9 @@ from .source import RobotSource, example_robot_data_version, read_source
 
 #: Physics step of every model, s (1 kHz).
 TIMESTEP = 0.001
-LIMIT_TIME_CONSTANT = 0.002  # s, of the joint-limit constraints (MuJoCo solref); 2 x TIMESTEP, the stiffest MuJoCo allows
+LIMIT_TIME_CONSTANT = (
+    0.002  # s, of the joint-limit constraints (MuJoCo solref); 2 x TIMESTEP, the stiffest MuJoCo allows
+)
 #: Offscreen framebuffer, pixels (the default 640 x 480 is too small for documentation).
 OFFSCREEN_SIZE = (1280, 960)
 FRAME_SITE_SIZE = 0.01
@@ -97,8 +100,11 @@ def _build_pinocchio(definition: RobotDefinition, source: RobotSource, floating:
     first = 2 if floating else 1
     for j in range(first, model.njoints):
         if model.joints[j].nq != 1 or model.joints[j].nv != 1:
-            raise RobotSourceError(source.path, f"joint {model.names[j]!r} is not a 1-DoF revolute or "
-                                                f"prismatic joint (continuous joints are not supported)")
+            raise RobotSourceError(
+                source.path,
+                f"joint {model.names[j]!r} is not a 1-DoF revolute or "
+                f"prismatic joint (continuous joints are not supported)",
+            )
     links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
     if definition.base_link not in links:
         raise _fail(definition, "base.link", f"unknown link {definition.base_link!r}; links are {', '.join(links)}")
@@ -110,13 +116,17 @@ def _build_pinocchio(definition: RobotDefinition, source: RobotSource, floating:
     for group, names in definition.joint_groups.items():
         for name in names:
             if name not in joints:
-                raise _fail(definition, f"joint_groups.{group}", f"unknown joint {name!r}; joints are {', '.join(joints)}")
+                raise _fail(
+                    definition, f"joint_groups.{group}", f"unknown joint {name!r}; joints are {', '.join(joints)}"
+                )
     for name in definition.home:
         if name not in joints:
             raise _fail(definition, f"home.{name}", f"unknown joint; joints are {', '.join(joints)}")
     for frame in definition.frames.values():
         if frame.link not in links:
-            raise _fail(definition, f"frames.{frame.name}.link", f"unknown link {frame.link!r}; links are {', '.join(links)}")
+            raise _fail(
+                definition, f"frames.{frame.name}.link", f"unknown link {frame.link!r}; links are {', '.join(links)}"
+            )
         if frame.name in links or model.existFrame(frame.name):
             raise _fail(definition, f"frames.{frame.name}", "name already used by a link or frame of the URDF")
         parent_id = model.getFrameId(frame.link)
@@ -139,8 +149,9 @@ def _mount(model: pin.Model, placement: pin.SE3) -> None:
     model.inertias[0] = model.inertias[0].se3Action(placement)
 
 
-def _home_joints(definition: RobotDefinition, model: pin.Model, joint_names: Sequence[str],
-                 joint_map_pin_q: np.ndarray) -> np.ndarray:
+def _home_joints(
+    definition: RobotDefinition, model: pin.Model, joint_names: Sequence[str], joint_map_pin_q: np.ndarray
+) -> np.ndarray:
     values = np.array([definition.home.get(n, 0.0) for n in joint_names])
     lower = model.lowerPositionLimit[joint_map_pin_q]
     upper = model.upperPositionLimit[joint_map_pin_q]
@@ -176,27 +187,58 @@ def _add_world(spec: mujoco.MjSpec, view: ViewDefinition) -> None:
     spec.visual.headlight.specular = [0.1, 0.1, 0.1]
     spec.visual.quality.shadowsize = 8192  # the default map shows acne on a large floor
     spec.visual.map.shadowclip = 3.0  # the shadow map covers the floor seen by the cameras
-    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
-                           builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-                           rgb1=[0.55, 0.7, 0.9], rgb2=[0.95, 0.97, 1.0], width=512, height=512)
-    checker = spec.add_texture(name="floor_checker", type=mujoco.mjtTexture.mjTEXTURE_2D,
-                               builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-                               rgb1=[0.72, 0.72, 0.7], rgb2=[0.58, 0.58, 0.56], width=512, height=512)
+    spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.55, 0.7, 0.9],
+        rgb2=[0.95, 0.97, 1.0],
+        width=512,
+        height=512,
+    )
+    checker = spec.add_texture(
+        name="floor_checker",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.72, 0.72, 0.7],
+        rgb2=[0.58, 0.58, 0.56],
+        width=512,
+        height=512,
+    )
     material = spec.add_material(name="floor", texrepeat=[8, 8], reflectance=0.0)
     material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = checker.name
-    floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5.0, 5.0, 0.05],
-                                    material="floor")
+    floor = spec.worldbody.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5.0, 5.0, 0.05], material="floor"
+    )
     floor.contype, floor.conaffinity = cg.FLOOR_MASKS
-    spec.worldbody.add_light(name="sun", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[-1.5, -1.0, 5.0],
-                             dir=[0.3, 0.2, -1.0], diffuse=[0.5, 0.5, 0.5], castshadow=True)
-    spec.worldbody.add_light(name="fill", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[2.0, 1.5, 5.0],
-                             dir=[-0.4, -0.3, -1.0], diffuse=[0.2, 0.2, 0.2], castshadow=False)
+    spec.worldbody.add_light(
+        name="sun",
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        pos=[-1.5, -1.0, 5.0],
+        dir=[0.3, 0.2, -1.0],
+        diffuse=[0.5, 0.5, 0.5],
+        castshadow=True,
+    )
+    spec.worldbody.add_light(
+        name="fill",
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        pos=[2.0, 1.5, 5.0],
+        dir=[-0.4, -0.3, -1.0],
+        diffuse=[0.2, 0.2, 0.2],
+        castshadow=False,
+    )
     position, quaternion = _camera_frame(view)
     spec.worldbody.add_camera(name="overview", pos=position, quat=quaternion)
 
 
-def _edit_robot(spec: mujoco.MjSpec, definition: RobotDefinition, joint_names: Sequence[str],
-                efforts: np.ndarray, floating: bool, base_pose: np.ndarray) -> None:
+def _edit_robot(
+    spec: mujoco.MjSpec,
+    definition: RobotDefinition,
+    joint_names: Sequence[str],
+    efforts: np.ndarray,
+    floating: bool,
+    base_pose: np.ndarray,
+) -> None:
     """Base mounting, collision masks, joint dynamics, actuators and frame sites."""
     spec.modelname = definition.name
     spec.option.timestep = TIMESTEP
@@ -238,8 +280,14 @@ def _edit_robot(spec: mujoco.MjSpec, definition: RobotDefinition, joint_names: S
     for frame in definition.frames.values():
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, frame.rotation.ravel())
-        spec.body(frame.link).add_site(name=frame.name, pos=frame.position, quat=quat, size=[FRAME_SITE_SIZE] * 3,
-                                       group=cg.SITE_GROUP, rgba=[1.0, 0.2, 0.2, 1.0])
+        spec.body(frame.link).add_site(
+            name=frame.name,
+            pos=frame.position,
+            quat=quat,
+            size=[FRAME_SITE_SIZE] * 3,
+            group=cg.SITE_GROUP,
+            rgba=[1.0, 0.2, 0.2, 1.0],
+        )
 
 
 def _code_fingerprint(scene: Sequence[SceneElement]) -> str:
@@ -252,8 +300,9 @@ def _code_fingerprint(scene: Sequence[SceneElement]) -> str:
     return digest.hexdigest()
 
 
-def _model_inputs(definition: RobotDefinition, source: RobotSource, base_mode: str,
-                  scene: Sequence[SceneElement]) -> dict[str, Any]:
+def _model_inputs(
+    definition: RobotDefinition, source: RobotSource, base_mode: str, scene: Sequence[SceneElement]
+) -> dict[str, Any]:
     assets = []
     for file in source.asset_files:
         stat = file.stat()
@@ -264,16 +313,25 @@ def _model_inputs(definition: RobotDefinition, source: RobotSource, base_mode: s
         "urdf": hashlib.blake2b(source.text.encode(), digest_size=16).hexdigest(),
         "assets": assets,
         "scene": [[type(e).__name__, e.cache_key()] for e in scene],
-        "versions": {"mujoco": mujoco.__version__, "example-robot-data": example_robot_data_version(),
-                     "python": sys.version_info[:2], "code": _code_fingerprint(scene)},
+        "versions": {
+            "mujoco": mujoco.__version__,
+            "example-robot-data": example_robot_data_version(),
+            "python": sys.version_info[:2],
+            "code": _code_fingerprint(scene),
+        },
     }
 
 
 # -- the public entry point -----------------------------------------------------------------
 
 
-def load_robot(robot: str | Path, base: str | None = None, scene: Sequence[SceneElement] = (),
-               posture: Mapping[str, float] | None = None, cache: ModelCache | bool = True) -> Robot:
+def load_robot(
+    robot: str | Path,
+    base: str | None = None,
+    scene: Sequence[SceneElement] = (),
+    posture: Mapping[str, float] | None = None,
+    cache: ModelCache | bool = True,
+) -> Robot:
     """Build a robot's Pinocchio and MuJoCo models by name (or definition path).
 
     Args:
@@ -298,8 +356,9 @@ def load_robot(robot: str | Path, base: str | None = None, scene: Sequence[Scene
         definition = replace(definition, home={**definition.home, **{str(k): float(v) for k, v in posture.items()}})
     base_mode = base or definition.base_mode
     if base_mode not in definition.base_modes:
-        raise InputError("base", f"one of {', '.join(definition.base_modes)} for robot {definition.name!r}",
-                         repr(base_mode))
+        raise InputError(
+            "base", f"one of {', '.join(definition.base_modes)} for robot {definition.name!r}", repr(base_mode)
+        )
     floating = base_mode == "floating"
     source = read_source(definition)
     pin_model = _build_pinocchio(definition, source, floating)
@@ -339,10 +398,20 @@ def load_robot(robot: str | Path, base: str | None = None, scene: Sequence[Scene
     actuators = np.array([mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in joint_names])
     velocity = pin_model.velocityLimit[joint_map.pin_v_index].copy()
     return Robot(
-        definition=definition, base_mode=base_mode, pin_model=pin_model, mj_model=mj_model,
-        joint_map=joint_map, home=home, base_pose=base_pose, frame_names=tuple(definition.frames),
-        link_names=links, mj_body_ids=tuple(mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, b) for b in robot_bodies),
-        mj_actuator_ids=actuators, velocity_limits=velocity, scene=tuple(scene), cache_hit=bool(model_cache.last_hit),
+        definition=definition,
+        base_mode=base_mode,
+        pin_model=pin_model,
+        mj_model=mj_model,
+        joint_map=joint_map,
+        home=home,
+        base_pose=base_pose,
+        frame_names=tuple(definition.frames),
+        link_names=links,
+        mj_body_ids=tuple(mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, b) for b in robot_bodies),
+        mj_actuator_ids=actuators,
+        velocity_limits=velocity,
+        scene=tuple(scene),
+        cache_hit=bool(model_cache.last_hit),
     )
 
 
@@ -360,8 +429,13 @@ def _check_scene_names(scene: Sequence[SceneElement]) -> None:
         raise InputError("scene", "elements with distinct names", f"duplicates {', '.join(duplicates)}")
 
 
-def _pin_home(pin_model: pin.Model, floating: bool, pin_q_index: np.ndarray, joints: np.ndarray,
-              base_pose: np.ndarray | None = None) -> np.ndarray:
+def _pin_home(
+    pin_model: pin.Model,
+    floating: bool,
+    pin_q_index: np.ndarray,
+    joints: np.ndarray,
+    base_pose: np.ndarray | None = None,
+) -> np.ndarray:
     q = pin.neutral(pin_model)
     if floating and base_pose is not None:
         q[:3] = base_pose[:3]
@@ -370,8 +444,9 @@ def _pin_home(pin_model: pin.Model, floating: bool, pin_q_index: np.ndarray, joi
     return q
 
 
-def _base_pose(definition: RobotDefinition, pin_model: pin.Model, floating: bool,
-               pin_q_index: np.ndarray, home_joints: np.ndarray) -> np.ndarray:
+def _base_pose(
+    definition: RobotDefinition, pin_model: pin.Model, floating: bool, pin_q_index: np.ndarray, home_joints: np.ndarray
+) -> np.ndarray:
     """World pose ``[p, e_wxyz]`` of the base at home: soles on the floor (floating) or
     ``fixed_clearance`` above it (fixed); robots without feet use ``base.position``."""
     position = definition.base_position.copy()
@@ -384,8 +459,14 @@ def _base_pose(definition: RobotDefinition, pin_model: pin.Model, floating: bool
     return np.concatenate([position, [1.0, 0.0, 0.0, 0.0]])
 
 
-def _scene_context(definition: RobotDefinition, pin_model: pin.Model, floating: bool,
-                   home_joints: np.ndarray, base_pose: np.ndarray, pin_q_index: np.ndarray) -> SceneContext:
+def _scene_context(
+    definition: RobotDefinition,
+    pin_model: pin.Model,
+    floating: bool,
+    home_joints: np.ndarray,
+    base_pose: np.ndarray,
+    pin_q_index: np.ndarray,
+) -> SceneContext:
     data = pin_model.createData()
     pin.framesForwardKinematics(pin_model, data, _pin_home(pin_model, floating, pin_q_index, home_joints, base_pose))
     poses, attachments = {}, {}

@@ -19,8 +19,9 @@ import json
 import os
 import tempfile
 import warnings
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import mujoco
 
@@ -62,7 +63,7 @@ def read_entry(path: Path) -> mujoco.MjModel:
     if not blob.startswith(MAGIC) or len(blob) <= header:
         raise ModelCacheError(path, "not a tpgmm-wbc model cache file (bad header or truncated)")
     payload = blob[header:]
-    if _digest(payload) != blob[len(MAGIC):header]:
+    if _digest(payload) != blob[len(MAGIC) : header]:
         raise ModelCacheError(path, "checksum mismatch (truncated or altered)")
     try:  # through MuJoCo's virtual file system: no second copy on disk
         return mujoco.MjModel.from_binary_path("model.mjb", {"model.mjb": payload})

@@ -26,7 +26,7 @@ MUJOCO_URDF_COMPILER = (
 )
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def share_dir() -> Path:
     """The ``cmeel.prefix/share`` folder of the installed ``example-robot-data`` wheel.
 

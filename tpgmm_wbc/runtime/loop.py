@@ -30,9 +30,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
-from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -75,8 +75,8 @@ class TickTiming:
 
     kinematics: float = 0.0
     targets: float = 0.0
-    models: float = 0.0      # the skills' update and their commands into the tasks
-    qp: float = 0.0          # the controller's solve: limits, task assembly and QP(s)
+    models: float = 0.0  # the skills' update and their commands into the tasks
+    qp: float = 0.0  # the controller's solve: limits, task assembly and QP(s)
     command: float = 0.0
     physics: float = 0.0
     total: float = 0.0
@@ -133,7 +133,7 @@ class SimulatedPlant:
     def command(self, q_joints: np.ndarray, velocity: np.ndarray) -> None:
         """Joint position targets (n,) rad and the velocity (nv,) whose joint part is the
         joint velocity target (rad/s)."""
-        self.sim.controller.set_targets(q=q_joints, v=velocity[self.n_base_v:])
+        self.sim.controller.set_targets(q=q_joints, v=velocity[self.n_base_v :])
 
     def hold(self) -> None:
         """Keep the joint position targets, zero velocity targets."""
@@ -172,7 +172,7 @@ class KinematicPlant:
         self._velocity = np.zeros(self.model.nv)
 
     def joint_targets(self) -> np.ndarray:
-        return self.q[self.n_base_q:]
+        return self.q[self.n_base_q :]
 
     def advance(self) -> None:
         self.q = self.model.integrate(self.q, self._velocity, self.dt)
@@ -206,18 +206,25 @@ class ControlLoop:
         last: the last :class:`TickReport`.
     """
 
-    def __init__(self, stack: TaskStack, plant: Plant | Simulator,
-                 targets: Mapping[str, TargetProvider] | None = None,
-                 update: Callable[["ControlLoop"], None] | None = None, skills: Sequence[Skill] = (),
-                 timing: bool = False):
+    def __init__(
+        self,
+        stack: TaskStack,
+        plant: Plant | Simulator,
+        targets: Mapping[str, TargetProvider] | None = None,
+        update: Callable[[ControlLoop], None] | None = None,
+        skills: Sequence[Skill] = (),
+        timing: bool = False,
+    ):
         if stack.controller is None:
             raise InputError("stack", "a stack with its controller (load_stack(..., build_controller=True))", "none")
         self.stack = stack
         self.controller = stack.controller
         self.model = self.controller.model
         self.plant = SimulatedPlant(plant, stack.dt) if isinstance(plant, Simulator) else plant
-        self.targets = [(stack.target_of(name), provider, getattr(provider, "velocity", None))
-                        for name, provider in (targets or {}).items()]
+        self.targets = [
+            (stack.target_of(name), provider, getattr(provider, "velocity", None))
+            for name, provider in (targets or {}).items()
+        ]
         self.update = update
         self.skills: list[Skill] = [*stack.skills, *skills]
         for skill in self.skills:
@@ -297,7 +304,7 @@ class ControlLoop:
             # 6. command: joint velocity, and the joint positions reached at the end of the tick
             # (clipped: a joint that physics pushed past its limit is not commanded beyond it)
             velocity = result.velocity
-            target = q[self.n_base_q:] + velocity[self.n_base_v:] * self.dt
+            target = q[self.n_base_q :] + velocity[self.n_base_v :] * self.dt
             np.clip(target, self._lower, self._upper, out=target)
             self.plant.command(target, velocity)
             clock.lap("command")
@@ -336,8 +343,9 @@ class ControlLoop:
                     return f"{skill.describe(name)}: {type(exc).__name__}: {exc}"
         return ""
 
-    def _hold(self, status: TickStatus, reason: str, clock: "_Clock", result: SolveResult | None,
-              advance: bool = True) -> TickReport:
+    def _hold(
+        self, status: TickStatus, reason: str, clock: _Clock, result: SolveResult | None, advance: bool = True
+    ) -> TickReport:
         """Zero velocity at the held joint positions, physics still advancing."""
         try:
             self.plant.hold()
@@ -349,8 +357,9 @@ class ControlLoop:
             reason = f"{reason}; then {type(exc).__name__} while holding: {exc}"
         return self._report(status, reason, self._zero, result, clock)
 
-    def _report(self, status: TickStatus, reason: str, velocity: np.ndarray, result: SolveResult | None,
-                clock: "_Clock") -> TickReport:
+    def _report(
+        self, status: TickStatus, reason: str, velocity: np.ndarray, result: SolveResult | None, clock: _Clock
+    ) -> TickReport:
         timing = clock.timing(result) if self.timing else None
         report = TickReport(self._ticks, self.time, status, reason, velocity, result, timing)
         self._ticks += 1

@@ -18,8 +18,9 @@ from ..robots import Robot
 from ..skills.stack_entries import SkillEntries
 
 
-def load_stack(source: str | Path | Mapping[str, Any], robot: Robot | None = None,
-               build_controller: bool = True) -> TaskStack:
+def load_stack(
+    source: str | Path | Mapping[str, Any], robot: Robot | None = None, build_controller: bool = True
+) -> TaskStack:
     """Read, validate and build a task-stack file.
 
     Args:

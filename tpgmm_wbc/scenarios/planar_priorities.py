@@ -28,22 +28,30 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control import (ConfigurationLimit, Controller, HierarchyBlend, HierarchyTask, OrientationTask, PositionTask,
-                       SelectionTask, VelocityLimit)
+from ..control import (
+    ConfigurationLimit,
+    Controller,
+    HierarchyBlend,
+    HierarchyTask,
+    OrientationTask,
+    PositionTask,
+    SelectionTask,
+    VelocityLimit,
+)
 from ..robots import load_robot
 
 Q_INIT = np.array([np.pi / 2 + 0.5, -1.0, -np.pi / 2 + 0.5])
-SHOULDER_HEIGHT = 1.3         # m, joint 1 above the floor (robots/planar_3link.yaml)
-LINKS = (0.5, 0.4, 0.3)       # m
-POINTING_DOWN = -np.pi / 2    # rad, tool angle in the x-z plane (0: along +x, +pi/2: up)
+SHOULDER_HEIGHT = 1.3  # m, joint 1 above the floor (robots/planar_3link.yaml)
+LINKS = (0.5, 0.4, 0.3)  # m
+POINTING_DOWN = -np.pi / 2  # rad, tool angle in the x-z plane (0: along +x, +pi/2: up)
 Z_CONFLICT, Z_FEASIBLE = 0.8, 0.3  # m above the shoulder
 
-DT = 0.01                     # s
-GAIN = 5.0                    # 1/s, both tasks
-DAMPING = 1e-2                # lambda of the QP (rank-2 candidate weights on 3 joints)
-PINV_DAMPING = 0.05           # damped pseudo-inverses inside the hierarchies (singularities)
-MAX_TICKS = 2500              # per weight pair (25 s)
-CONVERGED = 1e-8              # rad/s: a pair is done when |v| falls below this
+DT = 0.01  # s
+GAIN = 5.0  # 1/s, both tasks
+DAMPING = 1e-2  # lambda of the QP (rank-2 candidate weights on 3 joints)
+PINV_DAMPING = 0.05  # damped pseudo-inverses inside the hierarchies (singularities)
+MAX_TICKS = 2500  # per weight pair (25 s)
+CONVERGED = 1e-8  # rad/s: a pair is done when |v| falls below this
 
 
 def weight_sweep(n: int = 41) -> np.ndarray:
@@ -67,14 +75,17 @@ class PlanarPriorities:
         vertical = SelectionTask(position, [2], name="vertical position")
         pointing = SelectionTask(orientation, [1], name="pointing down")
         self.candidates = [
-            HierarchyTask([pointing, vertical], precision=1.0, form="joint", damping=PINV_DAMPING,
-                          name="orientation first"),
-            HierarchyTask([vertical, pointing], precision=0.0, form="joint", damping=PINV_DAMPING,
-                          name="position first"),
+            HierarchyTask(
+                [pointing, vertical], precision=1.0, form="joint", damping=PINV_DAMPING, name="orientation first"
+            ),
+            HierarchyTask(
+                [vertical, pointing], precision=0.0, form="joint", damping=PINV_DAMPING, name="position first"
+            ),
         ]
         self.blend = HierarchyBlend(self.candidates)
-        self.controller = Controller(self.robot, self.blend, [ConfigurationLimit(), VelocityLimit()], dt=DT,
-                                     damping=DAMPING)
+        self.controller = Controller(
+            self.robot, self.blend, [ConfigurationLimit(), VelocityLimit()], dt=DT, damping=DAMPING
+        )
         self.tool = self.controller.model.frame("tool")
 
     def tool_state(self, q: np.ndarray) -> tuple[float, float]:
@@ -82,8 +93,9 @@ class PlanarPriorities:
         model = self.controller.model
         model.update(q)
         rotation = model.frame_rotation(self.tool)
-        return float(model.frame_position(self.tool)[2] - SHOULDER_HEIGHT), float(np.arctan2(rotation[2, 0],
-                                                                                               rotation[0, 0]))
+        return float(model.frame_position(self.tool)[2] - SHOULDER_HEIGHT), float(
+            np.arctan2(rotation[2, 0], rotation[0, 0])
+        )
 
     def converge(self, q: np.ndarray, weights: tuple[float, float]) -> tuple[np.ndarray, dict]:
         """Run the blended controller at fixed weights until the velocity vanishes."""
@@ -91,7 +103,7 @@ class PlanarPriorities:
         limits = self.controller.model.limits
         worst_limit, ticks, speed = -np.inf, 0, np.inf
         statuses = set()
-        for ticks in range(1, MAX_TICKS + 1):
+        for ticks in range(1, MAX_TICKS + 1):  # noqa: B007 - the count is reported after the loop
             result = self.controller.solve(q)
             statuses.add(result.status.value)
             q = self.controller.integrate(q, result.velocity)
@@ -115,8 +127,14 @@ class PlanarPriorities:
             angles.append(angle)
             configurations.append(q.copy())
             infos.append(info)
-        return {"z_ref": z_ref, "weights": weights, "height": np.array(heights), "angle": np.array(angles),
-                "q": np.array(configurations), "info": infos}
+        return {
+            "z_ref": z_ref,
+            "weights": weights,
+            "height": np.array(heights),
+            "angle": np.array(angles),
+            "q": np.array(configurations),
+            "info": infos,
+        }
 
 
 def _arm_points(q: np.ndarray) -> np.ndarray:
@@ -160,8 +178,12 @@ def _plot_weights_axis(ax, weights: np.ndarray) -> None:
 def _draw_arm(ax, q: np.ndarray, color: str, label: str, width: float = 3.0, style: str = "-") -> None:
     points = _arm_points(q)
     ax.plot(points[:, 0], points[:, 1], style, marker="o", color=color, lw=width, ms=5, label=label)
-    ax.annotate("", xy=points[-1], xytext=points[-1] - 0.4 * (points[-1] - points[-2]),
-                arrowprops={"arrowstyle": "->", "color": color, "lw": 1.5})
+    ax.annotate(
+        "",
+        xy=points[-1],
+        xytext=points[-1] - 0.4 * (points[-1] - points[-2]),
+        arrowprops={"arrowstyle": "->", "color": color, "lw": 1.5},
+    )
 
 
 def _arm_axes(ax, z_ref: float, title: str) -> None:
@@ -181,9 +203,11 @@ def _figure_conflict(result: dict, path: Path) -> None:
     weights, z, angle = result["weights"], result["height"], result["angle"]
     fig = plt.figure(figsize=(12, 7.5))
     grid = fig.add_gridspec(2, 6)
-    for column, index, color, title in ((0, 0, "tab:orange", "(1, 0): orientation first"),
-                                        (2, -1, "tab:blue", "(0, 1): position first")):
-        ax = fig.add_subplot(grid[0, column: column + 2])
+    for column, index, color, title in (
+        (0, 0, "tab:orange", "(1, 0): orientation first"),
+        (2, -1, "tab:blue", "(0, 1): position first"),
+    ):
+        ax = fig.add_subplot(grid[0, column : column + 2])
         _draw_arm(ax, Q_INIT, "0.7", "q_init", width=2.0)
         _draw_arm(ax, result["q"][index], color, "converged")
         _arm_axes(ax, result["z_ref"], title)
@@ -258,10 +282,13 @@ def run(out_dir: str | Path = "docs/controller", pairs: int = 41, plots: bool = 
     weights = weight_sweep(pairs)
     conflict = scenario.sweep(Z_CONFLICT, weights, restart=True)
     feasible = scenario.sweep(Z_FEASIBLE, weights, restart=False)
-    metrics = {"conflict": _summary(conflict), "feasible": _summary(feasible),
-               "weights_w_pos": [float(w) for w in weights[:, 1]],
-               "conflict_height": [float(v) for v in conflict["height"]],
-               "conflict_angle": [float(v) for v in conflict["angle"]]}
+    metrics = {
+        "conflict": _summary(conflict),
+        "feasible": _summary(feasible),
+        "weights_w_pos": [float(w) for w in weights[:, 1]],
+        "conflict_height": [float(v) for v in conflict["height"]],
+        "conflict_angle": [float(v) for v in conflict["angle"]],
+    }
     if plots:
         import matplotlib
 

@@ -48,7 +48,9 @@ class CircleTarget:
 
     def __call__(self, t: float) -> np.ndarray:
         a = 2 * np.pi * self.frequency * t + self.phase
-        return self.start + self.radius * np.array([0.0, np.cos(a) - np.cos(self.phase), np.sin(a) - np.sin(self.phase)])
+        return self.start + self.radius * np.array(
+            [0.0, np.cos(a) - np.cos(self.phase), np.sin(a) - np.sin(self.phase)]
+        )
 
     def velocity(self, t: float) -> np.ndarray:
         """(3,) m/s, world: the feed-forward of the hand task."""
@@ -64,8 +66,9 @@ class _Log:
         self.loop = loop
         self.sim: Simulator = loop.plant.sim
         self.targets = targets
-        self.rows: dict[str, list] = {k: [] for k in ("time", "base_z", "com", "q", "q_target", *HANDS,
-                                                     *(f"{h}_target" for h in HANDS), "feet")}
+        self.rows: dict[str, list] = {
+            k: [] for k in ("time", "base_z", "com", "q", "q_target", *HANDS, *(f"{h}_target" for h in HANDS), "feet")
+        }
         self.statuses: dict[str, int] = {}
         self.reasons: list[str] = []
         self.timings: list[list[float]] = []
@@ -101,8 +104,9 @@ class _Log:
         return {k: np.array(v) for k, v in self.rows.items()}
 
 
-def simulate(duration: float = 10.0, radius: float = 0.05, frequency: float = 0.5, timing: bool = True,
-             video: Path | None = None) -> tuple[dict, dict[str, np.ndarray]]:
+def simulate(
+    duration: float = 10.0, radius: float = 0.05, frequency: float = 0.5, timing: bool = True, video: Path | None = None
+) -> tuple[dict, dict[str, np.ndarray]]:
     """Run the scenario; returns ``(metrics, recorded arrays)``."""
     stack = load_stack(STACK)
     sim = Simulator(stack.robot)
@@ -138,7 +142,7 @@ def simulate(duration: float = 10.0, radius: float = 0.05, frequency: float = 0.
 def _metrics(stack, data: dict[str, np.ndarray], log: _Log, fell_at: float | None, duration: float) -> dict:
     limits = stack.controller.model.limits
     q, q_target = data["q"], data["q_target"]
-    margin = np.minimum(q - limits.lower, limits.upper - q)             # measured (T, n), rad
+    margin = np.minimum(q - limits.lower, limits.upper - q)  # measured (T, n), rad
     target_margin = np.minimum(q_target - limits.lower, limits.upper - q_target)
     settled = data["time"] >= min(SETTLE, 0.5 * duration)
     hands = {}
@@ -185,8 +189,14 @@ def plot(data: dict[str, np.ndarray], path: Path) -> Path:
         start = data[f"{hand}_target"][0]
         for axis, colour in ((1, "tab:blue"), (2, "tab:red")):
             name = "xyz"[axis]
-            axes[row].plot(t, 1e3 * (data[f"{hand}_target"][:, axis] - start[axis]), color=colour, alpha=0.35,
-                           lw=4, label=f"target {name}")
+            axes[row].plot(
+                t,
+                1e3 * (data[f"{hand}_target"][:, axis] - start[axis]),
+                color=colour,
+                alpha=0.35,
+                lw=4,
+                label=f"target {name}",
+            )
             axes[row].plot(t, 1e3 * (data[hand][:, axis] - start[axis]), color=colour, lw=1, label=f"actual {name}")
         axes[row].set_ylabel(f"{hand.replace('_', ' ')}, mm")
         axes[row].legend(ncol=4, fontsize=8, loc="upper right")
@@ -210,8 +220,13 @@ def plot(data: dict[str, np.ndarray], path: Path) -> Path:
     return path
 
 
-def run(out_dir: str | Path = "out/talos_standing", duration: float = 10.0, radius: float = 0.05,
-        frequency: float = 0.5, video: bool = False) -> dict:
+def run(
+    out_dir: str | Path = "out/talos_standing",
+    duration: float = 10.0,
+    radius: float = 0.05,
+    frequency: float = 0.5,
+    video: bool = False,
+) -> dict:
     """Simulate, save ``metrics.json`` and ``talos_standing.png`` (and ``talos_standing.mp4``
     when ``video``) in ``out_dir``; returns the metrics."""
     out = Path(out_dir)

@@ -68,13 +68,15 @@ def make_demonstrations(n_demos: int = 8, n_steps: int = 200, duration: float = 
     """``n_demos`` demonstrations of ``n_steps`` with random frame poses (seeded)."""
     rng = np.random.default_rng(seed)
     demos = []
-    for m in range(n_demos):
+    for _ in range(n_demos):
         start, end = random_pose(rng, (0.0, 0.0)), random_pose(rng, (1.0, 0.3))
         time = np.linspace(0.0, duration, n_steps)
         path = teacher_path(start, end, time / duration, bulge=rng.normal(0.0, 0.03))
         frames = [task_parameters(start, n_steps, "start"), task_parameters(end, n_steps, "end")]
         demos.append(
-            Demonstration(time, np.column_stack([time, path]), frames, metadata={"start": start.__dict__, "end": end.__dict__})
+            Demonstration(
+                time, np.column_stack([time, path]), frames, metadata={"start": start.__dict__, "end": end.__dict__}
+            )
         )
     return Dataset(demos, {"teacher": "cubic Hermite between two frames", "units": "s, m"})
 
@@ -101,7 +103,13 @@ def run(out_dir: str | Path = "out/two_frames", n_components: int = 4, seed: int
 
     rng = np.random.default_rng(seed + 1)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
-    metrics = {"n_components": n_components, "em_iterations": model.fit_result.n_iter, "own_frames_rmse_m": [], "new_frames_rmse_m": [], "new_frames_per_frame_gmr_rmse_m": []}
+    metrics = {
+        "n_components": n_components,
+        "em_iterations": model.fit_result.n_iter,
+        "own_frames_rmse_m": [],
+        "new_frames_rmse_m": [],
+        "new_frames_per_frame_gmr_rmse_m": [],
+    }
     for demo in dataset:
         result = model.regress([f for f in demo.frames], demo.time)
         metrics["own_frames_rmse_m"].append(float(np.sqrt(np.mean(np.sum((result.mean - demo.data[:, 1:]) ** 2, 1)))))
@@ -116,7 +124,9 @@ def run(out_dir: str | Path = "out/two_frames", n_components: int = 4, seed: int
         per_frame = model.regress_per_frame(frames, time)
         truth = teacher_path(start, end, time / time[-1])
         metrics["new_frames_rmse_m"].append(float(np.sqrt(np.mean(np.sum((result.mean - truth) ** 2, 1)))))
-        metrics["new_frames_per_frame_gmr_rmse_m"].append(float(np.sqrt(np.mean(np.sum((per_frame.mean - truth) ** 2, 1)))))
+        metrics["new_frames_per_frame_gmr_rmse_m"].append(
+            float(np.sqrt(np.mean(np.sum((per_frame.mean - truth) ** 2, 1))))
+        )
         axes[1].plot(*truth.T, color="0.6", lw=2, ls="--")
         axes[1].plot(*result.mean.T, f"C{i + 1}", lw=1.5)
         axes[1].plot(*per_frame.mean.T, f"C{i + 1}", lw=1, ls=":")

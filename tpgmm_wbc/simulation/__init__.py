@@ -1,11 +1,11 @@
 """Simulation: robots in MuJoCo at 1 kHz under joint-level control, scene objects, recording, rendering.
 
-    >>> from tpgmm_wbc.robots import load_robot
-    >>> from tpgmm_wbc.simulation import Simulator, Recorder
-    >>> sim = Simulator(load_robot("g1", base="floating"))
-    >>> rec = Recorder(sim, frames=["left_hand"], every=10)
-    >>> sim.push("left_hand", force=[0, 0, 20], duration=0.5)
-    >>> sim.run(2.0)
+>>> from tpgmm_wbc.robots import load_robot
+>>> from tpgmm_wbc.simulation import Simulator, Recorder
+>>> sim = Simulator(load_robot("g1", base="floating"))
+>>> rec = Recorder(sim, frames=["left_hand"], every=10)
+>>> sim.push("left_hand", force=[0, 0, 20], duration=0.5)
+>>> sim.run(2.0)
 """
 
 from .controller import JointController
@@ -16,6 +16,18 @@ from .scene import Bottle, Broom, FloorArea, TargetSphere, Tray, scene_from_conf
 from .simulator import Simulator
 
 __all__ = [
-    "Bottle", "Broom", "ExternalWrench", "FloorArea", "JointController", "Recorder", "SceneRenderer", "Simulator",
-    "TargetSphere", "Tray", "VideoEncoderUnavailableError", "VideoWriter", "find_ffmpeg", "scene_from_config",
+    "Bottle",
+    "Broom",
+    "ExternalWrench",
+    "FloorArea",
+    "JointController",
+    "Recorder",
+    "SceneRenderer",
+    "Simulator",
+    "TargetSphere",
+    "Tray",
+    "VideoEncoderUnavailableError",
+    "VideoWriter",
+    "find_ffmpeg",
+    "scene_from_config",
 ]

@@ -13,14 +13,15 @@ Gravity compensation ``tau_g``: the actuated rows of MuJoCo's bias force (gravit
 Coriolis) of the robot's own bodies. Objects mounted on the robot (a broom on a ball joint
 at a hand) are loads the robot's model does not know: their weight ``J_c^T m g`` is taken
 out of the bias (the robot carries it, as a real robot carries an unmodelled tool; MuJoCo's
-bias would otherwise treat a jointed tool as rigidly attached). A floating-base robot standing on its feet needs more: its legs carry the body.
+bias would otherwise treat a jointed tool as rigidly attached). A floating-base robot
+standing on its feet needs more: its legs carry the body.
 With support frames (the feet), the base rows of the bias force are balanced by foot wrenches
 ``f = pinv(J_cb^T) g_b`` (least norm), and the joints supply ``tau_g = g_a - J_ca^T f``.
 """
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -46,19 +47,24 @@ class JointController:
         tau_feedforward: (n,) extra joint torques, N m.
     """
 
-    def __init__(self, robot: Robot, data: mujoco.MjData, gravity_compensation: bool = True,
-                 support_frames: Sequence[str] | None = None):
+    def __init__(
+        self,
+        robot: Robot,
+        data: mujoco.MjData,
+        gravity_compensation: bool = True,
+        support_frames: Sequence[str] | None = None,
+    ):
         self.robot = robot
         self.model = robot.mj_model
         self.data = data
         self.gravity_compensation = gravity_compensation
         n = len(robot.joint_names)
-        self.q_target = robot.home[robot.joint_map.n_base_q:].copy()
+        self.q_target = robot.home[robot.joint_map.n_base_q :].copy()
         self.v_target = np.zeros(n)
         self.tau_feedforward = np.zeros(n)
         jm = robot.joint_map
-        self._joint_dofs = jm.mj_dof_index[jm.n_base_v:]
-        self._base_dofs = jm.mj_dof_index[:jm.n_base_v]
+        self._joint_dofs = jm.mj_dof_index[jm.n_base_v :]
+        self._base_dofs = jm.mj_dof_index[: jm.n_base_v]
         self._actuators = robot.mj_actuator_ids
         self._kp = self.model.actuator_gainprm[self._actuators, 0].copy()
         self._kd = -self.model.actuator_biasprm[self._actuators, 2].copy()
@@ -66,8 +72,9 @@ class JointController:
             support_frames = robot.frames_with_role("foot") if robot.floating else ()
         if support_frames and not robot.floating:
             raise InputError("support_frames", "none for a fixed-base robot", repr(list(support_frames)))
-        self._support_sites = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, robot.check_frame(f))
-                               for f in support_frames]
+        self._support_sites = [
+            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, robot.check_frame(f)) for f in support_frames
+        ]
         self._contact_jacobian = np.zeros((6 * len(self._support_sites), self.model.nv))
         self._loads = _mounted_bodies(self.model, robot.mj_body_ids)
         self._load_jacobian = np.zeros((3, self.model.nv))
@@ -76,8 +83,9 @@ class JointController:
     def support_frames(self) -> list[str]:
         return [self.model.site(i).name for i in self._support_sites]
 
-    def set_targets(self, q: np.ndarray | None = None, v: np.ndarray | None = None,
-                    tau: np.ndarray | None = None) -> None:
+    def set_targets(
+        self, q: np.ndarray | None = None, v: np.ndarray | None = None, tau: np.ndarray | None = None
+    ) -> None:
         """Command joint positions ``q`` (n,) rad, velocities ``v`` (n,) rad/s, torques ``tau`` (n,) N m."""
         n = len(self.q_target)
         if q is not None:
@@ -97,7 +105,9 @@ class JointController:
         if self._support_sites:
             contact = self._contact_jacobian
             for k, site in enumerate(self._support_sites):  # one wrench [force; torque] per frame
-                mujoco.mj_jacSite(self.model, self.data, contact[6 * k:6 * k + 3], contact[6 * k + 3:6 * k + 6], site)
+                mujoco.mj_jacSite(
+                    self.model, self.data, contact[6 * k : 6 * k + 3], contact[6 * k + 3 : 6 * k + 6], site
+                )
             base_t = contact[:, self._base_dofs].T  # (6, 6 k), full row rank with a foot down
             # least-norm wrenches balancing the base: f = A^T (A A^T)^-1 g_b, A = J_cb^T
             wrenches = base_t.T @ np.linalg.solve(base_t @ base_t.T, bias[self._base_dofs])

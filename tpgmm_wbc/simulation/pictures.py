@@ -15,8 +15,14 @@ from .simulator import Simulator
 
 # Left hand raised in front of the chest, right hand low by the hip: the broom slants down
 # past the right leg to the marked area on the floor.
-BROOM_POSTURE = {"arm_left_2_joint": 0.2, "arm_left_4_joint": -2.0, "arm_right_1_joint": 0.3,
-                 "arm_right_2_joint": -0.2, "arm_right_3_joint": 0.5, "arm_right_4_joint": -0.4}
+BROOM_POSTURE = {
+    "arm_left_2_joint": 0.2,
+    "arm_left_4_joint": -2.0,
+    "arm_right_1_joint": 0.3,
+    "arm_right_2_joint": -0.2,
+    "arm_right_3_joint": 0.5,
+    "arm_right_4_joint": -0.4,
+}
 BROOM_SCENE = [
     {"type": "broom", "name": "broom", "grip": "left_tool", "held_by": "right_tool", "length": 1.8},
     {"type": "floor_area", "name": "area", "center": [0.0, -0.95], "size": [0.6, 0.8]},
@@ -49,8 +55,10 @@ def render_pictures(out_dir: Path) -> list[Path]:
         ("g1", load_robot("g1", base="floating", scene=scene_from_config(_targets("g1")))),
         ("talos", load_robot("talos", base="floating", scene=scene_from_config(_targets("talos")))),
         ("planar_3link", load_robot("planar_3link")),
-        ("talos_broom", load_robot("talos", base="floating", scene=scene_from_config(BROOM_SCENE),
-                                   posture=BROOM_POSTURE)),
+        (
+            "talos_broom",
+            load_robot("talos", base="floating", scene=scene_from_config(BROOM_SCENE), posture=BROOM_POSTURE),
+        ),
     ]
     written = []
     for name, robot in jobs:

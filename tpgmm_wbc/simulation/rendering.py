@@ -51,8 +51,11 @@ class SceneRenderer:
     def __init__(self, sim: Simulator, width: int = 960, height: int = 720, camera: str | None = "overview"):
         model = sim.model
         if not (0 < width <= model.vis.global_.offwidth and 0 < height <= model.vis.global_.offheight):
-            raise InputError("width, height", f"at most {model.vis.global_.offwidth} x {model.vis.global_.offheight}",
-                             f"{width} x {height}")
+            raise InputError(
+                "width, height",
+                f"at most {model.vis.global_.offwidth} x {model.vis.global_.offheight}",
+                f"{width} x {height}",
+            )
         if camera is not None and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
             raise UnknownFrameError(camera, [model.camera(i).name for i in range(model.ncam)], kind="camera")
         self.sim = sim
@@ -82,7 +85,7 @@ class SceneRenderer:
     def close(self) -> None:
         self._renderer.close()
 
-    def __enter__(self) -> "SceneRenderer":
+    def __enter__(self) -> SceneRenderer:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -105,7 +108,8 @@ class VideoWriter:
         executable = find_ffmpeg()
         if executable is None:
             raise VideoEncoderUnavailableError(
-                "MP4 needs ffmpeg: install it (apt-get install ffmpeg) or pip install imageio-ffmpeg")
+                "MP4 needs ffmpeg: install it (apt-get install ffmpeg) or pip install imageio-ffmpeg"
+            )
         self.renderer = renderer
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -114,9 +118,31 @@ class VideoWriter:
         self._next_time = renderer.sim.time
         height, width = renderer._renderer.height, renderer._renderer.width
         self._process = subprocess.Popen(
-            [executable, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}",
-             "-r", f"{self.fps}", "-i", "-", "-an", "-vcodec", "libx264", "-pix_fmt", "yuv420p", str(self.path)],
-            stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+            [
+                executable,
+                "-y",
+                "-loglevel",
+                "error",
+                "-f",
+                "rawvideo",
+                "-pix_fmt",
+                "rgb24",
+                "-s",
+                f"{width}x{height}",
+                "-r",
+                f"{self.fps}",
+                "-i",
+                "-",
+                "-an",
+                "-vcodec",
+                "libx264",
+                "-pix_fmt",
+                "yuv420p",
+                str(self.path),
+            ],
+            stdin=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
 
     def __call__(self, sim: Simulator) -> None:
         if sim.time + 1e-9 < self._next_time - 1.0 / self.fps:

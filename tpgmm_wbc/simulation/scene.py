@@ -14,8 +14,9 @@ a list of mappings, parsed by :func:`scene_from_config`::
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -38,10 +39,12 @@ def _yaw_quat(yaw: float) -> list[float]:
     return [float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))]
 
 
-def _frame_site(body: mujoco.MjsBody, name: str, pos: Sequence[float] = (0, 0, 0),
-                quat: Sequence[float] = (1, 0, 0, 0)) -> None:
-    body.add_site(name=name, pos=list(pos), quat=list(quat), size=SITE_SIZE, group=cg.SITE_GROUP,
-                  rgba=[0.2, 0.2, 1.0, 1.0])
+def _frame_site(
+    body: mujoco.MjsBody, name: str, pos: Sequence[float] = (0, 0, 0), quat: Sequence[float] = (1, 0, 0, 0)
+) -> None:
+    body.add_site(
+        name=name, pos=list(pos), quat=list(quat), size=SITE_SIZE, group=cg.SITE_GROUP, rgba=[0.2, 0.2, 1.0, 1.0]
+    )
 
 
 def _inertia_from_geoms(body: mujoco.MjsBody) -> None:
@@ -90,8 +93,9 @@ class TargetSphere:
 
     def add_to(self, spec: mujoco.MjSpec, context: SceneContext) -> None:
         body = spec.worldbody.add_body(name=self.name, pos=list(self.position), mocap=True)
-        geom = body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[self.radius, 0, 0], rgba=list(self.rgba),
-                             group=cg.OBJECT_GROUP)
+        geom = body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[self.radius, 0, 0], rgba=list(self.rgba), group=cg.OBJECT_GROUP
+        )
         geom.contype, geom.conaffinity = cg.VISUAL_MASKS
         _frame_site(body, self.name)
 
@@ -123,12 +127,21 @@ class FloorArea:
         body = spec.worldbody.add_body(name=self.name, pos=[*self.center, 0.0], quat=_yaw_quat(self.yaw))
         sx, sy = self.size[0] / 2, self.size[1] / 2
         # raised a few millimetres: coplanar faces with the floor would z-fight in pictures
-        fill = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[sx, sy, 0.001], pos=[0, 0, 0.0015],
-                             rgba=list(self.rgba), group=cg.OBJECT_GROUP)
+        fill = body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[sx, sy, 0.001],
+            pos=[0, 0, 0.0015],
+            rgba=list(self.rgba),
+            group=cg.OBJECT_GROUP,
+        )
         fill.contype, fill.conaffinity = cg.VISUAL_MASKS
         border, rgba = 0.015, [0.05, 0.3, 0.1, 1.0]
-        for pos, size in (([0, sy, 0.002], [sx, border, 0.002]), ([0, -sy, 0.002], [sx, border, 0.002]),
-                          ([sx, 0, 0.002], [border, sy, 0.002]), ([-sx, 0, 0.002], [border, sy, 0.002])):
+        for pos, size in (
+            ([0, sy, 0.002], [sx, border, 0.002]),
+            ([0, -sy, 0.002], [sx, border, 0.002]),
+            ([sx, 0, 0.002], [border, sy, 0.002]),
+            ([-sx, 0, 0.002], [border, sy, 0.002]),
+        ):
             edge = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=size, pos=pos, rgba=rgba, group=cg.OBJECT_GROUP)
             edge.contype, edge.conaffinity = cg.VISUAL_MASKS
         _frame_site(body, self.name)
@@ -175,8 +188,13 @@ class Tray:
         half = np.array(self.size) / 2
         if self.frame is None:
             body = spec.worldbody.add_body(name=self.name, pos=list(self.position))
-            stand = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.03, self.position[2] / 2, 0],
-                                  pos=[0, 0, -self.position[2] / 2], rgba=[0.3, 0.3, 0.3, 1], group=cg.OBJECT_GROUP)
+            stand = body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[0.03, self.position[2] / 2, 0],
+                pos=[0, 0, -self.position[2] / 2],
+                rgba=[0.3, 0.3, 0.3, 1],
+                group=cg.OBJECT_GROUP,
+            )
             stand.contype, stand.conaffinity = cg.OBJECT_MASKS
         else:
             # Carried: a child of the frame's link, level with the world at build time.
@@ -185,13 +203,24 @@ class Tray:
             top_world, _ = self.top_pose(context)
             pos = link_pose.rotation.T @ (top_world - link_pose.position)
             body = spec.body(link).add_body(name=self.name, pos=list(pos), quat=list(_quat(link_pose.rotation.T)))
-        plate = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(half), pos=[0, 0, -half[2]],
-                              mass=self.mass, rgba=list(self.rgba), group=cg.OBJECT_GROUP)
+        plate = body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=list(half),
+            pos=[0, 0, -half[2]],
+            mass=self.mass,
+            rgba=list(self.rgba),
+            group=cg.OBJECT_GROUP,
+        )
         plate.contype, plate.conaffinity = cg.OBJECT_MASKS
         for sign in (-1, 1):  # rims keep the bottle on
-            rim = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[half[0], 0.005, 0.015],
-                                pos=[0, sign * (half[1] - 0.005), 0.015], mass=0.02, rgba=list(self.rgba),
-                                group=cg.OBJECT_GROUP)
+            rim = body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[half[0], 0.005, 0.015],
+                pos=[0, sign * (half[1] - 0.005), 0.015],
+                mass=0.02,
+                rgba=list(self.rgba),
+                group=cg.OBJECT_GROUP,
+            )
             rim.contype, rim.conaffinity = cg.OBJECT_MASKS
         _inertia_from_geoms(body)
         _frame_site(body, self.name)
@@ -232,13 +261,23 @@ class Bottle:
         body = spec.worldbody.add_body(name=self.name, pos=list(position + [0, 0, 1e-4]))
         body.add_freejoint(name=f"{self.name}_free_joint")
         body_height = 0.72 * self.height
-        main = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[self.radius, body_height / 2, 0],
-                             pos=[0, 0, body_height / 2], mass=0.9 * self.mass, rgba=list(self.rgba),
-                             group=cg.OBJECT_GROUP)
+        main = body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[self.radius, body_height / 2, 0],
+            pos=[0, 0, body_height / 2],
+            mass=0.9 * self.mass,
+            rgba=list(self.rgba),
+            group=cg.OBJECT_GROUP,
+        )
         neck_height = self.height - body_height
-        neck = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.35 * self.radius, neck_height / 2, 0],
-                             pos=[0, 0, body_height + neck_height / 2], mass=0.1 * self.mass, rgba=list(self.rgba),
-                             group=cg.OBJECT_GROUP)
+        neck = body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[0.35 * self.radius, neck_height / 2, 0],
+            pos=[0, 0, body_height + neck_height / 2],
+            mass=0.1 * self.mass,
+            rgba=list(self.rgba),
+            group=cg.OBJECT_GROUP,
+        )
         for geom in (main, neck):
             geom.contype, geom.conaffinity = cg.OBJECT_MASKS
             geom.condim = 4  # torsional friction: the bottle does not spin on the tray
@@ -309,20 +348,35 @@ class Broom:
         body = spec.body(link).add_body(name=self.name, pos=list(position), quat=list(_quat(rotation)))
         body.add_joint(name=f"{self.name}_ball_joint", type=mujoco.mjtJoint.mjJNT_BALL, damping=[0.05, 0, 0])
         handle_mass = 0.45 * self.mass
-        handle = body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, -0.05, 0, 0, self.length],
-                               size=[self.handle_radius, 0, 0], mass=handle_mass, rgba=[0.75, 0.55, 0.3, 1],
-                               group=cg.OBJECT_GROUP)
-        head = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(np.array(self.head) / 2),
-                             pos=[0, 0, self.length + self.head[2] / 2], mass=self.mass - handle_mass,
-                             rgba=[0.85, 0.2, 0.15, 1], group=cg.OBJECT_GROUP)
+        handle = body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[0, 0, -0.05, 0, 0, self.length],
+            size=[self.handle_radius, 0, 0],
+            mass=handle_mass,
+            rgba=[0.75, 0.55, 0.3, 1],
+            group=cg.OBJECT_GROUP,
+        )
+        head = body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=list(np.array(self.head) / 2),
+            pos=[0, 0, self.length + self.head[2] / 2],
+            mass=self.mass - handle_mass,
+            rgba=[0.85, 0.2, 0.15, 1],
+            group=cg.OBJECT_GROUP,
+        )
         for geom in (handle, head):
             geom.contype, geom.conaffinity = cg.HELD_TOOL_MASKS if self.collides else cg.VISUAL_MASKS
         _inertia_from_geoms(body)
         _frame_site(body, self.name)
         _frame_site(body, self.tip_site, pos=[0, 0, self.length + self.head[2]])
         _frame_site(body, f"{self.name}_held_point", pos=[0, 0, span])
-        spec.add_equality(name=f"{self.name}_held", type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_SITE,
-                          name1=f"{self.name}_held_point", name2=self.held_by)
+        spec.add_equality(
+            name=f"{self.name}_held",
+            type=mujoco.mjtEq.mjEQ_CONNECT,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            name1=f"{self.name}_held_point",
+            name2=self.held_by,
+        )
 
 
 _TYPES = {"target": TargetSphere, "floor_area": FloorArea, "tray": Tray, "bottle": Bottle, "broom": Broom}
@@ -350,8 +404,9 @@ def scene_from_config(entries: Sequence[Mapping[str, Any]]) -> list[Any]:
             tray = by_name.get(fields["tray"])
             if not isinstance(tray, Tray):
                 trays = [n for n, e in by_name.items() if isinstance(e, Tray)]
-                raise InputError(f"{where}.tray", f"a tray declared earlier ({', '.join(trays) or 'none'})",
-                                 repr(fields["tray"]))
+                raise InputError(
+                    f"{where}.tray", f"a tray declared earlier ({', '.join(trays) or 'none'})", repr(fields["tray"])
+                )
             fields["tray"] = tray
         cls = _TYPES[kind]
         allowed = [f.name for f in cls.__dataclass_fields__.values()]

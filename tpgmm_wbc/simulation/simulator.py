@@ -1,14 +1,14 @@
 """The physics loop: a robot in MuJoCo at 1 kHz under its joint controller.
 
-    >>> sim = Simulator(load_robot("talos"))
-    >>> sim.push("left_hand", force=[0, 0, 20], duration=0.5)   # 20 N for 0.5 s, from now
-    >>> sim.run(2.0)
-    >>> sim.frame_pose("left_hand").position
+>>> sim = Simulator(load_robot("talos"))
+>>> sim.push("left_hand", force=[0, 0, 20], duration=0.5)   # 20 N for 0.5 s, from now
+>>> sim.run(2.0)
+>>> sim.frame_pose("left_hand").position
 """
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -35,13 +35,12 @@ class Simulator:
         observers: callables ``f(sim)`` run after every physics step (e.g. a Recorder).
     """
 
-    def __init__(self, robot: Robot, gravity_compensation: bool = True,
-                 support_frames: Sequence[str] | None = None):
+    def __init__(self, robot: Robot, gravity_compensation: bool = True, support_frames: Sequence[str] | None = None):
         self.robot = robot
         self.model = robot.mj_model
         self.data = mujoco.MjData(self.model)
         self.controller = JointController(robot, self.data, gravity_compensation, support_frames)
-        self.observers: list[Callable[["Simulator"], None]] = []
+        self.observers: list[Callable[[Simulator], None]] = []
         self._wrenches: list[ExternalWrench] = []
         self._sites = {self.model.site(i).name: i for i in range(self.model.nsite)}
         self._bodies = {self.model.body(i).name: i for i in range(self.model.nbody)}
@@ -64,8 +63,9 @@ class Simulator:
         mujoco.mj_resetData(self.model, self.data)
         jm.to_mujoco_qpos(q, self.data.qpos)
         self._wrenches.clear()
-        self.controller.set_targets(q=q[jm.n_base_q:], v=np.zeros(len(jm.joint_names)),
-                                    tau=np.zeros(len(jm.joint_names)))
+        self.controller.set_targets(
+            q=q[jm.n_base_q :], v=np.zeros(len(jm.joint_names)), tau=np.zeros(len(jm.joint_names))
+        )
         mujoco.mj_forward(self.model, self.data)
 
     # -- state ------------------------------------------------------------------------------
@@ -89,9 +89,14 @@ class Simulator:
 
     # -- disturbances -----------------------------------------------------------------------
 
-    def apply_wrench(self, target: str, force: Sequence[float] = (0.0, 0.0, 0.0),
-                     torque: Sequence[float] = (0.0, 0.0, 0.0), duration: float = 0.5,
-                     start: float | None = None) -> ExternalWrench:
+    def apply_wrench(
+        self,
+        target: str,
+        force: Sequence[float] = (0.0, 0.0, 0.0),
+        torque: Sequence[float] = (0.0, 0.0, 0.0),
+        duration: float = 0.5,
+        start: float | None = None,
+    ) -> ExternalWrench:
         """Apply a force (N) and torque (N m), world frame, to ``target`` over a time window.
 
         Args:

@@ -9,5 +9,4 @@ from .bimanual.skill import BimanualSkill
 from .learned_model import LearnedModel, LearnedOutput
 from .skill import Skill, TaskCommand, apply, orientation_covariance
 
-__all__ = ["BimanualSkill", "LearnedModel", "LearnedOutput", "Skill", "TaskCommand", "apply",
-           "orientation_covariance"]
+__all__ = ["BimanualSkill", "LearnedModel", "LearnedOutput", "Skill", "TaskCommand", "apply", "orientation_covariance"]

@@ -105,8 +105,9 @@ class LearnedModel(Skill):
         self.bindings.append(binding)
         return binding
 
-    def set_frames(self, frames: Sequence[TaskParameters] | None = None, A_pinv: object | None = None,
-                   b: object | None = None) -> None:
+    def set_frames(
+        self, frames: Sequence[TaskParameters] | None = None, A_pinv: object | None = None, b: object | None = None
+    ) -> None:
         """Current task parameters: a list of :class:`TaskParameters` (one per frame), or
         their arrays ``A_pinv (P, d, D)`` and ``b (P, D)`` (cheaper in a tick)."""
         if frames is not None:
@@ -142,7 +143,9 @@ class LearnedModel(Skill):
         mean, covariance = self.output(binding.dims)
         if isinstance(binding.task, OrientationTask):
             # a quaternion output (4,): the normalised mean, the rotation vector's covariance
-            return TaskCommand(mean / np.linalg.norm(mean), None, orientation_covariance(mean, covariance), binding.scale)
+            return TaskCommand(
+                mean / np.linalg.norm(mean), None, orientation_covariance(mean, covariance), binding.scale
+            )
         return TaskCommand(mean, None, covariance, binding.scale)
 
     def update(self, time: float, dt: float, model: ControlModel) -> dict[str, TaskCommand]:

@@ -49,8 +49,9 @@ def _read_model(node: Node, path: Path) -> tuple[TPGMM, dict[str, Any]]:
 
 
 # ----------------------------------------------------------------------- skill types
-def _bimanual(builder: StackBuilder, node: Node, entries: dict[str, Node], model: TPGMM,
-              tasks: Mapping[str, Task]) -> Skill:
+def _bimanual(
+    builder: StackBuilder, node: Node, entries: dict[str, Node], model: TPGMM, tasks: Mapping[str, Task]
+) -> Skill:
     """``type: bimanual``: :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`."""
     obj = entries["object"].mapping(("position", "orientation"), required=("position", "orientation"))
     names = dict(BimanualSkill.TASKS)
@@ -63,12 +64,14 @@ def _bimanual(builder: StackBuilder, node: Node, entries: dict[str, Node], model
     for side, (position, orientation) in names.items():
         for name, kind in ((position, "position"), (orientation, "orientation")):
             if not isinstance(tasks.get(name), PositionTask if kind == "position" else OrientationTask):
-                raise node.child("tasks", names).error(f"the name of a {kind} task of this file for the {side} hand",
-                                                        repr(name))
+                raise node.child("tasks", names).error(
+                    f"the name of a {kind} task of this file for the {side} hand", repr(name)
+                )
     delay = entries["delay"].number(minimum=0.0) if "delay" in entries else 0.0
     try:
-        return BimanualSkill(model, obj["position"].array((3,)), obj["orientation"].array((4,)), tasks=names,
-                             delay=delay)
+        return BimanualSkill(
+            model, obj["position"].array((3,)), obj["orientation"].array((4,)), tasks=names, delay=delay
+        )
     except InputError as exc:
         raise node.error(exc.expected, exc.got) from None
 
@@ -89,8 +92,9 @@ class SkillEntries:
     def learned_weight(self, builder: StackBuilder, task: Task, kind: str, node: Node) -> None:
         entries = node.mapping(LEARNED_KEYS, required=("model", "output"))
         if kind not in LEARNED_TYPES:
-            raise node.error(f"a constant weight: learned weights are for {', '.join(LEARNED_TYPES)} tasks",
-                             "a learned weight")
+            raise node.error(
+                f"a constant weight: learned weights are for {', '.join(LEARNED_TYPES)} tasks", "a learned weight"
+            )
         model = self._learned_model(builder, entries["model"])
         out_node = entries["output"]
         if isinstance(out_node.value, str):
@@ -103,13 +107,17 @@ class SkillEntries:
             label = str(dims.tolist())
         free = set(model.regressor.out_idx.tolist())
         if not set(dims.tolist()) <= free or len(set(dims.tolist())) != len(dims):
-            raise out_node.error(f"distinct output dimensions of the model (not its inputs {model.inputs.tolist()}): "
-                                 f"a subset of {sorted(free)}", str(dims.tolist()))
+            raise out_node.error(
+                f"distinct output dimensions of the model (not its inputs {model.inputs.tolist()}): "
+                f"a subset of {sorted(free)}",
+                str(dims.tolist()),
+            )
         size = 4 if kind == "orientation" else task.dim  # orientation: a quaternion [w, x, y, z]
         if len(dims) != size:
             what = " (a quaternion)" if kind == "orientation" else " (the task's)"
-            raise out_node.error(f"an output of dimension {size}{what}",
-                                 f"{label} of dimension {len(dims)} in {model.path.name}")
+            raise out_node.error(
+                f"an output of dimension {size}{what}", f"{label} of dimension {len(dims)} in {model.path.name}"
+            )
         scale = entries["scale"].number(minimum=0.0, strict=True) if "scale" in entries else 1.0
         model.bind(task, label, dims, scale, node.key)
 
@@ -123,8 +131,10 @@ class SkillEntries:
         try:
             learned = LearnedModel(path, model, inputs, outputs if isinstance(outputs, Mapping) else {})
         except (InputError, TypeError, ValueError) as exc:
-            raise node.error("a TP-GMM whose frames share one local dimension and whose metadata 'inputs' are "
-                             "dimensions of it", str(exc)) from None
+            raise node.error(
+                "a TP-GMM whose frames share one local dimension and whose metadata 'inputs' are dimensions of it",
+                str(exc),
+            ) from None
         self.models[path] = learned
         return learned
 

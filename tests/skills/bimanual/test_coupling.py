@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from tpgmm_wbc.geometry import quaternion as Q
-from tpgmm_wbc.skills.bimanual.skill import BimanualSkill
 from tpgmm_wbc.errors import InputError
-from tpgmm_wbc.skills.bimanual.coupling import HandCoupling, mean_coupling
+from tpgmm_wbc.geometry import quaternion as Q
 from tpgmm_wbc.learning.tpgmm import TPGMM
+from tpgmm_wbc.skills.bimanual.coupling import HandCoupling, mean_coupling
+from tpgmm_wbc.skills.bimanual.skill import BimanualSkill
 
 OBJECT = (np.array([0.6, 0.0, 0.0]), Q.exp(np.array([0.0, 0.0, 0.2])))
 LEFT = (np.array([0.45, 0.25, 0.9]), Q.exp(np.array([0.1, -0.2, 0.3])))
@@ -25,7 +25,7 @@ def local(frame, hand):
 def one_component_model(p: int) -> TPGMM:
     """K = 1, frames (other hand, object) for p = 2 or (object,) for p = 1, means placing the
     hands at LEFT and RIGHT in every frame, isotropic covariances given by SIGMA2."""
-    frames = [((RIGHT, LEFT), 0), ((OBJECT, OBJECT), 1)][2 - p:]
+    frames = [((RIGHT, LEFT), 0), ((OBJECT, OBJECT), 1)][2 - p :]
     means, covariances = [], []
     for (frame_left, frame_right), j in frames:
         x_l, e_l = local(frame_left, LEFT)
@@ -99,7 +99,9 @@ def test_variance_form_of_the_ratio():
     for a, b, r in ((1.0, 0.25, 0.25), (1.0, 1.0, 2.0), (2.0, 0.5, 1.5)):
         c = HandCoupling(a / (a + r) * np.eye(6), b / (b + r) * np.eye(6))
         assert c.relative_error_ratio([0.0, 0.0, 0.1, 0.0, 0.0, 0.0]) == pytest.approx((b + r) / (a + b + r))
-    assert HandCoupling(0.8 * np.eye(6), 0.5 * np.eye(6)).relative_error_ratio(np.r_[1.0, np.zeros(5)]) == pytest.approx(1 / 3)
+    assert HandCoupling(0.8 * np.eye(6), 0.5 * np.eye(6)).relative_error_ratio(
+        np.r_[1.0, np.zeros(5)]
+    ) == pytest.approx(1 / 3)
 
 
 def test_bad_input():

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from tpgmm_wbc.learning import attractor as ds
-from tpgmm_wbc.skills.bimanual import layout as bimanual
-from tpgmm_wbc.geometry import quaternion as Q
 from tpgmm_wbc.errors import InputError
+from tpgmm_wbc.geometry import quaternion as Q
+from tpgmm_wbc.learning import attractor as ds
 from tpgmm_wbc.learning.tpgmm import TPGMM
+from tpgmm_wbc.skills.bimanual import layout as bimanual
 
 
 def hand_motion(t, phase=0.0):
@@ -42,12 +42,16 @@ def test_attractor_demonstration_rolls_back_to_the_demonstration():
     assert demo.data.shape == (t.size, 15) and len(demo.frames) == 2
     data = demo.data
     # The attractors, fed to the thesis's spring-dampers, give back the hands' motion.
-    x, _ = ds.rollout_position(data[:, bimanual.LEFT_POSITION], left[0], (left[1] - left[0]) / 0.01, 0.01, ds.LEFT_ARM_KP, ds.LEFT_ARM_KV)
+    x, _ = ds.rollout_position(
+        data[:, bimanual.LEFT_POSITION], left[0], (left[1] - left[0]) / 0.01, 0.01, ds.LEFT_ARM_KP, ds.LEFT_ARM_KV
+    )
     assert np.abs(x - left).max() < 2e-3
     # The sign was aligned to the identity's hemisphere and kept continuous.
     e = data[:, bimanual.LEFT_ORIENTATION]
     assert e[0] @ Q.IDENTITY > 0 and (np.sum(e[1:] * e[:-1], axis=1) > 0).all()
-    one_frame = bimanual.attractor_demonstration(t, left, e_l, right, e_r, [0.6, 0, 0], Q.IDENTITY, with_other_hand=False)
+    one_frame = bimanual.attractor_demonstration(
+        t, left, e_l, right, e_r, [0.6, 0, 0], Q.IDENTITY, with_other_hand=False
+    )
     assert len(one_frame.frames) == 1
 
 

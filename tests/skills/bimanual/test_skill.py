@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from tpgmm_wbc.skills.bimanual import layout as bimanual
-from tpgmm_wbc.geometry import quaternion as Q
-from tpgmm_wbc.skills.bimanual.skill import BimanualSkill, arm_model, without_pose_coupling
-from tpgmm_wbc.learning.demonstration import Dataset
 from tpgmm_wbc.errors import InputError, ShapeError
+from tpgmm_wbc.geometry import quaternion as Q
+from tpgmm_wbc.learning.demonstration import Dataset
 from tpgmm_wbc.learning.pose_frames import pose_task_parameters
 from tpgmm_wbc.learning.tpgmm import TPGMM
+from tpgmm_wbc.skills.bimanual import layout as bimanual
+from tpgmm_wbc.skills.bimanual.skill import BimanualSkill, arm_model, without_pose_coupling
 
 OBJECT = (np.array([0.6, 0.0, 0.0]), Q.exp(np.array([0.0, 0.0, 0.1])))
 T = np.arange(0.0, 3.0, 0.02)
@@ -90,8 +90,8 @@ def test_left_attractor_follows_a_displaced_right_hand_only_with_the_other_hand_
         before, _ = BimanualSkill(models[p], *OBJECT).attractors(1.0, xl, el, xr, er)
         after, _ = BimanualSkill(models[p], *OBJECT).attractors(1.0, xl, el, xr + push, er)
         follow[p] = (after.position - before.position) @ push / (push @ push)
-    assert follow[1] == pytest.approx(0.0, abs=1e-12)   # the area alone: the left hand keeps its attractor
-    assert 0.3 < follow[2] <= 1.0 + 1e-9                 # the other hand's frame: it follows (Fig. 4.7)
+    assert follow[1] == pytest.approx(0.0, abs=1e-12)  # the area alone: the left hand keeps its attractor
+    assert 0.3 < follow[2] <= 1.0 + 1e-9  # the other hand's frame: it follows (Fig. 4.7)
 
 
 def test_without_pose_coupling_a_displaced_hand_does_not_turn_the_other_hands_attractor(models):
@@ -103,11 +103,13 @@ def test_without_pose_coupling_a_displaced_hand_does_not_turn_the_other_hands_at
     turn, shift = {}, {}
     for coupling in (False, True):
         before, _ = BimanualSkill(one, *OBJECT, pose_coupling=coupling).attractors(1.0, xl, el, xr, er)
-        after, _ = BimanualSkill(one, *OBJECT, pose_coupling=coupling).attractors(1.0, xl, el, xr + [0.0, -0.05, 0.0], er)
+        after, _ = BimanualSkill(one, *OBJECT, pose_coupling=coupling).attractors(
+            1.0, xl, el, xr + [0.0, -0.05, 0.0], er
+        )
         turn[coupling] = float(Q.angle_between(before.orientation, after.orientation))
         shift[coupling] = float(np.linalg.norm(after.position - before.position))
     assert turn[False] < 1e-12
-    assert turn[True] > 1e-3                     # rad: the coupling this option removes
+    assert turn[True] > 1e-3  # rad: the coupling this option removes
     assert shift[False] > 0.01 and shift[True] > 0.01  # m: the position follows either way
 
 
@@ -132,6 +134,7 @@ def test_sign_of_measured_quaternions_does_not_change_the_attractors(models):
         np.testing.assert_allclose(u.orientation, v.orientation, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_closed_loop_at_a_fixed_time_settles_on_its_attractors(models):
     """Hands that track the desired pose perfectly (measured = state): with frames from the
     measured poses each arm's attractor moves with the other hand, and the loop must still

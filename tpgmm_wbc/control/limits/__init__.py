@@ -7,6 +7,12 @@ from .limit import BoxLimit, EqualityLimit, InequalityLimit, Limit
 from .velocity import VelocityLimit
 
 __all__ = [
-    "BoxLimit", "CollisionAvoidanceLimit", "ConfigurationLimit", "EqualityConstraint", "EqualityLimit",
-    "InequalityLimit", "Limit", "VelocityLimit",
+    "BoxLimit",
+    "CollisionAvoidanceLimit",
+    "ConfigurationLimit",
+    "EqualityConstraint",
+    "EqualityLimit",
+    "InequalityLimit",
+    "Limit",
+    "VelocityLimit",
 ]

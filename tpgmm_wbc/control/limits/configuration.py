@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -38,7 +39,7 @@ class ConfigurationLimit(BoxLimit):
         self.margin = float(margin)
         self.joints = None if joints is None else list(joints)
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         super().bind(model)
         names = model.joint_map.joint_names if self.joints is None else self.joints
         index = np.array([model.joint_index(n) for n in names], dtype=int)
@@ -56,7 +57,7 @@ class ConfigurationLimit(BoxLimit):
         self._covers_joints = isinstance(self._v_index, slice) and len(index) == len(model.joint_map.joint_names)
         self._base = slice(0, model.n_base_v)
 
-    def assign_bounds(self, model: "ControlModel", dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
+    def assign_bounds(self, model: ControlModel, dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
         if not self._covers_joints:
             return super().assign_bounds(model, dt, lower, upper)
         q = model.q[self._q_index]
@@ -71,7 +72,7 @@ class ConfigurationLimit(BoxLimit):
         np.subtract(self._lower, q, out=view)
         view *= scale
 
-    def bounds(self, model: "ControlModel", dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
+    def bounds(self, model: ControlModel, dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
         q = model.q[self._q_index]
         scale = self.gain / dt
         s = self._scratch

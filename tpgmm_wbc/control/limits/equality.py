@@ -27,9 +27,9 @@ class EqualityConstraint(EqualityLimit):
         self.task = task
         self.name = f"equality:{task.name}"
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         super().bind(model)
         self.task.bind(model)
 
-    def equalities(self, model: "ControlModel", dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def equalities(self, model: ControlModel, dt: float) -> tuple[np.ndarray, np.ndarray]:
         return self.task.compute(model, dt)

@@ -19,12 +19,12 @@ if TYPE_CHECKING:
     from ..model import ControlModel
 
 
-class Limit(ABC):
+class Limit(ABC):  # noqa: B024 - a common base for isinstance checks; the kinds below are abstract
     """Anything that restricts the QP's feasible set."""
 
     name: str = "limit"
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         """Resolve joints, frames and constant data on a model (called once by the controller)."""
         self._model = model
 
@@ -33,10 +33,10 @@ class BoxLimit(Limit):
     """Bounds ``lower <= v <= upper`` on the canonical velocity (inf where unbounded)."""
 
     @abstractmethod
-    def bounds(self, model: "ControlModel", dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
+    def bounds(self, model: ControlModel, dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
         """Intersect this limit's bounds into ``lower`` and ``upper`` (nv,) in place (rad/s)."""
 
-    def assign_bounds(self, model: "ControlModel", dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
+    def assign_bounds(self, model: ControlModel, dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write this limit's bounds into ``lower``/``upper`` (``-inf``/``inf`` elsewhere): the
         first box limit of a tick (subclasses may skip the intersection)."""
         lower.fill(-np.inf)
@@ -48,7 +48,7 @@ class InequalityLimit(Limit):
     """Rows ``G v <= h``."""
 
     @abstractmethod
-    def inequalities(self, model: "ControlModel", dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+    def inequalities(self, model: ControlModel, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
         """``(G (k, nv), h (k,))`` at the model's configuration, or None when inactive."""
 
 
@@ -56,5 +56,5 @@ class EqualityLimit(Limit):
     """Rows ``A v = b`` that every solution satisfies exactly (hard constraints)."""
 
     @abstractmethod
-    def equalities(self, model: "ControlModel", dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def equalities(self, model: ControlModel, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """``(A (k, nv), b (k,))`` at the model's configuration."""

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Mapping
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,7 +31,7 @@ class VelocityLimit(BoxLimit):
         self.velocities = velocities
         self.scale = float(scale)
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         super().bind(model)
         n = len(model.joint_map.joint_names)
         limit = np.full(n, np.inf)
@@ -48,7 +49,7 @@ class VelocityLimit(BoxLimit):
         self._v_index = model.n_base_v + index
         self._limit = limit[index]
 
-    def bounds(self, model: "ControlModel", dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
+    def bounds(self, model: ControlModel, dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
         v = self._v_index
         upper[v] = np.minimum(upper[v], self._limit)
         lower[v] = np.maximum(lower[v], -self._limit)

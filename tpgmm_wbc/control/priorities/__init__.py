@@ -7,5 +7,14 @@ from .priority import Outcome, Priority
 from .soft import SoftPriority
 from .strict import StrictPriority, nullspace_solution, orthonormal_rows
 
-__all__ = ["HierarchyBlend", "Objective", "Outcome", "Priority", "QPContext", "SoftPriority", "StrictPriority",
-           "nullspace_solution", "orthonormal_rows"]
+__all__ = [
+    "HierarchyBlend",
+    "Objective",
+    "Outcome",
+    "Priority",
+    "QPContext",
+    "SoftPriority",
+    "StrictPriority",
+    "nullspace_solution",
+    "orthonormal_rows",
+]

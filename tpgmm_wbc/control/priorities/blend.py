@@ -3,7 +3,7 @@ of one QP (see :mod:`tpgmm_wbc.control.tasks.hierarchy`)."""
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -29,15 +29,19 @@ class HierarchyBlend(SoftPriority):
         super().__init__(candidates + list(tasks))
 
     @classmethod
-    def from_orders(cls, tasks: Sequence[Task], orders: Sequence[Sequence[int]], weights: Sequence[float]
-                    ) -> "HierarchyBlend":
+    def from_orders(
+        cls, tasks: Sequence[Task], orders: Sequence[Sequence[int]], weights: Sequence[float]
+    ) -> HierarchyBlend:
         """Candidates ordering ``tasks`` as given by ``orders`` (index lists), with precisions
         ``Gamma_j = w_j I`` (thesis §6.3.4)."""
         if len(orders) != len(weights):
             raise TaskDefinitionError("weights", f"{len(orders)} weights (one per order)", f"{len(weights)}")
-        candidates = [HierarchyTask([tasks[i] for i in order], precision=w,
-                                    name="hierarchy:" + ">".join(tasks[i].name for i in order))
-                      for order, w in zip(orders, weights)]
+        candidates = [
+            HierarchyTask(
+                [tasks[i] for i in order], precision=w, name="hierarchy:" + ">".join(tasks[i].name for i in order)
+            )
+            for order, w in zip(orders, weights)
+        ]
         return cls(candidates)
 
     def set_weights(self, weights: Sequence[float]) -> None:

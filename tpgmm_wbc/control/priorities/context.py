@@ -10,8 +10,9 @@ tasks, as mink does). Buffers are allocated once per task list.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,7 +34,7 @@ class Objective:
             holds only the other tasks' rows; strict stacks need every row and pass False).
     """
 
-    def __init__(self, tasks: Sequence["Task"], nv: int, fuse_constant: bool = False):
+    def __init__(self, tasks: Sequence[Task], nv: int, fuse_constant: bool = False):
         self.tasks = list(tasks)
         self.nv = nv
         self._varying = [t for t in self.tasks if t.jacobian_varies or not fuse_constant]
@@ -45,7 +46,7 @@ class Objective:
         self._blocks = []
         offset = 0
         for task in self._varying:
-            self._blocks.append((task, self.rows[offset: offset + task.dim], self.rhs[offset: offset + task.dim]))
+            self._blocks.append((task, self.rows[offset : offset + task.dim], self.rhs[offset : offset + task.dim]))
             offset += task.dim
         self.H = np.zeros((nv, nv))
         self.c = np.zeros(nv)
@@ -65,7 +66,7 @@ class Objective:
             self._constant_maps[i] = weighted.T @ task.effective_factor()
             self._constant_key[i] = (task.effective_factor(), task.jacobian)
 
-    def assemble(self, model: "ControlModel", dt: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
+    def assemble(self, model: ControlModel, dt: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
         """``(H (nv, nv), c (nv,))`` at the model's configuration (buffers reused)."""
         rows, rhs, H, c = self.rows, self.rhs, self.H, self.c
         mu = damping
@@ -114,7 +115,7 @@ class QPContext:
             building the problem).
     """
 
-    model: "ControlModel"
+    model: ControlModel
     dt: float
     damping: float
     make_solver: Callable[[], QPSolver]
@@ -133,8 +134,9 @@ class QPContext:
             self.solvers.append(self.make_solver())
         return self.solvers[level]
 
-    def solve(self, level: int, H: np.ndarray, c: np.ndarray, A: np.ndarray | None = None,
-              b: np.ndarray | None = None) -> QPSolution:
+    def solve(
+        self, level: int, H: np.ndarray, c: np.ndarray, A: np.ndarray | None = None, b: np.ndarray | None = None
+    ) -> QPSolution:
         """One QP with the tick's bounds and inequalities and the given equalities."""
         start = time.perf_counter()
         solution = self.solver(level).solve(H, c, self.lower, self.upper, self.G, self.h, A, b)

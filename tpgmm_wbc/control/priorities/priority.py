@@ -33,11 +33,11 @@ class Priority(ABC):
     #: Whether the scheme supports inequality and box limits.
     supports_inequalities = True
 
-    def __init__(self, levels: list[list["Task"]]):
+    def __init__(self, levels: list[list[Task]]):
         self.levels = levels
 
     @property
-    def tasks(self) -> list["Task"]:
+    def tasks(self) -> list[Task]:
         """Every task of the stack (each once)."""
         seen, out = set(), []
         for level in self.levels:
@@ -47,15 +47,15 @@ class Priority(ABC):
                     out.append(task)
         return out
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         """Bind every task to the model and allocate the per-level buffers."""
         for task in self.tasks:
             task.bind(model)
         self._allocate(model)
 
     @abstractmethod
-    def _allocate(self, model: "ControlModel") -> None: ...
+    def _allocate(self, model: ControlModel) -> None: ...
 
     @abstractmethod
-    def solve(self, ctx: "QPContext") -> Outcome:
+    def solve(self, ctx: QPContext) -> Outcome:
         """Joint velocity for this tick (never raises for solver failures)."""

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -45,10 +46,10 @@ class SoftPriority(Priority):
     def __init__(self, tasks: Sequence[Task]):
         super().__init__([check_tasks(tasks, "tasks")])
 
-    def _allocate(self, model: "ControlModel") -> None:
+    def _allocate(self, model: ControlModel) -> None:
         self._objective = Objective(self.levels[0], model.nv, fuse_constant=True)
 
-    def solve(self, ctx: "QPContext") -> Outcome:
+    def solve(self, ctx: QPContext) -> Outcome:
         H, c = self._objective.assemble(ctx.model, ctx.dt, ctx.damping)
         solution = ctx.solve(0, H, c, ctx.A, ctx.b)
         message = ""
@@ -59,7 +60,8 @@ class SoftPriority(Priority):
             retry = H + (RETRY_DAMPING * max(float(np.diagonal(H).max()), 1e-300)) * np.eye(H.shape[0])
             solution = ctx.solve(0, retry, c, ctx.A, ctx.b)
             if not solution.found:
-                return Outcome(np.zeros(ctx.model.nv), SolveStatus.FAILED, f"QP failed: {first}", 0,
-                               solution.iterations)
+                return Outcome(
+                    np.zeros(ctx.model.nv), SolveStatus.FAILED, f"QP failed: {first}", 0, solution.iterations
+                )
             message = f"solved by the damped retry (first attempt: {first})"
         return Outcome(solution.x, SolveStatus.SOLVED, message, 1, solution.iterations)

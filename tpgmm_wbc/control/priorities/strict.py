@@ -31,7 +31,8 @@ settles, only how fast it gets there.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -66,7 +67,6 @@ NULL_REGULARIZATION = 1e-4
 NULL_SINGULAR = 1e-3
 
 
-
 def orthonormal_rows(matrix: np.ndarray, tolerance: float) -> np.ndarray:
     """Orthonormal basis (r, n) of the row space of ``matrix`` (SVD, relative ``tolerance``)."""
     if matrix.shape[0] == 0:
@@ -77,8 +77,9 @@ def orthonormal_rows(matrix: np.ndarray, tolerance: float) -> np.ndarray:
     return vt[: int(np.count_nonzero(s > tolerance * s[0]))]
 
 
-def nullspace_solution(jacobians: Sequence[np.ndarray], targets: Sequence[np.ndarray], rcond: float = 1e-10,
-                       damping: float = 0.0) -> np.ndarray:
+def nullspace_solution(
+    jacobians: Sequence[np.ndarray], targets: Sequence[np.ndarray], rcond: float = 1e-10, damping: float = 0.0
+) -> np.ndarray:
     """Strict hierarchy by recursive null-space projection (see the module docstring).
 
     Args:
@@ -107,8 +108,9 @@ class StrictPriority(Priority):
             or one per level.
     """
 
-    def __init__(self, levels: Sequence[Task | Sequence[Task]], method: str = "qp",
-                 damping: float | Sequence[float] = 0.0):
+    def __init__(
+        self, levels: Sequence[Task | Sequence[Task]], method: str = "qp", damping: float | Sequence[float] = 0.0
+    ):
         if method not in METHODS:
             raise TaskDefinitionError("method", f"one of {', '.join(METHODS)}", repr(method))
         levels = [check_tasks([lv] if isinstance(lv, Task) else lv, f"levels[{i}]") for i, lv in enumerate(levels)]
@@ -127,21 +129,21 @@ class StrictPriority(Priority):
     def supports_inequalities(self) -> bool:  # type: ignore[override]
         return self.method != "nullspace"
 
-    def _allocate(self, model: "ControlModel") -> None:
+    def _allocate(self, model: ControlModel) -> None:
         self._objectives = [Objective(level, model.nv) for level in self.levels]
         self._identity = np.eye(model.nv)
         self._zeros = np.zeros(model.nv)
 
-    def solve(self, ctx: "QPContext") -> Outcome:
+    def solve(self, ctx: QPContext) -> Outcome:
         bounded = ctx.G is not None or bool(np.isfinite(ctx.lower).any() or np.isfinite(ctx.upper).any())
         if self.method == "nullspace" or (self.method == "auto" and not bounded):
             return self._solve_nullspace(ctx)
         return self._solve_qp(ctx)
 
-    def _solve_qp(self, ctx: "QPContext") -> Outcome:
+    def _solve_qp(self, ctx: QPContext) -> Outcome:
         nv = ctx.model.nv
         velocity = np.zeros(nv)
-        basis = None          # Z (nv, k): free directions left by the levels solved so far
+        basis = None  # Z (nv, k): free directions left by the levels solved so far
         kept = np.zeros((0, nv))
         iterations = 0
         if ctx.A is not None:  # hard equalities: exact at every level, as level "-1"
@@ -153,10 +155,10 @@ class StrictPriority(Priority):
             iterations += max(solution.iterations, 0)
             if not solution.found:
                 if i == 0:
-                    return Outcome(np.zeros(nv), SolveStatus.FAILED, f"level 0 QP failed: {solution.status}", 0,
-                                   iterations)
-                return Outcome(velocity, SolveStatus.PARTIAL, f"level {i} QP failed: {solution.status}", i,
-                               iterations)
+                    return Outcome(
+                        np.zeros(nv), SolveStatus.FAILED, f"level 0 QP failed: {solution.status}", 0, iterations
+                    )
+                return Outcome(velocity, SolveStatus.PARTIAL, f"level {i} QP failed: {solution.status}", i, iterations)
             velocity = solution.x
             basis, kept = self._reduce(kept, objective.rows)
             if basis.shape[1] == 0:  # fully determined: the lower levels have no freedom left
@@ -164,12 +166,25 @@ class StrictPriority(Priority):
         # the freedom the levels leave goes to the minimum-norm velocity
         # min 1/2 ||v||^2 over the freedom left, i.e. over z with v = v* + Z z
         k = basis.shape[1]
-        solution = self._solve_level(ctx, len(self._objectives), np.eye(nv), np.zeros(nv), velocity, basis,
-                                     None, reduced=(np.eye(k), basis.T @ velocity))
+        solution = self._solve_level(
+            ctx,
+            len(self._objectives),
+            np.eye(nv),
+            np.zeros(nv),
+            velocity,
+            basis,
+            None,
+            reduced=(np.eye(k), basis.T @ velocity),
+        )
         iterations += max(solution.iterations, 0)
         if not solution.found:
-            return Outcome(velocity, SolveStatus.PARTIAL, f"minimum-norm QP failed: {solution.status}",
-                           len(self._objectives), iterations)
+            return Outcome(
+                velocity,
+                SolveStatus.PARTIAL,
+                f"minimum-norm QP failed: {solution.status}",
+                len(self._objectives),
+                iterations,
+            )
         velocity = np.clip(solution.x, ctx.lower, ctx.upper)
         return Outcome(velocity, SolveStatus.SOLVED, "", len(self._objectives), iterations)
 
@@ -192,9 +207,17 @@ class StrictPriority(Priority):
         rank = int(np.count_nonzero(s > RANK_TOLERANCE * s[0])) if s.size and s[0] > 0 else 0
         return vt[rank:].T, vt[:rank]
 
-    def _solve_level(self, ctx: "QPContext", level: int, H: np.ndarray, c: np.ndarray, velocity: np.ndarray,
-                     basis: np.ndarray | None, rows: np.ndarray | None,
-                     reduced: tuple[np.ndarray, np.ndarray] | None = None):
+    def _solve_level(
+        self,
+        ctx: QPContext,
+        level: int,
+        H: np.ndarray,
+        c: np.ndarray,
+        velocity: np.ndarray,
+        basis: np.ndarray | None,
+        rows: np.ndarray | None,
+        reduced: tuple[np.ndarray, np.ndarray] | None = None,
+    ):
         """The level's QP: over v (first level, no hard equalities), or over z with
         v = v* + Z z, so that the kept optimum ``Jbar (v - v*) = 0`` holds by construction.
 
@@ -242,12 +265,12 @@ class StrictPriority(Priority):
             solution.x = np.clip(velocity + basis @ solution.x, ctx.lower, ctx.upper)
         return solution
 
-    def _solve_nullspace(self, ctx: "QPContext") -> Outcome:
+    def _solve_nullspace(self, ctx: QPContext) -> Outcome:
         jacobians, targets = [], []
         if ctx.A is not None:
             jacobians.append(ctx.A)
             targets.append(ctx.b)
-        for i, objective in enumerate(self._objectives):
+        for objective in self._objectives:
             objective.assemble(ctx.model, ctx.dt, 0.0)
             jacobians.append(objective.rows.copy())
             targets.append(objective.rhs.copy())

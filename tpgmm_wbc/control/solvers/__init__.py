@@ -37,5 +37,13 @@ def make_solver(name: str | QPSolver, **options: object) -> QPSolver:
     raise SolverError(str(name), available_solvers())
 
 
-__all__ = ["DaqpSolver", "OsqpSolver", "ProxqpSolver", "QPSolution", "QPSolver", "QpsolversSolver",
-           "available_solvers", "make_solver"]
+__all__ = [
+    "DaqpSolver",
+    "OsqpSolver",
+    "ProxqpSolver",
+    "QPSolution",
+    "QPSolver",
+    "QpsolversSolver",
+    "available_solvers",
+    "make_solver",
+]

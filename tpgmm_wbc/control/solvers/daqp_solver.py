@@ -12,8 +12,16 @@ from .solver import QPSolution, QPSolver, problem_shape
 _INF = 1e30
 _EQUALITY = 5
 
-_STATUS = {1: "optimal", 2: "soft optimal", -1: "infeasible", -2: "cycling", -3: "unbounded",
-           -4: "iteration limit", -5: "nonconvex", -6: "initial working set overdetermined"}
+_STATUS = {
+    1: "optimal",
+    2: "soft optimal",
+    -1: "infeasible",
+    -2: "cycling",
+    -3: "unbounded",
+    -4: "iteration limit",
+    -5: "nonconvex",
+    -6: "initial working set overdetermined",
+}
 
 
 class DaqpSolver(QPSolver):
@@ -27,16 +35,16 @@ class DaqpSolver(QPSolver):
         self._shape: tuple[int, int, int] | None = None
         self._model: daqp.Model | None = None
 
-    def clone(self) -> "DaqpSolver":
+    def clone(self) -> DaqpSolver:
         return DaqpSolver(self.unconstrained_first, **self.options)
 
     def _arrays(self, n: int, k: int, r: int) -> None:
         m = n + k + r
         self._bupper = np.empty(m)
         self._blower = np.empty(m)
-        self._blower[n: n + k] = -_INF
+        self._blower[n : n + k] = -_INF
         self._sense = np.zeros(m, dtype=np.int32)
-        self._sense[n + k:] = _EQUALITY
+        self._sense[n + k :] = _EQUALITY
         self._rows = np.empty((k + r, n))
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:
@@ -54,11 +62,11 @@ class DaqpSolver(QPSolver):
         else:
             np.maximum(lower, -_INF, out=bl[:n])
         if k:
-            bu[n: n + k] = h
+            bu[n : n + k] = h
             rows[:k] = G
         if r:
-            bu[n + k:] = b
-            bl[n + k:] = b
+            bu[n + k :] = b
+            bl[n + k :] = b
             rows[k:] = A
         if new:
             self._model = daqp.Model()

@@ -21,7 +21,7 @@ class OsqpSolver(QPSolver):
 
     name = "osqp"
 
-    def clone(self) -> "OsqpSolver":
+    def clone(self) -> OsqpSolver:
         return OsqpSolver(self.unconstrained_first, polishing=self.polish, **self.options)
 
     def __init__(self, unconstrained_first: bool = True, **options: object):
@@ -46,22 +46,22 @@ class OsqpSolver(QPSolver):
         self._full[np.arange(n), np.arange(n)] = 1.0
         self._l = np.empty(m)
         self._u = np.empty(m)
-        self._l[n: n + k] = -np.inf
+        self._l[n : n + k] = -np.inf
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:
         shape = n, k, r = problem_shape(c, G, A)
         new = shape != self._shape
         if new:
             self._setup_pattern(n, k, r)
-        full, l, u = self._full, self._l, self._u
+        full, lo, u = self._full, self._l, self._u
         if k:
-            full[n: n + k] = G
-            u[n: n + k] = h
+            full[n : n + k] = G
+            u[n : n + k] = h
         if r:
-            full[n + k:] = A
-            l[n + k:] = b
-            u[n + k:] = b
-        l[:n] = -np.inf if lower is None else lower
+            full[n + k :] = A
+            lo[n + k :] = b
+            u[n + k :] = b
+        lo[:n] = -np.inf if lower is None else lower
         u[:n] = np.inf if upper is None else upper
         px = H[self._p_rows, self._p_cols]
         ax = full[self._a_rows, self._a_cols]
@@ -72,10 +72,10 @@ class OsqpSolver(QPSolver):
             P = sp.csc_matrix((px, self._p_rows, indptr_p), shape=(n, n))
             Acsc = sp.csc_matrix((ax, self._a_rows, indptr_a), shape=(m, n))
             self._solver = osqp.OSQP()
-            self._solver.setup(P=P, q=c, A=Acsc, l=l, u=u, polishing=False, **self.options)
+            self._solver.setup(P=P, q=c, A=Acsc, l=lo, u=u, polishing=False, **self.options)
             self._shape = shape
         else:
-            self._solver.update(Px=px, q=c, Ax=ax, l=l, u=u)
+            self._solver.update(Px=px, q=c, Ax=ax, l=lo, u=u)
         result = self._solver.solve(raise_error=False)
         if self.polish and result.info.status_val == 1 and np.abs(result.y).max(initial=0.0) > 1e-9:
             self._solver.update_settings(polishing=True)

@@ -26,7 +26,7 @@ class ProxqpSolver(QPSolver):
         self._shape: tuple[int, int, int] | None = None
         self._qp = None
 
-    def clone(self) -> "ProxqpSolver":
+    def clone(self) -> ProxqpSolver:
         return ProxqpSolver(self.unconstrained_first, **self.options)
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:
@@ -43,8 +43,17 @@ class ProxqpSolver(QPSolver):
             qp.init(H, c, A if r else None, b if r else None, G if k else None, lin, h if k else None, lbox, ubox)
             self._qp, self._shape = qp, shape
         else:
-            self._qp.update(H=H, g=c, A=A if r else None, b=b if r else None, C=G if k else None,
-                            l=lin, u=h if k else None, l_box=lbox, u_box=ubox)
+            self._qp.update(
+                H=H,
+                g=c,
+                A=A if r else None,
+                b=b if r else None,
+                C=G if k else None,
+                l=lin,
+                u=h if k else None,
+                l_box=lbox,
+                u_box=ubox,
+            )
         self._qp.solve()
         results = self._qp.results
         status = results.info.status

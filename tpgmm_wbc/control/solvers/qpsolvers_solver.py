@@ -16,7 +16,7 @@ class QpsolversSolver(QPSolver):
         self.backend = backend
         self.name = f"qpsolvers:{backend}"
 
-    def clone(self) -> "QpsolversSolver":
+    def clone(self) -> QpsolversSolver:
         return QpsolversSolver(self.backend, self.unconstrained_first, **self.options)
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:

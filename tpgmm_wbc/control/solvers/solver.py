@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dposv
 
-
 # A bound is "active" in a solution within this distance (rad/s).
 _ACTIVE = 1e-9
 
@@ -60,13 +59,21 @@ class QPSolver(ABC):
     def __init__(self, unconstrained_first: bool = True, **options: object):
         self.options = dict(options)
         self.unconstrained_first = unconstrained_first
-        self.calls = 0          # solves requested
-        self.fast_solves = 0    # of which answered by the unconstrained fast path
+        self.calls = 0  # solves requested
+        self.fast_solves = 0  # of which answered by the unconstrained fast path
         self._bounds_active = False
 
-    def solve(self, H: np.ndarray, c: np.ndarray, lower: np.ndarray | None, upper: np.ndarray | None,
-              G: np.ndarray | None = None, h: np.ndarray | None = None, A: np.ndarray | None = None,
-              b: np.ndarray | None = None) -> QPSolution:
+    def solve(
+        self,
+        H: np.ndarray,
+        c: np.ndarray,
+        lower: np.ndarray | None,
+        upper: np.ndarray | None,
+        G: np.ndarray | None = None,
+        h: np.ndarray | None = None,
+        A: np.ndarray | None = None,
+        b: np.ndarray | None = None,
+    ) -> QPSolution:
         """Solve the QP; never raises for numerical failures (``found=False`` instead)."""
         self.calls += 1
         try:
@@ -80,13 +87,15 @@ class QPSolver(ABC):
             solution = self._solve(H, c, lower, upper, G, h, A, b)
             if self.unconstrained_first and solution.found:
                 x = solution.x
-                self._bounds_active = bool((lower is not None and (x <= lower + _ACTIVE).any())
-                                           or (upper is not None and (x >= upper - _ACTIVE).any()))
+                self._bounds_active = bool(
+                    (lower is not None and (x <= lower + _ACTIVE).any())
+                    or (upper is not None and (x >= upper - _ACTIVE).any())
+                )
             return solution
         except Exception as exc:  # a backend error must not escape the control tick
             return QPSolution(np.zeros(c.shape[0]), False, f"{type(exc).__name__}: {exc}")
 
-    def clone(self) -> "QPSolver":
+    def clone(self) -> QPSolver:
         """A new solver with the same settings and its own workspace (one per QP level)."""
         return type(self)(unconstrained_first=self.unconstrained_first, **self.options)
 

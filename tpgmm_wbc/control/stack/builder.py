@@ -39,11 +39,11 @@ from .schema import COMMON_TASK_KEYS, LIMIT_KEYS, TASK_TYPES, TOP_KEYS, TYPE_KEY
 class StackExtensions(Protocol):
     """What a stack file may hold beyond the QP: learned weights and skills.
 
-    The builder calls ``learned_weight`` for each weight given as a mapping (after the task
-    is built) and ``skills`` once for the top-level ``skills`` list (after all tasks are
-    built; ``node`` is None when the file has no such list, and the result is every skill of
-the file, those behind learned weights included); each raises :class:`StackFileError`
-for a bad node.
+        The builder calls ``learned_weight`` for each weight given as a mapping (after the task
+        is built) and ``skills`` once for the top-level ``skills`` list (after all tasks are
+        built; ``node`` is None when the file has no such list, and the result is every skill of
+    the file, those behind learned weights included); each raises :class:`StackFileError`
+    for a bad node.
     """
 
     def learned_weight(self, builder: StackBuilder, task: tk.Task, kind: str, node: Node) -> None: ...
@@ -122,8 +122,9 @@ def read_stack(source: str | Path | Mapping[str, Any]) -> tuple[object, Path, An
     if not path.is_file() and path.suffix == "" and (tasks_dir() / f"{path}.yaml").is_file():
         path = tasks_dir() / f"{path}.yaml"
     if not path.is_file():
-        raise StackFileError(path, "(file)", f"an existing task-stack file or one of {', '.join(available_stacks())}",
-                             "no such file")
+        raise StackFileError(
+            path, "(file)", f"an existing task-stack file or one of {', '.join(available_stacks())}", "no such file"
+        )
     try:
         content = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
@@ -131,8 +132,12 @@ def read_stack(source: str | Path | Mapping[str, Any]) -> tuple[object, Path, An
     return path, path.resolve().parent, content
 
 
-def build_stack(source: str | Path | Mapping[str, Any], robot: Robot | None = None, build_controller: bool = True,
-                extensions: StackExtensions | None = None) -> TaskStack:
+def build_stack(
+    source: str | Path | Mapping[str, Any],
+    robot: Robot | None = None,
+    build_controller: bool = True,
+    extensions: StackExtensions | None = None,
+) -> TaskStack:
     """Read, validate and build a task-stack file (the QP part; see the module docstring).
 
     Args:
@@ -199,8 +204,19 @@ class StackBuilder:
         limits = self._limits(entries["limits"]) if "limits" in entries else [lim.ConfigurationLimit()]
         constraints = [lim.EqualityConstraint(tasks[n]) for n in hard]
         skills = self._skills(entries.get("skills"), tasks)
-        stack = TaskStack(self.robot, dt, solver, damping, tasks, levels, constraints, limits, skills, self.current,
-                          path=None if self.path == "<dict>" else Path(self.path))
+        stack = TaskStack(
+            self.robot,
+            dt,
+            solver,
+            damping,
+            tasks,
+            levels,
+            constraints,
+            limits,
+            skills,
+            self.current,
+            path=None if self.path == "<dict>" else Path(self.path),
+        )
         if build_controller:
             stack.controller = self._controller(stack, backend, root)
         return stack
@@ -210,8 +226,10 @@ class StackBuilder:
         base = base_node.string(("fixed", "floating")) if base_node is not None else None
         if self.robot is not None:
             if self.robot.name != name or (base is not None and self.robot.base_mode != base):
-                raise node.error(f"the given robot ({self.robot.name}, {self.robot.base_mode} base)",
-                                 f"{name!r}" + (f", {base} base" if base else ""))
+                raise node.error(
+                    f"the given robot ({self.robot.name}, {self.robot.base_mode} base)",
+                    f"{name!r}" + (f", {base} base" if base else ""),
+                )
             return self.robot
         if name not in available_robots():
             raise node.error(f"one of {', '.join(available_robots())}")
@@ -264,8 +282,9 @@ class StackBuilder:
             task = tk.OrientationTask(frame, gain=gain, lm_damping=lm, name=name, **extra)
         elif kind == "relative_pose":
             if "root" not in entries:
-                raise node.child("root", None).error(f"a frame of {self.robot.name} (required by relative_pose)",
-                                                     "nothing")
+                raise node.child("root", None).error(
+                    f"a frame of {self.robot.name} (required by relative_pose)", "nothing"
+                )
             root = self._frame(entries["root"])
             if root == frame:
                 raise entries["root"].error(f"a frame other than frame ({frame!r})")
@@ -323,15 +342,18 @@ class StackBuilder:
                     raise item.error("a joint not listed before")
                 out.append(value)
             else:
-                raise item.error(f"a joint or joint group of {robot.name} (groups: {', '.join(groups)}; "
-                                 f"joints: {', '.join(robot.joint_names)})")
+                raise item.error(
+                    f"a joint or joint group of {robot.name} (groups: {', '.join(groups)}; "
+                    f"joints: {', '.join(robot.joint_names)})"
+                )
         return out
 
     def _weight(self, task: tk.Task, kind: str, node: Node) -> None:
         if isinstance(node.value, Mapping):
             if self.extensions is None:
-                raise node.error("a constant weight (learned weights are read by tpgmm_wbc.load_stack)",
-                                 "a learned weight")
+                raise node.error(
+                    "a constant weight (learned weights are read by tpgmm_wbc.load_stack)", "a learned weight"
+                )
             self.extensions.learned_weight(self, task, kind, node)
             return
         value = node.array()
@@ -339,10 +361,11 @@ class StackBuilder:
         try:
             task.set_weight(weight_matrix(value, m, node.key))
         except InputError as exc:
-            raise node.error(f"a non-negative scalar, a non-negative ({m},) vector or a symmetric positive "
-                             f"semi-definite ({m}, {m}) matrix (the task's dimension is {m})",
-                             exc.got if exc.expected.startswith("a scalar") else f"{exc.got} (not {exc.expected})"
-                             ) from None
+            raise node.error(
+                f"a non-negative scalar, a non-negative ({m},) vector or a symmetric positive "
+                f"semi-definite ({m}, {m}) matrix (the task's dimension is {m})",
+                exc.got if exc.expected.startswith("a scalar") else f"{exc.got} (not {exc.expected})",
+            ) from None
 
     def _target(self, task: tk.Task, kind: str, node: Node | None) -> None:
         """Constant targets; ``current`` (the default) is set when the loop starts."""
@@ -368,8 +391,9 @@ class StackBuilder:
             raise node.error(exc.expected, exc.got) from None
 
     # -- hierarchies and levels ----------------------------------------------------------
-    def _hierarchy(self, name: str, node: Node, tasks: dict[str, tk.Task], hard: list[str]
-                   ) -> tuple[tk.Task, list[str]]:
+    def _hierarchy(
+        self, name: str, node: Node, tasks: dict[str, tk.Task], hard: list[str]
+    ) -> tuple[tk.Task, list[str]]:
         entries = node.mapping(COMMON_TASK_KEYS + TYPE_KEYS["hierarchy"], required=("name", "type", "order"))
         for key in ("hard", "target", "gain", "lm_damping"):
             if key in entries:
@@ -385,8 +409,9 @@ class StackBuilder:
         form = entries["form"].string(("thesis", "joint")) if "form" in entries else "joint"
         compensated = entries["compensated"].boolean() if "compensated" in entries else False
         damping = entries["pinv_damping"].number(minimum=0.0) if "pinv_damping" in entries else 0.0
-        task = tk.HierarchyTask([tasks[m] for m in order], form=form, compensated=compensated, damping=damping,
-                                name=name)
+        task = tk.HierarchyTask(
+            [tasks[m] for m in order], form=form, compensated=compensated, damping=damping, name=name
+        )
         if "weight" in entries:
             self._weight(task, "hierarchy", entries["weight"])
         return task, order
@@ -436,7 +461,8 @@ class StackBuilder:
             return lim.ConfigurationLimit(
                 gain=o["gain"].number(minimum=0.0, maximum=1.0, strict=True) if "gain" in o else 0.95,
                 margin=o["margin"].number(minimum=0.0) if "margin" in o else 0.0,
-                joints=self._joints(o["joints"]) if "joints" in o else None)
+                joints=self._joints(o["joints"]) if "joints" in o else None,
+            )
         if kind == "velocity":
             velocities: Any = None
             if "velocities" in o:
@@ -466,9 +492,11 @@ class StackBuilder:
                 groups.append(bodies)
             pairs.append((groups[0], groups[1]))
         return lim.CollisionAvoidanceLimit(
-            pairs, gain=o["gain"].number(minimum=0.0, maximum=1.0, strict=True) if "gain" in o else 0.85,
+            pairs,
+            gain=o["gain"].number(minimum=0.0, maximum=1.0, strict=True) if "gain" in o else 0.85,
             minimum_distance=o["minimum_distance"].number(minimum=0.0) if "minimum_distance" in o else 0.005,
-            detection_distance=o["detection_distance"].number(minimum=0.0) if "detection_distance" in o else 0.05)
+            detection_distance=o["detection_distance"].number(minimum=0.0) if "detection_distance" in o else 0.05,
+        )
 
     # -- the controller ------------------------------------------------------------------
     def _controller(self, stack: TaskStack, backend: str, root: Node) -> Controller:
@@ -490,5 +518,12 @@ def build_controller(stack: TaskStack, backend: str = "pinocchio") -> Controller
         candidates = [t for t in level if isinstance(t, tk.HierarchyTask)]
         others = [t for t in level if not isinstance(t, tk.HierarchyTask)]
         priority = HierarchyBlend(candidates, others) if candidates else SoftPriority(level)
-    return Controller(stack.robot, priority, list(stack.limits) + list(stack.constraints), dt=stack.dt,
-                      solver=stack.solver, damping=stack.damping, backend=backend)
+    return Controller(
+        stack.robot,
+        priority,
+        list(stack.limits) + list(stack.constraints),
+        dt=stack.dt,
+        solver=stack.solver,
+        damping=stack.damping,
+        backend=backend,
+    )

@@ -22,9 +22,19 @@ import numpy as np
 
 from ...errors import InputError
 
-
-TOP_KEYS = ("robot", "base", "tick", "solver", "damping", "kinematics", "tasks", "limits", "levels", "description",
-            "skills")
+TOP_KEYS = (
+    "robot",
+    "base",
+    "tick",
+    "solver",
+    "damping",
+    "kinematics",
+    "tasks",
+    "limits",
+    "levels",
+    "description",
+    "skills",
+)
 TASK_TYPES = ("frame_pose", "position", "orientation", "relative_pose", "posture", "com", "linear", "hierarchy")
 LEARNED_TYPES = ("position", "orientation", "com", "posture", "linear", "hierarchy")
 # Keys every task accepts, and the extra keys of each type.
@@ -93,11 +103,11 @@ class Node:
     def error(self, expected: str, got: str | None = None) -> StackFileError:
         return StackFileError(self.file, self.key, expected, describe(self.value) if got is None else got)
 
-    def child(self, name: str | int, value: Any) -> "Node":
+    def child(self, name: str | int, value: Any) -> Node:
         key = f"{self.key}[{name}]" if isinstance(name, int) else (f"{self.key}.{name}" if self.key else name)
         return Node(self.file, key, value)
 
-    def mapping(self, allowed: Iterable[str], required: Iterable[str] = ()) -> dict[str, "Node"]:
+    def mapping(self, allowed: Iterable[str], required: Iterable[str] = ()) -> dict[str, Node]:
         """The entries of a mapping; unknown keys (typos) and missing required ones raise."""
         if not isinstance(self.value, Mapping):
             raise self.error("a mapping")
@@ -105,13 +115,14 @@ class Node:
         for name in self.value:
             if name not in allowed:
                 raise self.child(str(name), self.value[name]).error(
-                    f"a known key here (one of {', '.join(allowed)})", f"unknown key {name!r}")
+                    f"a known key here (one of {', '.join(allowed)})", f"unknown key {name!r}"
+                )
         for name in required:
             if name not in self.value:
                 raise self.child(name, None).error(f"a value (required key of {self.key or 'the file'})", "nothing")
         return {name: self.child(name, value) for name, value in self.value.items()}
 
-    def items(self, minimum: int = 0) -> list["Node"]:
+    def items(self, minimum: int = 0) -> list[Node]:
         if not isinstance(self.value, (list, tuple)) or len(self.value) < minimum:
             raise self.error(f"a list of at least {minimum}" if minimum else "a list")
         return [self.child(i, v) for i, v in enumerate(self.value)]

@@ -12,6 +12,16 @@ from .selection import SelectionTask
 from .task import Task
 
 __all__ = [
-    "ComTask", "FramePoseTask", "HierarchyTask", "LinearTask", "OrientationTask", "PositionTask", "PostureTask",
-    "RelativePoseTask", "SelectionTask", "Task", "damped_pinv", "hierarchy_matrix",
+    "ComTask",
+    "FramePoseTask",
+    "HierarchyTask",
+    "LinearTask",
+    "OrientationTask",
+    "PositionTask",
+    "PostureTask",
+    "RelativePoseTask",
+    "SelectionTask",
+    "Task",
+    "damped_pinv",
+    "hierarchy_matrix",
 ]

@@ -20,8 +20,9 @@ class ComTask(Task):
     desired CoM velocity (3,) m/s. Scene objects are not part of the robot's mass.
     """
 
-    def __init__(self, weight: object = 1.0, gain: float | None = None, lm_damping: float = 0.0,
-                 name: str | None = None):
+    def __init__(
+        self, weight: object = 1.0, gain: float | None = None, lm_damping: float = 0.0, name: str | None = None
+    ):
         self.target: np.ndarray | None = None
         super().__init__(3, weight, gain, lm_damping, name or "com")
 
@@ -29,7 +30,7 @@ class ComTask(Task):
         """Target CoM (3,) m, world."""
         self.target = as_array(position, f"{self.name}.target", (3,)).copy()
 
-    def set_target_from_configuration(self, model: "ControlModel") -> None:
+    def set_target_from_configuration(self, model: ControlModel) -> None:
         if self._model is not model:
             self.bind(model)
         self.target = model.com().copy()
@@ -38,7 +39,7 @@ class ComTask(Task):
         self.set_target(mean)
         self.set_weight_from_covariance(covariance, scale)
 
-    def _evaluate(self, model: "ControlModel") -> None:
+    def _evaluate(self, model: ControlModel) -> None:
         require_target(self, self.target)
         np.subtract(model.com(), self.target, out=self.error)
         self.jacobian[:] = model.com_jacobian()

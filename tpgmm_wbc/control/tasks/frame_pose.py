@@ -35,19 +35,26 @@ class FramePoseTask(PoseTargetTask):
 
     OTHER_AXES = "world"
 
-    def __init__(self, frame: str, weight: object = 1.0, gain: float | None = None, lm_damping: float = 0.0,
-                 weight_axes: str = "target", name: str | None = None):
+    def __init__(
+        self,
+        frame: str,
+        weight: object = 1.0,
+        gain: float | None = None,
+        lm_damping: float = 0.0,
+        weight_axes: str = "target",
+        name: str | None = None,
+    ):
         self.frame = frame
         self._handle = -1
         super().__init__(weight_axes, weight, gain, lm_damping, name or f"pose:{frame}")
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         super().bind(model)
         self._handle = model.frame(self.frame)
 
     # -- targets --------------------------------------------------------------------------
 
-    def set_target_from_configuration(self, model: "ControlModel") -> None:
+    def set_target_from_configuration(self, model: ControlModel) -> None:
         """Target = the frame's pose at the model's current configuration."""
         if self._handle < 0:
             self.bind(model)
@@ -56,19 +63,19 @@ class FramePoseTask(PoseTargetTask):
 
     # -- evaluation -----------------------------------------------------------------------
 
-    def _parts(self, model: "ControlModel") -> tuple[np.ndarray, np.ndarray]:
+    def _parts(self, model: ControlModel) -> tuple[np.ndarray, np.ndarray]:
         """Fill ``error``; return ``jlog(T_t^-1 T_b)`` (6, 6) and the body Jacobian (6, nv)."""
         require_target(self, self.target)
         self.error, jlog = lie.log_jlog(lie.inverse_multiply(self.target, model.frame_pose(self._handle)))
         return jlog, model.frame_jacobian_local(self._handle)
 
-    def _evaluate(self, model: "ControlModel") -> np.ndarray:
+    def _evaluate(self, model: ControlModel) -> np.ndarray:
         jlog, body_jacobian = self._parts(model)
         np.matmul(jlog, body_jacobian, out=self.jacobian)
         # Feed-forward: world [p_dot; omega] -> body twist (B_b^T) -> error rate (jlog).
         return jlog @ block_rotation(model.frame_rotation(self._handle).T)
 
-    def weighted_rows(self, model: "ControlModel", dt: float, rows: np.ndarray, rhs: np.ndarray) -> float:
+    def weighted_rows(self, model: ControlModel, dt: float, rows: np.ndarray, rhs: np.ndarray) -> float:
         # Fused per-tick path: rows = (F jlog) J_body; the same numbers as F @ compute().
         require_target(self, self.target)
         handle = self._handle

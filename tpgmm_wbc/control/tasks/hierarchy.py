@@ -34,7 +34,8 @@ thesis's ``b_j = A_j [x^O - x]`` of (6.7), (6.10) is this with ``mu = K (x^O - x
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -60,8 +61,9 @@ def damped_pinv(matrix: np.ndarray, damping: float = 0.0, rcond: float = PINV_RC
     return np.linalg.pinv(matrix, rcond=rcond)
 
 
-def hierarchy_matrix(jacobians: Sequence[np.ndarray], compensated: bool = False, damping: float = 0.0,
-                     rcond: float = PINV_RCOND) -> np.ndarray:
+def hierarchy_matrix(
+    jacobians: Sequence[np.ndarray], compensated: bool = False, damping: float = 0.0, rcond: float = PINV_RCOND
+) -> np.ndarray:
     """The candidate hierarchy ``A`` (nv, sum m_k) of tasks in priority order (6.5, 6.8).
 
     Args:
@@ -116,9 +118,16 @@ class HierarchyTask(Task):
         offset: (m,) learned offset added to the stacked task rates (default zero).
     """
 
-    def __init__(self, tasks: Sequence[Task], precision: object = 1.0, form: str = "joint",
-                 compensated: bool = False, damping: float = 0.0, rcond: float = PINV_RCOND,
-                 name: str | None = None):
+    def __init__(
+        self,
+        tasks: Sequence[Task],
+        precision: object = 1.0,
+        form: str = "joint",
+        compensated: bool = False,
+        damping: float = 0.0,
+        rcond: float = PINV_RCOND,
+        name: str | None = None,
+    ):
         tasks = list(tasks)
         if len(tasks) < 1 or not all(isinstance(t, Task) for t in tasks):
             raise TaskDefinitionError("tasks", "a non-empty sequence of Task objects", repr(tasks))
@@ -150,16 +159,16 @@ class HierarchyTask(Task):
         """Learned offset (m,) added to the stacked task rates (the frame's local mean)."""
         self.offset = as_array(offset, f"{self.name}.offset", (self.dim,)).copy()
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         for task in self.tasks:
             task.bind(model)
         super().bind(model)
         self.hierarchy = np.zeros((model.nv, self.dim))
 
-    def _evaluate(self, model: "ControlModel") -> None:
+    def _evaluate(self, model: ControlModel) -> None:
         return None
 
-    def compute(self, model: "ControlModel", dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def compute(self, model: ControlModel, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Matrix ``A_j^T`` (m, nv) and target ``mu_j`` (m,) (form "thesis"), or
         ``A_j^T`` and ``A_j^T A_j mu_j`` (form "joint": the weighted rows then give the
         joint-space weight ``A_j Gamma A_j^T`` and target ``A_j mu_j``)."""
@@ -168,7 +177,7 @@ class HierarchyTask(Task):
         for task in self.tasks:
             jac, b = task.compute(model, dt)
             jacobians.append(jac)
-            mu[offset: offset + task.dim] = b
+            mu[offset : offset + task.dim] = b
             offset += task.dim
         mu += self.offset
         self.hierarchy = hierarchy_matrix(jacobians, self.compensated, self.pinv_damping, self.rcond)

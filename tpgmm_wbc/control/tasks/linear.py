@@ -28,19 +28,27 @@ class LinearTask(Task):
         matrix: optional (m, nv) initial matrix (nv is checked on bind).
     """
 
-    def __init__(self, dim: int, matrix: object | None = None, weight: object = 1.0, gain: float | None = None,
-                 lm_damping: float = 0.0, name: str | None = None):
+    def __init__(
+        self,
+        dim: int,
+        matrix: object | None = None,
+        weight: object = 1.0,
+        gain: float | None = None,
+        lm_damping: float = 0.0,
+        name: str | None = None,
+    ):
         super().__init__(dim, weight, gain, lm_damping, name or "linear")
         self.matrix: np.ndarray | None = None
         self.velocity = np.zeros(self.dim)
         if matrix is not None:
             self.matrix = as_array(matrix, f"{self.name}.matrix", (self.dim, None)).copy()
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         super().bind(model)
         if self.matrix is not None and self.matrix.shape[1] != model.nv:
-            raise TaskDefinitionError(f"{self.name}.matrix", f"shape ({self.dim}, {model.nv})",
-                                      f"shape {self.matrix.shape}")
+            raise TaskDefinitionError(
+                f"{self.name}.matrix", f"shape ({self.dim}, {model.nv})", f"shape {self.matrix.shape}"
+            )
 
     def set(self, matrix: object | None = None, velocity: object | None = None, error: object | None = None) -> None:
         """Update any of A (m, nv), the target velocity (m,) and the error (m,)."""
@@ -57,12 +65,12 @@ class LinearTask(Task):
         self.set(velocity=mean)
         self.set_weight_from_covariance(covariance, scale)
 
-    def _evaluate(self, model: "ControlModel") -> None:
+    def _evaluate(self, model: ControlModel) -> None:
         require_target(self, self.matrix)
         self.jacobian = self.matrix
         return None
 
-    def compute(self, model: "ControlModel", dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def compute(self, model: ControlModel, dt: float) -> tuple[np.ndarray, np.ndarray]:
         jacobian, b = super().compute(model, dt)
         b += self.velocity
         return jacobian, b

@@ -29,8 +29,15 @@ class OrientationTask(Task):
         weight_axes: ``"target"`` or ``"world"`` (W given in world axes).
     """
 
-    def __init__(self, frame: str, weight: object = 1.0, gain: float | None = None, lm_damping: float = 0.0,
-                 weight_axes: str = "target", name: str | None = None):
+    def __init__(
+        self,
+        frame: str,
+        weight: object = 1.0,
+        gain: float | None = None,
+        lm_damping: float = 0.0,
+        weight_axes: str = "target",
+        name: str | None = None,
+    ):
         if weight_axes not in WEIGHT_AXES:
             raise TaskDefinitionError("weight_axes", f"one of {', '.join(WEIGHT_AXES)}", repr(weight_axes))
         self.frame = frame
@@ -41,7 +48,7 @@ class OrientationTask(Task):
         self._ff_map = np.zeros((3, 3))
         super().__init__(3, weight, gain, lm_damping, name or f"orientation:{frame}")
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         super().bind(model)
         self._handle = model.frame(self.frame)
 
@@ -50,7 +57,7 @@ class OrientationTask(Task):
         self.target = lie.pose_vector(np.zeros(3), as_orientation(orientation, f"{self.name}.target"))
         self._weight_changed()
 
-    def set_target_from_configuration(self, model: "ControlModel") -> None:
+    def set_target_from_configuration(self, model: ControlModel) -> None:
         if self._handle < 0:
             self.bind(model)
         self.target = lie.pose_vector(np.zeros(3), model.frame_pose(self._handle)[:4])
@@ -70,7 +77,7 @@ class OrientationTask(Task):
         else:
             self._effective = self._factor
 
-    def _evaluate(self, model: "ControlModel") -> np.ndarray:
+    def _evaluate(self, model: ControlModel) -> np.ndarray:
         require_target(self, self.target)
         frame_pose = self._frame_pose
         frame_pose[:4] = model.frame_pose(self._handle)[:4]

@@ -21,14 +21,20 @@ class PositionTask(Task):
     A learned position Gaussian: mean (3,) m, covariance (3, 3) m^2 in world axes.
     """
 
-    def __init__(self, frame: str, weight: object = 1.0, gain: float | None = None, lm_damping: float = 0.0,
-                 name: str | None = None):
+    def __init__(
+        self,
+        frame: str,
+        weight: object = 1.0,
+        gain: float | None = None,
+        lm_damping: float = 0.0,
+        name: str | None = None,
+    ):
         self.frame = frame
         self.target: np.ndarray | None = None
         self._handle = -1
         super().__init__(3, weight, gain, lm_damping, name or f"position:{frame}")
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         super().bind(model)
         self._handle = model.frame(self.frame)
 
@@ -36,7 +42,7 @@ class PositionTask(Task):
         """Target point (3,) m, world."""
         self.target = as_array(position, f"{self.name}.target", (3,)).copy()
 
-    def set_target_from_configuration(self, model: "ControlModel") -> None:
+    def set_target_from_configuration(self, model: ControlModel) -> None:
         if self._handle < 0:
             self.bind(model)
         self.target = model.frame_position(self._handle).copy()
@@ -46,7 +52,7 @@ class PositionTask(Task):
         self.set_target(mean)
         self.set_weight_from_covariance(covariance, scale)
 
-    def _evaluate(self, model: "ControlModel") -> None:
+    def _evaluate(self, model: ControlModel) -> None:
         require_target(self, self.target)
         np.subtract(model.frame_position(self._handle), self.target, out=self.error)
         self.jacobian[:] = model.frame_jacobian(self._handle)[:3]

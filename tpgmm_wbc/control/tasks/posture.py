@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,8 +31,14 @@ class PostureTask(Task):
 
     jacobian_varies = False
 
-    def __init__(self, joints: Sequence[str] | None = None, weight: object = 1.0, gain: float | None = None,
-                 lm_damping: float = 0.0, name: str | None = None):
+    def __init__(
+        self,
+        joints: Sequence[str] | None = None,
+        weight: object = 1.0,
+        gain: float | None = None,
+        lm_damping: float = 0.0,
+        name: str | None = None,
+    ):
         if joints is not None:
             joints = list(joints)
             if not joints or len(set(joints)) != len(joints):
@@ -42,7 +49,7 @@ class PostureTask(Task):
         self._q_index = np.zeros(0, dtype=int)
         super().__init__(len(joints) if joints else 1, weight, gain, lm_damping, name or "posture")
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         names = self.joints if self.joints is not None else list(model.joint_map.joint_names)
         indices = np.array([model.joint_index(n) for n in names], dtype=int)
         if self.joints is None:
@@ -68,7 +75,7 @@ class PostureTask(Task):
         """Target angles (k,) rad, in the order of ``joints``."""
         self.target = as_array(angles, f"{self.name}.target", (self.dim,)).copy()
 
-    def set_target_from_configuration(self, model: "ControlModel") -> None:
+    def set_target_from_configuration(self, model: ControlModel) -> None:
         if self._model is not model:
             self.bind(model)
         self.target = model.q[self._q_index].copy()
@@ -78,7 +85,7 @@ class PostureTask(Task):
         self.set_target(mean)
         self.set_weight_from_covariance(covariance, scale)
 
-    def _evaluate(self, model: "ControlModel") -> None:
+    def _evaluate(self, model: ControlModel) -> None:
         require_target(self, self.target)
         np.subtract(model.q[self._q_index], self.target, out=self.error)
         return None

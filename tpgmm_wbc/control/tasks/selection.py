@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,8 +26,9 @@ class SelectionTask(Task):
         rows: indices of its coordinates to keep (distinct, in range).
     """
 
-    def __init__(self, task: Task, rows: Sequence[int], weight: object = 1.0, lm_damping: float = 0.0,
-                 name: str | None = None):
+    def __init__(
+        self, task: Task, rows: Sequence[int], weight: object = 1.0, lm_damping: float = 0.0, name: str | None = None
+    ):
         rows = [int(r) for r in rows]
         if not isinstance(task, Task):
             raise TaskDefinitionError("task", "a Task", type(task).__name__)
@@ -36,14 +38,14 @@ class SelectionTask(Task):
         self.rows = np.array(rows, dtype=int)
         super().__init__(len(rows), weight, task.gain, lm_damping, name or f"{task.name}{rows}")
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         self.task.bind(model)
         super().bind(model)
 
-    def _evaluate(self, model: "ControlModel") -> None:
+    def _evaluate(self, model: ControlModel) -> None:
         return None
 
-    def compute(self, model: "ControlModel", dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def compute(self, model: ControlModel, dt: float) -> tuple[np.ndarray, np.ndarray]:
         jacobian, b = self.task.compute(model, dt)
         self.error = self.task.error[self.rows]
         self.jacobian = jacobian[self.rows]

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...geometry import quaternion as quat
 from ...checks import as_array
 from ...errors import ShapeError
+from ...geometry import quaternion as quat
 from ...geometry import se3 as lie
 
 

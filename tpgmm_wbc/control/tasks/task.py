@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...checks import as_array
-from ..errors import TaskDefinitionError, TargetNotSetError
+from ..errors import TargetNotSetError, TaskDefinitionError
 from ..weights import precision_factor, weight_factor, weight_matrix
 
 if TYPE_CHECKING:
@@ -59,8 +59,14 @@ class Task(ABC):
     #: Whether J depends on q (False: posture, linear tasks with a fixed matrix).
     jacobian_varies = True
 
-    def __init__(self, dim: int, weight: object = 1.0, gain: float | None = None, lm_damping: float = 0.0,
-                 name: str | None = None):
+    def __init__(
+        self,
+        dim: int,
+        weight: object = 1.0,
+        gain: float | None = None,
+        lm_damping: float = 0.0,
+        name: str | None = None,
+    ):
         if int(dim) != dim or dim < 1:
             raise TaskDefinitionError("dim", "a positive integer", repr(dim))
         self.dim = int(dim)
@@ -139,7 +145,7 @@ class Task(ABC):
         self._effective = self._factor
         self._weight_changed()
 
-    def _weight_changed(self) -> None:
+    def _weight_changed(self) -> None:  # noqa: B027 - an optional hook, empty by default
         """Hook for tasks whose rows use a rotated factor (they set ``self._effective``)."""
 
     @property
@@ -155,23 +161,24 @@ class Task(ABC):
 
     # -- binding and evaluation -----------------------------------------------------------
 
-    def bind(self, model: "ControlModel") -> None:
+    def bind(self, model: ControlModel) -> None:
         """Resolve frames and joints on a model (the controller calls this once)."""
         self._model = model
         self.jacobian = np.zeros((self.dim, model.nv))
 
-    def _require_model(self) -> "ControlModel":
+    def _require_model(self) -> ControlModel:
         if self._model is None:
-            raise TargetNotSetError(self.name, "a task bound to a model (Controller(...) or task.bind(model))",
-                                    "an unbound task")
+            raise TargetNotSetError(
+                self.name, "a task bound to a model (Controller(...) or task.bind(model))", "an unbound task"
+            )
         return self._model
 
     @abstractmethod
-    def _evaluate(self, model: "ControlModel") -> np.ndarray | None:
+    def _evaluate(self, model: ControlModel) -> np.ndarray | None:
         """Fill ``self.error`` and ``self.jacobian`` at the model's configuration; return the
         (m, m) map M from the feed-forward velocity to error rates, or None for identity."""
 
-    def compute(self, model: "ControlModel", dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def compute(self, model: ControlModel, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Task Jacobian J (m, nv) and desired task rate ``b = M xi_ff - K e`` (m,) at the
         model's current configuration (unweighted; arrays owned by the task)."""
         ff_map = self._evaluate(model)
@@ -182,7 +189,7 @@ class Task(ABC):
             b += self._feedforward if ff_map is None else ff_map @ self._feedforward
         return self.jacobian, b
 
-    def weighted_rows(self, model: "ControlModel", dt: float, rows: np.ndarray, rhs: np.ndarray) -> float:
+    def weighted_rows(self, model: ControlModel, dt: float, rows: np.ndarray, rhs: np.ndarray) -> float:
         """Write ``F J`` into ``rows`` (m, nv) and ``F b`` into ``rhs`` (m,); return the LM
         damping term for the Hessian diagonal (0 unless ``lm_damping`` > 0)."""
         jacobian, b = self.compute(model, dt)

@@ -16,16 +16,16 @@ from __future__ import annotations
 import json
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 from ...learning.storage import save_dataset, save_model
 from . import experiments as ex
 from . import learning
-from .scene import NOMINAL_AREA, build_scene
 from .reproduction import Push
+from .scene import NOMINAL_AREA, build_scene
 from .teacher import demonstration_areas, demonstrations
 
 EXPERIMENTS = ("reproduce", "perturb", "extrapolate")
@@ -65,9 +65,16 @@ class _Progress:
             self.stream.write("\n")
 
 
-def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bool = False, viewer: bool = False,
-        duration: float | None = None, n_demonstrations: int = N_DEMONSTRATIONS, progress: bool = True,
-        bic: bool = True) -> dict:
+def run(
+    out_dir: str | Path = "out/sweeping",
+    experiment: str = "all",
+    video: bool = False,
+    viewer: bool = False,
+    duration: float | None = None,
+    n_demonstrations: int = N_DEMONSTRATIONS,
+    progress: bool = True,
+    bic: bool = True,
+) -> dict:
     """Run the sweeping scenario; returns the metrics (also written to ``metrics.json``).
 
     Args:
@@ -85,7 +92,9 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
         raise InputError("experiment", f"one of {', '.join(EXPERIMENTS)} or all", repr(experiment))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stages = [f"demonstration {i + 1}/{n_demonstrations}" for i in range(n_demonstrations)] + ["learning"] + list(chosen)
+    stages = (
+        [f"demonstration {i + 1}/{n_demonstrations}" for i in range(n_demonstrations)] + ["learning"] + list(chosen)
+    )
     bar = _Progress(stages, enabled=progress)
     wall = time.perf_counter()
 
@@ -97,19 +106,34 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
     bar.at(n_demonstrations, 0.0)
 
     candidates = BIC_CANDIDATES if bic else ()
-    skills = {"P2": learning.learn(recordings, learning.N_COMPONENTS, with_other_hand=True, candidates=candidates),
-              "P1": learning.learn(recordings, learning.N_COMPONENTS, with_other_hand=False)}
-    metrics: dict = {"scenario": "sweeping", "robot": "talos (fixed base)", "demonstrations": len(recordings),
-                     "demonstration_rate_hz": recordings[0].rate, "demonstration_duration_s": float(recordings[0].time[-1]),
-                     "teacher": {f"demonstration_{i}": {"statuses": r.statuses} for i, r in enumerate(runs)},
-                     "learning": {}}
+    skills = {
+        "P2": learning.learn(recordings, learning.N_COMPONENTS, with_other_hand=True, candidates=candidates),
+        "P1": learning.learn(recordings, learning.N_COMPONENTS, with_other_hand=False),
+    }
+    metrics: dict = {
+        "scenario": "sweeping",
+        "robot": "talos (fixed base)",
+        "demonstrations": len(recordings),
+        "demonstration_rate_hz": recordings[0].rate,
+        "demonstration_duration_s": float(recordings[0].time[-1]),
+        "teacher": {f"demonstration_{i}": {"statuses": r.statuses} for i, r in enumerate(runs)},
+        "learning": {},
+    }
     for name, skill in skills.items():
         save_dataset(out / f"dataset_{name}.npz", skill.dataset)
-        save_model(out / f"model_{name}.npz", skill.model, metadata={"skill": "sweeping", "frames": skill.dataset.metadata["frames"]})
+        save_model(
+            out / f"model_{name}.npz",
+            skill.model,
+            metadata={"skill": "sweeping", "frames": skill.dataset.metadata["frames"]},
+        )
         metrics["learning"][name] = {
-            "n_components": skill.model.n_components, "components_with_weight": int((skill.model.priors > 1e-6).sum()),
+            "n_components": skill.model.n_components,
+            "components_with_weight": int((skill.model.priors > 1e-6).sum()),
             "largest_prior": float(skill.model.priors.max()),
-            "em_iterations": int(skill.model.fit_result.n_iter), "em_converged": bool(skill.model.fit_result.converged), "bic": skill.bic}
+            "em_iterations": int(skill.model.fit_result.n_iter),
+            "em_converged": bool(skill.model.fit_result.converged),
+            "bic": skill.bic,
+        }
     bar.next()
 
     sim, stack = scene.simulator(), scene.stack()
@@ -124,17 +148,35 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
             writer = VideoWriter(renderer, out / f"{name}.mp4", fps=30)
         observer = _viewer_observer(sim) if viewer and name == "reproduce" else writer
         if name == "reproduce":
-            result = ex.reproduce(scene, skills["P2"], recordings, duration=duration, stack=stack, sim=sim,
-                                  progress=bar, observer=observer)
+            result = ex.reproduce(
+                scene,
+                skills["P2"],
+                recordings,
+                duration=duration,
+                stack=stack,
+                sim=sim,
+                progress=bar,
+                observer=observer,
+            )
         elif name == "perturb":
             push = Push()
             if duration is not None:
                 push = Push(start=min(push.start, 0.3 * duration), duration=min(push.duration, 0.3 * duration))
-            result = ex.perturb(scene, skills, recordings, push=push, duration=duration, stack=stack, sim=sim,
-                                progress=bar)
+            result = ex.perturb(
+                scene, skills, recordings, push=push, duration=duration, stack=stack, sim=sim, progress=bar
+            )
         else:
-            result = ex.extrapolate(scene, skills["P2"], recordings, NOMINAL_AREA, duration=duration, stack=stack,
-                                    sim=sim, progress=bar, observer=observer)
+            result = ex.extrapolate(
+                scene,
+                skills["P2"],
+                recordings,
+                NOMINAL_AREA,
+                duration=duration,
+                stack=stack,
+                sim=sim,
+                progress=bar,
+                observer=observer,
+            )
         if writer is not None:
             writer.close()
             result.metrics["video"] = str(out / f"{name}.mp4")
@@ -147,7 +189,9 @@ def run(out_dir: str | Path = "out/sweeping", experiment: str = "all", video: bo
 
     metrics["figures"] = [str(p) for p in figures.save_all(out, recordings, logs, metrics)]
     metrics["wall_time_s"] = time.perf_counter() - wall
-    simulated = sum(len(l["time"]) for exp in logs.values() for k, l in exp.items() if isinstance(l, dict) and "time" in l)
+    simulated = sum(
+        len(log["time"]) for exp in logs.values() for log in exp.values() if isinstance(log, dict) and "time" in log
+    )
     metrics["simulated_control_s"] = simulated * stack.dt
     metrics["control_tick_ms"] = 1e3 * stack.dt
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
@@ -175,49 +219,78 @@ def _viewer_observer(sim) -> Callable | None:
     return lambda _sim: handle.sync() if handle.is_running() else None
 
 
-_STAGE_NAMES = {"kinematics": "kinematics", "task_parameters": "task parameters", "tpgmm": "TP-GMM",
-                "spring_dampers": "spring-dampers", "qp_build": "QP build", "qp_solve": "QP solve",
-                "command": "command", "physics": "physics", "total": "total"}
+_STAGE_NAMES = {
+    "kinematics": "kinematics",
+    "task_parameters": "task parameters",
+    "tpgmm": "TP-GMM",
+    "spring_dampers": "spring-dampers",
+    "qp_build": "QP build",
+    "qp_solve": "QP solve",
+    "command": "command",
+    "physics": "physics",
+    "total": "total",
+}
 
 
 def summary(metrics: dict) -> str:
     """A few lines of the run's main numbers (the issue's acceptance figures) for the
     terminal; ``metrics.json`` has them all."""
-    lines = [f"sweeping, {metrics['robot']}: {metrics['demonstrations']} demonstrations; "
-             + "; ".join(f"{name} K = {m['n_components']} ({m['components_with_weight']} with weight, "
-                         f"EM {m['em_iterations']} iterations)" for name, m in metrics["learning"].items())]
+    lines = [
+        f"sweeping, {metrics['robot']}: {metrics['demonstrations']} demonstrations; "
+        + "; ".join(
+            f"{name} K = {m['n_components']} ({m['components_with_weight']} with weight, "
+            f"EM {m['em_iterations']} iterations)"
+            for name, m in metrics["learning"].items()
+        )
+    ]
     if "reproduce" in metrics:
         m = metrics["reproduce"]
-        hands = ", ".join(f"{side} {100 * t['position_rmse_m']:.2f} cm / {t['orientation_rmse_deg']:.1f} deg"
-                          for side, t in m["tracking"].items())
+        hands = ", ".join(
+            f"{side} {100 * t['position_rmse_m']:.2f} cm / {t['orientation_rmse_deg']:.1f} deg"
+            for side, t in m["tracking"].items()
+        )
         ok, total = m["statuses"].get("ok", 0), sum(m["statuses"].values())
-        lines.append(f"reproduce    RMSE {hands} (aim < 2 cm, < 5 deg); {ok}/{total} ticks ok; "
-                     f"{m['joint_limits']['measured_beyond_limit_ticks']} ticks beyond a joint limit")
+        lines.append(
+            f"reproduce    RMSE {hands} (aim < 2 cm, < 5 deg); {ok}/{total} ticks ok; "
+            f"{m['joint_limits']['measured_beyond_limit_ticks']} ticks beyond a joint limit"
+        )
     if "perturb" in metrics:
         m = metrics["perturb"]
         r, ideal = m.get("P2_over_P1", {}), m["ideal_tracking"].get("P2_over_P1", {})
         if r:
-            lines.append(f"perturb      P2/P1 relative angle {r['relative_angle_error_mean']:.2f}, relative position "
-                         f"{r['relative_position_error_mean']:.2f} (left hand's frame) / "
-                         f"{r['relative_position_error_base_frame_mean']:.2f} (base frame); recovery P1 "
-                         f"{m['P1']['recovery_time_s']:.2f} s, P2 {m['P2']['recovery_time_s']:.2f} s")
+            lines.append(
+                f"perturb      P2/P1 relative angle {r['relative_angle_error_mean']:.2f}, relative position "
+                f"{r['relative_position_error_mean']:.2f} (left hand's frame) / "
+                f"{r['relative_position_error_base_frame_mean']:.2f} (base frame); recovery P1 "
+                f"{m['P1']['recovery_time_s']:.2f} s, P2 {m['P2']['recovery_time_s']:.2f} s"
+            )
         if ideal:
-            lines.append(f"             ideal tracking: P2/P1 relative angle {ideal['relative_angle_error_mean']:.2f}, "
-                         f"relative position {ideal['relative_position_error_mean']:.2f}")
+            lines.append(
+                f"             ideal tracking: P2/P1 relative angle {ideal['relative_angle_error_mean']:.2f}, "
+                f"relative position {ideal['relative_position_error_mean']:.2f}"
+            )
         if "coupling" in m:
             c = m["coupling"]
             lz, rz = c["left_follows_right"]["rotation"][2], c["right_follows_left"]["rotation"][2]
             pred = c["predicted_steady_state_P2_over_P1"]
-            lines.append(f"             coupling: left attractor follows the right hand {c['left_follows_right']['position'][1]:.2f} "
-                         f"along y, {lz:.2f} about z; right follows left {c['right_follows_left']['position'][1]:.2f}, {rz:.2f}; "
-                         f"steady state predicts P2/P1 angle {pred['relative_angle_error']:.2f}, "
-                         f"position {pred['relative_position_error']:.2f}")
+            lines.append(
+                "             coupling: left attractor follows the right hand "
+                f"{c['left_follows_right']['position'][1]:.2f} along y, {lz:.2f} about z; right follows left "
+                f"{c['right_follows_left']['position'][1]:.2f}, {rz:.2f}; "
+                f"steady state predicts P2/P1 angle {pred['relative_angle_error']:.2f}, "
+                f"position {pred['relative_position_error']:.2f}"
+            )
     if "extrapolate" in metrics:
         m = metrics["extrapolate"]
         yaw = ", ".join(f"{side} {v:+.3f}" for side, v in m["yaw_offset_rad"].items())
-        lines.append(f"extrapolate  yaw offsets {yaw} rad (area turned {m['turn_about_torso_axis_deg']:.0f} deg); "
-                     f"broom head {100 * m['head_to_sweep_point_min_m']:.1f} cm from the sweep point")
-    timing = next((metrics[e]["tick_time_ms"] for e in ("reproduce", "extrapolate") if metrics.get(e, {}).get("tick_time_ms")), None)
+        lines.append(
+            f"extrapolate  yaw offsets {yaw} rad (area turned {m['turn_about_torso_axis_deg']:.0f} deg); "
+            f"broom head {100 * m['head_to_sweep_point_min_m']:.1f} cm from the sweep point"
+        )
+    timing = next(
+        (metrics[e]["tick_time_ms"] for e in ("reproduce", "extrapolate") if metrics.get(e, {}).get("tick_time_ms")),
+        None,
+    )
     if timing:
         stages = "  ".join(f"{_STAGE_NAMES.get(k, k)} {v:.2f}" for k, v in timing.items())
         lines.append(f"per tick, median ms (tick {metrics['control_tick_ms']:.2f}): {stages}")

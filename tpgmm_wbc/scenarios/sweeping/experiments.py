@@ -17,21 +17,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...geometry import quaternion as quat
-from ...skills.bimanual.skill import BimanualSkill
 from ...checks import as_array
+from ...geometry import quaternion as quat
 from ...skills.bimanual.coupling import mean_coupling
 from ...skills.bimanual.recording import BimanualRecording
+from ...skills.bimanual.skill import BimanualSkill
 from . import reproduction as rp
 from .learning import LearnedSkill
 from .motion import AreaPose
-from .scene import SweepScene, TORSO_AXIS
+from .scene import TORSO_AXIS, SweepScene
 
 EXTRAPOLATION_TURN = float(np.deg2rad(-45.0))  # rad about the torso axis (clockwise, as the thesis)
 POSES = ("left_position", "left_orientation", "right_position", "right_orientation")  # log and recording keys
 RECOVERED = 0.01  # m: a hand within this of the unpushed run counts as recovered
 IDEAL_SHIFT = (0.0, -0.08, 0.0)  # m, base frame: the ideal-tracking push's displacement of the right hand
-IDEAL_TWIST = 5.0                # deg about the base's z: and its turn (about what the physical push does)
+IDEAL_TWIST = 5.0  # deg about the base's z: and its turn (about what the physical push does)
 
 
 def area_of(recording: BimanualRecording) -> AreaPose:
@@ -53,9 +53,15 @@ def tracking_errors(log: dict[str, np.ndarray], recording: BimanualRecording, dt
     out = {}
     for side in ("left", "right"):
         e = np.linalg.norm(log[f"{side}_position"][idx] - getattr(recording, f"{side}_position")[:n], axis=1)
-        a = np.rad2deg(quat.angle_between(log[f"{side}_orientation"][idx], getattr(recording, f"{side}_orientation")[:n]))
-        out[side] = {"position_rmse_m": float(np.sqrt(np.mean(e**2))), "position_max_m": float(e.max()),
-                     "orientation_rmse_deg": float(np.sqrt(np.mean(a**2))), "orientation_max_deg": float(a.max())}
+        a = np.rad2deg(
+            quat.angle_between(log[f"{side}_orientation"][idx], getattr(recording, f"{side}_orientation")[:n])
+        )
+        out[side] = {
+            "position_rmse_m": float(np.sqrt(np.mean(e**2))),
+            "position_max_m": float(e.max()),
+            "orientation_rmse_deg": float(np.sqrt(np.mean(a**2))),
+            "orientation_max_deg": float(a.max()),
+        }
     return out
 
 
@@ -66,9 +72,11 @@ def limit_report(log: dict[str, np.ndarray], stack) -> dict:
     q, qt = log["q"], log["q_target"]
     margin = np.minimum(q - limits.lower, limits.upper - q)
     commanded = np.minimum(qt - limits.lower, limits.upper - qt)
-    return {"measured_margin_min_rad": float(margin.min()),
-            "measured_beyond_limit_ticks": int((margin.min(axis=1) < -1e-3).sum()),
-            "commanded_beyond_limit_ticks": int((commanded.min(axis=1) < -1e-9).sum())}
+    return {
+        "measured_margin_min_rad": float(margin.min()),
+        "measured_beyond_limit_ticks": int((margin.min(axis=1) < -1e-3).sum()),
+        "commanded_beyond_limit_ticks": int((commanded.min(axis=1) < -1e-9).sum()),
+    }
 
 
 def timing_report(run: rp.RunLog) -> dict:
@@ -84,41 +92,80 @@ class ExperimentResult:
     logs: dict[str, dict[str, np.ndarray]]
 
 
-def reproduce(scene: SweepScene, skill: LearnedSkill, recordings: list[BimanualRecording], index: int = 0,
-              duration: float | None = None, stack=None, sim=None, progress=None, observer=None) -> ExperimentResult:
+def reproduce(
+    scene: SweepScene,
+    skill: LearnedSkill,
+    recordings: list[BimanualRecording],
+    index: int = 0,
+    duration: float | None = None,
+    stack=None,
+    sim=None,
+    progress=None,
+    observer=None,
+) -> ExperimentResult:
     recording = recordings[index]
     duration = duration or float(recording.time[-1])
     stack = stack or scene.stack()
-    run = rp.run(scene, skill.model, area_of(recording), duration, q0=recording.q[0], stack=stack, sim=sim,
-                 progress=progress, observer=observer)
+    run = rp.run(
+        scene,
+        skill.model,
+        area_of(recording),
+        duration,
+        q0=recording.q[0],
+        stack=stack,
+        sim=sim,
+        progress=progress,
+        observer=observer,
+    )
     log = run.arrays()
-    metrics = {"demonstration": index, "area": recording.metadata["area"], "duration_s": duration,
-               "tracking": tracking_errors(log, recording, stack.dt), "joint_limits": limit_report(log, stack),
-               "statuses": run.statuses, "unusual_ticks": run.reasons, "tick_time_ms": timing_report(run)}
+    metrics = {
+        "demonstration": index,
+        "area": recording.metadata["area"],
+        "duration_s": duration,
+        "tracking": tracking_errors(log, recording, stack.dt),
+        "joint_limits": limit_report(log, stack),
+        "statuses": run.statuses,
+        "unusual_ticks": run.reasons,
+        "tick_time_ms": timing_report(run),
+    }
     return ExperimentResult(metrics, {"P2": log})
 
 
-def relative_errors(log: dict[str, np.ndarray],
-                    reference: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def relative_errors(
+    log: dict[str, np.ndarray], reference: dict[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Error of the relative pose between the hands against a reference run, per sample of
     the shorter log: position in the left hand's frame (m), angle (rad), and position in
     the base frame (m, ``x_R - x_L``); each ``(n,)``."""
     n = min(len(log["time"]), len(reference["time"]))
     p, e = rp.relative_pose(*(log[k][:n] for k in POSES))
     p0, e0 = rp.relative_pose(*(reference[k][:n] for k in POSES))
-    base = (log["right_position"][:n] - log["left_position"][:n]) - (reference["right_position"][:n] - reference["left_position"][:n])
+    base = (log["right_position"][:n] - log["left_position"][:n]) - (
+        reference["right_position"][:n] - reference["left_position"][:n]
+    )
     return np.linalg.norm(p - p0, axis=1), quat.angle_between(e, e0), np.linalg.norm(base, axis=1)
 
 
 def _p2_over_p1(metrics: dict, keys: tuple[str, ...]) -> dict[str, float]:
     """P = 2's figure over P = 1's for each metric key, named without its unit suffix."""
-    return {key.removesuffix("_m").removesuffix("_deg"): metrics["P2"][key] / max(metrics["P1"][key], 1e-12)
-            for key in keys}
+    return {
+        key.removesuffix("_m").removesuffix("_deg"): metrics["P2"][key] / max(metrics["P1"][key], 1e-12) for key in keys
+    }
 
 
-def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list[BimanualRecording], push: rp.Push = rp.Push(),
-            index: int = 0, duration: float | None = None, stack=None, sim=None, progress=None,
-            baselines: dict[str, dict[str, np.ndarray]] | None = None, compliance: float = rp.COMPLIANCE) -> ExperimentResult:
+def perturb(
+    scene: SweepScene,
+    skills: dict[str, LearnedSkill],
+    recordings: list[BimanualRecording],
+    push: rp.Push = rp.Push(),
+    index: int = 0,
+    duration: float | None = None,
+    stack=None,
+    sim=None,
+    progress=None,
+    baselines: dict[str, dict[str, np.ndarray]] | None = None,
+    compliance: float = rp.COMPLIANCE,
+) -> ExperimentResult:
     """Pushed and unpushed runs of each model on one demonstrated area. The push displaces
     the right hand; with P = 2 the left arm's frame 1 is the measured right hand, so its
     attractor follows (``compliance``: see :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`)."""
@@ -126,15 +173,36 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
     duration = duration or float(recording.time[-1])
     stack = stack or scene.stack()
     area = area_of(recording)
-    logs, metrics = {}, {"compliance": compliance, "push": {"force_N": list(push.force), "torque_Nm": list(push.torque), "start_s": push.start,
-                                  "duration_s": push.duration, "frame": push.frame}}
+    logs, metrics = (
+        {},
+        {
+            "compliance": compliance,
+            "push": {
+                "force_N": list(push.force),
+                "torque_Nm": list(push.torque),
+                "start_s": push.start,
+                "duration_s": push.duration,
+                "frame": push.frame,
+            },
+        },
+    )
     for name, skill in skills.items():
         base = (baselines or {}).get(name)
         if base is None:
-            base = rp.run(scene, skill.model, area, duration, q0=recording.q[0], stack=stack, sim=sim,
-                          compliance=compliance).arrays()
-        pushed_run = rp.run(scene, skill.model, area, duration, q0=recording.q[0], push=push, stack=stack, sim=sim,
-                            compliance=compliance)
+            base = rp.run(
+                scene, skill.model, area, duration, q0=recording.q[0], stack=stack, sim=sim, compliance=compliance
+            ).arrays()
+        pushed_run = rp.run(
+            scene,
+            skill.model,
+            area,
+            duration,
+            q0=recording.q[0],
+            push=push,
+            stack=stack,
+            sim=sim,
+            compliance=compliance,
+        )
         pushed = pushed_run.arrays()
         logs[name], logs[f"{name}_unpushed"] = pushed, base
         position, angle, position_base = relative_errors(pushed, base)
@@ -157,7 +225,9 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
             "relative_position_error_vs_demonstration_mean_m": float(demo_position[demo_during].mean()),
             "relative_angle_error_vs_demonstration_mean_deg": float(np.rad2deg(demo_angle[demo_during].mean())),
             "unpushed_relative_position_error_vs_demonstration_mean_m": float(base_position[demo_during].mean()),
-            "unpushed_relative_angle_error_vs_demonstration_mean_deg": float(np.rad2deg(base_angle[demo_during].mean())),
+            "unpushed_relative_angle_error_vs_demonstration_mean_deg": float(
+                np.rad2deg(base_angle[demo_during].mean())
+            ),
             "relative_position_error_mean_m": float(position[during].mean()),
             "relative_position_error_max_m": float(position[during].max()),
             "relative_position_error_base_frame_mean_m": float(position_base[during].mean()),
@@ -165,23 +235,39 @@ def perturb(scene: SweepScene, skills: dict[str, LearnedSkill], recordings: list
             "relative_angle_error_max_deg": float(np.rad2deg(angle[during].max())),
             "right_hand_displacement_max_m": float(right[during].max()),
             "left_hand_displacement_max_m": float(left[during].max()),
-            "recovery_time_s": recovery, "recovered": bool(off.size == 0 or off[-1] < t.size - 1),
+            "recovery_time_s": recovery,
+            "recovered": bool(off.size == 0 or off[-1] < t.size - 1),
             "statuses": pushed_run.statuses,
         }
     if "P2" in skills:
         metrics["coupling"] = coupling_report(skills["P2"].model, logs["P2_unpushed"], area, push)
-    metrics["ideal_tracking"] = ideal_tracking_report({name: skill.model for name, skill in skills.items()}, recording,
-                                                      push, duration)
+    metrics["ideal_tracking"] = ideal_tracking_report(
+        {name: skill.model for name, skill in skills.items()}, recording, push, duration
+    )
     if "P1" in metrics and "P2" in metrics:
-        metrics["P2_over_P1"] = _p2_over_p1(metrics, (
-            "relative_position_error_mean_m", "relative_angle_error_mean_deg", "relative_position_error_base_frame_mean_m",
-            "relative_position_error_vs_demonstration_mean_m", "relative_angle_error_vs_demonstration_mean_deg"))
+        metrics["P2_over_P1"] = _p2_over_p1(
+            metrics,
+            (
+                "relative_position_error_mean_m",
+                "relative_angle_error_mean_deg",
+                "relative_position_error_base_frame_mean_m",
+                "relative_position_error_vs_demonstration_mean_m",
+                "relative_angle_error_vs_demonstration_mean_deg",
+            ),
+        )
     return ExperimentResult(metrics, logs)
 
 
-def ideal_tracking(model, recording: BimanualRecording, push: rp.Push = rp.Push(), duration: float | None = None,
-                   shift: tuple[float, float, float] = IDEAL_SHIFT, twist: float = IDEAL_TWIST,
-                   dt: float = 0.002, pose_coupling: bool = False) -> dict[str, np.ndarray]:
+def ideal_tracking(
+    model,
+    recording: BimanualRecording,
+    push: rp.Push = rp.Push(),
+    duration: float | None = None,
+    shift: tuple[float, float, float] = IDEAL_SHIFT,
+    twist: float = IDEAL_TWIST,
+    dt: float = 0.002,
+    pose_coupling: bool = False,
+) -> dict[str, np.ndarray]:
     """The skill alone in closed loop, without the robot: each hand's measured pose is its
     spring–damper's state (ideal tracking), and during ``push`` (its times only) the right
     hand's measured pose is moved by ``shift`` (3,) m and turned by ``twist`` deg about the
@@ -197,7 +283,12 @@ def ideal_tracking(model, recording: BimanualRecording, push: rp.Push = rp.Push(
     skill = BimanualSkill(model, area.position, area.quaternion, pose_coupling=pose_coupling)
     offset = as_array(shift, "shift", (3,))
     turn = quat.exp(np.array([0.0, 0.0, 0.5 * np.deg2rad(float(as_array(twist, "twist", ())))]))
-    pose = [recording.left_position[0], recording.left_orientation[0], recording.right_position[0], recording.right_orientation[0]]
+    pose = [
+        recording.left_position[0],
+        recording.left_orientation[0],
+        recording.right_position[0],
+        recording.right_orientation[0],
+    ]
     rows: dict[str, list] = {k: [] for k in ("time",) + POSES}
     for k in range(int(round(duration / dt))):
         t = k * dt
@@ -211,28 +302,43 @@ def ideal_tracking(model, recording: BimanualRecording, push: rp.Push = rp.Push(
     return {k: np.array(v) for k, v in rows.items()}
 
 
-def ideal_tracking_report(models: dict, recording: BimanualRecording, push: rp.Push, duration: float | None = None,
-                          pose_coupling: bool = False) -> dict:
+def ideal_tracking_report(
+    models: dict,
+    recording: BimanualRecording,
+    push: rp.Push,
+    duration: float | None = None,
+    pose_coupling: bool = False,
+) -> dict:
     """Relative pose errors during ``push`` and recovery of :func:`ideal_tracking`, per model,
     and their ratios P2 / P1."""
     out: dict = {"shift_m": list(IDEAL_SHIFT), "twist_deg": IDEAL_TWIST}
     for name, model in models.items():
         pushed = ideal_tracking(model, recording, push, duration, pose_coupling=pose_coupling)
-        base = ideal_tracking(model, recording, push, duration, shift=(0.0, 0.0, 0.0), twist=0.0, pose_coupling=pose_coupling)
+        base = ideal_tracking(
+            model, recording, push, duration, shift=(0.0, 0.0, 0.0), twist=0.0, pose_coupling=pose_coupling
+        )
         position, angle, position_base = relative_errors(pushed, base)
         t = pushed["time"]
         during = (t >= push.start) & (t < push.start + push.duration)
         release = push.start + push.duration
         left = np.linalg.norm(pushed["left_position"] - base["left_position"], axis=1)
         off = np.flatnonzero((t >= release) & ((position > RECOVERED) | (left > RECOVERED)))
-        out[name] = {"relative_position_error_mean_m": float(position[during].mean()),
-                     "relative_position_error_base_frame_mean_m": float(position_base[during].mean()),
-                     "relative_angle_error_mean_deg": float(np.rad2deg(angle[during].mean())),
-                     "relative_angle_error_after_release_max_deg": float(np.rad2deg(angle[t >= release].max(initial=0.0))),
-                     "recovery_time_s": float(t[off[-1]] - release) if off.size else 0.0}
+        out[name] = {
+            "relative_position_error_mean_m": float(position[during].mean()),
+            "relative_position_error_base_frame_mean_m": float(position_base[during].mean()),
+            "relative_angle_error_mean_deg": float(np.rad2deg(angle[during].mean())),
+            "relative_angle_error_after_release_max_deg": float(np.rad2deg(angle[t >= release].max(initial=0.0))),
+            "recovery_time_s": float(t[off[-1]] - release) if off.size else 0.0,
+        }
     if "P1" in out and "P2" in out:
-        out["P2_over_P1"] = _p2_over_p1(out, ("relative_position_error_mean_m", "relative_position_error_base_frame_mean_m",
-                                              "relative_angle_error_mean_deg"))
+        out["P2_over_P1"] = _p2_over_p1(
+            out,
+            (
+                "relative_position_error_mean_m",
+                "relative_position_error_base_frame_mean_m",
+                "relative_angle_error_mean_deg",
+            ),
+        )
     return out
 
 
@@ -249,13 +355,21 @@ def coupling_report(model, log: dict[str, np.ndarray], area: AreaPose, push: rp.
     c = mean_coupling([skill.coupling(float(log["time"][i]), *(log[k][i] for k in POSES)) for i in idx])
     shift = np.r_[IDEAL_SHIFT, np.zeros(3)]
     twist = np.r_[np.zeros(5), np.deg2rad(IDEAL_TWIST)]
-    return {"times_s": [float(log["time"][i]) for i in idx],
-            "left_follows_right": {"position": np.diag(c.left_from_right)[:3].tolist(),
-                                   "rotation": np.diag(c.left_from_right)[3:].tolist()},
-            "right_follows_left": {"position": np.diag(c.right_from_left)[:3].tolist(),
-                                   "rotation": np.diag(c.right_from_left)[3:].tolist()},
-            "predicted_steady_state_P2_over_P1": {"relative_position_error": c.relative_error_ratio(shift),
-                                                  "relative_angle_error": c.relative_error_ratio(twist)}}
+    return {
+        "times_s": [float(log["time"][i]) for i in idx],
+        "left_follows_right": {
+            "position": np.diag(c.left_from_right)[:3].tolist(),
+            "rotation": np.diag(c.left_from_right)[3:].tolist(),
+        },
+        "right_follows_left": {
+            "position": np.diag(c.right_from_left)[:3].tolist(),
+            "rotation": np.diag(c.right_from_left)[3:].tolist(),
+        },
+        "predicted_steady_state_P2_over_P1": {
+            "relative_position_error": c.relative_error_ratio(shift),
+            "relative_angle_error": c.relative_error_ratio(twist),
+        },
+    }
 
 
 def euler_zyx(q: np.ndarray) -> np.ndarray:
@@ -272,19 +386,31 @@ def _yaw(q: np.ndarray) -> np.ndarray:
     return np.unwrap(euler_zyx(q)[:, 0])
 
 
-def extrapolate(scene: SweepScene, skill: LearnedSkill, recordings: list[BimanualRecording], base_area: AreaPose,
-                turn: float = EXTRAPOLATION_TURN, duration: float | None = None, stack=None, sim=None, progress=None,
-                observer=None) -> ExperimentResult:
+def extrapolate(
+    scene: SweepScene,
+    skill: LearnedSkill,
+    recordings: list[BimanualRecording],
+    base_area: AreaPose,
+    turn: float = EXTRAPOLATION_TURN,
+    duration: float | None = None,
+    stack=None,
+    sim=None,
+    progress=None,
+    observer=None,
+) -> ExperimentResult:
     """The area turned by ``turn`` rad about the torso axis; compare with the demonstrations."""
     duration = duration or float(recordings[0].time[-1])
     stack = stack or scene.stack()
     area = base_area.rotated_about(TORSO_AXIS, turn)
     run = rp.run(scene, skill.model, area, duration, stack=stack, sim=sim, progress=progress, observer=observer)
     log = run.arrays()
-    metrics = {"area": {"center": list(area.center), "yaw": area.yaw},
-               "turn_about_torso_axis_deg": float(np.rad2deg(turn)),
-               "shift_of_area_m": [float(area.center[0] - base_area.center[0]), float(area.center[1] - base_area.center[1])],
-               "statuses": run.statuses, "joint_limits": limit_report(log, stack)}
+    metrics = {
+        "area": {"center": list(area.center), "yaw": area.yaw},
+        "turn_about_torso_axis_deg": float(np.rad2deg(turn)),
+        "shift_of_area_m": [float(area.center[0] - base_area.center[0]), float(area.center[1] - base_area.center[1])],
+        "statuses": run.statuses,
+        "joint_limits": limit_report(log, stack),
+    }
     # Yaw offset in the base frame against the demonstrations (time-aligned, mean over time).
     yaw_offsets, area_frame = {}, {}
     for side in ("left", "right"):
@@ -295,15 +421,19 @@ def extrapolate(scene: SweepScene, skill: LearnedSkill, recordings: list[Bimanua
             demo_q = quat.nearest_sign(getattr(rec, f"{side}_orientation")[:n], log[f"{side}_orientation"][idx])
             offsets.append(np.mean(np.unwrap(_yaw(log[f"{side}_orientation"][idx]) - _yaw(demo_q))))
             demo_area = area_of(rec)
-            p_demo, q_demo = demo_area.to_area(getattr(rec, f"{side}_position")[:n], getattr(rec, f"{side}_orientation")[:n])
+            p_demo, q_demo = demo_area.to_area(
+                getattr(rec, f"{side}_position")[:n], getattr(rec, f"{side}_orientation")[:n]
+            )
             p_run, q_run = area.to_area(log[f"{side}_position"][idx], log[f"{side}_orientation"][idx])
             pos_err.append(np.sqrt(np.mean(np.sum((p_run - p_demo) ** 2, axis=1))))
             ang_err.append(np.rad2deg(np.sqrt(np.mean(quat.angle_between(q_run, q_demo) ** 2))))
         offset = float(np.mean(offsets))
         offset = float((offset + np.pi) % (2 * np.pi) - np.pi)
         yaw_offsets[side] = offset
-        area_frame[side] = {"position_rmse_m_mean_over_demos": float(np.mean(pos_err)),
-                            "orientation_rmse_deg_mean_over_demos": float(np.mean(ang_err))}
+        area_frame[side] = {
+            "position_rmse_m_mean_over_demos": float(np.mean(pos_err)),
+            "orientation_rmse_deg_mean_over_demos": float(np.mean(ang_err)),
+        }
     metrics["yaw_offset_rad"] = yaw_offsets
     metrics["demonstrated_area_yaw_offsets_rad"] = [float(area_of(r).yaw - base_area.yaw) for r in recordings]
     metrics["area_frame_match"] = area_frame

@@ -49,13 +49,16 @@ def fig_4_5_4_6(out: Path, recordings, log: dict, area: AreaPose) -> list[Path]:
             run = run_p if kind == "position" else run_q
             att = att_p if kind == "position" else att_q
             for rec in recordings:
-                p, q = _in_area(area_of(rec), getattr(rec, f"{side}_position"), getattr(rec, f"{side}_orientation"),
-                                run_q[:1])
+                p, q = _in_area(
+                    area_of(rec), getattr(rec, f"{side}_position"), getattr(rec, f"{side}_orientation"), run_q[:1]
+                )
                 demo = p if kind == "position" else q
                 for d in range(dims):
                     axes[d, col].plot(rec.time, demo[:, d], color=GREY, lw=1)
             for d in range(dims):
-                axes[d, col].plot(log["time"], att[:, d], color=RED, lw=0.8, label="attractor (GMR)" if d == 0 else None)
+                axes[d, col].plot(
+                    log["time"], att[:, d], color=RED, lw=0.8, label="attractor (GMR)" if d == 0 else None
+                )
                 axes[d, col].plot(log["time"], run[:, d], color=BLUE, lw=1.2, label="executed" if d == 0 else None)
                 label = ("x1", "x2", "x3")[d] if kind == "position" else ("w", "x", "y", "z")[d]
                 axes[d, col].set_ylabel(f"{side[0].upper()} {label}")
@@ -77,8 +80,12 @@ def fig_4_7_4_8(out: Path, recordings, logs: dict) -> list[Path]:
     for row, side in ((1, "right"), (2, "left")):
         for name, style in (("P1", "--"), ("P2", "-")):
             log = logs[name]
-            axes[row].plot(log["time"], log[f"{side}_attractor"][:, 1], style, color=RED, lw=0.8, label=f"attractor {name}")
-            axes[row].plot(log["time"], log[f"{side}_position"][:, 1], style, color=BLUE, lw=1.2, label=f"executed {name}")
+            axes[row].plot(
+                log["time"], log[f"{side}_attractor"][:, 1], style, color=RED, lw=0.8, label=f"attractor {name}"
+            )
+            axes[row].plot(
+                log["time"], log[f"{side}_position"][:, 1], style, color=BLUE, lw=1.2, label=f"executed {name}"
+            )
         axes[row].set_ylabel(f"{side} x2 (y), m")
     axes[1].legend(fontsize=7, ncol=2)
     axes[-1].set_xlabel("t, s")
@@ -95,7 +102,9 @@ def fig_4_7_4_8(out: Path, recordings, logs: dict) -> list[Path]:
             axes[d + 1].plot(rec.time, ang[:, d], color=GREY, lw=1)
     for name, style in (("P1", "--"), ("P2", "-")):
         log = logs[name]
-        _, rel = rp.relative_pose(log["left_position"], log["left_orientation"], log["right_position"], log["right_orientation"])
+        _, rel = rp.relative_pose(
+            log["left_position"], log["left_orientation"], log["right_position"], log["right_orientation"]
+        )
         ang = euler_zyx(quat.make_continuous(rel))
         for d in range(3):
             axes[d + 1].plot(log["time"], ang[:, d], style, color=BLUE, lw=1.2, label=name if d == 0 else None)
@@ -125,10 +134,21 @@ def fig_relative_error(out: Path, logs: dict, predicted: dict | None = None) -> 
         axes[1].plot(t, 100 * position, style, color=BLUE, lw=1.2, label=name)
     if predicted:
         t, angle, position = errors["P1"]
-        pushed = np.any(logs["P1"]["force"][: t.size] != 0, axis=1) | np.any(logs["P1"]["torque"][: t.size] != 0, axis=1)
-        for ax, values, key in ((axes[0], np.rad2deg(angle), "relative_angle_error"), (axes[1], 100 * position, "relative_position_error")):
-            ax.plot(t[pushed], predicted[key] * values[pushed], ":", color=RED, lw=1.5,
-                    label=f"P1 x predicted steady-state ratio {predicted[key]:.2f}")
+        pushed = np.any(logs["P1"]["force"][: t.size] != 0, axis=1) | np.any(
+            logs["P1"]["torque"][: t.size] != 0, axis=1
+        )
+        for ax, values, key in (
+            (axes[0], np.rad2deg(angle), "relative_angle_error"),
+            (axes[1], 100 * position, "relative_position_error"),
+        ):
+            ax.plot(
+                t[pushed],
+                predicted[key] * values[pushed],
+                ":",
+                color=RED,
+                lw=1.5,
+                label=f"P1 x predicted steady-state ratio {predicted[key]:.2f}",
+            )
     axes[0].set_ylabel("relative angle error, deg")
     axes[1].set_ylabel("relative position error\n(base frame), cm")
     for ax in axes:

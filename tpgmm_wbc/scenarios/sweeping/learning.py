@@ -9,12 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-
 from ...learning.demonstration import Dataset
-from ...skills.bimanual.recording import BimanualRecording
 from ...learning.tpgmm import TPGMM
+from ...skills.bimanual.recording import BimanualRecording
 
-N_COMPONENTS = 10          # the thesis's K
+N_COMPONENTS = 10  # the thesis's K
 # m^2 on positions (5.5 mm), the same on quaternion and time coordinates. EM's regulariser
 # is a prior that weighs more on rarely used components (tpgmm_wbc.learning.em): at 5e-5 and above,
 # the P = 1 model's EM, run to convergence, merges all components into one (its GMR no
@@ -45,8 +44,13 @@ def dataset(recordings: list[BimanualRecording], with_other_hand: bool = True) -
     return Dataset(demos, metadata={"skill": "bimanual sweeping", "frames": frames, "layout": "[t, xL, eL, xR, eR]"})
 
 
-def learn(recordings: list[BimanualRecording], n_components: int | None = N_COMPONENTS, with_other_hand: bool = True,
-          candidates: tuple[int, ...] = (), seed: int = 0) -> LearnedSkill:
+def learn(
+    recordings: list[BimanualRecording],
+    n_components: int | None = N_COMPONENTS,
+    with_other_hand: bool = True,
+    candidates: tuple[int, ...] = (),
+    seed: int = 0,
+) -> LearnedSkill:
     """Fit the TP-GMM with ``n_components`` Gaussians (None: the K of lowest BIC among
     ``candidates``); the BIC of every K fitted (``n_components`` and ``candidates``, each
     fitted once) is reported in ``LearnedSkill.bic``."""

@@ -21,9 +21,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ...geometry import quaternion as quat
 from ...checks import check_positive
 from ...errors import InputError
+from ...geometry import quaternion as quat
 
 
 def yaw_quaternion(yaw: object) -> np.ndarray:
@@ -59,7 +59,7 @@ class AreaPose:
         c, s = np.cos(self.yaw), np.sin(self.yaw)
         return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
-    def rotated_about(self, point: object, angle: float) -> "AreaPose":
+    def rotated_about(self, point: object, angle: float) -> AreaPose:
         """The area turned by ``angle`` rad about the vertical through ``point`` (2,) m."""
         p = np.asarray(point, dtype=float)[:2]
         c, s = np.cos(angle), np.sin(angle)
@@ -110,8 +110,11 @@ class SweepMotion:
         for name in ("reach", "span", "pivot_height", "frequency", "duration", "ramp"):
             check_positive(getattr(self, name), f"SweepMotion.{name}")
         if self.pivot_height - self.clearance >= self.reach:
-            raise InputError("SweepMotion.reach", f"more than the pivot's height over the head ({self.pivot_height - self.clearance:.3f} m)",
-                             repr(self.reach))
+            raise InputError(
+                "SweepMotion.reach",
+                f"more than the pivot's height over the head ({self.pivot_height - self.clearance:.3f} m)",
+                repr(self.reach),
+            )
         if self.span >= self.reach:
             raise InputError("SweepMotion.span", f"less than the reach {self.reach}", repr(self.span))
         if 2 * self.ramp > self.duration:
@@ -127,7 +130,7 @@ class SweepMotion:
         """Horizontal distance from the pivot to the head, m."""
         return self.reach * np.sin(self.tilt)
 
-    def with_rest(self, right: np.ndarray, left: np.ndarray) -> "SweepMotion":
+    def with_rest(self, right: np.ndarray, left: np.ndarray) -> SweepMotion:
         return replace(self, right_rest=tuple(map(float, right)), left_rest=tuple(map(float, left)))
 
     def envelope(self, t: np.ndarray) -> np.ndarray:
@@ -152,8 +155,13 @@ class SweepMotion:
         psi = self.azimuth(t)
         st, ct = np.sin(self.tilt), np.cos(self.tilt)
         u = np.column_stack([st * np.cos(psi), st * np.sin(psi), -ct * np.ones_like(psi)])  # handle direction
-        pivot = np.column_stack([-self.radius * np.ones_like(psi), -self.sway * np.sin(psi) / max(self.amplitude, 1e-9),
-                                 self.pivot_height * np.ones_like(psi)])
+        pivot = np.column_stack(
+            [
+                -self.radius * np.ones_like(psi),
+                -self.sway * np.sin(psi) / max(self.amplitude, 1e-9),
+                self.pivot_height * np.ones_like(psi),
+            ]
+        )
         return {
             "right_position": pivot,
             "left_position": pivot + self.span * u,
@@ -169,19 +177,24 @@ class SweepMotion:
         out = {}
         for side in ("right", "left"):
             out[f"{side}_position"] = (b[f"{side}_position"][0] - a[f"{side}_position"][0]) / (2 * h)
-            out[f"{side}_orientation"] = quat.angular_velocity_between(a[f"{side}_orientation"][0],
-                                                                       b[f"{side}_orientation"][0], 2 * h)
+            out[f"{side}_orientation"] = quat.angular_velocity_between(
+                a[f"{side}_orientation"][0], b[f"{side}_orientation"][0], 2 * h
+            )
         return out
 
 
 def varied(motion: SweepMotion, rng: np.random.Generator) -> SweepMotion:
     """A human-like variation of ``motion``: amplitude, tempo, pivot height, sway and the
     hands' rest orientations differ a little from one demonstration to the next."""
-    tilt = lambda: quat.exp(0.5 * rng.normal(0.0, np.deg2rad(2.0), 3))
+
+    def tilt() -> np.ndarray:
+        return quat.exp(0.5 * rng.normal(0.0, np.deg2rad(2.0), 3))
+
     return replace(
         motion,
         amplitude=motion.amplitude * (1 + 0.08 * rng.uniform(-1, 1)),
-        frequency=motion.frequency * (1 + 0.01 * rng.uniform(-1, 1)),  # a steady rhythm: GMR on time cannot align phases
+        frequency=motion.frequency
+        * (1 + 0.01 * rng.uniform(-1, 1)),  # a steady rhythm: GMR on time cannot align phases
         pivot_height=motion.pivot_height + 0.015 * rng.uniform(-1, 1),
         sway=motion.sway * (1 + 0.3 * rng.uniform(-1, 1)),
         right_rest=tuple(quat.multiply(tilt(), np.asarray(motion.right_rest))),

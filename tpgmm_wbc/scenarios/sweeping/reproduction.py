@@ -17,22 +17,22 @@ wrench on the right tool frame (:meth:`tpgmm_wbc.simulation.Simulator.apply_wren
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
-from ...geometry import quaternion as quat
-from ...skills.bimanual.skill import BimanualSkill
-from ...runtime.loop import ControlLoop, TickReport
 from ...control.stack import TaskStack
+from ...geometry import quaternion as quat
 from ...learning.tpgmm import TPGMM
+from ...runtime.loop import ControlLoop, TickReport
+from ...skills.bimanual.skill import BimanualSkill
 from .motion import AreaPose
 from .scene import BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, place, reach, start_posture
 
 SETTLE = 0.2  # s at the start pose (the skill's time input held at 0)
 TRACKING_GAIN = 50.0  # 1/s: the QP's feedback on the spring-dampers' pose (the teacher's)
-COMPLIANCE = 0.0       # the QP tracks the spring-dampers' own state (see BimanualSkill)
+COMPLIANCE = 0.0  # the QP tracks the spring-dampers' own state (see BimanualSkill)
 
 
 @dataclass(frozen=True)
@@ -51,10 +51,29 @@ class Push:
 class RunLog:
     """What a run recorded at every tick (skill time ``t`` from 0; base frame)."""
 
-    rows: dict[str, list] = field(default_factory=lambda: {k: [] for k in (
-        "time", "left_position", "left_orientation", "right_position", "right_orientation",
-        "left_attractor", "left_attractor_orientation", "right_attractor", "right_attractor_orientation",
-        "left_velocity", "right_velocity", "head", "q", "q_target", "force", "torque")})
+    rows: dict[str, list] = field(
+        default_factory=lambda: {
+            k: []
+            for k in (
+                "time",
+                "left_position",
+                "left_orientation",
+                "right_position",
+                "right_orientation",
+                "left_attractor",
+                "left_attractor_orientation",
+                "right_attractor",
+                "right_attractor_orientation",
+                "left_velocity",
+                "right_velocity",
+                "head",
+                "q",
+                "q_target",
+                "force",
+                "torque",
+            )
+        }
+    )
     statuses: dict[str, int] = field(default_factory=dict)
     reasons: list[str] = field(default_factory=list)
     timings: list[list[float]] = field(default_factory=list)
@@ -63,11 +82,22 @@ class RunLog:
         return {k: np.array(v) for k, v in self.rows.items()}
 
 
-TIMING_STAGES = ("kinematics", "task_parameters", "tpgmm", "spring_dampers", "qp_build", "qp_solve", "command",
-                 "physics", "total")
+TIMING_STAGES = (
+    "kinematics",
+    "task_parameters",
+    "tpgmm",
+    "spring_dampers",
+    "qp_build",
+    "qp_solve",
+    "command",
+    "physics",
+    "total",
+)
 
 
-def initial_posture(scene: SweepScene, model: TPGMM, area: AreaPose, stack: TaskStack, iterations: int = 3) -> np.ndarray:
+def initial_posture(
+    scene: SweepScene, model: TPGMM, area: AreaPose, stack: TaskStack, iterations: int = 3
+) -> np.ndarray:
     """Joints (n,) at rest at the skill's start for ``area``: IK onto the model's attractors
     at t = 0 (which depend on the hands' poses through frame 1: a few fixed-point rounds),
     starting from the teacher's nominal start pose for this area."""
@@ -78,16 +108,32 @@ def initial_posture(scene: SweepScene, model: TPGMM, area: AreaPose, stack: Task
     for _ in range(iterations):
         kin.update(q)
         poses = {side: kin.frame_pose(h).copy() for side, h in handles.items()}
-        left, right = skill.attractors(0.0, poses["left"][4:], poses["left"][:4], poses["right"][4:], poses["right"][:4])
-        targets = {"left_position": left.position, "left_orientation": left.orientation,
-                   "right_position": right.position, "right_orientation": right.orientation}
+        left, right = skill.attractors(
+            0.0, poses["left"][4:], poses["left"][:4], poses["right"][4:], poses["right"][:4]
+        )
+        targets = {
+            "left_position": left.position,
+            "left_orientation": left.orientation,
+            "right_position": right.position,
+            "right_orientation": right.orientation,
+        }
         q = reach(stack, targets, q, tolerance=None)
     return q
 
 
-def run(scene: SweepScene, model: TPGMM, area: AreaPose, duration: float, q0: np.ndarray | None = None,
-        push: Push | None = None, sim=None, stack: TaskStack | None = None, observer: Callable | None = None,
-        progress: Callable[[float], None] | None = None, compliance: float = COMPLIANCE) -> RunLog:
+def run(
+    scene: SweepScene,
+    model: TPGMM,
+    area: AreaPose,
+    duration: float,
+    q0: np.ndarray | None = None,
+    push: Push | None = None,
+    sim=None,
+    stack: TaskStack | None = None,
+    observer: Callable | None = None,
+    progress: Callable[[float], None] | None = None,
+    compliance: float = COMPLIANCE,
+) -> RunLog:
     """One reproduction of ``duration`` s (skill time) for ``area``; returns the log.
 
     Args:
@@ -100,15 +146,21 @@ def run(scene: SweepScene, model: TPGMM, area: AreaPose, duration: float, q0: np
     if q0 is None:
         q0 = initial_posture(scene, model, area, stack)
     place(sim, area, q0)
-    skill = BimanualSkill(model, area.position, area.quaternion, compliance=compliance, tasks=HAND_TASKS,
-                          frames=HAND_FRAMES, delay=SETTLE)
+    skill = BimanualSkill(
+        model, area.position, area.quaternion, compliance=compliance, tasks=HAND_TASKS, frames=HAND_FRAMES, delay=SETTLE
+    )
     for name in skill.task_names:
         stack.task(name).gain = TRACKING_GAIN
     loop = ControlLoop(stack, sim, skills=[skill], timing=True)
     loop.start()
     if push is not None:
-        sim.apply_wrench(push.frame, force=push.force, torque=push.torque, duration=push.duration,
-                         start=sim.time + SETTLE + push.start)
+        sim.apply_wrench(
+            push.frame,
+            force=push.force,
+            torque=push.torque,
+            duration=push.duration,
+            start=sim.time + SETTLE + push.start,
+        )
     log = RunLog()
     ticks = int(round((SETTLE + duration) / stack.dt))
     for k in range(ticks):
@@ -149,13 +201,24 @@ def _record(log: RunLog, skill: BimanualSkill, sim, report: TickReport, push: Pu
     if timing is not None and timing.solve is not None:
         st = skill.timing
         solve = timing.solve
-        log.timings.append([timing.kinematics, st.frames, st.tpgmm, st.dynamics,
-                            solve.get("build", 0.0) + solve.get("limits", 0.0) + solve.get("kinematics", 0.0),
-                            solve.get("qp_solver", 0.0), timing.command, timing.physics, timing.total])
+        log.timings.append(
+            [
+                timing.kinematics,
+                st.frames,
+                st.tpgmm,
+                st.dynamics,
+                solve.get("build", 0.0) + solve.get("limits", 0.0) + solve.get("kinematics", 0.0),
+                solve.get("qp_solver", 0.0),
+                timing.command,
+                timing.physics,
+                timing.total,
+            ]
+        )
 
 
-def relative_pose(left_position: np.ndarray, left_orientation: np.ndarray, right_position: np.ndarray,
-                  right_orientation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def relative_pose(
+    left_position: np.ndarray, left_orientation: np.ndarray, right_position: np.ndarray, right_orientation: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """The right hand seen from the left: position ``R_L^T (x_R - x_L)`` (T, 3) m and
     quaternion ``conj(e_L) * e_R`` (T, 4) (the thesis's Fig. 4.8 quantity)."""
     rotations = quat.to_matrix(left_orientation)

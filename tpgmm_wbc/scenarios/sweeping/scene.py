@@ -17,12 +17,12 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ...geometry import quaternion as quat
-from ...runtime.loop import ControlLoop, KinematicPlant
 from ...control.stack import TaskStack
-from ...runtime.stack_file import load_stack
 from ...errors import InputError
+from ...geometry import quaternion as quat
 from ...robots import Robot, load_robot
+from ...runtime.loop import ControlLoop, KinematicPlant
+from ...runtime.stack_file import load_stack
 from ...simulation import Broom, FloorArea, Simulator
 from .motion import AreaPose, SweepMotion
 
@@ -87,8 +87,9 @@ def hand_targets(motion: SweepMotion, area: AreaPose, t: float) -> dict[str, np.
     return out
 
 
-def start_posture(motion: SweepMotion, area: AreaPose, stack: TaskStack, q: np.ndarray | None = None,
-                  orientation: bool = True) -> np.ndarray:
+def start_posture(
+    motion: SweepMotion, area: AreaPose, stack: TaskStack, q: np.ndarray | None = None, orientation: bool = True
+) -> np.ndarray:
     """Joint angles (n,) with both hands at the motion's first poses (:func:`reach`).
 
     Args:
@@ -102,8 +103,13 @@ def start_posture(motion: SweepMotion, area: AreaPose, stack: TaskStack, q: np.n
     return reach(stack, hand_targets(motion, area, 0.0), q, orientation=orientation)
 
 
-def reach(stack: TaskStack, targets: dict[str, np.ndarray], q: np.ndarray | None = None, orientation: bool = True,
-          tolerance: float | None = IK_TOLERANCE) -> np.ndarray:
+def reach(
+    stack: TaskStack,
+    targets: dict[str, np.ndarray],
+    q: np.ndarray | None = None,
+    orientation: bool = True,
+    tolerance: float | None = IK_TOLERANCE,
+) -> np.ndarray:
     """Joint angles (n,) with both hands at ``targets`` (``{side}_position``,
     ``{side}_orientation``, base frame): IK with the stack's hand tasks (position weight 10,
     orientation 1 or 0) on a kinematic plant from ``q`` (default the robot's home). The
@@ -137,10 +143,17 @@ def reach(stack: TaskStack, targets: dict[str, np.ndarray], q: np.ndarray | None
         for side, frame in HAND_FRAMES.items():
             handle = model.frame(frame)
             error = np.linalg.norm(model.frame_position(handle) - targets[f"{side}_position"])
-            angle = float(quat.angle_between(model.frame_pose(handle)[:4], targets[f"{side}_orientation"])) if orientation else 0.0
+            angle = (
+                float(quat.angle_between(model.frame_pose(handle)[:4], targets[f"{side}_orientation"]))
+                if orientation
+                else 0.0
+            )
             if error > tolerance or angle > tolerance:
-                raise UnreachableStartError(f"{side} hand start", f"a reachable pose (within {tolerance})",
-                                            f"{error * 1e3:.1f} mm and {np.rad2deg(angle):.2f} deg away")
+                raise UnreachableStartError(
+                    f"{side} hand start",
+                    f"a reachable pose (within {tolerance})",
+                    f"{error * 1e3:.1f} mm and {np.rad2deg(angle):.2f} deg away",
+                )
     return plant.q.copy()
 
 
@@ -151,12 +164,21 @@ def build_scene(motion: SweepMotion = SweepMotion(), area: AreaPose = NOMINAL_AR
     q = start_posture(motion, area, stack, orientation=False)
     model = stack.controller.model
     model.update(q)
-    rest = {side: quat.multiply(quat.conjugate(area.quaternion), model.frame_pose(model.frame(frame))[:4])
-            for side, frame in HAND_FRAMES.items()}
+    rest = {
+        side: quat.multiply(quat.conjugate(area.quaternion), model.frame_pose(model.frame(frame))[:4])
+        for side, frame in HAND_FRAMES.items()
+    }
     motion = motion.with_rest(rest["right"], rest["left"])
     names = stack.robot.joint_names
-    broom = Broom(name=BROOM, grip=PIVOT_FRAME, held_by=HELD_FRAME, length=motion.reach - HEAD_HEIGHT,
-                  head=(0.3, 0.07, HEAD_HEIGHT), mass=BROOM_MASS, collides=False)
+    broom = Broom(
+        name=BROOM,
+        grip=PIVOT_FRAME,
+        held_by=HELD_FRAME,
+        length=motion.reach - HEAD_HEIGHT,
+        head=(0.3, 0.07, HEAD_HEIGHT),
+        mass=BROOM_MASS,
+        collides=False,
+    )
     floor = FloorArea(name=AREA, center=area.center, size=AREA_SIZE, yaw=area.yaw)
     robot = load_robot(ROBOT, base="fixed", scene=[broom, floor], posture=dict(zip(names, map(float, q))))
     return SweepScene(robot, motion, q)
@@ -178,14 +200,14 @@ def place(sim: Simulator, area: AreaPose, q: np.ndarray) -> None:
     if joint < 0 or model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_BALL:
         raise InputError("scene", "a broom on a ball joint", "none")
     adr = model.jnt_qposadr[joint]
-    data.qpos[adr:adr + 4] = quat.IDENTITY
+    data.qpos[adr : adr + 4] = quat.IDENTITY
     mujoco.mj_kinematics(model, data)
     grip, held = sim.frame_pose(PIVOT_FRAME).position, sim.frame_pose(HELD_FRAME).position
     axis = (held - grip) / np.linalg.norm(held - grip)
-    rest = data.xmat[broom].reshape(3, 3)                 # broom frame with the joint at identity
-    turn = _shortest_rotation(rest[:, 2], axis)           # world rotation: rest z -> the handle
+    rest = data.xmat[broom].reshape(3, 3)  # broom frame with the joint at identity
+    turn = _shortest_rotation(rest[:, 2], axis)  # world rotation: rest z -> the handle
     # R_rest Rj = turn R_rest  =>  Rj = R_rest^T turn R_rest
-    data.qpos[adr:adr + 4] = quat.from_matrix(rest.T @ turn @ rest)
+    data.qpos[adr : adr + 4] = quat.from_matrix(rest.T @ turn @ rest)
     mujoco.mj_forward(model, data)
 
 

@@ -11,26 +11,26 @@ variation of the motion (:func:`.motion.varied`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
-from ...runtime.loop import ControlLoop
 from ...control.stack import TaskStack
-from ...skills.bimanual.recording import BimanualRecording
+from ...runtime.loop import ControlLoop
 from ...simulation import Recorder, Simulator
+from ...skills.bimanual.recording import BimanualRecording
 from .motion import AreaPose, SweepMotion, varied
-from .scene import (AREA, BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, TORSO_AXIS, hand_targets, place,
-                    start_posture)
+from .scene import AREA, BROOM, HAND_FRAMES, HAND_TASKS, TORSO_AXIS, SweepScene, hand_targets, place, start_posture
 
-RATE = 100.0          # Hz, recording rate
-SETTLE = 0.3          # s at the start pose before the motion starts
-TEACHER_GAIN = 50.0   # 1/s, the hand tasks' feedback gain while demonstrating
+RATE = 100.0  # Hz, recording rate
+SETTLE = 0.3  # s at the start pose before the motion starts
+TEACHER_GAIN = 50.0  # 1/s, the hand tasks' feedback gain while demonstrating
 
 
-def demonstration_areas(n: int, base: AreaPose, spread: float = np.deg2rad(12.0), shift: float = 0.03,
-                        seed: int = 0) -> list[AreaPose]:
+def demonstration_areas(
+    n: int, base: AreaPose, spread: float = np.deg2rad(12.0), shift: float = 0.03, seed: int = 0
+) -> list[AreaPose]:
     """``n`` area poses around ``base``: turned about the torso axis over ``[-spread, spread]``
     (rad) and shifted by up to ``shift`` m, reproducibly (``seed``)."""
     rng = np.random.default_rng(seed)
@@ -50,12 +50,18 @@ class TeacherRun:
     recording: BimanualRecording
     motion: SweepMotion
     area: AreaPose
-    head: np.ndarray          # (T, 3) broom head, m, base frame
+    head: np.ndarray  # (T, 3) broom head, m, base frame
     statuses: dict[str, int]
 
 
-def demonstrate(scene: SweepScene, motion: SweepMotion, area: AreaPose, sim: Simulator | None = None,
-                stack: TaskStack | None = None, progress: Callable[[float], None] | None = None) -> TeacherRun:
+def demonstrate(
+    scene: SweepScene,
+    motion: SweepMotion,
+    area: AreaPose,
+    sim: Simulator | None = None,
+    stack: TaskStack | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> TeacherRun:
     """Run one demonstration in physics and record it at :data:`RATE`.
 
     Args:
@@ -91,8 +97,12 @@ def demonstrate(scene: SweepScene, motion: SweepMotion, area: AreaPose, sim: Sim
     recorder = None
     for k in range(total):
         if k == settle_ticks:  # samples the state now, then every 1 / RATE s of physics
-            recorder = Recorder(sim, frames=list(HAND_FRAMES.values()), objects=[f"{BROOM}_head"],
-                                every=int(round(1.0 / (RATE * sim.timestep))))
+            recorder = Recorder(
+                sim,
+                frames=list(HAND_FRAMES.values()),
+                objects=[f"{BROOM}_head"],
+                every=int(round(1.0 / (RATE * sim.timestep))),
+            )
         report = loop.tick()
         statuses[report.status.value] = statuses.get(report.status.value, 0) + 1
         if progress is not None and k % 500 == 0:
@@ -102,29 +112,45 @@ def demonstrate(scene: SweepScene, motion: SweepMotion, area: AreaPose, sim: Sim
     pose = {side: (data[f"{frame}/position"], data[f"{frame}/quaternion"]) for side, frame in HAND_FRAMES.items()}
     recording = BimanualRecording(
         time=np.arange(len(data["time"])) / RATE,  # exact stamps (the sampled clock, to 1e-12)
-        left_position=pose["left"][0], left_orientation=pose["left"][1],
-        right_position=pose["right"][0], right_orientation=pose["right"][1],
-        q=data["q"], v=data["v"], object_position=area.position, object_orientation=area.quaternion,
-        metadata={"robot": scene.robot.name, "base": "fixed", "joint_names": list(scene.robot.joint_names),
-                  "frames": dict(HAND_FRAMES), "object": AREA, "teacher": "scripted sweep (tpgmm_wbc.scenarios.sweeping)",
-                  "rate_hz": RATE, "area": {"center": list(area.center), "yaw": area.yaw},
-                  "motion": {k: v for k, v in motion.__dict__.items()}},
+        left_position=pose["left"][0],
+        left_orientation=pose["left"][1],
+        right_position=pose["right"][0],
+        right_orientation=pose["right"][1],
+        q=data["q"],
+        v=data["v"],
+        object_position=area.position,
+        object_orientation=area.quaternion,
+        metadata={
+            "robot": scene.robot.name,
+            "base": "fixed",
+            "joint_names": list(scene.robot.joint_names),
+            "frames": dict(HAND_FRAMES),
+            "object": AREA,
+            "teacher": "scripted sweep (tpgmm_wbc.scenarios.sweeping)",
+            "rate_hz": RATE,
+            "area": {"center": list(area.center), "yaw": area.yaw},
+            "motion": {k: v for k, v in motion.__dict__.items()},
+        },
     )
     if np.abs(recording.time - (data["time"] - data["time"][0])).max() > 1e-6:
         raise RuntimeError("recording clock drifted from the sampling rate")  # a bug, not an input error
     return TeacherRun(recording, motion, area, data[f"{BROOM}_head/position"], statuses)
 
 
-def demonstrations(scene: SweepScene, areas: list[AreaPose], seed: int = 1,
-                   progress: Callable[[int, float], None] | None = None) -> list[TeacherRun]:
+def demonstrations(
+    scene: SweepScene, areas: list[AreaPose], seed: int = 1, progress: Callable[[int, float], None] | None = None
+) -> list[TeacherRun]:
     """One demonstration per area pose, each with its own variation of the motion."""
     rng = np.random.default_rng(seed)
     sim, stack = scene.simulator(), scene.stack()
     runs = []
     for i, area in enumerate(areas):
         motion = varied(scene.motion, rng)
-        runs.append(demonstrate(scene, motion, area, sim, stack,
-                                progress=None if progress is None else (lambda f, i=i: progress(i, f))))
+        runs.append(
+            demonstrate(
+                scene, motion, area, sim, stack, progress=None if progress is None else (lambda f, i=i: progress(i, f))
+            )
+        )
     return runs
 
 

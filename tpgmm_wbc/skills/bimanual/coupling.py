@@ -68,7 +68,9 @@ class HandCoupling:
         try:
             d_right = np.linalg.solve(eye - self.right_from_left @ self.left_from_right, u)
         except np.linalg.LinAlgError:
-            raise InputError("coupling", "I - J_RL J_LR invertible (the hands must not follow each other fully)") from None
+            raise InputError(
+                "coupling", "I - J_RL J_LR invertible (the hands must not follow each other fully)"
+            ) from None
         return (eye - self.left_from_right) @ d_right
 
     def relative_error_ratio(self, push: object) -> float:
@@ -98,5 +100,6 @@ def mean_coupling(couplings: list[HandCoupling]) -> HandCoupling:
     """The entry-wise mean of several couplings (e.g. over the times of a push)."""
     if not couplings:
         raise InputError("couplings", "at least one HandCoupling", "none")
-    return HandCoupling(np.mean([c.left_from_right for c in couplings], axis=0),
-                        np.mean([c.right_from_left for c in couplings], axis=0))
+    return HandCoupling(
+        np.mean([c.left_from_right for c in couplings], axis=0), np.mean([c.right_from_left for c in couplings], axis=0)
+    )

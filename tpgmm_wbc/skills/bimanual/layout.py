@@ -24,12 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...learning import attractor as ds
+from ...checks import as_array, check_positive
+from ...errors import InputError
 from ...geometry import quaternion as quat
 from ...geometry import quaternion_kernels as qk
-from ...checks import as_array, check_positive
+from ...learning import attractor as ds
 from ...learning.demonstration import Demonstration
-from ...errors import InputError
 from ...learning.pose_frames import pose_task_parameters
 from ...learning.task_parameters import TaskParameters
 
@@ -162,7 +162,9 @@ def hand_target(mean: object, covariance: object, reference: object | None = Non
     mu = as_array(mean, "mean", (7,))
     sigma = as_array(covariance, "covariance", (7, 7))
     norm = check_positive(float(np.linalg.norm(mu[3:])), "|quaternion mean|")
-    return hand_target_of_checked(mu, sigma, norm, None if reference is None else as_array(reference, "reference", (4,)))
+    return hand_target_of_checked(
+        mu, sigma, norm, None if reference is None else as_array(reference, "reference", (4,))
+    )
 
 
 def hand_target_of_checked(mu: np.ndarray, sigma: np.ndarray, norm: float, reference: np.ndarray | None) -> HandTarget:
@@ -171,10 +173,14 @@ def hand_target_of_checked(mu: np.ndarray, sigma: np.ndarray, norm: float, refer
     e = mu[3:] / norm
     if reference is not None:
         e = qk.nearest_sign(e, reference)
-    return HandTarget(mu[:3].copy(), e, sigma[:3, :3].copy(), qk.tangent_covariance(mu[3:], sigma[3:, 3:], norm, "world"))
+    return HandTarget(
+        mu[:3].copy(), e, sigma[:3, :3].copy(), qk.tangent_covariance(mu[3:], sigma[3:, 3:], norm, "world")
+    )
 
 
-def split_output(mean: object, covariance: object, reference: tuple[object, object] | None = None) -> tuple[HandTarget, HandTarget]:
+def split_output(
+    mean: object, covariance: object, reference: tuple[object, object] | None = None
+) -> tuple[HandTarget, HandTarget]:
     """Per-hand attractors and covariances from a GMR output over ``xi[1:]`` (14-D).
 
     Args:
@@ -188,5 +194,7 @@ def split_output(mean: object, covariance: object, reference: tuple[object, obje
     mu = as_array(mean, "mean", (DIM - 1,))
     sigma = as_array(covariance, "covariance", (DIM - 1, DIM - 1))
     left, right = slice(0, 7), slice(7, 14)
-    return (hand_target(mu[left], sigma[left, left], None if reference is None else reference[0]),
-            hand_target(mu[right], sigma[right, right], None if reference is None else reference[1]))
+    return (
+        hand_target(mu[left], sigma[left, left], None if reference is None else reference[0]),
+        hand_target(mu[right], sigma[right, right], None if reference is None else reference[1]),
+    )

@@ -23,16 +23,25 @@ from pathlib import Path
 
 import numpy as np
 
-from . import layout as bimanual
-from ...geometry import quaternion as quat
 from ...checks import as_array
-from ...learning.demonstration import Demonstration, json_metadata
 from ...errors import FileFormatError, InputError
+from ...geometry import quaternion as quat
+from ...learning.demonstration import Demonstration, json_metadata
 from ...learning.storage import PathLike, read_archive, write_archive
+from . import layout as bimanual
 
 KIND = "bimanual_recording"
-_ARRAYS = ("time", "left_position", "left_orientation", "right_position", "right_orientation", "q", "v",
-           "object_position", "object_orientation")
+_ARRAYS = (
+    "time",
+    "left_position",
+    "left_orientation",
+    "right_position",
+    "right_orientation",
+    "q",
+    "v",
+    "object_position",
+    "object_orientation",
+)
 
 
 @dataclass
@@ -66,8 +75,13 @@ class BimanualRecording:
             raise InputError("time", "at least 2 strictly increasing time stamps")
         for side in ("left", "right"):
             setattr(self, f"{side}_position", as_array(getattr(self, f"{side}_position"), f"{side}_position", (n, 3)))
-            setattr(self, f"{side}_orientation", quat.check_unit(
-                as_array(getattr(self, f"{side}_orientation"), f"{side}_orientation", (n, 4)), f"{side}_orientation"))
+            setattr(
+                self,
+                f"{side}_orientation",
+                quat.check_unit(
+                    as_array(getattr(self, f"{side}_orientation"), f"{side}_orientation", (n, 4)), f"{side}_orientation"
+                ),
+            )
         self.q = as_array(self.q, "q", (n, None))
         self.v = as_array(self.v, "v", self.q.shape)
         self.object_position = as_array(self.object_position, "object_position", (3,))
@@ -83,21 +97,31 @@ class BimanualRecording:
         """Sampling rate, Hz."""
         return float((self.n_steps - 1) / (self.time[-1] - self.time[0]))
 
-    def demonstration(self, gains: bimanual.Gains = bimanual.Gains(), with_other_hand: bool = True,
-                      reference: object = quat.IDENTITY) -> Demonstration:
+    def demonstration(
+        self, gains: bimanual.Gains = bimanual.Gains(), with_other_hand: bool = True, reference: object = quat.IDENTITY
+    ) -> Demonstration:
         """Learning data: attractors (4.7, 4.9) and the frames of (4.3.2); see
         :func:`tpgmm_wbc.skills.bimanual.layout.attractor_demonstration` (time restarts at 0)."""
         return bimanual.attractor_demonstration(
-            self.time - self.time[0], self.left_position, self.left_orientation, self.right_position,
-            self.right_orientation, self.object_position, self.object_orientation, gains=gains,
-            with_other_hand=with_other_hand, reference=reference, metadata={"recording": self.metadata})
+            self.time - self.time[0],
+            self.left_position,
+            self.left_orientation,
+            self.right_position,
+            self.right_orientation,
+            self.object_position,
+            self.object_orientation,
+            gains=gains,
+            with_other_hand=with_other_hand,
+            reference=reference,
+            metadata={"recording": self.metadata},
+        )
 
     def save(self, path: PathLike) -> Path:
         """Write atomically to ``path`` (``.npz``, kind ``bimanual_recording``)."""
         return write_archive(path, KIND, {name: getattr(self, name) for name in _ARRAYS}, self.metadata)
 
     @classmethod
-    def load(cls, path: PathLike) -> "BimanualRecording":
+    def load(cls, path: PathLike) -> BimanualRecording:
         """Read a file written by :meth:`save` (or in its layout).
 
         Raises:

@@ -72,8 +72,16 @@ from ...learning.pose_frames import PoseFrameBuilder
 from ...learning.tpgmm import TPGMM
 from ..skill import Skill, TaskCommand
 from .coupling import HandCoupling
-from .layout import (LEFT_ORIENTATION, LEFT_POSITION, RIGHT_ORIENTATION, RIGHT_POSITION, TIME, Gains, HandTarget,
-                     hand_target_of_checked)
+from .layout import (
+    LEFT_ORIENTATION,
+    LEFT_POSITION,
+    RIGHT_ORIENTATION,
+    RIGHT_POSITION,
+    TIME,
+    Gains,
+    HandTarget,
+    hand_target_of_checked,
+)
 
 if TYPE_CHECKING:
     from ...control.model import ControlModel
@@ -107,8 +115,10 @@ class SkillTiming:
 
 SIDES = ("left", "right")
 # Each arm's coordinates [t, x, e] in the 15-D layout [t, x^L, e^L, x^R, e^R].
-ARM_DIMS = {"left": np.r_[TIME, LEFT_POSITION.start:LEFT_ORIENTATION.stop],
-            "right": np.r_[TIME, RIGHT_POSITION.start:RIGHT_ORIENTATION.stop]}
+ARM_DIMS = {
+    "left": np.r_[TIME, LEFT_POSITION.start : LEFT_ORIENTATION.stop],
+    "right": np.r_[TIME, RIGHT_POSITION.start : RIGHT_ORIENTATION.stop],
+}
 
 
 def arm_model(model: TPGMM, side: str) -> TPGMM:
@@ -117,7 +127,9 @@ def arm_model(model: TPGMM, side: str) -> TPGMM:
     if side not in ARM_DIMS:
         raise InputError("side", "'left' or 'right'", repr(side))
     dims = ARM_DIMS[side]
-    return TPGMM(model.priors, [m[:, dims] for m in model.means], [c[:, dims[:, None], dims] for c in model.covariances])
+    return TPGMM(
+        model.priors, [m[:, dims] for m in model.means], [c[:, dims[:, None], dims] for c in model.covariances]
+    )
 
 
 # An arm's coordinates [t, x, e] in its 8-D model.
@@ -131,8 +143,9 @@ def without_pose_coupling(arm: TPGMM) -> TPGMM:
     are unchanged; only the product of frames no longer trades one for the other."""
     if set(arm.local_dims) != {8}:
         raise InputError("arm", "an arm's 8-D [t, x, e] model (arm_model)", f"dimensions {arm.local_dims}")
-    return TPGMM(arm.priors, arm.means,
-                 [independent_given(c, ARM_TIME, ARM_POSITION, ARM_ORIENTATION) for c in arm.covariances])
+    return TPGMM(
+        arm.priors, arm.means, [independent_given(c, ARM_TIME, ARM_POSITION, ARM_ORIENTATION) for c in arm.covariances]
+    )
 
 
 class BimanualSkill(Skill):
@@ -174,14 +187,26 @@ class BimanualSkill(Skill):
     FRAMES = {"left": "left_tool", "right": "right_tool"}
     TASKS = {"left": ("left_position", "left_orientation"), "right": ("right_position", "right_orientation")}
 
-    def __init__(self, model: TPGMM, object_position: object, object_orientation: object, gains: Gains = Gains(),
-                 compliance: float = 0.0, pose_coupling: bool = False, frames: dict[str, str] | None = None,
-                 tasks: dict[str, tuple[str, str]] | None = None, delay: float = 0.0):
+    def __init__(
+        self,
+        model: TPGMM,
+        object_position: object,
+        object_orientation: object,
+        gains: Gains = Gains(),
+        compliance: float = 0.0,
+        pose_coupling: bool = False,
+        frames: dict[str, str] | None = None,
+        tasks: dict[str, tuple[str, str]] | None = None,
+        delay: float = 0.0,
+    ):
         if not (0.0 <= compliance <= 1.0):
             raise InputError("compliance", "a fraction in [0, 1]", repr(compliance))
         if model.n_frames not in (1, 2) or set(model.local_dims) != {15}:
-            raise InputError("model", "a 15-D bimanual TP-GMM with 1 (object) or 2 (other hand, object) frames",
-                             f"{model.n_frames} frames of dimensions {model.local_dims}")
+            raise InputError(
+                "model",
+                "a 15-D bimanual TP-GMM with 1 (object) or 2 (other hand, object) frames",
+                f"{model.n_frames} frames of dimensions {model.local_dims}",
+            )
         self.compliance = float(compliance)
         self.model = model
         self.with_other_hand = model.n_frames == 2
@@ -198,7 +223,9 @@ class BimanualSkill(Skill):
         self.frames = dict(self.FRAMES if frames is None else frames)
         self.tasks = dict(self.TASKS if tasks is None else tasks)
         if set(self.frames) != set(SIDES) or set(self.tasks) != set(SIDES):
-            raise InputError("frames, tasks", "one entry per side (left, right)", f"{sorted(self.frames)}, {sorted(self.tasks)}")
+            raise InputError(
+                "frames, tasks", "one entry per side (left, right)", f"{sorted(self.frames)}, {sorted(self.tasks)}"
+            )
         self.task_names = tuple(name for side in SIDES for name in self.tasks[side])
         if not (np.isfinite(delay) and delay >= 0.0):
             raise InputError("delay", "a non-negative number of seconds", repr(delay))
@@ -229,8 +256,10 @@ class BimanualSkill(Skill):
 
     def _start_springs(self, side: str, position: np.ndarray, orientation: np.ndarray) -> None:
         kp, kv = self._gains[side]
-        self.springs[side] = (PositionSpringDamper(kp, kv, position),
-                              OrientationSpringDamper(self.gains.ko, self.gains.kw, orientation))
+        self.springs[side] = (
+            PositionSpringDamper(kp, kv, position),
+            OrientationSpringDamper(self.gains.ko, self.gains.kw, orientation),
+        )
 
     def _model_orientations(self) -> dict[str, np.ndarray]:
         """Each hand's mean orientation in the base frame as the object frame sees it (the
@@ -243,8 +272,14 @@ class BimanualSkill(Skill):
             out[side] = quat.multiply(self.object_orientation, q)
         return out
 
-    def attractors(self, time: float, left_position: object, left_orientation: object, right_position: object,
-                   right_orientation: object) -> tuple[HandTarget, HandTarget]:
+    def attractors(
+        self,
+        time: float,
+        left_position: object,
+        left_orientation: object,
+        right_position: object,
+        right_orientation: object,
+    ) -> tuple[HandTarget, HandTarget]:
         """Steps 1–2: the frames from the measured poses and the GMR attractors at ``time`` s."""
         start = perf_counter()
         xl, xr = as_array(left_position, "left_position", (3,)), as_array(right_position, "right_position", (3,))
@@ -266,16 +301,27 @@ class BimanualSkill(Skill):
         self.timing.frames, self.timing.tpgmm = middle - start, end - middle
         return left, right
 
-    def coupling(self, time: float, left_position: object, left_orientation: object, right_position: object,
-                 right_orientation: object, step: float = 1e-5) -> HandCoupling:
+    def coupling(
+        self,
+        time: float,
+        left_position: object,
+        left_orientation: object,
+        right_position: object,
+        right_orientation: object,
+        step: float = 1e-5,
+    ) -> HandCoupling:
         """How each hand's attractor follows the other hand's measured pose at ``time`` s and
         these poses: central differences (``step`` m and rad) of :meth:`attractors`, on
         positions and on rotation vectors, base-frame axes
         (:class:`~tpgmm_wbc.skills.bimanual.coupling.HandCoupling`). Zero with P = 1. The skill's state
         (spring–dampers, quaternion sign references) is left as it was."""
         step = check_positive(step, "step")
-        base = [as_array(left_position, "left_position", (3,)), quat.check_unit(left_orientation, "left_orientation"),
-                as_array(right_position, "right_position", (3,)), quat.check_unit(right_orientation, "right_orientation")]
+        base = [
+            as_array(left_position, "left_position", (3,)),
+            quat.check_unit(left_orientation, "left_orientation"),
+            as_array(right_position, "right_position", (3,)),
+            quat.check_unit(right_orientation, "right_orientation"),
+        ]
         saved, timing = dict(self._reference), SkillTiming(**vars(self.timing))
 
         def attractor(side: str, pose: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -305,8 +351,15 @@ class BimanualSkill(Skill):
         self._reference, self.timing = saved, timing
         return HandCoupling(jacobians["left"], jacobians["right"])
 
-    def step(self, time: float, dt: float, left_position: object, left_orientation: object, right_position: object,
-             right_orientation: object) -> tuple[HandCommand, HandCommand]:
+    def step(
+        self,
+        time: float,
+        dt: float,
+        left_position: object,
+        left_orientation: object,
+        right_position: object,
+        right_orientation: object,
+    ) -> tuple[HandCommand, HandCommand]:
         """One tick: attractors (steps 1–2), then the spring–dampers (step 3) over ``dt`` s.
 
         Args:
@@ -321,8 +374,10 @@ class BimanualSkill(Skill):
         dt = check_positive(dt, "dt")
         targets = self.attractors(time, left_position, left_orientation, right_position, right_orientation)
         start = perf_counter()
-        measured = {"left": (np.asarray(left_position, float), np.asarray(left_orientation, float)),
-                    "right": (np.asarray(right_position, float), np.asarray(right_orientation, float))}
+        measured = {
+            "left": (np.asarray(left_position, float), np.asarray(left_orientation, float)),
+            "right": (np.asarray(right_position, float), np.asarray(right_orientation, float)),
+        }
         beta = self.compliance
         out = []
         for side, target in zip(SIDES, targets):
@@ -336,8 +391,8 @@ class BimanualSkill(Skill):
                 pull = qk.log(quat.nearest_sign(qk.mul(e_m, qk.conj(e)), quat.IDENTITY))
                 orientation.orientation = qk.mul(qk.exp(beta * pull), e)
             # (4.6), (4.8), semi-implicit Euler: velocity first, then the pose with it
-            x, v = position.step(target.position, dt)
-            e, w = orientation.step(target.orientation, dt)
+            x, v = position.advance(target.position, dt)  # the attractors are checked GMR outputs
+            e, w = orientation.advance(target.orientation, dt)
             out.append(HandCommand(target, x, e, v, w))
         self.timing.dynamics = perf_counter() - start
         return out[0], out[1]
@@ -362,6 +417,7 @@ class BimanualSkill(Skill):
             position_task, orientation_task = self.tasks[side]
             target = command.target
             out[position_task] = TaskCommand(command.position, command.velocity, target.position_covariance)
-            out[orientation_task] = TaskCommand(command.orientation, command.angular_velocity,
-                                                target.orientation_covariance)
+            out[orientation_task] = TaskCommand(
+                command.orientation, command.angular_velocity, target.orientation_covariance
+            )
         return out
