@@ -16,7 +16,7 @@ would always run the same variant right after mink, with mink's data in the cach
 Reports the median tick of each variant, the ratios to mink and the largest difference of
 final joint angles between ours and mink (same diagonal-weight problem).
 
-    MUJOCO_GL=egl /work/venv/bin/python benchmarks/bench_controller.py [--ticks 2000] [--warmup 200]
+    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_controller.py [--ticks 2000] [--warmup 200]
 """
 
 from __future__ import annotations

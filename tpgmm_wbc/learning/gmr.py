@@ -18,8 +18,8 @@ class GMRResult:
     """GMR output for ``N`` inputs.
 
     Attributes:
-        mean: ``(N, O)``, the moment-matched mean (3.44).
-        covariance: ``(N, O, O)``, the moment-matched covariance (3.45, 3.46).
+        mean: ``(N, O)``, the moment-matched mean (3.45; the approximation is 3.44).
+        covariance: ``(N, O, O)``, the moment-matched covariance (3.46).
         activations: ``(N, K)``, ``h_k(x_I)`` (3.43), summing to one over K.
         component_covariances: ``(K, O, O)`` or ``(N, K, O, O)``, the conditional
             covariances (3.42), which do not depend on the input.
@@ -173,8 +173,8 @@ def _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov):
 def _moments_per_input(h, diff, mu_o, gain, cond_cov):
     """As :func:`_moments_fixed` for a mixture that differs per input."""
     comp_means = mu_o + np.einsum("nkoi,nki->nko", gain, diff)  # (3.41)
-    mean = np.einsum("nk,nko->no", h, comp_means)  # (3.44)
+    mean = np.einsum("nk,nko->no", h, comp_means)  # (3.45)
     spread = (comp_means - mean[:, None, :]) * np.sqrt(h)[:, :, None]
     within = np.einsum("nk,nkij->nij", h, cond_cov)
-    covariance = within + np.einsum("nki,nkj->nij", spread, spread)  # (3.45, 3.46)
+    covariance = within + np.einsum("nki,nkj->nij", spread, spread)  # (3.46)
     return comp_means, mean, covariance

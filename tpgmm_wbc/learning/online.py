@@ -186,11 +186,11 @@ class OnlineTPGMR:
         h /= h.sum(axis=1, keepdims=True)
         cond_cov = np.linalg.inv(lam_oo[:, active])  # (B, k, O, O)
         means = y[:, active] - (z[:, active] @ x[:, None, :, None])[..., 0]  # conditional means (B, k, O), (3.41)
-        mean = np.einsum("bk,bko->bo", h, means)  # (3.44)
+        mean = np.einsum("bk,bko->bo", h, means)  # (3.45)
         spread = means - mean[:, None]
         covariance = np.einsum("bk,bkij->bij", h, cond_cov) + np.einsum(
             "bk,bki,bkj->bij", h, spread, spread
-        )  # (3.45, 3.46)
+        )  # (3.46)
         if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
             raise NonFiniteError("output", "a finite mean and covariance (task parameters too large?)")
         return mean, covariance

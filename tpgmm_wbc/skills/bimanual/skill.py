@@ -46,9 +46,11 @@ along y). Closed through the measured poses, that coupling is what made P = 2 ke
 relative *angle* between the hands worse than P = 1 under a push (docs/sweeping.md).
 With P = 1 it changes nothing (one fixed frame).
 
-The caller puts the result into its QP: each hand's desired pose as the target of its
-position and orientation tasks (with a feedback gain), its velocity as their feed-forward,
-and each task's weight as the learned precision ``Sigma^-1`` (see ``scenarios/sweeping``).
+As a :class:`~tpgmm_wbc.skills.skill.Skill` (:meth:`BimanualSkill.update`, the control
+loop's skill stage) the result goes into the QP through the one bridge
+(:func:`tpgmm_wbc.skills.skill.apply`): each hand's desired pose as the target of its
+position and orientation tasks (whose gains set the feedback), its velocity as their
+feed-forward, and each task's weight as the learned precision ``Sigma^-1``.
 (Driving the QP with the spring acting on the measured pose alone, ``compliance=1``, is
 unstable on our position-servoed joints: their lag enters the spring–damper loop.)
 """
