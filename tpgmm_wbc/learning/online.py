@@ -188,9 +188,7 @@ class OnlineTPGMR:
         means = y[:, active] - (z[:, active] @ x[:, None, :, None])[..., 0]  # conditional means (B, k, O), (3.41)
         mean = np.einsum("bk,bko->bo", h, means)  # (3.45)
         spread = means - mean[:, None]
-        covariance = np.einsum("bk,bkij->bij", h, cond_cov) + np.einsum(
-            "bk,bki,bkj->bij", h, spread, spread
-        )  # (3.46)
+        covariance = np.einsum("bk,bkij->bij", h, cond_cov) + np.einsum("bk,bki,bkj->bij", h, spread, spread)  # (3.46)
         if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
             raise NonFiniteError("output", "a finite mean and covariance (task parameters too large?)")
         return mean, covariance
