@@ -31,6 +31,7 @@ _EXPORTS = {
     "GMM": "learning.gmm",
     "TPGMM": "learning.tpgmm",
     "TaskParameters": "learning.task_parameters",
+    "pose_task_parameters": "learning.pose_frames",
     "OnlineTPGMR": "learning.online",
     "Demonstration": "learning.demonstration",
     "Dataset": "learning.demonstration",
@@ -84,6 +85,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, eagerly
     from .learning.demonstration import Dataset, Demonstration
     from .learning.gmm import GMM
     from .learning.online import OnlineTPGMR
+    from .learning.pose_frames import pose_task_parameters
     from .learning.storage import load_dataset, load_model, save_dataset, save_model
     from .learning.task_parameters import TaskParameters
     from .learning.tpgmm import TPGMM
