@@ -122,3 +122,165 @@ def test_written_files_get_the_usual_permissions(tmp_path, dataset):
     mask = os.umask(0)
     os.umask(mask)
     assert path.stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+# ------------------------------------------------- malformed files (issue 13, item 4)
+def _tpgmm(n_frames=3, n_components=2, dim=2):
+    rng = np.random.default_rng(0)
+    means = [rng.normal(size=(n_components, dim)) for _ in range(n_frames)]
+    covariances = [np.stack([np.eye(dim)] * n_components) for _ in range(n_frames)]
+    return TPGMM(np.full(n_components, 1.0 / n_components), means, covariances)
+
+
+def _rewrite(source, target, mutate, kind="tpgmm"):
+    """Copy an archive with its arrays and header changed by ``mutate(arrays, header)``."""
+    arrays, header = storage.read_archive(source, kind)
+    mutate(arrays, header)
+    arrays[storage.HEADER_KEY] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez(target, **arrays)
+    return target
+
+
+def _no_pickle_advice(message):
+    return "pickle" not in message and "allow_pickle" not in message
+
+
+def test_npy_file_renamed_npz_is_a_format_error(tmp_path):
+    path = tmp_path / "array.npz"
+    with open(path, "wb") as stream:
+        np.save(stream, np.zeros(3))
+    for load in (storage.load_model, storage.load_dataset):
+        with pytest.raises(FileFormatError) as info:
+            load(path)
+        assert str(path) in str(info.value) and ".npy" in info.value.problem, str(info.value)
+
+
+@pytest.mark.parametrize("content", [b"hello world\n", b"", b"\x80\x04K\x01.", b"PK\x03\x04 not really a zip"])
+def test_foreign_bytes_renamed_npz_get_no_pickle_advice(tmp_path, content):
+    path = tmp_path / "notes.npz"
+    path.write_bytes(content)
+    with pytest.raises(FileFormatError) as info:
+        storage.load_model(path)
+    assert str(path) in str(info.value) and "expected" in info.value.problem, str(info.value)
+    assert _no_pickle_advice(str(info.value)), str(info.value)
+
+
+def test_object_array_in_an_archive_gets_no_pickle_advice(tmp_path):
+    path = tmp_path / "objects.npz"
+    np.savez(path, priors=np.array([{"a": 1}], dtype=object), __header__=np.zeros(2, dtype=np.uint8))
+    with pytest.raises(FileFormatError) as info:
+        storage.load_model(path)
+    assert "priors" in info.value.problem and _no_pickle_advice(str(info.value)), str(info.value)
+
+
+def test_member_that_is_not_a_numpy_array_is_a_format_error(tmp_path):
+    path = storage.save_model(tmp_path / "m.npz", _tpgmm())
+    with zipfile.ZipFile(path, "a") as archive:
+        archive.writestr("readme.txt", "not an array")
+    with pytest.raises(FileFormatError, match="readme.txt"):
+        storage.load_model(path)
+
+
+@pytest.mark.parametrize("metadata", ["drop", [1, 2], "text", None, 3])
+@pytest.mark.parametrize("kind", ["tpgmm", "gmm", "dataset"])
+def test_header_without_a_metadata_mapping_is_a_format_error(tmp_path, dataset, kind, metadata):
+    if kind == "dataset":
+        path = storage.save_dataset(tmp_path / "d.npz", dataset)
+    elif kind == "gmm":
+        path = storage.save_model(tmp_path / "g.npz", GMM.fit(dataset.data(), 2))
+    else:
+        path = storage.save_model(tmp_path / "m.npz", _tpgmm())
+
+    def mutate(arrays, header):
+        if metadata == "drop":
+            del header["metadata"]
+        else:
+            header["metadata"] = metadata
+
+    bad = _rewrite(path, tmp_path / "bad.npz", mutate, kind)
+    with pytest.raises(FileFormatError) as info:
+        storage.load_dataset(bad) if kind == "dataset" else storage.load_model(bad, kind)
+    assert str(bad) in str(info.value) and "metadata" in info.value.problem, str(info.value)
+
+
+@pytest.mark.parametrize(
+    "change, problem",
+    [
+        ({"n_frames": 2}, "n_frames"),  # the third frame's arrays would be dropped
+        ({"n_frames": 4}, "means_3"),
+        ({"n_components": 3}, "n_components"),
+        ({"dims": [2, 2, 3]}, "dims"),
+        ({"dims": [2, 2]}, "dims"),
+    ],
+)
+def test_tpgmm_header_disagreeing_with_the_arrays_is_refused(tmp_path, change, problem):
+    path = storage.save_model(tmp_path / "m.npz", _tpgmm())
+    bad = _rewrite(path, tmp_path / "bad.npz", lambda arrays, header: header["metadata"].update(change))
+    with pytest.raises(FileFormatError) as info:
+        storage.load_model(bad)
+    assert problem in info.value.problem, str(info.value)
+
+
+def test_arrays_the_header_does_not_name_are_refused(tmp_path, dataset):
+    path = storage.save_model(tmp_path / "m.npz", _tpgmm())
+    extra = _rewrite(path, tmp_path / "extra.npz", lambda arrays, header: arrays.update(extra=np.zeros(2)))
+    with pytest.raises(FileFormatError, match="extra"):
+        storage.load_model(extra)
+    gmm = storage.save_model(tmp_path / "g.npz", GMM.fit(dataset.data(), 2))
+    bad = _rewrite(gmm, tmp_path / "g3.npz", lambda arrays, header: header["metadata"].update(n_components=3), "gmm")
+    with pytest.raises(FileFormatError, match="n_components"):
+        storage.load_model(bad, "gmm")
+    demos = storage.save_dataset(tmp_path / "d.npz", dataset)
+
+    def forget_last(arrays, header):
+        header["metadata"]["demonstrations"].pop()
+
+    fewer = _rewrite(demos, tmp_path / "fewer.npz", forget_last, "dataset")
+    with pytest.raises(FileFormatError, match="d3_time"):
+        storage.load_dataset(fewer)
+
+
+@pytest.mark.parametrize(
+    "where, key",
+    [("header", "version"), ("metadata", "n_frames"), ("metadata", "n_components")],  # JSON true
+)
+def test_booleans_are_not_integers_in_headers(tmp_path, where, key):
+    path = storage.save_model(tmp_path / "m.npz", _tpgmm(n_frames=1, n_components=1))
+
+    def mutate(arrays, header):
+        (header if where == "header" else header["metadata"])[key] = True
+
+    bad = _rewrite(path, tmp_path / "bad.npz", mutate)
+    with pytest.raises(FileFormatError) as info:
+        storage.load_model(bad)
+    assert key in info.value.problem and "got true" in info.value.problem, str(info.value)
+
+
+@pytest.mark.parametrize(
+    "mutate, problem",
+    [
+        (lambda meta: meta["demonstrations"][0].update(frames="two"), "frames"),
+        (lambda meta: meta["demonstrations"][0]["frames"][0].update(pinv_given="yes"), "pinv_given"),
+        (lambda meta: meta["demonstrations"][0].update(has_local=1), "has_local"),
+        (lambda meta: meta["demonstrations"][0]["frames"][0].update(name=7), "name"),
+        (lambda meta: meta["demonstrations"].__setitem__(0, "demo"), "demonstrations[0]"),
+        (lambda meta: meta.update(dataset=[1]), "dataset"),
+    ],
+)
+def test_dataset_header_of_the_wrong_types_is_refused(tmp_path, dataset, mutate, problem):
+    path = storage.save_dataset(tmp_path / "d.npz", dataset)
+    bad = _rewrite(path, tmp_path / "bad.npz", lambda arrays, header: mutate(header["metadata"]), "dataset")
+    with pytest.raises(FileFormatError) as info:
+        storage.load_dataset(bad)
+    assert problem in info.value.problem, str(info.value)
+
+
+def test_metadata_cannot_contradict_the_model_structure(tmp_path):
+    model = _tpgmm()
+    with pytest.raises(InputError, match="n_frames"):
+        storage.save_model(tmp_path / "m.npz", model, metadata={"n_frames": 1})
+    # the same values (e.g. metadata read back from a file) are fine
+    path = storage.save_model(tmp_path / "m.npz", model)
+    _, header = storage.read_archive(path, "tpgmm")
+    again = storage.save_model(tmp_path / "again.npz", model, metadata=header["metadata"])
+    assert storage.load_model(again).n_frames == 3

@@ -15,6 +15,7 @@ Relative model paths are relative to the stack file's folder. Every problem rais
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ from ..control.stack import Node, StackBuilder
 from ..control.stack.schema import LEARNED_KEYS, LEARNED_TYPES
 from ..control.tasks import OrientationTask, PositionTask, Task
 from ..errors import FileFormatError, InputError
-from ..learning.storage import load_model, read_archive
+from ..learning.storage import read_model
 from ..learning.tpgmm import TPGMM
 from .bimanual.skill import BimanualSkill
 from .learned_model import LearnedModel
@@ -38,14 +39,38 @@ def _model_path(builder: StackBuilder, node: Node) -> Path:
 
 
 def _read_model(node: Node, path: Path) -> tuple[TPGMM, dict[str, Any]]:
-    """A TP-GMM file and its metadata, or a located error."""
+    """A TP-GMM file and its metadata (a mapping: the storage checks it), or a located error."""
     try:
-        model = load_model(path, "tpgmm")
-        _, header = read_archive(path, "tpgmm")
+        model, metadata = read_model(path, "tpgmm")
     except FileFormatError as exc:
         raise node.error("an existing tpgmm-wbc TP-GMM file (storage.save_model)", exc.problem) from None
-    metadata = header.get("metadata", {}) or {}
-    return model, metadata if isinstance(metadata, Mapping) else {}
+    return model, metadata
+
+
+def _is_dimensions(value: object) -> bool:
+    """A non-empty list of integers (JSON ``true`` is not an integer)."""
+    return (
+        isinstance(value, list)
+        and len(value) > 0
+        and all(isinstance(d, int) and not isinstance(d, bool) and d >= 0 for d in value)
+    )
+
+
+def _model_io(node: Node, path: Path, metadata: Mapping[str, Any]) -> tuple[list[int], dict[str, list[int]]]:
+    """The metadata's ``inputs`` (default ``[0]``) and ``outputs`` (default none), checked."""
+    inputs = metadata.get("inputs", [0])
+    if not _is_dimensions(inputs):
+        raise node.error(
+            f"a TP-GMM file whose metadata 'inputs' is a list of dimensions (integers >= 0) ({path.name})",
+            f"inputs {json.dumps(inputs)}",
+        )
+    outputs = metadata.get("outputs", {})
+    if not isinstance(outputs, Mapping) or not all(_is_dimensions(dims) for dims in outputs.values()):
+        raise node.error(
+            f"a TP-GMM file whose metadata 'outputs' maps names to lists of dimensions (integers >= 0) ({path.name})",
+            f"outputs {json.dumps(outputs)}",
+        )
+    return inputs, dict(outputs)
 
 
 # ----------------------------------------------------------------------- skill types
@@ -126,10 +151,9 @@ class SkillEntries:
         if path in self.models:
             return self.models[path]
         model, metadata = _read_model(node, path)
-        inputs = metadata.get("inputs", [0])
-        outputs = metadata.get("outputs", {})
+        inputs, outputs = _model_io(node, path, metadata)
         try:
-            learned = LearnedModel(path, model, inputs, outputs if isinstance(outputs, Mapping) else {})
+            learned = LearnedModel(path, model, inputs, outputs)
         except (InputError, TypeError, ValueError) as exc:
             raise node.error(
                 "a TP-GMM whose frames share one local dimension and whose metadata 'inputs' are dimensions of it",

@@ -27,7 +27,7 @@ from ...checks import as_array
 from ...errors import FileFormatError, InputError
 from ...geometry import quaternion as quat
 from ...learning.demonstration import Demonstration, json_metadata
-from ...learning.storage import PathLike, read_archive, write_archive
+from ...learning.storage import PathLike, read_archive, require_arrays, write_archive
 from . import layout as bimanual
 
 KIND = "bimanual_recording"
@@ -127,11 +127,9 @@ class BimanualRecording:
         Raises:
             FileFormatError: not such a file, a missing array, or arrays that do not fit.
         """
-        arrays, header = read_archive(path, KIND)
-        missing = [name for name in _ARRAYS if name not in arrays]
-        if missing:
-            raise FileFormatError(path, f"missing arrays {missing}")
+        arrays, header = read_archive(path, KIND)  # checks the header and its metadata mapping
+        values = require_arrays(arrays, path, _ARRAYS)  # present, and real numbers
         try:
-            return cls(**{name: arrays[name] for name in _ARRAYS}, metadata=header.get("metadata", {}))
+            return cls(**dict(zip(_ARRAYS, values)), metadata=header["metadata"])
         except InputError as exc:
             raise FileFormatError(path, f"inconsistent recording arrays: {exc}") from None
