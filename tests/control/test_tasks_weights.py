@@ -16,6 +16,7 @@ from tpgmm_wbc.control import (
     SolveStatus,
     TaskDefinitionError,
     WeightError,
+    weight_factor,
     weight_matrix,
 )
 from tpgmm_wbc.errors import ShapeError
@@ -145,3 +146,64 @@ def test_a_target_never_set_is_reported_not_raised():
     result = Controller(robot, [PositionTask("left_hand", name="reach")]).solve(robot.home)
     assert result.status is SolveStatus.ERROR and "reach.target" in result.message
     assert np.array_equal(result.velocity, np.zeros(len(robot.joint_names)))
+
+
+# ------------------------------------------- weights the QP can use (issue 13, item 5)
+@pytest.mark.parametrize("weight", [np.diag([1.0, -1e-14, 1.0]), [1.0, -1e-14, 1.0]])
+def test_tiny_negative_diagonal_entries_are_clipped_and_the_factor_is_finite(weight):
+    matrix = weight_matrix(weight, 3)
+    assert np.array_equal(matrix, np.diag([1.0, 0.0, 1.0]))
+    assert np.array_equal(weight_factor(np.diag([1.0, -1e-14, 1.0])), np.diag([1.0, 0.0, 1.0]))
+    task = PositionTask("left_hand", weight=weight, name="reach")
+    assert np.isfinite(task.factor).all() and np.array_equal(task.factor.T @ task.factor, matrix)
+
+
+def test_tiny_negative_eigenvalue_of_a_full_matrix_is_clipped():
+    rotation, _ = np.linalg.qr(np.random.default_rng(3).normal(size=(3, 3)))
+    weight = (rotation * [2.0, -1e-13, 1.0]) @ rotation.T
+    weight = 0.5 * (weight + weight.T)
+    matrix = weight_matrix(weight, 3)
+    assert np.linalg.eigvalsh(matrix)[0] >= -1e-15
+    factor = weight_factor(weight)
+    assert np.isfinite(factor).all() and np.abs(factor.T @ factor - weight).max() < 1e-12
+
+
+@pytest.mark.parametrize(
+    "weight",
+    [1e300, [1.0, 1e300, 1.0], 1.0001e8, np.eye(3) * 1e9, np.array([[1e9, 2e8, 0], [2e8, 1e9, 0], [0, 0, 1]])],
+)
+def test_weights_above_the_bound_are_refused_naming_it(weight):
+    with pytest.raises(WeightError) as info:
+        weight_matrix(weight, 3, "reach.weight")
+    assert "reach.weight" in str(info.value) and "MAX_WEIGHT" in str(info.value) and "1e+08" in str(info.value)
+    assert np.array_equal(weight_matrix(1e8, 3), 1e8 * np.eye(3))  # the bound itself (weights.MAX_WEIGHT) is allowed
+
+
+@pytest.mark.parametrize(
+    "weight",
+    [
+        [1.0, 1e-11, 1.0],
+        np.diag([1e6, 1e-5, 1.0]),
+        (lambda r: (r * [1.0, 1e-12, 1.0]) @ r.T)(np.linalg.qr(np.random.default_rng(4).normal(size=(3, 3)))[0]),
+    ],
+)
+def test_ill_conditioned_weights_are_refused_naming_the_bound(weight):
+    weight = np.asarray(weight)
+    if weight.ndim == 2:
+        weight = 0.5 * (weight + weight.T)
+    with pytest.raises(WeightError) as info:
+        weight_matrix(weight, 3, "reach.weight")
+    assert "MAX_CONDITION" in str(info.value) and "1e+10" in str(info.value), str(info.value)
+
+
+def test_zero_and_singular_weights_are_not_ill_conditioned():
+    assert np.array_equal(weight_matrix([1.0, 0.0, 1e-10], 3), np.diag([1.0, 0.0, 1e-10]))  # ratio 1e10: the bound
+    assert np.array_equal(weight_matrix(0.0, 3), np.zeros((3, 3)))
+    rank_one = np.outer([1.0, 2.0, 3.0], [1.0, 2.0, 3.0]) / 7.0  # exact zero eigenvalues, computed as ~1e-17
+    assert np.abs(weight_factor(rank_one).T @ weight_factor(rank_one) - rank_one).max() < 1e-12
+
+
+@pytest.mark.parametrize("weight", [np.full((3, 3), np.nan), np.eye(3) * 1e300, np.diag([1.0, -1.0, 1.0]), np.ones(3)])
+def test_weight_factor_validates_its_input(weight):
+    with pytest.raises(WeightError):
+        weight_factor(weight)

@@ -18,8 +18,66 @@ import scipy.linalg
 
 from .errors import WeightError
 
-# Relative tolerance for symmetry and for negative eigenvalues of a "PSD" weight.
+#: Relative tolerance for symmetry and for negative eigenvalues of a "PSD" weight: an
+#: eigenvalue (or diagonal entry) in ``[-PSD_TOLERANCE * largest, 0)`` is rounding of a
+#: zero and is clipped to exactly zero (its factor row is 0, never NaN).
 PSD_TOLERANCE = 1e-10
+#: Largest ratio of the largest to the smallest positive eigenvalue of a weight (its
+#: condition number on the directions it weighs). 1 / PSD_TOLERANCE: an eigenvalue smaller
+#: than that fraction of the largest cannot be told from the rounding forgiven above, so it
+#: must be 0 or at least ``largest / MAX_CONDITION``; at the bound the factor still
+#: reproduces every eigenvalue to ~1e-6 relative.
+MAX_CONDITION = 1e10
+#: Largest magnitude of a weight's entries. Measured on Talos (tasks/talos_hands.yaml:
+#: damping 1e-12, posture weight 1e-3) with one hand's weight raised: daqp, proxqp and osqp
+#: solve every tick, the velocity agreeing with a QR least-squares solution of the same
+#: objective to 4e-5 at 1e8; the error grows as ~4e-13 x weight (0.4 at 1e12), proxqp
+#: stops converging at 1e13 and daqp fails its first attempt from ~1e50. See docs/task_stacks.md.
+MAX_WEIGHT = 1e8
+# Positive eigenvalues of a full (non-diagonal) matrix up to this many ulps of the largest,
+# times the dimension, are rounding of exact zeros (e.g. a rank-deficient A A^T).
+_ROUNDING_ULPS = 64
+
+
+def _shape_error(name: str, m: int, got: str) -> WeightError:
+    return WeightError(name, f"a scalar, an ({m},) vector or an ({m}, {m}) matrix", got)
+
+
+def _check_magnitude(array: np.ndarray, name: str) -> None:
+    if not np.isfinite(array).all():
+        raise WeightError(name, "finite values", "NaN or infinity")
+    largest = float(np.abs(array).max(initial=0.0))
+    if largest > MAX_WEIGHT:
+        raise WeightError(
+            name,
+            f"entries of magnitude at most {MAX_WEIGHT:.0e} (weights.MAX_WEIGHT, a well-posed QP)",
+            f"{largest:.6g}",
+        )
+
+
+def _check_condition(values: np.ndarray, largest: float, floor: float, name: str) -> None:
+    """Positive eigenvalues above ``floor`` (rounding of zeros) must be >= largest / MAX_CONDITION."""
+    small = values[(values > floor) & (values < largest / MAX_CONDITION)]
+    if small.size:
+        raise WeightError(
+            name,
+            f"a condition number at most {MAX_CONDITION:.0e} (weights.MAX_CONDITION): every eigenvalue 0 or "
+            f">= largest / {MAX_CONDITION:.0e} = {largest / MAX_CONDITION:.3g}",
+            f"eigenvalue {small.min():.6g} with largest {largest:.6g} (ratio {largest / small.min():.3g})",
+        )
+
+
+def _diagonal(diagonal: np.ndarray, name: str, matrix: bool = False) -> np.ndarray:
+    """A validated diagonal: finite, bounded, non-negative up to the tolerance (clipped), conditioned."""
+    _check_magnitude(diagonal, name)
+    largest = float(diagonal.max(initial=0.0))
+    if (diagonal < -PSD_TOLERANCE * max(largest, 1e-300)).any() or (largest <= 0.0 and (diagonal < 0).any()):
+        if matrix:
+            raise WeightError(name, "a positive semi-definite matrix", f"eigenvalue {diagonal.min():.6g}")
+        raise WeightError(name, "non-negative weights", f"{diagonal.min():.6g}")
+    diagonal = np.where(diagonal < 0.0, 0.0, diagonal)
+    _check_condition(diagonal, largest, 0.0, name)
+    return diagonal
 
 
 def weight_matrix(value: object, m: int, name: str = "weight") -> np.ndarray:
@@ -27,42 +85,60 @@ def weight_matrix(value: object, m: int, name: str = "weight") -> np.ndarray:
 
     Args:
         value: a non-negative scalar (``value * I``), a non-negative (m,) vector (diagonal)
-            or a symmetric PSD (m, m) matrix.
+            or a symmetric PSD (m, m) matrix; entries at most :data:`MAX_WEIGHT` in
+            magnitude, condition number at most :data:`MAX_CONDITION`. Negative
+            eigenvalues (diagonal entries) within :data:`PSD_TOLERANCE` of the largest are
+            rounding: they are clipped to zero.
         m: task dimension.
         name: input name for errors.
 
     Raises:
-        WeightError: wrong shape, non-finite, negative, asymmetric or indefinite.
+        WeightError: wrong shape, non-finite, too large, negative, asymmetric, indefinite
+            or ill-conditioned (the message names the bound).
     """
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise WeightError(name, f"a scalar, an ({m},) vector or an ({m}, {m}) matrix", repr(value)) from None
-    if not np.isfinite(array).all():
-        raise WeightError(name, "finite values", "NaN or infinity")
+        raise _shape_error(name, m, repr(value)) from None
     if array.ndim == 0 or (array.ndim == 1 and array.shape[0] in (1, m)):
-        diagonal = np.broadcast_to(array.reshape(-1), (m,))
-        if (diagonal < 0).any():
-            raise WeightError(name, "non-negative weights", f"{diagonal.min():.6g}")
-        return np.diag(diagonal)
+        return np.diag(_diagonal(np.broadcast_to(array.reshape(-1), (m,)).copy(), name))
     if array.shape != (m, m):
-        raise WeightError(name, f"a scalar, an ({m},) vector or an ({m}, {m}) matrix", f"shape {array.shape}")
+        if not np.isfinite(array).all():
+            raise WeightError(name, "finite values", "NaN or infinity")
+        raise _shape_error(name, m, f"shape {array.shape}")
+    _check_magnitude(array, name)
     scale = max(np.abs(array).max(), 1e-300)
     if np.abs(array - array.T).max() > PSD_TOLERANCE * scale:
         raise WeightError(name, "a symmetric matrix", f"asymmetry {np.abs(array - array.T).max():.3g}")
+    if np.count_nonzero(array - np.diag(np.diagonal(array))) == 0:  # diagonal: exact eigenvalues
+        return np.diag(_diagonal(np.diagonal(array).copy(), name, matrix=True))
     symmetric = 0.5 * (array + array.T)
-    smallest = np.linalg.eigvalsh(symmetric)[0]
-    if smallest < -PSD_TOLERANCE * scale:
-        raise WeightError(name, "a positive semi-definite matrix", f"eigenvalue {smallest:.6g}")
+    values, vectors = np.linalg.eigh(symmetric)
+    largest = max(float(values[-1]), 0.0)
+    if values[0] < -PSD_TOLERANCE * scale:
+        raise WeightError(name, "a positive semi-definite matrix", f"eigenvalue {values[0]:.6g}")
+    _check_condition(values, largest, _ROUNDING_ULPS * m * np.finfo(float).eps * largest, name)
+    if values[0] < 0.0:  # rounding of a zero eigenvalue: clip it (the factor is then exact)
+        symmetric = (vectors * np.clip(values, 0.0, None)) @ vectors.T
+        symmetric = 0.5 * (symmetric + symmetric.T)
     return symmetric
 
 
-def weight_factor(weight: np.ndarray) -> np.ndarray:
-    """A square factor ``F`` (m, m) with ``F^T F = weight`` for a validated PSD weight.
+def weight_factor(weight: object, name: str = "weight") -> np.ndarray:
+    """A square factor ``F`` (m, m) with ``F^T F = weight`` for an (m, m) PSD weight.
 
-    Diagonal weights give ``diag(sqrt(w))``; positive definite ones the transposed Cholesky
-    factor; singular PSD ones ``sqrt(Lambda) V^T`` from the eigendecomposition.
+    The weight is validated like :func:`weight_matrix` (finite, bounded, PSD up to the
+    tolerance, conditioned; tiny negative eigenvalues clipped), so the factor is always
+    finite. Diagonal weights give ``diag(sqrt(w))``; positive definite ones the transposed
+    Cholesky factor; singular PSD ones ``sqrt(Lambda) V^T`` from the eigendecomposition.
+
+    Raises:
+        WeightError: not a square matrix, or not a valid weight (see :func:`weight_matrix`).
     """
+    array = np.asarray(weight, dtype=float)
+    if array.ndim != 2 or array.shape[0] != array.shape[1]:
+        raise WeightError(name, "a square (m, m) weight matrix", f"shape {array.shape}")
+    weight = weight_matrix(array, array.shape[0], name)
     if np.count_nonzero(weight - np.diag(np.diagonal(weight))) == 0:
         return np.diag(np.sqrt(np.diagonal(weight)))
     try:
