@@ -21,8 +21,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-import yaml
-
 from ...errors import InputError, TpgmmWbcError
 from ...resources import tasks_dir
 from ...robots import Robot, UnknownFrameError, UnknownRobotError, available_robots, load_robot
@@ -33,7 +31,18 @@ from ..errors import LimitDefinitionError
 from ..priorities import HierarchyBlend, Priority, SoftPriority, StrictPriority
 from ..solvers import available_solvers
 from ..weights import weight_matrix
-from .schema import COMMON_TASK_KEYS, LIMIT_KEYS, TASK_TYPES, TOP_KEYS, TYPE_KEYS, Node, StackFileError
+from .schema import (
+    COMMON_TASK_KEYS,
+    LIMIT_KEYS,
+    MAX_FILE_BYTES,
+    TASK_TYPES,
+    TOP_KEYS,
+    TYPE_KEYS,
+    Node,
+    StackFileError,
+    check_size,
+    load_yaml,
+)
 
 
 class StackExtensions(Protocol):
@@ -117,6 +126,7 @@ def read_stack(source: str | Path | Mapping[str, Any]) -> tuple[object, Path, An
     (e.g. ``"talos_standing"``), or the content as a mapping (path ``"<dict>"``, folder the
     current directory)."""
     if isinstance(source, Mapping):
+        check_size(source, "<dict>")
         return "<dict>", Path.cwd(), dict(source)
     path = Path(source)
     if not path.is_file() and path.suffix == "" and (tasks_dir() / f"{path}.yaml").is_file():
@@ -125,11 +135,14 @@ def read_stack(source: str | Path | Mapping[str, Any]) -> tuple[object, Path, An
         raise StackFileError(
             path, "(file)", f"an existing task-stack file or one of {', '.join(available_stacks())}", "no such file"
         )
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise StackFileError(path, "(file)", f"a stack file of at most {MAX_FILE_BYTES} bytes", f"{size} bytes")
     try:
-        content = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise StackFileError(path, "(file)", "valid YAML", str(exc).replace("\n", " ")) from None
-    return path, path.resolve().parent, content
+        text = path.read_text()
+    except UnicodeDecodeError as exc:
+        raise StackFileError(path, "(file)", "a UTF-8 text file", str(exc)) from None
+    return path, path.resolve().parent, load_yaml(text, path)
 
 
 def build_stack(
@@ -361,11 +374,13 @@ class StackBuilder:
         try:
             task.set_weight(weight_matrix(value, m, node.key))
         except InputError as exc:
-            raise node.error(
-                f"a non-negative scalar, a non-negative ({m},) vector or a symmetric positive "
-                f"semi-definite ({m}, {m}) matrix (the task's dimension is {m})",
-                exc.got if exc.expected.startswith("a scalar") else f"{exc.got} (not {exc.expected})",
-            ) from None
+            if exc.expected.startswith("a scalar"):  # the shape
+                raise node.error(
+                    f"a non-negative scalar, a non-negative ({m},) vector or a symmetric positive "
+                    f"semi-definite ({m}, {m}) matrix (the task's dimension is {m})",
+                    exc.got,
+                ) from None
+            raise node.error(exc.expected, exc.got) from None  # sign, symmetry, bounds (named)
 
     def _target(self, task: tk.Task, kind: str, node: Node | None) -> None:
         """Constant targets; ``current`` (the default) is set when the loop starts."""
