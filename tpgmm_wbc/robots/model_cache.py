@@ -10,6 +10,12 @@ File layout: ``MAGIC``, the 32-byte BLAKE2b digest of the payload, the MJB paylo
 truncated or altered file fails the digest check, is reported with a warning, and rebuilt.
 Writes go to a temporary file in the same folder, then ``os.replace``: readers see either
 the old entry or the new one, never a half-written file.
+
+The folder is bounded: after each write the least recently used entries (by modification
+time, which a hit refreshes) are deleted until the entries total at most ``max_bytes``
+(default :data:`DEFAULT_MAX_BYTES`, or ``$TPGMM_WBC_CACHE_MAX_BYTES``). A model larger than
+the bound is not stored (with a warning). An entry another process evicts between the
+check and the read is a miss, not an error.
 """
 
 from __future__ import annotations
@@ -17,7 +23,9 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import tempfile
+import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -25,12 +33,21 @@ from typing import Any
 
 import mujoco
 
+from ..errors import InputError
 from .errors import ModelCacheError
 
 #: Environment variable overriding the cache folder.
 CACHE_DIR_ENV = "TPGMM_WBC_CACHE_DIR"
+#: Environment variable bounding the cache's total size: bytes, or with a suffix K, M or G
+#: (KiB, MiB, GiB), e.g. ``256M``.
+CACHE_MAX_BYTES_ENV = "TPGMM_WBC_CACHE_MAX_BYTES"
+#: Default bound, 512 MiB. Entries are 35 MB (Talos, fixed base), 61 MB (floating base) and
+#: 5.5 MB (the planar arm); one full test run compiles 7 models, 256 MB. The bound holds that
+#: working set twice (every key changes when the code that edits models changes).
+DEFAULT_MAX_BYTES = 512 * 1024**2
 MAGIC = b"TPGMM-WBC-MJB-1\n"
 _DIGEST_SIZE = 32
+_UNITS = {"": 1, "K": 1024, "M": 1024**2, "G": 1024**3}
 
 
 def cache_dir() -> Path:
@@ -40,6 +57,23 @@ def cache_dir() -> Path:
         return Path(override)
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return Path(base) / "tpgmm-wbc"
+
+
+def cache_max_bytes() -> int:
+    """``$TPGMM_WBC_CACHE_MAX_BYTES`` (bytes, or with a suffix K, M, G), else :data:`DEFAULT_MAX_BYTES`.
+
+    Raises:
+        InputError: the variable is set to something else.
+    """
+    text = os.environ.get(CACHE_MAX_BYTES_ENV)
+    if text is None:
+        return DEFAULT_MAX_BYTES
+    match = re.fullmatch(r"\s*(\d+)\s*([kKmMgG]?)\s*", text)
+    if match is None:
+        raise InputError(
+            CACHE_MAX_BYTES_ENV, "a number of bytes >= 0, optionally with a suffix K, M or G (e.g. 256M)", repr(text)
+        )
+    return int(match.group(1)) * _UNITS[match.group(2).upper()]
 
 
 def cache_key(inputs: dict[str, Any]) -> str:
@@ -58,7 +92,12 @@ def read_entry(path: Path) -> mujoco.MjModel:
     Raises:
         ModelCacheError: wrong magic, truncated, checksum mismatch or not loadable by MuJoCo.
     """
-    blob = path.read_bytes()
+    try:
+        blob = path.read_bytes()
+    except FileNotFoundError:
+        raise
+    except OSError as exc:
+        raise ModelCacheError(path, f"cannot be read ({exc})") from None
     header = len(MAGIC) + _DIGEST_SIZE
     if not blob.startswith(MAGIC) or len(blob) <= header:
         raise ModelCacheError(path, "not a tpgmm-wbc model cache file (bad header or truncated)")
@@ -84,16 +123,23 @@ def write_entry(path: Path, model: mujoco.MjModel) -> None:
 
 
 class ModelCache:
-    """A folder of compiled models, one file per key.
+    """A folder of compiled models, one file per key, of bounded total size.
 
     Args:
         directory: the folder; default :func:`cache_dir`.
         enabled: False to always compile (nothing read or written).
+        max_bytes: bound on the entries' total size; default :func:`cache_max_bytes`
+            (``$TPGMM_WBC_CACHE_MAX_BYTES`` or :data:`DEFAULT_MAX_BYTES`).
     """
 
-    def __init__(self, directory: Path | None = None, enabled: bool = True):
+    def __init__(self, directory: Path | None = None, enabled: bool = True, max_bytes: int | None = None):
         self.directory = Path(directory) if directory is not None else cache_dir()
         self.enabled = enabled
+        if max_bytes is None:  # a disabled cache does not read the variable
+            max_bytes = cache_max_bytes() if enabled else DEFAULT_MAX_BYTES
+        if not isinstance(max_bytes, int) or isinstance(max_bytes, bool) or max_bytes < 0:
+            raise InputError("max_bytes", "a number of bytes >= 0 (an integer)", repr(max_bytes))
+        self.max_bytes = max_bytes
         self.last_hit: bool | None = None
 
     def path_of(self, key: str) -> Path:
@@ -112,13 +158,71 @@ class ModelCache:
             try:
                 model = read_entry(path)
                 self.last_hit = True
+                _touch(path)  # most recently used
                 return model
+            except FileNotFoundError:  # evicted by another process meanwhile: a miss
+                pass
             except ModelCacheError as exc:
                 warnings.warn(f"ignoring unusable model cache entry: {exc}; recompiling", stacklevel=3)
         model = compile_model()
         self.last_hit = False
+        size = len(MAGIC) + _DIGEST_SIZE + mujoco.mj_sizeModel(model)
+        if size > self.max_bytes:
+            warnings.warn(
+                f"model of {size} bytes not cached: larger than the cache bound of {self.max_bytes} bytes "
+                f"(ModelCache(max_bytes=...) or ${CACHE_MAX_BYTES_ENV})",
+                stacklevel=3,
+            )
+            return model
         try:
             write_entry(path, model)
+            _touch(path)
+            self.evict(keep=path)
         except OSError as exc:  # a read-only cache folder must not stop the robot from loading
             warnings.warn(f"cannot write model cache {path}: {exc}", stacklevel=3)
         return model
+
+    def entries(self) -> list[tuple[Path, int, int]]:
+        """``(path, bytes, last use in ns)`` of every entry, least recently used first."""
+        out = []
+        for path in self.directory.glob("*.mjb"):
+            try:
+                stat = path.stat()
+            except FileNotFoundError:  # evicted meanwhile
+                continue
+            out.append((path, stat.st_size, stat.st_mtime_ns))
+        return sorted(out, key=lambda entry: (entry[2], entry[0].name))
+
+    def total_bytes(self) -> int:
+        return sum(size for _, size, _ in self.entries())
+
+    def evict(self, keep: Path | None = None) -> list[Path]:
+        """Delete the least recently used entries (never ``keep``) until the total is at most
+        ``max_bytes``; returns the deleted paths."""
+        entries = self.entries()
+        total = sum(size for _, size, _ in entries)
+        deleted = []
+        for path, size, _ in entries:
+            if total <= self.max_bytes:
+                break
+            if path == keep:
+                continue
+            path.unlink(missing_ok=True)
+            total -= size
+            deleted.append(path)
+        return deleted
+
+
+_last_touch = 0
+
+
+def _touch(path: Path) -> None:
+    """Mark ``path`` as just used: its modification time, strictly increasing within a process
+    (access times are unreliable: many file systems are mounted ``relatime`` or ``noatime``)."""
+    global _last_touch
+    now = max(time.time_ns(), _last_touch + 1)
+    _last_touch = now
+    try:
+        os.utime(path, ns=(now, now))
+    except OSError:  # a read-only cache: the order of use is then that of the writes
+        pass
