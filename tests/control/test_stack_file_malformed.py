@@ -66,7 +66,7 @@ def test_tiny_negative_diagonal_weight_is_clipped_and_every_tick_solves(tmp_path
     "weight, bound",
     [
         ("1.0e+300", "MAX_WEIGHT"),
-        ("[1.0, 1.0, 1.0, 1.0, 1.0, 2.0e+8]", "MAX_WEIGHT"),
+        ("[1.0, 1.0, 1.0, 1.0, 1.0, 2.0e+6]", "MAX_WEIGHT"),
         ("[1.0, 1.0, 1.0e-12, 1.0, 1.0, 1.0]", "MAX_CONDITION"),
     ],
 )

@@ -170,13 +170,13 @@ def test_tiny_negative_eigenvalue_of_a_full_matrix_is_clipped():
 
 @pytest.mark.parametrize(
     "weight",
-    [1e300, [1.0, 1e300, 1.0], 1.0001e8, np.eye(3) * 1e9, np.array([[1e9, 2e8, 0], [2e8, 1e9, 0], [0, 0, 1]])],
+    [1e300, [1.0, 1e300, 1.0], 1.0001e6, np.eye(3) * 1e7, np.array([[1e7, 2e6, 0], [2e6, 1e7, 0], [0, 0, 1]])],
 )
 def test_weights_above_the_bound_are_refused_naming_it(weight):
     with pytest.raises(WeightError) as info:
         weight_matrix(weight, 3, "reach.weight")
-    assert "reach.weight" in str(info.value) and "MAX_WEIGHT" in str(info.value) and "1e+08" in str(info.value)
-    assert np.array_equal(weight_matrix(1e8, 3), 1e8 * np.eye(3))  # the bound itself (weights.MAX_WEIGHT) is allowed
+    assert "reach.weight" in str(info.value) and "MAX_WEIGHT" in str(info.value) and "1e+06" in str(info.value)
+    assert np.array_equal(weight_matrix(1e6, 3), 1e6 * np.eye(3))  # the bound itself (weights.MAX_WEIGHT) is allowed
 
 
 @pytest.mark.parametrize(

@@ -23,17 +23,26 @@ from .errors import WeightError
 #: zero and is clipped to exactly zero (its factor row is 0, never NaN).
 PSD_TOLERANCE = 1e-10
 #: Largest ratio of the largest to the smallest positive eigenvalue of a weight (its
-#: condition number on the directions it weighs). 1 / PSD_TOLERANCE: an eigenvalue smaller
-#: than that fraction of the largest cannot be told from the rounding forgiven above, so it
-#: must be 0 or at least ``largest / MAX_CONDITION``; at the bound the factor still
-#: reproduces every eigenvalue to ~1e-6 relative.
+#: condition number on the directions it weighs): 1 / PSD_TOLERANCE. A smaller eigenvalue
+#: cannot be told from the rounding forgiven above, so it must be 0 or at least
+#: ``largest / MAX_CONDITION``. Measured (random 6 x 6 weights): ``F^T F`` reproduces every
+#: eigenvalue to 6e-7 relative at a condition number of 1e10, 2e-4 at 1e12, 60 % at 1e16.
+#: (The QP itself is indifferent: on Talos, a hand weight of condition number up to 1e16
+#: gives the same velocity as a least-squares solution to 1e-13 with daqp and proxqp.)
 MAX_CONDITION = 1e10
-#: Largest magnitude of a weight's entries. Measured on Talos (tasks/talos_hands.yaml:
-#: damping 1e-12, posture weight 1e-3) with one hand's weight raised: daqp, proxqp and osqp
-#: solve every tick, the velocity agreeing with a QR least-squares solution of the same
-#: objective to 4e-5 at 1e8; the error grows as ~4e-13 x weight (0.4 at 1e12), proxqp
-#: stops converging at 1e13 and daqp fails its first attempt from ~1e50. See docs/task_stacks.md.
-MAX_WEIGHT = 1e8
+#: Largest magnitude of a weight's entries. Measured on Talos with one hand's weight raised,
+#: 30 ticks per value, solvers daqp, proxqp and osqp: on tasks/talos_standing.yaml (floating
+#: base, feet as equality constraints, damping 1e-9, posture weight 1e-2) every tick of every
+#: solver is solved at its first attempt up to 1e6; proxqp then needs the damped retry from
+#: 3e6 and fails outright from 3e7, osqp retries from 1e10, daqp from 1e12. On
+#: tasks/talos_hands.yaml (damping 1e-12, posture 1e-3) all three solve up to 1e12, the
+#: velocity agreeing with a QR least-squares solution of the same objective to ~4e-13 x the
+#: weight (4e-7 at 1e6, 0.4 at 1e12); proxqp fails from 1e13 and daqp's first attempt from
+#: ~1e50 (``weight: 1e300``: every tick failed in the backend). What a solver tolerates is
+#: the ratio of the largest weight to the smallest regularising one (proxqp: ~1e8; with a
+#: posture weight of 1e-3 on the standing stack its retries start at 1e5): keep weights
+#: within a few decades of each other.
+MAX_WEIGHT = 1e6
 # Positive eigenvalues of a full (non-diagonal) matrix up to this many ulps of the largest,
 # times the dimension, are rounding of exact zeros (e.g. a rank-deficient A A^T).
 _ROUNDING_ULPS = 64
