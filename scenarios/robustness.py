@@ -10,8 +10,10 @@ configuration within the joint limits), half unreachable (1.5-3 m from the shoul
 velocity, joint targets, measured state), exceptions escaping a tick, joint-limit violations
 (commanded targets beyond the limits by more than 1e-9 rad; measured joints beyond them by
 more than 1e-3 rad: the physics' soft limits), tick statuses, and memory (tracemalloc's
-traced bytes and the process RSS after a warm-up and at the end). Prints and saves
-``metrics.json``. The test suite runs a 2 000-tick version (tests/control/test_robustness.py).
+traced bytes and the process RSS after a warm-up and at the end). Prints a summary (``--json``:
+all the metrics) and saves ``metrics.json`` (the folder is replaced once the run is complete,
+:mod:`tpgmm_wbc.scenarios.outputs`); a progress bar on a terminal. The test suite runs a
+2 000-tick version (tests/control/test_robustness.py).
 """
 
 from __future__ import annotations
@@ -20,14 +22,17 @@ import argparse
 import gc
 import json
 import os
+import sys
 import time
 import tracemalloc
-from pathlib import Path
 
 import numpy as np
 
+from tpgmm_wbc.errors import TpgmmWbcError
 from tpgmm_wbc.runtime import load_stack
 from tpgmm_wbc.runtime.loop import ControlLoop, KinematicPlant, TickStatus
+from tpgmm_wbc.scenarios.outputs import RunOutputs
+from tpgmm_wbc.scenarios.progress import Progress
 from tpgmm_wbc.simulation import Simulator
 
 HANDS = {"left_hand": "left_tool", "right_hand": "right_tool"}
@@ -85,8 +90,10 @@ def run(
     physics: bool = True,
     seed: int = 0,
     trace_memory: bool = True,
+    progress: bool = True,
 ) -> dict:
-    """The long run; returns its metrics (see the module docstring)."""
+    """The long run; returns its metrics (see the module docstring). ``progress``: a bar on
+    stderr if it is a terminal."""
     stack = load_stack(stack_name)
     plant = Simulator(stack.robot) if physics else KinematicPlant(stack)
     loop = ControlLoop(stack, plant)
@@ -101,8 +108,11 @@ def run(
     worst_commanded = worst_measured = 0.0
     measured_excess = np.zeros(ticks)  # per tick, the largest excess of a measured joint (rad)
     memory: dict[str, float] = {}
+    bar = Progress([f"{ticks} ticks"], enabled=progress)
     start = time.perf_counter()
     for tick in range(ticks):
+        if tick % 1000 == 0:
+            bar(tick / ticks)
         if tick == WARMUP or (ticks <= WARMUP and tick == ticks // 4):
             gc.collect()
             if trace_memory:
@@ -144,6 +154,8 @@ def run(
         measured_excess[tick] = excess
         counts["measured_violations"] += excess > MEASURED_LIMIT_TOLERANCE
     wall = time.perf_counter() - start
+    bar(1.0)
+    bar.close()
     gc.collect()
     if trace_memory and tracemalloc.is_tracing():
         memory["traced_end_bytes"] = tracemalloc.get_traced_memory()[0]
@@ -170,6 +182,28 @@ def run(
     }
 
 
+def summary(metrics: dict) -> str:
+    """The run's main numbers in a few lines; ``metrics.json`` has them all."""
+    memory = metrics["memory"]
+    growth = ""
+    if "rss_mid_bytes" in memory:
+        growth = f"; RSS {(memory['rss_end_bytes'] - memory['rss_mid_bytes']) / 2**20:+.1f} MiB over the second half"
+    if "traced_mid_bytes" in memory:
+        growth += f", traced {(memory['traced_end_bytes'] - memory['traced_mid_bytes']) / 2**10:+.0f} KiB"
+    draws = metrics["target_draws"]
+    return "\n".join(
+        [
+            f"robustness: {metrics['ticks']} ticks ({metrics['simulated_s']:g} s) of {metrics['stack']} on "
+            f"{metrics['plant']}, {draws['reachable']} reachable and {draws['unreachable']} unreachable targets",
+            f"failures     {metrics['nonfinite']} non-finite, {metrics['exceptions']} exceptions, "
+            f"{metrics['commanded_violations']} commanded and {metrics['measured_violations']} measured "
+            f"joint-limit violations; fallen: {'yes' if metrics['fallen'] else 'no'}",
+            "statuses     " + ", ".join(f"{k} {v}" for k, v in sorted(metrics["statuses"].items())),
+            f"time         {metrics['wall_per_tick_ms']:.3f} ms per tick{growth}",
+        ]
+    )
+
+
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--ticks", type=int, default=100_000)
@@ -178,9 +212,18 @@ if __name__ == "__main__":
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-tracemalloc", action="store_true", help="RSS only (tracing slows the run)")
     parser.add_argument("--out", default="out/robustness")
+    parser.add_argument("--json", action="store_true", help="print all the metrics as JSON instead of the summary")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     args = parser.parse_args()
-    metrics = run(args.ticks, args.stack, not args.kinematic, args.seed, not args.no_tracemalloc)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    print(json.dumps(metrics, indent=2))
+    if not args.out.strip():
+        parser.error("argument --out: expected a folder, got an empty path")
+    try:
+        with RunOutputs(args.out) as outputs:
+            metrics = run(args.ticks, args.stack, not args.kinematic, args.seed, not args.no_tracemalloc)
+            outputs.commit(metrics)
+    except (TpgmmWbcError, OSError) as error:
+        if args.debug:
+            raise
+        sys.exit(f"robustness: error: {error}")
+    print(json.dumps(metrics, indent=2) if args.json else summary(metrics))
+    print(f"wrote {args.out}/metrics.json", file=sys.stderr if args.json else sys.stdout)

@@ -2,6 +2,9 @@
 of each experiment on Talos in MuJoCo; thresholds from the issue where the short run meets them."""
 
 import json
+import shutil
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -145,3 +148,28 @@ def test_learned_coupling_predicts_the_settled_ideal_tracking_ratio(result, push
     assert metrics["perturb"]["coupling"]["predicted_steady_state_P2_over_P1"][key] == pytest.approx(
         predicted["predicted_steady_state_P2_over_P1"][key], abs=0.1
     )
+
+
+def test_a_rerun_of_one_experiment_leaves_only_its_files(result, tmp_path, monkeypatch):
+    """Rerun ``reproduce`` alone into a copy of the full run's folder: the figures of perturb
+    and extrapolate go, and the folder holds exactly the files the new metrics list. (The
+    demonstrations are the saved ones, to skip the 30 s of the teacher.)"""
+    source, metrics = result
+    out = tmp_path / "sweeping"
+    shutil.copytree(source, out)
+    runs = [
+        SimpleNamespace(
+            recording=BimanualRecording.load(source / "demonstrations" / f"demonstration_{i}.npz"),
+            statuses=metrics["teacher"][f"demonstration_{i}"]["statuses"],
+        )
+        for i in range(metrics["demonstrations"])
+    ]
+    monkeypatch.setattr(sweeping, "demonstrations", lambda scene, areas, seed=1, progress=None: runs)
+    rerun = sweeping.run(out, "reproduce", duration=0.5, progress=False, bic=False)
+    files = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
+    assert "fig_4_7_push_position.png" not in files and "fig_4_10_extrapolation_area.png" not in files
+    assert files == sorted(rerun["files"])
+    assert "fig_4_5_positions.png" in files and "demonstrations/demonstration_3.npz" in files
+    assert all(Path(p).parent == out and Path(p).is_file() for p in rerun["figures"])
+    assert set(json.loads((out / "metrics.json").read_text())) == set(rerun)
+    assert [p.name for p in tmp_path.iterdir()] == ["sweeping"]

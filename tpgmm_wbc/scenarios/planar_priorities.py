@@ -18,12 +18,14 @@ swept from ``(w_orient, w_pos) = (1, 0)`` to ``(0, 1)``:
 * **feasible** (``z_ref`` = 0.3 m): as in the thesis, each pair starts where the previous one
   ended; both errors stay negligible for every pair.
 
-``run(out_dir)`` saves ``fig_6_9_conflict.png`` and ``fig_6_10_feasible.png`` and returns the
+``run(out_dir)`` saves ``fig_6_9_conflict.png``, ``fig_6_10_feasible.png`` and ``metrics.json``
+(replacing the output folder once complete, :mod:`tpgmm_wbc.scenarios.outputs`) and returns the
 numbers (also used by the tests).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +41,8 @@ from ..control import (
     VelocityLimit,
 )
 from ..robots import load_robot
+from .outputs import RunOutputs
+from .progress import Progress
 
 Q_INIT = np.array([np.pi / 2 + 0.5, -1.0, -np.pi / 2 + 0.5])
 SHOULDER_HEIGHT = 1.3  # m, joint 1 above the floor (robots/planar_3link.yaml)
@@ -113,8 +117,11 @@ class PlanarPriorities:
                 break
         return q, {"ticks": ticks, "final_speed": speed, "limit_excess": worst_limit, "statuses": sorted(statuses)}
 
-    def sweep(self, z_ref: float, weights: np.ndarray, restart: bool) -> dict:
-        """Equilibria along the weights; ``restart``: each pair from q_init, else continuation."""
+    def sweep(
+        self, z_ref: float, weights: np.ndarray, restart: bool, progress: Callable[[float], None] | None = None
+    ) -> dict:
+        """Equilibria along the weights; ``restart``: each pair from q_init, else continuation.
+        ``progress`` is called with the fraction of the pairs done."""
         self.position.set_target([0.0, 0.0, SHOULDER_HEIGHT + z_ref])
         q = Q_INIT.copy()
         heights, angles, configurations, infos = [], [], [], []
@@ -127,6 +134,8 @@ class PlanarPriorities:
             angles.append(angle)
             configurations.append(q.copy())
             infos.append(info)
+            if progress is not None:
+                progress(len(infos) / len(weights))
         return {
             "z_ref": z_ref,
             "weights": weights,
@@ -276,12 +285,27 @@ def _figure_feasible(result: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def run(out_dir: str | Path = "docs/controller", pairs: int = 41, plots: bool = True) -> dict:
-    """Both sweeps; save the two figures in ``out_dir`` (if ``plots``); return the numbers."""
+def run(
+    out_dir: str | Path | None = "docs/controller", pairs: int = 41, plots: bool = True, progress: bool = True
+) -> dict:
+    """Both sweeps; save the two figures and ``metrics.json`` in ``out_dir`` (if ``plots``; no
+    file at all otherwise, or with ``out_dir=None``); return the numbers. ``progress``: a bar on
+    stderr if it is a terminal."""
+    if not plots or out_dir is None:
+        return _sweeps(pairs, progress)
+    with RunOutputs(out_dir) as outputs:
+        metrics = _sweeps(pairs, progress, outputs)
+        outputs.commit(metrics)
+    return metrics
+
+
+def _sweeps(pairs: int, progress: bool, outputs: RunOutputs | None = None) -> dict:
     scenario = PlanarPriorities()
     weights = weight_sweep(pairs)
-    conflict = scenario.sweep(Z_CONFLICT, weights, restart=True)
-    feasible = scenario.sweep(Z_FEASIBLE, weights, restart=False)
+    with Progress(["conflict (Fig. 6.9)", "feasible (Fig. 6.10)"], enabled=progress) as bar:
+        conflict = scenario.sweep(Z_CONFLICT, weights, restart=True, progress=bar)
+        bar.next()
+        feasible = scenario.sweep(Z_FEASIBLE, weights, restart=False, progress=bar)
     metrics = {
         "conflict": _summary(conflict),
         "feasible": _summary(feasible),
@@ -289,13 +313,29 @@ def run(out_dir: str | Path = "docs/controller", pairs: int = 41, plots: bool = 
         "conflict_height": [float(v) for v in conflict["height"]],
         "conflict_angle": [float(v) for v in conflict["angle"]],
     }
-    if plots:
+    if outputs is not None:
         import matplotlib
 
         matplotlib.use("Agg")
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        _figure_conflict(conflict, out / "fig_6_9_conflict.png")
-        _figure_feasible(feasible, out / "fig_6_10_feasible.png")
-        metrics["figures"] = [str(out / "fig_6_9_conflict.png"), str(out / "fig_6_10_feasible.png")]
+        _figure_conflict(conflict, outputs.path("fig_6_9_conflict.png"))
+        _figure_feasible(feasible, outputs.path("fig_6_10_feasible.png"))
+        metrics["figures"] = [outputs.final("fig_6_9_conflict.png"), outputs.final("fig_6_10_feasible.png")]
     return metrics
+
+
+def summary(metrics: dict) -> str:
+    """The run's main numbers in a few lines; ``metrics.json`` has them all."""
+    c, f = metrics["conflict"], metrics["feasible"]
+    return "\n".join(
+        [
+            f"planar_priorities: {c['pairs']} weight pairs (w_orient, w_pos) from (1, 0) to (0, 1), planar 3-link arm",
+            f"conflict (z_ref {c['z_ref']:.1f} m, Fig. 6.9)  height {c['height_first_last'][0]:.3f} -> "
+            f"{c['height_first_last'][1]:.3f} m, tool angle {c['angle_first_last'][0]:+.3f} -> "
+            f"{c['angle_first_last'][1]:+.3f} rad; monotone: "
+            f"{'yes' if c['height_monotone'] and c['angle_monotone'] else 'no'}",
+            f"feasible (z_ref {f['z_ref']:.1f} m, Fig. 6.10)  largest errors {f['max_position_error']:.1e} m, "
+            f"{f['max_orientation_error']:.1e} rad",
+            f"joint limits exceeded by at most {max(c['joint_limit_excess'], f['joint_limit_excess']):.1e} rad; "
+            f"QP statuses: {', '.join(sorted(set(c['statuses']) | set(f['statuses'])))}",
+        ]
+    )

@@ -10,12 +10,13 @@ targets (1 kHz physics, 2 ms ticks).
 ``run(out_dir)`` returns and saves (``metrics.json``) the acceptance numbers: pelvis (base)
 height change, CoM drift, hand tracking errors, joint-limit margins, foot slip, tick
 statuses and the per-stage tick time; and a plot (``talos_standing.png``) of the hand
-targets against the actual hands and of the CoM. ``video=True`` also renders an MP4.
+targets against the actual hands and of the CoM. ``video=True`` also renders an MP4. The
+files replace the output folder once complete (:mod:`tpgmm_wbc.scenarios.outputs`).
 """
 
 from __future__ import annotations
 
-import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +25,8 @@ import numpy as np
 from ..runtime.loop import ControlLoop, TickReport, TickStatus
 from ..runtime.stack_file import load_stack
 from ..simulation import Simulator
+from .outputs import RunOutputs
+from .progress import Progress
 
 STACK = "talos_standing"
 HANDS = ("left_hand", "right_hand")
@@ -105,9 +108,15 @@ class _Log:
 
 
 def simulate(
-    duration: float = 10.0, radius: float = 0.05, frequency: float = 0.5, timing: bool = True, video: Path | None = None
+    duration: float = 10.0,
+    radius: float = 0.05,
+    frequency: float = 0.5,
+    timing: bool = True,
+    video: Path | None = None,
+    progress: Callable[[float], None] | None = None,
 ) -> tuple[dict, dict[str, np.ndarray]]:
-    """Run the scenario; returns ``(metrics, recorded arrays)``."""
+    """Run the scenario; returns ``(metrics, recorded arrays)``. ``progress`` is called with
+    the fraction of the ticks done, now and then."""
     stack = load_stack(STACK)
     sim = Simulator(stack.robot)
     loop = ControlLoop(stack, sim, timing=timing)
@@ -129,10 +138,12 @@ def simulate(
         sim.observers.append(writer)
     ticks = int(round(duration / stack.dt))
     fell_at = None
-    for _ in range(ticks):
+    for k in range(ticks):
         log(loop.tick())
         if fell_at is None and sim.is_fallen():
             fell_at = sim.time
+        if progress is not None and k % 100 == 99:
+            progress((k + 1) / ticks)
     if writer is not None:
         writer.close()
     data = log.arrays()
@@ -226,14 +237,39 @@ def run(
     radius: float = 0.05,
     frequency: float = 0.5,
     video: bool = False,
+    progress: bool = True,
 ) -> dict:
     """Simulate, save ``metrics.json`` and ``talos_standing.png`` (and ``talos_standing.mp4``
-    when ``video``) in ``out_dir``; returns the metrics."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    metrics, data = simulate(duration, radius, frequency, video=out / "talos_standing.mp4" if video else None)
-    metrics["plot"] = str(plot(data, out / "talos_standing.png"))
-    if video:
-        metrics["video"] = str(out / "talos_standing.mp4")
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    when ``video``) in ``out_dir``; returns the metrics. ``progress``: a bar on stderr if it
+    is a terminal."""
+    with RunOutputs(out_dir) as outputs, Progress([f"{duration:g} s simulated"], enabled=progress) as bar:
+        video_path = outputs.path("talos_standing.mp4") if video else None
+        metrics, data = simulate(duration, radius, frequency, video=video_path, progress=bar)
+        bar.close()
+        metrics["plot"] = outputs.final(plot(data, outputs.path("talos_standing.png")))
+        if video:
+            metrics["video"] = outputs.final("talos_standing.mp4")
+        outputs.commit(metrics)
     return metrics
+
+
+def summary(metrics: dict) -> str:
+    """The run's main numbers in a few lines; ``metrics.json`` has them all."""
+    hands = ", ".join(
+        f"{hand.split('_')[0]} {1e3 * e['rms_m']:.1f} mm (max {1e3 * e['max_m']:.1f})"
+        for hand, e in metrics["hand_tracking_error"].items()
+    )
+    ok, total = metrics["statuses"].get("ok", 0), sum(metrics["statuses"].values())
+    fallen = f"FELL at {metrics['fell_at_s']:.2f} s" if metrics["fallen"] else "standing"
+    lines = [
+        f"talos_standing: {metrics['duration_s']:g} s in MuJoCo physics, {fallen}; {ok}/{total} ticks ok",
+        f"drift        pelvis height {1e3 * metrics['pelvis_height_change_m']:.1f} mm, CoM "
+        f"{1e3 * metrics['com_drift_horizontal_m']:.1f} mm horizontal / {1e3 * metrics['com_drift_vertical_m']:.1f} mm "
+        f"vertical, feet {1e3 * metrics['foot_slip_m']:.2f} mm",
+        f"hands        RMS error {hands}",
+        f"joint limits smallest margin {metrics['joint_limit_margin_min_rad']:.3f} rad "
+        f"({metrics['joint_limit_margin_joint']}), {metrics['joint_limit_violations']} violations",
+    ]
+    if "tick_time_ms" in metrics:
+        lines.append("per tick, mean ms: " + "  ".join(f"{k} {v:.2f}" for k, v in metrics["tick_time_ms"].items()))
+    return "\n".join(lines)

@@ -10,7 +10,6 @@ the tests and the benchmark.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +18,7 @@ import numpy as np
 from ..learning.demonstration import Dataset, Demonstration
 from ..learning.task_parameters import TaskParameters
 from ..learning.tpgmm import TPGMM
+from .outputs import RunOutputs
 
 
 @dataclass(frozen=True)
@@ -85,8 +85,16 @@ def run(out_dir: str | Path = "out/two_frames", n_components: int = 4, seed: int
     """Learn from 8 demonstrations, reproduce for 3 new frame pairs, save a figure.
 
     Returns the metrics written to ``metrics.json``: the RMSE of the reproduction
-    against each demonstration (own frames) and against the teacher (new frames).
+    against each demonstration (own frames) and against the teacher (new frames). The
+    files replace the output folder once complete (:mod:`tpgmm_wbc.scenarios.outputs`).
     """
+    with RunOutputs(out_dir) as outputs:
+        metrics = _run(outputs, n_components, seed)
+        outputs.commit(metrics)
+    return metrics
+
+
+def _run(outputs: RunOutputs, n_components: int, seed: int) -> dict:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -94,8 +102,7 @@ def run(out_dir: str | Path = "out/two_frames", n_components: int = 4, seed: int
 
     from ..learning.storage import save_dataset, save_model
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = outputs.folder
     dataset = make_demonstrations(seed=seed)
     model = TPGMM.fit(dataset.local_data(), n_components, reg=1e-3)
     save_dataset(out / "demonstrations.npz", dataset)
@@ -142,7 +149,25 @@ def run(out_dir: str | Path = "out/two_frames", n_components: int = 4, seed: int
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
     fig.tight_layout()
-    fig.savefig(out / "two_frames.png", dpi=120)
-    plt.close(fig)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    try:
+        fig.savefig(out / "two_frames.png", dpi=120)
+    finally:
+        plt.close(fig)
+    metrics["figures"] = [outputs.final("two_frames.png")]
     return metrics
+
+
+def summary(metrics: dict) -> str:
+    """The run's main numbers in a few lines; ``metrics.json`` has them all."""
+    mm = {key: [1e3 * v for v in metrics[key]] for key in ("own_frames_rmse_m", "new_frames_rmse_m")}
+    per_frame = [1e3 * v for v in metrics["new_frames_per_frame_gmr_rmse_m"]]
+    return "\n".join(
+        [
+            f"two_frames: TP-GMM with K = {metrics['n_components']} ({metrics['em_iterations']} EM iterations), "
+            f"{len(mm['own_frames_rmse_m'])} demonstrations",
+            f"own frames   RMSE to the demonstrations {min(mm['own_frames_rmse_m']):.1f} to "
+            f"{max(mm['own_frames_rmse_m']):.1f} mm",
+            "new frames   RMSE to the teacher " + ", ".join(f"{v:.1f}" for v in mm["new_frames_rmse_m"]) + " mm "
+            "(GMR per frame then product: " + ", ".join(f"{v:.1f}" for v in per_frame) + " mm)",
+        ]
+    )

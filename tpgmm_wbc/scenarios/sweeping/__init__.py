@@ -9,11 +9,13 @@
 3. the experiments (:mod:`.experiments`): ``reproduce``, ``perturb``, ``extrapolate``;
 4. ``metrics.json``, the figures (:mod:`.figures`) and, on request, an MP4 of each
    experiment or an interactive viewer.
+
+The files are staged and replace the output folder as a whole once the run is complete
+(:mod:`tpgmm_wbc.scenarios.outputs`); progress is shown on a terminal only.
 """
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from collections.abc import Callable
@@ -22,6 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from ...learning.storage import save_dataset, save_model
+from ..outputs import RunOutputs
+from ..progress import Progress
 from . import experiments as ex
 from . import learning
 from .reproduction import Push
@@ -34,35 +38,6 @@ BIC_CANDIDATES = (6, 8, 10, 12, 14)
 # The videos' free camera: in front of the robot, to its left, framing the robot and both
 # the demonstrated and the extrapolated area (m, degrees).
 VIDEO_VIEW = {"lookat": (0.5, 0.2, 0.6), "distance": 3.6, "azimuth": 160.0, "elevation": -22.0}
-
-
-class _Progress:
-    """A one-line progress bar on stderr (overall fraction over the planned stages)."""
-
-    def __init__(self, stages: list[str], stream=sys.stderr, enabled: bool = True):
-        self.stages, self.stream, self.enabled = stages, stream, enabled
-        self.index, self.start = 0, time.perf_counter()
-
-    def __call__(self, fraction: float) -> None:
-        if not self.enabled:
-            return
-        done = (self.index + min(max(fraction, 0.0), 1.0)) / len(self.stages)
-        bar = "#" * int(30 * done)
-        name = self.stages[min(self.index, len(self.stages) - 1)]
-        self.stream.write(f"\r[{bar:<30}] {100 * done:5.1f}%  {name:<28} {time.perf_counter() - self.start:6.1f} s")
-        self.stream.flush()
-
-    def next(self) -> None:
-        self.at(self.index + 1, 0.0)
-
-    def at(self, index: int, fraction: float) -> None:
-        """Stage ``index`` is ``fraction`` done."""
-        self.index = index
-        self(fraction)
-
-    def close(self) -> None:
-        if self.enabled:
-            self.stream.write("\n")
 
 
 def run(
@@ -90,19 +65,34 @@ def run(
         from ...errors import InputError
 
         raise InputError("experiment", f"one of {', '.join(EXPERIMENTS)} or all", repr(experiment))
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     stages = (
         [f"demonstration {i + 1}/{n_demonstrations}" for i in range(n_demonstrations)] + ["learning"] + list(chosen)
     )
-    bar = _Progress(stages, enabled=progress)
+    with RunOutputs(out_dir) as outputs, Progress(stages, enabled=progress) as bar:
+        metrics = _run(outputs, bar, chosen, video, viewer, duration, n_demonstrations, bic)
+        outputs.commit(metrics, default=_json_default)
+    return metrics
+
+
+def _run(
+    outputs: RunOutputs,
+    bar: Progress,
+    chosen: tuple[str, ...],
+    video: bool,
+    viewer: bool,
+    duration: float | None,
+    n_demonstrations: int,
+    bic: bool,
+) -> dict:
+    """The scenario, writing into the staging folder ``outputs.folder``; returns the metrics."""
+    out = outputs.folder
     wall = time.perf_counter()
 
     scene = build_scene()
     runs = demonstrations(scene, demonstration_areas(n_demonstrations, NOMINAL_AREA), seed=1, progress=bar.at)
     recordings = [r.recording for r in runs]
     for i, recording in enumerate(recordings):
-        recording.save(out / "demonstrations" / f"demonstration_{i}.npz")
+        recording.save(outputs.path(f"demonstrations/demonstration_{i}.npz"))
     bar.at(n_demonstrations, 0.0)
 
     candidates = BIC_CANDIDATES if bic else ()
@@ -179,7 +169,7 @@ def run(
             )
         if writer is not None:
             writer.close()
-            result.metrics["video"] = str(out / f"{name}.mp4")
+            result.metrics["video"] = outputs.final(f"{name}.mp4")
         metrics[name] = result.metrics
         logs[name] = result.logs
         bar.next()
@@ -187,14 +177,13 @@ def run(
 
     from . import figures
 
-    metrics["figures"] = [str(p) for p in figures.save_all(out, recordings, logs, metrics)]
+    metrics["figures"] = [outputs.final(p) for p in figures.save_all(out, recordings, logs, metrics)]
     metrics["wall_time_s"] = time.perf_counter() - wall
     simulated = sum(
         len(log["time"]) for exp in logs.values() for log in exp.values() if isinstance(log, dict) and "time" in log
     )
     metrics["simulated_control_s"] = simulated * stack.dt
     metrics["control_tick_ms"] = 1e3 * stack.dt
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
     return metrics
 
 
