@@ -1,21 +1,14 @@
 """Soft weighting of strict hierarchies on the planar 3-link arm (thesis Figs. 6.9, 6.10).
 
-    MUJOCO_GL=egl python scenarios/planar_priorities.py [--out docs/controller]
+    MUJOCO_GL=egl python scenarios/planar_priorities.py [--out docs/controller] [--pairs 41] [--json]
 
-See :mod:`tpgmm_wbc.scenarios.planar_priorities`.
+The same as ``tpgmm-wbc run planar_priorities``, but the figures (and ``metrics.json``) go to
+``docs/controller`` unless ``--out`` says otherwise. See :mod:`tpgmm_wbc.scenarios.planar_priorities`.
 """
 
-import argparse
-import json
+import sys
 
-from tpgmm_wbc.scenarios.planar_priorities import run
+from tpgmm_wbc.cli import main
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", default="docs/controller")
-    parser.add_argument("--pairs", type=int, default=41)
-    args = parser.parse_args()
-    metrics = run(args.out, pairs=args.pairs)
-    for key in ("weights_w_pos", "conflict_height", "conflict_angle"):
-        metrics.pop(key)
-    print(json.dumps(metrics, indent=2))
+    sys.exit(main(["run", "planar_priorities", "--out", "docs/controller", *sys.argv[1:]]))

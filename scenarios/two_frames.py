@@ -1,18 +1,13 @@
 """Learn a planar motion between two frames and reproduce it for new frames.
 
-    python scenarios/two_frames.py [--out out/two_frames]
+    python scenarios/two_frames.py [--out out/two_frames] [--components 4] [--json]
 
-Same as ``tpgmm-wbc run two_frames``; see :mod:`tpgmm_wbc.scenarios.two_frames`.
+The same as ``tpgmm-wbc run two_frames``; see :mod:`tpgmm_wbc.scenarios.two_frames`.
 """
 
-import argparse
-import json
+import sys
 
-from tpgmm_wbc.scenarios.two_frames import run
+from tpgmm_wbc.cli import main
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", default="out/two_frames")
-    parser.add_argument("--components", type=int, default=4)
-    args = parser.parse_args()
-    print(json.dumps(run(args.out, n_components=args.components), indent=2))
+    sys.exit(main(["run", "two_frames", *sys.argv[1:]]))

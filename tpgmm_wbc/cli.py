@@ -1,66 +1,203 @@
-"""Command line: ``tpgmm-wbc run SCENARIO [EXPERIMENT] [--out DIR] [--video] [--viewer]``."""
+"""Command line: ``tpgmm-wbc run SCENARIO [EXPERIMENT] [options]``.
+
+``tpgmm-wbc run SCENARIO --help`` lists a scenario's experiments and options. A run writes its
+files into ``--out`` (default ``out/SCENARIO``), replacing the folder once the run is complete
+(``metrics.json`` last), and prints a short summary (``--json``: all the metrics).
+
+Errors of the project's own types (bad input, malformed files) and of the operating system (a
+folder that cannot be written) are reported in one line on stderr, exit status 1 (``--debug``:
+the traceback instead); wrong arguments exit with status 2. The scenarios are imported only
+to run, so ``--help`` stays fast.
+"""
 
 from __future__ import annotations
 
 import argparse
-import inspect
 import json
 import sys
-from types import ModuleType
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import import_module
+
+from . import __version__
+from .errors import TpgmmWbcError
+
+#: The sweeping scenario's experiments, as :data:`tpgmm_wbc.scenarios.sweeping.EXPERIMENTS`
+#: (kept here so that parsing imports no scenario; tests/test_cli.py checks they agree).
+SWEEPING_EXPERIMENTS = ("reproduce", "perturb", "extrapolate")
+
+# Options of the run parser itself, not passed on to the scenario's run().
+_COMMON = ("command", "scenario", "out", "json", "debug")
 
 
-def _scenarios() -> dict[str, ModuleType]:
-    # Imported lazily so `tpgmm-wbc --help` stays fast. Each module has run(out_dir, ...)
-    # and may have summary(metrics) -> str.
-    from .scenarios import planar_priorities, sweeping, talos_standing, two_frames
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
 
-    return {
-        "sweeping": sweeping,  # bimanual sweeping on Talos, ch. 4 (the main job)
-        "two_frames": two_frames,  # TP-GMM between two moving frames (ch. 3)
-        "planar_priorities": planar_priorities,  # hierarchy blends, Figs. 6.9 and 6.10
-        "talos_standing": talos_standing,  # floating-base QP control in MuJoCo physics
-    }
+
+def _at_least(minimum: int) -> Callable[[str], int]:
+    def count(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected at least {minimum}, got {text!r}")
+        return value
+
+    return count
+
+
+def _folder(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a folder, got an empty path")
+    return text
+
+
+def _sweeping(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "experiment",
+        nargs="?",
+        default="all",
+        choices=(*SWEEPING_EXPERIMENTS, "all"),
+        help="reproduce: the demonstrated area; perturb: a push on the right hand, P = 1 against "
+        "P = 2; extrapolate: the area turned by -45 deg; all (default): the three",
+    )
+    parser.add_argument("--video", action="store_true", help="also save reproduce.mp4 and extrapolate.mp4")
+    parser.add_argument(
+        "--viewer", action="store_true", help="interactive MuJoCo viewer on the reproduction, where a display exists"
+    )
+    parser.add_argument(
+        "--duration",
+        type=_positive,
+        default=None,
+        metavar="S",
+        help="seconds of each reproduction (default: the demonstrations' 8 s)",
+    )
+
+
+def _two_frames(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--components",
+        dest="n_components",
+        type=_at_least(1),
+        default=4,
+        metavar="K",
+        help="TP-GMM components (default 4)",
+    )
+
+
+def _planar_priorities(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--pairs", type=_at_least(2), default=41, metavar="N", help="weight pairs from (1, 0) to (0, 1) (default 41)"
+    )
+
+
+def _talos_standing(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--duration", type=_positive, default=10.0, metavar="S", help="simulated seconds (default 10)")
+    parser.add_argument(
+        "--radius", type=_positive, default=0.05, metavar="M", help="radius of the hand targets' circles (default 0.05)"
+    )
+    parser.add_argument("--frequency", type=_positive, default=0.5, metavar="HZ", help="their frequency (default 0.5)")
+    parser.add_argument("--video", action="store_true", help="also save talos_standing.mp4")
+
+
+@dataclass(frozen=True)
+class _Scenario:
+    help: str
+    options: Callable[[argparse.ArgumentParser], None]
+
+
+#: name -> the scenario (module ``tpgmm_wbc.scenarios.<name>``, with ``run(out_dir, ...)``
+#: and ``summary(metrics) -> str``).
+SCENARIOS = {
+    "sweeping": _Scenario("bimanual sweeping on Talos in MuJoCo (thesis ch. 4)", _sweeping),
+    "two_frames": _Scenario("a planar TP-GMM between two moving frames (thesis ch. 3)", _two_frames),
+    "planar_priorities": _Scenario(
+        "soft weighting of strict hierarchies on a planar 3-link arm (Figs. 6.9, 6.10)", _planar_priorities
+    ),
+    "talos_standing": _Scenario("Talos standing in MuJoCo physics, both hands on moving targets", _talos_standing),
+}
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command line's parser (imports no scenario)."""
+    top = argparse.ArgumentParser(
+        prog="tpgmm-wbc",
+        description="Humanoid whole-body control from TP-GMM skills: run the scenarios end to end.",
+        epilog="tpgmm-wbc run SCENARIO --help lists a scenario's experiments and options. Errors are "
+        "reported in one line (exit status 1; --debug: the traceback); wrong arguments exit with status 2.",
+    )
+    top.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    top.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    commands = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    run = commands.add_parser(
+        "run", help="run a scenario end to end", description="Run a scenario end to end; SCENARIO --help: its options."
+    )
+    scenarios = run.add_subparsers(dest="scenario", required=True, metavar="SCENARIO")
+    for name, scenario in SCENARIOS.items():
+        sub = scenarios.add_parser(name, help=scenario.help, description=f"{name}: {scenario.help}.")
+        scenario.options(sub)
+        sub.add_argument(
+            "--out", type=_folder, default=None, metavar="DIR", help=f"output folder (default: out/{name})"
+        )
+        sub.add_argument("--json", action="store_true", help="print all the metrics as JSON instead of the summary")
+        # SUPPRESS: a --debug before the command stays set.
+        sub.add_argument(
+            "--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error"
+        )
+    return top
+
+
+def _one_line(error: BaseException) -> str:
+    if isinstance(error, OSError) and error.strerror:
+        text = error.strerror
+        if error.filename is not None:
+            text += f": {error.filename}"
+        if error.filename2 is not None:
+            text += f" -> {error.filename2}"
+    else:
+        text = str(error) or type(error).__name__
+    return " ".join(line.strip() for line in text.splitlines() if line.strip())
+
+
+def _run(args: argparse.Namespace) -> int:
+    out = args.out or f"out/{args.scenario}"
+    options = {key: value for key, value in vars(args).items() if key not in _COMMON}
+    module = import_module(f".scenarios.{args.scenario}", __package__)
+    metrics = module.run(out_dir=out, **options)
+    files = metrics.get("files", [])
+    wrote = f"wrote {out}/ ({len(files)} files, metrics.json last)"
+    if args.json:
+        json.dump(metrics, sys.stdout, indent=2, default=str)
+        print()
+        print(wrote, file=sys.stderr)
+    else:
+        print(module.summary(metrics))
+        print(wrote)
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
-    scenarios = _scenarios()
-    parser = argparse.ArgumentParser(prog="tpgmm-wbc", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="run a scenario end to end")
-    run.add_argument("scenario", choices=sorted(scenarios), help="which scenario")
-    run.add_argument(
-        "experiment", nargs="?", default=None, help="sweeping: reproduce, perturb, extrapolate or all (default)"
-    )
-    run.add_argument("--out", default=None, help="output folder (default: out/SCENARIO)")
-    run.add_argument("--video", action="store_true", help="also save an MP4 (scenarios in MuJoCo)")
-    run.add_argument(
-        "--viewer", action="store_true", help="interactive MuJoCo viewer where a display exists (sweeping)"
-    )
-    run.add_argument("--json", action="store_true", help="print all metrics as JSON instead of the summary")
-    args = parser.parse_args(argv)
-    out = args.out or f"out/{args.scenario}"
-    module = scenarios[args.scenario]
-    scenario = module.run
-    options = {}
-    if args.video:
-        if "video" not in inspect.signature(scenario).parameters:
-            parser.error(f"scenario {args.scenario!r} makes no video")
-        options["video"] = True
-    for name, value in (("experiment", args.experiment), ("viewer", args.viewer or None)):
-        if value is None:
-            continue
-        if name not in inspect.signature(scenario).parameters:
-            parser.error(f"scenario {args.scenario!r} takes no {name}")
-        options[name] = value
-    metrics = scenario(out_dir=out, **options)
-    summary = getattr(module, "summary", None)
-    if args.json or summary is None:
-        json.dump(metrics, sys.stdout, indent=2)
-        print()
-    else:
-        print(summary(metrics))
-    print(f"wrote {out}/ (metrics.json, figures)")
-    return 0
+    """Run the command line on ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    args = parser().parse_args(argv)
+    try:
+        return _run(args)
+    except (TpgmmWbcError, OSError) as error:
+        if args.debug:
+            raise
+        print(f"tpgmm-wbc: error: {_one_line(error)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print("tpgmm-wbc: interrupted; the output folder is as it was", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover
