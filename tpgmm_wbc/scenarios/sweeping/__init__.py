@@ -58,7 +58,11 @@ def run(
         viewer: open MuJoCo's interactive viewer on the reproduction (needs a display).
         duration: s of each reproduction (default: the demonstrations' 8 s); shorter runs
             are for tests.
+        progress: a progress bar on stderr if it is a terminal (never in a log).
         bic: also fit the other K of :data:`BIC_CANDIDATES` and report their BIC (K = 10 is used).
+
+    The files (``metrics.json`` last, listing them all in ``files``) replace ``out_dir`` once
+    the run is complete; a failure or an interrupt leaves ``out_dir`` as it was.
     """
     chosen = EXPERIMENTS if experiment == "all" else (experiment,)
     if any(e not in EXPERIMENTS for e in chosen):
