@@ -24,6 +24,15 @@ QUICK = {
 }
 
 
+@pytest.fixture
+def quick(monkeypatch):
+    """planar_priorities with at most 100 ticks per weight pair (the CLI is tested, not the
+    numbers: tests/control/test_planar_priorities.py checks those)."""
+    from tpgmm_wbc.scenarios import planar_priorities
+
+    monkeypatch.setattr(planar_priorities, "MAX_TICKS", 100)
+
+
 def _files(folder: Path) -> list[str]:
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
 
@@ -168,7 +177,7 @@ def test_the_parser_offers_exactly_the_sweeping_experiments(tmp_path, monkeypatc
 
 
 @pytest.mark.parametrize("scenario", sorted(QUICK))
-def test_every_scenario_prints_a_summary_and_json_on_request(scenario, tmp_path, capsys):
+def test_every_scenario_prints_a_summary_and_json_on_request(scenario, quick, tmp_path, capsys):
     out = tmp_path / "summary"
     assert main(["run", scenario, *QUICK[scenario], "--out", str(out)]) == 0
     printed = capsys.readouterr().out
@@ -186,7 +195,7 @@ def test_every_scenario_prints_a_summary_and_json_on_request(scenario, tmp_path,
 
 
 @pytest.mark.parametrize("scenario", ["planar_priorities", "talos_standing"])
-def test_progress_only_on_a_terminal(scenario, tmp_path, monkeypatch, capsys):
+def test_progress_only_on_a_terminal(scenario, quick, tmp_path, monkeypatch, capsys):
     assert main(["run", scenario, *QUICK[scenario], "--json", "--out", str(tmp_path / "log")]) == 0
     err = capsys.readouterr().err
     assert "\r" not in err and "%|" not in err

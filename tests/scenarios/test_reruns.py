@@ -72,7 +72,13 @@ def test_a_rerun_without_video_removes_the_old_video(tmp_path):
     assert os.listdir(tmp_path) == ["talos_standing"]
 
 
-def test_planar_priorities_writes_the_metrics_it_returns(tmp_path):
+@pytest.fixture
+def quick_planar(monkeypatch):
+    """At most 100 ticks per weight pair: the files are tested here, not the numbers."""
+    monkeypatch.setattr(planar_priorities, "MAX_TICKS", 100)
+
+
+def test_planar_priorities_writes_the_metrics_it_returns(quick_planar, tmp_path):
     out = tmp_path / "planar"
     metrics = planar_priorities.run(out, pairs=2)
     assert json.loads((out / "metrics.json").read_text()) == metrics
@@ -80,6 +86,6 @@ def test_planar_priorities_writes_the_metrics_it_returns(tmp_path):
     assert all(Path(p).is_file() for p in metrics["figures"])
 
 
-def test_planar_priorities_without_plots_writes_nothing(tmp_path):
+def test_planar_priorities_without_plots_writes_nothing(quick_planar, tmp_path):
     metrics = planar_priorities.run(tmp_path / "planar", pairs=2, plots=False)
     assert not (tmp_path / "planar").exists() and "figures" not in metrics
