@@ -239,3 +239,14 @@ def test_model_metadata_of_the_wrong_types_is_a_stack_file_error(tmp_path, talos
         load_stack(_write(tmp_path, LEARNED), robot=talos)
     error = info.value
     assert error.key == "tasks[0].weight.model" and f"'{what}'" in error.expected, str(error)
+
+
+def test_an_empty_robots_folder_is_named_in_the_error(tmp_path, monkeypatch):
+    """With no robot definitions found, the error says where it looked (not 'one of , ')."""
+    from tpgmm_wbc.control.stack import StackFileError
+    from tpgmm_wbc.runtime import load_stack
+
+    monkeypatch.setenv("TPGMM_WBC_ROBOTS_DIR", str(tmp_path))
+    with pytest.raises(StackFileError) as info:
+        load_stack({"robot": "talos", "tick": 0.002, "tasks": [{"name": "p", "type": "posture"}]})
+    assert info.value.key == "robot" and str(tmp_path) in info.value.expected and "one of ," not in str(info.value)

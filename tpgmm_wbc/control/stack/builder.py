@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from ...errors import InputError, TpgmmWbcError
-from ...resources import tasks_dir
+from ...resources import robots_dir, tasks_dir
 from ...robots import Robot, UnknownFrameError, UnknownRobotError, available_robots, load_robot
 from .. import limits as lim
 from .. import tasks as tk
@@ -166,6 +166,14 @@ def build_stack(
     return StackBuilder(path, folder, robot, extensions).build(Node(path, "", content), build_controller)
 
 
+def _robot_choices() -> str:
+    """The robots a file may name, in words (and where they are looked for, when there are none)."""
+    names = available_robots()
+    if names:
+        return f"one of {', '.join(names)}"
+    return f"a robot defined in {robots_dir()} (it holds no robot definitions)"
+
+
 class StackBuilder:
     """Validates the nodes of one file and builds the stack's objects.
 
@@ -245,11 +253,11 @@ class StackBuilder:
                 )
             return self.robot
         if name not in available_robots():
-            raise node.error(f"one of {', '.join(available_robots())}")
+            raise node.error(_robot_choices())
         try:
             return load_robot(name, base=base)
         except UnknownRobotError:
-            raise node.error(f"one of {', '.join(available_robots())}") from None
+            raise node.error(_robot_choices()) from None
         except InputError as exc:  # e.g. a base mode the robot does not allow
             raise (base_node or node).error(exc.expected, exc.got) from None
 
