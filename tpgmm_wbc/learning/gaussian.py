@@ -119,25 +119,80 @@ def from_information(
         reg: ``Lambda + reg I`` is inverted: a weak zero-mean prior of variance ``1/reg``
             that keeps the result defined where no factor carries information.
 
+    Returns:
+        ``(mean (..., D), covariance (..., D, D))``. ``Lambda`` is symmetrised and factored,
+        ``Lambda = L L^T``; then ``Sigma = V^T V`` with ``V = L^-1`` and ``mu = V^T V eta``:
+        the covariance is a Gram matrix, symmetric and positive semi-definite whatever the
+        size of ``eta`` (frames far apart change ``eta``, never ``Sigma``).
+
     Raises:
-        SingularMatrixError: if ``Lambda + reg I`` is singular.
+        SingularMatrixError: if ``Lambda + reg I`` is not numerically positive definite.
     """
     dim = precision.shape[-1]
+    precision = 0.5 * (precision + np.swapaxes(precision, -1, -2))
     if reg:
         precision = precision + reg * np.eye(dim)
-    rhs = np.concatenate([np.broadcast_to(np.eye(dim), precision.shape), information[..., None]], axis=-1)
     try:
-        solution = np.linalg.solve(precision, rhs)
+        lower = np.linalg.cholesky(precision)
     except np.linalg.LinAlgError:
         raise SingularMatrixError(
-            name, "an invertible summed precision (no direction may be unconstrained; use reg > 0)"
+            name, "a positive definite summed precision (no direction may be unconstrained; use reg > 0)"
         ) from None
-    covariance = solution[..., :dim]
-    covariance = 0.5 * (covariance + np.swapaxes(covariance, -1, -2))
-    mean = solution[..., dim]
+    with np.errstate(over="ignore", invalid="ignore"):
+        v = np.linalg.inv(lower)  # V = L^-1: Sigma = V^T V
+        covariance = np.swapaxes(v, -1, -2) @ v
+        covariance = 0.5 * (covariance + np.swapaxes(covariance, -1, -2))
+        mean = np.einsum("...ji,...j->...i", v, np.einsum("...ij,...j->...i", v, information))
     if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
         raise SingularMatrixError(name, "a well-conditioned summed precision (use reg > 0)")
     return mean, covariance
+
+
+# Beyond this squared Mahalanobis distance from every component, (3.43) is evaluated by
+# far_log_weights: the plain quadratic form loses the difference between components to
+# rounding (its error is ~1e-16 of it) and overflows beyond ~1e308.
+FAR_FIELD = 1e10
+
+
+def far_log_weights(
+    log_const: np.ndarray, scale: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
+) -> np.ndarray:
+    """Log-weights ``log_const_k - q_k / 2`` of ``R`` inputs far from ``K`` Gaussians,
+    shifted per row so that the largest is 0, without forming ``q_k``.
+
+    With the input written ``x = s u`` (``s`` = ``scale``, ``|u|_inf <= 1``), the squared
+    Mahalanobis distance to a Gaussian of mean ``m_k`` and precision ``S_k`` is
+    ``q_k = s^2 a_k - 2 s b_k + c_k``, ``a_k = u^T S_k u``, ``b_k = u^T S_k m_k``,
+    ``c_k = m_k^T S_k m_k``. Differences are taken against the component of smallest
+    ``a`` (among those of finite ``log_const``) before multiplying by ``s``: a strictly
+    wider component in the direction of ``u`` wins outright (the difference of the
+    quadratic terms overflows to ``+inf``), and components with the same precision
+    (``a_k == a_ref``) are compared exactly by the linear term, i.e. the nearer mean in
+    the direction of ``u`` wins. The result is the log of the limit of (3.43).
+
+    Args:
+        log_const: ``(R, K)``, ``log pi_k + 1/2 log det S_k`` (``-inf`` for ``pi_k = 0``).
+        scale: ``(R,)``; a, b, c: ``(R, K)``.
+
+    Returns:
+        ``(R, K)``, ``<= 0`` with a 0 in every row (``-inf`` for no weight); NaN only if
+        ``a``, ``b`` or ``c`` are not finite (the caller raises).
+    """
+    valid = np.isfinite(log_const)
+    ref = np.argmin(np.where(valid, a, np.inf), axis=1)[:, None]
+
+    def minus_ref(v: np.ndarray) -> np.ndarray:
+        return v - np.take_along_axis(v, ref, axis=1)
+
+    s = scale[:, None]
+    with np.errstate(over="ignore", invalid="ignore"):
+        quad = s * (s * minus_ref(a))  # >= 0 for the valid components; +inf when it overflows
+        rel = np.where(valid, minus_ref(np.where(valid, log_const, 0.0)), 0.0) - 0.5 * minus_ref(c)
+        rel = rel + s * minus_ref(b) - 0.5 * quad
+        rel = np.where(valid & ~np.isposinf(quad), rel, -np.inf)
+        top = rel.max(axis=1, keepdims=True)
+        # A linear term that overflowed to +inf: those components win, equally.
+        return np.where(np.isposinf(top), np.where(np.isposinf(rel), 0.0, -np.inf), rel - top)
 
 
 def condition(

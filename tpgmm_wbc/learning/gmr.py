@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..checks import as_array
-from ..errors import InputError, ShapeError
-from .gaussian import LOG_2PI, cholesky, exp_normalised
+from ..errors import InputError, NonFiniteError, ShapeError
+from .gaussian import FAR_FIELD, LOG_2PI, cholesky, exp_normalised, far_log_weights
 
 
 class GMRResult:
@@ -19,29 +19,21 @@ class GMRResult:
 
     Attributes:
         mean: ``(N, O)``, the moment-matched mean (3.45; the approximation is 3.44).
-        covariance: ``(N, O, O)``, the moment-matched covariance (3.46).
+        covariance: ``(N, O, O)``, the moment-matched covariance (3.46), from centred
+            moments: symmetric positive semi-definite.
         activations: ``(N, K)``, ``h_k(x_I)`` (3.43), summing to one over K.
         component_covariances: ``(K, O, O)`` or ``(N, K, O, O)``, the conditional
             covariances (3.42), which do not depend on the input.
-        component_means: ``(N, K, O)``, the conditional means (3.41); computed on first
-            access when the mixture is shared by all inputs (it is not needed for the
-            moments, and is the largest array of the result).
+        component_means: ``(N, K, O)``, the conditional means (3.41) (set to 0 for
+            components of no weight when an input is so far that they overflow).
     """
 
-    def __init__(self, mean, covariance, activations, component_covariances, component_means=None, affine=None):
+    def __init__(self, mean, covariance, activations, component_covariances, component_means):
         self.mean = mean
         self.covariance = covariance
         self.activations = activations
         self.component_covariances = component_covariances
-        self._component_means = component_means
-        self._affine = affine  # (x', c, G) with mu_k = c_k + G_k x'  (x' = shifted input)
-
-    @property
-    def component_means(self) -> np.ndarray:
-        if self._component_means is None:
-            x, c, gain = self._affine
-            self._component_means = c + np.einsum("koi,ni->nko", gain, x)
-        return self._component_means
+        self.component_means = component_means
 
 
 def dims_complement(in_dims: object, dim: int, name: str = "in_dims") -> tuple[np.ndarray, np.ndarray]:
@@ -78,8 +70,19 @@ def gmr(
         out_dims: indices ``O`` of the outputs; default all other dimensions.
 
     Returns:
-        :class:`GMRResult`. Activations (3.43) are computed in log space, so inputs far
-        from every component give the nearest component's output instead of 0/0.
+        :class:`GMRResult`. Activations (3.43) are computed in log space, and the
+        covariance (3.46) from centred moments, so it is positive semi-definite at any
+        input. Far from the data (squared Mahalanobis distance above
+        :data:`~tpgmm_wbc.learning.gaussian.FAR_FIELD` to every component) the
+        activations are evaluated without forming the distances
+        (:func:`~tpgmm_wbc.learning.gaussian.far_log_weights`): the component of the
+        widest input marginal in the direction of the input, or for equal ones the
+        nearest, takes all the weight and its conditional Gaussian is the answer
+        (docs/method.md §2).
+
+    Raises:
+        NonFiniteError: naming ``x_in`` if an input is so far that the answer itself (a
+            conditional mean ``~ G_k x``) is not representable in double precision.
     """
     means = as_array(means, "means")
     if means.ndim not in (2, 3):
@@ -121,60 +124,108 @@ def gmr(
     cond_cov = s_oo - np.swapaxes(half, -1, -2) @ half
     cond_cov = 0.5 * (cond_cov + np.swapaxes(cond_cov, -1, -2))
 
-    diff = x[:, None, :] - mu_i  # (N, K, I)
-    # Broadcast products summed over the (few) input dimensions: cheaper than einsum.
-    white = (lower_inv * diff[..., None, :]).sum(-1)
     log_det = np.log(np.diagonal(lower, axis1=-2, axis2=-1)).sum(-1)
     with np.errstate(divide="ignore"):
-        log_h = np.log(priors) - 0.5 * (white * white).sum(-1) - log_det - 0.5 * in_idx.size * LOG_2PI
+        log_const = np.log(priors) - log_det
+    with np.errstate(over="ignore", invalid="ignore"):
+        diff = x[:, None, :] - mu_i  # (N, K, I)
+        # Broadcast products summed over the (few) input dimensions: cheaper than einsum.
+        white = (lower_inv * diff[..., None, :]).sum(-1)
+        quad = (white * white).sum(-1)  # (N, K) squared Mahalanobis distances
+    log_h = log_const - 0.5 * quad - 0.5 * in_idx.size * LOG_2PI
+    far = ~(quad.min(axis=-1) <= FAR_FIELD)  # also where quad overflowed
+    if far.any():
+        log_h[far] = _far_log_activations(x[far], mu_i, lower_inv, log_const, far)
     h = exp_normalised(log_h - log_h.max(axis=-1, keepdims=True))
     h /= h.sum(axis=-1, keepdims=True)
 
     if means.ndim == 2:
-        mean, covariance, (x_rel, c) = _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov)
-        return GMRResult(mean, covariance, h, cond_cov, affine=(x_rel, c, gain))
-    comp_means, mean, covariance = _moments_per_input(h, diff, mu_o, gain, cond_cov)
+        moments = _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov)
+    else:
+        moments = _moments_per_input(h, diff, mu_o, gain, cond_cov)
+    comp_means, mean, covariance = moments
+    if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
+        # Components with no weight whose conditional means overflowed must not enter
+        # (0 * inf); what is still not finite is not representable.
+        comp_means, mean, covariance = _moments_centred(h, comp_means, cond_cov, drop_unweighted=True)
+        _check_representable(x, mean, covariance, gain)
     return GMRResult(mean, covariance, h, cond_cov, comp_means)
 
 
-def _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov):
-    """Moment matching (3.44–3.46) for a mixture shared by all N inputs; returns the
-    mean, the covariance and ``(x', c)`` with the conditional means ``c_k + G_k x'``.
+def _far_log_activations(x, mu_i, lower_inv, log_const, rows):
+    """log h (up to a constant per row) for the inputs ``x`` far from every component:
+    the expanded form of :func:`~tpgmm_wbc.learning.gaussian.far_log_weights`, whose
+    whitened pieces are ``L_k^-1 u`` and ``L_k^-1 mu_k``."""
+    if mu_i.ndim == 3:  # one mixture per input: keep the far rows
+        mu_i, lower_inv, log_const = mu_i[rows], lower_inv[rows], log_const[rows]
+    scale = np.maximum(np.abs(x).max(axis=1), 1.0)
+    u = x / scale[:, None]
+    white_u = (lower_inv * u[:, None, None, :]).sum(-1)  # (R, K, I)
+    white_m = (lower_inv * mu_i[..., None, :]).sum(-1)  # (K, I) or (R, K, I)
+    a = (white_u * white_u).sum(-1)
+    b = (white_u * white_m).sum(-1)
+    c = np.broadcast_to((white_m * white_m).sum(-1), a.shape)
+    return far_log_weights(np.broadcast_to(log_const, a.shape), scale, a, b, c)
 
-    Each conditional mean is affine in the input, ``mu_k(x) = c_k + G_k x``, so the
-    h-weighted sums over components — including ``sum_k h_k mu_k mu_k^T`` — are
-    matrix products of ``[h, h x, h x x]`` with per-component constants: a few GEMMs
-    instead of N small matrix products.
+
+def _check_representable(x, mean, covariance, gain):
+    """NonFiniteError naming the first input whose regression overflows."""
+    bad = ~(np.isfinite(mean).all(axis=-1) & np.isfinite(covariance).all(axis=(-2, -1)))
+    if bad.any():
+        n = int(np.flatnonzero(bad)[0])
+        # The conditional means grow as G x: about max|G|^-1 of the largest double.
+        slope = float(np.abs(gain).sum(axis=-1).max(initial=0.0))
+        limit = np.finfo(float).max / max(slope, 1.0)
+        raise NonFiniteError(
+            "x_in",
+            f"inputs at which the regression is representable in double precision "
+            f"(the conditional means overflow beyond |x_in| ~ {limit:.3g} for this mixture)",
+            f"x_in[{n}] = {x[n].tolist()}",
+        )
+
+
+def _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov):
+    """Centred moments (3.44–3.46) for a mixture shared by all N inputs; returns the
+    conditional means ``(N, K, O)``, the mean and the covariance.
+
+    Each conditional mean is affine in the input, ``mu_k(x) = c_k + G_k x'`` with the
+    input taken relative to the components' mean input: one matrix product for all
+    inputs and components.
     """
     n, n_in = x.shape
     k, n_out = mu_o.shape
-    # Inputs relative to the components' mean input keep the raw second moments small,
-    # so subtracting the outer product of the mean loses no precision.
     origin = mu_i.mean(axis=0)
     x = x - origin
     c = mu_o - np.einsum("koi,ki->ko", gain, mu_i - origin)  # (K, O): mu_k = c_k + G_k x
-    g = np.transpose(gain, (0, 2, 1))  # (K, I, O): g[k, i] = G_k[:, i]
-    hx = (h[:, :, None] * x[:, None, :]).reshape(n, k * n_in)
-    hxx = (hx[:, :, None] * x[:, None, :]).reshape(n, k * n_in * n_in)
-    mean = h @ c + hx @ g.reshape(k * n_in, n_out)
-    # sum_k h_k (Sigma_k + mu_k mu_k^T) in one product: the rows of the right-hand side
-    # are Sigma_k + c_k c_k^T, c_k g_ki^T + g_ki c_k^T and g_ki g_kj^T.
-    cc = cond_cov + c[:, :, None] * c[:, None, :]
-    cg = c[:, None, :, None] * g[:, :, None, :]
-    cg = cg + np.swapaxes(cg, -1, -2)
-    gg = g[:, :, None, :, None] * g[:, None, :, None, :]
-    weights = np.concatenate([h, hx, hxx], axis=1)
-    table = np.concatenate([cc.reshape(k, -1), cg.reshape(k * n_in, -1), gg.reshape(k * n_in * n_in, -1)])
-    covariance = (weights @ table).reshape(n, n_out, n_out)
-    covariance -= np.einsum("ni,nj->nij", mean, mean)
-    return mean, covariance, (x, c)
+    stacked = np.transpose(gain, (2, 0, 1)).reshape(n_in, k * n_out)  # [G_1 .. G_K] by input
+    with np.errstate(over="ignore", invalid="ignore"):
+        comp_means = c + (x @ stacked).reshape(n, k, n_out)  # (3.41)
+        return _moments_centred(h, comp_means, cond_cov)
 
 
 def _moments_per_input(h, diff, mu_o, gain, cond_cov):
     """As :func:`_moments_fixed` for a mixture that differs per input."""
-    comp_means = mu_o + np.einsum("nkoi,nki->nko", gain, diff)  # (3.41)
-    mean = np.einsum("nk,nko->no", h, comp_means)  # (3.45)
-    spread = (comp_means - mean[:, None, :]) * np.sqrt(h)[:, :, None]
-    within = np.einsum("nk,nkij->nij", h, cond_cov)
-    covariance = within + np.einsum("nki,nkj->nij", spread, spread)  # (3.46)
+    with np.errstate(over="ignore", invalid="ignore"):
+        comp_means = mu_o + np.einsum("nkoi,nki->nko", gain, diff)  # (3.41)
+        return _moments_centred(h, comp_means, cond_cov)
+
+
+def _moments_centred(h, comp_means, cond_cov, drop_unweighted=False):
+    """``mu = sum_k h_k mu_k`` (3.45) and
+    ``Sigma = sum_k h_k (Sigma_k^{O|I} + (mu_k - mu)(mu_k - mu)^T)`` (3.46), positive
+    semi-definite by construction: a weighted sum of covariances and of outer products.
+    With ``drop_unweighted``, components with ``h_k = 0`` are left out exactly (their
+    conditional means may have overflowed far from the data)."""
+    n, k, n_out = comp_means.shape
+    with np.errstate(over="ignore", invalid="ignore"):
+        if drop_unweighted:
+            comp_means = np.where(h[..., None] > 0.0, comp_means, 0.0)
+        mean = np.einsum("nk,nko->no", h, comp_means)  # (3.45)
+        spread = (comp_means - mean[:, None, :]) * np.sqrt(h)[:, :, None]
+        if cond_cov.ndim == 3:
+            within = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
+        else:
+            within = np.einsum("nk,nkij->nij", h, cond_cov)
+        covariance = within + np.swapaxes(spread, -1, -2) @ spread  # (3.46)
+        covariance = 0.5 * (covariance + np.swapaxes(covariance, -1, -2))
     return comp_means, mean, covariance

@@ -27,6 +27,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import InputError, NonFiniteError, ShapeError, SingularMatrixError
+from .gaussian import FAR_FIELD, far_log_weights
 from .gmr import dims_complement
 from .tpgmm import PRODUCT_REG, TPGMM
 
@@ -166,15 +167,22 @@ class OnlineTPGMR:
             s = s[..., 0, 0]
             if (s <= 0).any():
                 raise SingularMatrixError("input marginal", "a positive marginal precision of the input")
+            log_const = self._log_priors + 0.5 * np.log(s)
             diff = x[:, :1] - rhs_i[..., 0] / s
-            log_h = self._log_priors + 0.5 * np.log(s) - 0.5 * s * diff * diff
+            quad = s * diff * diff
         else:
             sign, log_det = np.linalg.slogdet(s)
             if (sign <= 0).any():
                 raise SingularMatrixError("input marginal", "a positive definite marginal precision of the input")
+            log_const = self._log_priors + 0.5 * log_det
             diff = x[:, None] - np.linalg.solve(s, rhs_i[..., None])[..., 0]
-            log_h = self._log_priors + 0.5 * log_det - 0.5 * np.einsum("bki,bkij,bkj->bk", diff, s, diff)
-        if not np.isfinite(log_h).all():
+            quad = np.einsum("bki,bkij,bkj->bk", diff, s, diff)
+        log_h = log_const - 0.5 * quad
+        far = ~(quad.min(axis=1) <= FAR_FIELD)  # far from every component, or overflowed
+        any_far = bool(far.any())
+        if any_far:
+            log_h[far] = self._far_log_activations(x[far], s[far], rhs_i[far], log_const[far])
+        if not np.isfinite(log_h.max(axis=1)).all():
             raise NonFiniteError("activations", "finite log-activations (task parameters too large?)", f"{log_h}")
         h = np.exp(log_h - log_h.max(axis=1, keepdims=True))
         # Only components that carry weight need their conditional covariance
@@ -186,9 +194,39 @@ class OnlineTPGMR:
         h /= h.sum(axis=1, keepdims=True)
         cond_cov = np.linalg.inv(lam_oo[:, active])  # (B, k, O, O)
         means = y[:, active] - (z[:, active] @ x[:, None, :, None])[..., 0]  # conditional means (B, k, O), (3.41)
+        if any_far:  # far inputs: a component of no weight may have overflowed (0 * inf)
+            means = np.where(h[..., None] > 0.0, means, 0.0)
         mean = np.einsum("bk,bko->bo", h, means)  # (3.45)
         spread = means - mean[:, None]
-        covariance = np.einsum("bk,bkij->bij", h, cond_cov) + np.einsum("bk,bki,bkj->bij", h, spread, spread)  # (3.46)
+        if any_far:
+            spread *= np.sqrt(h)[..., None]
+            covariance = np.einsum("bk,bkij->bij", h, cond_cov) + np.einsum("bki,bkj->bij", spread, spread)
+        else:
+            covariance = np.einsum("bk,bkij->bij", h, cond_cov) + np.einsum("bk,bki,bkj->bij", h, spread, spread)
+        covariance = 0.5 * (covariance + np.swapaxes(covariance, -1, -2))  # (3.46)
         if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
+            if np.isfinite(y).all() and np.isfinite(z).all() and not np.isfinite(means).all():
+                raise NonFiniteError(
+                    "x_in",
+                    "an input at which the conditional means are representable in double precision",
+                    f"{x.tolist()}",
+                )
             raise NonFiniteError("output", "a finite mean and covariance (task parameters too large?)")
         return mean, covariance
+
+    def _far_log_activations(self, x, s, rhs_i, log_const):
+        """(3.43) for the rows of inputs far from every component's input marginal
+        (precision ``s``, mean ``s^-1 rhs_i``), by
+        :func:`~tpgmm_wbc.learning.gaussian.far_log_weights`."""
+        scale = np.maximum(np.abs(x).max(axis=1), 1.0)
+        u = x / scale[:, None]
+        if x.shape[-1] == 1:
+            m = rhs_i[..., 0] / s  # (R, K)
+            a, b, c = s * u * u, s * u * m, s * m * m
+        else:
+            m = np.linalg.solve(s, rhs_i[..., None])[..., 0]  # (R, K, I)
+            su = np.einsum("rkij,rj->rki", s, u)
+            a = np.einsum("rki,ri->rk", su, u)
+            b = np.einsum("rki,rki->rk", su, m)
+            c = np.einsum("rki,rkij,rkj->rk", m, s, m)
+        return far_log_weights(log_const, scale, a, b, c)
