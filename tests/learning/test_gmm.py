@@ -23,13 +23,13 @@ def three_blobs(rng, n=300):
 
 @pytest.mark.parametrize("init", ["time", "kmeans"])
 def test_em_never_decreases_the_log_likelihood(trajectory_data, init):
-    plain = GMM.fit(trajectory_data, 6, init=init, reg=0.0, max_iter=60, tol=0.0)
+    plain = GMM.fit(trajectory_data, 6, init=init, reg=0.0, n_iter=60)
     history = np.array(plain.fit_result.log_likelihood)
     assert len(history) == 61
     assert np.diff(history).min() >= -1e-12 * np.abs(history).max()
     assert history[-1] > history[0]
     # With a regulariser, what never decreases is the objective (log-likelihood + log-prior).
-    regularised = GMM.fit(trajectory_data, 6, init=init, reg=1e-3, max_iter=60, tol=0.0)
+    regularised = GMM.fit(trajectory_data, 6, init=init, reg=1e-3, n_iter=60)
     objective = np.array(regularised.fit_result.objective)
     assert np.diff(objective).min() >= -1e-12 * np.abs(objective).max()
     assert not np.allclose(objective, regularised.fit_result.log_likelihood)
@@ -68,7 +68,7 @@ def test_kmeans_init_is_seeded():
 def test_em_recovers_separated_blobs_and_bic_picks_three():
     rng = np.random.default_rng(2)
     data = three_blobs(rng, 600)
-    bics = {k: GMM.fit(data, k, init="kmeans", seed=0).bic(data) for k in (1, 2, 3, 4, 5)}
+    bics = {k: GMM.fit(data, k, init="kmeans", seed=0, max_iter=500).bic(data) for k in (1, 2, 3, 4, 5)}
     assert min(bics, key=bics.get) == 3
     model = GMM.fit(data, 3, init="kmeans", seed=0)
     found = model.means[np.argsort(model.means @ [1.0, 10.0])]

@@ -27,7 +27,7 @@ def bimanual_model():
         obj = pose_task_parameters(np.tile(rng.normal([0.5, 0, 0], 0.05), (200, 2, 1)), obj_q)
         for j, x in enumerate(local_data(data, [other, obj])):
             per_frame[j].append(x)
-    return TPGMM.fit([np.concatenate(x) for x in per_frame], 5, reg=1e-5)
+    return TPGMM.fit([np.concatenate(x) for x in per_frame], 5, reg=1e-5, max_iter=200)
 
 
 def random_poses(rng, n_frames=2):

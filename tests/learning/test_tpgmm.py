@@ -159,11 +159,11 @@ def test_bad_input_raises_named_errors(model, dataset):
 
 def test_tpgmm_em_is_monotone_and_bit_reproducible(dataset):
     locals_ = dataset.local_data()
-    model = TPGMM.fit(locals_, 4, reg=1e-4, max_iter=40, tol=0.0)
+    model = TPGMM.fit(locals_, 4, reg=1e-4, n_iter=40)
     # With a regulariser EM maximises the log-likelihood plus the regulariser's log-prior.
     objective = np.array(model.fit_result.objective)
     assert np.diff(objective).min() >= -1e-12 * np.abs(objective).max()
-    plain = np.array(TPGMM.fit(locals_, 4, reg=0.0, max_iter=40, tol=0.0).fit_result.log_likelihood)
+    plain = np.array(TPGMM.fit(locals_, 4, reg=0.0, n_iter=40).fit_result.log_likelihood)
     assert np.diff(plain).min() >= -1e-12 * np.abs(plain).max() and plain[-1] > plain[0]
     start = TPGMM.fit(locals_, 4, init="kmeans", seed=1, n_iter=0)
     a = TPGMM.fit(locals_, 4, init=start, n_iter=6)
@@ -171,7 +171,7 @@ def test_tpgmm_em_is_monotone_and_bit_reproducible(dataset):
     for j in range(2):
         np.testing.assert_array_equal(a.means[j], b.means[j])
         np.testing.assert_array_equal(a.covariances[j], b.covariances[j])
-    again = TPGMM.fit([x.copy() for x in locals_], 4, reg=1e-4, max_iter=40, tol=0.0)
+    again = TPGMM.fit([x.copy() for x in locals_], 4, reg=1e-4, n_iter=40)
     np.testing.assert_array_equal(again.means[1], model.means[1])
 
 

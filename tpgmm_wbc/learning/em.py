@@ -5,17 +5,29 @@ is seen in every frame and the frames share the responsibilities ``h_{t,k}`` (3.
 log is ``log pi_k + sum_j log N(X_t^(j) | mu_k^(j), Sigma_k^(j))`` — computed in log space,
 since a product of P densities in 15 dimensions underflows quickly.
 
-The covariance regulariser ``r`` (per frame, per dimension) is a prior: each covariance
-has the density ``p(Sigma) ∝ exp(-1/2 tr(Psi Sigma^-1))`` with ``Psi = (N / K) diag(r)``,
-and the M-step is the exact MAP update ``Sigma_k = S_k + (N / (K N_k)) diag(r)`` — the
-plain ``S_k + diag(r)`` of pbdlib for a component of average weight ``N_k = N / K``, more
-for rarely used components. EM therefore never decreases its objective, the mean
+The covariance regulariser ``r`` (per frame, per dimension) is, by default
+(``reg_mode="prior"``), a prior: each covariance has the density
+``p(Sigma) ∝ exp(-1/2 tr(Psi Sigma^-1))`` with ``Psi = (N / K) diag(r)``, and the M-step is
+the exact MAP update ``Sigma_k = S_k + (N / (K N_k)) diag(r)`` — the plain
+``S_k + diag(r)`` of pbdlib for a component of average weight ``N_k = N / K``, more for
+rarely used components. EM therefore never decreases its objective, the mean
 log-likelihood plus the log-prior per datapoint (``EMResult.objective``); the mean
 log-likelihood alone (``EMResult.log_likelihood``) is non-decreasing for ``r = 0``.
+
+``reg_mode="constant"`` adds ``diag(r)`` itself after every M-step, as pbdlib does, so its
+fixed points are pbdlib's: ``Sigma_k = S_k + diag(r)`` with ``S_k`` the weighted scatter
+under the responsibilities of the fixed point. That iteration maximises no fixed objective
+(nothing guarantees it is monotone); its ``objective`` is the mean log-likelihood, which
+the stopping test uses.
+
+EM that stops at ``max_iter`` before the stopping test passes warns with a
+:class:`ConvergenceWarning` (the result has ``converged=False``).
 """
 
 from __future__ import annotations
 
+import sys
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,10 +42,13 @@ from .mixture import EMData, MixtureParameters, as_em_data, maximization
 # and are part of this module's API too.
 __all__ = [
     "INITS",
+    "REG_MODES",
+    "ConvergenceWarning",
     "EMData",
     "EMResult",
     "MixtureParameters",
     "check_components",
+    "check_reg_mode",
     "check_regulariser",
     "check_training_data",
     "expectation",
@@ -43,6 +58,35 @@ __all__ = [
     "maximization",
     "n_free_parameters",
 ]
+
+
+REG_MODES = ("prior", "constant")
+
+
+class ConvergenceWarning(UserWarning):
+    """EM stopped at ``max_iter`` M-steps before its stopping test passed.
+
+    Attributes:
+        n_iter: M-steps performed.
+        log_likelihood_change: last change of the mean log-likelihood per datapoint
+            (NaN if fewer than two E-steps ran).
+        relative_change: last relative change of the objective, compared with ``tol``.
+    """
+
+    def __init__(self, message: str, n_iter: int, log_likelihood_change: float, relative_change: float):
+        super().__init__(message)
+        self.n_iter = n_iter
+        self.log_likelihood_change = log_likelihood_change
+        self.relative_change = relative_change
+
+
+def _outside_stacklevel() -> int:
+    """``stacklevel`` of the first caller outside ``tpgmm_wbc.learning``, so a warning
+    points at the user's ``fit``, not at this module."""
+    frame, level = sys._getframe(1), 1
+    while frame is not None and frame.f_globals.get("__name__", "").startswith("tpgmm_wbc.learning."):
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 @dataclass
@@ -55,7 +99,8 @@ class EMResult:
             entry is that of ``parameters``.
         objective: what EM maximises: ``log_likelihood`` plus the regulariser's
             log-prior per datapoint (see the module docstring); non-decreasing.
-        converged: whether the relative gain of ``objective`` fell below the tolerance.
+        converged: whether the relative gain of ``objective`` fell below the tolerance
+            (False when EM stopped at ``max_iter``, which warns, or ran a fixed ``n_iter``).
         n_iter: number of M-steps performed.
     """
 
@@ -97,14 +142,17 @@ def fit_em(
     min_iter: int = 5,
     tol: float = 1e-6,
     n_iter: int | None = None,
+    reg_mode: str = "prior",
 ) -> EMResult:
     """Run EM from ``initial``.
 
     Stops when the relative gain of the objective (mean log-likelihood plus log-prior),
     ``(L_i - L_{i-1}) / |L_{i-1}|``, is below ``tol`` after at least ``min_iter``
-    M-steps, or after ``max_iter`` M-steps. With ``n_iter`` it performs exactly that many
-    M-steps (no convergence test): from given parameters the run is reproducible bit for
-    bit.
+    M-steps, or after ``max_iter`` M-steps — with a :class:`ConvergenceWarning` giving the
+    count and the last changes. With ``n_iter`` it performs exactly that many M-steps (no
+    convergence test, no warning): from given parameters the run is reproducible bit for
+    bit. ``reg_mode``: ``"prior"`` (MAP) or ``"constant"`` (pbdlib's), see the module
+    docstring.
 
     ``data``: P arrays ``(N, d_j)`` (or :class:`EMData`), centred per dimension by
     the caller (the model classes do it).
@@ -114,12 +162,14 @@ def fit_em(
             raise InputError(key, "a non-negative integer", repr(value))
     if n_iter is not None and (int(n_iter) != n_iter or n_iter < 0):
         raise InputError("n_iter", "a non-negative integer or None", repr(n_iter))
+    check_reg_mode(reg_mode)
     data = as_em_data(data)  # features computed once for all iterations
     params = initial
     result = EMResult(params)
     steps = n_iter if n_iter is not None else max_iter
+    prior_regs = regs if reg_mode == "prior" else None  # a constant regulariser has no log-prior
     for step in range(steps + 1):
-        resp, log_p, log_prior = expectation(data, params, regs)
+        resp, log_p, log_prior = expectation(data, params, prior_regs)
         result.log_likelihood.append(float(log_p.mean()))
         result.objective.append(result.log_likelihood[-1] + log_prior / data.n_points)
         if n_iter is None and step >= max(min_iter, 1):
@@ -129,10 +179,31 @@ def fit_em(
                 break
         if step == steps:
             break
-        params = data.moments(resp, regs)
+        params = data.moments(resp, regs, reg_mode)
         result.n_iter += 1
     result.parameters = params
+    if n_iter is None and not result.converged:
+        _warn_not_converged(result, tol)
     return result
+
+
+def _warn_not_converged(result: EMResult, tol: float) -> None:
+    ll, objective = result.log_likelihood, result.objective
+    ll_change = ll[-1] - ll[-2] if len(ll) > 1 else float("nan")
+    relative = (objective[-1] - objective[-2]) / max(abs(objective[-2]), 1e-300) if len(objective) > 1 else float("nan")
+    message = (
+        f"EM did not converge in {result.n_iter} iterations (max_iter): the last change of the mean "
+        f"log-likelihood was {ll_change:.3g} (relative change of the objective {relative:.3g}, tol {tol:.3g}); "
+        "increase max_iter (or tol), or check fit_result.log_likelihood"
+    )
+    warnings.warn(ConvergenceWarning(message, result.n_iter, ll_change, relative), stacklevel=_outside_stacklevel())
+
+
+def check_reg_mode(reg_mode: object) -> str:
+    """``reg_mode`` if it is one of :data:`REG_MODES`, else :class:`InputError`."""
+    if not isinstance(reg_mode, str) or reg_mode not in REG_MODES:
+        raise InputError("reg_mode", f"one of {REG_MODES}", repr(reg_mode))
+    return reg_mode
 
 
 def n_free_parameters(local_dims: list[int], n_components: int) -> int:
@@ -192,6 +263,7 @@ def fit_mixture(
     tol: float = 1e-6,
     n_iter: int | None = None,
     allow_constant: bool = False,
+    reg_mode: str = "prior",
 ) -> EMResult:
     """Validate training data, initialise and run EM; what ``GMM.fit`` and
     ``TPGMM.fit`` share.
@@ -200,6 +272,8 @@ def fit_mixture(
         data: P arrays ``(N, d_j)`` (named ``names[j]`` in errors).
         init: ``"time"``, ``"kmeans"`` or starting parameters (in data coordinates).
         regs: one regulariser per frame (scalar or ``(d_j,)``).
+        reg_mode: ``"prior"`` or ``"constant"`` (see the module docstring), used by the
+            initialisation and every M-step.
 
     EM runs on data centred per frame (covariances are shift-invariant; the means shift
     back), so the returned parameters are in the data's coordinates.
@@ -210,6 +284,7 @@ def fit_mixture(
         if x.shape[0] != n:
             raise ShapeError(name, f"{n} datapoints like {names[0]}", f"{x.shape[0]}")
     k = check_components(n_components)
+    check_reg_mode(reg_mode)
     for x, name in zip(arrays, names):
         check_training_data(x, k, name, allow_constant)
     if len(regs) != len(arrays):
@@ -230,12 +305,14 @@ def fit_mixture(
             init.priors.copy(), [m - o for m, o in zip(init.means, offsets)], [c.copy() for c in init.covariances]
         )
     elif init == "time":
-        start = time_bins(centred, k, checked, time_dim)
+        start = time_bins(centred, k, checked, time_dim, reg_mode)
     elif init == "kmeans":
-        start = kmeans(centred, k, checked, seed)
+        start = kmeans(centred, k, checked, seed, reg_mode)
     else:
         raise InputError("init", f"one of {INITS} or a model of the same kind", repr(init))
-    result = fit_em(centred, start, checked, max_iter=max_iter, min_iter=min_iter, tol=tol, n_iter=n_iter)
+    result = fit_em(
+        centred, start, checked, max_iter=max_iter, min_iter=min_iter, tol=tol, n_iter=n_iter, reg_mode=reg_mode
+    )
     p = result.parameters
     result.parameters = MixtureParameters(p.priors, [m + o for m, o in zip(p.means, offsets)], p.covariances)
     return result

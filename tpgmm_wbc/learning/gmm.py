@@ -51,6 +51,7 @@ class GMM:
         tol: float = 1e-6,
         n_iter: int | None = None,
         allow_constant: bool = False,
+        reg_mode: str = "prior",
     ) -> GMM:
         """Fit by EM.
 
@@ -62,7 +63,11 @@ class GMM:
             reg: covariance regulariser (scalar or ``(D,)``, in data units squared),
                 added to the diagonal at every M-step as a prior: ``reg`` for a component
                 of average weight (see :mod:`tpgmm_wbc.learning.em`).
-            max_iter, min_iter, tol: convergence control (see :func:`tpgmm_wbc.learning.em.fit_em`).
+            reg_mode: ``"prior"`` (default, the above) or ``"constant"``: ``reg`` itself on
+                every covariance after each M-step, as pbdlib (its fixed points).
+            max_iter, min_iter, tol: convergence control (see :func:`tpgmm_wbc.learning.em.fit_em`);
+                stopping at ``max_iter`` warns with a
+                :class:`~tpgmm_wbc.learning.em.ConvergenceWarning`.
             n_iter: run exactly this many iterations instead.
             allow_constant: accept zero-variance dimensions.
 
@@ -82,6 +87,7 @@ class GMM:
             tol=tol,
             n_iter=n_iter,
             allow_constant=allow_constant,
+            reg_mode=reg_mode,
         )
         p = result.parameters
         model = cls(p.priors, p.means[0], p.covariances[0])

@@ -2,7 +2,8 @@
 
 Both work on data seen in P frames (a GMM is ``P = 1``) and return
 :class:`~tpgmm_wbc.learning.mixture.MixtureParameters` with the regulariser already on every diagonal
-(the M-step of :func:`~tpgmm_wbc.learning.mixture.maximization` on hard labels).
+(the M-step of :func:`~tpgmm_wbc.learning.mixture.maximization` on hard labels, with EM's
+``reg_mode``).
 """
 
 from __future__ import annotations
@@ -16,7 +17,12 @@ from .mixture import MixtureParameters, maximization
 
 
 def _from_labels(
-    data: list[np.ndarray], labels: np.ndarray, n_components: int, regs: list[np.ndarray], what: str
+    data: list[np.ndarray],
+    labels: np.ndarray,
+    n_components: int,
+    regs: list[np.ndarray],
+    what: str,
+    reg_mode: str = "prior",
 ) -> MixtureParameters:
     counts = np.bincount(labels, minlength=n_components)
     if (counts < 2).any():
@@ -26,11 +32,11 @@ def _from_labels(
         )
     resp = np.zeros((labels.size, n_components))
     resp[np.arange(labels.size), labels] = 1.0
-    return maximization(data, resp, regs)
+    return maximization(data, resp, regs, reg_mode)
 
 
 def time_bins(
-    data: list[np.ndarray], n_components: int, regs: list[np.ndarray], time_dim: int = 0
+    data: list[np.ndarray], n_components: int, regs: list[np.ndarray], time_dim: int = 0, reg_mode: str = "prior"
 ) -> MixtureParameters:
     """Split the input axis by value into K equal intervals, one component each.
 
@@ -46,10 +52,12 @@ def time_bins(
     if high <= low:
         raise DegenerateDataError(f"data[:, {time_dim}]", "a time axis that is not constant")
     labels = np.minimum(((t - low) / (high - low) * n_components).astype(int), n_components - 1)
-    return _from_labels(data, labels, n_components, regs, "time bin")
+    return _from_labels(data, labels, n_components, regs, "time bin", reg_mode)
 
 
-def kmeans(data: list[np.ndarray], n_components: int, regs: list[np.ndarray], seed: int = 0) -> MixtureParameters:
+def kmeans(
+    data: list[np.ndarray], n_components: int, regs: list[np.ndarray], seed: int = 0, reg_mode: str = "prior"
+) -> MixtureParameters:
     """k-means++ on the concatenated local data of all frames (scipy's ``kmeans2``),
     seeded: the same seed gives the same initialisation."""
     from scipy.cluster.vq import kmeans2  # imported when used: scipy.cluster costs ~0.4 s to import
@@ -61,4 +69,4 @@ def kmeans(data: list[np.ndarray], n_components: int, regs: list[np.ndarray], se
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # scipy warns on an empty cluster; we check below
         _, labels = kmeans2(stacked / scale, n_components, minit="++", seed=np.random.default_rng(seed))
-    return _from_labels(data, labels, n_components, regs, "k-means cluster")
+    return _from_labels(data, labels, n_components, regs, "k-means cluster", reg_mode)

@@ -3,8 +3,9 @@
 What EM (:mod:`tpgmm_wbc.learning.em`) and the initialisations
 (:mod:`tpgmm_wbc.learning.initialization`) share: both estimate
 :class:`MixtureParameters` from data weighted by responsibilities, soft ones in EM's
-M-step and hard labels in an initialisation, with the same MAP update (3.36–3.38,
-3.52–3.54; the regulariser as a prior is explained in :mod:`tpgmm_wbc.learning.em`).
+M-step and hard labels in an initialisation, with the same update (3.36–3.38,
+3.52–3.54; the regulariser, a prior by default or a constant, is explained in
+:mod:`tpgmm_wbc.learning.em`).
 """
 
 from __future__ import annotations
@@ -101,14 +102,18 @@ class EMData:
             constant += np.log(params.priors)
         return self.stacked @ coefficients.T + constant, log_prior
 
-    def moments(self, resp: np.ndarray, regs: list[np.ndarray]) -> MixtureParameters:
-        """MAP M-step (3.36–3.38, 3.52–3.54): ``(N / (K N_k)) regs[j]`` is added to the
-        diagonal of every covariance (see :mod:`tpgmm_wbc.learning.em`)."""
+    def moments(self, resp: np.ndarray, regs: list[np.ndarray], reg_mode: str = "prior") -> MixtureParameters:
+        """M-step (3.36–3.38, 3.52–3.54) with the regulariser on the diagonal of every
+        covariance: ``(N / (K N_k)) regs[j]`` for ``reg_mode="prior"`` (the MAP update),
+        ``regs[j]`` itself for ``"constant"`` (pbdlib's); see :mod:`tpgmm_wbc.learning.em`."""
         weights = resp.sum(axis=0)  # (K,)
         # A component that lost all its points keeps a tiny weight instead of dividing by 0.
         safe = np.maximum(weights, 1e-300)
         averages = (resp.T @ self.stacked) / safe[:, None]
-        prior_weight = self.n_points / (resp.shape[1] * safe)  # (K,)
+        if reg_mode == "constant":
+            prior_weight = np.ones_like(safe)
+        else:
+            prior_weight = self.n_points / (resp.shape[1] * safe)  # (K,)
         means, covariances = [], []
         for j, (r, c) in enumerate(self.triu):
             mean = averages[:, self.x_slices[j]]
@@ -129,6 +134,8 @@ def as_em_data(data: list[np.ndarray] | EMData) -> EMData:
     return data if isinstance(data, EMData) else EMData(list(data))
 
 
-def maximization(data: list[np.ndarray] | EMData, resp: np.ndarray, regs: list[np.ndarray]) -> MixtureParameters:
-    """MAP M-step (3.36–3.38, 3.52–3.54); see :meth:`EMData.moments`."""
-    return as_em_data(data).moments(resp, regs)
+def maximization(
+    data: list[np.ndarray] | EMData, resp: np.ndarray, regs: list[np.ndarray], reg_mode: str = "prior"
+) -> MixtureParameters:
+    """M-step (3.36–3.38, 3.52–3.54); see :meth:`EMData.moments`."""
+    return as_em_data(data).moments(resp, regs, reg_mode)

@@ -103,6 +103,7 @@ class TPGMM:
         tol: float = 1e-6,
         n_iter: int | None = None,
         allow_constant: bool = False,
+        reg_mode: str = "prior",
     ) -> TPGMM:
         """Fit by EM (3.51–3.54) on data already expressed in every frame.
 
@@ -111,6 +112,7 @@ class TPGMM:
                 (from (3.50) via :func:`local_data`, or projected otherwise, as in ch. 6).
             reg: per-frame regulariser: a scalar for all, or a list of P scalars or
                 ``(d_j,)`` vectors.
+            reg_mode: ``"prior"`` (default) or ``"constant"``, as :meth:`tpgmm_wbc.learning.gmm.GMM.fit`.
             init: ``"time"`` (equal bins of frame 0's ``time_dim``), ``"kmeans"`` or a
                 :class:`TPGMM` to start from.
             Other arguments as :meth:`tpgmm_wbc.learning.gmm.GMM.fit`.
@@ -133,6 +135,7 @@ class TPGMM:
             tol=tol,
             n_iter=n_iter,
             allow_constant=allow_constant,
+            reg_mode=reg_mode,
         )
         p = result.parameters
         model = cls(p.priors, p.means, p.covariances)
