@@ -20,6 +20,10 @@ N_COMPONENTS = 10  # the thesis's K
 # longer sweeps). Much lower values make frame 1 so precise that, with P = 2, the pair of
 # hands follows itself away under a push (1e-5: no recovery within 4 s).
 REGULARISATION = 3e-5
+# EM's iteration cap, above what every K fitted here needs to converge (the K = 10 models
+# 38 (P = 2) and 60 (P = 1) iterations; the BIC candidate K = 6 162, beyond the default 100,
+# where it stopped unconverged with a BIC 36 500 higher than its converged one).
+EM_MAX_ITER = 500
 
 
 @dataclass
@@ -61,7 +65,7 @@ def learn(
     data = dataset(recordings, with_other_hand)
     local = data.local_data()
     ks = sorted(set(candidates) | ({n_components} if n_components is not None else set()))
-    models = {k: TPGMM.fit(local, k, reg=REGULARISATION, seed=seed) for k in ks}
+    models = {k: TPGMM.fit(local, k, reg=REGULARISATION, seed=seed, max_iter=EM_MAX_ITER) for k in ks}
     bic = {k: float(model.bic(local)) for k, model in models.items()}
     chosen = min(bic, key=bic.get) if n_components is None else n_components
     return LearnedSkill(models[chosen], data, 2 if with_other_hand else 1, bic)
