@@ -24,16 +24,31 @@ class GMRResult:
         activations: ``(N, K)``, ``h_k(x_I)`` (3.43), summing to one over K.
         component_covariances: ``(K, O, O)`` or ``(N, K, O, O)``, the conditional
             covariances (3.42), which do not depend on the input.
-        component_means: ``(N, K, O)``, the conditional means (3.41) (set to 0 for
-            components of no weight when an input is so far that they overflow).
+        component_means: ``(N, K, O)``, the conditional means (3.41); computed on first
+            access when the mixture is shared by all inputs (the moments need them only
+            where several components have weight, and it is the largest array of the
+            result). Far from the data, where a component of no weight overflows, its
+            entries are 0.
     """
 
-    def __init__(self, mean, covariance, activations, component_covariances, component_means):
+    def __init__(self, mean, covariance, activations, component_covariances, component_means=None, affine=None):
         self.mean = mean
         self.covariance = covariance
         self.activations = activations
         self.component_covariances = component_covariances
-        self.component_means = component_means
+        self._component_means = component_means
+        self._affine = affine  # (x', c, G) with mu_k = c_k + G_k x'  (x' = shifted input)
+
+    @property
+    def component_means(self) -> np.ndarray:
+        if self._component_means is None:
+            x, c, gain = self._affine
+            with np.errstate(over="ignore", invalid="ignore"):
+                means = c + np.einsum("koi,ni->nko", gain, x)
+            if not np.isfinite(means).all():
+                means = np.where(self.activations[..., None] > 0.0, means, 0.0)
+            self._component_means = means
+        return self._component_means
 
 
 def dims_complement(in_dims: object, dim: int, name: str = "in_dims") -> tuple[np.ndarray, np.ndarray]:
@@ -140,16 +155,18 @@ def gmr(
     h /= h.sum(axis=-1, keepdims=True)
 
     if means.ndim == 2:
-        moments = _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov)
+        mean, covariance, affine = _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov)
+        result = GMRResult(mean, covariance, h, cond_cov, affine=affine)
     else:
-        moments = _moments_per_input(h, diff, mu_o, gain, cond_cov)
-    comp_means, mean, covariance = moments
+        comp_means, mean, covariance = _moments_per_input(h, diff, mu_o, gain, cond_cov)
+        result = GMRResult(mean, covariance, h, cond_cov, comp_means)
     if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
         # Components with no weight whose conditional means overflowed must not enter
         # (0 * inf); what is still not finite is not representable.
-        comp_means, mean, covariance = _moments_centred(h, comp_means, cond_cov, drop_unweighted=True)
+        comp_means, mean, covariance = _moments_centred(h, result.component_means, cond_cov, drop_unweighted=True)
         _check_representable(x, mean, covariance, gain)
-    return GMRResult(mean, covariance, h, cond_cov, comp_means)
+        result = GMRResult(mean, covariance, h, cond_cov, comp_means)
+    return result
 
 
 def _far_log_activations(x, mu_i, lower_inv, log_const, rows):
@@ -186,21 +203,33 @@ def _check_representable(x, mean, covariance, gain):
 
 def _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov):
     """Centred moments (3.44–3.46) for a mixture shared by all N inputs; returns the
-    conditional means ``(N, K, O)``, the mean and the covariance.
+    mean, the covariance and ``(x', c, G)`` with the conditional means ``c_k + G_k x'``.
 
-    Each conditional mean is affine in the input, ``mu_k(x) = c_k + G_k x'`` with the
-    input taken relative to the components' mean input: one matrix product for all
-    inputs and components.
+    Each conditional mean is affine in the input taken relative to the components' mean
+    input, ``mu_k(x) = c_k + G_k x'``, so the mean and the within-component part
+    ``sum_k h_k Sigma_k^{O|I}`` are matrix products of ``[h, h x']`` with per-component
+    constants; the spread ``sum_k h_k (mu_k - mu)(mu_k - mu)^T`` is formed only for the
+    inputs where more than one component has weight (elsewhere it is zero).
     """
     n, n_in = x.shape
     k, n_out = mu_o.shape
     origin = mu_i.mean(axis=0)
     x = x - origin
     c = mu_o - np.einsum("koi,ki->ko", gain, mu_i - origin)  # (K, O): mu_k = c_k + G_k x
-    stacked = np.transpose(gain, (2, 0, 1)).reshape(n_in, k * n_out)  # [G_1 .. G_K] by input
+    g = np.transpose(gain, (0, 2, 1))  # (K, I, O): g[k, i] = G_k[:, i]
     with np.errstate(over="ignore", invalid="ignore"):
-        comp_means = c + (x @ stacked).reshape(n, k, n_out)  # (3.41)
-        return _moments_centred(h, comp_means, cond_cov)
+        hx = (h[:, :, None] * x[:, None, :]).reshape(n, k * n_in)
+        mean = h @ c + hx @ g.reshape(k * n_in, n_out)  # (3.45)
+        covariance = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
+        mixed = np.flatnonzero(np.count_nonzero(h, axis=1) > 1)
+        if mixed.size:
+            comp_means = c + (x[mixed] @ np.transpose(g, (1, 0, 2)).reshape(n_in, k * n_out)).reshape(-1, k, n_out)
+            spread = comp_means - mean[mixed, None, :]
+            spread *= np.sqrt(h[mixed])[:, :, None]
+            covariance[mixed] += np.swapaxes(spread, -1, -2) @ spread  # (3.46)
+        covariance += np.swapaxes(covariance, -1, -2)
+        covariance *= 0.5
+    return mean, covariance, (x, c, gain)
 
 
 def _moments_per_input(h, diff, mu_o, gain, cond_cov):
@@ -221,11 +250,16 @@ def _moments_centred(h, comp_means, cond_cov, drop_unweighted=False):
         if drop_unweighted:
             comp_means = np.where(h[..., None] > 0.0, comp_means, 0.0)
         mean = np.einsum("nk,nko->no", h, comp_means)  # (3.45)
-        spread = (comp_means - mean[:, None, :]) * np.sqrt(h)[:, :, None]
         if cond_cov.ndim == 3:
-            within = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
+            covariance = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
         else:
-            within = np.einsum("nk,nkij->nij", h, cond_cov)
-        covariance = within + np.swapaxes(spread, -1, -2) @ spread  # (3.46)
-        covariance = 0.5 * (covariance + np.swapaxes(covariance, -1, -2))
+            covariance = np.einsum("nk,nkij->nij", h, cond_cov)
+        # The spread term, for the inputs where more than one component has weight (with
+        # one, h_k = 1 and mu = mu_k exactly: it is zero).
+        mixed = np.flatnonzero(np.count_nonzero(h, axis=1) > 1)
+        spread = comp_means[mixed] - mean[mixed, None, :]
+        spread *= np.sqrt(h[mixed])[:, :, None]
+        covariance[mixed] += np.swapaxes(spread, -1, -2) @ spread  # (3.46)
+        covariance += np.swapaxes(covariance, -1, -2)
+        covariance *= 0.5
     return comp_means, mean, covariance

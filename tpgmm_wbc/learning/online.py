@@ -178,12 +178,13 @@ class OnlineTPGMR:
             diff = x[:, None] - np.linalg.solve(s, rhs_i[..., None])[..., 0]
             quad = np.einsum("bki,bkij,bkj->bk", diff, s, diff)
         log_h = log_const - 0.5 * quad
-        far = ~(quad.min(axis=1) <= FAR_FIELD)  # far from every component, or overflowed
-        any_far = bool(far.any())
+        nearest = quad.min(axis=1)
+        any_far = not nearest.max() <= FAR_FIELD  # far from every component, or overflowed (NaN)
         if any_far:
+            far = ~(nearest <= FAR_FIELD)
             log_h[far] = self._far_log_activations(x[far], s[far], rhs_i[far], log_const[far])
-        if not np.isfinite(log_h.max(axis=1)).all():
-            raise NonFiniteError("activations", "finite log-activations (task parameters too large?)", f"{log_h}")
+            if not np.isfinite(log_h.max(axis=1)).all():
+                raise NonFiniteError("activations", "finite log-activations (task parameters too large?)", f"{log_h}")
         h = np.exp(log_h - log_h.max(axis=1, keepdims=True))
         # Only components that carry weight need their conditional covariance
         # Lambda_OO^-1 (3.42); below ACTIVE of the largest activation a component changes
