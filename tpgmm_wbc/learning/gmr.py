@@ -139,17 +139,23 @@ def gmr(
     cond_cov = s_oo - np.swapaxes(half, -1, -2) @ half
     cond_cov = 0.5 * (cond_cov + np.swapaxes(cond_cov, -1, -2))
 
+    # Far from the data, overflow is expected and handled (the far-field activations, the
+    # representability check): no floating-point warnings.
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        return _regress(x, priors, means, mu_i, mu_o, lower, lower_inv, gain, cond_cov, in_idx.size)
+
+
+def _regress(x, priors, means, mu_i, mu_o, lower, lower_inv, gain, cond_cov, n_in):
     log_det = np.log(np.diagonal(lower, axis1=-2, axis2=-1)).sum(-1)
-    with np.errstate(divide="ignore"):
-        log_const = np.log(priors) - log_det
-    with np.errstate(over="ignore", invalid="ignore"):
-        diff = x[:, None, :] - mu_i  # (N, K, I)
-        # Broadcast products summed over the (few) input dimensions: cheaper than einsum.
-        white = (lower_inv * diff[..., None, :]).sum(-1)
-        quad = (white * white).sum(-1)  # (N, K) squared Mahalanobis distances
-    log_h = log_const - 0.5 * quad - 0.5 * in_idx.size * LOG_2PI
-    far = ~(quad.min(axis=-1) <= FAR_FIELD)  # also where quad overflowed
-    if far.any():
+    log_const = np.log(priors) - log_det
+    diff = x[:, None, :] - mu_i  # (N, K, I)
+    # Broadcast products summed over the (few) input dimensions: cheaper than einsum.
+    white = (lower_inv * diff[..., None, :]).sum(-1)
+    quad = (white * white).sum(-1)  # (N, K) squared Mahalanobis distances
+    log_h = log_const - 0.5 * quad - 0.5 * n_in * LOG_2PI
+    nearest = quad.min(axis=-1)
+    if not nearest.max() <= FAR_FIELD:  # some input far from every component (or overflowed)
+        far = ~(nearest <= FAR_FIELD)
         log_h[far] = _far_log_activations(x[far], mu_i, lower_inv, log_const, far)
     h = exp_normalised(log_h - log_h.max(axis=-1, keepdims=True))
     h /= h.sum(axis=-1, keepdims=True)
@@ -217,26 +223,24 @@ def _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov):
     x = x - origin
     c = mu_o - np.einsum("koi,ki->ko", gain, mu_i - origin)  # (K, O): mu_k = c_k + G_k x
     g = np.transpose(gain, (0, 2, 1))  # (K, I, O): g[k, i] = G_k[:, i]
-    with np.errstate(over="ignore", invalid="ignore"):
-        hx = (h[:, :, None] * x[:, None, :]).reshape(n, k * n_in)
-        mean = h @ c + hx @ g.reshape(k * n_in, n_out)  # (3.45)
-        covariance = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
-        mixed = np.flatnonzero(np.count_nonzero(h, axis=1) > 1)
-        if mixed.size:
-            comp_means = c + (x[mixed] @ np.transpose(g, (1, 0, 2)).reshape(n_in, k * n_out)).reshape(-1, k, n_out)
-            spread = comp_means - mean[mixed, None, :]
-            spread *= np.sqrt(h[mixed])[:, :, None]
-            covariance[mixed] += np.swapaxes(spread, -1, -2) @ spread  # (3.46)
-        covariance += np.swapaxes(covariance, -1, -2)
-        covariance *= 0.5
+    hx = (h[:, :, None] * x[:, None, :]).reshape(n, k * n_in)
+    mean = h @ c + hx @ g.reshape(k * n_in, n_out)  # (3.45)
+    covariance = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
+    mixed = np.flatnonzero(np.count_nonzero(h, axis=1) > 1)
+    if mixed.size:
+        comp_means = c + (x[mixed] @ np.transpose(g, (1, 0, 2)).reshape(n_in, k * n_out)).reshape(-1, k, n_out)
+        spread = comp_means - mean[mixed, None, :]
+        spread *= np.sqrt(h[mixed])[:, :, None]
+        covariance[mixed] += np.swapaxes(spread, -1, -2) @ spread  # (3.46)
+    covariance += np.swapaxes(covariance, -1, -2)
+    covariance *= 0.5
     return mean, covariance, (x, c, gain)
 
 
 def _moments_per_input(h, diff, mu_o, gain, cond_cov):
     """As :func:`_moments_fixed` for a mixture that differs per input."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        comp_means = mu_o + np.einsum("nkoi,nki->nko", gain, diff)  # (3.41)
-        return _moments_centred(h, comp_means, cond_cov)
+    comp_means = mu_o + np.einsum("nkoi,nki->nko", gain, diff)  # (3.41)
+    return _moments_centred(h, comp_means, cond_cov)
 
 
 def _moments_centred(h, comp_means, cond_cov, drop_unweighted=False):
@@ -246,20 +250,19 @@ def _moments_centred(h, comp_means, cond_cov, drop_unweighted=False):
     With ``drop_unweighted``, components with ``h_k = 0`` are left out exactly (their
     conditional means may have overflowed far from the data)."""
     n, k, n_out = comp_means.shape
-    with np.errstate(over="ignore", invalid="ignore"):
-        if drop_unweighted:
-            comp_means = np.where(h[..., None] > 0.0, comp_means, 0.0)
-        mean = np.einsum("nk,nko->no", h, comp_means)  # (3.45)
-        if cond_cov.ndim == 3:
-            covariance = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
-        else:
-            covariance = np.einsum("nk,nkij->nij", h, cond_cov)
-        # The spread term, for the inputs where more than one component has weight (with
-        # one, h_k = 1 and mu = mu_k exactly: it is zero).
-        mixed = np.flatnonzero(np.count_nonzero(h, axis=1) > 1)
-        spread = comp_means[mixed] - mean[mixed, None, :]
-        spread *= np.sqrt(h[mixed])[:, :, None]
-        covariance[mixed] += np.swapaxes(spread, -1, -2) @ spread  # (3.46)
-        covariance += np.swapaxes(covariance, -1, -2)
-        covariance *= 0.5
+    if drop_unweighted:
+        comp_means = np.where(h[..., None] > 0.0, comp_means, 0.0)
+    mean = np.einsum("nk,nko->no", h, comp_means)  # (3.45)
+    if cond_cov.ndim == 3:
+        covariance = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
+    else:
+        covariance = np.einsum("nk,nkij->nij", h, cond_cov)
+    # The spread term, for the inputs where more than one component has weight (with
+    # one, h_k = 1 and mu = mu_k exactly: it is zero).
+    mixed = np.flatnonzero(np.count_nonzero(h, axis=1) > 1)
+    spread = comp_means[mixed] - mean[mixed, None, :]
+    spread *= np.sqrt(h[mixed])[:, :, None]
+    covariance[mixed] += np.swapaxes(spread, -1, -2) @ spread  # (3.46)
+    covariance += np.swapaxes(covariance, -1, -2)
+    covariance *= 0.5
     return comp_means, mean, covariance
