@@ -67,7 +67,9 @@ def main() -> None:
     demos = synthetic_bimanual(rng)
     per_demo = [local_data(d, f) for d, f in demos]
     data = [np.concatenate([x[j] for x in per_demo]) for j in range(2)]
-    model = TPGMM.fit(data, K, reg=1e-5)
+    # A fixed 100 M-steps (what the default max_iter ran before EM warned on it): the timings
+    # need this model, not a converged one.
+    model = TPGMM.fit(data, K, reg=1e-5, n_iter=100)
 
     # One EM iteration = E-step + M-step, as fit_em runs it.
     centred = [x - x.mean(0) for x in data]
