@@ -121,7 +121,7 @@ def from_information(
 
     Returns:
         ``(mean (..., D), covariance (..., D, D))``. ``Lambda`` is symmetrised and factored,
-        ``Lambda = L L^T``; then ``Sigma = V^T V`` with ``V = L^-1`` and ``mu = V^T V eta``:
+        ``Lambda = L L^T``; then ``Sigma = V^T V`` with ``V = L^-1`` and ``mu = Sigma eta``:
         the covariance is a Gram matrix, symmetric and positive semi-definite whatever the
         size of ``eta`` (frames far apart change ``eta``, never ``Sigma``).
 
@@ -129,9 +129,10 @@ def from_information(
         SingularMatrixError: if ``Lambda + reg I`` is not numerically positive definite.
     """
     dim = precision.shape[-1]
-    precision = 0.5 * (precision + np.swapaxes(precision, -1, -2))
+    precision = precision + np.swapaxes(precision, -1, -2)
+    precision *= 0.5
     if reg:
-        precision = precision + reg * np.eye(dim)
+        precision += reg * np.eye(dim)
     try:
         lower = np.linalg.cholesky(precision)
     except np.linalg.LinAlgError:
@@ -141,8 +142,9 @@ def from_information(
     with np.errstate(over="ignore", invalid="ignore"):
         v = np.linalg.inv(lower)  # V = L^-1: Sigma = V^T V
         covariance = np.swapaxes(v, -1, -2) @ v
-        covariance = 0.5 * (covariance + np.swapaxes(covariance, -1, -2))
-        mean = np.einsum("...ji,...j->...i", v, np.einsum("...ij,...j->...i", v, information))
+        covariance += np.swapaxes(covariance, -1, -2)
+        covariance *= 0.5
+        mean = (covariance @ information[..., None])[..., 0]
     if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
         raise SingularMatrixError(name, "a well-conditioned summed precision (use reg > 0)")
     return mean, covariance
