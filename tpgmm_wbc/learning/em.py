@@ -26,7 +26,7 @@ EM that stops at ``max_iter`` before the stopping test passes warns with a
 
 from __future__ import annotations
 
-import sys
+import inspect
 import warnings
 from dataclasses import dataclass, field
 
@@ -83,7 +83,7 @@ class ConvergenceWarning(UserWarning):
 def _outside_stacklevel() -> int:
     """``stacklevel`` of the first caller outside ``tpgmm_wbc.learning``, so a warning
     points at the user's ``fit``, not at this module."""
-    frame, level = sys._getframe(1), 1
+    frame, level = inspect.currentframe().f_back, 1
     while frame is not None and frame.f_globals.get("__name__", "").startswith("tpgmm_wbc.learning."):
         frame, level = frame.f_back, level + 1
     return level
