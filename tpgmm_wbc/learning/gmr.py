@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..checks import as_array
-from ..errors import InputError, ShapeError
-from .gaussian import LOG_2PI, cholesky, exp_normalised
+from ..errors import InputError, NonFiniteError, ShapeError
+from .gaussian import FAR_FIELD, LOG_2PI, cholesky, exp_normalised, far_log_weights
 
 
 class GMRResult:
@@ -19,13 +19,16 @@ class GMRResult:
 
     Attributes:
         mean: ``(N, O)``, the moment-matched mean (3.45; the approximation is 3.44).
-        covariance: ``(N, O, O)``, the moment-matched covariance (3.46).
+        covariance: ``(N, O, O)``, the moment-matched covariance (3.46), from centred
+            moments: symmetric positive semi-definite.
         activations: ``(N, K)``, ``h_k(x_I)`` (3.43), summing to one over K.
         component_covariances: ``(K, O, O)`` or ``(N, K, O, O)``, the conditional
             covariances (3.42), which do not depend on the input.
         component_means: ``(N, K, O)``, the conditional means (3.41); computed on first
-            access when the mixture is shared by all inputs (it is not needed for the
-            moments, and is the largest array of the result).
+            access when the mixture is shared by all inputs (the moments need them only
+            where several components have weight, and it is the largest array of the
+            result). Far from the data, where a component of no weight overflows, its
+            entries are 0.
     """
 
     def __init__(self, mean, covariance, activations, component_covariances, component_means=None, affine=None):
@@ -40,7 +43,11 @@ class GMRResult:
     def component_means(self) -> np.ndarray:
         if self._component_means is None:
             x, c, gain = self._affine
-            self._component_means = c + np.einsum("koi,ni->nko", gain, x)
+            with np.errstate(over="ignore", invalid="ignore"):
+                means = c + np.einsum("koi,ni->nko", gain, x)
+            if not np.isfinite(means).all():
+                means = np.where(self.activations[..., None] > 0.0, means, 0.0)
+            self._component_means = means
         return self._component_means
 
 
@@ -78,8 +85,19 @@ def gmr(
         out_dims: indices ``O`` of the outputs; default all other dimensions.
 
     Returns:
-        :class:`GMRResult`. Activations (3.43) are computed in log space, so inputs far
-        from every component give the nearest component's output instead of 0/0.
+        :class:`GMRResult`. Activations (3.43) are computed in log space, and the
+        covariance (3.46) from centred moments, so it is positive semi-definite at any
+        input. Far from the data (squared Mahalanobis distance above
+        :data:`~tpgmm_wbc.learning.gaussian.FAR_FIELD` to every component) the
+        activations are evaluated without forming the distances
+        (:func:`~tpgmm_wbc.learning.gaussian.far_log_weights`): the component of the
+        widest input marginal in the direction of the input, or for equal ones the
+        nearest, takes all the weight and its conditional Gaussian is the answer
+        (docs/method.md §2).
+
+    Raises:
+        NonFiniteError: naming ``x_in`` if an input is so far that the answer itself (a
+            conditional mean ``~ G_k x``) is not representable in double precision.
     """
     means = as_array(means, "means")
     if means.ndim not in (2, 3):
@@ -121,60 +139,130 @@ def gmr(
     cond_cov = s_oo - np.swapaxes(half, -1, -2) @ half
     cond_cov = 0.5 * (cond_cov + np.swapaxes(cond_cov, -1, -2))
 
+    # Far from the data, overflow is expected and handled (the far-field activations, the
+    # representability check): no floating-point warnings.
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        return _regress(x, priors, means, mu_i, mu_o, lower, lower_inv, gain, cond_cov, in_idx.size)
+
+
+def _regress(x, priors, means, mu_i, mu_o, lower, lower_inv, gain, cond_cov, n_in):
+    log_det = np.log(np.diagonal(lower, axis1=-2, axis2=-1)).sum(-1)
+    log_const = np.log(priors) - log_det
     diff = x[:, None, :] - mu_i  # (N, K, I)
     # Broadcast products summed over the (few) input dimensions: cheaper than einsum.
     white = (lower_inv * diff[..., None, :]).sum(-1)
-    log_det = np.log(np.diagonal(lower, axis1=-2, axis2=-1)).sum(-1)
-    with np.errstate(divide="ignore"):
-        log_h = np.log(priors) - 0.5 * (white * white).sum(-1) - log_det - 0.5 * in_idx.size * LOG_2PI
+    quad = (white * white).sum(-1)  # (N, K) squared Mahalanobis distances
+    log_h = log_const - 0.5 * quad - 0.5 * n_in * LOG_2PI
+    nearest = quad.min(axis=-1)
+    if not nearest.max() <= FAR_FIELD:  # some input far from every component (or overflowed)
+        far = ~(nearest <= FAR_FIELD)
+        log_h[far] = _far_log_activations(x[far], mu_i, lower_inv, log_const, far)
     h = exp_normalised(log_h - log_h.max(axis=-1, keepdims=True))
     h /= h.sum(axis=-1, keepdims=True)
 
     if means.ndim == 2:
-        mean, covariance, (x_rel, c) = _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov)
-        return GMRResult(mean, covariance, h, cond_cov, affine=(x_rel, c, gain))
-    comp_means, mean, covariance = _moments_per_input(h, diff, mu_o, gain, cond_cov)
-    return GMRResult(mean, covariance, h, cond_cov, comp_means)
+        mean, covariance, affine = _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov)
+        result = GMRResult(mean, covariance, h, cond_cov, affine=affine)
+    else:
+        comp_means, mean, covariance = _moments_per_input(h, diff, mu_o, gain, cond_cov)
+        result = GMRResult(mean, covariance, h, cond_cov, comp_means)
+    if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
+        # Components with no weight whose conditional means overflowed must not enter
+        # (0 * inf); what is still not finite is not representable.
+        comp_means, mean, covariance = _moments_centred(h, result.component_means, cond_cov, drop_unweighted=True)
+        _check_representable(x, mean, covariance, gain)
+        result = GMRResult(mean, covariance, h, cond_cov, comp_means)
+    return result
+
+
+def _far_log_activations(x, mu_i, lower_inv, log_const, rows):
+    """log h (up to a constant per row) for the inputs ``x`` far from every component:
+    the expanded form of :func:`~tpgmm_wbc.learning.gaussian.far_log_weights`, whose
+    whitened pieces are ``L_k^-1 u`` and ``L_k^-1 mu_k``."""
+    if mu_i.ndim == 3:  # one mixture per input: keep the far rows
+        mu_i, lower_inv, log_const = mu_i[rows], lower_inv[rows], log_const[rows]
+    scale = np.maximum(np.abs(x).max(axis=1), 1.0)
+    u = x / scale[:, None]
+    white_u = (lower_inv * u[:, None, None, :]).sum(-1)  # (R, K, I)
+    white_m = (lower_inv * mu_i[..., None, :]).sum(-1)  # (K, I) or (R, K, I)
+    a = (white_u * white_u).sum(-1)
+    b = (white_u * white_m).sum(-1)
+    c = np.broadcast_to((white_m * white_m).sum(-1), a.shape)
+    return far_log_weights(np.broadcast_to(log_const, a.shape), scale, a, b, c)
+
+
+def _check_representable(x, mean, covariance, gain):
+    """NonFiniteError naming the first input whose regression overflows."""
+    bad = ~(np.isfinite(mean).all(axis=-1) & np.isfinite(covariance).all(axis=(-2, -1)))
+    if bad.any():
+        n = int(np.flatnonzero(bad)[0])
+        # The conditional means grow as G x: about max|G|^-1 of the largest double.
+        slope = float(np.abs(gain).sum(axis=-1).max(initial=0.0))
+        limit = np.finfo(float).max / max(slope, 1.0)
+        raise NonFiniteError(
+            "x_in",
+            f"inputs at which the regression is representable in double precision "
+            f"(the conditional means overflow beyond |x_in| ~ {limit:.3g} for this mixture)",
+            f"x_in[{n}] = {x[n].tolist()}",
+        )
 
 
 def _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov):
-    """Moment matching (3.44–3.46) for a mixture shared by all N inputs; returns the
-    mean, the covariance and ``(x', c)`` with the conditional means ``c_k + G_k x'``.
+    """Centred moments (3.44–3.46) for a mixture shared by all N inputs; returns the
+    mean, the covariance and ``(x', c, G)`` with the conditional means ``c_k + G_k x'``.
 
-    Each conditional mean is affine in the input, ``mu_k(x) = c_k + G_k x``, so the
-    h-weighted sums over components — including ``sum_k h_k mu_k mu_k^T`` — are
-    matrix products of ``[h, h x, h x x]`` with per-component constants: a few GEMMs
-    instead of N small matrix products.
+    Each conditional mean is affine in the input taken relative to the components' mean
+    input, ``mu_k(x) = c_k + G_k x'``, so the mean and the within-component part
+    ``sum_k h_k Sigma_k^{O|I}`` are matrix products of ``[h, h x']`` with per-component
+    constants; the spread ``sum_k h_k (mu_k - mu)(mu_k - mu)^T`` is formed only for the
+    inputs where more than one component has weight (elsewhere it is zero).
     """
     n, n_in = x.shape
     k, n_out = mu_o.shape
-    # Inputs relative to the components' mean input keep the raw second moments small,
-    # so subtracting the outer product of the mean loses no precision.
     origin = mu_i.mean(axis=0)
     x = x - origin
     c = mu_o - np.einsum("koi,ki->ko", gain, mu_i - origin)  # (K, O): mu_k = c_k + G_k x
     g = np.transpose(gain, (0, 2, 1))  # (K, I, O): g[k, i] = G_k[:, i]
     hx = (h[:, :, None] * x[:, None, :]).reshape(n, k * n_in)
-    hxx = (hx[:, :, None] * x[:, None, :]).reshape(n, k * n_in * n_in)
-    mean = h @ c + hx @ g.reshape(k * n_in, n_out)
-    # sum_k h_k (Sigma_k + mu_k mu_k^T) in one product: the rows of the right-hand side
-    # are Sigma_k + c_k c_k^T, c_k g_ki^T + g_ki c_k^T and g_ki g_kj^T.
-    cc = cond_cov + c[:, :, None] * c[:, None, :]
-    cg = c[:, None, :, None] * g[:, :, None, :]
-    cg = cg + np.swapaxes(cg, -1, -2)
-    gg = g[:, :, None, :, None] * g[:, None, :, None, :]
-    weights = np.concatenate([h, hx, hxx], axis=1)
-    table = np.concatenate([cc.reshape(k, -1), cg.reshape(k * n_in, -1), gg.reshape(k * n_in * n_in, -1)])
-    covariance = (weights @ table).reshape(n, n_out, n_out)
-    covariance -= np.einsum("ni,nj->nij", mean, mean)
-    return mean, covariance, (x, c)
+    mean = h @ c + hx @ g.reshape(k * n_in, n_out)  # (3.45)
+    covariance = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
+    mixed = np.flatnonzero(np.count_nonzero(h, axis=1) > 1)
+    if mixed.size:
+        comp_means = c + (x[mixed] @ np.transpose(g, (1, 0, 2)).reshape(n_in, k * n_out)).reshape(-1, k, n_out)
+        spread = comp_means - mean[mixed, None, :]
+        spread *= np.sqrt(h[mixed])[:, :, None]
+        covariance[mixed] += np.swapaxes(spread, -1, -2) @ spread  # (3.46)
+    covariance += np.swapaxes(covariance, -1, -2)
+    covariance *= 0.5
+    return mean, covariance, (x, c, gain)
 
 
 def _moments_per_input(h, diff, mu_o, gain, cond_cov):
     """As :func:`_moments_fixed` for a mixture that differs per input."""
     comp_means = mu_o + np.einsum("nkoi,nki->nko", gain, diff)  # (3.41)
+    return _moments_centred(h, comp_means, cond_cov)
+
+
+def _moments_centred(h, comp_means, cond_cov, drop_unweighted=False):
+    """``mu = sum_k h_k mu_k`` (3.45) and
+    ``Sigma = sum_k h_k (Sigma_k^{O|I} + (mu_k - mu)(mu_k - mu)^T)`` (3.46), positive
+    semi-definite by construction: a weighted sum of covariances and of outer products.
+    With ``drop_unweighted``, components with ``h_k = 0`` are left out exactly (their
+    conditional means may have overflowed far from the data)."""
+    n, k, n_out = comp_means.shape
+    if drop_unweighted:
+        comp_means = np.where(h[..., None] > 0.0, comp_means, 0.0)
     mean = np.einsum("nk,nko->no", h, comp_means)  # (3.45)
-    spread = (comp_means - mean[:, None, :]) * np.sqrt(h)[:, :, None]
-    within = np.einsum("nk,nkij->nij", h, cond_cov)
-    covariance = within + np.einsum("nki,nkj->nij", spread, spread)  # (3.46)
+    if cond_cov.ndim == 3:
+        covariance = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
+    else:
+        covariance = np.einsum("nk,nkij->nij", h, cond_cov)
+    # The spread term, for the inputs where more than one component has weight (with
+    # one, h_k = 1 and mu = mu_k exactly: it is zero).
+    mixed = np.flatnonzero(np.count_nonzero(h, axis=1) > 1)
+    spread = comp_means[mixed] - mean[mixed, None, :]
+    spread *= np.sqrt(h[mixed])[:, :, None]
+    covariance[mixed] += np.swapaxes(spread, -1, -2) @ spread  # (3.46)
+    covariance += np.swapaxes(covariance, -1, -2)
+    covariance *= 0.5
     return comp_means, mean, covariance
