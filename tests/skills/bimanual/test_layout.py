@@ -97,7 +97,7 @@ def test_bimanual_model_learns_and_reproduces():
     from tpgmm_wbc.learning.demonstration import Dataset
 
     dataset = Dataset(demos)
-    model = TPGMM.fit(dataset.local_data(), 5, reg=1e-5)
+    model = TPGMM.fit(dataset.local_data(), 5, reg=1e-5, max_iter=1000)  # converges (no ConvergenceWarning)
     demo = dataset[1]
     result = model.regress(demo.frames, demo.time)
     error = np.abs(result.mean[:, :3] - demo.data[:, bimanual.LEFT_POSITION])
