@@ -147,7 +147,17 @@ def weight_factor(weight: object, name: str = "weight") -> np.ndarray:
     array = np.asarray(weight, dtype=float)
     if array.ndim != 2 or array.shape[0] != array.shape[1]:
         raise WeightError(name, "a square (m, m) weight matrix", f"shape {array.shape}")
-    weight = weight_matrix(array, array.shape[0], name)
+    return weight_and_factor(array, array.shape[0], name)[1]
+
+
+def weight_and_factor(value: object, m: int, name: str = "weight") -> tuple[np.ndarray, np.ndarray]:
+    """:func:`weight_matrix` of ``value`` and its factor ``F`` (``F^T F = W``), validated once."""
+    weight = weight_matrix(value, m, name)
+    return weight, _factor(weight)
+
+
+def _factor(weight: np.ndarray) -> np.ndarray:
+    """The factor of a validated weight (see :func:`weight_factor`)."""
     if np.count_nonzero(weight - np.diag(np.diagonal(weight))) == 0:
         return np.diag(np.sqrt(np.diagonal(weight)))
     try:

@@ -225,16 +225,12 @@ def _moments_fixed(h, x, mu_i, mu_o, gain, cond_cov):
     g = np.transpose(gain, (0, 2, 1))  # (K, I, O): g[k, i] = G_k[:, i]
     hx = (h[:, :, None] * x[:, None, :]).reshape(n, k * n_in)
     mean = h @ c + hx @ g.reshape(k * n_in, n_out)  # (3.45)
-    covariance = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
-    mixed = np.flatnonzero(np.count_nonzero(h, axis=1) > 1)
-    if mixed.size:
-        comp_means = c + (x[mixed] @ np.transpose(g, (1, 0, 2)).reshape(n_in, k * n_out)).reshape(-1, k, n_out)
-        spread = comp_means - mean[mixed, None, :]
-        spread *= np.sqrt(h[mixed])[:, :, None]
-        covariance[mixed] += np.swapaxes(spread, -1, -2) @ spread  # (3.46)
-    covariance += np.swapaxes(covariance, -1, -2)
-    covariance *= 0.5
-    return mean, covariance, (x, c, gain)
+    gains = np.transpose(g, (1, 0, 2)).reshape(n_in, k * n_out)
+
+    def comp_means_at(rows: np.ndarray) -> np.ndarray:
+        return c + (x[rows] @ gains).reshape(-1, k, n_out)
+
+    return mean, _centred_covariance(h, mean, cond_cov, comp_means_at), (x, c, gain)
 
 
 def _moments_per_input(h, diff, mu_o, gain, cond_cov):
@@ -249,20 +245,29 @@ def _moments_centred(h, comp_means, cond_cov, drop_unweighted=False):
     semi-definite by construction: a weighted sum of covariances and of outer products.
     With ``drop_unweighted``, components with ``h_k = 0`` are left out exactly (their
     conditional means may have overflowed far from the data)."""
-    n, k, n_out = comp_means.shape
     if drop_unweighted:
         comp_means = np.where(h[..., None] > 0.0, comp_means, 0.0)
     mean = np.einsum("nk,nko->no", h, comp_means)  # (3.45)
+    return comp_means, mean, _centred_covariance(h, mean, cond_cov, lambda rows: comp_means[rows])
+
+
+def _centred_covariance(h, mean, cond_cov, comp_means_at):
+    """(3.46) from centred moments: the within-component part ``sum_k h_k Sigma_k^{O|I}``
+    for every input, the spread ``sum_k h_k (mu_k - mu)(mu_k - mu)^T`` only for the inputs
+    where more than one component has weight (with one, ``h_k = 1`` and ``mu = mu_k``
+    exactly: it is zero); ``comp_means_at(rows)`` gives those inputs' conditional means
+    ``(R, K, O)``. Symmetrised."""
+    n, k = h.shape
+    n_out = mean.shape[-1]
     if cond_cov.ndim == 3:
         covariance = (h @ cond_cov.reshape(k, n_out * n_out)).reshape(n, n_out, n_out)
     else:
         covariance = np.einsum("nk,nkij->nij", h, cond_cov)
-    # The spread term, for the inputs where more than one component has weight (with
-    # one, h_k = 1 and mu = mu_k exactly: it is zero).
     mixed = np.flatnonzero(np.count_nonzero(h, axis=1) > 1)
-    spread = comp_means[mixed] - mean[mixed, None, :]
-    spread *= np.sqrt(h[mixed])[:, :, None]
-    covariance[mixed] += np.swapaxes(spread, -1, -2) @ spread  # (3.46)
+    if mixed.size:
+        spread = comp_means_at(mixed) - mean[mixed, None, :]
+        spread *= np.sqrt(h[mixed])[:, :, None]
+        covariance[mixed] += np.swapaxes(spread, -1, -2) @ spread  # (3.46)
     covariance += np.swapaxes(covariance, -1, -2)
     covariance *= 0.5
-    return comp_means, mean, covariance
+    return covariance

@@ -199,11 +199,12 @@ class OnlineTPGMR:
             means = np.where(h[..., None] > 0.0, means, 0.0)
         mean = np.einsum("bk,bko->bo", h, means)  # (3.45)
         spread = means - mean[:, None]
-        if any_far:
+        within = np.einsum("bk,bkij->bij", h, cond_cov)
+        if any_far:  # weight the spread first: a far component's spread squared may overflow
             spread *= np.sqrt(h)[..., None]
-            covariance = np.einsum("bk,bkij->bij", h, cond_cov) + np.einsum("bki,bkj->bij", spread, spread)
+            covariance = within + np.einsum("bki,bkj->bij", spread, spread)
         else:
-            covariance = np.einsum("bk,bkij->bij", h, cond_cov) + np.einsum("bk,bki,bkj->bij", h, spread, spread)
+            covariance = within + np.einsum("bk,bki,bkj->bij", h, spread, spread)
         covariance = 0.5 * (covariance + np.swapaxes(covariance, -1, -2))  # (3.46)
         if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
             if np.isfinite(y).all() and np.isfinite(z).all() and not np.isfinite(means).all():

@@ -25,7 +25,7 @@ import os
 import tempfile
 import zipfile
 import zlib
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -51,32 +51,51 @@ _NPY_MAGIC = b"\x93NUMPY"
 _EXPECTED = f"expected a {FORMAT} .npz archive"
 
 
-def _umask() -> int:
+def umask() -> int:
+    """The process's file-mode creation mask (read without changing it)."""
     mask = os.umask(0)
     os.umask(mask)
     return mask
 
 
+def fsync(path: PathLike) -> None:
+    """Flush a written file's data to disk."""
+    with open(path, "rb") as stream:
+        os.fsync(stream.fileno())
+
+
+def atomic_write(path: PathLike, write: Callable[[Path], object]) -> Path:
+    """Write a file atomically: ``write(tmp)`` fills a temporary file beside ``path``, which
+    is flushed to disk and then replaces ``path`` in one ``os.replace``. A failure leaves
+    the old file (or none), never an empty or half-written one."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(handle)
+    tmp = Path(name)
+    try:
+        write(tmp)
+        fsync(tmp)
+        # mkstemp creates the file readable by its owner only; give it the usual mode.
+        os.chmod(tmp, 0o666 & ~umask())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
 def write_archive(path: PathLike, kind: str, arrays: dict[str, np.ndarray], metadata: dict | None = None) -> Path:
     """Atomically write ``arrays`` and a header of ``kind`` to ``path`` (``.npz``)."""
-    path = Path(path)
     header = {"format": FORMAT, "kind": kind, "version": VERSIONS[kind], "metadata": metadata or {}}
     payload = dict(arrays)
     payload[HEADER_KEY] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as stream:
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as stream:  # a file object: np.savez would append .npz to a name
             np.savez(stream, **payload)
-            stream.flush()
-            os.fsync(stream.fileno())
-        # mkstemp creates the file readable by its owner only; give it the usual mode.
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+
+    return atomic_write(path, write)
 
 
 def _describe(value: object) -> str:

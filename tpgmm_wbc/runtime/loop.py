@@ -227,9 +227,8 @@ class ControlLoop:
         ]
         self.update = update
         self.skills: list[Skill] = [*stack.skills, *skills]
-        for skill in self.skills:
-            for name in skill.task_names:
-                stack.task(name)  # every task a skill drives exists (InputError naming it otherwise)
+        # every task a skill drives, resolved once (InputError naming a missing one)
+        self._skill_tasks = {name: stack.task(name) for skill in self.skills for name in skill.task_names}
         self.timing = timing
         self.controller.profile = timing
         self.dt = stack.dt
@@ -338,7 +337,8 @@ class ControlLoop:
                 if not command.finite():
                     return f"{skill.describe(name)}: non-finite target, feed-forward or covariance"
                 try:
-                    apply(command, self.stack.task(name))
+                    task = self._skill_tasks[name] if name in self._skill_tasks else self.stack.task(name)
+                    apply(command, task)
                 except Exception as exc:
                     return f"{skill.describe(name)}: {type(exc).__name__}: {exc}"
         return ""

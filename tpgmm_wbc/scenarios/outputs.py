@@ -37,6 +37,7 @@ from types import TracebackType
 from typing import Any
 
 from ..errors import InputError
+from ..learning.storage import atomic_write, fsync, umask
 
 #: The metrics file, written last, on success only.
 METRICS = "metrics.json"
@@ -47,34 +48,11 @@ class OutputFolderError(InputError):
     working directory)."""
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _fsync(path: Path) -> None:
-    with open(path, "rb") as stream:
-        os.fsync(stream.fileno())
-
-
 def write_json(path: str | os.PathLike, value: Any, default: Callable[[Any], Any] | None = None) -> Path:
     """Write ``value`` as JSON to ``path`` atomically: a failure leaves the old file (or none),
     never an empty or half-written one."""
-    path = Path(path)
-    text = json.dumps(value, indent=2, default=default)  # before any file is touched
-    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(handle)
-    tmp = Path(name)
-    try:
-        tmp.write_text(text + "\n", encoding="utf-8")
-        _fsync(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it readable by its owner only
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
+    text = json.dumps(value, indent=2, default=default) + "\n"  # before any file is touched
+    return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
 def _entries(folder: Path) -> list[str]:
@@ -171,9 +149,9 @@ class RunOutputs:
         metrics["files"] = sorted([*files, METRICS])
         for name in files:
             if (staging / name).is_file():
-                _fsync(staging / name)
+                fsync(staging / name)
         write_json(staging / METRICS, metrics, default=default)
-        os.chmod(staging, 0o777 & ~_umask())  # mkdtemp makes it private to its owner
+        os.chmod(staging, 0o777 & ~umask())  # mkdtemp makes it private to its owner
         self._replace(set(metrics["files"]))
         self.committed = True
         return metrics

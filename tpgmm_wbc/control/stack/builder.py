@@ -30,7 +30,6 @@ from ..controller import Controller
 from ..errors import LimitDefinitionError
 from ..priorities import HierarchyBlend, Priority, SoftPriority, StrictPriority
 from ..solvers import available_solvers
-from ..weights import weight_matrix
 from .schema import (
     COMMON_TASK_KEYS,
     LIMIT_KEYS,
@@ -380,7 +379,7 @@ class StackBuilder:
         value = node.array()
         m = task.dim
         try:
-            task.set_weight(weight_matrix(value, m, node.key))
+            task.set_weight(value)  # validated there; the error is located here
         except InputError as exc:
             if exc.expected.startswith("a scalar"):  # the shape
                 raise node.error(

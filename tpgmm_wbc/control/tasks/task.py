@@ -31,7 +31,7 @@ import numpy as np
 
 from ...checks import as_array
 from ..errors import TargetNotSetError, TaskDefinitionError
-from ..weights import precision_factor, weight_factor, weight_matrix
+from ..weights import precision_factor, weight_and_factor
 
 if TYPE_CHECKING:
     from ..model import ControlModel
@@ -124,8 +124,7 @@ class Task(ABC):
         Raises:
             WeightError: wrong shape, negative, asymmetric, indefinite or non-finite.
         """
-        self._weight = weight_matrix(weight, self.dim, f"{self.name}.weight")
-        self._factor = weight_factor(self._weight)
+        self._weight, self._factor = weight_and_factor(weight, self.dim, f"{self.name}.weight")
         self._effective = self._factor
         self._weight_changed()
 

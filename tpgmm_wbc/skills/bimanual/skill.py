@@ -221,7 +221,6 @@ class BimanualSkill(Skill):
         self._arms = OnlineTPGMR([arms[side] for side in SIDES], in_dims=(0,))
         self._builder = PoseFrameBuilder(1)  # frames of one pose block: [t, x, e]
         self.set_object(object_position, object_orientation)
-        self._gains = {"left": (gains.left_kp, gains.left_kv), "right": (gains.right_kp, gains.right_kv)}
         self.frames = dict(self.FRAMES if frames is None else frames)
         self.tasks = dict(self.TASKS if tasks is None else tasks)
         if set(self.frames) != set(SIDES) or set(self.tasks) != set(SIDES):
@@ -257,7 +256,8 @@ class BimanualSkill(Skill):
         self._reference = dict(self._hemisphere)
 
     def _start_springs(self, side: str, position: np.ndarray, orientation: np.ndarray) -> None:
-        kp, kv = self._gains[side]
+        g = self.gains
+        kp, kv = (g.left_kp, g.left_kv) if side == "left" else (g.right_kp, g.right_kv)
         self.springs[side] = (
             PositionSpringDamper(kp, kv, position),
             OrientationSpringDamper(self.gains.ko, self.gains.kw, orientation),
