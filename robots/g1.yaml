@@ -41,11 +41,11 @@ home:
   left_elbow_joint: 0.3
   right_elbow_joint: 0.3
 actuators:
-  default: {kp: 40.0, kd: 2.0, armature: 0.01, damping: 0.1}
+  default: {frequency: 8.0, damping_ratio: 1.0, armature: 0.01, damping: 0.1}
   groups:
-    waist: {kp: 300.0, kd: 8.0, armature: 0.02}
-    left_leg: {kp: 300.0, kd: 8.0, armature: 0.03}
-    right_leg: {kp: 300.0, kd: 8.0, armature: 0.03}
+    waist: {frequency: 8.0, armature: 0.02}
+    left_leg: {frequency: 8.0, armature: 0.03}
+    right_leg: {frequency: 8.0, armature: 0.03}
 view:
   lookat: [0.0, 0.0, 0.6]
   distance: 2.2

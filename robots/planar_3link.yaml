@@ -23,7 +23,7 @@ home:
   joint2: -1.0
   joint3: -1.0707963267948966
 actuators:
-  default: {kp: 60.0, kd: 3.0, armature: 0.01}
+  default: {frequency: 5.0, damping_ratio: 1.0, armature: 0.01}
 view:
   lookat: [0.0, 0.0, 1.2]
   distance: 3.2

@@ -51,15 +51,17 @@ home:
   leg_right_4_joint: 0.859395
   leg_right_5_joint: -0.448041
   leg_right_6_joint: -0.001708
-# Soft arms (a 20 N push moves a hand by centimetres), stiff legs and torso to stand.
+# Joint impedance (docs/robots.md, "Joint layer"): every joint's tracking error is a
+# critically damped second-order system of this natural frequency, through the model's own
+# inertia (inverse dynamics), so light wrists and heavy shoulders respond alike.
 actuators:
-  default: {kp: 150.0, kd: 6.0, armature: 0.05, damping: 0.5}
+  default: {frequency: 8.0, damping_ratio: 1.0, armature: 0.05, damping: 0.5}
   groups:
-    torso: {kp: 1500.0, kd: 40.0, armature: 0.1}
-    head: {kp: 30.0, kd: 1.0, armature: 0.01}
-    grippers: {kp: 5.0, kd: 0.2, armature: 0.001, damping: 0.05}
-    left_leg: {kp: 1500.0, kd: 40.0, armature: 0.1}
-    right_leg: {kp: 1500.0, kd: 40.0, armature: 0.1}
+    torso: {frequency: 8.0, armature: 0.1}
+    head: {frequency: 5.0, armature: 0.01}
+    grippers: {frequency: 5.0, armature: 0.001, damping: 0.05}
+    left_leg: {frequency: 8.0, armature: 0.1}
+    right_leg: {frequency: 8.0, armature: 0.1}
 view:
   lookat: [0.0, 0.0, 0.85]
   distance: 3.0

@@ -26,7 +26,10 @@ from .errors import RobotDefinitionError, UnknownRobotError
 BASE_MODES = ("fixed", "floating")
 FRAME_ROLES = ("hand", "foot", "tool", "other")
 SOURCE_PACKAGES = ("example-robot-data", "project")
-GAIN_KEYS = ("kp", "kd", "armature", "damping", "frictionloss")
+#: Highest joint natural frequency, Hz: the explicit 1 kHz torque loop stays well inside its
+#: stability bound (omega dt = 0.31 at 50 Hz).
+MAX_FREQUENCY = 50.0
+GAIN_KEYS = ("frequency", "damping_ratio", "armature", "damping", "frictionloss")
 TOP_KEYS = ("name", "description", "source", "base", "joint_groups", "frames", "home", "actuators", "view")
 
 
@@ -66,21 +69,37 @@ class FrameDefinition:
 
 @dataclass(frozen=True)
 class JointGains:
-    """Joint-level actuator parameters of one joint.
+    """Joint-level impedance of one joint, and its passive properties.
+
+    The joint controller (:class:`tpgmm_wbc.simulation.JointController`) commands the
+    acceleration ``qdd* + 2 zeta omega (v* - v) + omega^2 (q* - q)`` through the model's own
+    inertia, so each joint's error behaves like a mass–spring–damper of natural frequency
+    ``frequency`` and damping ratio ``damping_ratio`` whatever the link's inertia
+    (``docs/robots.md``, "Joint layer").
 
     Attributes:
-        kp: position gain, N m/rad (or N/m for a slide joint); > 0.
-        kd: velocity gain, N m s/rad; >= 0.
+        frequency: natural frequency of the joint's tracking error, Hz; > 0.
+        damping_ratio: of that error, dimensionless (1: critically damped, the default); >= 0.
         armature: reflected rotor inertia added to the joint, kg m^2; >= 0.
         damping: passive viscous damping, N m s/rad; >= 0.
         frictionloss: passive dry friction, N m; >= 0.
     """
 
-    kp: float
-    kd: float
+    frequency: float
+    damping_ratio: float = 1.0
     armature: float = 0.0
     damping: float = 0.0
     frictionloss: float = 0.0
+
+    @property
+    def stiffness(self) -> float:
+        """``omega^2`` (1/s^2): acceleration per radian of error."""
+        return (2.0 * np.pi * self.frequency) ** 2
+
+    @property
+    def damping_gain(self) -> float:
+        """``2 zeta omega`` (1/s): acceleration per rad/s of velocity error."""
+        return 2.0 * self.damping_ratio * 2.0 * np.pi * self.frequency
 
 
 @dataclass(frozen=True)
@@ -251,8 +270,10 @@ def _gains(reader: _Reader, raw: Any, key: str, base: JointGains | None) -> Join
     values = dict(base.__dict__) if base else {}
     for name in GAIN_KEYS:
         if name in table:
-            values[name] = reader.number(table[name], f"{key}.{name}", 0.0, strict=(name == "kp"))
-        elif base is None and name in ("kp", "kd"):
+            values[name] = reader.number(table[name], f"{key}.{name}", 0.0, strict=(name == "frequency"))
+            if name == "frequency" and values[name] > MAX_FREQUENCY:
+                raise reader.fail(f"{key}.{name}", f"expected a frequency <= {MAX_FREQUENCY} Hz, got {values[name]!r}")
+        elif base is None and name == "frequency":
             raise reader.fail(f"{key}.{name}", "missing required key")
     return JointGains(**values)
 

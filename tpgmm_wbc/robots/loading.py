@@ -2,7 +2,7 @@
 
 Both models are built from the same URDF. MuJoCo's side is edited with ``mujoco.MjSpec``:
 a free joint on the base (floating mode) or the base mounted in the world (fixed mode), one
-site per definition frame, joint armature/damping/friction and one PD actuator per joint,
+site per definition frame, joint armature/damping/friction and one torque motor per joint,
 a floor, lights, a camera, and the scene elements of a scenario. The compiled model is
 cached on disk (:mod:`tpgmm_wbc.robots.model_cache`).
 """
@@ -264,19 +264,18 @@ def _edit_robot(
         # MuJoCo's 20 ms): a joint pressed against its stop by gravity or a saturated
         # actuator then stays within about a milliradian of it.
         joint.solref_limit = [LIMIT_TIME_CONSTANT, 1.0]
-        # force = kp ctrl - kp q - kd q_dot; the simulation's joint controller chooses ctrl so
-        # that force = kp (q* - q) + kd (v* - v) + tau_ff.
+        # A torque motor (force = ctrl, N m): the simulation's joint controller computes the
+        # torque from the model's inverse dynamics every physics step.
         actuator = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         actuator.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-        actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        actuator.gainprm[0] = gains.kp
-        actuator.biasprm[:3] = [0.0, -gains.kp, -gains.kd]
-        actuator.ctrllimited = False
+        actuator.biastype = mujoco.mjtBias.mjBIAS_NONE
+        actuator.gainprm[0] = 1.0
+        actuator.forcelimited = False
         if np.isfinite(effort) and 0 < effort < 1e300:
-            actuator.forcelimited = True
-            actuator.forcerange = [-effort, effort]
+            actuator.ctrllimited = True
+            actuator.ctrlrange = [-effort, effort]
         else:
-            actuator.forcelimited = False
+            actuator.ctrllimited = False
     for frame in definition.frames.values():
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, frame.rotation.ravel())

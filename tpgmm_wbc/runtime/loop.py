@@ -14,7 +14,7 @@ Each tick (:meth:`ControlLoop.tick`, read it top to bottom):
 5. build and solve the QP (:meth:`tpgmm_wbc.control.Controller.solve`; it never raises:
    a failed solve returns the core's fallback, zero velocity, with a status);
 6. command the joints: velocity ``v*`` and position ``q*_j = q_j + v*_j dt`` (the pose the
-   joints reach at the end of the tick, clipped to the joint limits), i.e. the PD targets
+   joints reach at the end of the tick, clipped to the joint limits), i.e. the targets
    of :class:`tpgmm_wbc.simulation.JointController`;
 7. step the physics for one tick (``dt / 1 ms`` physics steps).
 
@@ -119,6 +119,7 @@ class SimulatedPlant:
             raise InputError("tick", f"a whole number of physics steps of {sim.timestep} s", f"{dt} s")
         self.sim = sim
         self.steps = int(round(steps))
+        self.dt = float(dt)
         self.n_base_q = sim.robot.joint_map.n_base_q
         self.n_base_v = sim.robot.joint_map.n_base_v
 
@@ -133,11 +134,11 @@ class SimulatedPlant:
     def command(self, q_joints: np.ndarray, velocity: np.ndarray) -> None:
         """Joint position targets (n,) rad and the velocity (nv,) whose joint part is the
         joint velocity target (rad/s)."""
-        self.sim.controller.set_targets(q=q_joints, v=velocity[self.n_base_v :])
+        self.sim.controller.set_targets(q=q_joints, v=velocity[self.n_base_v :], at=self.sim.time + self.dt)
 
     def hold(self) -> None:
-        """Keep the joint position targets, zero velocity targets."""
-        self.sim.controller.v_target[:] = 0.0
+        """Stay at the joints' position reference of now, zero velocity."""
+        self.sim.controller.hold()
 
     def joint_targets(self) -> np.ndarray:
         return self.sim.controller.q_target

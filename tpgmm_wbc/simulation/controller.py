@@ -1,22 +1,42 @@
-"""Joint-level control: PD tracking of commanded positions and velocities with gravity compensation.
+"""Joint-level control: impedance through the model's own inverse dynamics.
 
-Per actuated joint i, the torque is
+Every physics step, with the state of the step (MuJoCo's ``mj_step1`` has computed the mass
+matrix, the bias force and the kinematics), each actuated joint gets the acceleration
 
-    tau_i = kp_i (q*_i - q_i) + kd_i (v*_i - v_i) + tau_g,i + tau_ff,i
+    a = qdd* + Kd (v* - v) + Kp (q_ref(t) - q),      Kp = omega^2, Kd = 2 zeta omega,
 
-with soft gains (from the robot definition) so that an external push moves the robot, as on
-the thesis's torque-controlled, compliant robots. The PD part is MuJoCo's affine actuator
-(``force = kp ctrl - kp q - kd q_dot``, integrated implicitly in velocity, so it stays
-stable at 1 kHz); this class picks ``ctrl = q* + (kd v* + tau_g + tau_ff) / kp``.
+(``omega = 2 pi frequency`` and ``zeta`` from the robot definition's ``actuators``) and the
+torque is computed by inverse dynamics (``docs/robots.md``, "Joint layer"):
 
-Gravity compensation ``tau_g``: the actuated rows of MuJoCo's bias force (gravity plus
-Coriolis) of the robot's own bodies. Objects mounted on the robot (a broom on a ball joint
-at a hand) are loads the robot's model does not know: their weight ``J_c^T m g`` is taken
-out of the bias (the robot carries it, as a real robot carries an unmodelled tool; MuJoCo's
-bias would otherwise treat a jointed tool as rigidly attached). A floating-base robot
-standing on its feet needs more: its legs carry the body.
-With support frames (the feet), the base rows of the bias force are balanced by foot wrenches
-``f = pinv(J_cb^T) g_b`` (least norm), and the joints supply ``tau_g = g_a - J_ca^T f``.
+    tau = [M(q) a]_a + h_a(q, v) + tau_ff,
+
+with ``M`` MuJoCo's joint-space inertia (armature included) and ``h`` its bias force (gravity,
+Coriolis and centrifugal terms), so that every joint's error is a critically damped
+(``zeta = 1``) second-order system of the same natural frequency, whatever the inertia of the
+links it carries. ``[M a]_a`` takes the actuated rows of ``M`` times an acceleration that is
+zero on the base and on objects' joints: the fixed-base inertia, exact for a mounted robot,
+the usual approximation for one standing on its feet. The position reference follows the
+commanded velocity within a control tick, ``q_ref(t) = q* + v* (t - t*)`` where ``q*`` is the
+pose commanded for the time ``t*`` (the end of the tick).
+
+Cartesian impedances (:class:`~tpgmm_wbc.simulation.cartesian_impedance.CartesianImpedance`,
+``impedances``), when set, replace the joint impedance in the frames' directions: with ``J``
+the stacked frame Jacobians (actuated columns) and ``W`` their spring–damper wrenches,
+
+    tau = J^T W + N^T [M a]_a + h_a + tau_ff,    N^T = I - J^T Lambda J M_aa^-1,
+    Lambda = (J M_aa^-1 J^T)^-1,
+
+so that the joint impedance acts only in the dynamically consistent null space of the
+frames: at rest under an external force ``F`` on a frame, ``W + F = 0``, i.e. the frame is
+displaced by ``K^-1 F`` (the torque-controlled robots' impedance of the thesis, 4.6 and 4.8).
+
+Gravity compensation ``h_a``: the actuated rows of MuJoCo's bias force of the robot's own
+bodies. Objects mounted on the robot (a broom on a ball joint at a hand) are loads the
+robot's model does not know: their weight ``J_c^T m g`` is taken out of the bias (the robot
+carries it, as a real robot carries an unmodelled tool). A floating-base robot standing on
+its feet needs more: its legs carry the body. With support frames (the feet), the base rows
+of the bias force are balanced by foot wrenches ``f = pinv(J_cb^T) h_b`` (least norm), and
+the joints supply ``h_a - J_ca^T f``.
 """
 
 from __future__ import annotations
@@ -25,26 +45,38 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
+from scipy.linalg import cho_factor, cho_solve
 
 from ..checks import as_array
 from ..errors import InputError
 from ..robots import Robot
+from .cartesian_impedance import CartesianImpedance
+
+#: Added to ``J M^-1 J^T`` (m^2/(kg) scale) before it is solved: keeps the null-space
+#: projector defined at a singular arm pose.
+LAMBDA_REGULARISATION = 1e-9
 
 
 class JointController:
-    """Writes ``data.ctrl`` of a robot's PD actuators from joint targets.
+    """Writes the torques ``data.ctrl`` of a robot's joint motors (see the module docstring).
 
     Args:
         robot: the loaded robot (its ``mj_model`` is the one simulated).
         data: the simulation's ``MjData``.
-        gravity_compensation: add ``tau_g``.
+        gravity_compensation: add ``h_a`` (without it only ``M a`` and ``tau_ff`` are applied).
         support_frames: frames carrying the robot's weight (floating base only); default:
             the robot's foot frames when floating, none when fixed.
 
     Attributes:
-        q_target: (n,) commanded joint positions, rad (canonical joint order).
+        q_target: (n,) commanded joint positions, rad (canonical joint order), for the time
+            ``target_time``.
         v_target: (n,) commanded joint velocities, rad/s.
+        a_target: (n,) commanded joint accelerations (feed-forward), rad/s^2.
+        target_time: s of simulation time at which ``q_target`` holds.
         tau_feedforward: (n,) extra joint torques, N m.
+        stiffness: (n,) ``omega^2`` per joint, 1/s^2; damping: (n,) ``2 zeta omega``, 1/s.
+        impedances: Cartesian impedances of frames (empty: joint impedance only).
+        torque: (n,) the last torques computed (before the motors' limits), N m.
     """
 
     def __init__(
@@ -61,13 +93,22 @@ class JointController:
         n = len(robot.joint_names)
         self.q_target = robot.home[robot.joint_map.n_base_q :].copy()
         self.v_target = np.zeros(n)
+        self.a_target = np.zeros(n)
+        self.target_time = 0.0
         self.tau_feedforward = np.zeros(n)
+        self.torque = np.zeros(n)
+        self.impedances: list[CartesianImpedance] = []
+        gains = [robot.definition.gains_of(name) for name in robot.joint_names]
+        self.stiffness = np.array([g.stiffness for g in gains])
+        self.damping = np.array([g.damping_gain for g in gains])
         jm = robot.joint_map
         self._joint_dofs = jm.mj_dof_index[jm.n_base_v :]
         self._base_dofs = jm.mj_dof_index[: jm.n_base_v]
+        self._qpos = jm.mj_qpos_index[jm.n_base_q :]
         self._actuators = robot.mj_actuator_ids
-        self._kp = self.model.actuator_gainprm[self._actuators, 0].copy()
-        self._kd = -self.model.actuator_biasprm[self._actuators, 2].copy()
+        self._acceleration = np.zeros(self.model.nv)
+        self._inertia_times_a = np.zeros(self.model.nv)
+        self._full_inertia = np.zeros((self.model.nv, self.model.nv))
         if support_frames is None:
             support_frames = robot.frames_with_role("foot") if robot.floating else ()
         if support_frames and not robot.floating:
@@ -84,19 +125,39 @@ class JointController:
         return [self.model.site(i).name for i in self._support_sites]
 
     def set_targets(
-        self, q: np.ndarray | None = None, v: np.ndarray | None = None, tau: np.ndarray | None = None
+        self,
+        q: np.ndarray | None = None,
+        v: np.ndarray | None = None,
+        tau: np.ndarray | None = None,
+        a: np.ndarray | None = None,
+        at: float | None = None,
     ) -> None:
-        """Command joint positions ``q`` (n,) rad, velocities ``v`` (n,) rad/s, torques ``tau`` (n,) N m."""
+        """Command joint positions ``q`` (n,) rad for the time ``at`` (s, default now),
+        velocities ``v`` (n,) rad/s, accelerations ``a`` (n,) rad/s^2, torques ``tau`` (n,) N m."""
         n = len(self.q_target)
         if q is not None:
             self.q_target = as_array(q, "q", (n,)).copy()
+            self.target_time = float(self.data.time if at is None else at)
         if v is not None:
             self.v_target = as_array(v, "v", (n,)).copy()
+        if a is not None:
+            self.a_target = as_array(a, "a", (n,)).copy()
         if tau is not None:
             self.tau_feedforward = as_array(tau, "tau", (n,)).copy()
 
+    def hold(self) -> None:
+        """Stay at the commanded position of now: zero velocity and acceleration targets."""
+        self.q_target = self.position_reference()
+        self.target_time = float(self.data.time)
+        self.v_target[:] = 0.0
+        self.a_target[:] = 0.0
+
+    def position_reference(self) -> np.ndarray:
+        """``q_ref(t)`` (n,) rad at the current simulation time."""
+        return self.q_target + self.v_target * (self.data.time - self.target_time)
+
     def gravity_torques(self) -> np.ndarray:
-        """``tau_g`` (n,) at the state of the last ``mj_forward``/``mj_step``, N m."""
+        """``h_a`` (n,) at the state of the last ``mj_step1``/``mj_forward``, N m."""
         bias = self.data.qfrc_bias
         torques = bias[self._joint_dofs].copy()
         for body in self._loads:  # remove the weight of mounted objects (see the module docstring)
@@ -114,12 +175,38 @@ class JointController:
             torques -= contact[:, self._joint_dofs].T @ wrenches
         return torques
 
+    def joint_acceleration(self) -> np.ndarray:
+        """The commanded joint acceleration ``a`` (n,) rad/s^2 at the current state."""
+        q = self.data.qpos[self._qpos]
+        v = self.data.qvel[self._joint_dofs]
+        return self.a_target + self.damping * (self.v_target - v) + self.stiffness * (self.position_reference() - q)
+
     def apply(self) -> None:
-        """Write ``data.ctrl`` for the current targets (call once per physics step)."""
-        effort = self._kd * self.v_target + self.tau_feedforward
+        """Write ``data.ctrl`` for the current targets and state (once per physics step,
+        after ``mj_step1``)."""
+        acceleration = self._acceleration
+        acceleration[self._joint_dofs] = self.joint_acceleration()
+        mujoco.mj_mulM(self.model, self.data, self._inertia_times_a, acceleration)
+        torque = self._inertia_times_a[self._joint_dofs]
+        if self.impedances:
+            torque = self._with_impedances(torque)
         if self.gravity_compensation:
-            effort = effort + self.gravity_torques()
-        self.data.ctrl[self._actuators] = self.q_target + effort / self._kp
+            torque = torque + self.gravity_torques()
+        self.torque = torque + self.tau_feedforward
+        self.data.ctrl[self._actuators] = self.torque
+
+    def _with_impedances(self, joint_torque: np.ndarray) -> np.ndarray:
+        """``J^T W + N^T joint_torque`` (see the module docstring)."""
+        jacobian = np.vstack([imp.jacobian(self.model, self.data)[:, self._joint_dofs] for imp in self.impedances])
+        wrench = np.concatenate([imp.wrench(self.model, self.data) for imp in self.impedances])
+        mujoco.mj_fullM(self.model, self.data, self._full_inertia)
+        inertia = self._full_inertia[np.ix_(self._joint_dofs, self._joint_dofs)]
+        inv_m_jt = cho_solve(cho_factor(inertia), jacobian.T)  # M^-1 J^T (Cholesky, no inverse)
+        # Lambda^-1 = J M^-1 J^T; a tiny regulariser keeps it invertible at a singular pose
+        inverse_lambda = jacobian @ inv_m_jt + LAMBDA_REGULARISATION * np.eye(jacobian.shape[0])
+        # N^T tau = tau - J^T Lambda J M^-1 tau
+        projected = joint_torque - jacobian.T @ np.linalg.solve(inverse_lambda, inv_m_jt.T @ joint_torque)
+        return jacobian.T @ wrench + projected
 
 
 def _mounted_bodies(model: mujoco.MjModel, robot_bodies: Sequence[int]) -> list[int]:

@@ -22,7 +22,7 @@ from .disturbance import ExternalWrench
 
 
 class Simulator:
-    """Steps a robot's MuJoCo model with its :class:`JointController`.
+    """Steps a robot's MuJoCo model with its :class:`JointController` (joint impedance by inverse dynamics).
 
     Args:
         robot: a loaded robot; its ``mj_model`` (with scene objects) is simulated.
@@ -141,8 +141,12 @@ class Simulator:
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps (``timestep`` each), controller and wrenches every step."""
         for _ in range(int(n)):
+            # the controller reads the state of this step (mass matrix, bias, kinematics)
+            mujoco.mj_step1(self.model, self.data)
             self.controller.apply()
-            mujoco.mj_step(self.model, self.data)
+            mujoco.mj_step2(self.model, self.data)
+            # frames at the integrated state (mj_step2 leaves them one step behind q)
+            mujoco.mj_kinematics(self.model, self.data)
             self._apply_wrenches()
             for observer in self.observers:
                 observer(self)

@@ -165,6 +165,7 @@ def perturb(
     progress=None,
     baselines: dict[str, dict[str, np.ndarray]] | None = None,
     compliance: float = rp.COMPLIANCE,
+    execution: str = "tracking",
 ) -> ExperimentResult:
     """Pushed and unpushed runs of each model on one demonstrated area. The push displaces
     the right hand; with P = 2 the left arm's frame 1 is the measured right hand, so its
@@ -176,7 +177,8 @@ def perturb(
     logs, metrics = (
         {},
         {
-            "compliance": compliance,
+            "execution": execution,
+            "compliance": 1.0 if execution == "impedance" else compliance,
             "push": {
                 "force_N": list(push.force),
                 "torque_Nm": list(push.torque),
@@ -190,7 +192,15 @@ def perturb(
         base = (baselines or {}).get(name)
         if base is None:
             base = rp.run(
-                scene, skill.model, area, duration, q0=recording.q[0], stack=stack, sim=sim, compliance=compliance
+                scene,
+                skill.model,
+                area,
+                duration,
+                q0=recording.q[0],
+                stack=stack,
+                sim=sim,
+                compliance=compliance,
+                execution=execution,
             ).arrays()
         pushed_run = rp.run(
             scene,
@@ -202,6 +212,7 @@ def perturb(
             stack=stack,
             sim=sim,
             compliance=compliance,
+            execution=execution,
         )
         pushed = pushed_run.arrays()
         logs[name], logs[f"{name}_unpushed"] = pushed, base

@@ -25,6 +25,8 @@ import numpy as np
 from ...control.stack import TaskStack
 from ...geometry import quaternion as quat
 from ...learning.tpgmm import TPGMM
+from ...errors import InputError
+from ...runtime.impedance import ImpedanceExecution
 from ...runtime.loop import ControlLoop, TickReport
 from ...skills.bimanual.skill import BimanualSkill
 from .motion import AreaPose
@@ -33,6 +35,11 @@ from .scene import BROOM, HAND_FRAMES, HAND_TASKS, SweepScene, place, reach, sta
 SETTLE = 0.2  # s at the start pose (the skill's time input held at 0)
 TRACKING_GAIN = 50.0  # 1/s: the QP's feedback on the spring-dampers' pose (the teacher's)
 COMPLIANCE = 0.0  # the QP tracks the spring-dampers' own state (see BimanualSkill)
+#: How the robot executes the skill: ``tracking``, the QP tracks the spring–dampers' own state
+#: on the stiff joint layer; ``impedance``, the thesis's loop: the spring–dampers act on the
+#: measured hands as Cartesian impedances (:mod:`tpgmm_wbc.runtime.impedance`), the QP's joint
+#: motion in their null space.
+EXECUTIONS = ("tracking", "impedance")
 
 
 @dataclass(frozen=True)
@@ -133,6 +140,7 @@ def run(
     observer: Callable | None = None,
     progress: Callable[[float], None] | None = None,
     compliance: float = COMPLIANCE,
+    execution: str = "tracking",
 ) -> RunLog:
     """One reproduction of ``duration`` s (skill time) for ``area``; returns the log.
 
@@ -140,19 +148,52 @@ def run(
         q0: start joints (default: :func:`initial_posture`).
         push: an optional wrench on the right hand.
         observer: called after every tick with the simulator (e.g. a video writer's frame grab).
+        compliance: see :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill` (tracking only;
+            the impedance loop steps the spring–dampers from the measured pose, 1).
+        execution: one of :data:`EXECUTIONS`.
     """
+    if execution not in EXECUTIONS:
+        raise InputError("execution", f"one of {', '.join(EXECUTIONS)}", repr(execution))
+    impedance = execution == "impedance"
     sim = sim or scene.simulator()
     stack = stack or scene.stack()
     if q0 is None:
         q0 = initial_posture(scene, model, area, stack)
     place(sim, area, q0)
     skill = BimanualSkill(
-        model, area.position, area.quaternion, compliance=compliance, tasks=HAND_TASKS, frames=HAND_FRAMES, delay=SETTLE
+        model,
+        area.position,
+        area.quaternion,
+        compliance=1.0 if impedance else compliance,
+        tasks=HAND_TASKS,
+        frames=HAND_FRAMES,
+        delay=SETTLE,
     )
     for name in skill.task_names:
         stack.task(name).gain = TRACKING_GAIN
-    loop = ControlLoop(stack, sim, skills=[skill], timing=True)
-    loop.start()
+    skills: list = [skill]
+    if impedance:
+        skills.append(ImpedanceExecution(skill, sim))
+    loop = ControlLoop(stack, sim, skills=skills, timing=True)
+    try:
+        loop.start()
+        return _run_loop(loop, sim, skill, stack, duration, push, observer, progress)
+    finally:
+        if impedance:
+            skills[1].stop()
+
+
+def _run_loop(
+    loop: ControlLoop,
+    sim,
+    skill: BimanualSkill,
+    stack: TaskStack,
+    duration: float,
+    push: Push | None,
+    observer: Callable | None,
+    progress: Callable[[float], None] | None,
+) -> RunLog:
+    """The ticks of one started run: the push scheduled, then every tick recorded."""
     if push is not None:
         sim.apply_wrench(
             push.frame,

@@ -399,6 +399,25 @@ class BimanualSkill(Skill):
         self.timing.dynamics = perf_counter() - start
         return out[0], out[1]
 
+    # -- the thesis's impedance loop (tpgmm_wbc.runtime.impedance) ------------------------
+    def impedance_targets(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Hand frame -> the last update's attractor ``(x_hat (3,) m, e_hat (4,))``, in the
+        control model's world frame (the base frame of a mounted robot): what a torque-level
+        spring–damper (4.6, 4.8) pulls each hand toward. Empty before the first update."""
+        if not self.last:
+            return {}
+        return {self.frames[side]: (self.last[side].target.position, self.last[side].target.orientation) for side in SIDES}
+
+    def impedance_gains(self) -> dict[str, tuple[float, float, float, float]]:
+        """Hand frame -> the spring–dampers' gains ``(Kp, Kv, Ko, Kw)`` (thesis §4.3.1), as
+        the impedance's stiffness N/m, damping N s/m, rotational stiffness N m/rad and damping
+        N m s/rad."""
+        g = self.gains
+        return {
+            self.frames["left"]: (g.left_kp, g.left_kv, g.ko, g.kw),
+            self.frames["right"]: (g.right_kp, g.right_kv, g.ko, g.kw),
+        }
+
     # -- the control loop's stage 4 (tpgmm_wbc.skills.skill.Skill) -------------------------
     def start(self, model: ControlModel) -> None:
         """Resolve the hands' frames in the loop's kinematics; spring–dampers unset."""
