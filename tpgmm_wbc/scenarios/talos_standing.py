@@ -9,8 +9,9 @@ targets (1 kHz physics, 2 ms ticks).
 
 ``run(out_dir)`` returns and saves (``metrics.json``) the acceptance numbers: pelvis (base)
 height change, CoM drift, hand tracking errors, joint-limit margins, foot slip, tick
-statuses and the per-stage tick time; and a plot (``talos_standing.png``) of the hand
-targets against the actual hands and of the CoM. ``video=True`` also renders an MP4. The
+statuses and the per-stage tick time; a plot (``talos_standing.png``) of the hand
+targets against the actual hands and of the CoM; and the executed time series
+(``runs/standing.npz``, :data:`RUN_KEYS`). ``video=True`` also renders an MP4. The
 files replace the output folder once complete (:mod:`tpgmm_wbc.scenarios.outputs`).
 """
 
@@ -27,11 +28,34 @@ from ..runtime.stack_file import load_stack
 from ..simulation import Simulator
 from .outputs import RunOutputs
 from .progress import Progress
+from .run_files import QUATERNION, SAMPLES, TIME, key, write_runs
 
 STACK = "talos_standing"
 HANDS = ("left_hand", "right_hand")
 FRAMES = {"left_hand": "left_tool", "right_hand": "right_tool"}
 SETTLE = 0.5  # s: tracking errors are measured after the first half second
+TORSO = "torso_2_link"  # the torso orientation task's frame
+FEET = ("left_foot", "right_foot")
+#: The run file's name, ``runs/standing.npz``.
+RUN = "standing"
+WORLD = "world"
+#: The arrays of ``runs/standing.npz`` (:mod:`tpgmm_wbc.scenarios.run_files`); every row is
+#: measured after the tick's physics, the first one before the first tick.
+RUN_KEYS = {
+    "time": {**TIME, "description": "time since the start, s"},
+    "q": key((SAMPLES, "n"), "rad", "", "measured joint positions (the robot's joint order, base excluded)"),
+    "q_target": key((SAMPLES, "n"), "rad", "", "joint position targets commanded to the joint controller"),
+    "base_position": key((SAMPLES, 3), "m", WORLD, "measured position of the floating base"),
+    "base_orientation": key((SAMPLES, 4), QUATERNION, WORLD, "measured orientation of the floating base"),
+    "torso_orientation": key((SAMPLES, 4), QUATERNION, WORLD, f"measured orientation of {TORSO} (torso task)"),
+    "com": key((SAMPLES, 3), "m", WORLD, "measured centre of mass of the robot (com task)"),
+    **{
+        f"{hand}_{what}": key((SAMPLES, 3), "m", WORLD, f"{text} of {FRAMES[hand]} ({hand} task)")
+        for hand in HANDS
+        for what, text in (("position", "measured position"), ("target", "target position"))
+    },
+    **{f"{foot}_position": key((SAMPLES, 3), "m", WORLD, f"measured position of {foot} (hard task)") for foot in FEET},
+}
 
 
 @dataclass(frozen=True)
@@ -70,7 +94,20 @@ class _Log:
         self.sim: Simulator = loop.plant.sim
         self.targets = targets
         self.rows: dict[str, list] = {
-            k: [] for k in ("time", "base_z", "com", "q", "q_target", *HANDS, *(f"{h}_target" for h in HANDS), "feet")
+            k: []
+            for k in (
+                "time",
+                "base_z",
+                "base_position",
+                "base_orientation",
+                "torso_orientation",
+                "com",
+                "q",
+                "q_target",
+                *HANDS,
+                *(f"{h}_target" for h in HANDS),
+                "feet",
+            )
         }
         self.statuses: dict[str, int] = {}
         self.reasons: list[str] = []
@@ -86,13 +123,16 @@ class _Log:
         q, _ = sim.robot_state()
         rows["time"].append(t)
         rows["base_z"].append(q[2])
+        rows["base_position"].append(q[:3])
+        rows["base_orientation"].append(q[3:7])
+        rows["torso_orientation"].append(sim.frame_pose(TORSO).quaternion)
         rows["q"].append(q[7:])
         rows["q_target"].append(sim.controller.q_target.copy())
         rows["com"].append(self._measured_com())
         for hand in HANDS:
             rows[hand].append(sim.frame_pose(FRAMES[hand]).position)
             rows[f"{hand}_target"].append(self.targets[hand](t))
-        rows["feet"].append(np.concatenate([sim.frame_pose(f).position for f in ("left_foot", "right_foot")]))
+        rows["feet"].append(np.concatenate([sim.frame_pose(f).position for f in FEET]))
         if report.timing is not None:
             tm = report.timing
             self.timings.append([tm.kinematics, tm.targets, tm.models, tm.qp, tm.command, tm.physics, tm.total])
@@ -186,6 +226,29 @@ def _metrics(stack, data: dict[str, np.ndarray], log: _Log, fell_at: float | Non
     return out
 
 
+def run_file(data: dict[str, np.ndarray], dt: float | None = None) -> tuple[dict[str, np.ndarray], dict]:
+    """The recorded arrays as the run file ``runs/standing.npz``: ``(arrays, metadata)``
+    with the keys of :data:`RUN_KEYS`."""
+    arrays = {k: data[k] for k in ("time", "q", "q_target", "base_position", "base_orientation", "torso_orientation")}
+    arrays["com"] = data["com"]
+    for hand in HANDS:
+        arrays[f"{hand}_position"], arrays[f"{hand}_target"] = data[hand], data[f"{hand}_target"]
+    for i, foot in enumerate(FEET):
+        arrays[f"{foot}_position"] = data["feet"][:, 3 * i : 3 * i + 3]
+    time = data["time"]
+    metadata = {
+        "scenario": "talos_standing",
+        "experiment": RUN,
+        "robot": "talos",
+        "base": "floating",
+        "stack": STACK,
+        "dt_s": float(time[1] - time[0]) if dt is None and len(time) > 1 else dt,
+        "push": None,
+        "keys": {k: RUN_KEYS[k] for k in arrays},
+    }
+    return arrays, metadata
+
+
 def plot(data: dict[str, np.ndarray], path: Path) -> Path:
     """Hand targets vs actual (y and z displacement of each hand), hand errors, and the CoM
     and pelvis drift over time."""
@@ -247,6 +310,7 @@ def run(
         metrics, data = simulate(duration, radius, frequency, video=video_path, progress=bar)
         bar.close()
         metrics["plot"] = outputs.final(plot(data, outputs.path("talos_standing.png")))
+        metrics["runs"] = write_runs(outputs, {RUN: run_file(data)})
         if video:
             metrics["video"] = outputs.final("talos_standing.mp4")
         outputs.commit(metrics)

@@ -7,8 +7,9 @@
 2. learning (:mod:`.learning`): the 15-D TP-GMM with P = 2 (other hand, area) and the
    comparison model with P = 1 (area), K = 10, with the BIC of other K reported;
 3. the experiments (:mod:`.experiments`): ``reproduce``, ``perturb``, ``extrapolate``;
-4. ``metrics.json``, the figures (:mod:`.figures`) and, on request, an MP4 of each
-   experiment or an interactive viewer.
+4. ``metrics.json``, the figures (:mod:`.figures`), the executed time series of every run
+   (``runs/<experiment>.npz``, :mod:`.runs`) and, on request, an MP4 of each experiment or
+   an interactive viewer.
 
 The files are staged and replace the output folder as a whole once the run is complete
 (:mod:`tpgmm_wbc.scenarios.outputs`); progress is shown on a terminal only.
@@ -26,9 +27,11 @@ import numpy as np
 from ...learning.storage import save_dataset, save_model
 from ..outputs import RunOutputs
 from ..progress import Progress
+from ..run_files import write_runs
 from . import experiments as ex
 from . import learning
 from .reproduction import Push
+from .runs import experiment_runs
 from .scene import NOMINAL_AREA, build_scene
 from .teacher import demonstration_areas, demonstrations
 
@@ -176,6 +179,9 @@ def _run(
             result.metrics["video"] = outputs.final(f"{name}.mp4")
         metrics[name] = result.metrics
         logs[name] = result.logs
+        metrics.setdefault("runs", {}).update(
+            write_runs(outputs, experiment_runs(name, result.logs, result.metrics, stack.dt))
+        )
         bar.next()
     bar.close()
 
