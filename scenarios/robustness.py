@@ -11,7 +11,9 @@ velocity, joint targets, measured state), exceptions escaping a tick, joint-limi
 (commanded targets beyond the limits by more than 1e-9 rad; measured joints beyond them by
 more than 1e-3 rad: the physics' soft limits), tick statuses, and memory (tracemalloc's
 traced bytes and the process RSS after a warm-up and at the end). Prints a summary (``--json``:
-all the metrics) and saves ``metrics.json`` (the folder is replaced once the run is complete,
+all the metrics) and saves ``metrics.json`` and the executed time series, every 10th tick or
+sparser (at most 5000 samples: ``runs/random_targets.npz``, :data:`RUN_KEYS`; the folder is
+replaced once the run is complete,
 :mod:`tpgmm_wbc.scenarios.outputs`); a progress bar on a terminal. The test suite runs a
 2 000-tick version (tests/control/test_robustness.py).
 """
@@ -33,6 +35,7 @@ from tpgmm_wbc.runtime import load_stack
 from tpgmm_wbc.runtime.loop import ControlLoop, KinematicPlant, TickStatus
 from tpgmm_wbc.scenarios.outputs import RunOutputs
 from tpgmm_wbc.scenarios.progress import Progress
+from tpgmm_wbc.scenarios.run_files import QUATERNION, SAMPLES, TIME, key, write_runs
 from tpgmm_wbc.simulation import Simulator
 
 HANDS = {"left_hand": "left_tool", "right_hand": "right_tool"}
@@ -41,6 +44,33 @@ TARGET_PERIOD = 250  # ticks between target jumps (0.5 s at 2 ms)
 WARMUP = 1000  # ticks before the memory baseline
 MEASURED_LIMIT_TOLERANCE = 1e-3  # rad: MuJoCo's joint limits are soft constraints
 COMMANDED_LIMIT_TOLERANCE = 1e-9
+RECORD_EVERY = 10  # ticks between the samples of the run file (at least)
+MAX_RECORDS = 5000  # samples at most: a longer run is sampled more sparsely
+RUN = "random_targets"  # runs/random_targets.npz
+WORLD = "world (the fixed base's frame)"
+#: The arrays of ``runs/random_targets.npz``: every ``stride``-th tick (metadata ``stride``),
+#: after the tick (measured after the tick's physics on MuJoCo).
+RUN_KEYS = {
+    "time": {**TIME, "description": "time at the end of the tick, s from the start"},
+    "tick": key((SAMPLES,), "", "", "index of the tick"),
+    "q": key((SAMPLES, "n"), "rad", "", "measured joint positions (the robot's joint order, base excluded)"),
+    "q_target": key((SAMPLES, "n"), "rad", "", "commanded joint positions (joint targets, or the plant's joints)"),
+    **{
+        f"{hand}_{what}": key(
+            (SAMPLES, 3 if kind == "position" else 4),
+            "m" if kind == "position" else QUATERNION,
+            WORLD,
+            f"{text} {kind} of {frame} ({hand} task)",
+        )
+        for hand, frame in HANDS.items()
+        for what, kind, text in (
+            ("position", "position", "measured"),
+            ("orientation", "orientation", "measured"),
+            ("target_position", "position", "target"),
+            ("target_orientation", "orientation", "target"),
+        )
+    },
+}
 
 
 def rss_bytes() -> int:
@@ -91,9 +121,11 @@ def run(
     seed: int = 0,
     trace_memory: bool = True,
     progress: bool = True,
+    outputs: RunOutputs | None = None,
 ) -> dict:
     """The long run; returns its metrics (see the module docstring). ``progress``: a bar on
-    stderr if it is a terminal."""
+    stderr if it is a terminal. ``outputs``: also save the run file ``runs/random_targets.npz``
+    there (:data:`RUN_KEYS`, at most :data:`MAX_RECORDS` samples)."""
     stack = load_stack(stack_name)
     plant = Simulator(stack.robot) if physics else KinematicPlant(stack)
     loop = ControlLoop(stack, plant)
@@ -108,6 +140,12 @@ def run(
     worst_commanded = worst_measured = 0.0
     measured_excess = np.zeros(ticks)  # per tick, the largest excess of a measured joint (rad)
     memory: dict[str, float] = {}
+    stride = max(RECORD_EVERY, -(-ticks // MAX_RECORDS))
+    # Preallocated (before the memory baseline): recording does not look like a leak.
+    n_joints = len(limits.lower)
+    sizes = {k: [n_joints if s == "n" else s for s in spec["shape"][1:]] for k, spec in RUN_KEYS.items()}
+    rows = {k: np.zeros((ticks // stride if outputs is not None else 0, *shape)) for k, shape in sizes.items()}
+    measured = stack.robot.kinematics("pinocchio")  # the hands' poses at the measured joints
     bar = Progress([f"{ticks} ticks"], enabled=progress)
     start = time.perf_counter()
     for tick in range(ticks):
@@ -153,6 +191,8 @@ def run(
         worst_measured = max(worst_measured, excess)
         measured_excess[tick] = excess
         counts["measured_violations"] += excess > MEASURED_LIMIT_TOLERANCE
+        if outputs is not None and tick % stride == stride - 1:
+            _record(rows, tick // stride, measured, stack, tick, q, commanded)
     wall = time.perf_counter() - start
     bar(1.0)
     bar.close()
@@ -162,7 +202,7 @@ def run(
         memory["traced_peak_bytes"] = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
     memory["rss_end_bytes"] = rss_bytes()
-    return {
+    metrics = {
         "ticks": ticks,
         "stack": stack_name,
         "plant": "mujoco physics (1 kHz)" if physics else "kinematic",
@@ -180,6 +220,41 @@ def run(
         "memory": memory,
         "fallen": bool(sim.is_fallen()) if sim is not None else False,
     }
+    if outputs is not None:
+        metadata = {
+            "scenario": "robustness",
+            "experiment": RUN,
+            "robot": stack.robot.name,
+            "base": "fixed" if n_base_q == 0 else "floating",
+            "stack": stack_name,
+            "plant": metrics["plant"],
+            "dt_s": stack.dt,
+            "stride": stride,
+            "seed": seed,
+            "push": None,
+            "keys": RUN_KEYS,
+        }
+        metrics["runs"] = write_runs(outputs, {RUN: (rows, metadata)})
+    return metrics
+
+
+def _record(
+    rows: dict[str, np.ndarray], i: int, kinematics, stack, tick: int, q: np.ndarray, commanded: np.ndarray
+) -> None:
+    """Sample ``i`` of the run file (:data:`RUN_KEYS`), after ``tick``: ``q`` the plant's
+    measured configuration (nq,), ``commanded`` the joints' targets (n,)."""
+    kinematics.update(q)
+    rows["time"][i] = (tick + 1) * stack.dt
+    rows["tick"][i] = tick
+    rows["q"][i] = q[stack.controller.model.n_base_q :]
+    rows["q_target"][i] = commanded
+    for hand, frame in HANDS.items():
+        pose = kinematics.frame_pose(frame)
+        target = stack.task(hand).target
+        rows[f"{hand}_position"][i] = pose.position
+        rows[f"{hand}_orientation"][i] = pose.quaternion
+        rows[f"{hand}_target_position"][i] = target[4:]
+        rows[f"{hand}_target_orientation"][i] = target[:4] / np.linalg.norm(target[:4])
 
 
 def summary(metrics: dict) -> str:
@@ -219,7 +294,9 @@ if __name__ == "__main__":
         parser.error("argument --out: expected a folder, got an empty path")
     try:
         with RunOutputs(args.out) as outputs:
-            metrics = run(args.ticks, args.stack, not args.kinematic, args.seed, not args.no_tracemalloc)
+            metrics = run(
+                args.ticks, args.stack, not args.kinematic, args.seed, not args.no_tracemalloc, outputs=outputs
+            )
             outputs.commit(metrics)
     except (TpgmmWbcError, OSError) as error:
         if args.debug:

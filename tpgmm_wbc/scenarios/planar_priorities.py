@@ -18,7 +18,8 @@ swept from ``(w_orient, w_pos) = (1, 0)`` to ``(0, 1)``:
 * **feasible** (``z_ref`` = 0.3 m): as in the thesis, each pair starts where the previous one
   ended; both errors stay negligible for every pair.
 
-``run(out_dir)`` saves ``fig_6_9_conflict.png``, ``fig_6_10_feasible.png`` and ``metrics.json``
+``run(out_dir)`` saves ``fig_6_9_conflict.png``, ``fig_6_10_feasible.png``, every tick of both
+sweeps (``runs/conflict.npz``, ``runs/feasible.npz``, :data:`RUN_KEYS`) and ``metrics.json``
 (replacing the output folder once complete, :mod:`tpgmm_wbc.scenarios.outputs`) and returns the
 numbers (also used by the tests).
 """
@@ -43,6 +44,7 @@ from ..control import (
 from ..robots import load_robot
 from .outputs import RunOutputs
 from .progress import Progress
+from .run_files import SAMPLES, TIME, key, write_runs
 
 Q_INIT = np.array([np.pi / 2 + 0.5, -1.0, -np.pi / 2 + 0.5])
 SHOULDER_HEIGHT = 1.3  # m, joint 1 above the floor (robots/planar_3link.yaml)
@@ -56,6 +58,21 @@ DAMPING = 1e-2  # lambda of the QP (rank-2 candidate weights on 3 joints)
 PINV_DAMPING = 0.05  # damped pseudo-inverses inside the hierarchies (singularities)
 MAX_TICKS = 2500  # per weight pair (25 s)
 CONVERGED = 1e-8  # rad/s: a pair is done when |v| falls below this
+
+
+ARM = "arm's vertical plane (x, z)"
+#: The arrays of ``runs/conflict.npz`` and ``runs/feasible.npz``: every controller tick of a
+#: sweep, the weight pairs one after the other (each pair's ticks until it converged).
+RUN_KEYS = {
+    "time": {**TIME, "description": "ticks of the sweep so far times the tick DT (all weight pairs), s"},
+    "pair": key((SAMPLES,), "", "", "index of the weight pair of the tick"),
+    "weights": key((SAMPLES, 2), "", "", "(w_orient, w_pos) of the tick"),
+    "q": key((SAMPLES, 3), "rad", "", "joints after the tick (integrated, kinematic)"),
+    "velocity": key((SAMPLES, 3), "rad/s", "", "joint velocity commanded by the QP"),
+    "tool_height": key((SAMPLES,), "m", ARM, "tool height above the shoulder (vertical position task)"),
+    "tool_angle": key((SAMPLES,), "rad", ARM, "tool angle in the x-z plane, 0 along +x (pointing-down task)"),
+}
+RUN_SHAPES = {k: tuple(spec["shape"][1:]) for k, spec in RUN_KEYS.items()}
 
 
 def weight_sweep(n: int = 41) -> np.ndarray:
@@ -101,8 +118,15 @@ class PlanarPriorities:
             np.arctan2(rotation[2, 0], rotation[0, 0])
         )
 
-    def converge(self, q: np.ndarray, weights: tuple[float, float]) -> tuple[np.ndarray, dict]:
-        """Run the blended controller at fixed weights until the velocity vanishes."""
+    def converge(
+        self,
+        q: np.ndarray,
+        weights: tuple[float, float],
+        record: Callable[[np.ndarray, np.ndarray], None] | None = None,
+    ) -> tuple[np.ndarray, dict]:
+        """Run the blended controller at fixed weights until the velocity vanishes;
+        ``record(q, v)`` is called after every tick with the new joints (3,) rad and the
+        commanded velocity (3,) rad/s."""
         self.blend.set_weights(weights)
         limits = self.controller.model.limits
         worst_limit, ticks, speed = -np.inf, 0, np.inf
@@ -111,6 +135,8 @@ class PlanarPriorities:
             result = self.controller.solve(q)
             statuses.add(result.status.value)
             q = self.controller.integrate(q, result.velocity)
+            if record is not None:
+                record(q, result.velocity)
             worst_limit = max(worst_limit, float((q - limits.upper).max()), float((limits.lower - q).max()))
             speed = float(np.abs(result.velocity).max())
             if speed < CONVERGED:
@@ -121,14 +147,23 @@ class PlanarPriorities:
         self, z_ref: float, weights: np.ndarray, restart: bool, progress: Callable[[float], None] | None = None
     ) -> dict:
         """Equilibria along the weights; ``restart``: each pair from q_init, else continuation.
-        ``progress`` is called with the fraction of the pairs done."""
+        ``progress`` is called with the fraction of the pairs done. The result's ``run`` holds
+        every tick of the sweep (:data:`RUN_KEYS`)."""
         self.position.set_target([0.0, 0.0, SHOULDER_HEIGHT + z_ref])
         q = Q_INIT.copy()
         heights, angles, configurations, infos = [], [], [], []
-        for pair in weights:
+        rows: dict[str, list] = {k: [] for k in RUN_KEYS}
+        for index, pair in enumerate(weights):
             if restart:
                 q = Q_INIT.copy()
-            q, info = self.converge(q, (float(pair[0]), float(pair[1])))
+
+            def record(q_tick: np.ndarray, velocity: np.ndarray, index: int = index, pair: np.ndarray = pair) -> None:
+                height, angle = self.tool_state(q_tick)
+                row = (len(rows["time"]) * DT + DT, index, pair, q_tick, velocity, height, angle)
+                for name, value in zip(RUN_KEYS, row):
+                    rows[name].append(value)
+
+            q, info = self.converge(q, (float(pair[0]), float(pair[1])), record)
             z, angle = self.tool_state(q)
             heights.append(z)
             angles.append(angle)
@@ -143,6 +178,7 @@ class PlanarPriorities:
             "angle": np.array(angles),
             "q": np.array(configurations),
             "info": infos,
+            "run": {k: np.array(v, dtype=float).reshape(len(v), *RUN_SHAPES[k]) for k, v in rows.items()},
         }
 
 
@@ -320,6 +356,27 @@ def _sweeps(pairs: int, progress: bool, outputs: RunOutputs | None = None) -> di
         _figure_conflict(conflict, outputs.path("fig_6_9_conflict.png"))
         _figure_feasible(feasible, outputs.path("fig_6_10_feasible.png"))
         metrics["figures"] = [outputs.final("fig_6_9_conflict.png"), outputs.final("fig_6_10_feasible.png")]
+        metrics["runs"] = write_runs(
+            outputs,
+            {
+                name: (
+                    result["run"],
+                    {
+                        "scenario": "planar_priorities",
+                        "experiment": name,
+                        "robot": "planar_3link",
+                        "base": "fixed",
+                        "plant": "kinematic (integrated QP velocities)",
+                        "dt_s": DT,
+                        "z_ref_m": result["z_ref"],
+                        "restart_each_pair": name == "conflict",
+                        "push": None,
+                        "keys": RUN_KEYS,
+                    },
+                )
+                for name, result in (("conflict", conflict), ("feasible", feasible))
+            },
+        )
     return metrics
 
 

@@ -19,6 +19,35 @@ from ..learning.demonstration import Dataset, Demonstration
 from ..learning.task_parameters import TaskParameters
 from ..learning.tpgmm import TPGMM
 from .outputs import RunOutputs
+from .run_files import SAMPLES, TIME, key, write_runs
+
+PLANE = "world plane (x, y)"
+#: The arrays of the run files ``runs/own_frames_<i>.npz`` (reproduction with demonstration
+#: i's frames) and ``runs/new_frames_<i>.npz`` (new frame pair i); the frames' poses are in
+#: the metadata (``frames``: position m, angle rad).
+RUN_KEYS = {
+    "time": {**TIME, "description": "the model's time input, s"},
+    "position": key((SAMPLES, 2), "m", PLANE, "reproduced path: GMR mean of the frames' product"),
+    "covariance": key((SAMPLES, 2, 2), "m^2", PLANE, "covariance of the reproduced path"),
+    "demonstration": key((SAMPLES, 2), "m", PLANE, "own frames: the demonstrated path"),
+    "teacher": key((SAMPLES, 2), "m", PLANE, "new frames: the teacher's path for these frames"),
+    "per_frame_position": key((SAMPLES, 2), "m", PLANE, "new frames: GMR per frame, then their product"),
+}
+
+
+def _run_file(name: str, frames: dict[str, FramePose], arrays: dict[str, np.ndarray], n_components: int) -> tuple:
+    """``(arrays, metadata)`` of one reproduction's run file (:data:`RUN_KEYS`)."""
+    metadata = {
+        "scenario": "two_frames",
+        "experiment": name,
+        "robot": None,
+        "base": None,
+        "n_components": n_components,
+        "frames": {k: {"position": list(f.position), "angle": f.angle} for k, f in frames.items()},
+        "push": None,
+        "keys": {k: RUN_KEYS[k] for k in arrays},
+    }
+    return arrays, metadata
 
 
 @dataclass(frozen=True)
@@ -85,7 +114,9 @@ def run(out_dir: str | Path = "out/two_frames", n_components: int = 4, seed: int
     """Learn from 8 demonstrations, reproduce for 3 new frame pairs, save a figure.
 
     Returns the metrics written to ``metrics.json``: the RMSE of the reproduction
-    against each demonstration (own frames) and against the teacher (new frames). The
+    against each demonstration (own frames) and against the teacher (new frames); each
+    reproduction's path is saved as ``runs/own_frames_<i>.npz`` or ``runs/new_frames_<i>.npz``
+    (:data:`RUN_KEYS`). The
     files replace the output folder once complete (:mod:`tpgmm_wbc.scenarios.outputs`).
     """
     with RunOutputs(out_dir) as outputs:
@@ -117,8 +148,21 @@ def _run(outputs: RunOutputs, n_components: int, seed: int) -> dict:
         "new_frames_rmse_m": [],
         "new_frames_per_frame_gmr_rmse_m": [],
     }
-    for demo in dataset:
+    runs = {}
+    for i, demo in enumerate(dataset):
         result = model.regress([f for f in demo.frames], demo.time)
+        poses = {k: FramePose(tuple(demo.metadata[k]["position"]), demo.metadata[k]["angle"]) for k in ("start", "end")}
+        runs[f"own_frames_{i}"] = _run_file(
+            f"own_frames_{i}",
+            poses,
+            {
+                "time": demo.time,
+                "position": result.mean,
+                "covariance": result.covariance,
+                "demonstration": demo.data[:, 1:],
+            },
+            n_components,
+        )
         metrics["own_frames_rmse_m"].append(float(np.sqrt(np.mean(np.sum((result.mean - demo.data[:, 1:]) ** 2, 1)))))
         axes[0].plot(*demo.data[:, 1:].T, color="0.6", lw=2)
         axes[0].plot(*result.mean.T, "C0", lw=1)
@@ -130,6 +174,18 @@ def _run(outputs: RunOutputs, n_components: int, seed: int) -> dict:
         result = model.regress(frames, time)
         per_frame = model.regress_per_frame(frames, time)
         truth = teacher_path(start, end, time / time[-1])
+        runs[f"new_frames_{i}"] = _run_file(
+            f"new_frames_{i}",
+            {"start": start, "end": end},
+            {
+                "time": time,
+                "position": result.mean,
+                "covariance": result.covariance,
+                "teacher": truth,
+                "per_frame_position": per_frame.mean,
+            },
+            n_components,
+        )
         metrics["new_frames_rmse_m"].append(float(np.sqrt(np.mean(np.sum((result.mean - truth) ** 2, 1)))))
         metrics["new_frames_per_frame_gmr_rmse_m"].append(
             float(np.sqrt(np.mean(np.sum((per_frame.mean - truth) ** 2, 1))))
@@ -154,6 +210,7 @@ def _run(outputs: RunOutputs, n_components: int, seed: int) -> dict:
     finally:
         plt.close(fig)
     metrics["figures"] = [outputs.final("two_frames.png")]
+    metrics["runs"] = write_runs(outputs, runs)
     return metrics
 
 
