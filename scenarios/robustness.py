@@ -52,7 +52,7 @@ WORLD = "world (the fixed base's frame)"
 #: after the tick (measured after the tick's physics on MuJoCo).
 RUN_KEYS = {
     "time": {**TIME, "description": "time at the end of the tick, s from the start"},
-    "tick": key((SAMPLES,), "", "", "index of the tick"),
+    "tick": key((SAMPLES,), "index", "", "index of the tick"),
     "q": key((SAMPLES, "n"), "rad", "", "measured joint positions (the robot's joint order, base excluded)"),
     "q_target": key((SAMPLES, "n"), "rad", "", "commanded joint positions (joint targets, or the plant's joints)"),
     **{

@@ -65,8 +65,8 @@ ARM = "arm's vertical plane (x, z)"
 #: sweep, the weight pairs one after the other (each pair's ticks until it converged).
 RUN_KEYS = {
     "time": {**TIME, "description": "ticks of the sweep so far times the tick DT (all weight pairs), s"},
-    "pair": key((SAMPLES,), "", "", "index of the weight pair of the tick"),
-    "weights": key((SAMPLES, 2), "", "", "(w_orient, w_pos) of the tick"),
+    "pair": key((SAMPLES,), "index", "", "index of the weight pair of the tick"),
+    "weights": key((SAMPLES, 2), "1", "", "(w_orient, w_pos) of the tick"),
     "q": key((SAMPLES, 3), "rad", "", "joints after the tick (integrated, kinematic)"),
     "velocity": key((SAMPLES, 3), "rad/s", "", "joint velocity commanded by the QP"),
     "tool_height": key((SAMPLES,), "m", ARM, "tool height above the shoulder (vertical position task)"),
