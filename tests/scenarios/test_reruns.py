@@ -65,7 +65,7 @@ def test_a_rerun_without_video_removes_the_old_video(tmp_path):
     with_video = _files(out)
     assert "talos_standing.mp4" in with_video
     second = talos_standing.run(out, duration=0.2)
-    assert _files(out) == ["metrics.json", "talos_standing.png"]
+    assert _files(out) == ["metrics.json", "runs/standing.npz", "talos_standing.png"]
     assert with_video == sorted(first["files"]) and _files(out) == sorted(second["files"])
     assert json.loads((out / "metrics.json").read_text()) == second
     assert Path(second["plot"]) == out / "talos_standing.png"
@@ -82,7 +82,17 @@ def test_planar_priorities_writes_the_metrics_it_returns(quick_planar, tmp_path)
     out = tmp_path / "planar"
     metrics = planar_priorities.run(out, pairs=2)
     assert json.loads((out / "metrics.json").read_text()) == metrics
-    assert _files(out) == sorted(metrics["files"]) == ["fig_6_10_feasible.png", "fig_6_9_conflict.png", "metrics.json"]
+    assert (
+        _files(out)
+        == sorted(metrics["files"])
+        == [
+            "fig_6_10_feasible.png",
+            "fig_6_9_conflict.png",
+            "metrics.json",
+            "runs/conflict.npz",
+            "runs/feasible.npz",
+        ]
+    )
     assert all(Path(p).is_file() for p in metrics["figures"])
 
 
