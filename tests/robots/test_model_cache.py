@@ -42,7 +42,7 @@ def test_changed_inputs_change_the_key():
     definition = load_definition("planar_3link")
     source = read_source(definition)
     base = cache_key(_model_inputs(definition, source, "fixed", ()))
-    stiffer = dataclasses.replace(definition, default_gains=dataclasses.replace(definition.default_gains, kp=61.0))
+    stiffer = dataclasses.replace(definition, default_gains=dataclasses.replace(definition.default_gains, armature=0.02))
     assert cache_key(_model_inputs(stiffer, source, "fixed", ())) != base
     with_target = (TargetSphere("goal", (0.5, 0.0, 1.0)),)
     assert cache_key(_model_inputs(definition, source, "fixed", with_target)) != base

@@ -67,23 +67,11 @@ def _hand_errors(result) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array(position), np.array(angle), np.array(step)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="reproduction._record reads sim.frame_pose after mj_step, whose site poses are those "
-    "before the step's integration: one physics step (1 ms) older than robot_state()'s q",
-)
 def test_recorded_hand_poses_are_the_kinematics_of_the_recorded_joints(result):
+    """The run file's hand poses are the forward kinematics of its joints (the simulator
+    updates the frames after integrating, so pose and q are of the same instant)."""
     position, angle, _ = _hand_errors(result)
     assert position.max() < 1e-9 and angle.max() < 1e-8
-
-
-def test_recorded_hand_poses_are_within_one_physics_step_of_the_recorded_joints(result):
-    """What holds today (and after the fix the xfail above waits for): the recorded hand
-    positions are the forward kinematics of the recorded joints up to the hand's motion
-    over one physics step (plus 1 um for that motion's curvature)."""
-    position, angle, step = _hand_errors(result)
-    assert (position <= step + 1e-6).all(), np.c_[position, step]
-    assert angle.max() < 1e-2  # rad: the hands turn slowly
 
 
 def test_the_recorded_runs_are_what_the_metrics_were_computed_from(result):

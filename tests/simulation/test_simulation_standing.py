@@ -27,10 +27,10 @@ def test_fixed_base_holds_home_for_10_s(name):
     assert _hand_drift(sim, HOLD_SECONDS) < 1e-3
     q, _ = sim.robot_state()
     assert np.abs(q - robot.home).max() < 1e-3
-    # The same soft gains without gravity compensation sag by centimetres: the check above
-    # measures the controller, not a robot that cannot move.
+    # The same joint impedance without gravity compensation sags by millimetres (g / omega^2
+    # through the arm): the check above measures the controller, not a robot that cannot move.
     sagging = Simulator(robot, gravity_compensation=False)
-    assert _hand_drift(sagging, 1.0) > 5e-3
+    assert _hand_drift(sagging, 1.0) > 2e-3
 
 
 @pytest.mark.parametrize("name", ["g1", "talos"])

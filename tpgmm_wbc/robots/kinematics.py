@@ -267,8 +267,9 @@ class MujocoKinematics(Kinematics):
         ids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in jm.joint_names]
         ranges = self.model.jnt_range[ids]
         limited = self.model.jnt_limited[ids].astype(bool)
-        effort = np.abs(self.robot.mj_model.actuator_forcerange[self.robot.mj_actuator_ids, 1])
-        effort[~self.model.actuator_forcelimited[self.robot.mj_actuator_ids].astype(bool)] = np.inf
+        # torque motors of gear 1: the control range is the effort limit
+        effort = np.abs(self.robot.mj_model.actuator_ctrlrange[self.robot.mj_actuator_ids, 1])
+        effort[~self.model.actuator_ctrllimited[self.robot.mj_actuator_ids].astype(bool)] = np.inf
         return JointLimits(
             lower=np.where(limited, ranges[:, 0], -np.inf),
             upper=np.where(limited, ranges[:, 1], np.inf),

@@ -29,6 +29,9 @@ the stacked frame Jacobians (actuated columns) and ``W`` their spring–damper w
 so that the joint impedance acts only in the dynamically consistent null space of the
 frames: at rest under an external force ``F`` on a frame, ``W + F = 0``, i.e. the frame is
 displaced by ``K^-1 F`` (the torque-controlled robots' impedance of the thesis, 4.6 and 4.8).
+The projection is taken over the joints that move the frames (the columns of ``J`` that are
+not zero: torso and arms for the hands), ``M_aa`` being their block of the inertia; the
+other joints keep the joint impedance (a gripper resting on its stop then pushes on no hand).
 
 Gravity compensation ``h_a``: the actuated rows of MuJoCo's bias force of the robot's own
 bodies. Objects mounted on the robot (a broom on a ball joint at a hand) are loads the
@@ -196,17 +199,22 @@ class JointController:
         self.data.ctrl[self._actuators] = self.torque
 
     def _with_impedances(self, joint_torque: np.ndarray) -> np.ndarray:
-        """``J^T W + N^T joint_torque`` (see the module docstring)."""
+        """``J^T W + N^T joint_torque`` on the joints that move the frames (the module
+        docstring); the other joints (grippers, legs, head) keep their joint impedance."""
         jacobian = np.vstack([imp.jacobian(self.model, self.data)[:, self._joint_dofs] for imp in self.impedances])
         wrench = np.concatenate([imp.wrench(self.model, self.data) for imp in self.impedances])
+        chain = np.flatnonzero(np.abs(jacobian).sum(axis=0) > 0.0)
+        J = jacobian[:, chain]
         mujoco.mj_fullM(self.model, self.data, self._full_inertia)
-        inertia = self._full_inertia[np.ix_(self._joint_dofs, self._joint_dofs)]
-        inv_m_jt = cho_solve(cho_factor(inertia), jacobian.T)  # M^-1 J^T (Cholesky, no inverse)
+        dofs = self._joint_dofs[chain]
+        inv_m_jt = cho_solve(cho_factor(self._full_inertia[np.ix_(dofs, dofs)]), J.T)  # M^-1 J^T (Cholesky)
         # Lambda^-1 = J M^-1 J^T; a tiny regulariser keeps it invertible at a singular pose
-        inverse_lambda = jacobian @ inv_m_jt + LAMBDA_REGULARISATION * np.eye(jacobian.shape[0])
+        inverse_lambda = J @ inv_m_jt + LAMBDA_REGULARISATION * np.eye(J.shape[0])
+        torque = joint_torque.copy()
+        tau = joint_torque[chain]
         # N^T tau = tau - J^T Lambda J M^-1 tau
-        projected = joint_torque - jacobian.T @ np.linalg.solve(inverse_lambda, inv_m_jt.T @ joint_torque)
-        return jacobian.T @ wrench + projected
+        torque[chain] = J.T @ wrench + tau - J.T @ np.linalg.solve(inverse_lambda, inv_m_jt.T @ tau)
+        return torque
 
 
 def _mounted_bodies(model: mujoco.MjModel, robot_bodies: Sequence[int]) -> list[int]:
