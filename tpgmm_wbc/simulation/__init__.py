@@ -10,6 +10,7 @@
 
 from .controller import JointController
 from .disturbance import ExternalWrench
+from .overlays import Ellipsoid, covariance_ellipsoid
 from .recorder import Recorder
 from .rendering import SceneRenderer, VideoEncoderUnavailableError, VideoWriter, find_ffmpeg
 from .scene import Bottle, Broom, FloorArea, TargetSphere, Tray, scene_from_config
@@ -17,6 +18,7 @@ from .simulator import Simulator
 
 __all__ = [
     "Bottle",
+    "Ellipsoid",
     "Broom",
     "ExternalWrench",
     "FloorArea",
@@ -28,6 +30,7 @@ __all__ = [
     "Tray",
     "VideoEncoderUnavailableError",
     "VideoWriter",
+    "covariance_ellipsoid",
     "find_ffmpeg",
     "scene_from_config",
 ]

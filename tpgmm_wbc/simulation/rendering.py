@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
@@ -46,6 +47,12 @@ class SceneRenderer:
         width, height: pixels (at most the model's offscreen buffer, 1280 x 960).
         camera: a camera of the model (default ``"overview"``, placed from the robot
             definition's ``view``), or None for a free camera set with :meth:`look_at`.
+
+    Attributes:
+        overlays: callables ``f(scene)`` run on every frame's :class:`mujoco.MjvScene`
+            after ``mjv_updateScene`` and before rendering, to add decorative geoms (see
+            :mod:`tpgmm_wbc.simulation.overlays`; world frame; the scene's ``maxgeom``
+            bounds them).
     """
 
     def __init__(self, sim: Simulator, width: int = 960, height: int = 720, camera: str | None = "overview"):
@@ -61,6 +68,7 @@ class SceneRenderer:
         self.sim = sim
         self.camera: str | mujoco.MjvCamera = camera if camera is not None else mujoco.MjvCamera()
         self._renderer = mujoco.Renderer(model, height=height, width=width)
+        self.overlays: list[Callable[[mujoco.MjvScene], None]] = []
 
     def look_at(self, lookat: tuple[float, float, float], distance: float, azimuth: float, elevation: float) -> None:
         """Use a free camera looking at ``lookat`` (m) from ``distance`` (m), angles in degrees."""
@@ -73,6 +81,8 @@ class SceneRenderer:
     def render(self) -> np.ndarray:
         """The current state as an RGB image (height, width, 3), uint8."""
         self._renderer.update_scene(self.sim.data, camera=self.camera)
+        for overlay in self.overlays:
+            overlay(self._renderer.scene)
         return self._renderer.render().copy()
 
     def save_png(self, path: str | Path) -> Path:
