@@ -28,6 +28,7 @@ from ..outputs import RunOutputs
 from ..progress import Progress
 from . import experiments as ex
 from . import learning
+from .overlay import HandOverlay
 from .reproduction import Push
 from .scene import NOMINAL_AREA, build_scene
 from .teacher import demonstration_areas, demonstrations
@@ -134,13 +135,15 @@ def _run(
     logs = {}
     for name in chosen:
         writer = None
+        hands = HandOverlay()
         if video and name in ("reproduce", "extrapolate"):
             from ...simulation import SceneRenderer, VideoWriter
 
             renderer = SceneRenderer(sim, 640, 480, camera=None)
             renderer.look_at(**VIDEO_VIEW)
+            renderer.overlays.append(hands)
             writer = VideoWriter(renderer, out / f"{name}.mp4", fps=30)
-        observer = _viewer_observer(sim) if viewer and name == "reproduce" else writer
+        observer = _viewer_observer(sim, hands) if viewer and name == "reproduce" else _video_observer(writer, hands)
         if name == "reproduce":
             result = ex.reproduce(
                 scene,
@@ -199,8 +202,22 @@ def _json_default(value):
     raise TypeError(type(value).__name__)
 
 
-def _viewer_observer(sim) -> Callable | None:
-    """A passive MuJoCo viewer synced after every tick, or None (with a message) without a display."""
+def _video_observer(writer, hands: HandOverlay) -> Callable | None:
+    """``observer(sim, skill)`` for a reproduction: hands the skill to the overlay, then
+    lets the video writer grab its frame; None without a writer."""
+    if writer is None:
+        return None
+
+    def observe(sim, skill) -> None:
+        hands.skill = skill
+        writer(sim)
+
+    return observe
+
+
+def _viewer_observer(sim, hands: HandOverlay) -> Callable | None:
+    """A passive MuJoCo viewer synced after every tick, drawing ``hands`` (the skill's
+    attractors and covariances) into its user scene; or None (with a message) without a display."""
     import os
 
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -209,7 +226,17 @@ def _viewer_observer(sim) -> Callable | None:
     import mujoco.viewer
 
     handle = mujoco.viewer.launch_passive(sim.model, sim.data)
-    return lambda _sim: handle.sync() if handle.is_running() else None
+
+    def observe(_sim, skill) -> None:
+        if not handle.is_running():
+            return
+        hands.skill = skill
+        with handle.lock():
+            handle.user_scn.ngeom = 0
+            hands(handle.user_scn)
+        handle.sync()
+
+    return observe
 
 
 _STAGE_NAMES = {

@@ -139,7 +139,9 @@ def run(
     Args:
         q0: start joints (default: :func:`initial_posture`).
         push: an optional wrench on the right hand.
-        observer: called after every tick with the simulator (e.g. a video writer's frame grab).
+        observer: called after every tick as ``observer(sim, skill)`` with the simulator and
+            the run's :class:`BimanualSkill` (e.g. a video writer's frame grab drawing the
+            skill's attractors, :mod:`.overlay`).
     """
     sim = sim or scene.simulator()
     stack = stack or scene.stack()
@@ -169,7 +171,7 @@ def run(
         if report.status.value != "ok" and len(log.reasons) < 10:
             log.reasons.append(f"tick {report.tick}: {report.status.value}: {report.reason}")
         if observer is not None:
-            observer(sim)
+            observer(sim, skill)
         if progress is not None and k % 250 == 0:
             progress(k / ticks)
         if loop.time < SETTLE or not skill.last:
