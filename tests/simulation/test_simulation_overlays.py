@@ -7,7 +7,15 @@ import pytest
 from tpgmm_wbc.errors import InputError, NonFiniteError, ShapeError
 from tpgmm_wbc.robots import load_robot
 from tpgmm_wbc.simulation import SceneRenderer, Simulator
-from tpgmm_wbc.simulation.overlays import add_box, add_ellipsoid, add_sphere, covariance_ellipsoid
+from tpgmm_wbc.simulation.overlays import (
+    add_box,
+    add_ellipsoid,
+    add_sphere,
+    body_geoms,
+    covariance_ellipsoid,
+    fade_geoms,
+    subtree_bodies,
+)
 
 CENTRE = np.array([0.4, -0.2, 1.1])
 
@@ -122,3 +130,24 @@ def test_overlays_add_their_geoms_after_the_model_and_stop_at_maxgeom(renderer):
     assert scene.ngeom == 3
     assert not add_sphere(scene, POINT, 0.01, (1, 1, 1, 1))
     assert scene.ngeom == 3
+
+
+def test_fade_makes_only_the_chosen_bodies_geoms_translucent(renderer):
+    model = renderer.sim.model
+    geoms = body_geoms(model, subtree_bodies(model, "gripper_left_base_link"))
+    assert geoms.size > 0 and np.all(np.isin(model.geom_bodyid[geoms], subtree_bodies(model, "gripper_left_base_link")))
+    seen = {}
+
+    def fade(scene):
+        seen["faded"] = fade_geoms(scene, geoms, 0.2)
+        alphas = {scene.geoms[i].objid: scene.geoms[i].rgba[3] for i in range(scene.ngeom)}
+        seen["inside"] = [alphas[g] for g in geoms if g in alphas]
+        seen["outside"] = [a for g, a in alphas.items() if g not in set(geoms)]
+
+    renderer.overlays.append(fade)
+    renderer.render()
+    renderer.overlays.clear()
+    assert seen["faded"] == len(seen["inside"]) > 0
+    assert max(seen["inside"]) <= 0.2 + 1e-6 and min(seen["outside"]) > 0.2
+    with pytest.raises(InputError, match="root"):
+        subtree_bodies(model, "no_such_body")

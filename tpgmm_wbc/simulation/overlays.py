@@ -9,7 +9,9 @@ Two layers:
   which appends decorative geoms to a :class:`mujoco.MjvScene` after
   ``mujoco.mjv_updateScene`` and before rendering, within the scene's ``maxgeom``. The
   same scene functions serve :class:`~tpgmm_wbc.simulation.SceneRenderer` (its
-  ``overlays``) and the passive viewer (``handle.user_scn``).
+  ``overlays``) and the passive viewer (``handle.user_scn``);
+* :func:`fade_geoms` (with :func:`subtree_bodies`, :func:`body_geoms`), which makes some
+  of the model's own geoms translucent in a frame, so that an overlay inside them shows.
 
 Everything is in MuJoCo's world frame; a caller with data in another frame converts it
 first. This module knows nothing about skills: a scenario decides what to draw.
@@ -140,6 +142,40 @@ def add_box(
     return add_geom(scene, mujoco.mjtGeom.mjGEOM_BOX, position, (half_size,) * 3, rgba, rotation)
 
 
+def subtree_bodies(model: mujoco.MjModel, root: str) -> np.ndarray:
+    """Ids of body ``root`` and of all bodies below it in ``model``'s tree (sorted)."""
+    root_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, root)
+    if root_id < 0:
+        raise InputError("root", "a body of the model", repr(root))
+    inside = np.zeros(model.nbody, dtype=bool)
+    inside[root_id] = True
+    for body in range(root_id + 1, model.nbody):  # parents come before their children
+        inside[body] = inside[model.body_parentid[body]]
+    return np.flatnonzero(inside)
+
+
+def fade_geoms(scene: mujoco.MjvScene, geoms: object, alpha: float) -> int:
+    """Make the model's geoms ``geoms`` (ids) at most ``alpha`` opaque in this frame, so
+    that overlays inside them (an attractor within a gripper) show; returns how many were
+    faded. Run it after ``mjv_updateScene`` (a :class:`SceneRenderer` overlay); a viewer's
+    ``user_scn`` holds no model geoms."""
+    ids = np.asarray(geoms, dtype=int)
+    selected = np.zeros(int(ids.max()) + 1 if ids.size else 0, dtype=bool)
+    selected[ids] = True
+    faded = 0
+    for i in range(scene.ngeom):
+        geom = scene.geoms[i]
+        if geom.objtype == mujoco.mjtObj.mjOBJ_GEOM and geom.objid < selected.size and selected[geom.objid]:
+            geom.rgba[3] = min(float(geom.rgba[3]), alpha)
+            faded += 1
+    return faded
+
+
+def body_geoms(model: mujoco.MjModel, bodies: object) -> np.ndarray:
+    """Ids of the geoms (sorted) attached to ``bodies`` (ids)."""
+    return np.flatnonzero(np.isin(model.geom_bodyid, np.asarray(bodies, dtype=int)))
+
+
 __all__ = [
     "COVARIANCE_TOLERANCE",
     "Ellipsoid",
@@ -148,4 +184,7 @@ __all__ = [
     "add_geom",
     "add_sphere",
     "covariance_ellipsoid",
+    "body_geoms",
+    "fade_geoms",
+    "subtree_bodies",
 ]

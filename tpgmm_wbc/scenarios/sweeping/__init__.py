@@ -141,6 +141,7 @@ def _run(
 
             renderer = SceneRenderer(sim, 640, 480, camera=None)
             renderer.look_at(**VIDEO_VIEW)
+            hands = HandOverlay(fade=sim.model)
             renderer.overlays.append(hands)
             writer = VideoWriter(renderer, out / f"{name}.mp4", fps=30)
         observer = _viewer_observer(sim, hands) if viewer and name == "reproduce" else _video_observer(writer, hands)
