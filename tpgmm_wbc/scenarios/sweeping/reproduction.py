@@ -147,7 +147,9 @@ def run(
     Args:
         q0: start joints (default: :func:`initial_posture`).
         push: an optional wrench on the right hand.
-        observer: called after every tick with the simulator (e.g. a video writer's frame grab).
+        observer: called after every tick as ``observer(sim, skill)`` with the simulator and
+            the run's :class:`BimanualSkill` (e.g. a video writer's frame grab drawing the
+            skill's attractors, :mod:`.overlay`).
         compliance: see :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill` (tracking only;
             the impedance loop steps the spring–dampers from the measured pose, 1).
         execution: one of :data:`EXECUTIONS`.
@@ -210,7 +212,7 @@ def _run_loop(
         if report.status.value != "ok" and len(log.reasons) < 10:
             log.reasons.append(f"tick {report.tick}: {report.status.value}: {report.reason}")
         if observer is not None:
-            observer(sim)
+            observer(sim, skill)
         if progress is not None and k % 250 == 0:
             progress(k / ticks)
         if loop.time < SETTLE or not skill.last:

@@ -406,7 +406,9 @@ class BimanualSkill(Skill):
         spring–damper (4.6, 4.8) pulls each hand toward. Empty before the first update."""
         if not self.last:
             return {}
-        return {self.frames[side]: (self.last[side].target.position, self.last[side].target.orientation) for side in SIDES}
+        return {
+            self.frames[side]: (self.last[side].target.position, self.last[side].target.orientation) for side in SIDES
+        }
 
     def impedance_gains(self) -> dict[str, tuple[float, float, float, float]]:
         """Hand frame -> the spring–dampers' gains ``(Kp, Kv, Ko, Kw)`` (thesis §4.3.1), as
