@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...control.stack import TaskStack
+from ...errors import InputError
 from ...geometry import quaternion as quat
 from ...learning.tpgmm import TPGMM
-from ...errors import InputError
 from ...runtime.impedance import ImpedanceExecution
 from ...runtime.loop import ControlLoop, TickReport
 from ...skills.bimanual.skill import BimanualSkill
