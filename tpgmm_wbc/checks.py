@@ -7,11 +7,12 @@ deep inside a computation.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
-from .errors import NonFiniteError, ShapeError
+from .errors import InputError, NonFiniteError, ShapeError
 
 # A shape pattern: ints are required sizes, None accepts any size, and a leading "..."
 # accepts any number of leading (batch) axes.
@@ -64,12 +65,10 @@ def check_shape(array: np.ndarray, name: str, shape: ShapePattern) -> None:
 
 def check_positive(value: float, name: str) -> float:
     """Return ``value`` as a float if it is finite and > 0, else raise :class:`InputError`."""
-    from .errors import InputError
-
     try:
         number = float(value)
     except (TypeError, ValueError):
         raise InputError(name, "a positive number", repr(value)) from None
-    if not np.isfinite(number) or number <= 0.0:
+    if not (0.0 < number < math.inf):  # also False for NaN
         raise InputError(name, "a positive finite number", repr(value))
     return number

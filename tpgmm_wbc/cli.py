@@ -24,7 +24,7 @@ from .errors import TpgmmWbcError
 
 #: The sweeping scenario's experiments, as :data:`tpgmm_wbc.scenarios.sweeping.EXPERIMENTS`
 #: (kept here so that parsing imports no scenario; tests/test_cli.py checks they agree).
-SWEEPING_EXPERIMENTS = ("reproduce", "perturb", "extrapolate")
+SWEEPING_EXPERIMENTS = ("reproduce", "perturb", "perturb_impedance", "extrapolate")
 
 # Options of the run parser itself, not passed on to the scenario's run().
 _COMMON = ("command", "scenario", "out", "json", "debug")
@@ -66,7 +66,8 @@ def _sweeping(parser: argparse.ArgumentParser) -> None:
         default="all",
         choices=(*SWEEPING_EXPERIMENTS, "all"),
         help="reproduce: the demonstrated area; perturb: a push on the right hand, P = 1 against "
-        "P = 2; extrapolate: the area turned by -45 deg; all (default): the three",
+        "P = 2, on the stiff joint layer; perturb_impedance: the same push with the thesis's impedance "
+        "loop; extrapolate: the area turned by -45 deg; all (default): the four",
     )
     parser.add_argument("--video", action="store_true", help="also save reproduce.mp4 and extrapolate.mp4")
     parser.add_argument(

@@ -60,12 +60,35 @@ def test_reproduce_follows_the_demonstration(result):
         assert m["tracking"][hand]["orientation_rmse_deg"] < 5.0  # the issue's aim
 
 
+def test_reproduce_does_not_ring(result):
+    """The issue's aim: at most 0.5 % of each hand position's variance above 1.5 Hz (the
+    former soft position servos gave 3.9 % and 4.8 %)."""
+    m = result[1]["reproduce"]["smoothness"]
+    assert m["cutoff_hz"] == 1.5
+    for hand in ("left", "right"):
+        assert m["high_frequency_share"][hand] < 0.005, hand
+
+
 def test_perturb_other_hand_frame_keeps_the_hands_together(result):
     m = result[1]["perturb"]
-    assert m["P2"]["right_hand_displacement_max_m"] > 0.03  # the push moved the hand
+    assert m["execution"] == "tracking"
+    assert m["P2"]["right_hand_displacement_max_m"] > 2e-3  # the stiff joint layer gives millimetres
     # With P = 2 the left hand follows the displaced right hand (Fig. 4.7).
     assert m["P2"]["left_hand_displacement_max_m"] > 1.5 * m["P1"]["left_hand_displacement_max_m"]
     assert m["P2_over_P1"]["relative_position_error_base_frame_mean"] < 1.0  # short run: 0.90
+
+
+def test_the_impedance_loop_lets_the_push_move_the_hand_by_the_thesis_gains(result):
+    """perturb_impedance: the push (40 N) is resisted by the right arm's learned stiffness
+    (250 N/m, F/Kp = 16 cm at rest), not by the joints: the hand moves by centimetres, the
+    left follows with P = 2, and both come back."""
+    m = result[1]["perturb_impedance"]
+    assert m["execution"] == "impedance" and m["compliance"] == 1.0
+    assert 0.04 < m["P1"]["right_hand_displacement_max_m"] < 0.25
+    assert m["P2"]["left_hand_displacement_max_m"] > 2.0 * m["P1"]["left_hand_displacement_max_m"]
+    assert m["P2_over_P1"]["relative_position_error_mean"] < 1.0
+    for name in ("P1", "P2"):
+        assert m[name]["recovered"] and set(m[name]["statuses"]) == {"ok"}, name
 
 
 def test_perturb_with_ideal_tracking_keeps_the_relative_pose(result):
@@ -100,7 +123,8 @@ def test_summary_gives_the_acceptance_numbers_and_the_tick_breakdown(result):
     for stage in ("task parameters", "TP-GMM", "QP build", "QP solve", "physics", "total"):
         assert stage in text
     assert f"tick {metrics['control_tick_ms']:.2f}" in text
-    partial = {k: v for k, v in metrics.items() if k not in ("perturb", "extrapolate")}
+    assert f"relative angle {metrics['perturb_impedance']['P2_over_P1']['relative_angle_error_mean']:.2f}" in text
+    partial = {k: v for k, v in metrics.items() if k not in ("perturb", "perturb_impedance", "extrapolate")}
     assert "perturb" not in sweeping.summary(partial) and "reproduce" in sweeping.summary(partial)
 
 

@@ -14,7 +14,12 @@ from tpgmm_wbc.scenarios.sweeping.scene import HAND_FRAMES
 
 pytestmark = pytest.mark.slow
 
-RUNS = ("reproduce", "perturb_P1", "perturb_P2", "perturb_P1_unpushed", "perturb_P2_unpushed", "extrapolate")
+PUSHES = ("perturb", "perturb_impedance")
+RUNS = (
+    "reproduce",
+    *(f"{push}_{run}" for push in PUSHES for run in ("P1", "P2", "P1_unpushed", "P2_unpushed")),
+    "extrapolate",
+)
 
 
 @pytest.fixture(scope="module")
@@ -41,8 +46,9 @@ def test_every_run_has_its_file_with_the_documented_keys(result):
         n = len(arrays["time"])
         assert n == round(0.5 / meta["dt_s"]) and np.allclose(np.diff(arrays["time"]), meta["dt_s"])
         assert arrays["q"].shape == arrays["q_target"].shape == (n, arrays["q"].shape[1])
-        pushed = name in ("perturb_P1", "perturb_P2")
-        assert (meta["push"] == metrics["perturb"]["push"]) if pushed else meta["push"] is None, name
+        experiment = name.rsplit("_P", 1)[0]
+        pushed = experiment in PUSHES and not name.endswith("unpushed")
+        assert (meta["push"] == metrics[experiment]["push"]) if pushed else meta["push"] is None, name
         assert np.abs(arrays["force"]).max() > 0 if pushed else not arrays["force"].any(), name
     assert load_run(out / "runs" / "extrapolate.npz")[1]["area"] == metrics["extrapolate"]["area"]
 

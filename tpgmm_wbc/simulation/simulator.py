@@ -145,11 +145,14 @@ class Simulator:
             mujoco.mj_step1(self.model, self.data)
             self.controller.apply()
             mujoco.mj_step2(self.model, self.data)
-            # frames at the integrated state (mj_step2 leaves them one step behind q)
-            mujoco.mj_kinematics(self.model, self.data)
+            if self.observers:  # they read frames: at the integrated state, like q
+                mujoco.mj_kinematics(self.model, self.data)
             self._apply_wrenches()
             for observer in self.observers:
                 observer(self)
+        if not self.observers:
+            # frames at the integrated state (mj_step2 leaves them one step behind q)
+            mujoco.mj_kinematics(self.model, self.data)
 
     def run(self, duration: float) -> None:
         """Advance ``duration`` s of simulation time."""

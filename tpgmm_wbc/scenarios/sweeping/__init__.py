@@ -6,7 +6,8 @@
    own area pose (:mod:`.teacher`), saved as recordings and as a learning dataset;
 2. learning (:mod:`.learning`): the 15-D TP-GMM with P = 2 (other hand, area) and the
    comparison model with P = 1 (area), K = 10, with the BIC of other K reported;
-3. the experiments (:mod:`.experiments`): ``reproduce``, ``perturb``, ``extrapolate``;
+3. the experiments (:mod:`.experiments`): ``reproduce``, ``perturb`` (stiff tracking),
+   ``perturb_impedance`` (the thesis's impedance loop), ``extrapolate``;
 4. ``metrics.json``, the figures (:mod:`.figures`), the executed time series of every run
    (``runs/<experiment>.npz``, :mod:`.runs`) and, on request, an MP4 of each experiment or
    an interactive viewer.
@@ -36,7 +37,10 @@ from .runs import experiment_runs
 from .scene import NOMINAL_AREA, build_scene
 from .teacher import demonstration_areas, demonstrations
 
-EXPERIMENTS = ("reproduce", "perturb", "extrapolate")
+#: ``perturb`` pushes the robot executing the skill on its stiff joint layer (the QP tracks the
+#: spring–dampers' own state); ``perturb_impedance`` is the same push with the thesis's
+#: impedance loop (the spring–dampers act on the measured hands, reproduction.EXECUTIONS).
+EXPERIMENTS = ("reproduce", "perturb", "perturb_impedance", "extrapolate")
 N_DEMONSTRATIONS = 4
 BIC_CANDIDATES = (6, 8, 10, 12, 14)
 # The videos' free camera: in front of the robot, to its left, framing the robot and both
@@ -57,7 +61,7 @@ def run(
     """Run the sweeping scenario; returns the metrics (also written to ``metrics.json``).
 
     Args:
-        experiment: one of ``reproduce``, ``perturb``, ``extrapolate`` or ``all``.
+        experiment: one of :data:`EXPERIMENTS` or ``all``.
         video: write ``<experiment>.mp4`` for reproduce and extrapolate.
         viewer: open MuJoCo's interactive viewer on the reproduction (needs a display).
         duration: s of each reproduction (default: the demonstrations' 8 s); shorter runs
@@ -159,12 +163,20 @@ def _run(
                 progress=bar,
                 observer=observer,
             )
-        elif name == "perturb":
+        elif name in ("perturb", "perturb_impedance"):
             push = Push()
             if duration is not None:
                 push = Push(start=min(push.start, 0.3 * duration), duration=min(push.duration, 0.3 * duration))
             result = ex.perturb(
-                scene, skills, recordings, push=push, duration=duration, stack=stack, sim=sim, progress=bar
+                scene,
+                skills,
+                recordings,
+                push=push,
+                duration=duration,
+                stack=stack,
+                sim=sim,
+                progress=bar,
+                execution="impedance" if name == "perturb_impedance" else "tracking",
             )
         else:
             result = ex.extrapolate(
@@ -259,6 +271,40 @@ _STAGE_NAMES = {
 }
 
 
+def _perturb_lines(experiment: str, m: dict) -> list[str]:
+    """The summary of one push experiment: the physical ratios, recovery, the ideal ones."""
+    lines = []
+    r = m.get("P2_over_P1", {})
+    if r:
+        lines.append(
+            f"{experiment:<12} ({m['execution']}) P2/P1 relative angle {r['relative_angle_error_mean']:.2f}, "
+            f"relative position {r['relative_position_error_mean']:.2f} (left hand's frame) / "
+            f"{r['relative_position_error_base_frame_mean']:.2f} (base frame); recovery P1 "
+            f"{m['P1']['recovery_time_s']:.2f} s, P2 {m['P2']['recovery_time_s']:.2f} s; right hand pushed "
+            f"{100 * m['P2']['right_hand_displacement_max_m']:.1f} cm at most"
+        )
+    for key, words in (("ideal_tracking", "ideal tracking (shifted hand)"), ("ideal_impedance", "ideal impedance")):
+        ideal = m.get(key, {}).get("P2_over_P1", {})
+        if ideal:
+            lines.append(
+                f"             {words}: P2/P1 relative angle {ideal['relative_angle_error_mean']:.2f}, "
+                f"relative position {ideal['relative_position_error_mean']:.2f}; recovery P2 "
+                f"{m[key]['P2']['recovery_time_s']:.2f} s"
+            )
+    if "coupling" in m:
+        c = m["coupling"]
+        lz, rz = c["left_follows_right"]["rotation"][2], c["right_follows_left"]["rotation"][2]
+        pred = c["predicted_steady_state_P2_over_P1"]
+        lines.append(
+            "             coupling: left attractor follows the right hand "
+            f"{c['left_follows_right']['position'][1]:.2f} along y, {lz:.2f} about z; right follows left "
+            f"{c['right_follows_left']['position'][1]:.2f}, {rz:.2f}; "
+            f"steady state predicts P2/P1 angle {pred['relative_angle_error']:.2f}, "
+            f"position {pred['relative_position_error']:.2f}"
+        )
+    return lines
+
+
 def summary(metrics: dict) -> str:
     """A few lines of the run's main numbers (the issue's acceptance figures) for the
     terminal; ``metrics.json`` has them all."""
@@ -281,32 +327,11 @@ def summary(metrics: dict) -> str:
             f"reproduce    RMSE {hands} (aim < 2 cm, < 5 deg); {ok}/{total} ticks ok; "
             f"{m['joint_limits']['measured_beyond_limit_ticks']} ticks beyond a joint limit"
         )
-    if "perturb" in metrics:
-        m = metrics["perturb"]
-        r, ideal = m.get("P2_over_P1", {}), m["ideal_tracking"].get("P2_over_P1", {})
-        if r:
-            lines.append(
-                f"perturb      P2/P1 relative angle {r['relative_angle_error_mean']:.2f}, relative position "
-                f"{r['relative_position_error_mean']:.2f} (left hand's frame) / "
-                f"{r['relative_position_error_base_frame_mean']:.2f} (base frame); recovery P1 "
-                f"{m['P1']['recovery_time_s']:.2f} s, P2 {m['P2']['recovery_time_s']:.2f} s"
-            )
-        if ideal:
-            lines.append(
-                f"             ideal tracking: P2/P1 relative angle {ideal['relative_angle_error_mean']:.2f}, "
-                f"relative position {ideal['relative_position_error_mean']:.2f}"
-            )
-        if "coupling" in m:
-            c = m["coupling"]
-            lz, rz = c["left_follows_right"]["rotation"][2], c["right_follows_left"]["rotation"][2]
-            pred = c["predicted_steady_state_P2_over_P1"]
-            lines.append(
-                "             coupling: left attractor follows the right hand "
-                f"{c['left_follows_right']['position'][1]:.2f} along y, {lz:.2f} about z; right follows left "
-                f"{c['right_follows_left']['position'][1]:.2f}, {rz:.2f}; "
-                f"steady state predicts P2/P1 angle {pred['relative_angle_error']:.2f}, "
-                f"position {pred['relative_position_error']:.2f}"
-            )
+        share = m["smoothness"]["high_frequency_share"]
+        lines.append(
+            f"             hand motion above {m['smoothness']['cutoff_hz']} Hz: left {100 * share['left']:.2f} %, "
+            f"right {100 * share['right']:.2f} % of the variance (aim <= 0.5 %)"
+        )
     if "extrapolate" in metrics:
         m = metrics["extrapolate"]
         yaw = ", ".join(f"{side} {v:+.3f}" for side, v in m["yaw_offset_rad"].items())
@@ -321,7 +346,11 @@ def summary(metrics: dict) -> str:
     if timing:
         stages = "  ".join(f"{_STAGE_NAMES.get(k, k)} {v:.2f}" for k, v in timing.items())
         lines.append(f"per tick, median ms (tick {metrics['control_tick_ms']:.2f}): {stages}")
-    lines.append(f"wall time {metrics['wall_time_s']:.0f} s")
+    lines.append(
+        f"wall time {metrics['wall_time_s']:.0f} s for {metrics['simulated_control_s']:.0f} s of closed-loop control "
+        f"({metrics['simulated_control_s'] / metrics['wall_time_s']:.2f} x real time; the demonstrations and the "
+        "learning are in the wall time, not in the control time)"
+    )
     return "\n".join(lines)
 
 

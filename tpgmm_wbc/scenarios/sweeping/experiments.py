@@ -21,7 +21,8 @@ from ...checks import as_array
 from ...geometry import quaternion as quat
 from ...skills.bimanual.coupling import mean_coupling
 from ...skills.bimanual.recording import BimanualRecording
-from ...skills.bimanual.skill import BimanualSkill
+from ...skills.bimanual.skill import SIDES, BimanualSkill
+from ..smoothness import RINGING_CUTOFF, high_frequency_share
 from . import reproduction as rp
 from .learning import LearnedSkill
 from .motion import AreaPose
@@ -79,6 +80,16 @@ def limit_report(log: dict[str, np.ndarray], stack) -> dict:
     }
 
 
+def smoothness_report(log: dict[str, np.ndarray], dt: float) -> dict:
+    """The share of each hand's position variance above :data:`RINGING_CUTOFF` Hz, executed
+    and in the attractor (:func:`tpgmm_wbc.scenarios.smoothness.high_frequency_share`)."""
+    return {
+        "cutoff_hz": RINGING_CUTOFF,
+        "high_frequency_share": {side: high_frequency_share(log[f"{side}_position"], dt) for side in SIDES},
+        "attractor_high_frequency_share": {side: high_frequency_share(log[f"{side}_attractor"], dt) for side in SIDES},
+    }
+
+
 def timing_report(run: rp.RunLog) -> dict:
     if not run.timings:
         return {}
@@ -124,6 +135,7 @@ def reproduce(
         "duration_s": duration,
         "tracking": tracking_errors(log, recording, stack.dt),
         "joint_limits": limit_report(log, stack),
+        "smoothness": smoothness_report(log, stack.dt),
         "statuses": run.statuses,
         "unusual_ticks": run.reasons,
         "tick_time_ms": timing_report(run),
@@ -248,13 +260,14 @@ def perturb(
             "left_hand_displacement_max_m": float(left[during].max()),
             "recovery_time_s": recovery,
             "recovered": bool(off.size == 0 or off[-1] < t.size - 1),
+            "smoothness": smoothness_report(pushed, stack.dt),
             "statuses": pushed_run.statuses,
         }
     if "P2" in skills:
         metrics["coupling"] = coupling_report(skills["P2"].model, logs["P2_unpushed"], area, push)
-    metrics["ideal_tracking"] = ideal_tracking_report(
-        {name: skill.model for name, skill in skills.items()}, recording, push, duration
-    )
+    models = {name: skill.model for name, skill in skills.items()}
+    metrics["ideal_tracking"] = ideal_tracking_report(models, recording, push, duration)
+    metrics["ideal_impedance"] = ideal_tracking_report(models, recording, push, duration, as_force=True)
     if "P1" in metrics and "P2" in metrics:
         metrics["P2_over_P1"] = _p2_over_p1(
             metrics,
@@ -278,6 +291,7 @@ def ideal_tracking(
     twist: float = IDEAL_TWIST,
     dt: float = 0.002,
     pose_coupling: bool = False,
+    as_force: bool = False,
 ) -> dict[str, np.ndarray]:
     """The skill alone in closed loop, without the robot: each hand's measured pose is its
     spring–damper's state (ideal tracking), and during ``push`` (its times only) the right
@@ -285,6 +299,11 @@ def ideal_tracking(
     base's z. What the learned coupling does with the arms' dynamics taken out; with
     ``shift = 0`` and ``twist = 0``, the unpushed reference. ``pose_coupling``: see
     :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`.
+
+    With ``as_force``, the push is instead ``push``'s own force and torque acting on the right
+    hand's unit-mass spring–dampers (4.6, 4.8: ``F`` N adds ``F`` m/s^2, ``T`` N m adds ``T``
+    rad/s^2), i.e. a robot whose hands *are* the spring–dampers: the thesis's impedance loop
+    without the arms' inertia (``shift`` and ``twist`` are then not used).
 
     Returns:
         a log with ``time`` (T,) s and the hands' measured poses (:data:`POSES`).
@@ -305,7 +324,12 @@ def ideal_tracking(
         t = k * dt
         xl, el, xr, er = pose
         if push.start <= t < push.start + push.duration:
-            xr, er = xr + offset, quat.multiply(turn, er)
+            if as_force:  # the springs exist from the first step on; a push never starts at 0
+                position, orientation = skill.springs["right"]
+                position.velocity = position.velocity + np.asarray(push.force) * dt
+                orientation.angular_velocity = orientation.angular_velocity + np.asarray(push.torque) * dt
+            else:
+                xr, er = xr + offset, quat.multiply(turn, er)
         left, right = skill.step(t, dt, xl, el, xr, er)
         pose = [left.position, left.orientation, right.position, right.orientation]
         for key, value in zip(("time",) + POSES, (t, xl, el, xr, er)):
@@ -319,12 +343,15 @@ def ideal_tracking_report(
     push: rp.Push,
     duration: float | None = None,
     pose_coupling: bool = False,
+    as_force: bool = False,
 ) -> dict:
     """Relative pose errors during ``push`` and recovery of :func:`ideal_tracking`, per model,
-    and their ratios P2 / P1."""
-    out: dict = {"shift_m": list(IDEAL_SHIFT), "twist_deg": IDEAL_TWIST}
+    and their ratios P2 / P1 (``as_force``: the push as a force on the spring–dampers)."""
+    out: dict = {"force_N": list(push.force), "torque_Nm": list(push.torque)} if as_force else {}
+    if not as_force:
+        out = {"shift_m": list(IDEAL_SHIFT), "twist_deg": IDEAL_TWIST}
     for name, model in models.items():
-        pushed = ideal_tracking(model, recording, push, duration, pose_coupling=pose_coupling)
+        pushed = ideal_tracking(model, recording, push, duration, pose_coupling=pose_coupling, as_force=as_force)
         base = ideal_tracking(
             model, recording, push, duration, shift=(0.0, 0.0, 0.0), twist=0.0, pose_coupling=pose_coupling
         )

@@ -69,9 +69,9 @@ def fig_4_5_4_6(out: Path, recordings, log: dict, area: AreaPose) -> list[Path]:
     return paths
 
 
-def fig_4_7_4_8(out: Path, recordings, logs: dict) -> list[Path]:
+def fig_4_7_4_8(out: Path, recordings, logs: dict, suffix: str = "") -> list[Path]:
     """Response to the push: y of both hands (4.7) and the relative orientation as Euler
-    angles (4.8), P = 1 dashed and P = 2 solid."""
+    angles (4.8), P = 1 dashed and P = 2 solid; ``suffix`` ends the file names (an execution)."""
     plt = _plt()
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     p2 = logs["P2"]
@@ -90,7 +90,7 @@ def fig_4_7_4_8(out: Path, recordings, logs: dict) -> list[Path]:
     axes[1].legend(fontsize=7, ncol=2)
     axes[-1].set_xlabel("t, s")
     fig.suptitle("Push on the right hand (along -y of the base): P = 1 dashed, P = 2 solid")
-    paths = [_save(fig, out / "fig_4_7_push_position.png")]
+    paths = [_save(fig, out / f"fig_4_7_push_position{suffix}.png")]
 
     fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
     axes[0].plot(p2["time"], p2["torque"][:, 2], "k")
@@ -113,11 +113,11 @@ def fig_4_7_4_8(out: Path, recordings, logs: dict) -> list[Path]:
     axes[1].legend(fontsize=7)
     axes[-1].set_xlabel("t, s")
     fig.suptitle("Orientation of the right hand seen from the left (conj(eL) * eR), under the twist")
-    paths.append(_save(fig, out / "fig_4_8_push_orientation.png"))
+    paths.append(_save(fig, out / f"fig_4_8_push_orientation{suffix}.png"))
     return paths
 
 
-def fig_relative_error(out: Path, logs: dict, predicted: dict | None = None) -> Path:
+def fig_relative_error(out: Path, logs: dict, predicted: dict | None = None, suffix: str = "") -> Path:
     """The error of the relative pose between the hands against the unpushed run, over
     time: angle and base-frame position, P = 1 dashed, P = 2 solid; with ``predicted``
     (``perturb.coupling.predicted_steady_state_P2_over_P1``), P = 1's error times the
@@ -156,7 +156,7 @@ def fig_relative_error(out: Path, logs: dict, predicted: dict | None = None) -> 
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t, s")
     fig.suptitle("Relative pose between the hands under the push, against the unpushed run")
-    return _save(fig, out / "fig_perturb_relative_error.png")
+    return _save(fig, out / f"fig_perturb_relative_error{suffix}.png")
 
 
 def fig_4_9_4_10(out: Path, recordings, log: dict, area: AreaPose) -> list[Path]:
@@ -194,11 +194,14 @@ def save_all(out: Path, recordings, logs: dict, metrics: dict | None = None) -> 
     paths = []
     if "reproduce" in logs:
         paths += fig_4_5_4_6(out, recordings, logs["reproduce"]["P2"], area_of(recordings[0]))
-    if "perturb" in logs:
-        paths += fig_4_7_4_8(out, recordings, logs["perturb"])
-        if {"P1", "P2"} <= set(logs["perturb"]):
-            coupling = (metrics or {}).get("perturb", {}).get("coupling", {})
-            paths.append(fig_relative_error(out, logs["perturb"], coupling.get("predicted_steady_state_P2_over_P1")))
+    for experiment, suffix in (("perturb", ""), ("perturb_impedance", "_impedance")):
+        if experiment not in logs:
+            continue
+        paths += fig_4_7_4_8(out, recordings, logs[experiment], suffix)
+        if {"P1", "P2"} <= set(logs[experiment]):
+            coupling = (metrics or {}).get(experiment, {}).get("coupling", {})
+            predicted = coupling.get("predicted_steady_state_P2_over_P1")
+            paths.append(fig_relative_error(out, logs[experiment], predicted, suffix))
     if "extrapolate" in logs:
         info = logs["extrapolate"]["area"]
         area = AreaPose(tuple(map(float, info["center"])), float(info["yaw"]))

@@ -56,7 +56,7 @@ def experiment_runs(
     """The run files of one experiment: ``{file name: (arrays, metadata)}``.
 
     Args:
-        experiment: ``reproduce``, ``perturb`` or ``extrapolate``.
+        experiment: one of :data:`tpgmm_wbc.scenarios.sweeping.EXPERIMENTS`.
         logs: the experiment's logs, ``{model or model_unpushed: rows}``; entries without a
             ``time`` row (the extrapolation's area) go to the metadata of every run.
         metrics: the experiment's metrics (their ``push`` and ``area`` go to the metadata).
@@ -80,6 +80,8 @@ def experiment_runs(
             "base": "fixed",
             "dt_s": dt,
             "model": name.removesuffix("_unpushed"),
+            # how the robot executed the skill (reproduction.EXECUTIONS)
+            "execution": metrics.get("execution", "tracking"),
             "push": dict(metrics["push"]) if pushed else None,
             **({"area": metrics["area"]} if "area" in metrics else {}),
             **extra,
