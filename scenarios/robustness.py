@@ -219,6 +219,9 @@ def run(
         "first_reasons": reasons,
         "memory": memory,
         "fallen": bool(sim.is_fallen()) if sim is not None else False,
+        # physics steps with some joint torque at its motor's limit (target jumps ask for
+        # velocity steps the stiff joint layer cannot deliver)
+        "torque_saturated_steps": int(sim.controller.saturated_steps) if sim is not None else 0,
     }
     if outputs is not None:
         metadata = {
@@ -272,7 +275,9 @@ def summary(metrics: dict) -> str:
             f"{metrics['plant']}, {draws['reachable']} reachable and {draws['unreachable']} unreachable targets",
             f"failures     {metrics['nonfinite']} non-finite, {metrics['exceptions']} exceptions, "
             f"{metrics['commanded_violations']} commanded and {metrics['measured_violations']} measured "
-            f"joint-limit violations; fallen: {'yes' if metrics['fallen'] else 'no'}",
+            f"joint-limit violations (worst measured {1e3 * metrics['worst_measured_excess_rad']:.1f} mrad); "
+            f"fallen: {'yes' if metrics['fallen'] else 'no'}; torque at a motor limit in "
+            f"{metrics.get('torque_saturated_steps', 0)} physics steps",
             "statuses     " + ", ".join(f"{k} {v}" for k, v in sorted(metrics["statuses"].items())),
             f"time         {metrics['wall_per_tick_ms']:.3f} ms per tick{growth}",
         ]

@@ -80,6 +80,9 @@ class JointController:
         stiffness: (n,) ``omega^2`` per joint, 1/s^2; damping: (n,) ``2 zeta omega``, 1/s.
         impedances: Cartesian impedances of frames (empty: joint impedance only).
         torque: (n,) the last torques computed (before the motors' limits), N m.
+        effort: (n,) the motors' torque limits, N m (inf where the URDF gives none).
+        saturated_steps: physics steps so far in which some torque exceeded its limit (the
+            motor then applied the limit: the joint did not get the commanded acceleration).
     """
 
     def __init__(
@@ -109,6 +112,9 @@ class JointController:
         self._base_dofs = jm.mj_dof_index[: jm.n_base_v]
         self._qpos = jm.mj_qpos_index[jm.n_base_q :]
         self._actuators = robot.mj_actuator_ids
+        limited = self.model.actuator_ctrllimited[self._actuators].astype(bool)
+        self.effort = np.where(limited, np.abs(self.model.actuator_ctrlrange[self._actuators, 1]), np.inf)
+        self.saturated_steps = 0
         self._acceleration = np.zeros(self.model.nv)
         self._inertia_times_a = np.zeros(self.model.nv)
         self._full_inertia = np.zeros((self.model.nv, self.model.nv))
@@ -196,6 +202,8 @@ class JointController:
         if self.gravity_compensation:
             torque = torque + self.gravity_torques()
         self.torque = torque + self.tau_feedforward
+        if (np.abs(self.torque) > self.effort).any():
+            self.saturated_steps += 1
         self.data.ctrl[self._actuators] = self.torque
 
     def _with_impedances(self, joint_torque: np.ndarray) -> np.ndarray:

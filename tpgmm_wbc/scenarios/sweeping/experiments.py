@@ -136,6 +136,7 @@ def reproduce(
         "tracking": tracking_errors(log, recording, stack.dt),
         "joint_limits": limit_report(log, stack),
         "smoothness": smoothness_report(log, stack.dt),
+        "torque_saturated_steps": run.saturated_steps,
         "statuses": run.statuses,
         "unusual_ticks": run.reasons,
         "tick_time_ms": timing_report(run),
@@ -261,6 +262,7 @@ def perturb(
             "recovery_time_s": recovery,
             "recovered": bool(off.size == 0 or off[-1] < t.size - 1),
             "smoothness": smoothness_report(pushed, stack.dt),
+            "torque_saturated_steps": pushed_run.saturated_steps,
             "statuses": pushed_run.statuses,
         }
     if "P2" in skills:

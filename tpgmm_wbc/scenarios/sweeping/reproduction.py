@@ -83,6 +83,7 @@ class RunLog:
     )
     statuses: dict[str, int] = field(default_factory=dict)
     reasons: list[str] = field(default_factory=list)
+    saturated_steps: int = 0  # physics steps with a joint torque at its motor's limit
     timings: list[list[float]] = field(default_factory=list)
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -205,6 +206,7 @@ def _run_loop(
             start=sim.time + SETTLE + push.start,
         )
     log = RunLog()
+    saturated = sim.controller.saturated_steps
     ticks = int(round((SETTLE + duration) / stack.dt))
     for k in range(ticks):
         report = loop.tick()
@@ -218,6 +220,7 @@ def _run_loop(
         if loop.time < SETTLE or not skill.last:
             continue
         _record(log, skill, sim, report, push)
+    log.saturated_steps = sim.controller.saturated_steps - saturated
     return log
 
 
