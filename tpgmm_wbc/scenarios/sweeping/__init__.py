@@ -46,6 +46,9 @@ BIC_CANDIDATES = (6, 8, 10, 12, 14)
 # The videos' free camera: in front of the robot, to its left, framing the robot and both
 # the demonstrated and the extrapolated area (m, degrees).
 VIDEO_VIEW = {"lookat": (0.5, 0.2, 0.6), "distance": 3.6, "azimuth": 160.0, "elevation": -22.0}
+# The reproduction's close-up of both hands, where the learned precision (the attractors'
+# covariance ellipsoids, about a centimetre across) can be seen.
+HANDS_VIEW = {"lookat": (0.45, -0.1, 0.88), "distance": 0.8, "azimuth": 130.0, "elevation": -10.0}
 
 
 def run(
@@ -146,8 +149,8 @@ def _run(
         if video and name in ("reproduce", "extrapolate"):
             from ...simulation import SceneRenderer, VideoWriter
 
-            renderer = SceneRenderer(sim, 640, 480, camera=None)
-            renderer.look_at(**VIDEO_VIEW)
+            renderer = SceneRenderer(sim, 960, 720, camera=None)
+            renderer.look_at(**(HANDS_VIEW if name == "reproduce" else VIDEO_VIEW))
             hands = HandOverlay(fade=sim.model)
             renderer.overlays.append(hands)
             writer = VideoWriter(renderer, out / f"{name}.mp4", fps=30)

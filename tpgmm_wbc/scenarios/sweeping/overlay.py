@@ -38,7 +38,7 @@ from ...simulation.overlays import (
 from ...skills.bimanual.skill import BimanualSkill
 from .scene import BROOM
 
-N_SIGMA = 2.0  # standard deviations spanned by the ellipsoids' semi-axes
+N_SIGMA = 3.0  # standard deviations spanned by the ellipsoids' semi-axes (97 % of a 3-D Gaussian)
 COLOURS = {"left": (0.1, 0.4, 1.0), "right": (0.95, 0.1, 0.85)}  # RGB per hand
 ELLIPSOID_ALPHA = 0.5
 GRIPPERS = ("gripper_left_base_link", "gripper_right_base_link")  # faded with their fingers
