@@ -95,3 +95,31 @@ def test_bad_impedances():
         impedance.jacobian(sim.model, sim.data)
     with pytest.raises(InputError, match="target"):
         CartesianImpedance("tool", 1.0, 1.0, 1.0, 1.0).wrench(sim.model, sim.data)
+
+
+def test_apparent_inertia_is_the_hand_response_to_a_force(robot):
+    """Two ways to ``Lambda^-1``: ``J M^-1 J^T`` against MuJoCo's acceleration of the hand
+    under a force at rest, the motors off and gravity cancelled by an applied force."""
+    import mujoco
+
+    from tpgmm_wbc.simulation.cartesian_impedance import apparent_inertia
+
+    sim = Simulator(robot)
+    mujoco.mj_forward(sim.model, sim.data)
+    dofs = np.arange(sim.model.nv)
+    inertia = apparent_inertia(sim.model, sim.data, "right_tool", dofs)
+    assert np.allclose(inertia, inertia.T, atol=1e-9) and np.linalg.eigvalsh(inertia).min() > 0
+    # qdd = M^-1 (J^T F) with gravity cancelled by qfrc_applied and no motor torque
+    force = np.array([0.0, -5.0, 0.0, 0.0, 0.0, 0.0])
+    data = mujoco.MjData(sim.model)
+    data.qpos[:], data.qvel[:] = sim.data.qpos, 0.0
+    mujoco.mj_forward(sim.model, data)
+    jacobian = np.zeros((6, sim.model.nv))
+    mujoco.mj_jacSite(sim.model, data, jacobian[:3], jacobian[3:], sim.model.site("right_tool").id)
+    data.qfrc_applied[:] = data.qfrc_bias + jacobian.T @ force
+    data.ctrl[:] = 0.0
+    mujoco.mj_forward(sim.model, data)
+    constrained = data.nefc > 0  # the broom-less robot: only joint limits could act
+    acceleration = jacobian @ data.qacc
+    assert not constrained
+    assert np.allclose(acceleration, np.linalg.solve(inertia, force), rtol=1e-6, atol=1e-9)

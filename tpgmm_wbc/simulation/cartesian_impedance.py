@@ -23,6 +23,28 @@ from ..geometry import quaternion as quat
 from ..geometry import quaternion_kernels as qk
 
 
+def apparent_inertia(model: mujoco.MjModel, data: mujoco.MjData, site: str, dofs: np.ndarray) -> np.ndarray:
+    """The frame's operational-space inertia ``Lambda = (J M^-1 J^T)^-1`` (6, 6) at the
+    state of ``data`` (after ``mj_forward``), over the velocity coordinates ``dofs`` that move
+    it (the others held): what a Cartesian spring pushes against. Units kg (translation),
+    kg m^2 (rotation), world axes.
+
+    The thesis's gains (``docs/sweeping.md``) are those of a unit-mass spring–damper; on an
+    arm of apparent mass ``m`` the same stiffness ``K`` and damping ``D`` give the damping
+    ratio ``D / (2 sqrt(K m))``.
+    """
+    site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+    if site_id < 0:
+        raise InputError("site", "a site of the model", repr(site))
+    jacobian = np.zeros((6, model.nv))
+    mujoco.mj_jacSite(model, data, jacobian[:3], jacobian[3:], site_id)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    dofs = np.asarray(dofs, dtype=int)
+    J = jacobian[:, dofs]
+    return np.linalg.inv(J @ np.linalg.solve(full[np.ix_(dofs, dofs)], J.T))
+
+
 def _gain(value: object, name: str) -> np.ndarray:
     """A gain as a symmetric positive semi-definite (3, 3) matrix (a scalar means ``value I``)."""
     gain = np.asarray(value, dtype=float)

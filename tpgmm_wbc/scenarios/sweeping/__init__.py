@@ -294,6 +294,13 @@ def _perturb_lines(experiment: str, m: dict) -> list[str]:
                 f"relative position {ideal['relative_position_error_mean']:.2f}; recovery P2 "
                 f"{m[key]['P2']['recovery_time_s']:.2f} s"
             )
+    if "impedance" in m:
+        ratios = ", ".join(
+            f"{side} {min(h['damping_ratio']):.2f}-{max(h['damping_ratio']):.2f} "
+            f"({min(h['apparent_mass_kg']):.1f}-{max(h['apparent_mass_kg']):.1f} kg)"
+            for side, h in m["impedance"].items()
+        )
+        lines.append(f"             the thesis's gains on the arms' apparent mass: damping ratio {ratios}")
     if "coupling" in m:
         c = m["coupling"]
         lz, rz = c["left_follows_right"]["rotation"][2], c["right_follows_left"]["rotation"][2]
@@ -335,6 +342,9 @@ def summary(metrics: dict) -> str:
             f"             hand motion above {m['smoothness']['cutoff_hz']} Hz: left {100 * share['left']:.2f} %, "
             f"right {100 * share['right']:.2f} % of the variance (aim <= 0.5 %)"
         )
+    for experiment in ("perturb", "perturb_impedance"):
+        if experiment in metrics:
+            lines += _perturb_lines(experiment, metrics[experiment])
     if "extrapolate" in metrics:
         m = metrics["extrapolate"]
         yaw = ", ".join(f"{side} {v:+.3f}" for side, v in m["yaw_offset_rad"].items())

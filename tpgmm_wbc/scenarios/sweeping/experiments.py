@@ -15,10 +15,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from ...checks import as_array
 from ...geometry import quaternion as quat
+from ...simulation.cartesian_impedance import apparent_inertia
 from ...skills.bimanual.coupling import mean_coupling
 from ...skills.bimanual.recording import BimanualRecording
 from ...skills.bimanual.skill import SIDES, BimanualSkill
@@ -26,7 +28,7 @@ from ..smoothness import RINGING_CUTOFF, high_frequency_share
 from . import reproduction as rp
 from .learning import LearnedSkill
 from .motion import AreaPose
-from .scene import TORSO_AXIS, SweepScene
+from .scene import HAND_FRAMES, TORSO_AXIS, SweepScene, place
 
 EXTRAPOLATION_TURN = float(np.deg2rad(-45.0))  # rad about the torso axis (clockwise, as the thesis)
 POSES = ("left_position", "left_orientation", "right_position", "right_orientation")  # log and recording keys
@@ -265,6 +267,8 @@ def perturb(
             "torque_saturated_steps": pushed_run.saturated_steps,
             "statuses": pushed_run.statuses,
         }
+    if execution == "impedance":
+        metrics["impedance"] = impedance_report(scene, sim or scene.simulator(), area, recording.q[0], skills)
     if "P2" in skills:
         metrics["coupling"] = coupling_report(skills["P2"].model, logs["P2_unpushed"], area, push)
     models = {name: skill.model for name, skill in skills.items()}
@@ -282,6 +286,29 @@ def perturb(
             ),
         )
     return ExperimentResult(metrics, logs)
+
+
+def impedance_report(scene: SweepScene, sim, area: AreaPose, q0: np.ndarray, skills: dict) -> dict:
+    """Each hand's apparent (operational-space) mass at the start pose, along the principal
+    axes, and the damping ratio the thesis's gains give on it, ``Kv / (2 sqrt(Kp m))``
+    (1.0 and 1.1 on the unit mass they were chosen for, §4.3.1)."""
+    place(sim, area, q0)
+    mujoco.mj_forward(sim.model, sim.data)
+    jm = sim.robot.joint_map
+    skill = BimanualSkill(next(iter(skills.values())).model, area.position, area.quaternion)
+    out = {}
+    for side, frame in HAND_FRAMES.items():
+        kp, kv, _, _ = skill.impedance_gains()[skill.frames[side]]
+        dofs = jm.mj_dof_index[jm.n_base_v :]
+        masses = np.linalg.eigvalsh(apparent_inertia(sim.model, sim.data, frame, dofs)[:3, :3])
+        out[side] = {
+            "stiffness_N_per_m": kp,
+            "damping_N_s_per_m": kv,
+            "apparent_mass_kg": masses.tolist(),
+            "damping_ratio": (kv / (2.0 * np.sqrt(kp * masses))).tolist(),
+            "unit_mass_damping_ratio": kv / (2.0 * np.sqrt(kp)),
+        }
+    return out
 
 
 def ideal_tracking(
