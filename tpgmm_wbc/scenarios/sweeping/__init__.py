@@ -143,6 +143,7 @@ def _run(
 
     sim, stack = scene.simulator(), scene.stack()
     logs = {}
+    ideal = None  # the skill-alone push analyses, shared by the two push experiments
     for name in chosen:
         writer = None
         hands = HandOverlay()
@@ -180,7 +181,9 @@ def _run(
                 sim=sim,
                 progress=bar,
                 execution="impedance" if name == "perturb_impedance" else "tracking",
+                ideal=ideal,
             )
+            ideal = {key: result.metrics[key] for key in ("ideal_tracking", "ideal_impedance")}
         else:
             result = ex.extrapolate(
                 scene,

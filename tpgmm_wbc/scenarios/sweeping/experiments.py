@@ -181,10 +181,14 @@ def perturb(
     baselines: dict[str, dict[str, np.ndarray]] | None = None,
     compliance: float = rp.COMPLIANCE,
     execution: str = "tracking",
+    ideal: dict | None = None,
 ) -> ExperimentResult:
     """Pushed and unpushed runs of each model on one demonstrated area. The push displaces
     the right hand; with P = 2 the left arm's frame 1 is the measured right hand, so its
-    attractor follows (``compliance``: see :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`)."""
+    attractor follows (``compliance``: see :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`;
+    ``execution``: one of :data:`.reproduction.EXECUTIONS`). ``ideal``: the metrics
+    ``ideal_tracking`` and ``ideal_impedance`` of an earlier call with the same models,
+    recording, push and duration (they do not depend on the execution), to reuse."""
     recording = recordings[index]
     duration = duration or float(recording.time[-1])
     stack = stack or scene.stack()
@@ -272,8 +276,12 @@ def perturb(
     if "P2" in skills:
         metrics["coupling"] = coupling_report(skills["P2"].model, logs["P2_unpushed"], area, push)
     models = {name: skill.model for name, skill in skills.items()}
-    metrics["ideal_tracking"] = ideal_tracking_report(models, recording, push, duration)
-    metrics["ideal_impedance"] = ideal_tracking_report(models, recording, push, duration, as_force=True)
+    if ideal is None:  # the skill alone: the same for either execution
+        ideal = {
+            "ideal_tracking": ideal_tracking_report(models, recording, push, duration),
+            "ideal_impedance": ideal_tracking_report(models, recording, push, duration, as_force=True),
+        }
+    metrics.update(ideal)
     if "P1" in metrics and "P2" in metrics:
         metrics["P2_over_P1"] = _p2_over_p1(
             metrics,
