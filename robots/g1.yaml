@@ -43,7 +43,7 @@ home:
 actuators:
   default: {frequency: 8.0, damping_ratio: 1.0, armature: 0.01, damping: 0.1}
   groups:
-    waist: {frequency: 8.0, armature: 0.02}
+    waist: {frequency: 5.0, armature: 0.02}  # waist roll and pitch motors give 35 N m
     left_leg: {frequency: 8.0, armature: 0.03}
     right_leg: {frequency: 8.0, armature: 0.03}
 view:

@@ -149,3 +149,34 @@ def test_bad_push_arguments():
     sim.run(0.01)
     with pytest.raises(InputError, match="start"):
         sim.push("tool", force=[0, 0, 1], start=0.0)
+
+
+def test_torques_beyond_the_motor_limits_are_scaled_as_a_whole():
+    """A large step of the targets asks for more than the motors give: every step's torque
+    stays within the effort limits, and the commanded part keeps its direction (the torque
+    minus the bias is a non-negative multiple of the unscaled one)."""
+    import mujoco
+
+    robot = load_robot("talos", base="fixed")
+    sim = Simulator(robot)
+    c = sim.controller
+    q = c.q_target.copy()
+    q[robot.joint_names.index("arm_left_4_joint")] += 0.5
+    q[robot.joint_names.index("arm_left_1_joint")] -= 0.4
+    c.set_targets(q=q)
+    mujoco.mj_step1(sim.model, sim.data)
+    dofs = robot.joint_map.mj_dof_index[robot.joint_map.n_base_v :]
+    acceleration = np.zeros(sim.model.nv)
+    acceleration[dofs] = c.joint_acceleration()
+    unscaled = np.zeros(sim.model.nv)
+    mujoco.mj_mulM(sim.model, sim.data, unscaled, acceleration)
+    unscaled = unscaled[dofs]
+    bias = c.gravity_torques()
+    c.apply()
+    assert (np.abs(unscaled + bias) > c.effort).any()  # the step does ask too much
+    assert c.saturated_steps == 1
+    assert (np.abs(c.torque) <= c.effort + 1e-9).all()
+    scale = (c.torque - bias) @ unscaled / (unscaled @ unscaled)
+    assert 0.0 < scale < 1.0
+    assert np.allclose(c.torque - bias, scale * unscaled)
+    assert np.isclose(np.abs(c.torque) / c.effort, 1.0).any()  # the largest scale that fits

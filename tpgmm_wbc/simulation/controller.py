@@ -19,6 +19,12 @@ the usual approximation for one standing on its feet. The position reference fol
 commanded velocity within a control tick, ``q_ref(t) = q* + v* (t - t*)`` where ``q*`` is the
 pose commanded for the time ``t*`` (the end of the tick).
 
+Torque limits: where ``u + h`` (``u`` the commanded part, all but the bias) would exceed a
+motor's limit, ``u`` is scaled down as a whole, ``tau = s u + h`` with the largest ``s`` in
+[0, 1] that fits; the joints then accelerate more slowly but in the commanded direction
+(clipping each motor on its own distorts the motion; on the robustness run it doubled the
+ticks with a joint past its limit). ``saturated_steps`` counts these steps.
+
 Cartesian impedances (:class:`~tpgmm_wbc.simulation.cartesian_impedance.CartesianImpedance`,
 ``impedances``), when set, replace the joint impedance in the frames' directions: with ``J``
 the stacked frame Jacobians (actuated columns) and ``W`` their spring–damper wrenches,
@@ -81,8 +87,10 @@ class JointController:
         impedances: Cartesian impedances of frames (empty: joint impedance only).
         torque: (n,) the last torques computed (before the motors' limits), N m.
         effort: (n,) the motors' torque limits, N m (inf where the URDF gives none).
-        saturated_steps: physics steps so far in which some torque exceeded its limit (the
-            motor then applied the limit: the joint did not get the commanded acceleration).
+        saturated_steps: physics steps so far in which the commanded torque would have
+            exceeded a motor's limit: the commanded part ``u`` (all but ``h``) was then scaled
+            down as a whole to fit, ``tau = s u + h`` (the joints got a slower acceleration
+            in the commanded direction).
     """
 
     def __init__(
@@ -199,11 +207,15 @@ class JointController:
         torque = self._inertia_times_a[self._joint_dofs]
         if self.impedances:
             torque = self._with_impedances(torque)
-        if self.gravity_compensation:
-            torque = torque + self.gravity_torques()
-        self.torque = torque + self.tau_feedforward
-        if (np.abs(self.torque) > self.effort).any():
+        torque = torque + self.tau_feedforward
+        bias = self.gravity_torques() if self.gravity_compensation else np.zeros_like(torque)
+        if (np.abs(torque + bias) > self.effort).any():
+            # Beyond a motor's limit: scale the commanded part down as a whole (the largest
+            # s in [0, 1] with |s u + h| <= effort), so the joints keep the direction of their
+            # motion instead of each motor clipping on its own.
+            torque = _within_limits(torque, bias, self.effort) * torque
             self.saturated_steps += 1
+        self.torque = torque + bias
         self.data.ctrl[self._actuators] = self.torque
 
     def _with_impedances(self, joint_torque: np.ndarray) -> np.ndarray:
@@ -223,6 +235,15 @@ class JointController:
         # N^T tau = tau - J^T Lambda J M^-1 tau
         torque[chain] = J.T @ wrench + tau - J.T @ np.linalg.solve(inverse_lambda, inv_m_jt.T @ tau)
         return torque
+
+
+def _within_limits(command: np.ndarray, bias: np.ndarray, effort: np.ndarray) -> float:
+    """The largest ``s`` in [0, 1] with ``|s command + bias| <= effort`` for every joint
+    (0 where the bias alone exceeds a limit: the motors then clip)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = np.where(command > 0, (effort - bias) / command, (-effort - bias) / command)
+    bound = np.where(command == 0.0, np.inf, bound)
+    return float(np.clip(bound.min(), 0.0, 1.0))
 
 
 def _mounted_bodies(model: mujoco.MjModel, robot_bodies: Sequence[int]) -> list[int]:
