@@ -283,16 +283,24 @@ class BimanualSkill(Skill):
         right_orientation: object,
     ) -> tuple[HandTarget, HandTarget]:
         """Steps 1–2: the frames from the measured poses and the GMR attractors at ``time`` s."""
-        start = perf_counter()
         xl, xr = as_array(left_position, "left_position", (3,)), as_array(right_position, "right_position", (3,))
-        el = qk.nearest_sign(quat.check_unit(left_orientation, "left_orientation"), self._reference["left"])
-        er = qk.nearest_sign(quat.check_unit(right_orientation, "right_orientation"), self._reference["right"])
+        el = quat.check_unit(left_orientation, "left_orientation")
+        er = quat.check_unit(right_orientation, "right_orientation")
+        return self._attractors(float(time), xl, el, xr, er)
+
+    def _attractors(
+        self, time: float, xl: np.ndarray, el: np.ndarray, xr: np.ndarray, er: np.ndarray
+    ) -> tuple[HandTarget, HandTarget]:
+        """:meth:`attractors` of checked poses (finite (3,) positions, unit (4,) quaternions)."""
+        start = perf_counter()
+        el = qk.nearest_sign(el, self._reference["left"])
+        er = qk.nearest_sign(er, self._reference["right"])
         if self.with_other_hand:
             # frame 1: the left arm's is the right hand's pose and vice versa (4.3.2)
             A, b = self._builder.build(np.array([[xr], [xl]]), np.array([[er], [el]]))
             self._W[:, 0], self._b[:, 0] = np.swapaxes(A, -1, -2), b
         middle = perf_counter()
-        means, covariances = self._arms.step(self._W, self._b, [[float(time)], [float(time)]])
+        means, covariances = self._arms.step(self._W, self._b, [[time], [time]])
         targets = []
         for side, mean, covariance, e in zip(SIDES, means, covariances, (el, er)):
             norm = check_positive(float(np.linalg.norm(mean[3:])), f"|{side} quaternion attractor|")
@@ -374,12 +382,18 @@ class BimanualSkill(Skill):
             ``(left, right)`` :class:`HandCommand`.
         """
         dt = check_positive(dt, "dt")
-        targets = self.attractors(time, left_position, left_orientation, right_position, right_orientation)
+        xl, xr = as_array(left_position, "left_position", (3,)), as_array(right_position, "right_position", (3,))
+        el = quat.check_unit(left_orientation, "left_orientation")
+        er = quat.check_unit(right_orientation, "right_orientation")
+        return self._step(float(time), dt, xl, el, xr, er)
+
+    def _step(
+        self, time: float, dt: float, xl: np.ndarray, el: np.ndarray, xr: np.ndarray, er: np.ndarray
+    ) -> tuple[HandCommand, HandCommand]:
+        """:meth:`step` of checked arguments (``dt`` > 0, poses as :meth:`_attractors` takes)."""
+        targets = self._attractors(time, xl, el, xr, er)
         start = perf_counter()
-        measured = {
-            "left": (np.asarray(left_position, float), np.asarray(left_orientation, float)),
-            "right": (np.asarray(right_position, float), np.asarray(right_orientation, float)),
-        }
+        measured = {"left": (xl, el), "right": (xr, er)}
         beta = self.compliance
         out = []
         for side, target in zip(SIDES, targets):
@@ -433,7 +447,10 @@ class BimanualSkill(Skill):
             self._handles = {side: model.frame(frame) for side, frame in self.frames.items()}
         poses = {side: model.frame_pose(h) for side, h in self._handles.items()}  # wxyz_xyz, measured
         t = max(time - self.delay, 0.0)
-        commands = self.step(t, dt, poses["left"][4:], poses["left"][:4], poses["right"][4:], poses["right"][:4])
+        # The kinematics of a measured state the loop found finite: finite positions and unit
+        # quaternions (a frame pose is wxyz_xyz), so the per-tick path skips the checks.
+        left, right = poses["left"], poses["right"]
+        commands = self._step(t, check_positive(dt, "dt"), left[4:], left[:4], right[4:], right[:4])
         self.last = {"left": commands[0], "right": commands[1], "t": t}
         out = {}
         for side, command in zip(SIDES, commands):
