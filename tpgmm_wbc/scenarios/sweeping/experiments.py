@@ -208,31 +208,25 @@ def perturb(
         },
     )
     for name, skill in skills.items():
-        base = (baselines or {}).get(name)
-        if base is None:
-            base = rp.run(
+
+        def run(with_push: rp.Push | None, model=skill.model) -> rp.RunLog:
+            return rp.run(
                 scene,
-                skill.model,
+                model,
                 area,
                 duration,
                 q0=recording.q[0],
+                push=with_push,
                 stack=stack,
                 sim=sim,
                 compliance=compliance,
                 execution=execution,
-            ).arrays()
-        pushed_run = rp.run(
-            scene,
-            skill.model,
-            area,
-            duration,
-            q0=recording.q[0],
-            push=push,
-            stack=stack,
-            sim=sim,
-            compliance=compliance,
-            execution=execution,
-        )
+            )
+
+        base = (baselines or {}).get(name)
+        if base is None:
+            base = run(None).arrays()
+        pushed_run = run(push)
         pushed = pushed_run.arrays()
         logs[name], logs[f"{name}_unpushed"] = pushed, base
         position, angle, position_base = relative_errors(pushed, base)
