@@ -1,0 +1,174 @@
+"""Jacobian-based task parameters (thesis ch. 5, Table 5.1; ``docs/method.md`` §5).
+
+An Euler step of the inverse kinematics around the current configuration ``q`` is affine in
+the task-space target, so each constraint becomes a frame ``(A, b)`` that maps a learned
+Gaussian ``mu`` (a pose ``[x; e]`` (7,), or a configuration (n,)) to a proposed
+configuration ``q_hat = A mu + b`` (n,); the product of the frames then happens in
+configuration space. Everything is evaluated at the current state: ``J`` (6, n) the pose
+Jacobian with world-aligned axes ``[linear; angular]``, ``x`` (3,) m and ``e`` (4,) the
+current pose of the constrained point.
+
+The orientation step is ``omega dt = c vec(e_hat * conj(e))``: ``c = 2`` is exact to first
+order (the default); ``c = 1`` is the thesis's (5.5), which covers half the rotation per
+step (``docs/method.md``, Deviations). Pseudo-inverses are damped and have an absolute
+singular-value floor (:func:`damped_pinv`).
+
+Pure functions of arrays; the shapes are checked.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..checks import as_array, check_positive
+from ..errors import InputError
+from ..geometry import quaternion as quat
+from ..geometry import quaternion_kernels as qk
+
+#: Damping ``lambda`` (same units as the singular values) of :func:`damped_pinv`.
+DAMPING = 1e-6
+#: Singular values below this are treated as zero (``J N`` is exactly zero for a point
+#: rigidly attached to the primary one).
+SINGULAR_FLOOR = 1e-9
+#: The factor of the orientation step: exact (2) or the thesis's (5.5) (1).
+EXACT, THESIS = 2.0, 1.0
+
+
+def damped_pinv(J: object, damping: float = DAMPING, floor: float = SINGULAR_FLOOR) -> np.ndarray:
+    """``J^+`` (n, m) of ``J`` (m, n): singular values ``s`` inverted as ``s / (s^2 + lambda^2)``,
+    and those below ``floor`` dropped."""
+    J = as_array(J, "J", (None, None))
+    if damping < 0 or floor < 0:
+        raise InputError("damping, floor", "non-negative numbers", f"{damping}, {floor}")
+    u, s, vt = np.linalg.svd(J, full_matrices=False)
+    inverse = np.where(s > floor, s / (s * s + damping * damping), 0.0)
+    return (vt.T * inverse) @ u.T
+
+
+def null_space(J: object, damping: float = DAMPING, floor: float = SINGULAR_FLOOR) -> np.ndarray:
+    """``N = I - J^+ J`` (n, n)."""
+    J = as_array(J, "J", (None, None))
+    return np.eye(J.shape[1]) - damped_pinv(J, damping, floor) @ J
+
+
+def orientation_map(e: object, c: float = EXACT) -> np.ndarray:
+    """(3, 4) ``c star(H-(conj e))``: ``e_hat -> c vec(e_hat * conj(e))`` (5.6–5.9)."""
+    e = quat.check_unit(e, "e")
+    return check_positive(c, "c") * qk.hminus(qk.conj(e))[1:]
+
+
+def pose_map(e: object, c: float = EXACT) -> np.ndarray:
+    """(6, 7) ``S = blkdiag(I_3, c star(H-(conj e)))``: a pose ``[x_hat; e_hat]`` to
+    ``[x_hat; c vec(e_hat * conj(e))]``."""
+    S = np.zeros((6, 7))
+    S[:3, :3] = np.eye(3)
+    S[3:, 3:] = orientation_map(e, c)
+    return S
+
+
+def _object_map(e: np.ndarray, object_rotation: np.ndarray, object_orientation: np.ndarray, c: float) -> np.ndarray:
+    """(6, 7) ``blkdiag(R_O, c star(H-(conj e)) H+(e_O))``: a pose in the object's frame."""
+    M = np.zeros((6, 7))
+    M[:3, :3] = object_rotation
+    M[3:, 3:] = orientation_map(e, c) @ qk.hplus(object_orientation)
+    return M
+
+
+def _checked(J: object, x: object, e: object, q: object) -> tuple[np.ndarray, ...]:
+    J = as_array(J, "J", (6, None))
+    q = as_array(q, "q", (J.shape[1],))
+    return J, as_array(x, "x", (3,)), quat.check_unit(e, "e"), q
+
+
+def joint_space(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(5.13) configuration, fixed frame: ``A = I`` (n, n), ``b = 0``."""
+    return np.eye(int(n)), np.zeros(int(n))
+
+
+def absolute_pose(
+    J: object, x: object, e: object, q: object, c: float = EXACT, damping: float = DAMPING
+) -> tuple[np.ndarray, np.ndarray]:
+    """(5.14) absolute pose: ``A = J^+ S`` (n, 7), ``b = q - J^+ [x; 0]`` (n,)."""
+    J, x, e, q = _checked(J, x, e, q)
+    pinv = damped_pinv(J, damping)
+    return pinv @ pose_map(e, c), q - pinv[:, :3] @ x
+
+
+def relative_pose(
+    J: object,
+    x: object,
+    e: object,
+    q: object,
+    object_position: object,
+    object_orientation: object,
+    c: float = EXACT,
+    damping: float = DAMPING,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(5.15) pose relative to an object ``{x_O, e_O}`` (``mu`` in the object's frame):
+    ``A = J^+ blkdiag(R_O, c star(H-(conj e)) H+(e_O))``, ``b = q + J^+ [x_O - x; 0]``."""
+    J, x, e, q = _checked(J, x, e, q)
+    x_o = as_array(object_position, "object_position", (3,))
+    e_o = quat.check_unit(object_orientation, "object_orientation")
+    pinv = damped_pinv(J, damping)
+    return pinv @ _object_map(e, quat.to_matrix(e_o), e_o, c), q + pinv[:, :3] @ (x_o - x)
+
+
+def null_space_joint(J: object, q: object, damping: float = DAMPING) -> tuple[np.ndarray, np.ndarray]:
+    """(5.16) null space of ``J``, configuration target: ``A = N``, ``b = J^+ J q``."""
+    J = as_array(J, "J", (None, None))
+    q = as_array(q, "q", (J.shape[1],))
+    pinv = damped_pinv(J, damping)
+    return np.eye(J.shape[1]) - pinv @ J, pinv @ (J @ q)
+
+
+def _secondary_inverse(J: np.ndarray, J_secondary: np.ndarray, form: str, damping: float) -> np.ndarray:
+    """``N J~^+`` (the thesis's, 3.64) or ``(J~ N)^+`` (prioritised), (n, 6)."""
+    N = null_space(J, damping)
+    if form == "thesis":
+        return N @ damped_pinv(J_secondary, damping)
+    if form == "prioritised":
+        return damped_pinv(J_secondary @ N, damping)
+    raise InputError("form", "'thesis' or 'prioritised'", repr(form))
+
+
+def null_space_absolute_pose(
+    J: object,
+    J_secondary: object,
+    x_secondary: object,
+    e_secondary: object,
+    q: object,
+    form: str = "prioritised",
+    c: float = EXACT,
+    damping: float = DAMPING,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(5.17) absolute pose of a secondary point ``J~`` in the null space of ``J``:
+    ``A = P S~``, ``b = q - P [x~; 0]`` with ``P = N J~^+`` (``form="thesis"``) or
+    ``(J~ N)^+`` (``"prioritised"``, which moves a reachable secondary point to its target
+    to first order)."""
+    J_secondary, x, e, q = _checked(J_secondary, x_secondary, e_secondary, q)
+    J = as_array(J, "J", (None, q.size))
+    P = _secondary_inverse(J, J_secondary, form, damping)
+    return P @ pose_map(e, c), q - P[:, :3] @ x
+
+
+def null_space_relative_pose(
+    J: object,
+    J_secondary: object,
+    x_secondary: object,
+    e_secondary: object,
+    q: object,
+    object_position: object,
+    object_orientation: object,
+    form: str = "prioritised",
+    c: float = EXACT,
+    damping: float = DAMPING,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(5.18) pose of a secondary point relative to an object, in the null space of ``J``:
+    ``A = P blkdiag(R_O, c star(H-(conj e~)) H+(e_O))``, ``b = q + P [x_O - x~; 0]``
+    (``P`` as in :func:`null_space_absolute_pose`)."""
+    J_secondary, x, e, q = _checked(J_secondary, x_secondary, e_secondary, q)
+    J = as_array(J, "J", (None, q.size))
+    x_o = as_array(object_position, "object_position", (3,))
+    e_o = quat.check_unit(object_orientation, "object_orientation")
+    P = _secondary_inverse(J, J_secondary, form, damping)
+    return P @ _object_map(e, quat.to_matrix(e_o), e_o, c), q + P[:, :3] @ (x_o - x)
