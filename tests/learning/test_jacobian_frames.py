@@ -78,18 +78,19 @@ def test_null_space_pose_keeps_the_primary_and_the_prioritised_form_reaches(g1, 
     direction[[robot.joint_names.index(n) for n in robot.joint_names if n.startswith("left")]] = 0.0
     xl, el, Jl = _pose(kin, q, "left_hand")
     xr, er, Jr = _pose(kin, q, "right_hand")
-    step = 1e-3
-    xt, et, _ = _pose(kin, q + step * direction, "right_hand")
-    et = quat.nearest_sign(et, er)
-    A, b = jf.null_space_absolute_pose(Jl, Jr, xr, er, q, form=form)
-    q_hat = A @ np.r_[xt, et] + b
-    assert np.linalg.norm(Jl @ (q_hat - q)) < 1e-9  # the primary's first-order motion
-    position, angle = _errors(kin, q_hat, "right_hand", xt, et)
-    ratio = position / np.linalg.norm(xt - xr)
-    if form == "prioritised":
-        assert ratio < 0.05
-    else:
-        assert ratio > 0.1  # documented: the thesis's projection does not track it
+    ratios = []
+    for step in (1e-2, 1e-3):
+        xt, et, _ = _pose(kin, q + step * direction, "right_hand")
+        et = quat.nearest_sign(et, er)
+        A, b = jf.null_space_absolute_pose(Jl, Jr, xr, er, q, form=form)
+        q_hat = A @ np.r_[xt, et] + b
+        assert np.linalg.norm(Jl @ (q_hat - q)) < 1e-9  # the primary's first-order motion
+        position, _ = _errors(kin, q_hat, "right_hand", xt, et)
+        ratios.append(position / np.linalg.norm(xt - xr))
+    if form == "prioritised":  # residual / step shrinks with the step: first order
+        assert ratios[1] < 0.2 * ratios[0] and ratios[1] < 0.01
+    else:  # documented: the thesis's projection does not track it (0.25 at any step)
+        assert min(ratios) > 0.1
 
 
 def test_joint_space_operators():

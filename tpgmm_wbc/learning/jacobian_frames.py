@@ -172,3 +172,16 @@ def null_space_relative_pose(
     e_o = quat.check_unit(object_orientation, "object_orientation")
     P = _secondary_inverse(J, J_secondary, form, damping)
     return P @ _object_map(e, quat.to_matrix(e_o), e_o, c), q + P[:, :3] @ (x_o - x)
+
+
+def configuration_gaussian(A: object, b: object, mean: object, covariance: object) -> tuple[np.ndarray, np.ndarray]:
+    """One frame's candidate in configuration space: ``q_hat = A mu + b`` (n,) and
+    ``Sigma_q = A Sigma A^T`` (n, n), rank at most ``mu``'s dimension (a pose frame on a
+    redundant robot leaves its null space free: a pseudo-inverse precision, §3)."""
+    A = as_array(A, "A", (None, None))
+    b = as_array(b, "b", (A.shape[0],))
+    mean = as_array(mean, "mean", (A.shape[1],))
+    covariance = as_array(covariance, "covariance", (A.shape[1], A.shape[1]))
+    q_hat = A @ mean + b
+    sigma = A @ covariance @ A.T
+    return q_hat, 0.5 * (sigma + sigma.T)
