@@ -66,12 +66,28 @@ def pose_map(e: object, c: float = EXACT) -> np.ndarray:
     return S
 
 
-def _object_map(e: np.ndarray, object_rotation: np.ndarray, object_orientation: np.ndarray, c: float) -> np.ndarray:
-    """(6, 7) ``blkdiag(R_O, c star(H-(conj e)) H+(e_O))``: a pose in the object's frame."""
+def _pose_frame(P: np.ndarray, x: np.ndarray, e: np.ndarray, q: np.ndarray, c: float) -> tuple[np.ndarray, np.ndarray]:
+    """``A = P S``, ``b = q - P [x; 0]``: a world pose target through the inverse ``P`` (n, 6)."""
+    return P @ pose_map(e, c), q - P[:, :3] @ x
+
+
+def _object_frame(
+    P: np.ndarray,
+    x: np.ndarray,
+    e: np.ndarray,
+    q: np.ndarray,
+    object_position: object,
+    object_orientation: object,
+    c: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``A = P blkdiag(R_O, c star(H-(conj e)) H+(e_O))``, ``b = q + P [x_O - x; 0]``: a
+    target pose in the object's frame ``{x_O, e_O}`` through the inverse ``P`` (n, 6)."""
+    x_o = as_array(object_position, "object_position", (3,))
+    e_o = quat.check_unit(object_orientation, "object_orientation")
     M = np.zeros((6, 7))
-    M[:3, :3] = object_rotation
-    M[3:, 3:] = orientation_map(e, c) @ qk.hplus(object_orientation)
-    return M
+    M[:3, :3] = quat.to_matrix(e_o)
+    M[3:, 3:] = orientation_map(e, c) @ qk.hplus(e_o)
+    return P @ M, q + P[:, :3] @ (x_o - x)
 
 
 def _checked(J: object, x: object, e: object, q: object) -> tuple[np.ndarray, ...]:
@@ -90,8 +106,7 @@ def absolute_pose(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(5.14) absolute pose: ``A = J^+ S`` (n, 7), ``b = q - J^+ [x; 0]`` (n,)."""
     J, x, e, q = _checked(J, x, e, q)
-    pinv = damped_pinv(J, damping)
-    return pinv @ pose_map(e, c), q - pinv[:, :3] @ x
+    return _pose_frame(damped_pinv(J, damping), x, e, q, c)
 
 
 def relative_pose(
@@ -107,10 +122,7 @@ def relative_pose(
     """(5.15) pose relative to an object ``{x_O, e_O}`` (``mu`` in the object's frame):
     ``A = J^+ blkdiag(R_O, c star(H-(conj e)) H+(e_O))``, ``b = q + J^+ [x_O - x; 0]``."""
     J, x, e, q = _checked(J, x, e, q)
-    x_o = as_array(object_position, "object_position", (3,))
-    e_o = quat.check_unit(object_orientation, "object_orientation")
-    pinv = damped_pinv(J, damping)
-    return pinv @ _object_map(e, quat.to_matrix(e_o), e_o, c), q + pinv[:, :3] @ (x_o - x)
+    return _object_frame(damped_pinv(J, damping), x, e, q, object_position, object_orientation, c)
 
 
 def null_space_joint(J: object, q: object, damping: float = DAMPING) -> tuple[np.ndarray, np.ndarray]:
@@ -121,9 +133,10 @@ def null_space_joint(J: object, q: object, damping: float = DAMPING) -> tuple[np
     return np.eye(J.shape[1]) - pinv @ J, pinv @ (J @ q)
 
 
-def _secondary_inverse(J: np.ndarray, J_secondary: np.ndarray, form: str, damping: float) -> np.ndarray:
-    """``N J~^+`` (the thesis's, 3.64) or ``(J~ N)^+`` (prioritised), (n, 6)."""
-    N = null_space(J, damping)
+def _secondary_inverse(J: object, J_secondary: np.ndarray, form: str, damping: float) -> np.ndarray:
+    """``N J~^+`` (the thesis's, 3.64) or ``(J~ N)^+`` (prioritised), (n, 6), with ``N`` the
+    null space of the primary ``J`` (m, n)."""
+    N = null_space(as_array(J, "J", (None, J_secondary.shape[1])), damping)
     if form == "thesis":
         return N @ damped_pinv(J_secondary, damping)
     if form == "prioritised":
@@ -146,9 +159,7 @@ def null_space_absolute_pose(
     ``(J~ N)^+`` (``"prioritised"``, which moves a reachable secondary point to its target
     to first order)."""
     J_secondary, x, e, q = _checked(J_secondary, x_secondary, e_secondary, q)
-    J = as_array(J, "J", (None, q.size))
-    P = _secondary_inverse(J, J_secondary, form, damping)
-    return P @ pose_map(e, c), q - P[:, :3] @ x
+    return _pose_frame(_secondary_inverse(J, J_secondary, form, damping), x, e, q, c)
 
 
 def null_space_relative_pose(
@@ -167,11 +178,8 @@ def null_space_relative_pose(
     ``A = P blkdiag(R_O, c star(H-(conj e~)) H+(e_O))``, ``b = q + P [x_O - x~; 0]``
     (``P`` as in :func:`null_space_absolute_pose`)."""
     J_secondary, x, e, q = _checked(J_secondary, x_secondary, e_secondary, q)
-    J = as_array(J, "J", (None, q.size))
-    x_o = as_array(object_position, "object_position", (3,))
-    e_o = quat.check_unit(object_orientation, "object_orientation")
     P = _secondary_inverse(J, J_secondary, form, damping)
-    return P @ _object_map(e, quat.to_matrix(e_o), e_o, c), q + P[:, :3] @ (x_o - x)
+    return _object_frame(P, x, e, q, object_position, object_orientation, c)
 
 
 def configuration_gaussian(A: object, b: object, mean: object, covariance: object) -> tuple[np.ndarray, np.ndarray]:

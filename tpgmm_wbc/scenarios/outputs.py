@@ -36,6 +36,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+import numpy as np
+
 from ..errors import InputError
 from ..learning.storage import atomic_write, fsync, umask
 
@@ -46,6 +48,16 @@ METRICS = "metrics.json"
 class OutputFolderError(InputError):
     """The output folder cannot be replaced without losing files no run wrote (or it holds the
     working directory)."""
+
+
+def json_value(value: object) -> object:
+    """NumPy scalars and arrays as JSON values (``json.dumps(..., default=json_value)``);
+    a :class:`TypeError` for anything else."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
 
 
 def write_json(path: str | os.PathLike, value: Any, default: Callable[[Any], Any] | None = None) -> Path:
@@ -183,4 +195,4 @@ class RunOutputs:
         shutil.rmtree(aside, ignore_errors=True)
 
 
-__all__ = ["METRICS", "OutputFolderError", "RunOutputs", "write_json"]
+__all__ = ["METRICS", "OutputFolderError", "RunOutputs", "json_value", "write_json"]

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..errors import FileFormatError, InputError, NonFiniteError, QuaternionError, ShapeError
 from ..learning.storage import read_archive, write_archive
-from .outputs import RunOutputs
+from .outputs import RunOutputs, json_value
 
 #: The archive kind of a run file (:data:`tpgmm_wbc.learning.storage.VERSIONS`).
 KIND = "run"
@@ -64,15 +64,6 @@ def key(shape: Sequence[int | str], unit: str, frame: str = "", description: str
 
 #: The entry of ``time``, which every run file holds.
 TIME = key((SAMPLES,), "s", "", "time of each sample")
-
-
-def _plain(value: object) -> object:
-    """NumPy scalars and arrays as JSON values (for the metadata)."""
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
 
 
 def _describe_shape(spec: Sequence[int | str], sizes: Mapping[str, int]) -> str:
@@ -186,7 +177,7 @@ def save_run(path: PathLike, arrays: Arrays, metadata: Mapping[str, Any]) -> Pat
         raise InputError("arrays", "a mapping from names to arrays", type(arrays).__name__)
     values = {name: np.asarray(value) for name, value in arrays.items()}
     try:
-        plain = json.loads(json.dumps(metadata, default=_plain))
+        plain = json.loads(json.dumps(metadata, default=json_value))
     except (TypeError, ValueError) as exc:
         raise InputError("metadata", "JSON values (strings, numbers, lists, mappings)", str(exc)) from None
     problem = _first(values, plain)

@@ -23,6 +23,15 @@ from ..geometry import quaternion as quat
 from ..geometry import quaternion_kernels as qk
 
 
+def _site_id(model: mujoco.MjModel, site: str) -> int:
+    """The id of ``site`` in ``model``, or an :class:`InputError` listing the sites."""
+    site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+    if site_id < 0:
+        names = [model.site(i).name for i in range(model.nsite)]
+        raise InputError("site", f"a site of the model ({', '.join(names)})", repr(site))
+    return site_id
+
+
 def apparent_inertia(model: mujoco.MjModel, data: mujoco.MjData, site: str, dofs: np.ndarray) -> np.ndarray:
     """The frame's operational-space inertia ``Lambda = (J M^-1 J^T)^-1`` (6, 6) at the
     state of ``data`` (after ``mj_forward``), over the velocity coordinates ``dofs`` that move
@@ -33,9 +42,7 @@ def apparent_inertia(model: mujoco.MjModel, data: mujoco.MjData, site: str, dofs
     arm of apparent mass ``m`` the same stiffness ``K`` and damping ``D`` give the damping
     ratio ``D / (2 sqrt(K m))``.
     """
-    site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
-    if site_id < 0:
-        raise InputError("site", "a site of the model", repr(site))
+    site_id = _site_id(model, site)
     jacobian = np.zeros((6, model.nv))
     mujoco.mj_jacSite(model, data, jacobian[:3], jacobian[3:], site_id)
     full = np.zeros((model.nv, model.nv))
@@ -95,11 +102,7 @@ class CartesianImpedance:
 
     def _resolve(self, model: mujoco.MjModel) -> int:
         if self._model is not model:
-            site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, self.site)
-            if site < 0:
-                names = [model.site(i).name for i in range(model.nsite)]
-                raise InputError("site", f"a site of the model ({', '.join(names)})", repr(self.site))
-            self._model, self._site_id, self._jacobian = model, site, np.zeros((6, model.nv))
+            self._model, self._site_id, self._jacobian = model, _site_id(model, self.site), np.zeros((6, model.nv))
         return self._site_id
 
     def jacobian(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
@@ -110,6 +113,11 @@ class CartesianImpedance:
 
     def wrench(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         """(6,) ``[f; m]``, N and N m, world axes, from the measured state (module docstring)."""
+        return self.evaluate(model, data)[1]
+
+    def evaluate(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`jacobian` and :meth:`wrench` together, the Jacobian computed once (the
+        joint controller calls this every physics step)."""
         if self.position is None or self.orientation is None:
             raise InputError(f"impedance of {self.site}", "a target (set_target) before it acts", "none")
         site = self._resolve(model)
@@ -122,4 +130,4 @@ class CartesianImpedance:
             error = -error
         force = self.stiffness @ (self.position - data.site_xpos[site]) - self.damping @ twist[:3]
         torque = self.rotational_stiffness @ (2.0 * qk.log(error)) - self.rotational_damping @ twist[3:]
-        return np.concatenate([force, torque])
+        return jacobian, np.concatenate([force, torque])

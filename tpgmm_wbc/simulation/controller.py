@@ -221,8 +221,9 @@ class JointController:
     def _with_impedances(self, joint_torque: np.ndarray) -> np.ndarray:
         """``J^T W + N^T joint_torque`` on the joints that move the frames (the module
         docstring); the other joints (grippers, legs, head) keep their joint impedance."""
-        jacobian = np.vstack([imp.jacobian(self.model, self.data)[:, self._joint_dofs] for imp in self.impedances])
-        wrench = np.concatenate([imp.wrench(self.model, self.data) for imp in self.impedances])
+        evaluated = [imp.evaluate(self.model, self.data) for imp in self.impedances]
+        jacobian = np.vstack([J[:, self._joint_dofs] for J, _ in evaluated])
+        wrench = np.concatenate([W for _, W in evaluated])
         chain = np.flatnonzero(np.abs(jacobian).sum(axis=0) > 0.0)
         J = jacobian[:, chain]
         mujoco.mj_fullM(self.model, self.data, self._full_inertia)

@@ -23,10 +23,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
-
 from ...learning.storage import save_dataset, save_model
-from ..outputs import RunOutputs
+from ..outputs import RunOutputs, json_value
 from ..progress import Progress
 from ..run_files import write_runs
 from . import experiments as ex
@@ -85,7 +83,7 @@ def run(
     )
     with RunOutputs(out_dir) as outputs, Progress(stages, enabled=progress) as bar:
         metrics = _run(outputs, bar, chosen, video, viewer, duration, n_demonstrations, bic)
-        outputs.commit(metrics, default=_json_default)
+        outputs.commit(metrics, default=json_value)
     return metrics
 
 
@@ -217,14 +215,6 @@ def _run(
     metrics["simulated_control_s"] = simulated * stack.dt
     metrics["control_tick_ms"] = 1e3 * stack.dt
     return metrics
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(type(value).__name__)
 
 
 def _video_observer(writer, hands: HandOverlay) -> Callable | None:

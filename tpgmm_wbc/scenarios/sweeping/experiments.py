@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import mujoco
 import numpy as np
@@ -22,6 +23,7 @@ from ...checks import as_array
 from ...geometry import quaternion as quat
 from ...simulation.cartesian_impedance import apparent_inertia
 from ...skills.bimanual.coupling import mean_coupling
+from ...skills.bimanual.layout import Gains
 from ...skills.bimanual.recording import BimanualRecording
 from ...skills.bimanual.skill import SIDES, BimanualSkill
 from ..smoothness import RINGING_CUTOFF, high_frequency_share
@@ -197,7 +199,7 @@ def perturb(
         {},
         {
             "execution": execution,
-            "compliance": 1.0 if execution == "impedance" else compliance,
+            "compliance": rp.compliance_of(execution, compliance),
             "push": {
                 "force_N": list(push.force),
                 "torque_Nm": list(push.torque),
@@ -208,25 +210,22 @@ def perturb(
         },
     )
     for name, skill in skills.items():
-
-        def run(with_push: rp.Push | None, model=skill.model) -> rp.RunLog:
-            return rp.run(
-                scene,
-                model,
-                area,
-                duration,
-                q0=recording.q[0],
-                push=with_push,
-                stack=stack,
-                sim=sim,
-                compliance=compliance,
-                execution=execution,
-            )
-
+        run = partial(
+            rp.run,
+            scene,
+            skill.model,
+            area,
+            duration,
+            q0=recording.q[0],
+            stack=stack,
+            sim=sim,
+            compliance=compliance,
+            execution=execution,
+        )
         base = (baselines or {}).get(name)
         if base is None:
-            base = run(None).arrays()
-        pushed_run = run(push)
+            base = run().arrays()
+        pushed_run = run(push=push)
         pushed = pushed_run.arrays()
         logs[name], logs[f"{name}_unpushed"] = pushed, base
         position, angle, position_base = relative_errors(pushed, base)
@@ -266,11 +265,11 @@ def perturb(
             "statuses": pushed_run.statuses,
         }
     if execution == "impedance":
-        metrics["impedance"] = impedance_report(scene, sim or scene.simulator(), area, recording.q[0], skills)
+        metrics["impedance"] = impedance_report(sim or scene.simulator(), area, recording.q[0])
     if "P2" in skills:
         metrics["coupling"] = coupling_report(skills["P2"].model, logs["P2_unpushed"], area, push)
-    models = {name: skill.model for name, skill in skills.items()}
     if ideal is None:  # the skill alone: the same for either execution
+        models = {name: skill.model for name, skill in skills.items()}
         ideal = {
             "ideal_tracking": ideal_tracking_report(models, recording, push, duration),
             "ideal_impedance": ideal_tracking_report(models, recording, push, duration, as_force=True),
@@ -290,18 +289,18 @@ def perturb(
     return ExperimentResult(metrics, logs)
 
 
-def impedance_report(scene: SweepScene, sim, area: AreaPose, q0: np.ndarray, skills: dict) -> dict:
+def impedance_report(sim, area: AreaPose, q0: np.ndarray, gains: Gains = Gains()) -> dict:
     """Each hand's apparent (operational-space) mass at the start pose, along the principal
-    axes, and the damping ratio the thesis's gains give on it, ``Kv / (2 sqrt(Kp m))``
-    (1.0 and 1.1 on the unit mass they were chosen for, §4.3.1)."""
+    axes, and the damping ratio the spring–dampers' gains (default: the thesis's, which the
+    runs use) give on it, ``Kv / (2 sqrt(Kp m))`` (1.0 and 1.1 on the unit mass they were
+    chosen for, §4.3.1)."""
     place(sim, area, q0)
     mujoco.mj_forward(sim.model, sim.data)
     jm = sim.robot.joint_map
-    skill = BimanualSkill(next(iter(skills.values())).model, area.position, area.quaternion)
+    dofs = jm.mj_dof_index[jm.n_base_v :]
     out = {}
     for side, frame in HAND_FRAMES.items():
-        kp, kv, _, _ = skill.impedance_gains()[skill.frames[side]]
-        dofs = jm.mj_dof_index[jm.n_base_v :]
+        kp, kv, _, _ = gains.of(side)
         masses = np.linalg.eigvalsh(apparent_inertia(sim.model, sim.data, frame, dofs)[:3, :3])
         out[side] = {
             "stiffness_N_per_m": kp,

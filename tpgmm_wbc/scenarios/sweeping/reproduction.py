@@ -42,6 +42,12 @@ COMPLIANCE = 0.0  # the QP tracks the spring-dampers' own state (see BimanualSki
 EXECUTIONS = ("tracking", "impedance")
 
 
+def compliance_of(execution: str, compliance: float = COMPLIANCE) -> float:
+    """The skill's compliance in an execution: ``compliance`` when tracking; 1 in the
+    impedance loop, whose spring–dampers step from the measured pose."""
+    return 1.0 if execution == "impedance" else compliance
+
+
 @dataclass(frozen=True)
 class Push:
     """A wrench on the right hand: ``force`` (3,) N and ``torque`` (3,) N m, world axes,
@@ -157,7 +163,6 @@ def run(
     """
     if execution not in EXECUTIONS:
         raise InputError("execution", f"one of {', '.join(EXECUTIONS)}", repr(execution))
-    impedance = execution == "impedance"
     sim = sim or scene.simulator()
     stack = stack or scene.stack()
     if q0 is None:
@@ -167,23 +172,21 @@ def run(
         model,
         area.position,
         area.quaternion,
-        compliance=1.0 if impedance else compliance,
+        compliance=compliance_of(execution, compliance),
         tasks=HAND_TASKS,
         frames=HAND_FRAMES,
         delay=SETTLE,
     )
     for name in skill.task_names:
         stack.task(name).gain = TRACKING_GAIN
-    skills: list = [skill]
-    if impedance:
-        skills.append(ImpedanceExecution(skill, sim))
-    loop = ControlLoop(stack, sim, skills=skills, timing=True)
+    executor = ImpedanceExecution(skill, sim) if execution == "impedance" else None
+    loop = ControlLoop(stack, sim, skills=[skill] + ([executor] if executor else []), timing=True)
     try:
         loop.start()
         return _run_loop(loop, sim, skill, stack, duration, push, observer, progress)
     finally:
-        if impedance:
-            skills[1].stop()
+        if executor is not None:  # the simulator may serve other runs
+            executor.stop()
 
 
 def _run_loop(

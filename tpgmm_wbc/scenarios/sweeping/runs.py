@@ -3,7 +3,8 @@
 :func:`experiment_runs` turns an experiment's logs (:attr:`.experiments.ExperimentResult.logs`,
 the rows of :class:`.reproduction.RunLog`) into run files of
 :mod:`tpgmm_wbc.scenarios.run_files`: ``reproduce``, ``extrapolate`` (one run each) and
-``perturb_P1``, ``perturb_P2`` (pushed), ``perturb_P1_unpushed``, ``perturb_P2_unpushed``.
+``perturb_P1``, ``perturb_P2`` (pushed), ``perturb_P1_unpushed``, ``perturb_P2_unpushed``, and
+the same four for ``perturb_impedance``.
 :data:`KEYS` documents the arrays. Talos's base is fixed at the world origin, so the base
 frame is the world frame; every row is recorded after the tick's physics, from the end of
 the settling (skill time 0) on, one sample per control tick.

@@ -50,6 +50,14 @@ class Gains:
     ko: float = ds.ORIENTATION_KO
     kw: float = ds.ORIENTATION_KW
 
+    def of(self, side: str) -> tuple[float, float, float, float]:
+        """One arm's ``(Kp, Kv, Ko, Kw)``; ``side`` is ``"left"`` or ``"right"``."""
+        if side == "left":
+            return self.left_kp, self.left_kv, self.ko, self.kw
+        if side == "right":
+            return self.right_kp, self.right_kv, self.ko, self.kw
+        raise InputError("side", "'left' or 'right'", repr(side))
+
 
 @dataclass(frozen=True)
 class HandTarget:

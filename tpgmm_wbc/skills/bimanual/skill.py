@@ -150,6 +150,18 @@ def without_pose_coupling(arm: TPGMM) -> TPGMM:
     )
 
 
+def _checked_poses(
+    left_position: object, left_orientation: object, right_position: object, right_orientation: object
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(x_L, e_L, x_R, e_R)``: finite (3,) positions and unit (4,) quaternions, or a named error."""
+    return (
+        as_array(left_position, "left_position", (3,)),
+        quat.check_unit(left_orientation, "left_orientation"),
+        as_array(right_position, "right_position", (3,)),
+        quat.check_unit(right_orientation, "right_orientation"),
+    )
+
+
 class BimanualSkill(Skill):
     """A learned bimanual TP-GMM over ``[t, x^L, e^L, x^R, e^R]`` driving both hands.
 
@@ -256,12 +268,8 @@ class BimanualSkill(Skill):
         self._reference = dict(self._hemisphere)
 
     def _start_springs(self, side: str, position: np.ndarray, orientation: np.ndarray) -> None:
-        g = self.gains
-        kp, kv = (g.left_kp, g.left_kv) if side == "left" else (g.right_kp, g.right_kv)
-        self.springs[side] = (
-            PositionSpringDamper(kp, kv, position),
-            OrientationSpringDamper(self.gains.ko, self.gains.kw, orientation),
-        )
+        kp, kv, ko, kw = self.gains.of(side)
+        self.springs[side] = (PositionSpringDamper(kp, kv, position), OrientationSpringDamper(ko, kw, orientation))
 
     def _model_orientations(self) -> dict[str, np.ndarray]:
         """Each hand's mean orientation in the base frame as the object frame sees it (the
@@ -283,10 +291,9 @@ class BimanualSkill(Skill):
         right_orientation: object,
     ) -> tuple[HandTarget, HandTarget]:
         """Steps 1–2: the frames from the measured poses and the GMR attractors at ``time`` s."""
-        xl, xr = as_array(left_position, "left_position", (3,)), as_array(right_position, "right_position", (3,))
-        el = quat.check_unit(left_orientation, "left_orientation")
-        er = quat.check_unit(right_orientation, "right_orientation")
-        return self._attractors(float(time), xl, el, xr, er)
+        return self._attractors(
+            float(time), *_checked_poses(left_position, left_orientation, right_position, right_orientation)
+        )
 
     def _attractors(
         self, time: float, xl: np.ndarray, el: np.ndarray, xr: np.ndarray, er: np.ndarray
@@ -326,12 +333,7 @@ class BimanualSkill(Skill):
         (:class:`~tpgmm_wbc.skills.bimanual.coupling.HandCoupling`). Zero with P = 1. The skill's state
         (spring–dampers, quaternion sign references) is left as it was."""
         step = check_positive(step, "step")
-        base = [
-            as_array(left_position, "left_position", (3,)),
-            quat.check_unit(left_orientation, "left_orientation"),
-            as_array(right_position, "right_position", (3,)),
-            quat.check_unit(right_orientation, "right_orientation"),
-        ]
+        base = list(_checked_poses(left_position, left_orientation, right_position, right_orientation))
         saved, timing = dict(self._reference), SkillTiming(**vars(self.timing))
 
         def attractor(side: str, pose: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -382,10 +384,9 @@ class BimanualSkill(Skill):
             ``(left, right)`` :class:`HandCommand`.
         """
         dt = check_positive(dt, "dt")
-        xl, xr = as_array(left_position, "left_position", (3,)), as_array(right_position, "right_position", (3,))
-        el = quat.check_unit(left_orientation, "left_orientation")
-        er = quat.check_unit(right_orientation, "right_orientation")
-        return self._step(float(time), dt, xl, el, xr, er)
+        return self._step(
+            float(time), dt, *_checked_poses(left_position, left_orientation, right_position, right_orientation)
+        )
 
     def _step(
         self, time: float, dt: float, xl: np.ndarray, el: np.ndarray, xr: np.ndarray, er: np.ndarray
@@ -428,11 +429,7 @@ class BimanualSkill(Skill):
         """Hand frame -> the spring–dampers' gains ``(Kp, Kv, Ko, Kw)`` (thesis §4.3.1), as
         the impedance's stiffness N/m, damping N s/m, rotational stiffness N m/rad and damping
         N m s/rad."""
-        g = self.gains
-        return {
-            self.frames["left"]: (g.left_kp, g.left_kv, g.ko, g.kw),
-            self.frames["right"]: (g.right_kp, g.right_kv, g.ko, g.kw),
-        }
+        return {self.frames[side]: self.gains.of(side) for side in SIDES}
 
     # -- the control loop's stage 4 (tpgmm_wbc.skills.skill.Skill) -------------------------
     def start(self, model: ControlModel) -> None:
