@@ -125,6 +125,51 @@ def relative_pose(
     return _object_frame(damped_pinv(J, damping), x, e, q, object_position, object_orientation, c)
 
 
+def point_frames(
+    P: object,
+    positions: object,
+    orientations: object,
+    q: object,
+    object_position: object | None = None,
+    object_orientation: object | None = None,
+    c: float = EXACT,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Several points through one inverse: (5.14) (no object) or (5.15) per point, with ``P``
+    (n, 6m) the inverse of their stacked Jacobian — the upper-body pseudo-inverse (5.21)
+    when the points are both hands, whose columns share the waist joints.
+
+    ``mu = [x_1; e_1; ...; x_m; e_m]`` (7m,); returns ``A`` (n, 7m) and ``b`` (n,):
+    ``A = [P_i S_i]``, ``b = q + sum_i P_i [x_O - x_i; 0]`` (``x_O = 0`` without an object),
+    ``P_i`` the six columns of point ``i``.
+    """
+    positions = as_array(positions, "positions", (None, 3))
+    m = positions.shape[0]
+    orientations = quat.check_unit(as_array(orientations, "orientations", (m, 4)), "orientations")
+    P = as_array(P, "P", (None, 6 * m))
+    q = as_array(q, "q", (P.shape[0],))
+    A = np.empty((P.shape[0], 7 * m))
+    b = q.copy()
+    for i in range(m):
+        block = P[:, 6 * i : 6 * i + 6]
+        if object_position is None:
+            A_i, b_i = _pose_frame(block, positions[i], orientations[i], q, c)
+        else:
+            A_i, b_i = _object_frame(block, positions[i], orientations[i], q, object_position, object_orientation, c)
+        A[:, 7 * i : 7 * i + 7] = A_i
+        b += b_i - q
+    return A, b
+
+
+def secondary_inverse(
+    J: object, J_secondary: object, form: str = "prioritised", damping: float = DAMPING
+) -> np.ndarray:
+    """The inverse (n, k) of a secondary Jacobian ``J~`` (k, n) in the null space of the
+    primary ``J`` (m, n): ``N J~^+`` (``form="thesis"``, (3.64)) or ``(J~ N)^+``
+    (``"prioritised"``), for (5.17) and (5.18)."""
+    J_secondary = as_array(J_secondary, "J_secondary", (None, None))
+    return _secondary_inverse(J, J_secondary, form, damping)
+
+
 def null_space_joint(J: object, q: object, damping: float = DAMPING) -> tuple[np.ndarray, np.ndarray]:
     """(5.16) null space of ``J``, configuration target: ``A = N``, ``b = J^+ J q``."""
     J = as_array(J, "J", (None, None))
