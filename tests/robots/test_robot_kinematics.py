@@ -61,9 +61,16 @@ def _rotation_log(rotation):
     return axis / 2 if angle < 1e-12 else axis * angle / (2 * np.sin(angle))
 
 
+#: Link frames checked besides the definition frames (the elbows of the Table 5.1 tests).
+ELBOWS = {"g1": ["left_elbow_link", "right_elbow_link"], "talos": ["arm_left_4_link", "arm_right_4_link"]}
+FD_CASES = [("talos", "floating"), ("talos", "fixed"), ("g1", "fixed")]
+
+
 @pytest.mark.parametrize("backend", ["pinocchio", "mujoco"])
-@pytest.mark.parametrize("case", [("talos", "floating"), ("g1", "fixed")], ids=["talos-floating", "g1-fixed"])
+@pytest.mark.parametrize("case", FD_CASES, ids=["-".join(c) for c in FD_CASES])
 def test_jacobians_match_finite_differences(robots, case, backend):
+    """Hands, feet, tools and elbow links: world-aligned ``[linear; angular]`` Jacobians
+    against central differences of the pose (rotation through its log) to 1e-6."""
     robot = robots[case]
     kin = robot.kinematics(backend)
     rng = np.random.default_rng(11)
@@ -71,7 +78,7 @@ def test_jacobians_match_finite_differences(robots, case, backend):
     for _ in range(3):
         q = robot.random_configuration(rng)
         kin.update(q)
-        analytic = {f: kin.frame_jacobian(f) for f in _task_frames(robot)}
+        analytic = {f: kin.frame_jacobian(f) for f in _task_frames(robot) + ELBOWS[robot.name]}
         com_analytic = kin.com_jacobian()
         numeric = {f: np.zeros((6, kin.nv)) for f in analytic}
         com_numeric = np.zeros((3, kin.nv))
