@@ -232,11 +232,19 @@ def test_relative_pose_is_the_absolute_pose_of_the_object_mapped_target(arms):
     assert np.allclose(A @ np.r_[mu_x, mu_e] + b, A0 @ world + b0, atol=1e-12)
 
 
-@pytest.mark.parametrize("primary", [None, "left_hand"], ids=["5.15", "5.18"])
-def test_a_moving_object_is_followed_to_first_order(arms, primary):
+@pytest.mark.parametrize(
+    "primary, form",
+    [(None, "prioritised"), ("left_hand", "prioritised"), ("left_hand", "thesis")],
+    ids=["5.15", "5.18", "5.18-thesis"],
+)
+def test_a_moving_object_is_followed_to_first_order(arms, primary, form):
     """The object moves between two ticks: the operator with its new pose moves the point to
-    the new target to first order (with the old pose it would not move: ratio 1)."""
-    ratios = moving_object_ratios(arms, primary=primary)
+    the new target to first order (with the old pose it would not move: ratio 1); the
+    thesis's (5.18) does not."""
+    ratios = moving_object_ratios(arms, primary=primary, form=form)
+    if form == "thesis":
+        assert min(p for p, _ in ratios) > 0.05
+        return
     assert _first_order([p for p, _ in ratios]) and _first_order([a for _, a in ratios]), ratios
     assert max(ratios[-1]) < 0.02
 
