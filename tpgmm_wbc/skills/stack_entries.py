@@ -24,11 +24,12 @@ import numpy as np
 
 from ..control.stack import Node, StackBuilder
 from ..control.stack.schema import LEARNED_KEYS, LEARNED_TYPES
-from ..control.tasks import OrientationTask, PositionTask, Task
+from ..control.tasks import OrientationTask, PositionTask, PostureTask, Task
 from ..errors import FileFormatError, InputError
 from ..learning.storage import read_model
 from ..learning.tpgmm import TPGMM
 from .bimanual.skill import BimanualSkill
+from .configuration import ConfigurationModel, ConfigurationSkill
 from .learned_model import LearnedModel
 from .skill import Skill
 
@@ -75,7 +76,12 @@ def _model_io(node: Node, path: Path, metadata: Mapping[str, Any]) -> tuple[list
 
 # ----------------------------------------------------------------------- skill types
 def _bimanual(
-    builder: StackBuilder, node: Node, entries: dict[str, Node], model: TPGMM, tasks: Mapping[str, Task]
+    builder: StackBuilder,
+    node: Node,
+    entries: dict[str, Node],
+    model: TPGMM,
+    metadata: Mapping[str, Any],
+    tasks: Mapping[str, Task],
 ) -> Skill:
     """``type: bimanual``: :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`."""
     obj = entries["object"].mapping(("position", "orientation"), required=("position", "orientation"))
@@ -101,9 +107,43 @@ def _bimanual(
         raise node.error(exc.expected, exc.got) from None
 
 
+def _configuration(
+    builder: StackBuilder,
+    node: Node,
+    entries: dict[str, Node],
+    model: TPGMM,
+    metadata: Mapping[str, Any],
+    tasks: Mapping[str, Task],
+) -> Skill:
+    """``type: configuration``: :class:`~tpgmm_wbc.skills.configuration.ConfigurationSkill`
+    over a posture task of the file on the model's joints."""
+    try:
+        learned = ConfigurationModel.from_file_contents(model, dict(metadata), entries["model"].string())
+    except InputError as exc:
+        raise entries["model"].error(exc.expected, exc.got) from None
+    name = entries["task"].string() if "task" in entries else "configuration"
+    task = tasks.get(name)
+    if not isinstance(task, PostureTask):
+        raise node.child("task", name).error("the name of a posture task of this file", repr(name))
+    if list(task.joints or []) != learned.joints:
+        raise node.child("task", name).error(
+            f"a posture task over the model's joints ({', '.join(learned.joints)})", f"joints {task.joints}"
+        )
+    pose = {"position": (0.0, 0.0, 0.0), "orientation": (1.0, 0.0, 0.0, 0.0)}
+    if "object" in entries:
+        obj = entries["object"].mapping(("position", "orientation"), required=("position", "orientation"))
+        pose = {"position": obj["position"].array((3,)), "orientation": obj["orientation"].array((4,))}
+    delay = entries["delay"].number(minimum=0.0) if "delay" in entries else 0.0
+    try:
+        return ConfigurationSkill(learned, pose["position"], pose["orientation"], task=name, delay=delay)
+    except InputError as exc:
+        raise node.error(exc.expected, exc.got) from None
+
+
 #: Skill types a stack file may name: type -> (extra keys, required keys, builder).
 SKILL_TYPES: dict[str, tuple[tuple[str, ...], tuple[str, ...], Callable[..., Skill]]] = {
     "bimanual": (("object", "tasks", "delay"), ("object",), _bimanual),
+    "configuration": (("object", "task", "delay"), (), _configuration),
 }
 
 
@@ -172,6 +212,6 @@ class SkillEntries:
             kind = item.child("type", item.value["type"]).string(tuple(SKILL_TYPES))
             extra, required, build = SKILL_TYPES[kind]
             entries = item.mapping(("type", "model", *extra), required=("type", "model", *required))
-            model, _ = _read_model(entries["model"], _model_path(builder, entries["model"]))
-            out.append(build(builder, item, entries, model, tasks))
+            model, metadata = _read_model(entries["model"], _model_path(builder, entries["model"]))
+            out.append(build(builder, item, entries, model, metadata, tasks))
         return out
