@@ -1,7 +1,8 @@
 # Unitree G1 on a fixed base grasping and shaking a bottle (thesis ch. 5, Fig. 5.3): a
-# position and an orientation task per tool frame (the palms), the elbows' height for the
-# arms' self-motion, a posture of the upper body (weight 0 until the teacher shakes: it then
-# drives the shoulder pitch joints on a sine and holds every other arm and waist joint), a
+# position and an orientation task per tool frame (the palms), the elbows' lateral position
+# for the arms' self-motion, the right palm's pose relative to the left one and a posture of
+# the upper body (both weight 0 until the teacher shakes: the posture then drives the
+# shoulder pitch joints on a sine and holds the other arm and waist joints), a
 # low-weight posture on all joints and the joint limits. The scripted teacher
 # (tpgmm_wbc.scenarios.shaking.teacher) sets the targets, feed-forwards and weights every
 # tick (docs/method.md, docs/task_stacks.md).
@@ -46,6 +47,12 @@ tasks:
     rows: [1]
     gain: 5.0
     weight: 0.05
+  - name: hands
+    type: relative_pose
+    frame: right_tool
+    root: left_tool
+    gain: 50.0
+    weight: 0.0      # the teacher raises it while shaking: the palms keep their grasp of the bottle
   - name: upper_body
     type: posture
     joints: [waist, left_arm, right_arm]

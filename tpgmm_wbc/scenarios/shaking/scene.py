@@ -44,7 +44,18 @@ BOTTLE_MASS = 0.3  # kg
 #: Height of the tray's top surface, m: G1's fixed base puts the pelvis at 0.79 m, so the
 #: bottle's middle (the grasp height) is about 0.24 m above the pelvis, below the shoulders (1.08 m).
 TRAY_TOP = 0.90
-TRAY_SIZE = (0.40, 0.42, 0.015)  # m: x (away from the robot), y, thickness
+TRAY_SIZE = (0.30, 0.30, 0.015)  # m: x (away from the robot), y, thickness
+#: The start posture (the rest of the robot's home): forearms raised, the palms at about
+#: (0.27, +-0.16, 1.07) m, above the tray and behind its near edge (from G1's home, with the
+#: hands low in front of the hips, they would reach up through the tray).
+START_POSTURE = {
+    "left_shoulder_pitch_joint": 0.0,
+    "right_shoulder_pitch_joint": 0.0,
+    "left_shoulder_roll_joint": 0.5,
+    "right_shoulder_roll_joint": -0.5,
+    "left_elbow_joint": -0.6,
+    "right_elbow_joint": -0.6,
+}
 #: The demonstrations' nominal bottle pose: straight in front of the robot.
 NOMINAL_X, NOMINAL_Y = 0.36, 0.0
 
@@ -163,8 +174,8 @@ def scene_elements(pose: BottlePose = NOMINAL_BOTTLE) -> list:
 
 
 def build_scene() -> ShakeScene:
-    """Compile G1 (fixed base, its home posture) with the tray and the bottle at the nominal pose."""
-    robot = load_robot(ROBOT, base="fixed", scene=scene_elements())
+    """Compile G1 (fixed base, at :data:`START_POSTURE`) with the tray and the bottle at the nominal pose."""
+    robot = load_robot(ROBOT, base="fixed", scene=scene_elements(), posture=START_POSTURE)
     return ShakeScene(robot, robot.home.copy())
 
 
