@@ -1,6 +1,6 @@
 # Unitree G1 on a fixed base grasping and shaking a bottle (thesis ch. 5, Fig. 5.3): a
 # position and an orientation task per tool frame (the palms), the elbows' lateral position
-# for the arms' self-motion, the right palm's pose relative to the left one and a posture of
+# for the arms' self-motion, the waist held upright (weight 1), the right palm's pose relative to the left one and a posture of
 # the upper body (both weight 0 until the teacher shakes: the posture then drives the
 # shoulder pitch joints on a sine and holds the other arm and waist joints), a
 # low-weight posture on all joints and the joint limits. The scripted teacher
@@ -47,6 +47,11 @@ tasks:
     rows: [1]
     gain: 5.0
     weight: 0.05
+  - name: waist
+    type: posture
+    joints: [waist]
+    gain: 5.0
+    weight: 1.0      # keeps the torso upright (target: the start posture's waist)
   - name: hands
     type: relative_pose
     frame: right_tool
