@@ -1,7 +1,7 @@
 # Unitree G1 on a fixed base grasping and shaking a bottle (thesis ch. 5, Fig. 5.3): a
 # position and an orientation task per tool frame (the palms), the elbows' lateral position
-# for the arms' self-motion, the waist held upright (weight 1), the right palm's pose relative to the left one and a posture of
-# the upper body (both weight 0 until the teacher shakes: the posture then drives the
+# for the arms' self-motion, the waist held upright (weight 1), the right palm's pose
+# relative to the left one and a posture of the upper body (both weight 0 until the teacher shakes: the posture then drives the
 # shoulder pitch joints on a sine and holds the other arm and waist joints), a
 # low-weight posture on all joints and the joint limits. The scripted teacher
 # (tpgmm_wbc.scenarios.shaking.teacher) sets the targets, feed-forwards and weights every
