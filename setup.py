@@ -32,8 +32,8 @@ from setuptools.command.build_py import build_py
 PACKAGE = "tpgmm_wbc"
 #: Top-level folder -> folder under the package in the build.
 RESOURCES = {"robots": "resources/robots", "tasks": "resources/tasks"}
-#: Files that are shipped (robot and stack definitions, models and their meshes).
-SUFFIXES = {".yaml", ".yml", ".urdf", ".xml", ".stl", ".obj", ".dae", ".msh"}
+#: Files that are shipped (robot and stack definitions, their meshes, the stacks' learned models).
+SUFFIXES = {".yaml", ".yml", ".urdf", ".xml", ".stl", ".obj", ".dae", ".msh", ".npz"}
 
 
 class build_py_with_resources(build_py):

@@ -140,6 +140,7 @@ def test_help_imports_no_scenario_and_no_physics():
     [
         ("sweeping", ["reproduce", "perturb", "extrapolate", "--video", "--viewer", "--duration"], ["--pairs"]),
         ("two_frames", ["--components"], ["--video", "--viewer", "reproduce"]),
+        ("shaking", ["reproduce", "ablation", "null_space", "--video", "--duration", "--demonstrations"], ["--viewer"]),
         ("planar_priorities", ["--pairs"], ["--video", "--viewer"]),
         ("talos_standing", ["--duration", "--radius", "--frequency", "--video"], ["--viewer", "reproduce"]),
     ],
@@ -151,6 +152,13 @@ def test_each_scenario_has_its_own_help(scenario, present, absent, capsys):
     text = capsys.readouterr().out
     assert all(word in text for word in [*present, "--out", "--json", "--debug"]), text
     assert not any(word in text for word in absent), text
+
+
+def test_the_parser_offers_exactly_the_shaking_experiments():
+    from tpgmm_wbc.cli import SHAKING_EXPERIMENTS
+    from tpgmm_wbc.scenarios import shaking
+
+    assert SHAKING_EXPERIMENTS == shaking.EXPERIMENTS
 
 
 def test_the_parser_offers_exactly_the_sweeping_experiments(tmp_path, monkeypatch, capsys):

@@ -25,6 +25,8 @@ from .errors import TpgmmWbcError
 #: The sweeping scenario's experiments, as :data:`tpgmm_wbc.scenarios.sweeping.EXPERIMENTS`
 #: (kept here so that parsing imports no scenario; tests/test_cli.py checks they agree).
 SWEEPING_EXPERIMENTS = ("reproduce", "perturb", "perturb_impedance", "extrapolate")
+#: The shaking scenario's, as :data:`tpgmm_wbc.scenarios.shaking.EXPERIMENTS`.
+SHAKING_EXPERIMENTS = ("reproduce", "ablation", "null_space")
 
 # Options of the run parser itself, not passed on to the scenario's run().
 _COMMON = ("command", "scenario", "out", "json", "debug")
@@ -82,6 +84,34 @@ def _sweeping(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _shaking(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "experiment",
+        nargs="?",
+        default="all",
+        choices=(*SHAKING_EXPERIMENTS, "all"),
+        help="reproduce: three bottle poses seen in no demonstration; ablation: P = 1 with only the joint "
+        "frame, and with only the bottle frame; null_space: the elbows learned in the palms' null space "
+        "(5.17) against no elbow frame (runs the ablation too); all (default): the three",
+    )
+    parser.add_argument("--video", action="store_true", help="also save reproduce.mp4 (the first new bottle)")
+    parser.add_argument(
+        "--duration",
+        type=_positive,
+        default=None,
+        metavar="S",
+        help="seconds of each reproduction (default: the demonstrations' aligned duration + 0.5 s)",
+    )
+    parser.add_argument(
+        "--demonstrations",
+        dest="n_demonstrations",
+        type=_at_least(2),
+        default=10,
+        metavar="N",
+        help="scripted demonstrations, each for its own bottle pose (default 10)",
+    )
+
+
 def _two_frames(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--components",
@@ -118,6 +148,9 @@ class _Scenario:
 #: and ``summary(metrics) -> str``).
 SCENARIOS = {
     "sweeping": _Scenario("bimanual sweeping on Talos in MuJoCo (thesis ch. 4)", _sweeping),
+    "shaking": _Scenario(
+        "G1 reaches, grasps and shakes a bottle, learned in configuration space (thesis ch. 5)", _shaking
+    ),
     "two_frames": _Scenario("a planar TP-GMM between two moving frames (thesis ch. 3)", _two_frames),
     "planar_priorities": _Scenario(
         "soft weighting of strict hierarchies on a planar 3-link arm (Figs. 6.9, 6.10)", _planar_priorities

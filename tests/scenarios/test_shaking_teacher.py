@@ -47,6 +47,8 @@ def test_grasp_engages_only_within_tolerance_and_carries_the_bottle(scene):
 
     _at(scene, sim, stack, pose, outward=0.005)
     grasp.reset()
+    assert not grasp.update(sim)  # one sample: no speed yet
+    sim.step(1)  # at rest: settled within the tolerance
     assert grasp.update(sim) and grasp.engaged and sim.data.eq_active[eq].all()
     assert grasp.time == pytest.approx(sim.time)
     assert all(d == pytest.approx(0.005, abs=2e-3) and a < 0.01 for d, a in grasp.errors.values())

@@ -145,6 +145,62 @@ def gmr(
         return _regress(x, priors, means, mu_i, mu_o, lower, lower_inv, gain, cond_cov, in_idx.size)
 
 
+class FixedGMR:
+    """:func:`gmr` of one fixed mixture ``(K, D)``, with what depends only on the mixture
+    (the input blocks' Cholesky factors, the gains ``S_OI S_II^-1``, the conditional
+    covariances (3.42)) computed once: for a control loop that conditions the same mixture
+    on a new input every tick. ``FixedGMR(...)(x)`` equals ``gmr(..., x, ...)`` exactly
+    (the same arithmetic on the same factors).
+
+    Args: as :func:`gmr` (``priors (K,)``, ``means (K, D)``, ``covariances (K, D, D)``,
+    ``in_dims``, ``out_dims``).
+    """
+
+    def __init__(self, priors: object, means: object, covariances: object, in_dims: object, out_dims: object = None):
+        means = as_array(means, "means", (None, None))
+        n_components, dim = means.shape
+        covariances = as_array(covariances, "covariances", (n_components, dim, dim))
+        self.priors = as_array(priors, "priors", (n_components,))
+        in_idx = np.atleast_1d(np.asarray(in_dims, dtype=int))
+        if out_dims is None:
+            in_idx, out_idx = dims_complement(in_idx, dim)
+        else:
+            out_idx = np.atleast_1d(np.asarray(out_dims, dtype=int))
+        self.n_in = in_idx.size
+        self.means = means
+        self.mu_i, self.mu_o = means[:, in_idx], means[:, out_idx]
+        s_ii = covariances[:, in_idx[:, None], in_idx]
+        s_oi = covariances[:, out_idx[:, None], in_idx]
+        s_oo = covariances[:, out_idx[:, None], out_idx]
+        self.lower = cholesky(s_ii, "covariances[in, in]")
+        self.lower_inv = np.linalg.inv(self.lower)
+        half = self.lower_inv @ np.swapaxes(s_oi, -1, -2)
+        self.gain = np.swapaxes(np.swapaxes(self.lower_inv, -1, -2) @ half, -1, -2)
+        cond_cov = s_oo - np.swapaxes(half, -1, -2) @ half
+        self.cond_cov = 0.5 * (cond_cov + np.swapaxes(cond_cov, -1, -2))
+
+    def __call__(self, x_in: object) -> GMRResult:
+        """GMR at ``x_in`` (N, |I|) (a 1-D array: N scalar inputs when |I| = 1)."""
+        x = np.asarray(x_in, dtype=float)
+        if x.ndim == 1:
+            x = x[:, None] if self.n_in == 1 else x[None, :]
+        if x.ndim != 2 or x.shape[1] != self.n_in:
+            raise ShapeError("x_in", f"shape (N, {self.n_in})", f"shape {x.shape}")
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            return _regress(
+                x,
+                self.priors,
+                self.means,
+                self.mu_i,
+                self.mu_o,
+                self.lower,
+                self.lower_inv,
+                self.gain,
+                self.cond_cov,
+                self.n_in,
+            )
+
+
 def _regress(x, priors, means, mu_i, mu_o, lower, lower_inv, gain, cond_cov, n_in):
     log_det = np.log(np.diagonal(lower, axis1=-2, axis2=-1)).sum(-1)
     log_const = np.log(priors) - log_det

@@ -147,17 +147,46 @@ def point_frames(
     orientations = quat.check_unit(as_array(orientations, "orientations", (m, 4)), "orientations")
     P = as_array(P, "P", (None, 6 * m))
     q = as_array(q, "q", (P.shape[0],))
-    A = np.empty((P.shape[0], 7 * m))
-    b = q.copy()
+    if object_position is None:
+        x_o, e_o = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+    else:
+        x_o = as_array(object_position, "object_position", (3,))
+        e_o = quat.check_unit(object_orientation, "object_orientation")
+    return stacked_frames(P, positions, orientations, q, x_o, e_o, check_positive(c, "c"))
+
+
+def stacked_frames(
+    P: np.ndarray,
+    positions: np.ndarray,
+    orientations: np.ndarray,
+    q: np.ndarray,
+    x_o: np.ndarray,
+    e_o: np.ndarray,
+    c: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`point_frames` without the checks (per-tick use on checked arrays): ``A = P M``,
+    ``M = blkdiag_i(R_O, c star(H-(conj e_i)) H+(e_O))``, ``b = q + P_pos (x_O - x_i)``."""
+    m = positions.shape[0]
+    M = np.zeros((6 * m, 7 * m))
+    rotation = qk.to_matrix(e_o)
+    turn = qk.hplus(e_o)
+    offsets = np.zeros(6 * m)
     for i in range(m):
-        block = P[:, 6 * i : 6 * i + 6]
-        if object_position is None:
-            A_i, b_i = _pose_frame(block, positions[i], orientations[i], q, c)
-        else:
-            A_i, b_i = _object_frame(block, positions[i], orientations[i], q, object_position, object_orientation, c)
-        A[:, 7 * i : 7 * i + 7] = A_i
-        b += b_i - q
-    return A, b
+        M[6 * i : 6 * i + 3, 7 * i : 7 * i + 3] = rotation
+        M[6 * i + 3 : 6 * i + 6, 7 * i + 3 : 7 * i + 7] = c * qk.hminus(qk.conj(orientations[i]))[1:] @ turn
+        offsets[6 * i : 6 * i + 3] = x_o - positions[i]
+    return P @ M, q + P @ offsets
+
+
+def stacked_positions(
+    P: np.ndarray, positions: np.ndarray, q: np.ndarray, x_o: np.ndarray, e_o: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions only of several points through one inverse ``P`` (n, 3m) (the position rows
+    of (5.14)/(5.15), as (5.3)–(5.4)), unchecked: ``mu = [x_1; ...; x_m]`` in the object's
+    frame, ``A = P blkdiag_i(R_O)``, ``b = q + P (x_O - x_i)``."""
+    m = positions.shape[0]
+    M = np.kron(np.eye(m), qk.to_matrix(e_o))
+    return P @ M, q + P @ (x_o - positions).reshape(3 * m)
 
 
 def secondary_inverse(

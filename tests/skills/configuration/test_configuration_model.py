@@ -8,64 +8,22 @@ import pytest
 
 from tpgmm_wbc.control.model import ControlModel
 from tpgmm_wbc.errors import InputError
-from tpgmm_wbc.geometry import quaternion as quat
 from tpgmm_wbc.learning.task_parameters import TaskParameters
-from tpgmm_wbc.robots import load_robot
 from tpgmm_wbc.skills.configuration import (
     ConfigurationModel,
-    Demonstration,
     JointFrame,
     NullSpaceFrame,
     PointsFrame,
     frame_data,
-    learn,
 )
 
 HANDS = ["left_tool", "right_tool"]
 
 
-@pytest.fixture(scope="module")
-def g1():
-    return load_robot("g1", base="fixed")
-
-
-def _joints(robot):
-    groups = robot.definition.joint_groups
-    return list(groups["waist"]) + list(groups["left_arm"]) + list(groups["right_arm"])
-
-
-def _demos(robot, n=4, steps=60, seed=0):
-    rng = np.random.default_rng(seed)
-    joints = _joints(robot)
-    idx = [robot.joint_names.index(j) for j in joints]
-    t = np.linspace(0.0, 3.0, steps)
-    demos = []
-    for _ in range(n):
-        q = np.tile(robot.home, (steps, 1))
-        amplitude = 0.15 * rng.standard_normal(len(idx))
-        phase = rng.uniform(0, np.pi, len(idx))
-        q[:, idx] += amplitude * np.sin(2 * np.pi * t[:, None] / 3.0 + phase) + 0.2 * t[:, None] / 3.0
-        yaw = rng.uniform(-0.3, 0.3)
-        pose = (np.array([0.35, 0.0, 0.1]) + 0.03 * rng.standard_normal(3), quat.exp(np.array([0, 0, yaw / 2])))
-        demos.append(Demonstration(t, q, pose))
-    return joints, demos
-
-
-def _frames():
-    return [PointsFrame(HANDS, relative=True), JointFrame()]
-
-
-@pytest.fixture(scope="module")
-def learned(g1):
-    joints, demos = _demos(g1)
-    model = learn(g1, demos, _frames(), joints, n_components=3)
-    return joints, demos, model
-
-
-def test_a_demonstrated_configuration_is_its_own_candidate(g1):
+def test_a_demonstrated_configuration_is_its_own_candidate(g1, make_demos):
     """Seen from any frame, a configuration's own local data maps back onto it: ``A X + b = q``
     (the Euler step from q to q's own pose is zero), for (5.13), (5.15) and (5.17)."""
-    joints, demos = _demos(g1, n=1, steps=5)
+    joints, demos = make_demos(g1, n=1, steps=5)
     frames = [PointsFrame(HANDS, relative=True), JointFrame(), NullSpaceFrame(HANDS, ["left_elbow_link"])]
     data = frame_data(g1, frames, joints, demos)[0]
     kin = ControlModel(g1)

@@ -33,6 +33,7 @@ from ..progress import Progress
 from ..run_files import write_runs
 from . import amplitude, figures, learning
 from . import experiments as ex
+from .motion import ShakeMotion
 from .reproduction import SKILL_STACK
 from .runs import run_file
 from .scene import NOMINAL_BOTTLE, build_scene
@@ -40,6 +41,9 @@ from .teacher import bottle_poses, demonstrations, new_poses
 
 EXPERIMENTS = ("reproduce", "ablation", "null_space")
 N_DEMONSTRATIONS = 10
+#: Shake frequencies (Hz) of the table of what GMR over time holds (synthetic joints with the
+#: teacher's phase timing, K = 10 and 20).
+FREQUENCIES = (0.25, 0.35, 0.5, 0.75, 1.0)
 #: A camera in front of the robot, to its left, framing the robot, the tray and the chest.
 VIDEO_VIEW = {"lookat": (0.3, 0.0, 1.0), "distance": 1.9, "azimuth": 150.0, "elevation": -15.0}
 
@@ -93,9 +97,7 @@ def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency
     bar.at(n_demonstrations, 0.0)
 
     aligned = learning.align_runs(robot, runs)
-    models, bic_values = learning.learn_models(
-        robot, aligned, bic_candidates=learning.BIC_CANDIDATES if bic else ()
-    )
+    models, bic_values = learning.learn_models(robot, aligned, bic_candidates=learning.BIC_CANDIDATES if bic else ())
     files = {}
     for name, model in models.items():
         files[name] = outputs.path(f"model/{name}.npz")
@@ -131,10 +133,17 @@ def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency
     if bic_values:
         metrics["learning"]["P2"]["bic"] = {str(k): v for k, v in bic_values.items()}
     if frequency_table:
-        rows = amplitude.amplitude_table()
+        nominal = ShakeMotion()
+        rows = amplitude.amplitude_table(
+            FREQUENCIES, (10, 20), duration=nominal.duration, shake_start=nominal.phase_starts["shake"]
+        )
         metrics["shake_frequency_limit"] = [
-            {"frequency_hz": r.frequency, "n_components": r.n_components, "amplitude_ratio": r.amplitude_ratio,
-             "frequency_ratio": r.frequency_ratio}
+            {
+                "frequency_hz": r.frequency,
+                "n_components": r.n_components,
+                "amplitude_ratio": r.amplitude_ratio,
+                "frequency_ratio": r.frequency_ratio,
+            }
             for r in rows
         ]
         (out / "shake_frequency_limit.md").write_text(amplitude.format_table(rows) + "\n")
@@ -153,9 +162,18 @@ def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency
                 renderer = SceneRenderer(sim, 960, 720, camera=None)
                 renderer.look_at(**VIDEO_VIEW)
                 writer = VideoWriter(renderer, out / "reproduce.mp4", fps=30)
-                observer = lambda s, skill: writer(s)  # noqa: E731
+
+                def observer(sim, skill, writer=writer):
+                    writer(sim)
+
             result, pose_logs = ex.reproduce_poses(
-                scene, files["P2"], new, aligned, duration, progress=lambda i, f: bar.at(len(runs) + 1, (i + f) / 3), observer=observer
+                scene,
+                files["P2"],
+                new,
+                aligned,
+                duration,
+                progress=lambda i, f: bar.at(len(runs) + 1, (i + f) / 3),
+                observer=observer,
             )
             metrics["reproduce"] = {"poses": result}
             if writer is not None:
@@ -243,7 +261,9 @@ def summary(metrics: dict) -> str:
         )
     for row in metrics.get("shake_frequency_limit", []):
         if row["n_components"] == 10:
-            lines.append(f"  GMR K=10 holds a {row['frequency_hz']:.2f} Hz shake at amplitude ratio {row['amplitude_ratio']:.2f}")
+            lines.append(
+                f"  GMR K=10 holds a {row['frequency_hz']:.2f} Hz shake at amplitude ratio {row['amplitude_ratio']:.2f}"
+            )
     lines.append(f"wall time {metrics['wall_time_s']:.0f} s")
     return "\n".join(lines)
 

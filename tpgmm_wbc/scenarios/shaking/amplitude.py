@@ -201,6 +201,7 @@ def amplitude_ratio(
     n_components: int = 10,
     *,
     demonstrations: ShakeDemonstrations | None = None,
+    reg_mode: str = "constant",
     **options: object,
 ) -> AmplitudeRatio:
     """Learn the shake with a GMM over ``[t, q]`` and measure the amplitude GMR keeps.
@@ -211,6 +212,7 @@ def amplitude_ratio(
             equal time bins).
         demonstrations: from :func:`synthetic_demonstrations` at ``frequency``; default made
             here with ``options`` (its keyword arguments).
+        reg_mode: how EM regularises (the configuration skill's ``"constant"``, pbdlib's).
 
     The reproduction is GMR of the joints at every time of the aligned timeline; both
     amplitudes are :func:`shake_amplitude` over the shake window after the ramp, at the
@@ -227,7 +229,7 @@ def amplitude_ratio(
     demos = demonstrations
     m, n, j = demos.joints.shape
     data = np.c_[np.tile(demos.time, m), demos.joints.reshape(m * n, j)]
-    model = GMM.fit(data, n_components, max_iter=MAX_ITER)
+    model = GMM.fit(data, n_components, max_iter=MAX_ITER, reg_mode=reg_mode)
     reproduction = model.regress(demos.time, [0]).mean  # (T_r, J)
 
     t, f = demos.time[demos.window], demos.shake_frequency
@@ -249,6 +251,7 @@ def amplitude_ratio(
 def amplitude_table(
     frequencies: Sequence[float] = (0.25, 0.5, 0.75, 1.0, 1.5),
     components: Sequence[int] = (10, 20),
+    reg_mode: str = "constant",
     **options: object,
 ) -> list[AmplitudeRatio]:
     """:func:`amplitude_ratio` for every frequency and K (the same demonstrations for every
@@ -256,7 +259,7 @@ def amplitude_table(
     rows = []
     for frequency in frequencies:
         demos = synthetic_demonstrations(frequency, **options)
-        rows += [amplitude_ratio(frequency, k, demonstrations=demos) for k in components]
+        rows += [amplitude_ratio(frequency, k, demonstrations=demos, reg_mode=reg_mode) for k in components]
     return rows
 
 

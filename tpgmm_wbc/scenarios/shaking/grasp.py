@@ -13,7 +13,10 @@ the left at ``y = +(radius + PALM_OFFSET)``, the right at ``-(radius + PALM_OFFS
 
 :class:`Grasp` is called once per control tick (by the teacher and by a learned skill's
 reproduction alike). It engages only when *both* hands are within :data:`POSITION_TOLERANCE`
-and :data:`ANGLE_TOLERANCE` of their grasp poses on the bottle's current pose, and then
+and :data:`ANGLE_TOLERANCE` of their grasp poses on the bottle's current pose and have
+settled there (each palm moving slower than :data:`SPEED_TOLERANCE` relative to its grasp
+pose, so a hand passing through the tolerance on its way in does not close the grasp early),
+and then
 enables the two MuJoCo welds, each set to the hand's relative pose of that moment (nothing
 jumps). It is never attached from the start (:func:`.scene.place` switches it off).
 """
@@ -33,6 +36,7 @@ GRASP_HEIGHT = 0.5 * BOTTLE_HEIGHT  # m above the bottle's base: mid height
 PALM_OFFSET = 0.02  # m from the palm frame to the palm's surface (along its normal)
 POSITION_TOLERANCE = 0.015  # m: each palm this close to its grasp position...
 ANGLE_TOLERANCE = float(np.deg2rad(15.0))  # rad: ...and orientation, for the grasp to engage
+SPEED_TOLERANCE = 0.02  # m/s: ...and no palm approaching faster than this (settled on the bottle)
 SIDES = ("left", "right")
 
 
@@ -76,6 +80,7 @@ class Grasp:
     height: float = GRASP_HEIGHT
     position_tolerance: float = POSITION_TOLERANCE
     angle_tolerance: float = ANGLE_TOLERANCE
+    speed_tolerance: float = SPEED_TOLERANCE
     engaged: bool = False
     time: float | None = None
     errors: dict[str, tuple[float, float]] = field(default_factory=dict)
@@ -94,6 +99,7 @@ class Grasp:
             self.height = float(height)
         self.release()
         self.time, self.errors, self.relative = None, {}, {}
+        self._last: tuple[float, dict[str, float]] | None = None  # (time, each palm's distance)
 
     def release(self) -> None:
         """Switch the welds off (the bottle is free again)."""
@@ -120,7 +126,13 @@ class Grasp:
         if self.engaged:
             return True
         errors = self.hand_errors()
-        if all(d <= self.position_tolerance and a <= self.angle_tolerance for d, a in errors.values()):
+        now, last = self.sim.time, self._last
+        self._last = (now, {side: d for side, (d, _) in errors.items()})
+        if last is None or now <= last[0]:
+            return False
+        speed = max(abs(errors[side][0] - last[1][side]) / (now - last[0]) for side in errors)
+        close = all(d <= self.position_tolerance and a <= self.angle_tolerance for d, a in errors.values())
+        if close and speed <= self.speed_tolerance:
             self._engage(errors)
         return self.engaged
 

@@ -45,12 +45,12 @@ class ShakeMotion:
     """
 
     settle: float = 0.3
-    reach: float = 4.5
+    reach: float = 3.5
     grasp: float = 1.5
-    bring: float = 2.0
-    shake: float = 4.5
+    bring: float = 1.5
+    shake: float = 6.0
     amplitude: float = 0.25
-    frequency: float = 0.5
+    frequency: float = 0.25
     ramp: float = 0.5
     grasp_height: float = GRASP_HEIGHT
     outward: float = 0.08

@@ -7,27 +7,13 @@ from pathlib import Path
 import numpy as np
 
 from ...geometry import quaternion as quat
+from ..plotting import pyplot as _plt
+from ..plotting import save as _save
 from . import reproduction as rp
 from .experiments import area_of, euler_zyx, relative_errors
 from .motion import AreaPose
 
 GREY, RED, BLUE = "0.6", "tab:red", "tab:blue"
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    _plt().close(fig)
-    return path
 
 
 def _in_area(area: AreaPose, positions: np.ndarray, quaternions: np.ndarray, reference: np.ndarray | None = None):

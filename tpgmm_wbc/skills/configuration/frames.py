@@ -110,6 +110,8 @@ class PointsFrame(ConfigurationFrame):
     Args:
         points: frame names of the robot definition (or links).
         relative: (5.15) if True, (5.14) otherwise.
+        orientation: False for the points' positions only (local ``[x_i]``, 3 per point:
+            the position rows of the operators).
         c: the orientation map's factor (2 exact, the default; 1 the thesis's (5.5)).
         damping: of the pseudo-inverse (:data:`tpgmm_wbc.learning.jacobian_frames.DAMPING`).
     """
@@ -123,6 +125,7 @@ class PointsFrame(ConfigurationFrame):
         name: str | None = None,
         c: float = jf.EXACT,
         damping: float = jf.DAMPING,
+        orientation: bool = True,
     ):
         points = list(points)
         if not points or len(set(points)) != len(points):
@@ -130,6 +133,7 @@ class PointsFrame(ConfigurationFrame):
         super().__init__(name or ("object" if relative else "poses"))
         self.points = points
         self.relative = bool(relative)
+        self.orientation = bool(orientation)
         self.c = float(c)
         self.damping = float(damping)
         #: (m, 4): each point's local quaternion hemisphere (set by learning)
@@ -141,24 +145,33 @@ class PointsFrame(ConfigurationFrame):
         self._handles = [model.frame(p) for p in self.points]
 
     @property
+    def width(self) -> int:
+        """Local coordinates per point: 7 (pose) or 3 (position)."""
+        return 7 if self.orientation else 3
+
+    @property
     def local_dim(self) -> int:
-        return 7 * len(self.points)
+        return self.width * len(self.points)
 
     def describe(self) -> dict:
         return {
             **super().describe(),
             "points": self.points,
             "relative": self.relative,
+            "orientation": self.orientation,
             "c": self.c,
             "damping": self.damping,
             "references": self.references.tolist(),
         }
 
     # -- per tick ----------------------------------------------------------------------------
-    def jacobian(self, model: ControlModel, handles: Sequence[int] | None = None) -> np.ndarray:
-        """The stacked Jacobian (6m, k) of the points over the skill's joints (5.19)."""
-        handles = self._handles if handles is None else handles
-        return np.vstack([model.frame_jacobian(h)[:, self._v] for h in handles])
+    def jacobian(self, model: ControlModel) -> np.ndarray:
+        """The stacked Jacobian (6m, k) of the points over the skill's joints (5.19); (3m, k),
+        the linear rows, for positions only."""
+        return self._stacked(model, self._handles, 6 if self.orientation else 3)
+
+    def _stacked(self, model: ControlModel, handles: Sequence[int], rows: int) -> np.ndarray:
+        return np.vstack([model.frame_jacobian(h)[:rows, self._v] for h in handles])
 
     def _poses(self, model: ControlModel, object_pose: ObjectPose) -> tuple[np.ndarray, np.ndarray]:
         """Positions (m, 3) and orientations (m, 4), each quaternion in its reference's
@@ -174,12 +187,17 @@ class PointsFrame(ConfigurationFrame):
         return np.asarray(object_pose[1], float) if self.relative else IDENTITY_POSE[1]
 
     def parameters(self, model: ControlModel, object_pose: ObjectPose) -> tuple[np.ndarray, np.ndarray]:
+        return self._through(jf.damped_pinv(self.jacobian(model), self.damping), model, object_pose)
+
+    def _through(self, P: np.ndarray, model: ControlModel, object_pose: ObjectPose) -> tuple[np.ndarray, np.ndarray]:
+        """``(A, b)`` of the points' poses through the inverse ``P`` (k, 6m) (checked once: the
+        object pose by the skill, the rest by construction)."""
+        x_o, e_o = object_pose if self.relative else IDENTITY_POSE
+        if not self.orientation:
+            positions = np.array([model.frame_position(h) for h in self._handles])
+            return jf.stacked_positions(P, positions, model.q[self._q], np.asarray(x_o), np.asarray(e_o))
         positions, orientations = self._poses(model, object_pose)
-        P = jf.damped_pinv(self.jacobian(model), self.damping)
-        q = model.q[self._q]
-        if self.relative:
-            return jf.point_frames(P, positions, orientations, q, object_pose[0], object_pose[1], self.c)
-        return jf.point_frames(P, positions, orientations, q, c=self.c)
+        return jf.stacked_frames(P, positions, orientations, model.q[self._q], np.asarray(x_o), np.asarray(e_o), self.c)
 
     # -- learning ----------------------------------------------------------------------------
     def local_data(self, model: ControlModel, q: np.ndarray, object_pose: ObjectPose) -> np.ndarray:
@@ -187,16 +205,20 @@ class PointsFrame(ConfigurationFrame):
         x_o, e_o = object_pose if self.relative else IDENTITY_POSE
         rotation = quat.to_matrix(e_o)
         out = np.empty((q.shape[0], self.local_dim))
+        w = self.width
         for t, q_t in enumerate(q):
             model.update(q_t)
             for i, h in enumerate(self._handles):
-                out[t, 7 * i : 7 * i + 3] = rotation.T @ (model.frame_position(h) - x_o)
-                out[t, 7 * i + 3 : 7 * i + 7] = qk.mul(qk.conj(np.asarray(e_o, float)), model.frame_pose(h)[:4])
+                out[t, w * i : w * i + 3] = rotation.T @ (model.frame_position(h) - x_o)
+                if self.orientation:
+                    out[t, w * i + 3 : w * i + 7] = qk.mul(qk.conj(np.asarray(e_o, float)), model.frame_pose(h)[:4])
         return self.signed(out)
 
     def signed(self, local: np.ndarray) -> np.ndarray:
         """``local`` (T, 7m) with every quaternion in its reference's hemisphere."""
         local = local.copy()
+        if not self.orientation:
+            return local
         for i in range(len(self.points)):
             e = local[:, 7 * i + 3 : 7 * i + 7]
             e[np.sum(e * self.references[i], axis=-1) < 0] *= -1.0
@@ -206,6 +228,8 @@ class PointsFrame(ConfigurationFrame):
         """Each point's hemisphere from demonstrations' local data (T_m, 7m): the sign-
         aligned mean of its quaternions (first sample of the first demonstration as seed)."""
         stacked = np.concatenate(list(local))
+        if not self.orientation:
+            return
         for i in range(len(self.points)):
             e = stacked[:, 7 * i + 3 : 7 * i + 7]
             seed = e[0]
@@ -240,10 +264,11 @@ class NullSpaceFrame(PointsFrame):
         name: str | None = None,
         c: float = jf.EXACT,
         damping: float = jf.DAMPING,
+        orientation: bool = True,
     ):
         if form not in ("prioritised", "thesis"):
             raise InputError("form", "'prioritised' or 'thesis'", repr(form))
-        super().__init__(points, relative, name or "null_space", c, damping)
+        super().__init__(points, relative, name or "null_space", c, damping, orientation)
         self.primary = list(primary)
         if not self.primary:
             raise InputError("primary", "a non-empty list of frame names", repr(primary))
@@ -258,12 +283,9 @@ class NullSpaceFrame(PointsFrame):
         return {**super().describe(), "primary": self.primary, "form": self.form}
 
     def parameters(self, model: ControlModel, object_pose: ObjectPose) -> tuple[np.ndarray, np.ndarray]:
-        positions, orientations = self._poses(model, object_pose)
-        P = jf.secondary_inverse(self.jacobian(model, self._primary), self.jacobian(model), self.form, self.damping)
-        q = model.q[self._q]
-        if self.relative:
-            return jf.point_frames(P, positions, orientations, q, object_pose[0], object_pose[1], self.c)
-        return jf.point_frames(P, positions, orientations, q, c=self.c)
+        primary = self._stacked(model, self._primary, 6)  # the primary points' full poses
+        P = jf.secondary_inverse(primary, self.jacobian(model), self.form, self.damping)
+        return self._through(P, model, object_pose)
 
 
 def frame_from_description(description: dict) -> ConfigurationFrame:
@@ -281,6 +303,7 @@ def frame_from_description(description: dict) -> ConfigurationFrame:
             "name": description["name"],
             "c": float(description["c"]),
             "damping": float(description["damping"]),
+            "orientation": bool(description.get("orientation", True)),
         }
         if kind == PointsFrame.kind:
             frame = PointsFrame(description["points"], **common)

@@ -24,17 +24,25 @@ import numpy as np
 from ...checks import as_array, check_positive
 from ...errors import InputError
 from ...learning.gaussian import from_information
-from ...learning.gmr import gmr
+from ...learning.gmr import FixedGMR
 from ...learning.storage import PathLike, read_model, save_model
 from ...learning.task_parameters import TaskParameters
 from ...learning.tpgmm import PRODUCT_REG, TPGMM
 from ...robots import Robot
-from .frames import ConfigurationFrame, ObjectPose, PointsFrame, frame_from_description
+from .frames import ConfigurationFrame, JointFrame, ObjectPose, PointsFrame, frame_from_description
 
 SKILL = "configuration"
 #: Default regularisers (variances added to every component, units of the data squared):
 #: time (s^2), positions (m^2), quaternion components, joint angles (rad^2).
 REG_TIME, REG_POSITION, REG_QUATERNION, REG_JOINT = 1e-4, 1e-6, 1e-5, 1e-5
+#: How the regulariser enters EM (:meth:`tpgmm_wbc.learning.gmm.GMM.fit`): ``"constant"``,
+#: added to every covariance after each M-step as pbdlib does. On the shaking demonstrations
+#: (33 local dimensions, K = 10) the default ``"prior"`` (scaled by each component's weight)
+#: let components of the carrying phase collapse onto each other and left three for the shake:
+#: GMR kept 0.69–0.82 of the shoulders' amplitude over ten leave-one-out fits, against
+#: 0.98–0.99 with ``"constant"`` (docs/shaking.md).
+REG_MODE = "constant"
+MAX_ITER = 1000  # EM iterations at most (the 33-D shaking model needs a few hundred for some K)
 
 
 @dataclass
@@ -97,6 +105,7 @@ class ConfigurationModel:
         if len(self.frames) != tpgmm.n_frames:
             raise InputError("frames", f"{tpgmm.n_frames} frames, as the model", f"{len(self.frames)}")
         self._bound_to = None
+        self._regressors: list[FixedGMR] | None = None
 
     def bind(self, model) -> None:
         """Resolve every frame on a control model (once per model)."""
@@ -117,35 +126,51 @@ class ConfigurationModel:
         """Per frame, the GMR over time in local coordinates: means (N, d_j), covariances
         (N, d_j, d_j) at ``times`` (N,) s (clamped to ``[0, duration]``)."""
         t = np.clip(as_array(times, "times", (None,)), 0.0, self.duration)[:, None]
+        if self._regressors is None:  # the mixture's factors, once
+            self._regressors = [
+                FixedGMR(self.tpgmm.priors, m, c, [0]) for m, c in zip(self.tpgmm.means, self.tpgmm.covariances)
+            ]
         out = []
-        for means, covariances in zip(self.tpgmm.means, self.tpgmm.covariances):
-            result = gmr(self.tpgmm.priors, means, covariances, t, [0])
+        for regress in self._regressors:
+            result = regress(t)
             out.append((result.mean, result.covariance))
         return out
 
     def candidates(
-        self, model, object_pose: ObjectPose, local: list[tuple[np.ndarray, np.ndarray]], index: int = 0
-    ) -> Candidates:
-        """Candidates and product from local Gaussians (``local_gmr``, row ``index``) and the
-        frames' operators at the kinematics of the last ``model.update``."""
+        self, model, object_pose: ObjectPose, local: list[tuple[np.ndarray, np.ndarray]]
+    ) -> list[Candidates]:
+        """Candidates and product at every row of ``local`` (:meth:`local_gmr`, N instants),
+        with each frame's operator built once at the kinematics of the last ``model.update``."""
         self.bind(model)
-        means, covariances, precisions = [], [], []
         precision, information = 0.0, 0.0
+        means, covariances, precisions = [], [], []
         for frame, (mu, sigma) in zip(self.frames, local):
             A, b = frame.parameters(model, object_pose)
-            parameters = TaskParameters(A, b, name=frame.name)
-            lam, eta = parameters.information(mu[index], sigma[index])
-            mean, cov = parameters.transform(mu[index], sigma[index])
+            # the joint frame's A = I is its own inverse (no decomposition per tick)
+            parameters = TaskParameters(A, b, A_pinv=A if isinstance(frame, JointFrame) else None, name=frame.name)
+            lam, eta = parameters.information(mu, sigma)  # (N, k, k), (N, k)
+            mean, cov = parameters.transform(mu, sigma)
             means.append(mean)
             covariances.append(cov)
             precisions.append(lam)
             precision, information = precision + lam, information + eta
         mean, covariance = from_information(precision, information, PRODUCT_REG, name="configuration product")
-        return Candidates(0.0, means, covariances, precisions, mean, covariance, [mu[index] for mu, _ in local])
+        return [
+            Candidates(
+                0.0,
+                [m[n] for m in means],
+                [c[n] for c in covariances],
+                [p[n] for p in precisions],
+                mean[n],
+                covariance[n],
+                [mu[n] for mu, _ in local],
+            )
+            for n in range(mean.shape[0])
+        ]
 
     def at(self, time: float, model, object_pose: ObjectPose) -> Candidates:
         """:meth:`candidates` at one time (s)."""
-        result = self.candidates(model, object_pose, self.local_gmr([time]))
+        result = self.candidates(model, object_pose, self.local_gmr([time]))[0]
         result.time = float(time)
         return result
 
@@ -211,7 +236,7 @@ def default_reg(frames: Sequence[ConfigurationFrame]) -> list[np.ndarray]:
     out = []
     for frame in frames:
         if isinstance(frame, PointsFrame):
-            pose = [REG_POSITION] * 3 + [REG_QUATERNION] * 4
+            pose = [REG_POSITION] * 3 + ([REG_QUATERNION] * 4 if frame.orientation else [])
             out.append(np.array([REG_TIME] + pose * len(frame.points)))
         else:
             out.append(np.array([REG_TIME] + [REG_JOINT] * frame.local_dim))
@@ -227,17 +252,20 @@ def learn(
     reg: Sequence[np.ndarray] | None = None,
     seed: int = 0,
     data: list[list[np.ndarray]] | None = None,
+    reg_mode: str = REG_MODE,
 ) -> ConfigurationModel:
     """Fit a configuration-space TP-GMM (EM initialised by time bins) on ``demos``.
 
     Args:
         robot: the robot (or a control model) whose kinematics give the frames' data.
         data: precomputed :func:`frame_data` (for several fits on the same data).
+        reg_mode: see :data:`REG_MODE`.
     """
     if not demos:
         raise InputError("demos", "at least one demonstration", "none")
     data = data if data is not None else frame_data(robot, frames, joints, demos)
     local = [np.concatenate([per_demo[j] for per_demo in data]) for j in range(len(frames))]
-    tpgmm = TPGMM.fit(local, n_components, reg=list(reg) if reg is not None else default_reg(frames), seed=seed)
+    regs = list(reg) if reg is not None else default_reg(frames)
+    tpgmm = TPGMM.fit(local, n_components, reg=regs, seed=seed, reg_mode=reg_mode, max_iter=MAX_ITER)
     duration = float(min(d.time[-1] for d in demos))
     return ConfigurationModel(tpgmm, frames, joints, duration)

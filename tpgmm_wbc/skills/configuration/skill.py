@@ -86,8 +86,7 @@ class ConfigurationSkill(Skill):
     def update(self, time: float, dt: float, model: ControlModel) -> Mapping[str, TaskCommand]:
         t = self.clock(time)
         local = self.model.local_gmr([t, t + dt])
-        now = self.model.candidates(model, self.object_pose, local, 0)
-        ahead = self.model.candidates(model, self.object_pose, local, 1)
+        now, ahead = self.model.candidates(model, self.object_pose, local)  # one operator per frame
         now.time = t
         self.last = now
         velocity = (ahead.mean - now.mean) / dt

@@ -1,0 +1,158 @@
+"""The shaking scenario's experiments (thesis §5.3), each a few physics runs of the skill.
+
+* ``reproduce``: the P = 2 model for three bottle poses seen in no demonstration;
+* ``ablation``: P = 1 with only the joint frame, and with only the bottle frame, for the
+  first new pose;
+* ``null_space``: both elbows' poses learned in the null space of the palms (5.17) next to
+  the bottle frame, against the bottle frame alone: the elbows follow their demonstrated
+  poses and the palms move as without them (a null-space operator at work).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from ...control.model import ControlModel
+from ...skills.configuration import ConfigurationModel
+from .learning import ELBOWS, PALMS, AlignedDemonstrations
+from .metrics import PHASES, grasp_errors, run_metrics
+from .reproduction import RunLog, reproduce
+from .scene import BottlePose, ShakeScene
+
+Progress = Callable[[float], None] | None
+
+
+def reproduce_poses(
+    scene: ShakeScene,
+    model_file: Path,
+    poses: list[BottlePose],
+    aligned: AlignedDemonstrations,
+    duration: float | None = None,
+    progress: Callable[[int, float], None] | None = None,
+    observer=None,
+) -> tuple[list[dict], list[RunLog]]:
+    """One run per pose; ``reproduce.poses[i]`` metrics and the logs."""
+    metrics, logs = [], []
+    for i, pose in enumerate(poses):
+        log = reproduce(
+            scene,
+            model_file,
+            pose,
+            duration,
+            observer=observer if i == 0 else None,
+            progress=None if progress is None else (lambda f, i=i: progress(i, f)),
+        )
+        metrics.append(run_metrics(log, pose, aligned))
+        logs.append(log)
+    return metrics, logs
+
+
+def ablation(
+    scene: ShakeScene,
+    model_files: dict[str, Path],
+    pose: BottlePose,
+    aligned: AlignedDemonstrations,
+    duration: float | None = None,
+    progress: Progress = None,
+) -> tuple[dict, dict[str, RunLog]]:
+    """``joint_frame_only`` and ``bottle_frame_only`` for ``pose``."""
+    metrics, logs = {}, {}
+    names = ("joint_frame_only", "bottle_frame_only")
+    for k, name in enumerate(names):
+        log = reproduce(
+            scene,
+            model_files[name],
+            pose,
+            duration,
+            progress=None if progress is None else (lambda f, k=k: progress((k + f) / len(names))),
+        )
+        metrics[name] = run_metrics(log, pose, aligned)
+        logs[name] = log
+    return metrics, logs
+
+
+def _points(robot, joints: list[str], q: np.ndarray, points: list[str]) -> np.ndarray:
+    """World positions (N, m, 3) of ``points`` at skill-joint configurations ``q`` (N, k)
+    (the other joints at home; fixed base)."""
+    kin = ControlModel(robot)
+    handles = [kin.frame(p) for p in points]
+    columns = [robot.joint_names.index(j) for j in joints]
+    full = np.tile(robot.home, (q.shape[0], 1))
+    full[:, columns] = q
+    out = np.empty((q.shape[0], len(points), 3))
+    for t, q_t in enumerate(full):
+        kin.update(q_t)
+        out[t] = [kin.frame_position(h) for h in handles]
+    return out
+
+
+def null_space(
+    scene: ShakeScene,
+    model_file: Path,
+    pose: BottlePose,
+    aligned: AlignedDemonstrations,
+    without: RunLog,
+    duration: float | None = None,
+    progress: Progress = None,
+) -> tuple[dict, dict[str, dict[str, np.ndarray]]]:
+    """The null-space model's run against ``without`` (the bottle frame alone, same pose).
+
+    Metrics over the reach-and-grasp phase: each run's elbow distance to the elbows' learned
+    mean pose (the (5.17) frame's GMR), the palms' distance between the two runs, and each
+    run's grasp errors. Returns the metrics and the series for the figure.
+    """
+    robot = scene.robot
+    model = ConfigurationModel.load(model_file)
+    log = reproduce(scene, model_file, pose, duration, progress=progress)
+    runs = {"null_space": log.arrays(), "bottle_frame_only": without.arrays()}
+    series: dict[str, dict[str, np.ndarray]] = {}
+    start, end = (aligned.phases[p] for p in PHASES["reach_grasp"])
+    elbow_frame = model.frames[1]
+    metrics: dict = {"secondary_points": ELBOWS, "primary_points": PALMS, "form": elbow_frame.form}
+    for name, rows in runs.items():
+        t = rows["time"]
+        window = (t >= start) & (t < end)
+        elbows = _points(robot, log.joints, rows["q"], ELBOWS)
+        palms = np.stack([rows["left_position"], rows["right_position"]], axis=1)
+        learned = model.local_gmr(t)[1][0]  # (N, m w): the elbows' learned mean positions (or poses)
+        w = elbow_frame.width
+        target = np.stack([learned[:, w * i : w * i + 3] for i in range(len(ELBOWS))], axis=1)
+        error = np.linalg.norm(elbows - target, axis=2)[window]
+        series[name] = {
+            "time": t,
+            "left_elbow": elbows[:, 0],
+            "right_elbow": elbows[:, 1],
+            "left_palm": palms[:, 0],
+            "right_palm": palms[:, 1],
+        }
+        run_log = log if name == "null_space" else without
+        distance, angle = grasp_errors(run_log, pose)
+        metrics[name] = {
+            "elbow_error_mean_m": float(error.mean()),
+            "elbow_error_max_m": float(error.max()),
+            "grasp_position_error_m": distance,
+            "grasp_orientation_error_deg": angle,
+            "grasp_engaged": run_log.grasp_time is not None,
+        }
+    a, b = series["null_space"], series["bottle_frame_only"]
+    n = min(a["time"].size, b["time"].size)
+    window = (a["time"][:n] >= start) & (a["time"][:n] < end)
+    gap = np.max([np.linalg.norm(a[f"{s}_palm"][:n] - b[f"{s}_palm"][:n], axis=1)[window] for s in ("left", "right")])
+    metrics["palm_gap_max_m"] = float(gap)
+    metrics["elbow_error_ratio"] = float(
+        metrics["null_space"]["elbow_error_mean_m"] / metrics["bottle_frame_only"]["elbow_error_mean_m"]
+    )
+    metrics["ticks"] = dict(log.statuses)
+    demos = [
+        _points(robot, log.joints, d.q[:, [robot.joint_names.index(j) for j in log.joints]], ELBOWS)
+        for d in aligned.demos
+    ]
+    series["demonstrations"] = {
+        "time": aligned.time,
+        "left_elbow": np.array([d[:, 0] for d in demos]),
+        "right_elbow": np.array([d[:, 1] for d in demos]),
+    }
+    return metrics, series
