@@ -190,13 +190,19 @@ def stacked_positions(
 
 
 def secondary_inverse(
-    J: object, J_secondary: object, form: str = "prioritised", damping: float = DAMPING
+    J: object,
+    J_secondary: object,
+    form: str = "prioritised",
+    damping: float = DAMPING,
+    floor: float = SINGULAR_FLOOR,
 ) -> np.ndarray:
     """The inverse (n, k) of a secondary Jacobian ``J~`` (k, n) in the null space of the
     primary ``J`` (m, n): ``N J~^+`` (``form="thesis"``, (3.64)) or ``(J~ N)^+``
-    (``"prioritised"``), for (5.17) and (5.18)."""
+    (``"prioritised"``), for (5.17) and (5.18). ``floor``: singular values of the inverted
+    matrix below it are dropped (an algorithmic singularity of the secondary task: a
+    direction it can barely move in gets no step, rather than a huge one)."""
     J_secondary = as_array(J_secondary, "J_secondary", (None, None))
-    return _secondary_inverse(J, J_secondary, form, damping)
+    return _secondary_inverse(J, J_secondary, form, damping, floor)
 
 
 def null_space_joint(J: object, q: object, damping: float = DAMPING) -> tuple[np.ndarray, np.ndarray]:
@@ -207,14 +213,16 @@ def null_space_joint(J: object, q: object, damping: float = DAMPING) -> tuple[np
     return np.eye(J.shape[1]) - pinv @ J, pinv @ (J @ q)
 
 
-def _secondary_inverse(J: object, J_secondary: np.ndarray, form: str, damping: float) -> np.ndarray:
+def _secondary_inverse(
+    J: object, J_secondary: np.ndarray, form: str, damping: float, floor: float = SINGULAR_FLOOR
+) -> np.ndarray:
     """``N J~^+`` (the thesis's, 3.64) or ``(J~ N)^+`` (prioritised), (n, 6), with ``N`` the
     null space of the primary ``J`` (m, n)."""
     N = null_space(as_array(J, "J", (None, J_secondary.shape[1])), damping)
     if form == "thesis":
-        return N @ damped_pinv(J_secondary, damping)
+        return N @ damped_pinv(J_secondary, damping, floor)
     if form == "prioritised":
-        return damped_pinv(J_secondary @ N, damping)
+        return damped_pinv(J_secondary @ N, damping, floor)
     raise InputError("form", "'thesis' or 'prioritised'", repr(form))
 
 

@@ -77,6 +77,7 @@ def run(
         raise InputError("n_demonstrations", "at least 2", repr(n_demonstrations))
     if "null_space" in chosen and "ablation" not in chosen:
         chosen = (*chosen, "ablation")  # its comparison run is the bottle-frame ablation's
+    chosen = tuple(e for e in EXPERIMENTS if e in chosen)
     stages = [f"demonstration {i + 1}/{n_demonstrations}" for i in range(n_demonstrations)] + ["learning"]
     stages += list(chosen) + ["figures"]
     with RunOutputs(out_dir) as outputs, Progress(stages, enabled=progress) as bar:
@@ -151,8 +152,13 @@ def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency
 
     new = new_poses(NOMINAL_BOTTLE)
     dt = 0.002
+
+    def stage(experiment: str) -> int:  # the progress bar's stage of an experiment
+        return n_demonstrations + 1 + chosen.index(experiment)
+
     logs, run_files = {}, {}
     for name in chosen:
+        here = stage(name)
         if name == "reproduce":
             writer, observer = None, None
             if video:
@@ -172,7 +178,7 @@ def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency
                 new,
                 aligned,
                 duration,
-                progress=lambda i, f: bar.at(len(runs) + 1, (i + f) / 3),
+                progress=lambda i, f, k=here: bar.at(k, (i + f) / len(new)),
                 observer=observer,
             )
             metrics["reproduce"] = {"poses": result}
@@ -183,18 +189,27 @@ def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency
                 run_files[f"reproduce_{i}"] = run_file(f"reproduce_{i}", log, pose, "P2", dt)
             logs["reproduce"] = pose_logs
         elif name == "ablation":
-            result, ablation_logs = ex.ablation(scene, files, new[0], aligned, duration)
+            result, ablation_logs = ex.ablation(
+                scene, files, new, aligned, duration, progress=lambda f, k=here: bar.at(k, f)
+            )
             metrics["ablation"] = result
-            for model_name, log in ablation_logs.items():
-                run_files[f"ablation_{model_name}"] = run_file(f"ablation_{model_name}", log, new[0], model_name, dt)
+            for model_name, per_pose in ablation_logs.items():
+                for i, (log, pose) in enumerate(zip(per_pose, new)):
+                    key = f"ablation_{model_name}_{i}"
+                    run_files[key] = run_file(key, log, pose, model_name, dt)
             logs["ablation"] = ablation_logs
-        bar.next()
-    if "null_space" in chosen:
-        result, series = ex.null_space(
-            scene, files["null_space"], new[0], aligned, logs["ablation"]["bottle_frame_only"], duration
-        )
-        metrics["null_space"] = result
-        logs["null_space"] = series
+        else:
+            result, series = ex.null_space(
+                scene,
+                files["null_space"],
+                new[0],
+                aligned,
+                logs["ablation"]["bottle_frame_only"][0],
+                duration,
+                progress=lambda f, k=here: bar.at(k, f),
+            )
+            metrics["null_space"] = result
+            logs["null_space"] = series
         bar.next()
     metrics["runs"] = write_runs(outputs, run_files)
 
@@ -210,7 +225,7 @@ def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency
             paths.append(
                 figures.fig_ablation(
                     out,
-                    {"P2": first, **{k: v.arrays() for k, v in logs["ablation"].items()}},
+                    {"P2": first, **{k: v[0].arrays() for k, v in logs["ablation"].items()}},
                     joints,
                     aligned,
                 )

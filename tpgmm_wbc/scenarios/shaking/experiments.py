@@ -50,27 +50,40 @@ def reproduce_poses(
     return metrics, logs
 
 
+ABLATIONS = ("joint_frame_only", "bottle_frame_only")
+
+
 def ablation(
     scene: ShakeScene,
     model_files: dict[str, Path],
-    pose: BottlePose,
+    poses: list[BottlePose],
     aligned: AlignedDemonstrations,
     duration: float | None = None,
     progress: Progress = None,
-) -> tuple[dict, dict[str, RunLog]]:
-    """``joint_frame_only`` and ``bottle_frame_only`` for ``pose``."""
-    metrics, logs = {}, {}
-    names = ("joint_frame_only", "bottle_frame_only")
-    for k, name in enumerate(names):
-        log = reproduce(
-            scene,
-            model_files[name],
-            pose,
-            duration,
-            progress=None if progress is None else (lambda f, k=k: progress((k + f) / len(names))),
-        )
-        metrics[name] = run_metrics(log, pose, aligned)
-        logs[name] = log
+) -> tuple[dict, dict[str, list[RunLog]]]:
+    """Each of :data:`ABLATIONS` for every pose: per model, the metrics of each pose
+    (``poses``) and their means over the poses of the issue's two numbers."""
+    metrics: dict = {}
+    logs: dict[str, list[RunLog]] = {}
+    runs = len(ABLATIONS) * len(poses)
+    for k, name in enumerate(ABLATIONS):
+        per_pose = []
+        for i, pose in enumerate(poses):
+            done = k * len(poses) + i
+            log = reproduce(
+                scene,
+                model_files[name],
+                pose,
+                duration,
+                progress=None if progress is None else (lambda f, d=done: progress((d + f) / runs)),
+            )
+            per_pose.append(run_metrics(log, pose, aligned))
+            logs.setdefault(name, []).append(log)
+        metrics[name] = {
+            "grasp_position_error_m": float(np.mean([m["grasp_position_error_m"] for m in per_pose])),
+            "shoulder_amplitude_ratio": float(np.mean([m["shoulder_amplitude_ratio"] for m in per_pose])),
+            "poses": per_pose,
+        }
     return metrics, logs
 
 

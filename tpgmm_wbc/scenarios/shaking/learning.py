@@ -43,8 +43,10 @@ BIC_CANDIDATES = (6, 8, 10, 12, 14)
 PALMS = [HAND_FRAMES["left"], HAND_FRAMES["right"]]
 ELBOWS = ["left_elbow_link", "right_elbow_link"]
 MODELS = ("P2", "joint_frame_only", "bottle_frame_only", "null_space")
-#: Damping (m/rad, of the singular values of ``J~ N``) of the elbows' null-space inverse.
-SECONDARY_DAMPING = 1e-6
+#: Singular values of the elbows' ``J~ N`` (m/rad) below this get no step: near such an
+#: algorithmic singularity the candidate's step (~1/s) and its variance blow up together, and
+#: with no other frame constraining that direction the product follows the step.
+SECONDARY_FLOOR = 0.02
 
 
 def skill_joints(robot: Robot) -> list[str]:
@@ -61,7 +63,7 @@ def model_frames(name: str) -> list[ConfigurationFrame]:
         "bottle_frame_only": lambda: [PointsFrame(PALMS, relative=True, name="bottle")],
         "null_space": lambda: [
             PointsFrame(PALMS, relative=True, name="bottle"),
-            NullSpaceFrame(PALMS, ELBOWS, name="elbows", orientation=False, damping=SECONDARY_DAMPING),
+            NullSpaceFrame(PALMS, ELBOWS, name="elbows", orientation=False, floor=SECONDARY_FLOOR),
         ],
     }
     return frames[name]()

@@ -27,7 +27,7 @@ from .reproduction import RunLog
 from .scene import TRAY_TOP, BottlePose
 
 LIFT = 0.05  # m: the bottle's base this far above the tray top counts as lifted
-HELD_SPREAD = 0.005  # m: while shaking, the bottle's offset from the palms' midpoint varies less
+HELD_SPREAD = 0.005  # m: while shaking, the bottle's position in the palm's frame varies less
 MIN_SAMPLES = 50  # samples (0.5 s) of shaking at least, for its amplitude and frequency
 PHASES = {"reach_grasp": ("reach", "bring"), "shaking": ("shake", "end")}
 
@@ -52,16 +52,21 @@ def grasp_errors(log: RunLog, pose: BottlePose) -> tuple[float, float]:
 
 
 def bottle_held(log: RunLog, aligned: AlignedDemonstrations) -> dict[str, float | bool]:
-    """Lift (m above the tray), the spread (m) of the bottle's offset from the palms' midpoint
-    while shaking, and whether the bottle counts as grasped."""
+    """Lift (m above the tray), the spread (m) of the bottle's position in the left palm's
+    frame while shaking (0 for a bottle that moves rigidly with the palm), and whether the
+    bottle counts as grasped: the grasp engaged, the bottle left the tray by :data:`LIFT` and
+    moved with the palm within :data:`HELD_SPREAD`."""
     rows = log.arrays()
     lift = float(rows["bottle_position"][:, 2].max() - TRAY_TOP)
     shaking = _window(rows["time"], aligned, "shaking")
-    midpoint = 0.5 * (rows["left_position"] + rows["right_position"])
-    offset = rows["bottle_position"][shaking] - midpoint[shaking]
-    spread = float(np.linalg.norm(offset - offset.mean(axis=0), axis=1).max()) if shaking.any() else float("nan")
+    if shaking.sum() < MIN_SAMPLES:
+        return {"bottle_lift_m": lift, "bottle_in_palm_spread_m": float("nan"), "bottle_grasped": False}
+    rotations = quat.to_matrix(rows["left_orientation"][shaking])  # (N, 3, 3)
+    offset = rows["bottle_position"][shaking] - rows["left_position"][shaking]
+    in_palm = np.einsum("nji,nj->ni", rotations, offset)
+    spread = float(np.linalg.norm(in_palm - in_palm.mean(axis=0), axis=1).max())
     grasped = bool(log.grasp_time is not None and lift > LIFT and spread < HELD_SPREAD)
-    return {"bottle_lift_m": lift, "bottle_offset_spread_m": spread, "bottle_grasped": grasped}
+    return {"bottle_lift_m": lift, "bottle_in_palm_spread_m": spread, "bottle_grasped": grasped}
 
 
 def _window(time: np.ndarray, aligned: AlignedDemonstrations, phase: str, after_ramp: bool = False) -> np.ndarray:
@@ -139,6 +144,7 @@ def run_metrics(log: RunLog, pose: BottlePose, aligned: AlignedDemonstrations) -
         "ticks": dict(log.statuses),
         "torque_saturated_steps": log.saturated_steps,
         "tick_median_ms": float(np.median(log.tick_seconds) * 1e3) if log.tick_seconds else None,
+        "tick_with_physics_median_ms": float(np.median(log.tick_total) * 1e3) if log.tick_total else None,
     }
     if log.reasons:
         metrics["reasons"] = log.reasons

@@ -65,7 +65,8 @@ class RunLog:
     grasp_time: float | None = None
     grasp_errors: dict[str, tuple[float, float]] = field(default_factory=dict)
     saturated_steps: int = 0
-    tick_seconds: list[float] = field(default_factory=list)
+    tick_seconds: list[float] = field(default_factory=list)  # per tick without the physics
+    tick_total: list[float] = field(default_factory=list)  # with it (real time: below the tick)
 
     def add(self, **values: object) -> None:
         for key, value in values.items():
@@ -112,6 +113,7 @@ def reproduce(
             log.reasons.append(f"tick {report.tick}: {report.status.value}: {report.reason}")
         if report.timing is not None:
             log.tick_seconds.append(report.timing.total - report.timing.physics)
+            log.tick_total.append(report.timing.total)
         grasp.update(sim)
         if observer is not None:
             observer(sim, skill)

@@ -251,6 +251,8 @@ class NullSpaceFrame(PointsFrame):
         primary: points whose motion has priority (e.g. both hands).
         points: the secondary points (e.g. the elbows), absolute (5.17, ``relative=False``,
             the default) or relative to the object (5.18).
+        floor: singular values of ``J~ N`` (m/rad) below it get no step
+            (:func:`~tpgmm_wbc.learning.jacobian_frames.secondary_inverse`).
     """
 
     kind = "null_space"
@@ -265,10 +267,12 @@ class NullSpaceFrame(PointsFrame):
         c: float = jf.EXACT,
         damping: float = jf.DAMPING,
         orientation: bool = True,
+        floor: float = jf.SINGULAR_FLOOR,
     ):
         if form not in ("prioritised", "thesis"):
             raise InputError("form", "'prioritised' or 'thesis'", repr(form))
         super().__init__(points, relative, name or "null_space", c, damping, orientation)
+        self.floor = float(floor)
         self.primary = list(primary)
         if not self.primary:
             raise InputError("primary", "a non-empty list of frame names", repr(primary))
@@ -280,11 +284,11 @@ class NullSpaceFrame(PointsFrame):
         self._primary = [model.frame(p) for p in self.primary]
 
     def describe(self) -> dict:
-        return {**super().describe(), "primary": self.primary, "form": self.form}
+        return {**super().describe(), "primary": self.primary, "form": self.form, "floor": self.floor}
 
     def parameters(self, model: ControlModel, object_pose: ObjectPose) -> tuple[np.ndarray, np.ndarray]:
         primary = self._stacked(model, self._primary, 6)  # the primary points' full poses
-        P = jf.secondary_inverse(primary, self.jacobian(model), self.form, self.damping)
+        P = jf.secondary_inverse(primary, self.jacobian(model), self.form, self.damping, self.floor)
         return self._through(P, model, object_pose)
 
 
@@ -308,7 +312,13 @@ def frame_from_description(description: dict) -> ConfigurationFrame:
         if kind == PointsFrame.kind:
             frame = PointsFrame(description["points"], **common)
         elif kind == NullSpaceFrame.kind:
-            frame = NullSpaceFrame(description["primary"], description["points"], form=description["form"], **common)
+            frame = NullSpaceFrame(
+                description["primary"],
+                description["points"],
+                form=description["form"],
+                floor=float(description.get("floor", jf.SINGULAR_FLOOR)),
+                **common,
+            )
         else:
             raise InputError("frame kind", "'joints', 'points' or 'null_space'", repr(kind))
         frame.references = as_array(description["references"], "references", (len(frame.points), 4))
