@@ -30,4 +30,4 @@ skills:
   - type: configuration
     model: models/g1_shaking.npz
     task: configuration
-    object: {position: [0.42, 0.0, 0.9], orientation: [1.0, 0.0, 0.0, 0.0]}   # the bottle's (tray's) pose
+    object: {position: [0.36, 0.0, 0.9], orientation: [1.0, 0.0, 0.0, 0.0]}   # the nominal bottle (tray) pose

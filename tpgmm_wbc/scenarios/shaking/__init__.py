@@ -160,7 +160,7 @@ def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency
     for name in chosen:
         here = stage(name)
         if name == "reproduce":
-            writer, observer = None, None
+            writer, observer, sim = None, None, None
             if video:
                 from ...simulation import SceneRenderer, VideoWriter
 
@@ -180,6 +180,7 @@ def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency
                 duration,
                 progress=lambda i, f, k=here: bar.at(k, (i + f) / len(new)),
                 observer=observer,
+                sim=sim,
             )
             metrics["reproduce"] = {"poses": result}
             if writer is not None:

@@ -33,8 +33,10 @@ def reproduce_poses(
     duration: float | None = None,
     progress: Callable[[int, float], None] | None = None,
     observer=None,
+    sim=None,
 ) -> tuple[list[dict], list[RunLog]]:
-    """One run per pose; ``reproduce.poses[i]`` metrics and the logs."""
+    """One run per pose; ``reproduce.poses[i]`` metrics and the logs. ``observer`` (e.g. a
+    video writer of ``sim``'s renderer) watches the first run, on ``sim``."""
     metrics, logs = [], []
     for i, pose in enumerate(poses):
         log = reproduce(
@@ -42,6 +44,7 @@ def reproduce_poses(
             model_file,
             pose,
             duration,
+            sim=sim if i == 0 else None,
             observer=observer if i == 0 else None,
             progress=None if progress is None else (lambda f, i=i: progress(i, f)),
         )
