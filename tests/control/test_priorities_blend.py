@@ -57,8 +57,8 @@ def test_blend_equals_equation_6_6(setup, form):
     A2 = np.hstack([np.linalg.pinv(JR), (np.eye(JR.shape[1]) - np.linalg.pinv(JR) @ JR) @ np.linalg.pinv(JL)])
     mu1, mu2 = np.concatenate([bL, bR]), np.concatenate([bR, bL])  # each candidate's task order
     H = A1 @ gammas[0] @ A1.T + A2 @ gammas[1] @ A2.T + DAMPING * np.eye(JL.shape[1])
-    if form == "thesis":  # (6.6) as printed
-        g = A1 @ gammas[0] @ mu1 + A2 @ gammas[1] @ mu2
+    if form == "thesis":  # (6.6) as printed, each candidate's mean projected (6.9)
+        g = A1 @ gammas[0] @ np.vstack([JL, JR]) @ A1 @ mu1 + A2 @ gammas[1] @ np.vstack([JR, JL]) @ A2 @ mu2
     else:  # targets A_j mu_j with joint-space weights A_j Gamma_j A_j^T
         g = A1 @ gammas[0] @ A1.T @ A1 @ mu1 + A2 @ gammas[1] @ A2.T @ A2 @ mu2
     expected = np.linalg.solve(H, g)

@@ -20,16 +20,18 @@ the damping ``lambda``, the controller's ``damping``). Two forms:
   ``v = (sum_j A_j Gamma_j A_j^T + lambda I)^-1 sum_j A_j Gamma_j A_j^T A_j mu_j``.
   One dominant candidate gives exactly its strict solution.
 * ``form="thesis"``: (6.6) as printed,
-  ``v = (sum_j A_j Gamma_j A_j^T + lambda I)^-1 sum_j A_j Gamma_j mu_j``, the minimiser of
-  ``sum_j || A_j^T v - mu_j ||^2_Gamma_j + lambda ||v||^2`` (a linear task with matrix
-  ``A_j^T``). It equals the joint form when ``A_j^T A_j = I``; otherwise it rescales each
-  column of ``A_j`` by the inverse of its squared norm, which amplifies a secondary task near
-  a singularity (where its column ``N_1 J_2^+`` vanishes): on the planar arm of §6.3.4 it
-  never leaves the orientation-first solution (:mod:`tpgmm_wbc.scenarios.planar_priorities`).
+  ``v = (sum_j A_j Gamma_j A_j^T + lambda I)^-1 sum_j A_j Gamma_j mu^(j)``, the minimiser of
+  ``sum_j || A_j^T v - mu^(j) ||^2_Gamma_j + lambda ||v||^2`` (a linear task with matrix
+  ``A_j^T``), where ``mu^(j)`` is the candidate's own statistic: the desired task rates
+  projected into it, ``mu^(j) = J_bar A_j mu`` (6.9), ``J_bar = [J_1; ...; J_NT]`` — the
+  task-space effect the strict hierarchy j would have (thesis §6.2, around (6.6) and (6.9)).
+  (An earlier reading put the raw rates ``mu`` there; with it the planar arm of §6.3.4 never
+  left the orientation-first solution under continuation.)
 
-``mu_j`` is the stacked desired task rates ``b_k`` of the ordered tasks (their
-``M xi_ff - K e``), plus an optional learned offset (the local mean of frame j; the
-thesis's ``b_j = A_j [x^O - x]`` of (6.7), (6.10) is this with ``mu = K (x^O - x)``).
+``mu`` is the stacked desired task rates ``b_k`` of the ordered tasks (their
+``M xi_ff - K e``); an optional learned offset (the local mean of frame j, in its projected
+coordinates) is added to ``mu^(j)``. The thesis's ``b_j = A_j [x^O - x]`` of (6.7), (6.10) is
+the joint form's ``A_j mu`` with ``mu = K (x^O - x)``.
 """
 
 from __future__ import annotations
@@ -179,9 +181,12 @@ class HierarchyTask(Task):
             jacobians.append(jac)
             mu[offset : offset + task.dim] = b
             offset += task.dim
-        mu += self.offset
         self.hierarchy = hierarchy_matrix(jacobians, self.compensated, self.pinv_damping, self.rcond)
         self.jacobian = self.hierarchy.T
         if self.form == "joint":
+            mu += self.offset
             mu[:] = self.jacobian @ (self.hierarchy @ mu)
+        else:  # (6.6) with the candidate's projected mean mu^(j) = J_bar A_j mu (6.9)
+            mu[:] = np.vstack(jacobians) @ (self.hierarchy @ mu)
+            mu += self.offset
         return self.jacobian, mu
