@@ -102,3 +102,43 @@ def test_hierarchy_matrices_have_the_strict_task_space_effect():
     A3 = hierarchy_matrix([J1, J2, J3])
     stacked = np.vstack([J1, J2])
     assert np.abs(stacked @ A3[:, 5:]).max() < 1e-12
+
+
+def test_the_product_form_is_the_product_of_the_candidates_joint_gaussians(setup):
+    """form="product" (§6.2.2): candidate j proposes N(A_j mu_j, A_j Sigma_j A_j^T); the QP's
+    step is the product with pseudo-inverse precisions (rank 6 each, plus the damping)."""
+    robot, left, right = setup
+    rng = np.random.default_rng(5)
+    sigmas = [np.linalg.inv(_spd(rng, 6)), 3.0 * np.linalg.inv(_spd(rng, 6))]
+    candidates = [HierarchyTask([left, right], form="product"), HierarchyTask([right, left], form="product")]
+    for candidate, sigma in zip(candidates, sigmas):
+        candidate.set_covariance(sigma)
+    controller = Controller(
+        robot, HierarchyBlend(candidates), [], dt=DT, damping=DAMPING, solver_options={"unconstrained_first": False}
+    )
+    _targets(controller, left, right)
+    result = controller.solve(robot.home)
+    assert result.ok, result.message
+    (JL, bL), (JR, bR) = left.compute(controller.model, DT), right.compute(controller.model, DT)
+    A1, A2 = hierarchy_matrix([JL, JR]), hierarchy_matrix([JR, JL])
+    mu1, mu2 = np.concatenate([bL, bR]), np.concatenate([bR, bL])
+    lams = [np.linalg.pinv(A @ s @ A.T, rcond=1e-10, hermitian=True) for A, s in ((A1, sigmas[0]), (A2, sigmas[1]))]
+    H = lams[0] + lams[1] + DAMPING * np.eye(JL.shape[1])
+    expected = np.linalg.solve(H, lams[0] @ A1 @ mu1 + lams[1] @ A2 @ mu2)
+    assert np.abs(result.velocity - expected).max() < 1e-7 * max(1.0, np.abs(expected).max())
+    assert np.abs(expected).max() > 1e-2
+
+
+def test_a_dominant_product_candidate_gives_its_strict_hierarchy(setup):
+    """A candidate with a covariance 1e8 times smaller than the other's: the blend is its
+    strict solution A_1 mu to 1e-6 (rel.)."""
+    robot, left, right = setup
+    candidates = [HierarchyTask([left, right], form="product"), HierarchyTask([right, left], form="product")]
+    candidates[0].set_covariance(1e-8 * np.eye(6))
+    candidates[1].set_covariance(np.eye(6))
+    controller = Controller(robot, HierarchyBlend(candidates), [], dt=DT, damping=1e-9)
+    _targets(controller, left, right)
+    result = controller.solve(robot.home)
+    (JL, bL), (JR, bR) = left.compute(controller.model, DT), right.compute(controller.model, DT)
+    strict = hierarchy_matrix([JL, JR]) @ np.concatenate([bL, bR])
+    assert np.abs(result.velocity - strict).max() < 1e-6 * np.abs(strict).max()

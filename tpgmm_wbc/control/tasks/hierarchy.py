@@ -28,6 +28,13 @@ the damping ``lambda``, the controller's ``damping``). Two forms:
   (An earlier reading put the raw rates ``mu`` there; with it the planar arm of §6.3.4 never
   left the orientation-first solution under continuation.)
 
+* ``form="product"``: the Gaussian product of §6.2.2 ("movement synthesis is performed
+  through Gaussian product"): the candidate proposes ``N(A_j mu, A_j Sigma_j A_j^T)`` — its
+  strict solution with the covariance of the candidate's learned Gaussian ``Sigma_j``
+  (:meth:`HierarchyTask.set_covariance`) mapped through ``A_j`` — and enters the QP with the
+  pseudo-inverse precision ``(A_j Sigma_j A_j^T)^+`` (rank <= m). One candidate of much
+  smaller covariance gives its strict solution.
+
 ``mu`` is the stacked desired task rates ``b_k`` of the ordered tasks (their
 ``M xi_ff - K e``); an optional learned offset (the local mean of frame j, in its projected
 coordinates) is added to ``mu^(j)``. The thesis's ``b_j = A_j [x^O - x]`` of (6.7), (6.10) is
@@ -43,12 +50,13 @@ import numpy as np
 
 from ...checks import as_array
 from ..errors import TaskDefinitionError
+from ..weights import precision_factor
 from .task import Task
 
 if TYPE_CHECKING:
     from ..model import ControlModel
 
-FORMS = ("thesis", "joint")
+FORMS = ("thesis", "joint", "product")
 
 #: Singular values below this fraction of the largest are dropped in the pseudo-inverses.
 PINV_RCOND = 1e-10
@@ -111,7 +119,8 @@ class HierarchyTask(Task):
             used, only their Jacobians and desired rates).
         precision: Gamma (m, m), m = sum of the tasks' dimensions: scalar, vector or full PSD
             (e.g. ``w I`` of thesis §6.3.4, or a learned precision). It is this task's weight.
-        form: ``"joint"`` (default) or ``"thesis"`` (6.6 as printed); see the module docstring.
+        form: ``"joint"`` (default), ``"thesis"`` (6.6 as printed) or ``"product"`` (the
+            Gaussian product of §6.2.2, with :meth:`set_covariance`); see the module docstring.
         compensated, damping, rcond: passed to :func:`hierarchy_matrix`.
         name: label.
 
@@ -148,6 +157,7 @@ class HierarchyTask(Task):
         super().__init__(dim, precision, 0.0, 0.0, name or "hierarchy:" + ">".join(t.name for t in tasks))
         self.offset = np.zeros(self.dim)
         self.hierarchy = np.zeros((0, self.dim))
+        self.covariance = np.eye(self.dim)
 
     @property
     def precision(self) -> np.ndarray:
@@ -156,6 +166,13 @@ class HierarchyTask(Task):
     def set_precision(self, precision: object) -> None:
         """Gamma: scalar, (m,) or (m, m) symmetric PSD."""
         self.set_weight(precision)
+
+    def set_covariance(self, covariance: object) -> None:
+        """``Sigma_j`` (m, m), symmetric positive definite, in the candidate's projected task
+        coordinates (6.9): the covariance of ``form="product"`` (the QP weight is then
+        ``(A_j Sigma_j A_j^T)^+``, rebuilt every tick)."""
+        precision_factor(covariance, self.dim, 1.0, f"{self.name}.covariance")
+        self.covariance = np.array(covariance, dtype=float)
 
     def set_offset(self, offset: object) -> None:
         """Learned offset (m,) added to the stacked task rates (the frame's local mean)."""
@@ -183,10 +200,30 @@ class HierarchyTask(Task):
             offset += task.dim
         self.hierarchy = hierarchy_matrix(jacobians, self.compensated, self.pinv_damping, self.rcond)
         self.jacobian = self.hierarchy.T
-        if self.form == "joint":
+        if self.form in ("joint", "product"):
             mu += self.offset
+            self._stacked_rates = mu.copy()
             mu[:] = self.jacobian @ (self.hierarchy @ mu)
         else:  # (6.6) with the candidate's projected mean mu^(j) = J_bar A_j mu (6.9)
             mu[:] = np.vstack(jacobians) @ (self.hierarchy @ mu)
             mu += self.offset
         return self.jacobian, mu
+
+    def weighted_rows(self, model: ControlModel, dt: float, rows: np.ndarray, rhs: np.ndarray) -> float:
+        """The joint and thesis forms: the task's rows under its weight. The product form:
+        rows ``R`` (r, nv) with ``R^T R = (A Sigma A^T)^+`` and ``R A mu``, from ``A = U S V^T``
+        (rank r): ``R = L^-1 S_r^-1 U_r^T`` with ``L L^T = V_r^T Sigma V_r``; the rows past r are
+        zero."""
+        if self.form != "product":
+            return super().weighted_rows(model, dt, rows, rhs)
+        self.compute(model, dt)
+        u, s, vt = np.linalg.svd(self.hierarchy, full_matrices=False)
+        r = int(np.count_nonzero(s > self.rcond * s[:1].max(initial=0.0)))
+        lower = np.linalg.cholesky(vt[:r] @ self.covariance @ vt[:r].T)
+        factor = np.linalg.solve(lower, (u[:, :r] / s[:r]).T)  # L^-1 S_r^-1 U_r^T
+        rows[:] = 0.0
+        rhs[:] = 0.0
+        rows[:r] = factor
+        # the target A mu: compute() left A^T A mu in target_velocity (joint form's rows)
+        rhs[:r] = factor @ (self.hierarchy @ self._stacked_rates)
+        return 0.0

@@ -1,0 +1,6 @@
+"""Task priorities learned from demonstrations (thesis ch. 6): candidate strict hierarchies
+as task parameters, the demonstrations projected into each, one Gaussian per candidate."""
+
+from .learning import PriorityData, PriorityModel, candidate_matrix, learn, project
+
+__all__ = ["PriorityData", "PriorityModel", "candidate_matrix", "learn", "project"]
