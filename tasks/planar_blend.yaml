@@ -25,13 +25,13 @@ tasks:
   - name: orientation_first
     type: hierarchy
     order: [pointing, vertical]
-    form: joint
+    form: thesis         # (6.6) as printed, projected means (the scenario's form)
     pinv_damping: 0.05
     weight: 1.0          # Gamma = w_orient I_2
   - name: position_first
     type: hierarchy
     order: [vertical, pointing]
-    form: joint
+    form: thesis         # (6.6) as printed, projected means (the scenario's form)
     pinv_damping: 0.05
     weight: 0.0          # Gamma = w_pos I_2
 limits:

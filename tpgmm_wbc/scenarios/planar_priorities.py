@@ -4,24 +4,27 @@ Two tasks on the arm's tool: "vertical position" (its height, the z row of a pos
 and "pointing down" (its rotation about the arm's axis, the y row of an orientation task with
 the target tool x-axis along -z). Two candidate strict hierarchies: orientation first
 (precision ``Gamma_orient = w_orient I_2``) and position first (``Gamma_pos = w_pos I_2``),
-blended by the controller's QP (eq. 6.6, ``form="joint"``: each candidate proposes its strict
-solution ``A_j mu_j`` with the joint-space weight ``A_j Gamma_j A_j^T``). The weights are
-swept from ``(w_orient, w_pos) = (1, 0)`` to ``(0, 1)``:
+blended by the controller's QP as (6.6) is printed (``form="thesis"``:
+``v = (sum_j A_j Gamma_j A_j^T + lambda I)^-1 sum_j A_j Gamma_j mu^(j)`` with each candidate's
+projected mean ``mu^(j) = J_bar A_j mu``, (6.9); docs/method.md §6). The weights are swept
+from ``(w_orient, w_pos) = (1, 0)`` to ``(0, 1)``; as in the thesis, the first pair starts from
+``q_init = [pi/2+0.5, -1, -pi/2+0.5]`` and every further pair where the previous one ended
+(continuation), in both sweeps:
 
 * **conflict** (``z_ref`` = 0.8 m above the shoulder: pointing down the tool reaches at most
-  0.6 m): every weight pair starts from ``q_init = [pi/2+0.5, -1, -pi/2+0.5]`` and runs to
-  convergence; the equilibrium moves from the orientation task (pointing down, 0.6 m) to the
-  position task (0.8 m, pointing 20 degrees below the horizontal). Starting each pair from the
-  previous solution would keep the arm at the (1, 0) solution, links 1-2 straight up and link
-  3 down: that configuration is a critical point of both task maps (the height's Jacobian is
-  zero there), hence an equilibrium of every hierarchy, which first-order IK never leaves;
-* **feasible** (``z_ref`` = 0.3 m): as in the thesis, each pair starts where the previous one
-  ended; both errors stay negligible for every pair.
+  0.6 m): the equilibrium moves from the orientation task (pointing down at 0.6 m, links 1-2
+  straight up, link 3 down) to the position task (0.8 m, pointing 20 degrees below the
+  horizontal). The (1, 0) configuration is a critical point of the height (its Jacobian is
+  zero there), approached slowly (pair 0 is still moving after :data:`MAX_TICKS`), hence
+  :data:`MONOTONE_TOLERANCE`. The same sweep is also run with ``form="joint"`` (the product
+  of the candidates' joint-space Gaussians, the :class:`HierarchyTask` default): with
+  continuation it never leaves that configuration (``joint_form`` in the metrics);
+* **feasible** (``z_ref`` = 0.3 m): both errors stay negligible for every pair.
 
 ``run(out_dir)`` saves ``fig_6_9_conflict.png``, ``fig_6_10_feasible.png``, every tick of both
-sweeps (``runs/conflict.npz``, ``runs/feasible.npz``, :data:`RUN_KEYS`) and ``metrics.json``
-(replacing the output folder once complete, :mod:`tpgmm_wbc.scenarios.outputs`) and returns the
-numbers (also used by the tests).
+thesis-form sweeps (``runs/conflict.npz``, ``runs/feasible.npz``, :data:`RUN_KEYS`) and
+``metrics.json`` (replacing the output folder once complete, :mod:`tpgmm_wbc.scenarios.outputs`)
+and returns the numbers (also used by the tests).
 """
 
 from __future__ import annotations
@@ -56,8 +59,14 @@ DT = 0.01  # s
 GAIN = 5.0  # 1/s, both tasks
 DAMPING = 1e-2  # lambda of the QP (rank-2 candidate weights on 3 joints)
 PINV_DAMPING = 0.05  # damped pseudo-inverses inside the hierarchies (singularities)
-MAX_TICKS = 2500  # per weight pair (25 s)
+MAX_TICKS = 4000  # per weight pair (40 s)
 CONVERGED = 1e-8  # rad/s: a pair is done when |v| falls below this
+FORM = "thesis"  # (6.6) as printed, with the candidates' projected means
+#: m and rad: "monotone" allows the height (angle) to fall back by this much from one pair to
+#: the next. Pair 0 approaches the singular links-straight-up configuration slowly: after
+#: MAX_TICKS its height is still 1.3e-6 m below 0.6 m and rose 2e-5 m over its last 1000
+#: ticks; the first pairs inherit that residual (their heights fall back by at most 3.8e-6 m).
+MONOTONE_TOLERANCE = 1e-5
 
 
 ARM = "arm's vertical plane (x, z)"
@@ -83,9 +92,10 @@ def weight_sweep(n: int = 41) -> np.ndarray:
 
 
 class PlanarPriorities:
-    """The arm, its two tasks, the two candidate hierarchies and the controller."""
+    """The arm, its two tasks, the two candidate hierarchies (``form`` of
+    :class:`HierarchyTask`) and the controller."""
 
-    def __init__(self) -> None:
+    def __init__(self, form: str = FORM) -> None:
         self.robot = load_robot("planar_3link")
         position = PositionTask("tool", gain=GAIN)
         orientation = OrientationTask("tool", gain=GAIN)
@@ -97,11 +107,9 @@ class PlanarPriorities:
         pointing = SelectionTask(orientation, [1], name="pointing down")
         self.candidates = [
             HierarchyTask(
-                [pointing, vertical], precision=1.0, form="joint", damping=PINV_DAMPING, name="orientation first"
+                [pointing, vertical], precision=1.0, form=form, damping=PINV_DAMPING, name="orientation first"
             ),
-            HierarchyTask(
-                [vertical, pointing], precision=0.0, form="joint", damping=PINV_DAMPING, name="position first"
-            ),
+            HierarchyTask([vertical, pointing], precision=0.0, form=form, damping=PINV_DAMPING, name="position first"),
         ]
         self.blend = HierarchyBlend(self.candidates)
         self.controller = Controller(
@@ -144,9 +152,14 @@ class PlanarPriorities:
         return q, {"ticks": ticks, "final_speed": speed, "limit_excess": worst_limit, "statuses": sorted(statuses)}
 
     def sweep(
-        self, z_ref: float, weights: np.ndarray, restart: bool, progress: Callable[[float], None] | None = None
+        self,
+        z_ref: float,
+        weights: np.ndarray,
+        restart: bool = False,
+        progress: Callable[[float], None] | None = None,
     ) -> dict:
-        """Equilibria along the weights; ``restart``: each pair from q_init, else continuation.
+        """Equilibria along the weights; each pair starts where the previous one ended (the
+        thesis's continuation; the first from q_init), or from q_init if ``restart``.
         ``progress`` is called with the fraction of the pairs done. The result's ``run`` holds
         every tick of the sweep (:data:`RUN_KEYS`)."""
         self.position.set_target([0.0, 0.0, SHOULDER_HEIGHT + z_ref])
@@ -203,10 +216,14 @@ def _summary(result: dict) -> dict:
         "max_orientation_error": float(np.abs(angle - POINTING_DOWN).max()),
         "largest_height_step": float(np.abs(np.diff(z)).max()),
         "largest_angle_step": float(np.abs(np.diff(angle)).max()),
-        "height_monotone": bool((np.diff(z) >= -1e-9).all()),
-        "angle_monotone": bool((np.diff(angle) >= -1e-9).all()),
+        "largest_height_decrease": float(max(0.0, -np.diff(z).min())),
+        "largest_angle_decrease": float(max(0.0, -np.diff(angle).min())),
+        "height_monotone": bool((np.diff(z) >= -MONOTONE_TOLERANCE).all()),
+        "angle_monotone": bool((np.diff(angle) >= -MONOTONE_TOLERANCE).all()),
+        "monotone_tolerance": MONOTONE_TOLERANCE,
         "max_final_speed": float(max(i["final_speed"] for i in infos)),
         "max_ticks": int(max(i["ticks"] for i in infos)),
+        "unconverged_pairs": [k for k, i in enumerate(infos) if i["final_speed"] >= CONVERGED],
         "joint_limit_excess": float(max(i["limit_excess"] for i in infos)),
         "statuses": sorted({s for i in infos for s in i["statuses"]}),
     }
@@ -242,19 +259,19 @@ def _arm_axes(ax, z_ref: float, title: str) -> None:
     ax.legend(fontsize=7, loc="lower left")
 
 
-def _figure_conflict(result: dict, path: Path) -> None:
+def _figure_conflict(result: dict, joint: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     weights, z, angle = result["weights"], result["height"], result["angle"]
     fig = plt.figure(figsize=(12, 7.5))
     grid = fig.add_gridspec(2, 6)
-    for column, index, color, title in (
-        (0, 0, "tab:orange", "(1, 0): orientation first"),
-        (2, -1, "tab:blue", "(0, 1): position first"),
+    for column, index, start, start_label, color, title in (
+        (0, 0, Q_INIT, "start: q_init", "tab:orange", "(1, 0): orientation first"),
+        (2, -1, result["q"][-2], "start: previous pair", "tab:blue", "(0, 1): position first"),
     ):
         ax = fig.add_subplot(grid[0, column : column + 2])
-        _draw_arm(ax, Q_INIT, "0.7", "q_init", width=2.0)
-        _draw_arm(ax, result["q"][index], color, "converged")
+        _draw_arm(ax, start, "0.7", start_label, width=2.0)
+        _draw_arm(ax, result["q"][index], color, "end of the pair")
         _arm_axes(ax, result["z_ref"], title)
     ax = fig.add_subplot(grid[0, 4:])
     ax.plot(angle, z, "-", color="tab:blue", lw=2)
@@ -266,19 +283,29 @@ def _figure_conflict(result: dict, path: Path) -> None:
     ax.set_ylabel("tool height (m)")
     ax.set_title("end-effector state as the weights vary", fontsize=10)
     ax.legend(fontsize=8)
-    ax = fig.add_subplot(grid[1, :3])
-    ax.plot(weights[:, 1], angle, "-", color="tab:blue", lw=2)
-    ax.axhline(POINTING_DOWN, color="red", lw=1)
-    ax.set_ylabel("tool angle (rad)")
-    ax.set_title("orientation (reference: pointing down)", fontsize=10)
-    _plot_weights_axis(ax, weights)
-    ax = fig.add_subplot(grid[1, 3:])
-    ax.plot(weights[:, 1], z, "-", color="tab:blue", lw=2)
-    ax.axhline(result["z_ref"], color="red", lw=1)
-    ax.set_ylabel("tool height (m)")
-    ax.set_title("vertical position", fontsize=10)
-    _plot_weights_axis(ax, weights)
-    fig.suptitle("Fig. 6.9 - conflicting tasks: hierarchy weights swept from (1, 0) to (0, 1), each pair from q_init")
+    for columns, values, joint_values, reference, label, title in (
+        (
+            slice(0, 3),
+            angle,
+            joint["angle"],
+            POINTING_DOWN,
+            "tool angle (rad)",
+            "orientation (reference: pointing down)",
+        ),
+        (slice(3, 6), z, joint["height"], result["z_ref"], "tool height (m)", "vertical position"),
+    ):
+        ax = fig.add_subplot(grid[1, columns])
+        ax.plot(weights[:, 1], values, "-", color="tab:blue", lw=2, label="(6.6), projected means (thesis form)")
+        ax.axhline(reference, color="red", lw=1, label="reference")
+        ax.plot(weights[:, 1], joint_values, "o", color="tab:green", ms=3, zorder=3, label="joint form")
+        ax.set_ylabel(label)
+        ax.set_title(title, fontsize=10)
+        ax.legend(fontsize=8)
+        _plot_weights_axis(ax, weights)
+    fig.suptitle(
+        "Fig. 6.9 - conflicting tasks: (6.6), weights swept from (1, 0) to (0, 1), "
+        "each pair starting where the previous one ended"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -291,7 +318,7 @@ def _figure_feasible(result: dict, path: Path) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(10, 6.5))
     ax = axes[0, 0]
     _draw_arm(ax, Q_INIT, "0.7", "q_init", width=2.0)
-    _draw_arm(ax, result["q"][-1], "tab:blue", "every weight pair")
+    _draw_arm(ax, result["q"][-1], "tab:blue", "end of the sweep (every pair)")
     _arm_axes(ax, result["z_ref"], "both tasks fulfilled")
     ax = axes[0, 1]
     position_error = np.maximum(np.abs(z - result["z_ref"]), 1e-16)
@@ -315,7 +342,7 @@ def _figure_feasible(result: dict, path: Path) -> None:
     ax.set_ylabel("tool height (m)")
     ax.set_title("vertical position")
     _plot_weights_axis(ax, weights)
-    fig.suptitle("Fig. 6.10 - both tasks achievable: each weight pair starts where the previous ended")
+    fig.suptitle("Fig. 6.10 - both tasks achievable: (6.6), each weight pair starting where the previous one ended")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -338,13 +365,38 @@ def run(
 def _sweeps(pairs: int, progress: bool, outputs: RunOutputs | None = None) -> dict:
     scenario = PlanarPriorities()
     weights = weight_sweep(pairs)
-    with Progress(["conflict (Fig. 6.9)", "feasible (Fig. 6.10)"], enabled=progress) as bar:
-        conflict = scenario.sweep(Z_CONFLICT, weights, restart=True, progress=bar)
+    stages = ["conflict (Fig. 6.9)", "feasible (Fig. 6.10)", "conflict, joint form"]
+    with Progress(stages, enabled=progress) as bar:
+        conflict = scenario.sweep(Z_CONFLICT, weights, progress=bar)
         bar.next()
-        feasible = scenario.sweep(Z_FEASIBLE, weights, restart=False, progress=bar)
+        feasible = scenario.sweep(Z_FEASIBLE, weights, progress=bar)
+        bar.next()
+        joint = PlanarPriorities(form="joint").sweep(Z_CONFLICT, weights, progress=bar)
+    conflict_summary, feasible_summary = _summary(conflict), _summary(feasible)
     metrics = {
-        "conflict": _summary(conflict),
-        "feasible": _summary(feasible),
+        "form": FORM,
+        "continuation": True,
+        "max_ticks_per_pair": MAX_TICKS,
+        "conflict": {
+            **conflict_summary,
+            # height non-decreasing and angle non-decreasing (from -pi/2 up), within the tolerance
+            "monotone": conflict_summary["height_monotone"] and conflict_summary["angle_monotone"],
+            "height_end_m": float(conflict["height"][-1]),
+        },
+        "feasible": {
+            **feasible_summary,
+            # the larger of the height error (m) and the angle error (rad) over every pair
+            "max_error": max(feasible_summary["max_position_error"], feasible_summary["max_orientation_error"]),
+        },
+        "joint_form": {
+            "form": "joint",
+            "conflict": {
+                **_summary(joint),
+                "height_end_m": float(joint["height"][-1]),
+                "heights": [float(v) for v in joint["height"]],
+                "angles": [float(v) for v in joint["angle"]],
+            },
+        },
         "weights_w_pos": [float(w) for w in weights[:, 1]],
         "conflict_height": [float(v) for v in conflict["height"]],
         "conflict_angle": [float(v) for v in conflict["angle"]],
@@ -353,7 +405,7 @@ def _sweeps(pairs: int, progress: bool, outputs: RunOutputs | None = None) -> di
         import matplotlib
 
         matplotlib.use("Agg")
-        _figure_conflict(conflict, outputs.path("fig_6_9_conflict.png"))
+        _figure_conflict(conflict, joint, outputs.path("fig_6_9_conflict.png"))
         _figure_feasible(feasible, outputs.path("fig_6_10_feasible.png"))
         metrics["figures"] = [outputs.final("fig_6_9_conflict.png"), outputs.final("fig_6_10_feasible.png")]
         metrics["runs"] = write_runs(
@@ -369,7 +421,8 @@ def _sweeps(pairs: int, progress: bool, outputs: RunOutputs | None = None) -> di
                         "plant": "kinematic (integrated QP velocities)",
                         "dt_s": DT,
                         "z_ref_m": result["z_ref"],
-                        "restart_each_pair": name == "conflict",
+                        "form": FORM,
+                        "continuation": True,
                         "push": None,
                         "keys": RUN_KEYS,
                     },
@@ -382,16 +435,19 @@ def _sweeps(pairs: int, progress: bool, outputs: RunOutputs | None = None) -> di
 
 def summary(metrics: dict) -> str:
     """The run's main numbers in a few lines; ``metrics.json`` has them all."""
-    c, f = metrics["conflict"], metrics["feasible"]
+    c, f, j = metrics["conflict"], metrics["feasible"], metrics["joint_form"]["conflict"]
     return "\n".join(
         [
-            f"planar_priorities: {c['pairs']} weight pairs (w_orient, w_pos) from (1, 0) to (0, 1), planar 3-link arm",
+            f"planar_priorities: {c['pairs']} weight pairs (w_orient, w_pos) from (1, 0) to (0, 1), planar 3-link arm, "
+            "(6.6) with projected means, each pair from the previous one's end",
             f"conflict (z_ref {c['z_ref']:.1f} m, Fig. 6.9)  height {c['height_first_last'][0]:.3f} -> "
             f"{c['height_first_last'][1]:.3f} m, tool angle {c['angle_first_last'][0]:+.3f} -> "
-            f"{c['angle_first_last'][1]:+.3f} rad; monotone: "
-            f"{'yes' if c['height_monotone'] and c['angle_monotone'] else 'no'}",
+            f"{c['angle_first_last'][1]:+.3f} rad; monotone (within {c['monotone_tolerance']:.0e}): "
+            f"{'yes' if c['monotone'] else 'no'}",
             f"feasible (z_ref {f['z_ref']:.1f} m, Fig. 6.10)  largest errors {f['max_position_error']:.1e} m, "
             f"{f['max_orientation_error']:.1e} rad",
+            f"conflict with the joint form (continuation): height {j['height_first_last'][0]:.3f} -> "
+            f"{j['height_end_m']:.3f} m",
             f"joint limits exceeded by at most {max(c['joint_limit_excess'], f['joint_limit_excess']):.1e} rad; "
             f"QP statuses: {', '.join(sorted(set(c['statuses']) | set(f['statuses'])))}",
         ]
