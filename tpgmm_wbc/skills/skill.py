@@ -15,7 +15,9 @@ Conventions of a command (SI units, quaternions ``[w, x, y, z]``):
   arguments for pose tasks; for a :class:`~tpgmm_wbc.control.HierarchyTask` its offset, and
   for a :class:`~tpgmm_wbc.control.LinearTask` its velocity;
 * ``feedforward``: the desired task velocity (world axes for frames: m/s, rad/s);
-* ``covariance``: in the task's error coordinates and units squared. **Orientations: the
+* ``covariance``: in the task's error coordinates and units squared (for a candidate
+  hierarchy of ``form="product"``: its Gaussian's covariance in the projected task
+  coordinates (6.9), which the task maps itself). **Orientations: the
   covariance of the rotation vector, world axes, rad^2** — a quaternion covariance (4, 4)
   maps there with :func:`orientation_covariance`. :func:`apply` turns it into the axes the
   task's weight acts in (its ``weight_axes``), so skills never need to know them.
@@ -120,7 +122,9 @@ def apply(command: TaskCommand, task: Task) -> None:
             task.set_target(*command.target)
         else:
             task.set_target(command.target)
-    if command.covariance is not None:
+    if command.covariance is not None and isinstance(task, HierarchyTask) and task.form == "product":
+        task.set_covariance(command.covariance / command.scale)  # the candidate's own Gaussian (6.9)
+    elif command.covariance is not None:
         covariance = command.covariance
         if isinstance(task, OrientationTask) and task.weight_axes != "world":
             if task.target is None:

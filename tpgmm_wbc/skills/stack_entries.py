@@ -24,13 +24,14 @@ import numpy as np
 
 from ..control.stack import Node, StackBuilder
 from ..control.stack.schema import LEARNED_KEYS, LEARNED_TYPES
-from ..control.tasks import OrientationTask, PositionTask, PostureTask, Task
+from ..control.tasks import HierarchyTask, OrientationTask, PositionTask, PostureTask, Task
 from ..errors import FileFormatError, InputError
 from ..learning.storage import read_model
 from ..learning.tpgmm import TPGMM
 from .bimanual.skill import BimanualSkill
 from .configuration import ConfigurationModel, ConfigurationSkill
 from .learned_model import LearnedModel
+from .priorities import PriorityModel, PrioritySkill
 from .skill import Skill
 
 
@@ -140,10 +141,36 @@ def _configuration(
         raise node.error(exc.expected, exc.got) from None
 
 
+def _priorities(
+    builder: StackBuilder,
+    node: Node,
+    entries: dict[str, Node],
+    model: TPGMM,
+    metadata: Mapping[str, Any],
+    tasks: Mapping[str, Task],
+) -> Skill:
+    """``type: priorities``: :class:`~tpgmm_wbc.skills.priorities.PrioritySkill` over the
+    file's candidate hierarchy tasks (``candidates``, one per order of the model)."""
+    try:
+        learned = PriorityModel.from_file_contents(model, dict(metadata), entries["model"].string())
+    except InputError as exc:
+        raise entries["model"].error(exc.expected, exc.got) from None
+    names = entries["candidates"].strings()
+    for name in names:
+        if not isinstance(tasks.get(name), HierarchyTask):
+            raise node.child("candidates", names).error("the names of hierarchy tasks of this file", repr(name))
+    delay = entries["delay"].number(minimum=0.0) if "delay" in entries else 0.0
+    try:
+        return PrioritySkill(learned, names, delay=delay)
+    except InputError as exc:
+        raise node.error(exc.expected, exc.got) from None
+
+
 #: Skill types a stack file may name: type -> (extra keys, required keys, builder).
 SKILL_TYPES: dict[str, tuple[tuple[str, ...], tuple[str, ...], Callable[..., Skill]]] = {
     "bimanual": (("object", "tasks", "delay"), ("object",), _bimanual),
     "configuration": (("object", "task", "delay"), (), _configuration),
+    "priorities": (("candidates", "delay"), ("candidates",), _priorities),
 }
 
 

@@ -30,6 +30,7 @@ from ..controller import Controller
 from ..errors import LimitDefinitionError
 from ..priorities import HierarchyBlend, Priority, SoftPriority, StrictPriority
 from ..solvers import available_solvers
+from ..tasks.hierarchy import FORMS as HIERARCHY_FORMS
 from .schema import (
     COMMON_TASK_KEYS,
     LIMIT_KEYS,
@@ -428,7 +429,7 @@ class StackBuilder:
             if member in hard or member in order:
                 raise item.error("a soft task listed once in this order")
             order.append(member)
-        form = entries["form"].string(("thesis", "joint")) if "form" in entries else "joint"
+        form = entries["form"].string(HIERARCHY_FORMS) if "form" in entries else "joint"
         compensated = entries["compensated"].boolean() if "compensated" in entries else False
         damping = entries["pinv_damping"].number(minimum=0.0) if "pinv_damping" in entries else 0.0
         task = tk.HierarchyTask(

@@ -2,5 +2,6 @@
 as task parameters, the demonstrations projected into each, one Gaussian per candidate."""
 
 from .learning import PriorityData, PriorityModel, candidate_matrix, learn, project
+from .skill import PrioritySkill
 
-__all__ = ["PriorityData", "PriorityModel", "candidate_matrix", "learn", "project"]
+__all__ = ["PriorityData", "PriorityModel", "PrioritySkill", "candidate_matrix", "learn", "project"]

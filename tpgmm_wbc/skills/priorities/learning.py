@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -33,10 +34,12 @@ from ...checks import as_array
 from ...control.tasks.hierarchy import hierarchy_matrix
 from ...errors import InputError, ShapeError
 from ...learning.gmr import FixedGMR
+from ...learning.storage import PathLike, read_model, save_model
 from ...learning.tpgmm import TPGMM
 
 #: Default regulariser of the projected data (units of ``xi`` squared).
 REG = 1e-8
+SKILL = "priorities"
 
 
 @dataclass
@@ -138,6 +141,39 @@ class PriorityModel:
     def ranking(self, time: float | None = None) -> list[int]:
         """Candidate indices, most precise first."""
         return [int(j) for j in np.argsort(self.log_determinants(time))]
+
+    # -- files ------------------------------------------------------------------------------
+    def save(self, path: PathLike, sizes: Sequence[int], extra: dict | None = None) -> Path:
+        """A versioned TP-GMM file whose metadata names the skill, the candidates' orders,
+        the tasks' sizes and whether time is an input."""
+        metadata = {
+            **(extra or {}),
+            "skill": SKILL,
+            "orders": self.orders,
+            "sizes": [int(m) for m in sizes],
+            "with_time": self.with_time,
+        }
+        return save_model(path, self.tpgmm, metadata)
+
+    @classmethod
+    def from_file_contents(cls, tpgmm: TPGMM, metadata: dict, where: str = "model") -> PriorityModel:
+        """The model of a file's contents (:func:`tpgmm_wbc.learning.storage.read_model`).
+
+        Raises:
+            InputError: the file is not a priority model's.
+        """
+        if metadata.get("skill") != SKILL:
+            raise InputError(
+                f"{where} metadata 'skill'",
+                f"{SKILL!r} (a model saved by PriorityModel.save)",
+                repr(metadata.get("skill")),
+            )
+        return cls(tpgmm, metadata["orders"], bool(metadata.get("with_time", False)))
+
+    @classmethod
+    def load(cls, path: PathLike) -> PriorityModel:
+        tpgmm, metadata = read_model(path, "tpgmm")
+        return cls.from_file_contents(tpgmm, metadata, str(path))
 
 
 def learn(

@@ -1,0 +1,44 @@
+# Unitree G1 on a fixed base, both palms' positions blended as two candidate strict
+# hierarchies (thesis ch. 6): left hand first, right hand first. Each candidate proposes
+# its strict solution with the covariance of its learned Gaussian (form: product, the
+# Gaussian product of §6.2.2); the priorities skill sets those covariances from the model
+# file every tick (docs/priorities.md). The waist is shared by both arms, so when both
+# targets cannot be reached the learned priority decides which hand does. A low-weight
+# posture and the joint limits complete the QP.
+description: G1, fixed base, both hands as two candidate strict hierarchies with learned priorities
+robot: g1
+base: fixed
+tick: 0.002
+solver: daqp
+damping: 1.0e-6      # each candidate's weight has rank 6 on 29 joints
+tasks:
+  - name: left_hand
+    type: position
+    frame: left_tool
+    gain: 10.0
+  - name: right_hand
+    type: position
+    frame: right_tool
+    gain: 10.0
+  - name: left_first
+    type: hierarchy
+    order: [left_hand, right_hand]
+    form: product
+    pinv_damping: 0.05
+  - name: right_first
+    type: hierarchy
+    order: [right_hand, left_hand]
+    form: product
+    pinv_damping: 0.05
+  - name: posture
+    type: posture
+    joints: all
+    gain: 1.0
+    weight: 1.0e-3
+limits:
+  configuration: {gain: 0.9, margin: 0.02}
+  velocity: {scale: 1.0}
+skills:
+  - type: priorities
+    model: models/g1_priorities_left.npz   # learned from a left-first demonstration
+    candidates: [left_first, right_first]

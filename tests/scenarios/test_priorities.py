@@ -1,0 +1,49 @@
+"""Learned priorities on G1 (thesis §6.3, issue 16, in progress): a strict hierarchy's
+demonstration ranks its candidate first, and the learned blend reaches a target pair that
+both hands can reach; the shipped stack file runs its skill."""
+
+import numpy as np
+import pytest
+
+from tpgmm_wbc.runtime.stack_file import load_stack
+from tpgmm_wbc.scenarios import priorities as pr
+from tpgmm_wbc.skills.priorities import PrioritySkill, learn
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("priorities")
+    out = {}
+    for name, order in (("left", 0), ("right", 1)):
+        demo = pr.demonstrate(order)
+        model = learn([demo], pr.ORDERS)
+        out[name] = (demo, model, model.save(folder / f"{name}.npz", demo.sizes))
+    return out
+
+
+def test_each_demonstration_ranks_its_own_hierarchy_first(models):
+    assert models["left"][1].ranking() == [0, 1]
+    assert models["right"][1].ranking() == [1, 0]
+    left_first, right_first = models["left"][1].log_determinants()
+    assert left_first < right_first - 3.0  # measured: -73.8 against -65.3
+
+
+def test_the_demonstrated_primary_tracks_and_the_secondary_gives_way(models):
+    demo = models["left"][0]
+    late = demo.time > 0.8 * demo.time[-1]  # the references beyond both hands' reach together
+    left, right = (np.linalg.norm(demo.rates[late][:, k : k + 3], axis=1).mean() for k in (0, 3))
+    assert right > 3 * left
+
+
+def test_a_reachable_pair_is_reached_with_the_learned_priorities(models):
+    run = pr.reproduce("g1", models["left"][2], pr.REACHABLE, duration=3.0)
+    errors = pr._errors(run, "left")
+    assert errors["primary_error_max_m"] < 1e-3 and errors["secondary_error_max_m"] < 1e-3
+    assert run["statuses"] == {"ok": 1500}
+
+
+def test_the_shipped_stack_file_names_the_skill_and_its_model():
+    stack = load_stack("g1_priorities")
+    skill = next(s for s in stack.skills if isinstance(s, PrioritySkill))
+    assert skill.task_names == ("left_first", "right_first")
+    assert skill.model.ranking() == [0, 1]  # learned from a left-first demonstration
