@@ -25,7 +25,7 @@ def test_each_demonstration_ranks_its_own_hierarchy_first(models):
     assert models["left"][1].ranking() == [0, 1]
     assert models["right"][1].ranking() == [1, 0]
     left_first, right_first = models["left"][1].log_determinants()
-    assert left_first < right_first - 3.0  # measured: -73.8 against -65.3
+    assert left_first < right_first - 3.0  # measured: -70.7 against -60.2
 
 
 def test_the_demonstrated_primary_tracks_and_the_secondary_gives_way(models):

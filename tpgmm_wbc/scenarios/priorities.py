@@ -50,9 +50,9 @@ DEMO_DURATION = 6.0  # s
 RECORD_EVERY = 10  # ticks (2 ms): 50 Hz
 #: Lateral offsets (m) of each hand's target outwards from its home position: reachable by
 #: both, and too far for both at once (the shared waist can serve one of them).
-REACHABLE, UNREACHABLE = 0.30, 0.42
-FORWARD, UP = 0.0, 0.2  # m, the targets also this far forward and up from home
-DEMO_START, DEMO_END = 0.0, 0.45  # m, the references' lateral offset at the start and the end
+REACHABLE, UNREACHABLE = 0.30, 0.44
+FORWARD, UP = 0.0, 0.3  # m, the targets also this far forward and up from home
+DEMO_START, DEMO_END = 0.0, 0.46  # m, the references' lateral offset at the start and the end
 RUN_DURATION = 4.0  # s of each reproduction
 SETTLED = 2.5  # s: errors are measured after this (the hands have converged)
 
