@@ -76,6 +76,19 @@ def _model_io(node: Node, path: Path, metadata: Mapping[str, Any]) -> tuple[list
 
 
 # ----------------------------------------------------------------------- skill types
+def _delay(entries: dict[str, Node]) -> float:
+    """The entry's ``delay`` (s, default 0)."""
+    return entries["delay"].number(minimum=0.0) if "delay" in entries else 0.0
+
+
+def _located(node: Node, build: Callable[[], Any]) -> Any:
+    """``build()``, its InputError located at ``node``."""
+    try:
+        return build()
+    except InputError as exc:
+        raise node.error(exc.expected, exc.got) from None
+
+
 def _bimanual(
     builder: StackBuilder,
     node: Node,
@@ -99,13 +112,13 @@ def _bimanual(
                 raise node.child("tasks", names).error(
                     f"the name of a {kind} task of this file for the {side} hand", repr(name)
                 )
-    delay = entries["delay"].number(minimum=0.0) if "delay" in entries else 0.0
-    try:
-        return BimanualSkill(
+    delay = _delay(entries)
+    return _located(
+        node,
+        lambda: BimanualSkill(
             model, obj["position"].array((3,)), obj["orientation"].array((4,)), tasks=names, delay=delay
-        )
-    except InputError as exc:
-        raise node.error(exc.expected, exc.got) from None
+        ),
+    )
 
 
 def _configuration(
@@ -118,10 +131,8 @@ def _configuration(
 ) -> Skill:
     """``type: configuration``: :class:`~tpgmm_wbc.skills.configuration.ConfigurationSkill`
     over a posture task of the file on the model's joints."""
-    try:
-        learned = ConfigurationModel.from_file_contents(model, dict(metadata), entries["model"].string())
-    except InputError as exc:
-        raise entries["model"].error(exc.expected, exc.got) from None
+    where = entries["model"].string()
+    learned = _located(entries["model"], lambda: ConfigurationModel.from_file_contents(model, dict(metadata), where))
     name = entries["task"].string() if "task" in entries else "configuration"
     task = tasks.get(name)
     if not isinstance(task, PostureTask):
@@ -134,11 +145,10 @@ def _configuration(
     if "object" in entries:
         obj = entries["object"].mapping(("position", "orientation"), required=("position", "orientation"))
         pose = {"position": obj["position"].array((3,)), "orientation": obj["orientation"].array((4,))}
-    delay = entries["delay"].number(minimum=0.0) if "delay" in entries else 0.0
-    try:
-        return ConfigurationSkill(learned, pose["position"], pose["orientation"], task=name, delay=delay)
-    except InputError as exc:
-        raise node.error(exc.expected, exc.got) from None
+    delay = _delay(entries)
+    return _located(
+        node, lambda: ConfigurationSkill(learned, pose["position"], pose["orientation"], task=name, delay=delay)
+    )
 
 
 def _priorities(
@@ -151,19 +161,14 @@ def _priorities(
 ) -> Skill:
     """``type: priorities``: :class:`~tpgmm_wbc.skills.priorities.PrioritySkill` over the
     file's candidate hierarchy tasks (``candidates``, one per order of the model)."""
-    try:
-        learned = PriorityModel.from_file_contents(model, dict(metadata), entries["model"].string())
-    except InputError as exc:
-        raise entries["model"].error(exc.expected, exc.got) from None
+    where = entries["model"].string()
+    learned = _located(entries["model"], lambda: PriorityModel.from_file_contents(model, dict(metadata), where))
     names = entries["candidates"].strings()
     for name in names:
         if not isinstance(tasks.get(name), HierarchyTask):
             raise node.child("candidates", names).error("the names of hierarchy tasks of this file", repr(name))
-    delay = entries["delay"].number(minimum=0.0) if "delay" in entries else 0.0
-    try:
-        return PrioritySkill(learned, names, delay=delay)
-    except InputError as exc:
-        raise node.error(exc.expected, exc.got) from None
+    delay = _delay(entries)
+    return _located(node, lambda: PrioritySkill(learned, names, delay=delay))
 
 
 #: Skill types a stack file may name: type -> (extra keys, required keys, builder).
