@@ -18,6 +18,7 @@ SOURCE = Path(tpgmm_wbc.__file__).resolve().parents[1]
 
 # Quick variants of the scenarios (short durations, few weight pairs).
 QUICK = {
+    "priorities": ["demonstrate"],
     "two_frames": [],
     "planar_priorities": ["--pairs", "2"],
     "talos_standing": ["--duration", "0.2"],
@@ -141,6 +142,7 @@ def test_help_imports_no_scenario_and_no_physics():
         ("sweeping", ["reproduce", "perturb", "extrapolate", "--video", "--viewer", "--duration"], ["--pairs"]),
         ("two_frames", ["--components"], ["--video", "--viewer", "reproduce"]),
         ("shaking", ["reproduce", "ablation", "null_space", "--video", "--duration", "--demonstrations"], ["--viewer"]),
+        ("priorities", ["demonstrate", "reproduce", "transfer"], ["--viewer", "--video"]),
         ("planar_priorities", ["--pairs"], ["--video", "--viewer"]),
         ("talos_standing", ["--duration", "--radius", "--frequency", "--video"], ["--viewer", "reproduce"]),
     ],
@@ -154,11 +156,12 @@ def test_each_scenario_has_its_own_help(scenario, present, absent, capsys):
     assert not any(word in text for word in absent), text
 
 
-def test_the_parser_offers_exactly_the_shaking_experiments():
-    from tpgmm_wbc.cli import SHAKING_EXPERIMENTS
-    from tpgmm_wbc.scenarios import shaking
+def test_the_parser_offers_exactly_the_shaking_and_priorities_experiments():
+    from tpgmm_wbc.cli import PRIORITIES_EXPERIMENTS, SHAKING_EXPERIMENTS
+    from tpgmm_wbc.scenarios import priorities, shaking
 
     assert SHAKING_EXPERIMENTS == shaking.EXPERIMENTS
+    assert PRIORITIES_EXPERIMENTS == priorities.EXPERIMENTS
 
 
 def test_the_parser_offers_exactly_the_sweeping_experiments(tmp_path, monkeypatch, capsys):

@@ -27,6 +27,8 @@ from .errors import TpgmmWbcError
 SWEEPING_EXPERIMENTS = ("reproduce", "perturb", "perturb_impedance", "extrapolate")
 #: The shaking scenario's, as :data:`tpgmm_wbc.scenarios.shaking.EXPERIMENTS`.
 SHAKING_EXPERIMENTS = ("reproduce", "ablation", "null_space")
+#: The priorities scenario's, as :data:`tpgmm_wbc.scenarios.priorities.EXPERIMENTS`.
+PRIORITIES_EXPERIMENTS = ("demonstrate", "reproduce", "transfer")
 
 # Options of the run parser itself, not passed on to the scenario's run().
 _COMMON = ("command", "scenario", "out", "json", "debug")
@@ -112,6 +114,17 @@ def _shaking(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _priorities(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "experiment",
+        nargs="?",
+        default="all",
+        choices=(*PRIORITIES_EXPERIMENTS, "all"),
+        help="demonstrate: the two strict-hierarchy demonstrations and the learned models only; reproduce: "
+        "the models on G1 in MuJoCo; transfer: the same models on Talos; all (default). In progress (issue 16)",
+    )
+
+
 def _two_frames(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--components",
@@ -150,6 +163,10 @@ SCENARIOS = {
     "sweeping": _Scenario("bimanual sweeping on Talos in MuJoCo (thesis ch. 4)", _sweeping),
     "shaking": _Scenario(
         "G1 reaches, grasps and shakes a bottle, learned in configuration space (thesis ch. 5)", _shaking
+    ),
+    "priorities": _Scenario(
+        "task priorities learned from demonstrations, G1 reaching with both hands (thesis ch. 6; in progress)",
+        _priorities,
     ),
     "two_frames": _Scenario("a planar TP-GMM between two moving frames (thesis ch. 3)", _two_frames),
     "planar_priorities": _Scenario(
