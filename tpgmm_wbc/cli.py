@@ -63,13 +63,27 @@ def _folder(text: str) -> str:
     return text
 
 
-def _sweeping(parser: argparse.ArgumentParser) -> None:
+def _experiment(parser: argparse.ArgumentParser, experiments: tuple[str, ...], help: str) -> None:
+    """The optional positional ``experiment``: one of ``experiments`` or ``all`` (the default)."""
+    parser.add_argument("experiment", nargs="?", default="all", choices=(*experiments, "all"), help=help)
+
+
+def _duration(parser: argparse.ArgumentParser, default: str) -> None:
+    """``--duration S`` of each reproduction (None: the scenario's ``default``, in words)."""
     parser.add_argument(
-        "experiment",
-        nargs="?",
-        default="all",
-        choices=(*SWEEPING_EXPERIMENTS, "all"),
-        help="reproduce: the demonstrated area; perturb: a push on the right hand, P = 1 against "
+        "--duration",
+        type=_positive,
+        default=None,
+        metavar="S",
+        help=f"seconds of each reproduction (default: {default})",
+    )
+
+
+def _sweeping(parser: argparse.ArgumentParser) -> None:
+    _experiment(
+        parser,
+        SWEEPING_EXPERIMENTS,
+        "reproduce: the demonstrated area; perturb: a push on the right hand, P = 1 against "
         "P = 2, on the stiff joint layer; perturb_impedance: the same push with the thesis's impedance "
         "loop; extrapolate: the area turned by -45 deg; all (default): the four",
     )
@@ -77,33 +91,19 @@ def _sweeping(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--viewer", action="store_true", help="interactive MuJoCo viewer on the reproduction, where a display exists"
     )
-    parser.add_argument(
-        "--duration",
-        type=_positive,
-        default=None,
-        metavar="S",
-        help="seconds of each reproduction (default: the demonstrations' 8 s)",
-    )
+    _duration(parser, "the demonstrations' 8 s")
 
 
 def _shaking(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "experiment",
-        nargs="?",
-        default="all",
-        choices=(*SHAKING_EXPERIMENTS, "all"),
-        help="reproduce: three bottle poses seen in no demonstration; ablation: P = 1 with only the joint "
+    _experiment(
+        parser,
+        SHAKING_EXPERIMENTS,
+        "reproduce: three bottle poses seen in no demonstration; ablation: P = 1 with only the joint "
         "frame, and with only the bottle frame; null_space: the elbows learned in the palms' null space "
         "(5.17) against no elbow frame (runs the ablation too); all (default): the three",
     )
     parser.add_argument("--video", action="store_true", help="also save reproduce.mp4 (the first new bottle)")
-    parser.add_argument(
-        "--duration",
-        type=_positive,
-        default=None,
-        metavar="S",
-        help="seconds of each reproduction (default: the demonstrations' aligned duration + 0.5 s)",
-    )
+    _duration(parser, "the demonstrations' aligned duration + 0.5 s")
     parser.add_argument(
         "--demonstrations",
         dest="n_demonstrations",
@@ -115,12 +115,10 @@ def _shaking(parser: argparse.ArgumentParser) -> None:
 
 
 def _priorities(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "experiment",
-        nargs="?",
-        default="all",
-        choices=(*PRIORITIES_EXPERIMENTS, "all"),
-        help="demonstrate: the two strict-hierarchy demonstrations and the learned models only; reproduce: "
+    _experiment(
+        parser,
+        PRIORITIES_EXPERIMENTS,
+        "demonstrate: the two strict-hierarchy demonstrations and the learned models only; reproduce: "
         "the models on G1 in MuJoCo; transfer: the same models on Talos; all (default). In progress (issue 16)",
     )
 

@@ -53,47 +53,27 @@ def null_space(J: object, damping: float = DAMPING, floor: float = SINGULAR_FLOO
 
 def orientation_map(e: object, c: float = EXACT) -> np.ndarray:
     """(3, 4) ``c star(H-(conj e))``: ``e_hat -> c vec(e_hat * conj(e))`` (5.6–5.9)."""
-    e = quat.check_unit(e, "e")
-    return check_positive(c, "c") * qk.hminus(qk.conj(e))[1:]
+    return _orientation_map(quat.check_unit(e, "e"), check_positive(c, "c"))
 
 
-def pose_map(e: object, c: float = EXACT) -> np.ndarray:
-    """(6, 7) ``S = blkdiag(I_3, c star(H-(conj e)))``: a pose ``[x_hat; e_hat]`` to
-    ``[x_hat; c vec(e_hat * conj(e))]``."""
-    S = np.zeros((6, 7))
-    S[:3, :3] = np.eye(3)
-    S[3:, 3:] = orientation_map(e, c)
-    return S
+def _orientation_map(e: np.ndarray, c: float) -> np.ndarray:
+    return c * qk.hminus(qk.conj(e))[1:]
 
 
-def _pose_frame(P: np.ndarray, x: np.ndarray, e: np.ndarray, q: np.ndarray, c: float) -> tuple[np.ndarray, np.ndarray]:
-    """``A = P S``, ``b = q - P [x; 0]``: a world pose target through the inverse ``P`` (n, 6)."""
-    return P @ pose_map(e, c), q - P[:, :3] @ x
-
-
-def _object_frame(
-    P: np.ndarray,
-    x: np.ndarray,
-    e: np.ndarray,
-    q: np.ndarray,
-    object_position: object,
-    object_orientation: object,
-    c: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """``A = P blkdiag(R_O, c star(H-(conj e)) H+(e_O))``, ``b = q + P [x_O - x; 0]``: a
-    target pose in the object's frame ``{x_O, e_O}`` through the inverse ``P`` (n, 6)."""
-    x_o = as_array(object_position, "object_position", (3,))
-    e_o = quat.check_unit(object_orientation, "object_orientation")
-    M = np.zeros((6, 7))
-    M[:3, :3] = quat.to_matrix(e_o)
-    M[3:, 3:] = orientation_map(e, c) @ qk.hplus(e_o)
-    return P @ M, q + P[:, :3] @ (x_o - x)
+_WORLD = (np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))  # an absolute pose: the world as object
 
 
 def _checked(J: object, x: object, e: object, q: object) -> tuple[np.ndarray, ...]:
     J = as_array(J, "J", (6, None))
     q = as_array(q, "q", (J.shape[1],))
     return J, as_array(x, "x", (3,)), quat.check_unit(e, "e"), q
+
+
+def _object(object_position: object, object_orientation: object) -> tuple[np.ndarray, np.ndarray]:
+    return (
+        as_array(object_position, "object_position", (3,)),
+        quat.check_unit(object_orientation, "object_orientation"),
+    )
 
 
 def joint_space(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -104,9 +84,10 @@ def joint_space(n: int) -> tuple[np.ndarray, np.ndarray]:
 def absolute_pose(
     J: object, x: object, e: object, q: object, c: float = EXACT, damping: float = DAMPING
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(5.14) absolute pose: ``A = J^+ S`` (n, 7), ``b = q - J^+ [x; 0]`` (n,)."""
+    """(5.14) absolute pose: ``A = J^+ S`` (n, 7), ``b = q - J^+ [x; 0]`` (n,), with
+    ``S = blkdiag(I_3, c star(H-(conj e)))``."""
     J, x, e, q = _checked(J, x, e, q)
-    return _pose_frame(damped_pinv(J, damping), x, e, q, c)
+    return stacked_frames(damped_pinv(J, damping), x[None], e[None], q, *_WORLD, check_positive(c, "c"))
 
 
 def relative_pose(
@@ -122,37 +103,8 @@ def relative_pose(
     """(5.15) pose relative to an object ``{x_O, e_O}`` (``mu`` in the object's frame):
     ``A = J^+ blkdiag(R_O, c star(H-(conj e)) H+(e_O))``, ``b = q + J^+ [x_O - x; 0]``."""
     J, x, e, q = _checked(J, x, e, q)
-    return _object_frame(damped_pinv(J, damping), x, e, q, object_position, object_orientation, c)
-
-
-def point_frames(
-    P: object,
-    positions: object,
-    orientations: object,
-    q: object,
-    object_position: object | None = None,
-    object_orientation: object | None = None,
-    c: float = EXACT,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Several points through one inverse: (5.14) (no object) or (5.15) per point, with ``P``
-    (n, 6m) the inverse of their stacked Jacobian — the upper-body pseudo-inverse (5.21)
-    when the points are both hands, whose columns share the waist joints.
-
-    ``mu = [x_1; e_1; ...; x_m; e_m]`` (7m,); returns ``A`` (n, 7m) and ``b`` (n,):
-    ``A = [P_i S_i]``, ``b = q + sum_i P_i [x_O - x_i; 0]`` (``x_O = 0`` without an object),
-    ``P_i`` the six columns of point ``i``.
-    """
-    positions = as_array(positions, "positions", (None, 3))
-    m = positions.shape[0]
-    orientations = quat.check_unit(as_array(orientations, "orientations", (m, 4)), "orientations")
-    P = as_array(P, "P", (None, 6 * m))
-    q = as_array(q, "q", (P.shape[0],))
-    if object_position is None:
-        x_o, e_o = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
-    else:
-        x_o = as_array(object_position, "object_position", (3,))
-        e_o = quat.check_unit(object_orientation, "object_orientation")
-    return stacked_frames(P, positions, orientations, q, x_o, e_o, check_positive(c, "c"))
+    x_o, e_o = _object(object_position, object_orientation)
+    return stacked_frames(damped_pinv(J, damping), x[None], e[None], q, x_o, e_o, check_positive(c, "c"))
 
 
 def stacked_frames(
@@ -164,8 +116,12 @@ def stacked_frames(
     e_o: np.ndarray,
     c: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`point_frames` without the checks (per-tick use on checked arrays): ``A = P M``,
-    ``M = blkdiag_i(R_O, c star(H-(conj e_i)) H+(e_O))``, ``b = q + P_pos (x_O - x_i)``."""
+    """Several points through one inverse, unchecked (per-tick use on checked arrays): (5.14)
+    (the world as object, ``x_O = 0``, ``e_O = 1``) or (5.15) per point, with ``P`` (n, 6m)
+    the inverse of their stacked Jacobian — the upper-body pseudo-inverse (5.21) when the
+    points are both hands, whose columns share the waist joints. ``mu = [x_1; e_1; ...]``
+    (7m,); ``A = P M`` (n, 7m), ``M = blkdiag_i(R_O, c star(H-(conj e_i)) H+(e_O))``,
+    ``b = q + sum_i P_i [x_O - x_i; 0]``."""
     m = positions.shape[0]
     M = np.zeros((6 * m, 7 * m))
     rotation = qk.to_matrix(e_o)
@@ -173,7 +129,7 @@ def stacked_frames(
     offsets = np.zeros(6 * m)
     for i in range(m):
         M[6 * i : 6 * i + 3, 7 * i : 7 * i + 3] = rotation
-        M[6 * i + 3 : 6 * i + 6, 7 * i + 3 : 7 * i + 7] = c * qk.hminus(qk.conj(orientations[i]))[1:] @ turn
+        M[6 * i + 3 : 6 * i + 6, 7 * i + 3 : 7 * i + 7] = _orientation_map(orientations[i], c) @ turn
         offsets[6 * i : 6 * i + 3] = x_o - positions[i]
     return P @ M, q + P @ offsets
 
@@ -202,7 +158,12 @@ def secondary_inverse(
     matrix below it are dropped (an algorithmic singularity of the secondary task: a
     direction it can barely move in gets no step, rather than a huge one)."""
     J_secondary = as_array(J_secondary, "J_secondary", (None, None))
-    return _secondary_inverse(J, J_secondary, form, damping, floor)
+    N = null_space(as_array(J, "J", (None, J_secondary.shape[1])), damping)
+    if form == "thesis":
+        return N @ damped_pinv(J_secondary, damping, floor)
+    if form == "prioritised":
+        return damped_pinv(J_secondary @ N, damping, floor)
+    raise InputError("form", "'thesis' or 'prioritised'", repr(form))
 
 
 def null_space_joint(J: object, q: object, damping: float = DAMPING) -> tuple[np.ndarray, np.ndarray]:
@@ -211,19 +172,6 @@ def null_space_joint(J: object, q: object, damping: float = DAMPING) -> tuple[np
     q = as_array(q, "q", (J.shape[1],))
     pinv = damped_pinv(J, damping)
     return np.eye(J.shape[1]) - pinv @ J, pinv @ (J @ q)
-
-
-def _secondary_inverse(
-    J: object, J_secondary: np.ndarray, form: str, damping: float, floor: float = SINGULAR_FLOOR
-) -> np.ndarray:
-    """``N J~^+`` (the thesis's, 3.64) or ``(J~ N)^+`` (prioritised), (n, 6), with ``N`` the
-    null space of the primary ``J`` (m, n)."""
-    N = null_space(as_array(J, "J", (None, J_secondary.shape[1])), damping)
-    if form == "thesis":
-        return N @ damped_pinv(J_secondary, damping, floor)
-    if form == "prioritised":
-        return damped_pinv(J_secondary @ N, damping, floor)
-    raise InputError("form", "'thesis' or 'prioritised'", repr(form))
 
 
 def null_space_absolute_pose(
@@ -241,7 +189,8 @@ def null_space_absolute_pose(
     ``(J~ N)^+`` (``"prioritised"``, which moves a reachable secondary point to its target
     to first order)."""
     J_secondary, x, e, q = _checked(J_secondary, x_secondary, e_secondary, q)
-    return _pose_frame(_secondary_inverse(J, J_secondary, form, damping), x, e, q, c)
+    P = secondary_inverse(J, J_secondary, form, damping)
+    return stacked_frames(P, x[None], e[None], q, *_WORLD, check_positive(c, "c"))
 
 
 def null_space_relative_pose(
@@ -260,8 +209,9 @@ def null_space_relative_pose(
     ``A = P blkdiag(R_O, c star(H-(conj e~)) H+(e_O))``, ``b = q + P [x_O - x~; 0]``
     (``P`` as in :func:`null_space_absolute_pose`)."""
     J_secondary, x, e, q = _checked(J_secondary, x_secondary, e_secondary, q)
-    P = _secondary_inverse(J, J_secondary, form, damping)
-    return _object_frame(P, x, e, q, object_position, object_orientation, c)
+    P = secondary_inverse(J, J_secondary, form, damping)
+    x_o, e_o = _object(object_position, object_orientation)
+    return stacked_frames(P, x[None], e[None], q, x_o, e_o, check_positive(c, "c"))
 
 
 def configuration_gaussian(A: object, b: object, mean: object, covariance: object) -> tuple[np.ndarray, np.ndarray]:

@@ -26,10 +26,9 @@ import time as clock
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from ..control.stack import read_stack
 from ..errors import InputError
-from ..resources import tasks_dir
 from ..runtime.loop import ControlLoop, KinematicPlant
 from ..runtime.stack_file import load_stack
 from ..simulation import Simulator
@@ -60,8 +59,7 @@ SETTLED = 2.5  # s: errors are measured after this (the hands have converged)
 def stack_content(robot: str = "g1", model: str | Path | None = None) -> dict:
     """``tasks/g1_priorities.yaml`` as a mapping, for ``robot`` and with ``model`` as the
     priorities skill's model file (None: no skill, the candidates' covariances set by hand)."""
-    with open(tasks_dir() / f"{STACK}.yaml") as f:
-        content = yaml.safe_load(f)
+    content = read_stack(STACK)[2]  # the shipped file's content, as a mapping
     content["robot"] = robot
     if model is None:
         content.pop("skills")

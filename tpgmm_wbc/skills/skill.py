@@ -122,9 +122,7 @@ def apply(command: TaskCommand, task: Task) -> None:
             task.set_target(*command.target)
         else:
             task.set_target(command.target)
-    if command.covariance is not None and isinstance(task, HierarchyTask) and task.form == "product":
-        task.set_covariance(command.covariance / command.scale)  # the candidate's own Gaussian (6.9)
-    elif command.covariance is not None:
+    if command.covariance is not None:
         covariance = command.covariance
         if isinstance(task, OrientationTask) and task.weight_axes != "world":
             if task.target is None:

@@ -158,6 +158,8 @@ class HierarchyTask(Task):
         self.offset = np.zeros(self.dim)
         self.hierarchy = np.zeros((0, self.dim))
         self.covariance = np.eye(self.dim)
+        #: (nv,) the candidate's strict solution ``A_j mu`` of the last evaluation
+        self.strict_velocity = np.zeros(0)
 
     @property
     def precision(self) -> np.ndarray:
@@ -174,6 +176,15 @@ class HierarchyTask(Task):
         precision_factor(covariance, self.dim, 1.0, f"{self.name}.covariance")
         self.covariance = np.array(covariance, dtype=float)
 
+    def set_weight_from_covariance(self, covariance: object, scale: float = 1.0) -> None:
+        """The product form keeps the covariance itself (``covariance / scale``, see
+        :meth:`set_covariance`); the other forms take ``W = scale * covariance^-1`` as Gamma."""
+        if self.form != "product":
+            super().set_weight_from_covariance(covariance, scale)
+            return
+        precision_factor(covariance, self.dim, scale, f"{self.name}.covariance")  # shape, SPD, scale
+        self.covariance = np.array(covariance, dtype=float) / scale
+
     def set_offset(self, offset: object) -> None:
         """Learned offset (m,) added to the stacked task rates (the frame's local mean)."""
         self.offset = as_array(offset, f"{self.name}.offset", (self.dim,)).copy()
@@ -189,8 +200,9 @@ class HierarchyTask(Task):
 
     def compute(self, model: ControlModel, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Matrix ``A_j^T`` (m, nv) and target ``mu_j`` (m,) (form "thesis"), or
-        ``A_j^T`` and ``A_j^T A_j mu_j`` (form "joint": the weighted rows then give the
-        joint-space weight ``A_j Gamma A_j^T`` and target ``A_j mu_j``)."""
+        ``A_j^T`` and ``A_j^T A_j mu_j`` (forms "joint" and "product": the joint form's
+        weighted rows then give the joint-space weight ``A_j Gamma A_j^T`` and target
+        ``A_j mu_j``, :attr:`strict_velocity`)."""
         jacobians, mu = [], self.target_velocity
         offset = 0
         for task in self.tasks:
@@ -202,8 +214,8 @@ class HierarchyTask(Task):
         self.jacobian = self.hierarchy.T
         if self.form in ("joint", "product"):
             mu += self.offset
-            self._stacked_rates = mu.copy()
-            mu[:] = self.jacobian @ (self.hierarchy @ mu)
+            self.strict_velocity = self.hierarchy @ mu
+            mu[:] = self.jacobian @ self.strict_velocity
         else:  # (6.6) with the candidate's projected mean mu^(j) = J_bar A_j mu (6.9)
             mu[:] = np.vstack(jacobians) @ (self.hierarchy @ mu)
             mu += self.offset
@@ -224,6 +236,5 @@ class HierarchyTask(Task):
         rows[:] = 0.0
         rhs[:] = 0.0
         rows[:r] = factor
-        # the target A mu: compute() left A^T A mu in target_velocity (joint form's rows)
-        rhs[:r] = factor @ (self.hierarchy @ self._stacked_rates)
+        rhs[:r] = factor @ self.strict_velocity  # the target A mu
         return 0.0

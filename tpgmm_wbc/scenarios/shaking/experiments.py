@@ -15,9 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ...control.model import ControlModel
 from ...skills.configuration import ConfigurationModel
-from .learning import ELBOWS, PALMS, AlignedDemonstrations
+from .learning import ELBOWS, PALMS, AlignedDemonstrations, frame_poses
 from .metrics import PHASES, grasp_errors, run_metrics
 from .reproduction import RunLog, reproduce
 from .scene import BottlePose, ShakeScene
@@ -90,19 +89,14 @@ def ablation(
     return metrics, logs
 
 
-def _points(robot, joints: list[str], q: np.ndarray, points: list[str]) -> np.ndarray:
-    """World positions (N, m, 3) of ``points`` at skill-joint configurations ``q`` (N, k)
-    (the other joints at home; fixed base)."""
-    kin = ControlModel(robot)
-    handles = [kin.frame(p) for p in points]
-    columns = [robot.joint_names.index(j) for j in joints]
-    full = np.tile(robot.home, (q.shape[0], 1))
-    full[:, columns] = q
-    out = np.empty((q.shape[0], len(points), 3))
-    for t, q_t in enumerate(full):
-        kin.update(q_t)
-        out[t] = [kin.frame_position(h) for h in handles]
-    return out
+def _elbows(robot, q: np.ndarray, joints: list[str] | None = None) -> np.ndarray:
+    """World positions (N, 2, 3) of the elbows along ``q``: full configurations (N, nq), or
+    the skill's ``joints`` (N, k) with the other joints at home (fixed base)."""
+    if joints is not None:
+        full = np.tile(robot.home, (q.shape[0], 1))
+        full[:, [robot.joint_names.index(j) for j in joints]] = q
+        q = full
+    return frame_poses(robot, q, ELBOWS)[:, :, 4:]
 
 
 def null_space(
@@ -131,7 +125,7 @@ def null_space(
     for name, rows in runs.items():
         t = rows["time"]
         window = (t >= start) & (t < end)
-        elbows = _points(robot, log.joints, rows["q"], ELBOWS)
+        elbows = _elbows(robot, rows["q"], log.joints)
         palms = np.stack([rows["left_position"], rows["right_position"]], axis=1)
         learned = model.local_gmr(t)[1][0]  # (N, m w): the elbows' learned mean positions (or poses)
         w = elbow_frame.width
@@ -162,10 +156,7 @@ def null_space(
         metrics["null_space"]["elbow_error_mean_m"] / metrics["bottle_frame_only"]["elbow_error_mean_m"]
     )
     metrics["ticks"] = dict(log.statuses)
-    demos = [
-        _points(robot, log.joints, d.q[:, [robot.joint_names.index(j) for j in log.joints]], ELBOWS)
-        for d in aligned.demos
-    ]
+    demos = [_elbows(robot, d.q) for d in aligned.demos]
     series["demonstrations"] = {
         "time": aligned.time,
         "left_elbow": np.array([d[:, 0] for d in demos]),

@@ -173,20 +173,27 @@ def local_demonstrations(
     ]
 
 
+def frame_poses(robot: Robot, q: np.ndarray, frames: Sequence[str]) -> np.ndarray:
+    """Forward kinematics along ``q`` (T, nq): the poses (T, m, 7) ``[w, x, y, z, x, y, z]``
+    of ``frames`` (world frame; fixed base)."""
+    kin = ControlModel(robot)
+    handles = [kin.frame(f) for f in frames]
+    out = np.empty((q.shape[0], len(handles), 7))
+    for t, q_t in enumerate(q):
+        kin.update(q_t)
+        out[t] = [kin.frame_pose(h) for h in handles]
+    return out
+
+
 def aligned_recordings(robot: Robot, aligned: AlignedDemonstrations, runs: Sequence[TeacherRun]) -> list:
     """The aligned demonstrations as :class:`~tpgmm_wbc.skills.bimanual.recording.BimanualRecording`
     files' contents: the reference's timeline, the warped joints, the palms' poses by forward
     kinematics of them (fixed base: world frame), the bottle pose; ``v`` by central differences."""
     from ...skills.bimanual.recording import BimanualRecording
 
-    kin = ControlModel(robot)
-    handles = [kin.frame(p) for p in PALMS]
     out = []
     for demo, run in zip(aligned.demos, runs):
-        poses = np.empty((demo.time.size, 2, 7))
-        for t, q in enumerate(demo.q):
-            kin.update(q)
-            poses[t] = [kin.frame_pose(h) for h in handles]  # [w, x, y, z, x, y, z]
+        poses = frame_poses(robot, demo.q, PALMS)
         quaternions = quat.make_continuous(poses[:, :, :4])
         out.append(
             BimanualRecording(

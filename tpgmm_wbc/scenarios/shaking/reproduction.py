@@ -17,10 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from ...control.stack import TaskStack
-from ...resources import tasks_dir
+from ...control.stack import TaskStack, read_stack
 from ...runtime.loop import ControlLoop
 from ...runtime.stack_file import load_stack
 from ...simulation import Simulator
@@ -35,8 +33,7 @@ EXTRA = 0.5  # s run after the demonstrations' duration (the skill holds its las
 
 def skill_stack(scene: ShakeScene, model_file: str | Path, pose: BottlePose, gain: float | None = None) -> TaskStack:
     """The skill's stack file with ``model_file`` and the bottle pose as its skill entry."""
-    with open(tasks_dir() / f"{SKILL_STACK}.yaml") as f:
-        content = yaml.safe_load(f)
+    content = read_stack(SKILL_STACK)[2]  # the shipped file's content, as a mapping
     entry = content["skills"][0]
     entry["model"] = str(Path(model_file).resolve())
     entry["object"] = {"position": pose.position.tolist(), "orientation": pose.quaternion.tolist()}

@@ -287,18 +287,13 @@ def demonstrate(
     if failure is not None or not grasp.engaged:
         raise GraspFailedError(_failure(grasp))
     data = recorder.arrays()
-    palm = {side: (data[f"{frame}/position"], data[f"{frame}/quaternion"]) for side, frame in HAND_FRAMES.items()}
     t_record = motion.settle
-    recording = BimanualRecording(
-        time=np.arange(len(data["time"])) / RATE,  # exact stamps (the sampled clock, to 1e-12)
-        left_position=palm["left"][0],
-        left_orientation=palm["left"][1],
-        right_position=palm["right"][0],
-        right_orientation=palm["right"][1],
-        q=data["q"],
-        v=data["v"],
-        object_position=pose.position,
-        object_orientation=pose.quaternion,
+    recording = BimanualRecording.from_samples(
+        data,
+        HAND_FRAMES,
+        RATE,
+        pose.position,
+        pose.quaternion,
         metadata={
             "robot": scene.robot.name,
             "base": "fixed",
@@ -325,8 +320,6 @@ def demonstrate(
             "motion": dict(motion.__dict__),
         },
     )
-    if np.abs(recording.time - (data["time"] - data["time"][0])).max() > 1e-6:
-        raise RuntimeError("recording clock drifted from the sampling rate")  # a bug, not an input error
     bottle = np.hstack([data[f"{BOTTLE}/position"], data[f"{BOTTLE}/quaternion"]])
     marks = [*saturation.values(), sim.controller.saturated_steps]
     saturated = {name: marks[i + 1] - marks[i] for i, name in enumerate(saturation)}

@@ -109,17 +109,12 @@ def demonstrate(
             progress(k / total)
     recorder.detach()
     data = recorder.arrays()
-    pose = {side: (data[f"{frame}/position"], data[f"{frame}/quaternion"]) for side, frame in HAND_FRAMES.items()}
-    recording = BimanualRecording(
-        time=np.arange(len(data["time"])) / RATE,  # exact stamps (the sampled clock, to 1e-12)
-        left_position=pose["left"][0],
-        left_orientation=pose["left"][1],
-        right_position=pose["right"][0],
-        right_orientation=pose["right"][1],
-        q=data["q"],
-        v=data["v"],
-        object_position=area.position,
-        object_orientation=area.quaternion,
+    recording = BimanualRecording.from_samples(
+        data,
+        HAND_FRAMES,
+        RATE,
+        area.position,
+        area.quaternion,
         metadata={
             "robot": scene.robot.name,
             "base": "fixed",
@@ -132,8 +127,6 @@ def demonstrate(
             "motion": {k: v for k, v in motion.__dict__.items()},
         },
     )
-    if np.abs(recording.time - (data["time"] - data["time"][0])).max() > 1e-6:
-        raise RuntimeError("recording clock drifted from the sampling rate")  # a bug, not an input error
     return TeacherRun(recording, motion, area, data[f"{BROOM}_head/position"], statuses)
 
 

@@ -116,6 +116,41 @@ class BimanualRecording:
             metadata={"recording": self.metadata},
         )
 
+    @classmethod
+    def from_samples(
+        cls,
+        samples: dict[str, np.ndarray],
+        frames: dict[str, str],
+        rate: float,
+        object_position: object,
+        object_orientation: object,
+        metadata: dict | None = None,
+    ) -> BimanualRecording:
+        """A recording of what a :class:`~tpgmm_wbc.simulation.Recorder` sampled every
+        ``1 / rate`` s (its :meth:`~tpgmm_wbc.simulation.Recorder.arrays`): the hands'
+        ``frames`` (``{"left": frame, "right": frame}``), ``q`` and ``v``, time stamps exact
+        multiples of the period from 0.
+
+        Raises:
+            RuntimeError: the sampled clock drifted from ``rate`` (a bug, not an input error).
+        """
+        time = np.arange(len(samples["time"])) / rate  # exact stamps (the sampled clock, to 1e-12)
+        if np.abs(time - (samples["time"] - samples["time"][0])).max() > 1e-6:
+            raise RuntimeError("recording clock drifted from the sampling rate")
+        hands = {side: (samples[f"{frame}/position"], samples[f"{frame}/quaternion"]) for side, frame in frames.items()}
+        return cls(
+            time=time,
+            left_position=hands["left"][0],
+            left_orientation=hands["left"][1],
+            right_position=hands["right"][0],
+            right_orientation=hands["right"][1],
+            q=samples["q"],
+            v=samples["v"],
+            object_position=object_position,
+            object_orientation=object_orientation,
+            metadata=metadata or {},
+        )
+
     def save(self, path: PathLike) -> Path:
         """Write atomically to ``path`` (``.npz``, kind ``bimanual_recording``)."""
         return write_archive(path, KIND, {name: getattr(self, name) for name in _ARRAYS}, self.metadata)

@@ -34,6 +34,7 @@ from ...errors import InputError
 from ...geometry import quaternion as quat
 from ...geometry import quaternion_kernels as qk
 from ...learning import jacobian_frames as jf
+from ...learning.task_parameters import TaskParameters
 
 if TYPE_CHECKING:
     from ...control.model import ControlModel
@@ -77,6 +78,11 @@ class ConfigurationFrame(ABC):
     def local_data(self, model: ControlModel, q: np.ndarray, object_pose: ObjectPose) -> np.ndarray:
         """``(T, d)``: configurations ``q`` (T, nq) seen from this frame (``model`` is updated)."""
 
+    def task_parameters(self, model: ControlModel, object_pose: ObjectPose) -> TaskParameters:
+        """:meth:`parameters` as task parameters (their pseudo-inverse from an SVD of ``A``)."""
+        A, b = self.parameters(model, object_pose)
+        return TaskParameters(A, b, name=self.name)
+
     def describe(self) -> dict:
         """JSON description (model files), read back by :func:`frame_from_description`."""
         return {"kind": self.kind, "name": self.name}
@@ -89,6 +95,12 @@ class JointFrame(ConfigurationFrame):
 
     def __init__(self, name: str = "joints"):
         super().__init__(name)
+        self._identity: TaskParameters | None = None
+
+    def bind(self, model: ControlModel, joints: Sequence[str]) -> None:
+        super().bind(model, joints)
+        A, b = jf.joint_space(self.columns.size)
+        self._identity = TaskParameters(A, b, A_pinv=A, name=self.name)  # constant: I is its own inverse
 
     @property
     def local_dim(self) -> int:
@@ -96,6 +108,9 @@ class JointFrame(ConfigurationFrame):
 
     def parameters(self, model: ControlModel, object_pose: ObjectPose) -> tuple[np.ndarray, np.ndarray]:
         return jf.joint_space(self.columns.size)
+
+    def task_parameters(self, model: ControlModel, object_pose: ObjectPose) -> TaskParameters:
+        return self._identity
 
     def local_data(self, model: ControlModel, q: np.ndarray, object_pose: ObjectPose) -> np.ndarray:
         return as_array(q, "q", (None, model.nq))[:, self._q].copy()
@@ -178,13 +193,14 @@ class PointsFrame(ConfigurationFrame):
         hemisphere as seen from the object."""
         positions = np.array([model.frame_position(h) for h in self._handles])
         orientations = np.array([model.frame_pose(h)[:4] for h in self._handles])
-        local = qk.mul(qk.conj(self._object_quaternion(object_pose)), orientations)
+        local = qk.mul(qk.conj(self._object(object_pose)[1]), orientations)
         flip = np.sum(local * self.references, axis=-1) < 0
         orientations[flip] *= -1.0
         return positions, orientations
 
-    def _object_quaternion(self, object_pose: ObjectPose) -> np.ndarray:
-        return np.asarray(object_pose[1], float) if self.relative else IDENTITY_POSE[1]
+    def _object(self, object_pose: ObjectPose) -> ObjectPose:
+        """The frame the local poses are in: the object's (relative) or the world's."""
+        return object_pose if self.relative else IDENTITY_POSE
 
     def parameters(self, model: ControlModel, object_pose: ObjectPose) -> tuple[np.ndarray, np.ndarray]:
         return self._through(jf.damped_pinv(self.jacobian(model), self.damping), model, object_pose)
@@ -192,7 +208,7 @@ class PointsFrame(ConfigurationFrame):
     def _through(self, P: np.ndarray, model: ControlModel, object_pose: ObjectPose) -> tuple[np.ndarray, np.ndarray]:
         """``(A, b)`` of the points' poses through the inverse ``P`` (k, 6m) (checked once: the
         object pose by the skill, the rest by construction)."""
-        x_o, e_o = object_pose if self.relative else IDENTITY_POSE
+        x_o, e_o = self._object(object_pose)
         if not self.orientation:
             positions = np.array([model.frame_position(h) for h in self._handles])
             return jf.stacked_positions(P, positions, model.q[self._q], np.asarray(x_o), np.asarray(e_o))
@@ -202,8 +218,8 @@ class PointsFrame(ConfigurationFrame):
     # -- learning ----------------------------------------------------------------------------
     def local_data(self, model: ControlModel, q: np.ndarray, object_pose: ObjectPose) -> np.ndarray:
         q = as_array(q, "q", (None, model.nq))
-        x_o, e_o = object_pose if self.relative else IDENTITY_POSE
-        rotation = quat.to_matrix(e_o)
+        x_o, e_o = self._object(object_pose)
+        rotation, inverse = quat.to_matrix(e_o), qk.conj(np.asarray(e_o, float))
         out = np.empty((q.shape[0], self.local_dim))
         w = self.width
         for t, q_t in enumerate(q):
@@ -211,7 +227,7 @@ class PointsFrame(ConfigurationFrame):
             for i, h in enumerate(self._handles):
                 out[t, w * i : w * i + 3] = rotation.T @ (model.frame_position(h) - x_o)
                 if self.orientation:
-                    out[t, w * i + 3 : w * i + 7] = qk.mul(qk.conj(np.asarray(e_o, float)), model.frame_pose(h)[:4])
+                    out[t, w * i + 3 : w * i + 7] = qk.mul(inverse, model.frame_pose(h)[:4])
         return self.signed(out)
 
     def signed(self, local: np.ndarray) -> np.ndarray:

@@ -26,10 +26,9 @@ from ...errors import InputError
 from ...learning.gaussian import from_information
 from ...learning.gmr import FixedGMR
 from ...learning.storage import PathLike, read_model, save_model
-from ...learning.task_parameters import TaskParameters
 from ...learning.tpgmm import PRODUCT_REG, TPGMM
 from ...robots import Robot
-from .frames import ConfigurationFrame, JointFrame, ObjectPose, PointsFrame, frame_from_description
+from .frames import ConfigurationFrame, ObjectPose, PointsFrame, frame_from_description
 
 SKILL = "configuration"
 #: Default regularisers (variances added to every component, units of the data squared):
@@ -105,7 +104,8 @@ class ConfigurationModel:
         if len(self.frames) != tpgmm.n_frames:
             raise InputError("frames", f"{tpgmm.n_frames} frames, as the model", f"{len(self.frames)}")
         self._bound_to = None
-        self._regressors: list[FixedGMR] | None = None
+        # GMR over time in each frame: the mixture's factors, once
+        self._regressors = [FixedGMR(tpgmm.priors, m, c, [0]) for m, c in zip(tpgmm.means, tpgmm.covariances)]
 
     def bind(self, model) -> None:
         """Resolve every frame on a control model (once per model)."""
@@ -126,15 +126,7 @@ class ConfigurationModel:
         """Per frame, the GMR over time in local coordinates: means (N, d_j), covariances
         (N, d_j, d_j) at ``times`` (N,) s (clamped to ``[0, duration]``)."""
         t = np.clip(as_array(times, "times", (None,)), 0.0, self.duration)[:, None]
-        if self._regressors is None:  # the mixture's factors, once
-            self._regressors = [
-                FixedGMR(self.tpgmm.priors, m, c, [0]) for m, c in zip(self.tpgmm.means, self.tpgmm.covariances)
-            ]
-        out = []
-        for regress in self._regressors:
-            result = regress(t)
-            out.append((result.mean, result.covariance))
-        return out
+        return [(result.mean, result.covariance) for result in (regress(t) for regress in self._regressors)]
 
     def candidates(
         self, model, object_pose: ObjectPose, local: list[tuple[np.ndarray, np.ndarray]]
@@ -145,9 +137,7 @@ class ConfigurationModel:
         precision, information = 0.0, 0.0
         means, covariances, precisions = [], [], []
         for frame, (mu, sigma) in zip(self.frames, local):
-            A, b = frame.parameters(model, object_pose)
-            # the joint frame's A = I is its own inverse (no decomposition per tick)
-            parameters = TaskParameters(A, b, A_pinv=A if isinstance(frame, JointFrame) else None, name=frame.name)
+            parameters = frame.task_parameters(model, object_pose)
             lam, eta = parameters.information(mu, sigma)  # (N, k, k), (N, k)
             mean, cov = parameters.transform(mu, sigma)
             means.append(mean)

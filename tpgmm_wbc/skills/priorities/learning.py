@@ -128,7 +128,7 @@ class PriorityModel:
         if self._regressors is not None:
             if time is None:
                 raise InputError("time", "the time (s) of a model learned with time", "None")
-            return [(r([time]).mean[0], r([time]).covariance[0]) for r in self._regressors]
+            return [(out.mean[0], out.covariance[0]) for out in (r([time]) for r in self._regressors)]
         if self.tpgmm.n_components != 1:
             raise InputError("model", "one component without time (or a time input)", f"K = {self.tpgmm.n_components}")
         return [(m[0], c[0]) for m, c in zip(self.tpgmm.means, self.tpgmm.covariances)]

@@ -1,6 +1,6 @@
 """Learned priorities in the loop (thesis §6.2.2): every tick each candidate hierarchy of
-the stack gets its learned Gaussian's covariance — constant for K = 1, by GMR over the
-skill's time otherwise — and the QP blends the candidates (``form="product"``: the Gaussian
+the stack gets its learned Gaussian's covariance — constant for K = 1 (set on the first
+tick), by GMR over the skill's time otherwise — and the QP blends the candidates (``form="product"``: the Gaussian
 product of their strict solutions; ``form="thesis"``: (6.6) with the precision as
 ``Gamma_j``), :func:`tpgmm_wbc.skills.apply` routing the covariance."""
 
@@ -40,6 +40,8 @@ class PrioritySkill(Skill):
         self.last: list[tuple[np.ndarray, np.ndarray]] = []
 
     def update(self, time: float, dt: float, model: ControlModel) -> Mapping[str, TaskCommand]:
+        if self.last and not self.model.with_time:
+            return {}  # constant covariances (K = 1): set on the first tick, kept by the tasks
         t = max(time - self.delay, 0.0) if self.model.with_time else None
         self.last = self.model.gaussians(t)
         return {name: TaskCommand(covariance=sigma) for name, (_, sigma) in zip(self.task_names, self.last)}
