@@ -25,7 +25,7 @@ def test_each_demonstration_ranks_its_own_hierarchy_first(models):
     assert models["left"][1].ranking() == [0, 1]
     assert models["right"][1].ranking() == [1, 0]
     left_first, right_first = models["left"][1].log_determinants()
-    assert left_first < right_first - 3.0  # measured: -70.7 against -60.2
+    assert left_first < right_first - 3.0  # measured: -80.0 against -64.9
 
 
 def test_the_demonstrated_primary_tracks_and_the_secondary_gives_way(models):
@@ -40,6 +40,36 @@ def test_a_reachable_pair_is_reached_with_the_learned_priorities(models):
     errors = pr._errors(run, "left")
     assert errors["primary_error_max_m"] < 1e-3 and errors["secondary_error_max_m"] < 1e-3
     assert run["statuses"] == {"ok": 1500}
+
+
+def test_on_the_pair_both_cannot_reach_the_learned_priority_decides(models):
+    """Each hand alone reaches the unreachable pair's target; together they do not: the left
+    model keeps the left hand within the issue's 1 cm and the right hand gives way."""
+    run = pr.reproduce("g1", models["left"][2], pr.UNREACHABLE)
+    errors = pr._errors(run, "left")
+    assert errors["primary_error_max_m"] < 0.01  # measured 0.68 cm
+    assert errors["secondary_error_mean_m"] > 2 * errors["primary_error_max_m"]  # measured 2.0 cm
+    assert run["statuses"] == {"ok": 2000}
+
+
+def test_a_teacher_that_switches_priority_gives_a_model_whose_ranking_switches():
+    demo = pr.demonstrate_switch()
+    model = learn([demo], pr.ORDERS, n_components=pr.SWITCH_K, with_time=True)
+    assert model.ranking(pr.SWITCH_TIME - 2.0) == [0, 1]  # left first
+    assert model.ranking(pr.SWITCH_TIME + 4.0) == [1, 0]  # right first
+
+
+def test_the_switch_duration_is_the_10_to_90_percent_time_of_a_logistic_transition():
+    """d = e_left - e_right moving as a logistic of time scale tau: 10 % to 90 % takes
+    2 tau ln 9 (closed form)."""
+    time = np.arange(0.0, pr.SWITCH_DURATION, 0.02)
+    tau, middle = 0.3, pr.SWITCH_TIME
+    share = 1.0 / (1.0 + np.exp(-(time - middle) / tau))
+    left, right = 0.01 + 0.02 * share, 0.03 - 0.02 * share
+    run = {"time": time, "left_error": left, "right_error": right, "joint_speed": 0 * time, "statuses": {}}
+    metrics = pr._switch_metrics(run)
+    assert abs(metrics["switch_duration_s"] - 2 * tau * np.log(9)) < 0.03  # one sample
+    assert abs(0.5 * (metrics["switch_start_s"] + metrics["switch_end_s"]) - middle) < 0.03
 
 
 def test_the_shipped_stack_file_names_the_skill_and_its_model():

@@ -7,7 +7,8 @@ decides which hand does; the models learned on G1 then drive Talos.
 1. ``demonstrate``: on a kinematic G1 (fixed base), the stack ``tasks/g1_priorities.yaml``
    with one candidate made dominant by hand (covariance 1e-6 against 1: the strict hierarchy),
    once left first and once right first, both hands tracking references moving apart
-   laterally for :data:`DEMO_DURATION` s; recorded: the hands' Jacobians and tracking
+   outwards and up from the hands' home over :data:`DEMO_RAMP` s, then held for
+   :data:`DEMO_HOLD` s; recorded: the hands' Jacobians and tracking
    errors (:class:`tpgmm_wbc.skills.priorities.PriorityData`) at 50 Hz;
 2. learning: one model per demonstration, each with both candidates (projection (6.9),
    K = 1), saved as model files;
@@ -38,22 +39,51 @@ from .plotting import pyplot, save
 from .progress import Progress
 from .run_files import SAMPLES, TIME, key, write_runs
 
-EXPERIMENTS = ("demonstrate", "reproduce", "transfer")
+EXPERIMENTS = ("demonstrate", "reproduce", "transfer", "switch")
 STACK = "g1_priorities"
 HANDS = {"left": "left_tool", "right": "right_tool"}
 TASKS = ("left_hand", "right_hand")  # the order of the demonstrations' data
 CANDIDATES = ("left_first", "right_first")
 ORDERS = ((0, 1), (1, 0))
 DOMINANT, OTHER = 1e-6, 1.0  # the teacher's hand-set covariances (m^2): a strict hierarchy
-DEMO_DURATION = 6.0  # s
+DEMO_RAMP, DEMO_HOLD = 10.0, 1.0  # s: the references move out, then stay at their end
 RECORD_EVERY = 10  # ticks (2 ms): 50 Hz
 #: Lateral offsets (m) of each hand's target outwards from its home position: reachable by
-#: both, and too far for both at once (the shared waist can serve one of them).
-REACHABLE, UNREACHABLE = 0.30, 0.44
-FORWARD, UP = 0.0, 0.3  # m, the targets also this far forward and up from home
-DEMO_START, DEMO_END = 0.0, 0.46  # m, the references' lateral offset at the start and the end
+#: both, and too far for both at once (each hand alone reaches it; the shared waist can serve
+#: one of them). G1's waist pitch and roll stop at 0.52 rad: further out the hand that has
+#: priority itself runs into them (docs/priorities.md).
+REACHABLE, UNREACHABLE = 0.30, 0.40
+FORWARD, UP = 0.0, 0.35  # m, the targets also this far forward and up from home
+DEMO_END = 0.46  # m, the references' lateral offset at the end of a demonstration
+#: The switch (beyond the thesis): one demonstration, left first then right first, learned
+#: with time as input (SWITCH_K components) and reproduced on the unreachable pair.
+SWITCH_DURATION, SWITCH_TIME, SWITCH_RAMP = 16.0, 8.0, 3.0  # s
+SWITCH_SWING_HZ = 0.25  # the references' in-and-out motion after the ramp
+SWITCH_K = 6
 RUN_DURATION = 4.0  # s of each reproduction
 SETTLED = 2.5  # s: errors are measured after this (the hands have converged)
+
+
+#: The waist joints' name prefix on each robot (Fig. 6.7).
+WAIST_JOINTS = {"g1": "waist_", "talos": "torso_"}
+
+RUN_KEYS = {
+    "time": {**TIME, "description": "time since the loop's start, s"},
+    **{
+        f"{side}_{what}": key((SAMPLES, *shape), unit, "world (fixed base)", f"measured {side} hand {what}")
+        for side in ("left", "right")
+        for what, shape, unit in (("position", (3,), "m"), ("error", (), "m"))
+    },
+    "joint_speed": key((SAMPLES,), "rad/s", "joints", "largest measured joint speed"),
+    "log_det": key((SAMPLES, 2), "", "candidates", "log det of each candidate's covariance (left first, right first)"),
+    **{
+        f"waist_{what}_{j}": key(
+            (SAMPLES, "waist joints"), "rad/s", "waist joints", f"{CANDIDATES[j]}'s strict solution ({what})"
+        )
+        for j in range(2)
+        for what in ("velocity", "std")
+    },
+}
 
 
 def stack_content(robot: str = "g1", model: str | Path | None = None) -> dict:
@@ -68,11 +98,18 @@ def stack_content(robot: str = "g1", model: str | Path | None = None) -> dict:
     return content
 
 
-def _targets(home: dict[str, np.ndarray], lateral: float) -> dict[str, np.ndarray]:
+def _targets(home: dict[str, np.ndarray], lateral: float, share: float = 1.0) -> dict[str, np.ndarray]:
+    """Each hand's target ``lateral`` m outwards, FORWARD and UP from its home position;
+    ``share`` in [0, 1] of the way there from home."""
     return {
-        side: home[side] + np.array([FORWARD, lateral if side == "left" else -lateral, UP])
+        side: home[side] + share * np.array([FORWARD, lateral if side == "left" else -lateral, UP])
         for side in ("left", "right")
     }
+
+
+def _smoothstep(s: float) -> float:
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
 
 
 def _home_hands(stack) -> dict[str, np.ndarray]:
@@ -81,12 +118,35 @@ def _home_hands(stack) -> dict[str, np.ndarray]:
     return {side: model.frame_position(model.frame(frame)).copy() for side, frame in HANDS.items()}
 
 
-def demonstrate(order: int) -> PriorityData:
-    """A strict hierarchy (candidate ``order`` dominant) on a kinematic G1 tracking references
-    that move apart; the hands' stacked Jacobians and tracking errors at 50 Hz."""
+def _demo_lateral(t: float) -> tuple[float, float]:
+    """The demonstrations' references: (lateral offset, m; share of the way out) at ``t`` s."""
+    return DEMO_END, _smoothstep(t / DEMO_RAMP)
+
+
+def _switch_lateral(t: float) -> tuple[float, float]:
+    """The switch demonstration's references: out to the middle of the band where both cannot
+    be reached together, then moving in and out across it (the secondary's error varies, so
+    the priority shows in the data's spread) for the rest of the demonstration."""
+    middle, swing = 0.5 * (UNREACHABLE + DEMO_END), 0.5 * (DEMO_END - UNREACHABLE)
+    if t < SWITCH_RAMP:
+        return middle, _smoothstep(t / SWITCH_RAMP)
+    return middle + swing * np.sin(2.0 * np.pi * SWITCH_SWING_HZ * (t - SWITCH_RAMP)), 1.0
+
+
+def demonstrate(order: int, duration: float | None = None, priority=None, references=None) -> PriorityData:
+    """A strict hierarchy on a kinematic G1 tracking references that move apart; the hands'
+    stacked Jacobians and tracking errors at 50 Hz.
+
+    Args:
+        order: the dominant candidate (0: left first, 1: right first), or the first one when
+            ``priority`` is given.
+        duration: s (default: the ramp and the hold, :data:`DEMO_RAMP` + :data:`DEMO_HOLD`).
+        priority: optional function of time (s) giving the dominant candidate's index (the
+            teacher switching priorities, :func:`demonstrate_switch`).
+        references: optional function of time giving ``(lateral offset m, share)`` (default
+            :func:`_demo_lateral`).
+    """
     stack = load_stack(stack_content("g1"))
-    for j, name in enumerate(CANDIDATES):
-        stack.task(name).set_covariance((DOMINANT if j == order else OTHER) * np.eye(6))
     home = _home_hands(stack)
     plant = KinematicPlant(stack)
     loop = ControlLoop(stack, plant)
@@ -94,15 +154,23 @@ def demonstrate(order: int) -> PriorityData:
     model = loop.model
     frames = [model.frame(HANDS[s]) for s in ("left", "right")]
     times, jacobians, rates = [], [], []
-    ticks = int(round(DEMO_DURATION / stack.dt))
+    priority = priority or (lambda t: order)
+    references = references or _demo_lateral
+    dominant = None
+    ticks = int(round((DEMO_RAMP + DEMO_HOLD if duration is None else duration) / stack.dt))
     for k in range(ticks):
-        s = min(k * stack.dt / DEMO_DURATION, 1.0)
-        targets = _targets(home, DEMO_START + (DEMO_END - DEMO_START) * s)
+        t = k * stack.dt
+        if priority(t) != dominant:  # the teacher's hand-set covariances: a strict hierarchy
+            dominant = priority(t)
+            for j, name in enumerate(CANDIDATES):
+                stack.task(name).set_covariance((DOMINANT if j == dominant else OTHER) * np.eye(6))
+        # from the hands' home (no initial jump, whose transient would dominate the data)
+        targets = _targets(home, *references(t))
         for side, task in zip(("left", "right"), TASKS):
             stack.task(task).set_target(targets[side])
         if k % RECORD_EVERY == 0:
             model.update(plant.q)
-            times.append(k * stack.dt)
+            times.append(t)
             jacobians.append(np.vstack([model.frame_jacobian(f)[:3] for f in frames]))
             rates.append(
                 np.concatenate([targets[side] - model.frame_position(f) for side, f in zip(("left", "right"), frames)])
@@ -111,9 +179,22 @@ def demonstrate(order: int) -> PriorityData:
     return PriorityData(np.array(times), np.array(jacobians), np.array(rates), (3, 3))
 
 
+def demonstrate_switch() -> PriorityData:
+    """Beyond the thesis: one demonstration whose teacher has the left hand first until
+    :data:`SWITCH_TIME` s and the right hand first after it."""
+    return demonstrate(0, SWITCH_DURATION, priority=lambda t: 0 if t < SWITCH_TIME else 1, references=_switch_lateral)
+
+
 def reproduce(robot: str, model_file: Path, lateral: float, duration: float = RUN_DURATION) -> dict[str, np.ndarray]:
     """The learned priorities on ``robot`` (fixed base) in MuJoCo for fixed targets
-    ``lateral`` m outwards; the hands' errors over time (N,), m, and the statuses."""
+    ``lateral`` m outwards.
+
+    Returns, at 50 Hz: ``time`` (N,) s; per hand ``*_position`` (N, 3) and ``*_error`` (N,) m;
+    ``joint_speed`` (N,) the largest measured joint speed, rad/s; per candidate j
+    ``waist_velocity_j`` (N, W) its strict solution ``A_j mu`` on the waist joints and
+    ``waist_std_j`` (N, W) the standard deviation ``sqrt(diag(A_j Sigma_j A_j^T))`` there,
+    rad/s (Fig. 6.7); ``log_det`` (N, P) of the candidates' covariances; and the tick
+    ``statuses`` (counts) and the ``targets``."""
     stack = load_stack(stack_content(robot, model_file))
     sim = Simulator(stack.robot)
     sim.reset(stack.robot.home)
@@ -123,7 +204,9 @@ def reproduce(robot: str, model_file: Path, lateral: float, duration: float = RU
     loop.start()  # (sets the tasks' targets to the measured state: the fixed targets after it)
     for side, task in zip(("left", "right"), TASKS):
         stack.task(task).set_target(targets[side])
-    rows: dict[str, list] = {"time": [], "left_error": [], "right_error": [], "left_position": [], "right_position": []}
+    waist = [i for i, name in enumerate(stack.robot.joint_names) if name.startswith(WAIST_JOINTS[robot])]
+    candidates = [stack.task(name) for name in CANDIDATES]
+    rows: dict[str, list] = {k: [] for k in RUN_KEYS}
     statuses: dict[str, int] = {}
     for k in range(int(round(duration / stack.dt))):
         report = loop.tick()
@@ -135,9 +218,16 @@ def reproduce(robot: str, model_file: Path, lateral: float, duration: float = RU
             position = sim.frame_pose(frame).position
             rows[f"{side}_position"].append(position)
             rows[f"{side}_error"].append(float(np.linalg.norm(position - targets[side])))
+        rows["joint_speed"].append(float(np.abs(sim.robot_state()[1]).max()))
+        rows["log_det"].append([np.linalg.slogdet(c.covariance)[1] for c in candidates])
+        for j, c in enumerate(candidates):
+            A = c.hierarchy[waist]
+            rows[f"waist_velocity_{j}"].append(c.strict_velocity[waist])
+            rows[f"waist_std_{j}"].append(np.sqrt(np.einsum("ij,jk,ik->i", A, c.covariance, A)))
     out = {k: np.array(v) for k, v in rows.items()}
     out["statuses"] = statuses
     out["targets"] = targets
+    out["waist_joints"] = [stack.robot.joint_names[i] for i in waist]
     return out
 
 
@@ -171,14 +261,31 @@ def _robot_metrics(robot: str, files: dict[str, Path]) -> tuple[dict, dict]:
     return metrics, runs
 
 
-RUN_KEYS = {
-    "time": {**TIME, "description": "time since the loop's start, s"},
-    **{
-        f"{side}_{what}": key((SAMPLES, *shape), unit, "world (fixed base)", f"measured {side} hand {what}")
-        for side in ("left", "right")
-        for what, shape, unit in (("position", (3,), "m"), ("error", (), "m"))
-    },
-}
+def _switch_metrics(run: dict) -> dict:
+    """The switch's reproduction: the largest joint speed after the first reach, and when and
+    how fast the priority passes from the left hand to the right: ``d = e_left - e_right``
+    goes from its mean before the switch (negative: left first) to its mean after it; the
+    switch takes from 10 % to 90 % of that way."""
+    time, d = run["time"], run["left_error"] - run["right_error"]
+    before = (time >= SETTLED + 1.5) & (time < SWITCH_TIME - 3.0)
+    after = time >= SWITCH_TIME + 4.0
+    share = (d - d[before].mean()) / (d[after].mean() - d[before].mean())
+    later = time >= time[before][-1]
+    start = float(time[later][np.argmax(share[later] >= 0.1)])
+    end = float(time[later][np.argmax(share[later] >= 0.9)])
+    settled = time >= SETTLED
+    return {
+        "joint_velocity_max_rad_s": float(run["joint_speed"][settled].max()),
+        "switch_start_s": start,
+        "switch_end_s": end,
+        "switch_duration_s": end - start,
+        "demonstrated_switch_s": SWITCH_TIME,
+        "left_error_before_m": float(run["left_error"][before].mean()),
+        "right_error_before_m": float(run["right_error"][before].mean()),
+        "left_error_after_m": float(run["left_error"][after].mean()),
+        "right_error_after_m": float(run["right_error"][after].mean()),
+        "statuses": run["statuses"],
+    }
 
 
 def run(out_dir: str | Path = "out/priorities", experiment: str = "all", progress: bool = True) -> dict:
@@ -218,6 +325,15 @@ def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...]) -> dict:
         metrics["talos"], talos_runs = _robot_metrics("talos", files)
         runs |= talos_runs
         bar.next()
+    if "switch" in chosen:
+        demo = demonstrate_switch()
+        model = learn([demo], ORDERS, n_components=SWITCH_K, with_time=True)
+        files["switch"] = outputs.path("model/switch.npz")
+        model.save(files["switch"], demo.sizes, {"scenario": "priorities", "candidates": list(CANDIDATES)})
+        runs["g1_switch"] = reproduce("g1", files["switch"], UNREACHABLE, SWITCH_DURATION)
+        metrics["switch"] = {**_switch_metrics(runs["g1_switch"]), "K": SWITCH_K}
+        demos["switch"] = demo
+        bar.next()
     metrics["runs"] = write_runs(
         outputs,
         {
@@ -228,6 +344,7 @@ def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...]) -> dict:
                     "experiment": name,
                     "keys": RUN_KEYS,
                     "targets": {s: v.tolist() for s, v in run["targets"].items()},
+                    "waist_joints": run["waist_joints"],
                 },
             )
             for name, run in runs.items()
@@ -244,31 +361,72 @@ def _figures(out: Path, demos: dict[str, PriorityData], runs: dict) -> list[Path
 
     plt = pyplot()
     paths = []
+    shown = {k: demos[k] for k in ("left_priority", "right_priority")}
     fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
-    for row, (name, demo) in enumerate(demos.items()):
+    for row, (name, demo) in enumerate(shown.items()):
         for col, projected in enumerate(project(demo, ORDERS)):
             ax = axes[row, col]
             first, second = (TASKS[k].replace("_hand", "") for k in ORDERS[col])
-            ax.plot(demo.time, np.linalg.norm(projected[:, :3], axis=1), label=f"{first} (primary)")
-            ax.plot(demo.time, np.linalg.norm(projected[:, 3:], axis=1), label=f"{second} (secondary)")
+            ax.plot(demo.time, 100 * np.linalg.norm(projected[:, :3], axis=1), label=f"{first} (primary)")
+            ax.plot(demo.time, 100 * np.linalg.norm(projected[:, 3:], axis=1), label=f"{second} (secondary)")
             ax.set_title(f"{name} demonstration seen from {CANDIDATES[col]}", fontsize=9)
-            ax.set_ylabel("|projected error|, m")
+            ax.set_ylabel("|projected error|, cm")
             ax.legend(fontsize=7)
     for ax in axes[-1]:
         ax.set_xlabel("t, s")
     paths.append(save(fig, out / "fig_6_5_projected_errors.png"))
-    shown = [k for k in runs if k.endswith("_unreachable")]
-    if shown:
-        fig, axes = plt.subplots(1, len(shown), figsize=(4 * len(shown), 3.2), sharey=True, squeeze=False)
-        for ax, name in zip(axes[0], shown):
+    for robot, figure in (("g1", "fig_6_6_reaching.png"), ("talos", "fig_6_8_transfer_talos.png")):
+        names = [
+            f"{robot}_{n}_{pair}" for n in ("left_priority", "right_priority") for pair in ("reachable", "unreachable")
+        ]
+        if not all(n in runs for n in names):
+            continue
+        fig, axes = plt.subplots(1, 4, figsize=(15, 3.2), sharey=True)
+        for ax, name in zip(axes, names):
             run = runs[name]
             ax.plot(run["time"], run["left_error"] * 100, label="left hand")
             ax.plot(run["time"], run["right_error"] * 100, label="right hand")
-            ax.set_title(name.replace("_unreachable", "").replace("_", " "), fontsize=9)
+            ax.set_title(name.replace(f"{robot}_", f"{robot}: ").replace("_", " "), fontsize=9)
             ax.set_xlabel("t, s")
-        axes[0][0].set_ylabel("distance to target, cm")
+            ax.set_yscale("log")
+        axes[0].set_ylabel("distance to target, cm")
+        axes[0].legend(fontsize=7)
+        paths.append(save(fig, out / figure))
+    run = runs.get("g1_left_priority_unreachable")
+    if run is not None:
+        joints = run["waist_joints"]
+        fig, axes = plt.subplots(1, len(joints), figsize=(4 * len(joints), 3.2), squeeze=False)
+        for i, (ax, joint) in enumerate(zip(axes[0], joints)):
+            for j, name in enumerate(CANDIDATES):
+                mean, std = run[f"waist_velocity_{j}"][:, i], run[f"waist_std_{j}"][:, i]
+                ax.plot(run["time"], mean, label=name)
+                ax.fill_between(run["time"], mean - std, mean + std, alpha=0.25)
+            ax.set_title(joint, fontsize=9)
+            ax.set_xlabel("t, s")
+            ax.set_ylim(-1.0, 1.0)
+        axes[0][0].set_ylabel("candidate solution, rad/s")
         axes[0][0].legend(fontsize=7)
-        paths.append(save(fig, out / "fig_6_6_reaching.png"))
+        fig.suptitle("left priority model, unreachable pair: each candidate's waist velocity and its std", fontsize=9)
+        paths.append(save(fig, out / "fig_6_7_waist_candidates.png"))
+    run = runs.get("g1_switch")
+    if run is not None:
+        fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+        axes[0].plot(run["time"], run["left_error"] * 100, label="left hand")
+        axes[0].plot(run["time"], run["right_error"] * 100, label="right hand")
+        axes[0].set_ylabel("distance to target, cm")
+        axes[0].set_yscale("log")
+        axes[0].legend(fontsize=7)
+        for j, name in enumerate(CANDIDATES):
+            axes[1].plot(run["time"], run["log_det"][:, j], label=name)
+        axes[1].set_ylabel("log det Sigma_j(t)")
+        axes[1].legend(fontsize=7)
+        axes[2].plot(run["time"], run["joint_speed"])
+        axes[2].set_ylabel("largest joint speed, rad/s")
+        axes[2].set_xlabel("t, s")
+        for ax in axes:
+            ax.axvline(SWITCH_TIME, color="k", lw=0.8, ls="--")
+        axes[0].set_title("K > 1 over time: left first, then right first (dashed: the demonstrated switch)", fontsize=9)
+        paths.append(save(fig, out / "fig_switch.png"))
     return paths
 
 
@@ -283,6 +441,12 @@ def summary(metrics: dict) -> str:
                 f"{100 * m['secondary_error_reachable_max_m']:.2f} cm (aim < 1), unreachable mean "
                 f"{100 * m['secondary_error_unreachable_mean_m']:.1f} cm"
             )
+    if "switch" in metrics:
+        m = metrics["switch"]
+        lines.append(
+            f"switch (K = {m['K']}): from {m['switch_start_s']:.2f} s to {m['switch_end_s']:.2f} s (demonstrated at "
+            f"{m['demonstrated_switch_s']:.1f} s), largest joint speed {m['joint_velocity_max_rad_s']:.1f} rad/s"
+        )
     lines.append(f"wall time {metrics['wall_time_s']:.0f} s")
     return "\n".join(lines)
 
