@@ -142,7 +142,7 @@ def test_help_imports_no_scenario_and_no_physics():
         ("sweeping", ["reproduce", "perturb", "extrapolate", "--video", "--viewer", "--duration"], ["--pairs"]),
         ("two_frames", ["--components"], ["--video", "--viewer", "reproduce"]),
         ("shaking", ["reproduce", "ablation", "null_space", "--video", "--duration", "--demonstrations"], ["--viewer"]),
-        ("priorities", ["demonstrate", "reproduce", "transfer"], ["--viewer", "--video"]),
+        ("priorities", ["demonstrate", "reproduce", "transfer", "switch"], ["--viewer", "--video"]),
         ("planar_priorities", ["--pairs"], ["--video", "--viewer"]),
         ("talos_standing", ["--duration", "--radius", "--frequency", "--video"], ["--viewer", "reproduce"]),
     ],

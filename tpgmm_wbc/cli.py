@@ -28,7 +28,7 @@ SWEEPING_EXPERIMENTS = ("reproduce", "perturb", "perturb_impedance", "extrapolat
 #: The shaking scenario's, as :data:`tpgmm_wbc.scenarios.shaking.EXPERIMENTS`.
 SHAKING_EXPERIMENTS = ("reproduce", "ablation", "null_space")
 #: The priorities scenario's, as :data:`tpgmm_wbc.scenarios.priorities.EXPERIMENTS`.
-PRIORITIES_EXPERIMENTS = ("demonstrate", "reproduce", "transfer")
+PRIORITIES_EXPERIMENTS = ("demonstrate", "reproduce", "transfer", "switch")
 
 # Options of the run parser itself, not passed on to the scenario's run().
 _COMMON = ("command", "scenario", "out", "json", "debug")
@@ -119,7 +119,8 @@ def _priorities(parser: argparse.ArgumentParser) -> None:
         parser,
         PRIORITIES_EXPERIMENTS,
         "demonstrate: the two strict-hierarchy demonstrations and the learned models only; reproduce: "
-        "the models on G1 in MuJoCo; transfer: the same models on Talos; all (default). In progress (issue 16)",
+        "the models on G1 in MuJoCo; transfer: the same models on Talos; switch: a K > 1 model whose priority "
+        "switches mid-task; all (default)",
     )
 
 
@@ -163,7 +164,7 @@ SCENARIOS = {
         "G1 reaches, grasps and shakes a bottle, learned in configuration space (thesis ch. 5)", _shaking
     ),
     "priorities": _Scenario(
-        "task priorities learned from demonstrations, G1 reaching with both hands (thesis ch. 6; in progress)",
+        "task priorities learned from demonstrations, G1 reaching with both hands (thesis ch. 6)",
         _priorities,
     ),
     "two_frames": _Scenario("a planar TP-GMM between two moving frames (thesis ch. 3)", _two_frames),
