@@ -158,7 +158,8 @@ class HierarchyTask(Task):
         self.offset = np.zeros(self.dim)
         self.hierarchy = np.zeros((0, self.dim))
         self.covariance = np.eye(self.dim)
-        #: (nv,) the candidate's strict solution ``A_j mu`` of the last evaluation
+        #: (nv,) the candidate's strict solution ``A_j mu`` of the last evaluation (every form;
+        #: the thesis form's offset enters after it)
         self.strict_velocity = np.zeros(0)
 
     @property
@@ -217,7 +218,8 @@ class HierarchyTask(Task):
             self.strict_velocity = self.hierarchy @ mu
             mu[:] = self.jacobian @ self.strict_velocity
         else:  # (6.6) with the candidate's projected mean mu^(j) = J_bar A_j mu (6.9)
-            mu[:] = np.vstack(jacobians) @ (self.hierarchy @ mu)
+            self.strict_velocity = self.hierarchy @ mu
+            mu[:] = np.vstack(jacobians) @ self.strict_velocity
             mu += self.offset
         return self.jacobian, mu
 
