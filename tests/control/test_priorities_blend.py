@@ -142,3 +142,61 @@ def test_a_dominant_product_candidate_gives_its_strict_hierarchy(setup):
     (JL, bL), (JR, bR) = left.compute(controller.model, DT), right.compute(controller.model, DT)
     strict = hierarchy_matrix([JL, JR]) @ np.concatenate([bL, bR])
     assert np.abs(result.velocity - strict).max() < 1e-6 * np.abs(strict).max()
+
+
+def test_candidates_with_hard_constraints_keep_them_and_the_primary():
+    """A floating base standing on its feet: each candidate built in the null space of the
+    feet (hard constraints C v = b_C) proposes a strict solution that keeps the feet exactly
+    and still reaches its primary; without them the minimum-norm solution moves the feet."""
+    from tpgmm_wbc.control import ControlModel, FramePoseTask
+
+    robot = load_robot("g1", base="floating")
+    model = ControlModel(robot)
+    model.update(robot.home)
+    feet = [FramePoseTask(name, gain=20.0) for name in ("left_foot", "right_foot")]
+    left, right = PositionTask("left_tool", gain=10.0), PositionTask("right_tool", gain=10.0)
+    for task in feet + [left, right]:
+        task.bind(model)
+        task.set_target_from_configuration(model)
+    left.set_target(left.target + np.array([0.05, 0.1, 0.2]))
+    right.set_target(right.target + np.array([0.05, -0.1, 0.2]))
+    q = robot.home.copy()
+    q[2] += 0.01  # the base 1 cm up: the feet targets ask for a rate, b_C != 0
+    model.update(q)
+    constrained = HierarchyTask([left, right], constraints=feet)
+    free = HierarchyTask([left, right])
+    for task in (constrained, free):
+        task.bind(model)
+        task.compute(model, DT)
+    C = np.vstack([f.compute(model, DT)[0] for f in feet])
+    b_C = np.concatenate([f.compute(model, DT)[1] for f in feet])
+    assert np.abs(b_C).max() > 0.05
+    b_left = left.compute(model, DT)[1]
+    J_left = left.compute(model, DT)[0]
+    assert np.abs(C @ constrained.strict_velocity - b_C).max() < 1e-9
+    assert np.abs(J_left @ constrained.strict_velocity - b_left).max() < 1e-9
+    assert np.abs(C @ free.strict_velocity - b_C).max() > 1e-2  # the base moves, the feet with it
+
+
+def test_a_candidate_restricted_to_joints_moves_only_them_and_still_reaches_its_primary():
+    """``joints``: the arms' Jacobians from the base link (thesis §6.3.1): the strict solution
+    is zero outside the named joints, and the primary's rate is still met."""
+    from tpgmm_wbc.control import ControlModel
+
+    robot = load_robot("g1", base="floating")
+    model = ControlModel(robot)
+    model.update(robot.home)
+    left, right = PositionTask("left_tool", gain=10.0), PositionTask("right_tool", gain=10.0)
+    for task in (left, right):
+        task.bind(model)
+        task.set_target_from_configuration(model)
+        task.set_target(task.target + np.array([0.05, 0.0, 0.1]))
+    upper = [n for group in ("waist", "left_arm", "right_arm") for n in robot.definition.joint_groups[group]]
+    candidate = HierarchyTask([left, right], joints=upper)
+    candidate.bind(model)
+    candidate.compute(model, DT)
+    used = np.zeros(model.nv, dtype=bool)
+    used[[model.n_base_v + model.joint_index(n) for n in upper]] = True
+    assert np.abs(candidate.strict_velocity[~used]).max() < 1e-12
+    jac, b = left.compute(model, DT)
+    assert np.abs(jac @ candidate.strict_velocity - b).max() < 1e-9

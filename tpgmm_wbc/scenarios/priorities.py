@@ -41,6 +41,10 @@ from .run_files import SAMPLES, TIME, key, write_runs
 
 EXPERIMENTS = ("demonstrate", "reproduce", "transfer", "switch")
 STACK = "g1_priorities"
+#: The floating-base stack: the same candidates, both feet and the horizontal CoM as hard
+#: constraints (the candidates are built in their null space).
+FLOATING_STACK = "g1_priorities_floating"
+FEET = ("left_foot", "right_foot")
 HANDS = {"left": "left_tool", "right": "right_tool"}
 TASKS = ("left_hand", "right_hand")  # the order of the demonstrations' data
 CANDIDATES = ("left_first", "right_first")
@@ -70,11 +74,13 @@ WAIST_JOINTS = {"g1": "waist_", "talos": "torso_"}
 RUN_KEYS = {
     "time": {**TIME, "description": "time since the loop's start, s"},
     **{
-        f"{side}_{what}": key((SAMPLES, *shape), unit, "world (fixed base)", f"measured {side} hand {what}")
+        f"{side}_{what}": key((SAMPLES, *shape), unit, "world", f"measured {side} hand {what}")
         for side in ("left", "right")
         for what, shape, unit in (("position", (3,), "m"), ("error", (), "m"))
     },
     "joint_speed": key((SAMPLES,), "rad/s", "joints", "largest measured joint speed"),
+    "base_height": key((SAMPLES,), "m", "world", "floating base height (0 on a fixed base)"),
+    "foot_drift": key((SAMPLES,), "m", "world", "the feet's largest distance from their start"),
     "log_det": key((SAMPLES, 2), "", "candidates", "log det of each candidate's covariance (left first, right first)"),
     **{
         f"waist_{what}_{j}": key(
@@ -86,10 +92,13 @@ RUN_KEYS = {
 }
 
 
-def stack_content(robot: str = "g1", model: str | Path | None = None) -> dict:
-    """``tasks/g1_priorities.yaml`` as a mapping, for ``robot`` and with ``model`` as the
-    priorities skill's model file (None: no skill, the candidates' covariances set by hand)."""
-    content = read_stack(STACK)[2]  # the shipped file's content, as a mapping
+def stack_content(robot: str = "g1", model: str | Path | None = None, base: str = "fixed") -> dict:
+    """``tasks/g1_priorities.yaml`` (``base="fixed"``) or ``tasks/g1_priorities_floating.yaml``
+    (``"floating"``) as a mapping, for ``robot`` and with ``model`` as the priorities skill's
+    model file (None: no skill, the candidates' covariances set by hand)."""
+    if base not in ("fixed", "floating"):
+        raise InputError("base", "fixed or floating", repr(base))
+    content = read_stack(STACK if base == "fixed" else FLOATING_STACK)[2]  # the shipped file, as a mapping
     content["robot"] = robot
     if model is None:
         content.pop("skills")
@@ -133,7 +142,9 @@ def _switch_lateral(t: float) -> tuple[float, float]:
     return middle + swing * np.sin(2.0 * np.pi * SWITCH_SWING_HZ * (t - SWITCH_RAMP)), 1.0
 
 
-def demonstrate(order: int, duration: float | None = None, priority=None, references=None) -> PriorityData:
+def demonstrate(
+    order: int, duration: float | None = None, priority=None, references=None, base: str = "fixed"
+) -> PriorityData:
     """A strict hierarchy on a kinematic G1 tracking references that move apart; the hands'
     stacked Jacobians and tracking errors at 50 Hz.
 
@@ -145,8 +156,9 @@ def demonstrate(order: int, duration: float | None = None, priority=None, refere
             teacher switching priorities, :func:`demonstrate_switch`).
         references: optional function of time giving ``(lateral offset m, share)`` (default
             :func:`_demo_lateral`).
+        base: ``"fixed"`` or ``"floating"`` (the stacks of :func:`stack_content`).
     """
-    stack = load_stack(stack_content("g1"))
+    stack = load_stack(stack_content("g1", base=base))
     home = _home_hands(stack)
     plant = KinematicPlant(stack)
     loop = ControlLoop(stack, plant)
@@ -185,17 +197,21 @@ def demonstrate_switch() -> PriorityData:
     return demonstrate(0, SWITCH_DURATION, priority=lambda t: 0 if t < SWITCH_TIME else 1, references=_switch_lateral)
 
 
-def reproduce(robot: str, model_file: Path, lateral: float, duration: float = RUN_DURATION) -> dict[str, np.ndarray]:
-    """The learned priorities on ``robot`` (fixed base) in MuJoCo for fixed targets
-    ``lateral`` m outwards.
+def reproduce(
+    robot: str, model_file: Path, lateral: float, duration: float = RUN_DURATION, base: str = "fixed"
+) -> dict[str, np.ndarray]:
+    """The learned priorities on ``robot`` (``base`` fixed, or floating on its feet) in MuJoCo
+    for fixed targets ``lateral`` m outwards.
 
     Returns, at 50 Hz: ``time`` (N,) s; per hand ``*_position`` (N, 3) and ``*_error`` (N,) m;
     ``joint_speed`` (N,) the largest measured joint speed, rad/s; per candidate j
     ``waist_velocity_j`` (N, W) its strict solution ``A_j mu`` on the waist joints and
     ``waist_std_j`` (N, W) the standard deviation ``sqrt(diag(A_j Sigma_j A_j^T))`` there,
-    rad/s (Fig. 6.7); ``log_det`` (N, P) of the candidates' covariances; and the tick
-    ``statuses`` (counts) and the ``targets``."""
-    stack = load_stack(stack_content(robot, model_file))
+    rad/s (Fig. 6.7); ``log_det`` (N, P) of the candidates' covariances; ``base_height`` (N,)
+    m and ``foot_drift`` (N,) m, the feet's largest distance from where they started (zero on
+    a fixed base); and the tick ``statuses`` (counts, with ``fell``: whether the base dropped
+    below half its home height) and the ``targets``."""
+    stack = load_stack(stack_content(robot, model_file, base))
     sim = Simulator(stack.robot)
     sim.reset(stack.robot.home)
     home = _home_hands(stack)
@@ -204,7 +220,11 @@ def reproduce(robot: str, model_file: Path, lateral: float, duration: float = RU
     loop.start()  # (sets the tasks' targets to the measured state: the fixed targets after it)
     for side, task in zip(("left", "right"), TASKS):
         stack.task(task).set_target(targets[side])
-    waist = [i for i, name in enumerate(stack.robot.joint_names) if name.startswith(WAIST_JOINTS[robot])]
+    offset = stack.robot.joint_map.n_base_v  # velocity index of the first joint
+    waist = [offset + i for i, n in enumerate(stack.robot.joint_names) if n.startswith(WAIST_JOINTS[robot])]
+    floating = stack.robot.floating
+    feet = {f: sim.frame_pose(f).position.copy() for f in FEET} if floating else {}
+    fell = False
     candidates = [stack.task(name) for name in CANDIDATES]
     rows: dict[str, list] = {k: [] for k in RUN_KEYS}
     statuses: dict[str, int] = {}
@@ -218,7 +238,13 @@ def reproduce(robot: str, model_file: Path, lateral: float, duration: float = RU
             position = sim.frame_pose(frame).position
             rows[f"{side}_position"].append(position)
             rows[f"{side}_error"].append(float(np.linalg.norm(position - targets[side])))
-        rows["joint_speed"].append(float(np.abs(sim.robot_state()[1]).max()))
+        q, v = sim.robot_state()
+        rows["joint_speed"].append(float(np.abs(v[offset:]).max()))
+        rows["base_height"].append(float(q[2]) if floating else 0.0)
+        rows["foot_drift"].append(
+            max((np.linalg.norm(sim.frame_pose(f).position - p) for f, p in feet.items()), default=0.0)
+        )
+        fell = fell or sim.is_fallen()
         rows["log_det"].append([np.linalg.slogdet(c.covariance)[1] for c in candidates])
         for j, c in enumerate(candidates):
             A = c.hierarchy[waist]
@@ -227,7 +253,8 @@ def reproduce(robot: str, model_file: Path, lateral: float, duration: float = RU
     out = {k: np.array(v) for k, v in rows.items()}
     out["statuses"] = statuses
     out["targets"] = targets
-    out["waist_joints"] = [stack.robot.joint_names[i] for i in waist]
+    out["waist_joints"] = [stack.robot.joint_names[i - offset] for i in waist]
+    out["fell"] = fell
     return out
 
 
@@ -242,11 +269,12 @@ def _errors(run: dict, primary: str) -> dict:
     }
 
 
-def _robot_metrics(robot: str, files: dict[str, Path]) -> tuple[dict, dict]:
+def _robot_metrics(robot: str, files: dict[str, Path], base: str = "fixed") -> tuple[dict, dict]:
     metrics, runs = {}, {}
+    label = robot if base == "fixed" else f"{robot}_{base}"
     for name, primary in (("left_priority", "left"), ("right_priority", "right")):
-        reachable = reproduce(robot, files[name], REACHABLE)
-        unreachable = reproduce(robot, files[name], UNREACHABLE)
+        reachable = reproduce(robot, files[name], REACHABLE, base=base)
+        unreachable = reproduce(robot, files[name], UNREACHABLE, base=base)
         r, u = _errors(reachable, primary), _errors(unreachable, primary)
         metrics[name] = {
             "primary_error_max_m": max(r["primary_error_max_m"], u["primary_error_max_m"]),
@@ -255,9 +283,11 @@ def _robot_metrics(robot: str, files: dict[str, Path]) -> tuple[dict, dict]:
             "reachable": r,
             "unreachable": u,
             "statuses": {"reachable": reachable["statuses"], "unreachable": unreachable["statuses"]},
+            "fell": bool(reachable["fell"] or unreachable["fell"]),
+            "foot_drift_max_m": float(max(reachable["foot_drift"].max(), unreachable["foot_drift"].max())),
         }
-        runs[f"{robot}_{name}_reachable"] = reachable
-        runs[f"{robot}_{name}_unreachable"] = unreachable
+        runs[f"{label}_{name}_reachable"] = reachable
+        runs[f"{label}_{name}_unreachable"] = unreachable
     return metrics, runs
 
 
@@ -305,7 +335,11 @@ def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...]) -> dict:
     demos = {"left_priority": demonstrate(0), "right_priority": demonstrate(1)}
     bar.next()
     files, models = {}, {}
-    metrics: dict = {"scenario": "priorities", "robot": "g1 (fixed base)", "learning": {}}
+    metrics: dict = {
+        "scenario": "priorities",
+        "robot": "g1 (fixed and floating base); transfer: talos (fixed base)",
+        "learning": {},
+    }
     for name, demo in demos.items():
         model = learn([demo], ORDERS)
         models[name] = model
@@ -319,7 +353,8 @@ def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...]) -> dict:
     runs: dict = {}
     if "reproduce" in chosen:
         metrics["g1"], g1_runs = _robot_metrics("g1", files)
-        runs |= g1_runs
+        metrics["g1_floating"], floating_runs = _robot_metrics("g1", files, "floating")
+        runs |= g1_runs | floating_runs
         bar.next()
     if "transfer" in chosen:
         metrics["talos"], talos_runs = _robot_metrics("talos", files)
@@ -375,7 +410,11 @@ def _figures(out: Path, demos: dict[str, PriorityData], runs: dict) -> list[Path
     for ax in axes[-1]:
         ax.set_xlabel("t, s")
     paths.append(save(fig, out / "fig_6_5_projected_errors.png"))
-    for robot, figure in (("g1", "fig_6_6_reaching.png"), ("talos", "fig_6_8_transfer_talos.png")):
+    for robot, figure in (
+        ("g1", "fig_6_6_reaching.png"),
+        ("g1_floating", "fig_6_6_reaching_floating.png"),
+        ("talos", "fig_6_8_transfer_talos.png"),
+    ):
         names = [
             f"{robot}_{n}_{pair}" for n in ("left_priority", "right_priority") for pair in ("reachable", "unreachable")
         ]
@@ -386,7 +425,7 @@ def _figures(out: Path, demos: dict[str, PriorityData], runs: dict) -> list[Path
             run = runs[name]
             ax.plot(run["time"], run["left_error"] * 100, label="left hand")
             ax.plot(run["time"], run["right_error"] * 100, label="right hand")
-            ax.set_title(name.replace(f"{robot}_", f"{robot}: ").replace("_", " "), fontsize=9)
+            ax.set_title(name.replace(f"{robot}_", f"{robot.replace('_', ', ')}: ").replace("_", " "), fontsize=9)
             ax.set_xlabel("t, s")
             ax.set_yscale("log")
         axes[0].set_ylabel("distance to target, cm")
@@ -434,7 +473,7 @@ def summary(metrics: dict) -> str:
     lines = [f"priorities, {metrics['robot']}: two demonstrations (left first, right first), K = 1"]
     for name, m in metrics["learning"].items():
         lines.append(f"  {name}: log det " + ", ".join(f"{k} {v:.1f}" for k, v in m["log_det"].items()))
-    for robot in ("g1", "talos"):
+    for robot in ("g1", "g1_floating", "talos"):
         for name, m in metrics.get(robot, {}).items():
             lines.append(
                 f"{robot} {name}: primary {100 * m['primary_error_max_m']:.2f} cm (aim < 1), secondary reachable "

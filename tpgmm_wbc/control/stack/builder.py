@@ -433,7 +433,13 @@ class StackBuilder:
         compensated = entries["compensated"].boolean() if "compensated" in entries else False
         damping = entries["pinv_damping"].number(minimum=0.0) if "pinv_damping" in entries else 0.0
         task = tk.HierarchyTask(
-            [tasks[m] for m in order], form=form, compensated=compensated, damping=damping, name=name
+            [tasks[m] for m in order],
+            form=form,
+            compensated=compensated,
+            damping=damping,
+            constraints=[tasks[h] for h in hard],  # the candidates respect the stack's hard tasks
+            joints=self._joints(entries["joints"]) if "joints" in entries else None,
+            name=name,
         )
         if "weight" in entries:
             self._weight(task, "hierarchy", entries["weight"])

@@ -35,6 +35,18 @@ the damping ``lambda``, the controller's ``damping``). Two forms:
   pseudo-inverse precision ``(A_j Sigma_j A_j^T)^+`` (rank <= m). One candidate of much
   smaller covariance gives its strict solution.
 
+**Hard constraints** (a floating base standing on its feet): with ``constraints``, the stack's
+hard tasks ``C v = b_C`` (stacked), each candidate is built in their null space,
+``J_k -> J_k N_C`` and ``b_k -> b_k - J_k v_C`` with ``v_C = C^+ b_C``, ``N_C = I - C^+ C``,
+so its strict solution ``v_C + A_j mu`` satisfies them (otherwise, on a floating base, each
+candidate's minimum-norm solution moves the base and violates the feet, and the QP, which
+enforces them, is left with a compromise that tracks neither hand).
+
+**Joints** (``joints``): the candidate may use only the named joints' columns of the tasks'
+Jacobians (the others, the base's included, are zero): thesis §6.3.1 takes "the Jacobians of
+each arm (from the base link)", the waist and the arms, and leaves the legs and the base of a
+standing robot to its feet and balance.
+
 ``mu`` is the stacked desired task rates ``b_k`` of the ordered tasks (their
 ``M xi_ff - K e``); an optional learned offset (the local mean of frame j, in its projected
 coordinates) is added to ``mu^(j)``. The thesis's ``b_j = A_j [x^O - x]`` of (6.7), (6.10) is
@@ -122,6 +134,9 @@ class HierarchyTask(Task):
         form: ``"joint"`` (default), ``"thesis"`` (6.6 as printed) or ``"product"`` (the
             Gaussian product of §6.2.2, with :meth:`set_covariance`); see the module docstring.
         compensated, damping, rcond: passed to :func:`hierarchy_matrix`.
+        constraints: hard tasks (equality constraints of the QP) whose null space the
+            candidate is built in (see the module docstring); default none.
+        joints: names of the joints the candidate uses (None: every velocity coordinate).
         name: label.
 
     Attributes:
@@ -137,9 +152,16 @@ class HierarchyTask(Task):
         compensated: bool = False,
         damping: float = 0.0,
         rcond: float = PINV_RCOND,
+        constraints: Sequence[Task] = (),
+        joints: Sequence[str] | None = None,
         name: str | None = None,
     ):
         tasks = list(tasks)
+        constraints = list(constraints)
+        if not all(isinstance(t, Task) for t in constraints) or {id(t) for t in constraints} & {id(t) for t in tasks}:
+            raise TaskDefinitionError(
+                "constraints", "Task objects that are not among the ordered tasks", repr(constraints)
+            )
         if len(tasks) < 1 or not all(isinstance(t, Task) for t in tasks):
             raise TaskDefinitionError("tasks", "a non-empty sequence of Task objects", repr(tasks))
         if form not in FORMS:
@@ -147,6 +169,11 @@ class HierarchyTask(Task):
         if not (np.isfinite(damping) and damping >= 0):
             raise TaskDefinitionError("damping", "a finite value >= 0", repr(damping))
         self.tasks = tasks
+        self.constraints = constraints
+        if joints is not None and (not list(joints) or len(set(joints)) != len(list(joints))):
+            raise TaskDefinitionError("joints", "a non-empty list of distinct joint names", repr(joints))
+        self.joints = None if joints is None else list(joints)
+        self._columns: np.ndarray | None = None  # (nv,) bool: the velocity coordinates used
         self.form = form
         self.compensated = compensated
         self.pinv_damping = float(damping)
@@ -191,10 +218,13 @@ class HierarchyTask(Task):
         self.offset = as_array(offset, f"{self.name}.offset", (self.dim,)).copy()
 
     def bind(self, model: ControlModel) -> None:
-        for task in self.tasks:
+        for task in self.tasks + self.constraints:
             task.bind(model)
         super().bind(model)
         self.hierarchy = np.zeros((model.nv, self.dim))
+        if self.joints is not None:
+            self._columns = np.zeros(model.nv, dtype=bool)
+            self._columns[[model.n_base_v + model.joint_index(n) for n in self.joints]] = True
 
     def _evaluate(self, model: ControlModel) -> None:
         return None
@@ -211,17 +241,38 @@ class HierarchyTask(Task):
             jacobians.append(jac)
             mu[offset : offset + task.dim] = b
             offset += task.dim
+        if self._columns is not None:
+            jacobians = [np.where(self._columns, jac, 0.0) for jac in jacobians]
+        base = self._constrain(model, dt, jacobians, mu)
         self.hierarchy = hierarchy_matrix(jacobians, self.compensated, self.pinv_damping, self.rcond)
         self.jacobian = self.hierarchy.T
         if self.form in ("joint", "product"):
             mu += self.offset
-            self.strict_velocity = self.hierarchy @ mu
+            self.strict_velocity = base + self.hierarchy @ mu
             mu[:] = self.jacobian @ self.strict_velocity
         else:  # (6.6) with the candidate's projected mean mu^(j) = J_bar A_j mu (6.9)
-            self.strict_velocity = self.hierarchy @ mu
+            self.strict_velocity = base + self.hierarchy @ mu
             mu[:] = np.vstack(jacobians) @ self.strict_velocity
             mu += self.offset
         return self.jacobian, mu
+
+    def _constrain(self, model: ControlModel, dt: float, jacobians: list[np.ndarray], mu: np.ndarray) -> np.ndarray:
+        """With hard constraints ``C v = b_C``: the ordered tasks' Jacobians and rates moved
+        into their null space, in place (``J_k N_C``, ``b_k - J_k v_C``); returns ``v_C``
+        (nv,), zero without constraints."""
+        if not self.constraints:
+            return np.zeros(model.nv)
+        rows = [task.compute(model, dt) for task in self.constraints]
+        C = np.vstack([jac for jac, _ in rows])
+        pinv = np.linalg.pinv(C, rcond=self.rcond)
+        particular = pinv @ np.concatenate([b for _, b in rows])
+        projector = np.eye(model.nv) - pinv @ C
+        offset = 0
+        for k, jac in enumerate(jacobians):
+            mu[offset : offset + jac.shape[0]] -= jac @ particular
+            jacobians[k] = jac @ projector
+            offset += jac.shape[0]
+        return particular
 
     def weighted_rows(self, model: ControlModel, dt: float, rows: np.ndarray, rhs: np.ndarray) -> float:
         """The joint and thesis forms: the task's rows under its weight. The product form:
