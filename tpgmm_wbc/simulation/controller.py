@@ -14,8 +14,8 @@ with ``M`` MuJoCo's joint-space inertia (armature included) and ``h`` its bias f
 Coriolis and centrifugal terms), so that every joint's error is a critically damped
 (``zeta = 1``) second-order system of the same natural frequency, whatever the inertia of the
 links it carries. ``[M a]_a`` takes the actuated rows of ``M`` times an acceleration that is
-zero on the base and on objects' joints: the fixed-base inertia, exact for a mounted robot,
-the usual approximation for one standing on its feet. The position reference follows the
+zero on the base and on objects' joints: the fixed-base inertia, exact for a mounted robot.
+The position reference follows the
 commanded velocity within a control tick, ``q_ref(t) = q* + v* (t - t*)`` where ``q*`` is the
 pose commanded for the time ``t*`` (the end of the tick).
 
@@ -46,6 +46,27 @@ carries it, as a real robot carries an unmodelled tool). A floating-base robot s
 its feet needs more: its legs carry the body. With support frames (the feet), the base rows
 of the bias force are balanced by foot wrenches ``f = pinv(J_cb^T) h_b`` (least norm), and
 the joints supply ``h_a - J_ca^T f``.
+
+Standing robots (support frames): whole-body inverse dynamics. The fixed-base inertia is
+wrong for a robot on its feet: its tree is rooted at the pelvis, so ``[M]_aa`` of an ankle
+is a foot's (G1: 0.03 kg m^2) while, the foot on the floor, the ankle turns the whole body
+(17 kg m^2). The legs' impedance then acts on the body at ``omega sqrt(0.03 / 17)``, about
+0.4 Hz with a damping ratio near 0.05 on G1 and Talos: the body swayed fore and aft after
+any excitation (a push, the arms' reaction), ±15 mm of CoM at 0.7 Hz under the QP's hand
+tasks. With support frames the commanded accelerations are made consistent with the feet
+at rest, ``J_c a = -Jdot_c v`` (``J_c`` the stacked support Jacobians): the joints' part is
+the nearest to the impedance's ``a*`` (least squares), the base's follows from it,
+
+    a_a = a* - B^+ (B a* - P r),  B = P J_ca,  P = I - J_cb J_cb^+,  r = -Jdot_c v,
+    a_b = J_cb^+ (r - J_ca a_a),
+
+and the torques carry the whole body: ``tau = [M a]_a - J_ca^T f_a + h_a - J_ca^T f``
+with the inertial foot wrenches ``f_a = pinv(J_cb^T) [M a]_b`` (least norm, like the
+gravity's). The joints between the base and the supports (the legs) then move the body at
+their own impedance: at 8 Hz that would take 40 N m per mrad at G1's ankles (limit 35 N m)
+and the feet chattered and crept (G1 from 3 Hz, Talos from 1.5 Hz); they take ``support_frequency`` (default
+:data:`SUPPORT_FREQUENCY`, critically damped) instead. Without support frames (a mounted
+robot) nothing of this applies.
 """
 
 from __future__ import annotations
@@ -56,7 +77,7 @@ import mujoco
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
-from ..checks import as_array
+from ..checks import as_array, check_positive
 from ..errors import InputError
 from ..robots import Robot
 from .cartesian_impedance import CartesianImpedance
@@ -64,6 +85,12 @@ from .cartesian_impedance import CartesianImpedance
 #: Added to ``J M^-1 J^T`` (m^2/(kg) scale) before it is solved: keeps the null-space
 #: projector defined at a singular arm pose.
 LAMBDA_REGULARISATION = 1e-9
+#: Natural frequency (Hz, critically damped) of the joints that carry a standing robot (those
+#: between its base and its support frames) under whole-body inverse dynamics: the body's
+#: motion over the feet. After a push G1 settles up to 2 Hz, Talos up to 1 Hz; above (G1
+#: from 3 Hz, Talos from 1.5 Hz) the ankle motors saturate and the feet creep. At 1 Hz the
+#: Talos standing run's CoM swings 17 mm under its soft CoM task (gain 50); at 0.75 Hz 1.5 mm.
+SUPPORT_FREQUENCY = 0.75
 
 
 class JointController:
@@ -75,6 +102,8 @@ class JointController:
         gravity_compensation: add ``h_a`` (without it only ``M a`` and ``tau_ff`` are applied).
         support_frames: frames carrying the robot's weight (floating base only); default:
             the robot's foot frames when floating, none when fixed.
+        support_frequency: Hz, the impedance of the joints between the base and the
+            support frames (whole-body inverse dynamics, the module docstring).
 
     Attributes:
         q_target: (n,) commanded joint positions, rad (canonical joint order), for the time
@@ -83,7 +112,8 @@ class JointController:
         a_target: (n,) commanded joint accelerations (feed-forward), rad/s^2.
         target_time: s of simulation time at which ``q_target`` holds.
         tau_feedforward: (n,) extra joint torques, N m.
-        stiffness: (n,) ``omega^2`` per joint, 1/s^2; damping: (n,) ``2 zeta omega``, 1/s.
+        stiffness: (n,) ``omega^2`` per joint, 1/s^2; damping: (n,) ``2 zeta omega``, 1/s
+            (the support chains' at ``support_frequency`` when standing).
         impedances: Cartesian impedances of frames (empty: joint impedance only).
         torque: (n,) the last torques computed (before the motors' limits), N m.
         effort: (n,) the motors' torque limits, N m (inf where the URDF gives none).
@@ -99,6 +129,7 @@ class JointController:
         data: mujoco.MjData,
         gravity_compensation: bool = True,
         support_frames: Sequence[str] | None = None,
+        support_frequency: float = SUPPORT_FREQUENCY,
     ):
         self.robot = robot
         self.model = robot.mj_model
@@ -134,6 +165,13 @@ class JointController:
             mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, robot.check_frame(f)) for f in support_frames
         ]
         self._contact_jacobian = np.zeros((6 * len(self._support_sites), self.model.nv))
+        self._support_jacobian = np.zeros_like(self._contact_jacobian)
+        self._support_jacobian_dot = np.zeros_like(self._contact_jacobian)
+        if self._support_sites:  # the legs: joints that move a support frame
+            chain = _support_chain(self.model, self._joint_dofs, self._support_sites)
+            omega = 2.0 * np.pi * float(check_positive(support_frequency, "support_frequency"))
+            self.stiffness[chain] = omega**2
+            self.damping[chain] = 2.0 * omega
         self._loads = _mounted_bodies(self.model, robot.mj_body_ids)
         self._load_jacobian = np.zeros((3, self.model.nv))
 
@@ -203,8 +241,14 @@ class JointController:
         after ``mj_step1``)."""
         acceleration = self._acceleration
         acceleration[self._joint_dofs] = self.joint_acceleration()
+        if self._support_sites:
+            jacobian = self._supported_acceleration(acceleration)
         mujoco.mj_mulM(self.model, self.data, self._inertia_times_a, acceleration)
         torque = self._inertia_times_a[self._joint_dofs]
+        if self._support_sites:  # the feet carry the base's inertial wrench (least norm)
+            base_t = jacobian[:, self._base_dofs].T
+            wrenches = base_t.T @ np.linalg.solve(base_t @ base_t.T, self._inertia_times_a[self._base_dofs])
+            torque = torque - jacobian[:, self._joint_dofs].T @ wrenches
         if self.impedances:
             torque = self._with_impedances(torque)
         torque = torque + self.tau_feedforward
@@ -217,6 +261,38 @@ class JointController:
             self.saturated_steps += 1
         self.torque = torque + bias
         self.data.ctrl[self._actuators] = self.torque
+
+    def _support_jacobians(self) -> np.ndarray:
+        """The stacked support Jacobians ``J_c`` (6 k, nv) [linear; angular] at the current
+        state, and their time derivatives in ``_support_jacobian_dot``."""
+        J, Jd = self._support_jacobian, self._support_jacobian_dot
+        for k, site in enumerate(self._support_sites):
+            mujoco.mj_jacSite(self.model, self.data, J[6 * k : 6 * k + 3], J[6 * k + 3 : 6 * k + 6], site)
+            mujoco.mj_jacDot(
+                self.model,
+                self.data,
+                Jd[6 * k : 6 * k + 3],
+                Jd[6 * k + 3 : 6 * k + 6],
+                self.data.site_xpos[site],
+                int(self.model.site_bodyid[site]),
+            )
+        return J
+
+    def _supported_acceleration(self, acceleration: np.ndarray) -> np.ndarray:
+        """Make ``acceleration`` (nv,), whose joint part is the impedance's, consistent with
+        the supports at rest (the module docstring), in place; returns ``J_c``."""
+        J = self._support_jacobians()
+        joints, base = self._joint_dofs, self._base_dofs
+        J_b, J_a = J[:, base], J[:, joints]
+        r = -self._support_jacobian_dot @ self.data.qvel
+        J_b_pinv = np.linalg.pinv(J_b)
+        projector = np.eye(J.shape[0]) - J_b @ J_b_pinv  # what the base cannot absorb
+        B = projector @ J_a
+        wanted = acceleration[joints]
+        a = wanted - np.linalg.pinv(B, rcond=1e-10) @ (B @ wanted - projector @ r)
+        acceleration[joints] = a
+        acceleration[base] = J_b_pinv @ (r - J_a @ a)
+        return J
 
     def _with_impedances(self, joint_torque: np.ndarray) -> np.ndarray:
         """``J^T W + N^T joint_torque`` on the joints that move the frames (the module
@@ -245,6 +321,17 @@ def _within_limits(command: np.ndarray, bias: np.ndarray, effort: np.ndarray) ->
         bound = np.where(command > 0, (effort - bias) / command, (-effort - bias) / command)
     bound = np.where(command == 0.0, np.inf, bound)
     return float(np.clip(bound.min(), 0.0, 1.0))
+
+
+def _support_chain(model: mujoco.MjModel, dofs: np.ndarray, sites: Sequence[int]) -> np.ndarray:
+    """Indices into ``dofs`` of the joints on the path from the root to the sites' bodies."""
+    ancestors = set()
+    for site in sites:
+        body = int(model.site_bodyid[site])
+        while body != 0:
+            ancestors.add(body)
+            body = int(model.body_parentid[body])
+    return np.array([i for i, dof in enumerate(dofs) if int(model.dof_bodyid[dof]) in ancestors], dtype=int)
 
 
 def _mounted_bodies(model: mujoco.MjModel, robot_bodies: Sequence[int]) -> list[int]:

@@ -17,7 +17,7 @@ from ..checks import as_array, check_positive
 from ..errors import InputError
 from ..robots import FramePose, Robot, UnknownFrameError
 from ..robots.kinematics import mujoco_frame_pose
-from .controller import JointController
+from .controller import SUPPORT_FREQUENCY, JointController
 from .disturbance import ExternalWrench
 
 
@@ -28,6 +28,7 @@ class Simulator:
         robot: a loaded robot; its ``mj_model`` (with scene objects) is simulated.
         gravity_compensation: passed to the controller.
         support_frames: passed to the controller (default: feet when floating).
+        support_frequency: passed to the controller (Hz, the legs of a standing robot).
 
     Attributes:
         model, data: MuJoCo's model and state.
@@ -35,11 +36,17 @@ class Simulator:
         observers: callables ``f(sim)`` run after every physics step (e.g. a Recorder).
     """
 
-    def __init__(self, robot: Robot, gravity_compensation: bool = True, support_frames: Sequence[str] | None = None):
+    def __init__(
+        self,
+        robot: Robot,
+        gravity_compensation: bool = True,
+        support_frames: Sequence[str] | None = None,
+        support_frequency: float = SUPPORT_FREQUENCY,
+    ):
         self.robot = robot
         self.model = robot.mj_model
         self.data = mujoco.MjData(self.model)
-        self.controller = JointController(robot, self.data, gravity_compensation, support_frames)
+        self.controller = JointController(robot, self.data, gravity_compensation, support_frames, support_frequency)
         self.observers: list[Callable[[Simulator], None]] = []
         self._wrenches: list[ExternalWrench] = []
         self._sites = {self.model.site(i).name: i for i in range(self.model.nsite)}
