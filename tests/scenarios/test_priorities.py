@@ -52,6 +52,16 @@ def test_on_the_pair_both_cannot_reach_the_learned_priority_decides(models):
     assert run["statuses"] == {"ok": 2000}
 
 
+def test_standing_on_its_feet_g1_reaches_a_reachable_pair_without_moving_its_feet(models):
+    """Floating base, feet and horizontal CoM hard: the candidates built in their null space
+    reach both hands (measured 0.11 cm), the feet stay (0.6 mm) and the robot stands."""
+    run = pr.reproduce("g1", models["left"][2], pr.REACHABLE, base="floating")
+    errors = pr._errors(run, "left")
+    assert errors["primary_error_max_m"] < 0.01 and errors["secondary_error_max_m"] < 0.01
+    assert not run["fell"] and run["foot_drift"].max() < 2e-3
+    assert run["statuses"] == {"ok": 4000}
+
+
 def test_a_teacher_that_switches_priority_gives_a_model_whose_ranking_switches():
     demo = pr.demonstrate_switch()
     model = learn([demo], pr.ORDERS, n_components=pr.SWITCH_K, with_time=True)

@@ -64,8 +64,13 @@ DEMO_END = 0.46  # m, the references' lateral offset at the end of a demonstrati
 SWITCH_DURATION, SWITCH_TIME, SWITCH_RAMP = 16.0, 8.0, 3.0  # s
 SWITCH_SWING_HZ = 0.25  # the references' in-and-out motion after the ramp
 SWITCH_K = 6
-RUN_DURATION = 4.0  # s of each reproduction
-SETTLED = 2.5  # s: errors are measured after this (the hands have converged)
+#: s of each reproduction, and s after which its errors are measured (the hands have
+#: converged), per base: a standing robot's legs follow at 0.75 Hz (simulation.controller)
+RUN_DURATION = {"fixed": 4.0, "floating": 8.0}
+SETTLED = {"fixed": 2.5, "floating": 5.0}
+#: s over which a standing robot's hand targets move from home to the fixed points (a jump
+#: makes its feet slip a few mm, which the feet's hard tasks then ask back, and it stalls)
+APPROACH = 1.5
 
 
 #: The waist joints' name prefix on each robot (Fig. 6.7).
@@ -198,10 +203,12 @@ def demonstrate_switch() -> PriorityData:
 
 
 def reproduce(
-    robot: str, model_file: Path, lateral: float, duration: float = RUN_DURATION, base: str = "fixed"
+    robot: str, model_file: Path, lateral: float, duration: float | None = None, base: str = "fixed"
 ) -> dict[str, np.ndarray]:
     """The learned priorities on ``robot`` (``base`` fixed, or floating on its feet) in MuJoCo
-    for fixed targets ``lateral`` m outwards.
+    for fixed targets ``lateral`` m outwards, for ``duration`` s (default: the base's
+    :data:`RUN_DURATION`); a standing robot's targets move there from home over
+    :data:`APPROACH` s.
 
     Returns, at 50 Hz: ``time`` (N,) s; per hand ``*_position`` (N, 3) and ``*_error`` (N,) m;
     ``joint_speed`` (N,) the largest measured joint speed, rad/s; per candidate j
@@ -218,17 +225,20 @@ def reproduce(
     targets = _targets(home, lateral)
     loop = ControlLoop(stack, sim)
     loop.start()  # (sets the tasks' targets to the measured state: the fixed targets after it)
-    for side, task in zip(("left", "right"), TASKS):
-        stack.task(task).set_target(targets[side])
+    floating = stack.robot.floating
+    approach = APPROACH if floating else 0.0
     offset = stack.robot.joint_map.n_base_v  # velocity index of the first joint
     waist = [offset + i for i, n in enumerate(stack.robot.joint_names) if n.startswith(WAIST_JOINTS[robot])]
-    floating = stack.robot.floating
     feet = {f: sim.frame_pose(f).position.copy() for f in FEET} if floating else {}
     fell = False
     candidates = [stack.task(name) for name in CANDIDATES]
     rows: dict[str, list] = {k: [] for k in RUN_KEYS}
     statuses: dict[str, int] = {}
+    duration = RUN_DURATION[base] if duration is None else duration
     for k in range(int(round(duration / stack.dt))):
+        share = _smoothstep(k * stack.dt / approach) if approach > 0 else 1.0
+        for side, task in zip(("left", "right"), TASKS):
+            stack.task(task).set_target(home[side] + share * (targets[side] - home[side]))
         report = loop.tick()
         statuses[report.status.value] = statuses.get(report.status.value, 0) + 1
         if k % RECORD_EVERY:
@@ -255,12 +265,13 @@ def reproduce(
     out["targets"] = targets
     out["waist_joints"] = [stack.robot.joint_names[i - offset] for i in waist]
     out["fell"] = fell
+    out["settled"] = SETTLED[base]
     return out
 
 
 def _errors(run: dict, primary: str) -> dict:
     secondary = "right" if primary == "left" else "left"
-    settled = run["time"] >= SETTLED
+    settled = run["time"] >= run["settled"]
     return {
         "primary": primary,
         "primary_error_max_m": float(run[f"{primary}_error"][settled].max()),
@@ -297,13 +308,13 @@ def _switch_metrics(run: dict) -> dict:
     goes from its mean before the switch (negative: left first) to its mean after it; the
     switch takes from 10 % to 90 % of that way."""
     time, d = run["time"], run["left_error"] - run["right_error"]
-    before = (time >= SETTLED + 1.5) & (time < SWITCH_TIME - 3.0)
+    before = (time >= SETTLED["fixed"] + 1.5) & (time < SWITCH_TIME - 3.0)
     after = time >= SWITCH_TIME + 4.0
     share = (d - d[before].mean()) / (d[after].mean() - d[before].mean())
     later = time >= time[before][-1]
     start = float(time[later][np.argmax(share[later] >= 0.1)])
     end = float(time[later][np.argmax(share[later] >= 0.9)])
-    settled = time >= SETTLED
+    settled = time >= SETTLED["fixed"]
     return {
         "joint_velocity_max_rad_s": float(run["joint_speed"][settled].max()),
         "switch_start_s": start,
@@ -479,6 +490,11 @@ def summary(metrics: dict) -> str:
                 f"{robot} {name}: primary {100 * m['primary_error_max_m']:.2f} cm (aim < 1), secondary reachable "
                 f"{100 * m['secondary_error_reachable_max_m']:.2f} cm (aim < 1), unreachable mean "
                 f"{100 * m['secondary_error_unreachable_mean_m']:.1f} cm"
+                + (
+                    f"; fell: {m['fell']}, feet drift {1000 * m['foot_drift_max_m']:.1f} mm"
+                    if "floating" in robot
+                    else ""
+                )
             )
     if "switch" in metrics:
         m = metrics["switch"]
