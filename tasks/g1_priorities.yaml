@@ -10,7 +10,11 @@ robot: g1
 base: fixed
 tick: 0.002
 solver: daqp
-damping: 1.0e-6      # each candidate's weight has rank 6 on 29 joints
+# lambda ||v||^2: each learned candidate's precision reaches ~4e6 in its 6 directions and
+# leaves the other 17 to the posture (1e-3); at 1e-6 an active bound (the waist pitch) threw
+# the solution along them at 11 rad/s (condition number 4e9). Damping slows those directions
+# but, unlike a heavier posture, does not move where the hands settle.
+damping: 10.0
 tasks:
   - name: left_hand
     type: position

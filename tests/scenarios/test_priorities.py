@@ -25,7 +25,7 @@ def test_each_demonstration_ranks_its_own_hierarchy_first(models):
     assert models["left"][1].ranking() == [0, 1]
     assert models["right"][1].ranking() == [1, 0]
     left_first, right_first = models["left"][1].log_determinants()
-    assert left_first < right_first - 3.0  # measured: -80.0 against -64.9
+    assert left_first < right_first - 3.0  # measured: -82.4 against -64.8
 
 
 def test_the_demonstrated_primary_tracks_and_the_secondary_gives_way(models):
@@ -36,10 +36,10 @@ def test_the_demonstrated_primary_tracks_and_the_secondary_gives_way(models):
 
 
 def test_a_reachable_pair_is_reached_with_the_learned_priorities(models):
-    run = pr.reproduce("g1", models["left"][2], pr.REACHABLE, duration=3.0)
+    run = pr.reproduce("g1", models["left"][2], pr.REACHABLE, duration=6.0)
     errors = pr._errors(run, "left")
     assert errors["primary_error_max_m"] < 1e-3 and errors["secondary_error_max_m"] < 1e-3
-    assert run["statuses"] == {"ok": 1500}
+    assert run["statuses"] == {"ok": 3000}
 
 
 def test_on_the_pair_both_cannot_reach_the_learned_priority_decides(models):
@@ -47,9 +47,9 @@ def test_on_the_pair_both_cannot_reach_the_learned_priority_decides(models):
     model keeps the left hand within the issue's 1 cm and the right hand gives way."""
     run = pr.reproduce("g1", models["left"][2], pr.UNREACHABLE)
     errors = pr._errors(run, "left")
-    assert errors["primary_error_max_m"] < 0.01  # measured 0.68 cm
-    assert errors["secondary_error_mean_m"] > 2 * errors["primary_error_max_m"]  # measured 2.0 cm
-    assert run["statuses"] == {"ok": 2000}
+    assert errors["primary_error_max_m"] < 0.01  # measured 0.42 cm
+    assert errors["secondary_error_mean_m"] > 2 * errors["primary_error_max_m"]  # measured 4.5 cm
+    assert run["statuses"] == {"ok": 4000}
 
 
 def test_standing_on_its_feet_g1_reaches_a_reachable_pair_without_moving_its_feet(models):

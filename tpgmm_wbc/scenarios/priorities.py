@@ -64,10 +64,11 @@ DEMO_END = 0.46  # m, the references' lateral offset at the end of a demonstrati
 SWITCH_DURATION, SWITCH_TIME, SWITCH_RAMP = 16.0, 8.0, 3.0  # s
 SWITCH_SWING_HZ = 0.25  # the references' in-and-out motion after the ramp
 SWITCH_K = 6
+FIRST_REACH = 2.5  # s: the switch run's hands have reached from home (its speeds count after)
 #: s of each reproduction, and s after which its errors are measured (the hands have
 #: converged), per base: a standing robot's legs follow at 0.75 Hz (simulation.controller)
-RUN_DURATION = {"fixed": 4.0, "floating": 8.0}
-SETTLED = {"fixed": 2.5, "floating": 5.0}
+RUN_DURATION = {"fixed": 8.0, "floating": 8.0}
+SETTLED = {"fixed": 5.0, "floating": 5.0}
 #: s over which a standing robot's hand targets move from home to the fixed points (a jump
 #: makes its feet slip a few mm, which the feet's hard tasks then ask back, and it stalls)
 APPROACH = 1.5
@@ -308,13 +309,13 @@ def _switch_metrics(run: dict) -> dict:
     goes from its mean before the switch (negative: left first) to its mean after it; the
     switch takes from 10 % to 90 % of that way."""
     time, d = run["time"], run["left_error"] - run["right_error"]
-    before = (time >= SETTLED["fixed"] + 1.5) & (time < SWITCH_TIME - 3.0)
+    before = (time >= FIRST_REACH + 1.5) & (time < SWITCH_TIME - 3.0)
     after = time >= SWITCH_TIME + 4.0
     share = (d - d[before].mean()) / (d[after].mean() - d[before].mean())
     later = time >= time[before][-1]
     start = float(time[later][np.argmax(share[later] >= 0.1)])
     end = float(time[later][np.argmax(share[later] >= 0.9)])
-    settled = time >= SETTLED["fixed"]
+    settled = time >= FIRST_REACH
     return {
         "joint_velocity_max_rad_s": float(run["joint_speed"][settled].max()),
         "switch_start_s": start,
