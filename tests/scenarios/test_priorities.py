@@ -5,6 +5,7 @@ both hands can reach; the shipped stack file runs its skill."""
 import numpy as np
 import pytest
 
+from tpgmm_wbc.runtime.loop import ControlLoop, KinematicPlant
 from tpgmm_wbc.runtime.stack_file import load_stack
 from tpgmm_wbc.scenarios import priorities as pr
 from tpgmm_wbc.skills.priorities import PrioritySkill, learn
@@ -87,3 +88,25 @@ def test_the_shipped_stack_file_names_the_skill_and_its_model():
     skill = next(s for s in stack.skills if isinstance(s, PrioritySkill))
     assert skill.task_names == ("left_first", "right_first")
     assert skill.model.ranking() == [0, 1]  # learned from a left-first demonstration
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="open: at the waist pitch's bound the QP's velocity changes sign every tick even without "
+    "physics (the learned weights' dependence on q against the bound's multiplier; docs/priorities.md)",
+)
+def test_at_the_waist_pitch_bound_the_kinematic_blend_does_not_chatter():
+    stack = load_stack("g1_priorities")  # the shipped model, QP damping 10
+    plant = KinematicPlant(stack)
+    targets = pr._targets(pr._home_hands(stack), 0.40)
+    loop = ControlLoop(stack, plant)
+    loop.start()
+    elbow = stack.robot.joint_map.n_base_v + stack.robot.joint_names.index("left_elbow_joint")
+    late = []
+    for _ in range(int(round(6.0 / stack.dt))):
+        for side, task in zip(("left", "right"), pr.TASKS):
+            stack.task(task).set_target(targets[side])
+        report = loop.tick()
+        if loop.time > 5.0:
+            late.append(report.velocity[elbow])
+    assert np.std(late) < 0.05  # measured: 3.4 rad/s (the waist pitch at its bound from ~3.5 s)
