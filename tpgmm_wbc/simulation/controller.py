@@ -164,9 +164,8 @@ class JointController:
         self._support_sites = [
             mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, robot.check_frame(f)) for f in support_frames
         ]
-        self._contact_jacobian = np.zeros((6 * len(self._support_sites), self.model.nv))
-        self._support_jacobian = np.zeros_like(self._contact_jacobian)
-        self._support_jacobian_dot = np.zeros_like(self._contact_jacobian)
+        self._support_jacobian = np.zeros((6 * len(self._support_sites), self.model.nv))
+        self._support_jacobian_dot = np.zeros_like(self._support_jacobian)
         if self._support_sites:  # the legs: joints that move a support frame
             chain = _support_chain(self.model, self._joint_dofs, self._support_sites)
             omega = 2.0 * np.pi * float(check_positive(support_frequency, "support_frequency"))
@@ -213,21 +212,17 @@ class JointController:
 
     def gravity_torques(self) -> np.ndarray:
         """``h_a`` (n,) at the state of the last ``mj_step1``/``mj_forward``, N m."""
+        return self._gravity_torques(self._update_support_jacobian() if self._support_sites else None)
+
+    def _gravity_torques(self, support_jacobian: np.ndarray | None) -> np.ndarray:
+        """``h_a`` with the support Jacobians ``J_c`` of the current state (None: no supports)."""
         bias = self.data.qfrc_bias
         torques = bias[self._joint_dofs].copy()
         for body in self._loads:  # remove the weight of mounted objects (see the module docstring)
             mujoco.mj_jacBodyCom(self.model, self.data, self._load_jacobian, None, body)
             torques += self.model.body_mass[body] * (self.model.opt.gravity @ self._load_jacobian[:, self._joint_dofs])
-        if self._support_sites:
-            contact = self._contact_jacobian
-            for k, site in enumerate(self._support_sites):  # one wrench [force; torque] per frame
-                mujoco.mj_jacSite(
-                    self.model, self.data, contact[6 * k : 6 * k + 3], contact[6 * k + 3 : 6 * k + 6], site
-                )
-            base_t = contact[:, self._base_dofs].T  # (6, 6 k), full row rank with a foot down
-            # least-norm wrenches balancing the base: f = A^T (A A^T)^-1 g_b, A = J_cb^T
-            wrenches = base_t.T @ np.linalg.solve(base_t @ base_t.T, bias[self._base_dofs])
-            torques -= contact[:, self._joint_dofs].T @ wrenches
+        if support_jacobian is not None:
+            torques -= self._carried_by_supports(support_jacobian, bias[self._base_dofs])
         return torques
 
     def joint_acceleration(self) -> np.ndarray:
@@ -241,18 +236,17 @@ class JointController:
         after ``mj_step1``)."""
         acceleration = self._acceleration
         acceleration[self._joint_dofs] = self.joint_acceleration()
-        if self._support_sites:
-            jacobian = self._supported_acceleration(acceleration)
+        support = self._update_support_jacobian() if self._support_sites else None
+        if support is not None:
+            self._supported_acceleration(acceleration, support)
         mujoco.mj_mulM(self.model, self.data, self._inertia_times_a, acceleration)
         torque = self._inertia_times_a[self._joint_dofs]
-        if self._support_sites:  # the feet carry the base's inertial wrench (least norm)
-            base_t = jacobian[:, self._base_dofs].T
-            wrenches = base_t.T @ np.linalg.solve(base_t @ base_t.T, self._inertia_times_a[self._base_dofs])
-            torque = torque - jacobian[:, self._joint_dofs].T @ wrenches
+        if support is not None:  # the feet carry the base's inertial wrench
+            torque = torque - self._carried_by_supports(support, self._inertia_times_a[self._base_dofs])
         if self.impedances:
             torque = self._with_impedances(torque)
         torque = torque + self.tau_feedforward
-        bias = self.gravity_torques() if self.gravity_compensation else np.zeros_like(torque)
+        bias = self._gravity_torques(support) if self.gravity_compensation else np.zeros_like(torque)
         if (np.abs(torque + bias) > self.effort).any():
             # Beyond a motor's limit: scale the commanded part down as a whole (the largest
             # s in [0, 1] with |s u + h| <= effort), so the joints keep the direction of their
@@ -262,29 +256,34 @@ class JointController:
         self.torque = torque + bias
         self.data.ctrl[self._actuators] = self.torque
 
-    def _support_jacobians(self) -> np.ndarray:
-        """The stacked support Jacobians ``J_c`` (6 k, nv) [linear; angular] at the current
-        state, and their time derivatives in ``_support_jacobian_dot``."""
-        J, Jd = self._support_jacobian, self._support_jacobian_dot
+    def _update_support_jacobian(self) -> np.ndarray:
+        """The stacked support Jacobians ``J_c`` (6 k, nv), [linear; angular] per frame, at the
+        current state."""
+        J = self._support_jacobian
         for k, site in enumerate(self._support_sites):
             mujoco.mj_jacSite(self.model, self.data, J[6 * k : 6 * k + 3], J[6 * k + 3 : 6 * k + 6], site)
-            mujoco.mj_jacDot(
-                self.model,
-                self.data,
-                Jd[6 * k : 6 * k + 3],
-                Jd[6 * k + 3 : 6 * k + 6],
-                self.data.site_xpos[site],
-                int(self.model.site_bodyid[site]),
-            )
         return J
 
-    def _supported_acceleration(self, acceleration: np.ndarray) -> np.ndarray:
+    def _carried_by_supports(self, J: np.ndarray, base_force: np.ndarray) -> np.ndarray:
+        """``J_ca^T f`` (n,): the joint torques of the least-norm support wrenches ``f`` (one
+        [force; torque] per frame) that balance ``base_force`` (6,) on the base,
+        ``f = A^T (A A^T)^-1 base_force`` with ``A = J_cb^T`` (full row rank with a foot down)."""
+        base_t = J[:, self._base_dofs].T
+        wrenches = base_t.T @ np.linalg.solve(base_t @ base_t.T, base_force)
+        return J[:, self._joint_dofs].T @ wrenches
+
+    def _supported_acceleration(self, acceleration: np.ndarray, J: np.ndarray) -> None:
         """Make ``acceleration`` (nv,), whose joint part is the impedance's, consistent with
-        the supports at rest (the module docstring), in place; returns ``J_c``."""
-        J = self._support_jacobians()
+        the supports at rest (the module docstring), in place; ``J`` the support Jacobians."""
+        Jd = self._support_jacobian_dot
+        for k, site in enumerate(self._support_sites):
+            body = int(self.model.site_bodyid[site])
+            mujoco.mj_jacDot(
+                self.model, self.data, Jd[6 * k : 6 * k + 3], Jd[6 * k + 3 : 6 * k + 6], self.data.site_xpos[site], body
+            )
         joints, base = self._joint_dofs, self._base_dofs
         J_b, J_a = J[:, base], J[:, joints]
-        r = -self._support_jacobian_dot @ self.data.qvel
+        r = -Jd @ self.data.qvel
         J_b_pinv = np.linalg.pinv(J_b)
         projector = np.eye(J.shape[0]) - J_b @ J_b_pinv  # what the base cannot absorb
         B = projector @ J_a
@@ -292,7 +291,6 @@ class JointController:
         a = wanted - np.linalg.pinv(B, rcond=1e-10) @ (B @ wanted - projector @ r)
         acceleration[joints] = a
         acceleration[base] = J_b_pinv @ (r - J_a @ a)
-        return J
 
     def _with_impedances(self, joint_torque: np.ndarray) -> np.ndarray:
         """``J^T W + N^T joint_torque`` on the joints that move the frames (the module
