@@ -119,8 +119,8 @@ def _priorities(parser: argparse.ArgumentParser) -> None:
         parser,
         PRIORITIES_EXPERIMENTS,
         "demonstrate: the two strict-hierarchy demonstrations and the learned models only; reproduce: "
-        "the models on G1 in MuJoCo; transfer: the same models on Talos; switch: a K > 1 model whose priority "
-        "switches mid-task; all (default)",
+        "the models on G1 in MuJoCo, on a fixed base and on its feet; transfer: the same models on Talos; "
+        "switch: a K > 1 model whose priority switches mid-task; all (default)",
     )
 
 

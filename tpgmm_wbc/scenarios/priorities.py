@@ -2,7 +2,7 @@
 hands for targets that move apart until both cannot be reached, and the learned priority
 decides which hand does; the models learned on G1 then drive Talos.
 
-``run(out_dir, experiment="all")``:
+``run(out_dir, experiment="all")`` (``docs/priorities.md``):
 
 1. ``demonstrate``: on a kinematic G1 (fixed base), the stack ``tasks/g1_priorities.yaml``
    with one candidate made dominant by hand (covariance 1e-6 against 1: the strict hierarchy),
@@ -13,9 +13,12 @@ decides which hand does; the models learned on G1 then drive Talos.
 2. learning: one model per demonstration, each with both candidates (projection (6.9),
    K = 1), saved as model files;
 3. ``reproduce``: each model on G1 in MuJoCo physics, from the stack file with its priorities
-   skill, for fixed target pairs (reachable together, and not);
+   skill, for fixed target pairs (reachable together, and not), on a fixed base and standing
+   on its feet (``tasks/g1_priorities_floating.yaml``);
 4. ``transfer``: the same models and stack on Talos (no new demonstration), targets placed
-   the same way relative to its hands.
+   the same way relative to its hands;
+5. ``switch`` (beyond the thesis): a teacher switching from left first to right first, a
+   K > 1 model over time, reproduced on the unreachable pair.
 
 Targets are placed relative to each robot's hands at home: a lateral offset of
 :data:`REACHABLE` m outwards (both reachable) or :data:`UNREACHABLE` m (not both).
@@ -66,9 +69,8 @@ SWITCH_SWING_HZ = 0.25  # the references' in-and-out motion after the ramp
 SWITCH_K = 6
 FIRST_REACH = 2.5  # s: the switch run's hands have reached from home (its speeds count after)
 #: s of each reproduction, and s after which its errors are measured (the hands have
-#: converged), per base: a standing robot's legs follow at 0.75 Hz (simulation.controller)
-RUN_DURATION = {"fixed": 8.0, "floating": 8.0}
-SETTLED = {"fixed": 5.0, "floating": 5.0}
+#: converged; a standing robot's legs follow at 0.75 Hz, simulation.controller)
+RUN_DURATION, SETTLED = 8.0, 5.0
 #: s over which a standing robot's hand targets move from home to the fixed points (a jump
 #: makes its feet slip a few mm, which the feet's hard tasks then ask back, and it stalls)
 APPROACH = 1.5
@@ -148,9 +150,7 @@ def _switch_lateral(t: float) -> tuple[float, float]:
     return middle + swing * np.sin(2.0 * np.pi * SWITCH_SWING_HZ * (t - SWITCH_RAMP)), 1.0
 
 
-def demonstrate(
-    order: int, duration: float | None = None, priority=None, references=None, base: str = "fixed"
-) -> PriorityData:
+def demonstrate(order: int, duration: float | None = None, priority=None, references=None) -> PriorityData:
     """A strict hierarchy on a kinematic G1 tracking references that move apart; the hands'
     stacked Jacobians and tracking errors at 50 Hz.
 
@@ -162,9 +162,8 @@ def demonstrate(
             teacher switching priorities, :func:`demonstrate_switch`).
         references: optional function of time giving ``(lateral offset m, share)`` (default
             :func:`_demo_lateral`).
-        base: ``"fixed"`` or ``"floating"`` (the stacks of :func:`stack_content`).
     """
-    stack = load_stack(stack_content("g1", base=base))
+    stack = load_stack(stack_content("g1"))
     home = _home_hands(stack)
     plant = KinematicPlant(stack)
     loop = ControlLoop(stack, plant)
@@ -204,12 +203,11 @@ def demonstrate_switch() -> PriorityData:
 
 
 def reproduce(
-    robot: str, model_file: Path, lateral: float, duration: float | None = None, base: str = "fixed"
+    robot: str, model_file: Path, lateral: float, duration: float = RUN_DURATION, base: str = "fixed"
 ) -> dict[str, np.ndarray]:
     """The learned priorities on ``robot`` (``base`` fixed, or floating on its feet) in MuJoCo
-    for fixed targets ``lateral`` m outwards, for ``duration`` s (default: the base's
-    :data:`RUN_DURATION`); a standing robot's targets move there from home over
-    :data:`APPROACH` s.
+    for fixed targets ``lateral`` m outwards, for ``duration`` s (default :data:`RUN_DURATION`);
+    a standing robot's targets move there from home over :data:`APPROACH` s.
 
     Returns, at 50 Hz: ``time`` (N,) s; per hand ``*_position`` (N, 3) and ``*_error`` (N,) m;
     ``joint_speed`` (N,) the largest measured joint speed, rad/s; per candidate j
@@ -227,7 +225,6 @@ def reproduce(
     loop = ControlLoop(stack, sim)
     loop.start()  # (sets the tasks' targets to the measured state: the fixed targets after it)
     floating = stack.robot.floating
-    approach = APPROACH if floating else 0.0
     offset = stack.robot.joint_map.n_base_v  # velocity index of the first joint
     waist = [offset + i for i, n in enumerate(stack.robot.joint_names) if n.startswith(WAIST_JOINTS[robot])]
     feet = {f: sim.frame_pose(f).position.copy() for f in FEET} if floating else {}
@@ -235,11 +232,12 @@ def reproduce(
     candidates = [stack.task(name) for name in CANDIDATES]
     rows: dict[str, list] = {k: [] for k in RUN_KEYS}
     statuses: dict[str, int] = {}
-    duration = RUN_DURATION[base] if duration is None else duration
+    approach_ticks = int(round(APPROACH / stack.dt)) if floating else 0
     for k in range(int(round(duration / stack.dt))):
-        share = _smoothstep(k * stack.dt / approach) if approach > 0 else 1.0
-        for side, task in zip(("left", "right"), TASKS):
-            stack.task(task).set_target(home[side] + share * (targets[side] - home[side]))
+        if k <= approach_ticks:  # (the first tick only on a fixed base)
+            goal = _targets(home, lateral, _smoothstep(k * stack.dt / APPROACH) if approach_ticks else 1.0)
+            for side, task in zip(("left", "right"), TASKS):
+                stack.task(task).set_target(goal[side])
         report = loop.tick()
         statuses[report.status.value] = statuses.get(report.status.value, 0) + 1
         if k % RECORD_EVERY:
@@ -266,13 +264,12 @@ def reproduce(
     out["targets"] = targets
     out["waist_joints"] = [stack.robot.joint_names[i - offset] for i in waist]
     out["fell"] = fell
-    out["settled"] = SETTLED[base]
     return out
 
 
 def _errors(run: dict, primary: str) -> dict:
     secondary = "right" if primary == "left" else "left"
-    settled = run["time"] >= run["settled"]
+    settled = run["time"] >= SETTLED
     return {
         "primary": primary,
         "primary_error_max_m": float(run[f"{primary}_error"][settled].max()),
@@ -346,17 +343,14 @@ def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...]) -> dict:
     wall = clock.perf_counter()
     demos = {"left_priority": demonstrate(0), "right_priority": demonstrate(1)}
     bar.next()
-    files, models = {}, {}
+    files = {}
     metrics: dict = {
         "scenario": "priorities",
         "robot": "g1 (fixed and floating base); transfer: talos (fixed base)",
         "learning": {},
     }
     for name, demo in demos.items():
-        model = learn([demo], ORDERS)
-        models[name] = model
-        files[name] = outputs.path(f"model/{name}.npz")
-        model.save(files[name], demo.sizes, {"scenario": "priorities", "candidates": list(CANDIDATES)})
+        model, files[name] = _learn(outputs, name, demo)
         metrics["learning"][name] = {
             "log_det": dict(zip(CANDIDATES, model.log_determinants().tolist())),
             "ranking": [CANDIDATES[j] for j in model.ranking()],
@@ -373,13 +367,9 @@ def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...]) -> dict:
         runs |= talos_runs
         bar.next()
     if "switch" in chosen:
-        demo = demonstrate_switch()
-        model = learn([demo], ORDERS, n_components=SWITCH_K, with_time=True)
-        files["switch"] = outputs.path("model/switch.npz")
-        model.save(files["switch"], demo.sizes, {"scenario": "priorities", "candidates": list(CANDIDATES)})
+        _, files["switch"] = _learn(outputs, "switch", demonstrate_switch(), n_components=SWITCH_K, with_time=True)
         runs["g1_switch"] = reproduce("g1", files["switch"], UNREACHABLE, SWITCH_DURATION)
         metrics["switch"] = {**_switch_metrics(runs["g1_switch"]), "K": SWITCH_K}
-        demos["switch"] = demo
         bar.next()
     metrics["runs"] = write_runs(
         outputs,
@@ -403,14 +393,22 @@ def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...]) -> dict:
     return metrics
 
 
+def _learn(outputs: RunOutputs, name: str, demo: PriorityData, **options) -> tuple[PriorityModel, Path]:
+    """The model of one demonstration (:func:`learn` with ``options``) and its file
+    ``model/<name>.npz`` in the run's outputs."""
+    model = learn([demo], ORDERS, **options)
+    path = outputs.path(f"model/{name}.npz")
+    model.save(path, demo.sizes, {"scenario": "priorities", "candidates": list(CANDIDATES)})
+    return model, path
+
+
 def _figures(out: Path, demos: dict[str, PriorityData], runs: dict) -> list[Path]:
     from ..skills.priorities import project
 
     plt = pyplot()
     paths = []
-    shown = {k: demos[k] for k in ("left_priority", "right_priority")}
     fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
-    for row, (name, demo) in enumerate(shown.items()):
+    for row, (name, demo) in enumerate(demos.items()):
         for col, projected in enumerate(project(demo, ORDERS)):
             ax = axes[row, col]
             first, second = (TASKS[k].replace("_hand", "") for k in ORDERS[col])

@@ -246,14 +246,14 @@ class HierarchyTask(Task):
         base = self._constrain(model, dt, jacobians, mu)
         self.hierarchy = hierarchy_matrix(jacobians, self.compensated, self.pinv_damping, self.rcond)
         self.jacobian = self.hierarchy.T
-        if self.form in ("joint", "product"):
+        thesis = self.form == "thesis"
+        if not thesis:  # the offset is in the rates; in (6.6) it is in the projected mean
             mu += self.offset
-            self.strict_velocity = base + self.hierarchy @ mu
+        self.strict_velocity = base + self.hierarchy @ mu
+        if thesis:  # (6.6) with the candidate's projected mean mu^(j) = J_bar A_j mu (6.9)
+            mu[:] = np.vstack(jacobians) @ self.strict_velocity + self.offset
+        else:
             mu[:] = self.jacobian @ self.strict_velocity
-        else:  # (6.6) with the candidate's projected mean mu^(j) = J_bar A_j mu (6.9)
-            self.strict_velocity = base + self.hierarchy @ mu
-            mu[:] = np.vstack(jacobians) @ self.strict_velocity
-            mu += self.offset
         return self.jacobian, mu
 
     def _constrain(self, model: ControlModel, dt: float, jacobians: list[np.ndarray], mu: np.ndarray) -> np.ndarray:
