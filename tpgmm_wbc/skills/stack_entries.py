@@ -89,6 +89,12 @@ def _located(node: Node, build: Callable[[], Any]) -> Any:
         raise node.error(exc.expected, exc.got) from None
 
 
+def _pose(node: Node) -> tuple[np.ndarray, np.ndarray]:
+    """An ``object`` entry: ``position`` (3,) m and ``orientation`` (4,) quaternion."""
+    pose = node.mapping(("position", "orientation"), required=("position", "orientation"))
+    return pose["position"].array((3,)), pose["orientation"].array((4,))
+
+
 def _bimanual(
     builder: StackBuilder,
     node: Node,
@@ -98,7 +104,7 @@ def _bimanual(
     tasks: Mapping[str, Task],
 ) -> Skill:
     """``type: bimanual``: :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`."""
-    obj = entries["object"].mapping(("position", "orientation"), required=("position", "orientation"))
+    object_position, object_orientation = _pose(entries["object"])
     names = dict(BimanualSkill.TASKS)
     if "tasks" in entries:
         for side, item in entries["tasks"].mapping(("left", "right")).items():
@@ -115,9 +121,7 @@ def _bimanual(
     delay = _delay(entries)
     return _located(
         node,
-        lambda: BimanualSkill(
-            model, obj["position"].array((3,)), obj["orientation"].array((4,)), tasks=names, delay=delay
-        ),
+        lambda: BimanualSkill(model, object_position, object_orientation, tasks=names, delay=delay),
     )
 
 
@@ -141,14 +145,9 @@ def _configuration(
         raise node.child("task", name).error(
             f"a posture task over the model's joints ({', '.join(learned.joints)})", f"joints {task.joints}"
         )
-    pose = {"position": (0.0, 0.0, 0.0), "orientation": (1.0, 0.0, 0.0, 0.0)}
-    if "object" in entries:
-        obj = entries["object"].mapping(("position", "orientation"), required=("position", "orientation"))
-        pose = {"position": obj["position"].array((3,)), "orientation": obj["orientation"].array((4,))}
+    position, orientation = _pose(entries["object"]) if "object" in entries else ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
     delay = _delay(entries)
-    return _located(
-        node, lambda: ConfigurationSkill(learned, pose["position"], pose["orientation"], task=name, delay=delay)
-    )
+    return _located(node, lambda: ConfigurationSkill(learned, position, orientation, task=name, delay=delay))
 
 
 def _priorities(
