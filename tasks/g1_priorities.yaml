@@ -29,11 +29,13 @@ tasks:
     order: [left_hand, right_hand]
     form: product
     pinv_damping: 0.05
+    saturation: true    # joints its strict solution drives past a limit stand still; the others take over
   - name: right_first
     type: hierarchy
     order: [right_hand, left_hand]
     form: product
     pinv_damping: 0.05
+    saturation: true    # joints its strict solution drives past a limit stand still; the others take over
   - name: posture
     type: posture
     joints: all
@@ -46,3 +48,6 @@ skills:
   - type: priorities
     model: models/g1_priorities_left.npz   # learned from a left-first demonstration
     candidates: [left_first, right_first]
+    # each task's own block of the learned covariances: their cross-task correlation comes
+    # from the symmetric demonstration and bound one hand to the other (docs/priorities.md)
+    covariance: per_task

@@ -10,7 +10,7 @@ robot: g1
 base: floating
 tick: 0.002
 solver: daqp
-damping: 1.0e-6      # each candidate's weight has rank 6 on 35 velocity coordinates
+damping: 10.0        # as tasks/g1_priorities.yaml: each candidate's weight has rank 6 on 35 velocity coordinates
 tasks:
   - name: left_foot
     type: frame_pose
@@ -39,12 +39,14 @@ tasks:
     type: hierarchy
     order: [left_hand, right_hand]
     form: product
-    pinv_damping: 0.2   # (0.05: near-singular secondaries in the feet's null space ask for 2 rad/s and the two candidates stall each other)
+    pinv_damping: 0.05
+    saturation: true    # joints its strict solution drives past a limit stand still; the others take over
   - name: right_first
     type: hierarchy
     order: [right_hand, left_hand]
     form: product
-    pinv_damping: 0.2   # (0.05: near-singular secondaries in the feet's null space ask for 2 rad/s and the two candidates stall each other)
+    pinv_damping: 0.05
+    saturation: true    # joints its strict solution drives past a limit stand still; the others take over
   - name: posture
     type: posture
     joints: all
@@ -57,3 +59,6 @@ skills:
   - type: priorities
     model: models/g1_priorities_left.npz   # learned from a left-first demonstration (fixed base)
     candidates: [left_first, right_first]
+    # each task's own block of the learned covariances: their cross-task correlation comes
+    # from the symmetric demonstration and bound one hand to the other (docs/priorities.md)
+    covariance: per_task

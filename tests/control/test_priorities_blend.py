@@ -200,3 +200,76 @@ def test_a_candidate_restricted_to_joints_moves_only_them_and_still_reaches_its_
     assert np.abs(candidate.strict_velocity[~used]).max() < 1e-12
     jac, b = left.compute(model, DT)
     assert np.abs(jac @ candidate.strict_velocity - b).max() < 1e-9
+
+
+def _g1_at_the_waist_pitch_bound():
+    """G1 on a fixed base with its waist pitch 1 mrad inside its bound (the configuration
+    limit's margin included), and hand targets whose strict solution drives it further."""
+    from tpgmm_wbc.control import ConfigurationLimit, ControlModel
+
+    robot = load_robot("g1", base="fixed")
+    model = ControlModel(robot)
+    limit = ConfigurationLimit(gain=0.9, margin=0.02)
+    limit.bind(model)
+    pitch = model.joint_index("waist_pitch_joint")
+    q = robot.home.copy()
+    q[model.n_base_q + pitch] = model.limits.upper[pitch] - 0.021
+    model.update(q)
+    left, right = PositionTask("left_tool", gain=10.0), PositionTask("right_tool", gain=10.0)
+    for task in (left, right):
+        task.bind(model)
+        task.set_target_from_configuration(model)
+    # both hands forward and down: the waist pitch helps both
+    left.set_target(left.target + np.array([0.15, 0.05, -0.1]))
+    right.set_target(right.target + np.array([0.15, -0.05, -0.1]))
+    return model, limit, model.n_base_v + pitch, left, right
+
+
+def _bounds(model, limit):
+    lower, upper = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
+    limit.bounds(model, DT, lower, upper)
+    return lower, upper
+
+
+def test_a_saturating_candidate_stays_within_the_bounds_and_keeps_its_primary():
+    """Saturation in the null space: the coordinate the strict solution would drive past its
+    bound stands still, the hierarchy is rebuilt on the others, and the primary's rate is still
+    met exactly (the other joints have the rank for it)."""
+    model, limit, pitch, left, right = _g1_at_the_waist_pitch_bound()
+    plain = HierarchyTask([left, right])
+    saturating = HierarchyTask([left, right], saturation=[limit])
+    for task in (plain, saturating):
+        task.bind(model)
+        task.compute(model, DT)
+    lower, upper = _bounds(model, limit)
+    assert plain.strict_velocity[pitch] > upper[pitch] + 0.1  # without: past the bound
+    assert saturating.saturated[pitch]
+    assert saturating.strict_velocity[pitch] == 0.0
+    v = saturating.strict_velocity
+    assert (v <= upper + 1e-9).all() and (v >= lower - 1e-9).all()
+    assert np.abs(saturating.hierarchy[saturating.saturated]).max() == 0.0  # no weight there
+    jac, b = left.compute(model, DT)
+    assert np.abs(jac @ v - b).max() < 1e-9
+
+
+def test_saturation_changes_nothing_while_no_bound_is_reached():
+    model, limit, pitch, left, right = _g1_at_the_waist_pitch_bound()
+    for task in (left, right):  # targets whose strict solution moves the waist pitch away
+        task.set_target(task.target + np.array([-0.3, 0.0, 0.2]))
+    plain = HierarchyTask([left, right], form="product")
+    saturating = HierarchyTask([left, right], form="product", saturation=[limit])
+    for task in (plain, saturating):
+        task.bind(model)
+        task.compute(model, DT)
+    assert not saturating.saturated.any()
+    assert plain.strict_velocity[pitch] < 0.0
+    assert np.array_equal(plain.strict_velocity, saturating.strict_velocity)
+    assert np.array_equal(plain.hierarchy, saturating.hierarchy)
+
+
+def test_saturation_takes_box_limits_only():
+    from tpgmm_wbc.control import TaskDefinitionError
+
+    left = PositionTask("left_tool")
+    with pytest.raises(TaskDefinitionError, match="saturation"):
+        HierarchyTask([left], saturation=[left])

@@ -231,6 +231,14 @@ CASES = {
         "tasks[2].order[1]",
         "the name of a non-hierarchy task",
     ),
+    "hierarchy saturation not a boolean": (
+        _variant(
+            tasks=BASE["tasks"]
+            + [{"name": "h", "type": "hierarchy", "order": ["left_hand", "posture"], "saturation": "yes"}]
+        ),
+        "tasks[2].saturation",
+        "true or false",
+    ),
 }
 
 

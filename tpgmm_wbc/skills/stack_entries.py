@@ -31,7 +31,7 @@ from ..learning.tpgmm import TPGMM
 from .bimanual.skill import BimanualSkill
 from .configuration import ConfigurationModel, ConfigurationSkill
 from .learned_model import LearnedModel
-from .priorities import PriorityModel, PrioritySkill
+from .priorities import COVARIANCES, PriorityModel, PrioritySkill
 from .skill import Skill
 
 
@@ -167,14 +167,15 @@ def _priorities(
         if not isinstance(tasks.get(name), HierarchyTask):
             raise node.child("candidates", names).error("the names of hierarchy tasks of this file", repr(name))
     delay = _delay(entries)
-    return _located(node, lambda: PrioritySkill(learned, names, delay=delay))
+    covariance = entries["covariance"].string(COVARIANCES) if "covariance" in entries else "full"
+    return _located(node, lambda: PrioritySkill(learned, names, delay=delay, covariance=covariance))
 
 
 #: Skill types a stack file may name: type -> (extra keys, required keys, builder).
 SKILL_TYPES: dict[str, tuple[tuple[str, ...], tuple[str, ...], Callable[..., Skill]]] = {
     "bimanual": (("object", "tasks", "delay"), ("object",), _bimanual),
     "configuration": (("object", "task", "delay"), (), _configuration),
-    "priorities": (("candidates", "delay"), ("candidates",), _priorities),
+    "priorities": (("candidates", "delay", "covariance"), ("candidates",), _priorities),
 }
 
 

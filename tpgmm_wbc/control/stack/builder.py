@@ -223,6 +223,11 @@ class StackBuilder:
 
         levels = self._levels(entries["levels"], order, tasks) if "levels" in entries else [[tasks[n] for n in order]]
         limits = self._limits(entries["limits"]) if "limits" in entries else [lim.ConfigurationLimit()]
+        # saturating candidates respect the joints' position limits (a velocity limit does not
+        # block a joint: the QP slows the tasks instead)
+        for name, kind, node in specs:
+            if kind == "hierarchy" and node.value.get("saturation", False):
+                tasks[name].set_saturation([limit for limit in limits if isinstance(limit, lim.ConfigurationLimit)])
         constraints = [lim.EqualityConstraint(tasks[n]) for n in hard]
         skills = self._skills(entries.get("skills"), tasks)
         stack = TaskStack(
@@ -432,6 +437,8 @@ class StackBuilder:
         form = entries["form"].string(HIERARCHY_FORMS) if "form" in entries else "joint"
         compensated = entries["compensated"].boolean() if "compensated" in entries else False
         damping = entries["pinv_damping"].number(minimum=0.0) if "pinv_damping" in entries else 0.0
+        if "saturation" in entries:
+            entries["saturation"].boolean()  # applied once the limits are built
         task = tk.HierarchyTask(
             [tasks[m] for m in order],
             form=form,

@@ -52,7 +52,7 @@ TYPE_KEYS = {
     "posture": ("joints",),
     "com": (),
     "linear": ("dim", "matrix", "velocity"),
-    "hierarchy": ("order", "form", "compensated", "pinv_damping", "joints"),
+    "hierarchy": ("order", "form", "compensated", "pinv_damping", "joints", "saturation"),
 }
 LIMIT_KEYS = {
     "configuration": ("gain", "margin", "joints"),

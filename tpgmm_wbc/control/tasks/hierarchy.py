@@ -47,6 +47,19 @@ Jacobians (the others, the base's included, are zero): thesis §6.3.1 takes "the
 each arm (from the base link)", the waist and the arms, and leaves the legs and the base of a
 standing robot to its feet and balance.
 
+**Saturation in the null space** (``saturation``, beyond the thesis; docs/priorities.md): the
+strict solutions of (6.5) know nothing of joint limits, so at an active bound every candidate
+keeps asking for the blocked joint and the QP's bound fights the learned weights (a joint
+chattering at 39 Hz on G1's waist pitch; the primary's rate, partly assigned to the blocked
+joint, is lost). With the joints' position limits given (a stack file's ``saturation: true``
+passes its configuration limit; velocity limits are left to the QP, which slows the tasks
+rather than blocking a joint), each candidate computes its strict solution
+on every coordinate; a coordinate it drives past its velocity bound stands still and the
+hierarchy is rebuilt on the others, repeated until none is (Flacco, De Luca and Khatib's
+saturation in the null space, with the saturated velocity zero: the QP gives the candidate no
+weight there, so the joint could not follow any other). The primary then takes the remaining
+joints; with no bound reached nothing changes.
+
 ``mu`` is the stacked desired task rates ``b_k`` of the ordered tasks (their
 ``M xi_ff - K e``); an optional learned offset (the local mean of frame j, in its projected
 coordinates) is added to ``mu^(j)``. The thesis's ``b_j = A_j [x^O - x]`` of (6.7), (6.10) is
@@ -66,9 +79,13 @@ from ..weights import precision_factor
 from .task import Task
 
 if TYPE_CHECKING:
+    from ..limits.limit import BoxLimit
     from ..model import ControlModel
 
 FORMS = ("thesis", "joint", "product")
+
+#: rad/s a saturation limit's bound may be exceeded before its coordinate saturates.
+SATURATION_TOLERANCE = 1e-9
 
 #: Singular values below this fraction of the largest are dropped in the pseudo-inverses.
 PINV_RCOND = 1e-10
@@ -137,6 +154,8 @@ class HierarchyTask(Task):
         constraints: hard tasks (equality constraints of the QP) whose null space the
             candidate is built in (see the module docstring); default none.
         joints: names of the joints the candidate uses (None: every velocity coordinate).
+        saturation: box limits (the stack's joint position limits) the strict solution respects
+            by saturating coordinates (see the module docstring); default none.
         name: label.
 
     Attributes:
@@ -154,6 +173,7 @@ class HierarchyTask(Task):
         rcond: float = PINV_RCOND,
         constraints: Sequence[Task] = (),
         joints: Sequence[str] | None = None,
+        saturation: Sequence[BoxLimit] = (),
         name: str | None = None,
     ):
         tasks = list(tasks)
@@ -173,6 +193,7 @@ class HierarchyTask(Task):
         if joints is not None and (not list(joints) or len(set(joints)) != len(list(joints))):
             raise TaskDefinitionError("joints", "a non-empty list of distinct joint names", repr(joints))
         self.joints = None if joints is None else list(joints)
+        self.set_saturation(saturation)
         self._columns: np.ndarray | None = None  # (nv,) bool: the velocity coordinates used
         self.form = form
         self.compensated = compensated
@@ -188,6 +209,16 @@ class HierarchyTask(Task):
         #: (nv,) the candidate's strict solution ``A_j mu`` of the last evaluation (every form;
         #: the thesis form's offset enters after it)
         self.strict_velocity = np.zeros(0)
+        #: (nv,) bool: the coordinates saturated in the last evaluation
+        self.saturated = np.zeros(0, dtype=bool)
+
+    def set_saturation(self, limits: Sequence[BoxLimit]) -> None:
+        """Box limits (bound on the same model) whose velocity bounds the strict solution
+        respects by saturation in the null space (see the module docstring); () for none."""
+        limits = list(limits)
+        if not all(callable(getattr(lim, "bounds", None)) for lim in limits):
+            raise TaskDefinitionError("saturation", "box limits (with bounds(model, dt, lower, upper))", repr(limits))
+        self.saturation = limits
 
     @property
     def precision(self) -> np.ndarray:
@@ -241,38 +272,79 @@ class HierarchyTask(Task):
             jacobians.append(jac)
             mu[offset : offset + task.dim] = b
             offset += task.dim
-        if self._columns is not None:
-            jacobians = [np.where(self._columns, jac, 0.0) for jac in jacobians]
-        base = self._constrain(model, dt, jacobians, mu)
-        self.hierarchy = hierarchy_matrix(jacobians, self.compensated, self.pinv_damping, self.rcond)
-        self.jacobian = self.hierarchy.T
         thesis = self.form == "thesis"
         if not thesis:  # the offset is in the rates; in (6.6) it is in the projected mean
             mu += self.offset
-        self.strict_velocity = base + self.hierarchy @ mu
+        hard = [task.compute(model, dt) for task in self.constraints]
+        free = np.ones(model.nv, dtype=bool) if self._columns is None else self._columns.copy()
+        fixed = np.zeros(model.nv)  # velocities of the saturated coordinates
+        bounds = self._velocity_bounds(model, dt)
+        for _ in range(model.nv + 1):
+            used, velocity = self._strict_solution(model, jacobians, mu, hard, free, fixed)
+            if bounds is None:
+                break
+            lower, upper = bounds
+            over = free & ((velocity > upper + SATURATION_TOLERANCE) | (velocity < lower - SATURATION_TOLERANCE))
+            if not over.any():
+                break
+            # saturation in the null space: the coordinates the strict solution drives past their
+            # bounds stand still (the QP gives them no weight, so they could not follow another
+            # velocity) and the hierarchy is rebuilt on the others
+            free &= ~over
+        self.saturated = ~free if self._columns is None else self._columns & ~free
+        self.strict_velocity = velocity
+        self.jacobian = self.hierarchy.T
         if thesis:  # (6.6) with the candidate's projected mean mu^(j) = J_bar A_j mu (6.9)
-            mu[:] = np.vstack(jacobians) @ self.strict_velocity + self.offset
+            mu[:] = np.vstack(used) @ velocity + self.offset
         else:
-            mu[:] = self.jacobian @ self.strict_velocity
+            mu[:] = self.jacobian @ velocity
         return self.jacobian, mu
 
-    def _constrain(self, model: ControlModel, dt: float, jacobians: list[np.ndarray], mu: np.ndarray) -> np.ndarray:
+    def _velocity_bounds(self, model: ControlModel, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """The saturation limits' bounds ``(lower, upper)`` (nv,) this tick, or None."""
+        if not self.saturation:
+            return None
+        lower, upper = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
+        for limit in self.saturation:
+            limit.bounds(model, dt, lower, upper)
+        return lower, upper
+
+    def _strict_solution(
+        self,
+        model: ControlModel,
+        jacobians: list[np.ndarray],
+        mu: np.ndarray,
+        hard: list[tuple[np.ndarray, np.ndarray]],
+        free: np.ndarray,
+        fixed: np.ndarray,
+    ) -> tuple[list[np.ndarray], np.ndarray]:
+        """The strict solution on the ``free`` coordinates with the others at ``fixed``:
+        sets :attr:`hierarchy` (zero rows off ``free``) and returns the Jacobians used (columns
+        off ``free`` zero, in the hard tasks' null space) and the velocity (nv,)."""
+        everything = bool(free.all())
+        used = list(jacobians) if everything else [np.where(free, jac, 0.0) for jac in jacobians]
+        rates = mu if everything else mu - np.vstack(jacobians) @ fixed
+        base = np.zeros(model.nv)
+        if hard:
+            C = np.vstack([jac for jac, _ in hard])
+            b = np.concatenate([rhs for _, rhs in hard]) - C @ fixed
+            if not everything:
+                C = np.where(free, C, 0.0)
+            base, used, rates = self._constrain(C, b, used, rates)
+        self.hierarchy = hierarchy_matrix(used, self.compensated, self.pinv_damping, self.rcond)
+        return used, fixed + base + self.hierarchy @ rates
+
+    def _constrain(
+        self, C: np.ndarray, b: np.ndarray, jacobians: list[np.ndarray], rates: np.ndarray
+    ) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
         """With hard constraints ``C v = b_C``: the ordered tasks' Jacobians and rates moved
-        into their null space, in place (``J_k N_C``, ``b_k - J_k v_C``); returns ``v_C``
-        (nv,), zero without constraints."""
-        if not self.constraints:
-            return np.zeros(model.nv)
-        rows = [task.compute(model, dt) for task in self.constraints]
-        C = np.vstack([jac for jac, _ in rows])
+        into their null space (``J_k N_C``, ``b_k - J_k v_C``); returns ``v_C`` (nv,), the
+        Jacobians and the rates."""
         pinv = np.linalg.pinv(C, rcond=self.rcond)
-        particular = pinv @ np.concatenate([b for _, b in rows])
-        projector = np.eye(model.nv) - pinv @ C
-        offset = 0
-        for k, jac in enumerate(jacobians):
-            mu[offset : offset + jac.shape[0]] -= jac @ particular
-            jacobians[k] = jac @ projector
-            offset += jac.shape[0]
-        return particular
+        particular = pinv @ b
+        projector = np.eye(C.shape[1]) - pinv @ C
+        rates = rates - np.vstack(jacobians) @ particular
+        return particular, [jac @ projector for jac in jacobians], rates
 
     def weighted_rows(self, model: ControlModel, dt: float, rows: np.ndarray, rhs: np.ndarray) -> float:
         """The joint and thesis forms: the task's rows under its weight. The product form:

@@ -37,6 +37,9 @@ from ...learning.gmr import FixedGMR
 from ...learning.storage import PathLike, read_model, save_model
 from ...learning.tpgmm import TPGMM
 
+#: The covariances a model gives: as learned, or each task's own block only.
+COVARIANCES = ("full", "per_task")
+
 #: Default regulariser of the projected data (units of ``xi`` squared).
 REG = 1e-8
 SKILL = "priorities"
@@ -105,6 +108,26 @@ def project(data: PriorityData, orders: Sequence[Sequence[int]], damping: float 
     return out
 
 
+def per_task(covariance: np.ndarray, sizes: Sequence[int]) -> np.ndarray:
+    """The block-diagonal part (m, m) of ``covariance`` (m, m) over tasks of ``sizes`` (in
+    the covariance's order): each task's own covariance, the cross-task blocks zero.
+
+    A candidate's learned covariance correlates its tasks' projected rates; with few
+    demonstrations much of that correlation comes from how the references were moved (two
+    hands moved apart symmetrically), not from the priority, and in the Gaussian product it
+    binds one hand's motion to the other's (docs/priorities.md). The per-task blocks keep how
+    precisely each task was executed under each candidate, which is the priority. For K = 1
+    they are also the maximum-likelihood covariance with that structure.
+    """
+    out = np.zeros_like(covariance)
+    start = 0
+    for m in sizes:
+        block = slice(start, start + m)
+        out[block, block] = covariance[block, block]
+        start += m
+    return out
+
+
 class PriorityModel:
     """Each candidate's Gaussian over its projected data (and time, for K > 1).
 
@@ -112,26 +135,55 @@ class PriorityModel:
         tpgmm: the fitted model (frame j = candidate j; local ``[t, xi^(j)]`` with time).
         orders: the candidates, as task-index orders.
         with_time: whether time is the first local dimension (GMR over time).
+        sizes: the tasks' dimensions ``(m_1, ..., m_NT)`` in their own order, or None (then
+            only ``covariance="full"`` is available).
     """
 
-    def __init__(self, tpgmm: TPGMM, orders: Sequence[Sequence[int]], with_time: bool):
+    def __init__(
+        self,
+        tpgmm: TPGMM,
+        orders: Sequence[Sequence[int]],
+        with_time: bool,
+        sizes: Sequence[int] | None = None,
+    ):
         self.tpgmm = tpgmm
         self.orders = [list(o) for o in orders]
         self.with_time = bool(with_time)
+        self.sizes = None if sizes is None else tuple(int(m) for m in sizes)
+        if self.sizes is not None:
+            m = tpgmm.local_dims[0] - (1 if self.with_time else 0)
+            if sum(self.sizes) != m or min(self.sizes) < 1:
+                raise InputError("sizes", f"positive task dimensions summing to the model's {m}", repr(sizes))
         self._regressors = (
             [FixedGMR(tpgmm.priors, m, c, [0]) for m, c in zip(tpgmm.means, tpgmm.covariances)] if with_time else None
         )
 
-    def gaussians(self, time: float | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+    def gaussians(self, time: float | None = None, covariance: str = "full") -> list[tuple[np.ndarray, np.ndarray]]:
         """Per candidate ``(mu_j (m,), Sigma_j (m, m))``: the single component's (K = 1
-        without time), or GMR at ``time`` s."""
+        without time), or GMR at ``time`` s.
+
+        Args:
+            time: s, for a model learned with time.
+            covariance: ``"full"`` (the learned covariance) or ``"per_task"``: only each
+                task's own block of it, the cross-task blocks zero (:func:`per_task`).
+        """
+        if covariance not in COVARIANCES:
+            raise InputError("covariance", f"one of {', '.join(COVARIANCES)}", repr(covariance))
+        if covariance == "per_task" and self.sizes is None:
+            raise InputError("covariance", "'full' for a model without task sizes", repr(covariance))
         if self._regressors is not None:
             if time is None:
                 raise InputError("time", "the time (s) of a model learned with time", "None")
-            return [(out.mean[0], out.covariance[0]) for out in (r([time]) for r in self._regressors)]
-        if self.tpgmm.n_components != 1:
+            out = [(g.mean[0], g.covariance[0]) for g in (r([time]) for r in self._regressors)]
+        elif self.tpgmm.n_components != 1:
             raise InputError("model", "one component without time (or a time input)", f"K = {self.tpgmm.n_components}")
-        return [(m[0], c[0]) for m, c in zip(self.tpgmm.means, self.tpgmm.covariances)]
+        else:
+            out = [(m[0], c[0]) for m, c in zip(self.tpgmm.means, self.tpgmm.covariances)]
+        if covariance == "per_task":
+            out = [
+                (mu, per_task(sigma, [self.sizes[k] for k in order])) for (mu, sigma), order in zip(out, self.orders)
+            ]
+        return out
 
     def log_determinants(self, time: float | None = None) -> np.ndarray:
         """(P,) ``log det Sigma_j``: lower is a more precise, hence a more likely demonstrated,
@@ -168,7 +220,7 @@ class PriorityModel:
                 f"{SKILL!r} (a model saved by PriorityModel.save)",
                 repr(metadata.get("skill")),
             )
-        return cls(tpgmm, metadata["orders"], bool(metadata.get("with_time", False)))
+        return cls(tpgmm, metadata["orders"], bool(metadata.get("with_time", False)), metadata.get("sizes"))
 
     @classmethod
     def load(cls, path: PathLike) -> PriorityModel:
@@ -202,4 +254,4 @@ def learn(
     data = [np.concatenate(x) for x in local]
     init = "time" if with_time else "kmeans"
     tpgmm = TPGMM.fit(data, n_components, reg=reg, init=init, reg_mode="constant")
-    return PriorityModel(tpgmm, orders, with_time)
+    return PriorityModel(tpgmm, orders, with_time, sizes)

@@ -27,13 +27,17 @@ class PrioritySkill(Skill):
         model: the learned priorities.
         candidates: names of the stack's hierarchy tasks, one per candidate of the model.
         delay: s before the skill's clock starts (models with time).
+        covariance: ``"full"`` (the learned covariances, the thesis) or ``"per_task"`` (each
+            task's own block, :func:`~tpgmm_wbc.skills.priorities.learning.per_task`).
     """
 
     name = "priorities"
 
-    def __init__(self, model: PriorityModel, candidates: Sequence[str], delay: float = 0.0):
+    def __init__(self, model: PriorityModel, candidates: Sequence[str], delay: float = 0.0, covariance: str = "full"):
         if len(candidates) != len(model.orders):
             raise InputError("candidates", f"{len(model.orders)} task names (one per candidate)", repr(candidates))
+        model.gaussians(0.0 if model.with_time else None, covariance)  # checks the option
+        self.covariance = covariance
         self.model = model
         self.task_names = tuple(candidates)
         self.delay = float(delay)
@@ -43,5 +47,5 @@ class PrioritySkill(Skill):
         if self.last and not self.model.with_time:
             return {}  # constant covariances (K = 1): set on the first tick, kept by the tasks
         t = max(time - self.delay, 0.0) if self.model.with_time else None
-        self.last = self.model.gaussians(t)
+        self.last = self.model.gaussians(t, self.covariance)
         return {name: TaskCommand(covariance=sigma) for name, (_, sigma) in zip(self.task_names, self.last)}
