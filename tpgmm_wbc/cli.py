@@ -28,7 +28,7 @@ SWEEPING_EXPERIMENTS = ("reproduce", "perturb", "perturb_impedance", "extrapolat
 #: The shaking scenario's, as :data:`tpgmm_wbc.scenarios.shaking.EXPERIMENTS`.
 SHAKING_EXPERIMENTS = ("reproduce", "ablation", "null_space")
 #: The priorities scenario's, as :data:`tpgmm_wbc.scenarios.priorities.EXPERIMENTS`.
-PRIORITIES_EXPERIMENTS = ("demonstrate", "reproduce", "transfer", "switch")
+PRIORITIES_EXPERIMENTS = ("demonstrate", "reproduce", "transfer", "switch", "ablation")
 
 # Options of the run parser itself, not passed on to the scenario's run().
 _COMMON = ("command", "scenario", "out", "json", "debug")
@@ -120,7 +120,8 @@ def _priorities(parser: argparse.ArgumentParser) -> None:
         PRIORITIES_EXPERIMENTS,
         "demonstrate: the two strict-hierarchy demonstrations and the learned models only; reproduce: "
         "the models on G1 in MuJoCo, on a fixed base and on its feet; transfer: the same models on Talos; "
-        "switch: a K > 1 model whose priority switches mid-task; all (default)",
+        "switch: a K > 1 model whose priority switches mid-task; all (default): these four; ablation (only "
+        "when named, about 12 min): the thesis's reading against the stacks' saturation and per-task covariances",
     )
 
 

@@ -5,6 +5,9 @@ both hands can reach; the shipped stack file runs its skill."""
 import numpy as np
 import pytest
 
+from tpgmm_wbc.control import ConfigurationLimit
+from tpgmm_wbc.control.stack import StackFileError
+from tpgmm_wbc.resources import tasks_dir
 from tpgmm_wbc.runtime.loop import ControlLoop, KinematicPlant
 from tpgmm_wbc.runtime.stack_file import load_stack
 from tpgmm_wbc.scenarios import priorities as pr
@@ -26,7 +29,7 @@ def test_each_demonstration_ranks_its_own_hierarchy_first(models):
     assert models["left"][1].ranking() == [0, 1]
     assert models["right"][1].ranking() == [1, 0]
     left_first, right_first = models["left"][1].log_determinants()
-    assert left_first < right_first - 3.0  # measured: -82.4 against -64.8
+    assert left_first < right_first - 3.0  # measured: -73.9 against -56.5
 
 
 def test_the_demonstrated_primary_tracks_and_the_secondary_gives_way(models):
@@ -48,8 +51,8 @@ def test_on_the_pair_both_cannot_reach_the_learned_priority_decides(models):
     model keeps the left hand within the issue's 1 cm and the right hand gives way."""
     run = pr.reproduce("g1", models["left"][2], pr.UNREACHABLE)
     errors = pr._errors(run, "left")
-    assert errors["primary_error_max_m"] < 0.01  # measured 0.42 cm
-    assert errors["secondary_error_mean_m"] > 2 * errors["primary_error_max_m"]  # measured 4.5 cm
+    assert errors["primary_error_max_m"] < 0.01  # measured 0.04 cm
+    assert errors["secondary_error_mean_m"] > 2 * errors["primary_error_max_m"]  # measured 7.6 cm
     assert run["statuses"] == {"ok": 4000}
 
 
@@ -59,6 +62,17 @@ def test_standing_on_its_feet_g1_reaches_a_reachable_pair_without_moving_its_fee
     run = pr.reproduce("g1", models["left"][2], pr.REACHABLE, base="floating")
     errors = pr._errors(run, "left")
     assert errors["primary_error_max_m"] < 0.01 and errors["secondary_error_max_m"] < 0.01
+    assert not run["fell"] and run["foot_drift"].max() < 2e-3
+    assert run["statuses"] == {"ok": 4000}
+
+
+def test_standing_on_its_feet_the_learned_priority_decides_on_the_pair_both_cannot_reach(models):
+    """Floating base: the primary within the issue's 1 cm (measured 0.36 cm; the knees reach
+    their limit and saturate), the secondary gives way (15 cm), the feet stay, it stands."""
+    run = pr.reproduce("g1", models["left"][2], pr.UNREACHABLE, base="floating")
+    errors = pr._errors(run, "left")
+    assert errors["primary_error_max_m"] < 0.01
+    assert errors["secondary_error_mean_m"] > 5 * errors["primary_error_max_m"]
     assert not run["fell"] and run["foot_drift"].max() < 2e-3
     assert run["statuses"] == {"ok": 4000}
 
@@ -88,25 +102,77 @@ def test_the_shipped_stack_file_names_the_skill_and_its_model():
     skill = next(s for s in stack.skills if isinstance(s, PrioritySkill))
     assert skill.task_names == ("left_first", "right_first")
     assert skill.model.ranking() == [0, 1]  # learned from a left-first demonstration
+    assert skill.covariance == "per_task"
+    configuration = [limit for limit in stack.limits if isinstance(limit, ConfigurationLimit)]
+    for name in skill.task_names:  # the candidates saturate at the stack's joint position limits
+        assert stack.task(name).saturation == configuration and configuration
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: at the waist pitch's bound the QP's velocity changes sign every tick even without "
-    "physics (the learned weights' dependence on q against the bound's multiplier; docs/priorities.md)",
-)
-def test_at_the_waist_pitch_bound_the_kinematic_blend_does_not_chatter():
-    stack = load_stack("g1_priorities")  # the shipped model, QP damping 10
+def test_a_skill_covariance_that_is_not_known_is_named():
+    content = pr.stack_content("g1", tasks_dir() / "models" / "g1_priorities_left.npz", covariance="diagonal")
+    with pytest.raises(StackFileError, match=r"skills\[0\]\.covariance.*full, per_task"):
+        load_stack(content)
+
+
+def _elbow_velocities_at_the_waist_pitch_bound(**overrides) -> tuple[np.ndarray, np.ndarray]:
+    """The left elbow's velocity (rad/s) over 5-6 s and the hands' errors (m) at 6 s on a
+    kinematic G1 with the shipped left-priority model on the pair both hands cannot reach
+    (the waist pitch reaches its bound within 1 s)."""
+    model = tasks_dir() / "models" / "g1_priorities_left.npz"
+    stack = load_stack(pr.stack_content("g1", model, **overrides))
     plant = KinematicPlant(stack)
-    targets = pr._targets(pr._home_hands(stack), 0.40)
+    targets = pr._targets(pr._home_hands(stack), pr.UNREACHABLE)
     loop = ControlLoop(stack, plant)
     loop.start()
     elbow = stack.robot.joint_map.n_base_v + stack.robot.joint_names.index("left_elbow_joint")
+    for side, task in zip(("left", "right"), pr.TASKS):
+        stack.task(task).set_target(targets[side])
     late = []
     for _ in range(int(round(6.0 / stack.dt))):
-        for side, task in zip(("left", "right"), pr.TASKS):
-            stack.task(task).set_target(targets[side])
         report = loop.tick()
         if loop.time > 5.0:
             late.append(report.velocity[elbow])
-    assert np.std(late) < 0.05  # measured: 3.4 rad/s (the waist pitch at its bound from ~3.5 s)
+    model = loop.model
+    model.update(plant.q)
+    errors = np.array([np.linalg.norm(targets[s] - model.frame_position(model.frame(pr.HANDS[s]))) for s in pr.HANDS])
+    return np.array(late), errors
+
+
+def test_at_the_waist_pitch_bound_saturation_removes_the_chatter_of_the_thesis_reading():
+    """The thesis's strict candidates ignore the joint limits: at the waist pitch's bound both
+    keep asking for it and the QP's velocity changes sign every tick, even without physics.
+    Saturated, the candidates leave the bound's joint still and the others take the primary."""
+    thesis, _ = _elbow_velocities_at_the_waist_pitch_bound(saturation=False, covariance="full")
+    shipped, errors = _elbow_velocities_at_the_waist_pitch_bound()
+    assert np.std(thesis) > 1.0  # measured: 2.5 rad/s
+    assert np.std(shipped) < 0.05  # measured: 0.006 rad/s
+    assert errors[0] < 1e-3 and errors[1] > 0.03  # the left hand has priority (0.4 mm, 7.5 cm)
+
+
+def _strict_teacher_errors(robot: str, lateral: float) -> np.ndarray:
+    """Both hands' errors (m) after 4 s of the left-first strict hierarchy (the teacher's
+    hand-set covariances, saturating) on a kinematic ``robot`` at the pair ``lateral`` m out."""
+    stack = load_stack(pr.stack_content(robot))
+    for j, name in enumerate(pr.CANDIDATES):
+        stack.task(name).set_covariance((pr.DOMINANT if j == 0 else pr.OTHER) * np.eye(6))
+    plant = KinematicPlant(stack)
+    targets = pr._targets(pr._home_hands(stack), lateral)
+    loop = ControlLoop(stack, plant)
+    loop.start()
+    for side, task in zip(("left", "right"), pr.TASKS):
+        stack.task(task).set_target(targets[side])
+    for _ in range(int(round(4.0 / stack.dt))):
+        loop.tick()
+    model = loop.model
+    model.update(plant.q)
+    return np.array([np.linalg.norm(targets[s] - model.frame_position(model.frame(pr.HANDS[s]))) for s in pr.HANDS])
+
+
+def test_on_talos_the_strict_hierarchy_reaches_both_hands_of_the_unreachable_pair_of_g1():
+    """Why the transfer shows no priority: the pair that G1 cannot reach with both hands is
+    within both of Talos's hands at once (longer arms, no torso roll), even for the strict
+    teacher, so no priority can show there; on G1 the same teacher leaves the secondary away."""
+    talos = _strict_teacher_errors("talos", pr.UNREACHABLE)
+    g1 = _strict_teacher_errors("g1", pr.UNREACHABLE)
+    assert talos.max() < 1e-4  # measured: 3e-10 m
+    assert g1[0] < 1e-3 and g1[1] > 0.02  # measured: 0.01 mm, 6.8 cm

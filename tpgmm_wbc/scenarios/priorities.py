@@ -18,7 +18,10 @@ decides which hand does; the models learned on G1 then drive Talos.
 4. ``transfer``: the same models and stack on Talos (no new demonstration), targets placed
    the same way relative to its hands;
 5. ``switch`` (beyond the thesis): a teacher switching from left first to right first, a
-   K > 1 model over time, reproduced on the unreachable pair.
+   K > 1 model over time, reproduced on the unreachable pair;
+6. ``ablation`` (on demand, not part of ``all``): the thesis's reading against the shipped
+   stacks' two additions, saturation in the null space (teacher and reproduction) and the
+   per-task covariance blocks, on every case of 3 and 4 (:data:`ABLATION`).
 
 Targets are placed relative to each robot's hands at home: a lateral offset of
 :data:`REACHABLE` m outwards (both reachable) or :data:`UNREACHABLE` m (not both).
@@ -42,7 +45,9 @@ from .plotting import pyplot, save
 from .progress import Progress
 from .run_files import SAMPLES, TIME, key, write_runs
 
-EXPERIMENTS = ("demonstrate", "reproduce", "transfer", "switch")
+#: The experiments of ``all``; ``ablation`` runs only when named.
+ALL = ("demonstrate", "reproduce", "transfer", "switch")
+EXPERIMENTS = (*ALL, "ablation")
 STACK = "g1_priorities"
 #: The floating-base stack: the same candidates, both feet and the horizontal CoM as hard
 #: constraints (the candidates are built in their null space).
@@ -100,18 +105,32 @@ RUN_KEYS = {
 }
 
 
-def stack_content(robot: str = "g1", model: str | Path | None = None, base: str = "fixed") -> dict:
+def stack_content(
+    robot: str = "g1",
+    model: str | Path | None = None,
+    base: str = "fixed",
+    saturation: bool | None = None,
+    covariance: str | None = None,
+) -> dict:
     """``tasks/g1_priorities.yaml`` (``base="fixed"``) or ``tasks/g1_priorities_floating.yaml``
     (``"floating"``) as a mapping, for ``robot`` and with ``model`` as the priorities skill's
-    model file (None: no skill, the candidates' covariances set by hand)."""
+    model file (None: no skill, the candidates' covariances set by hand); ``saturation`` and
+    ``covariance`` override the candidates' ``saturation`` and the skill's ``covariance``
+    (None: the file's)."""
     if base not in ("fixed", "floating"):
         raise InputError("base", "fixed or floating", repr(base))
     content = read_stack(STACK if base == "fixed" else FLOATING_STACK)[2]  # the shipped file, as a mapping
     content["robot"] = robot
+    if saturation is not None:
+        for task in content["tasks"]:
+            if task["type"] == "hierarchy":
+                task["saturation"] = bool(saturation)
     if model is None:
         content.pop("skills")
     else:
         content["skills"][0]["model"] = str(Path(model).resolve())
+        if covariance is not None:
+            content["skills"][0]["covariance"] = covariance
     return content
 
 
@@ -150,7 +169,9 @@ def _switch_lateral(t: float) -> tuple[float, float]:
     return middle + swing * np.sin(2.0 * np.pi * SWITCH_SWING_HZ * (t - SWITCH_RAMP)), 1.0
 
 
-def demonstrate(order: int, duration: float | None = None, priority=None, references=None) -> PriorityData:
+def demonstrate(
+    order: int, duration: float | None = None, priority=None, references=None, saturation: bool | None = None
+) -> PriorityData:
     """A strict hierarchy on a kinematic G1 tracking references that move apart; the hands'
     stacked Jacobians and tracking errors at 50 Hz.
 
@@ -162,8 +183,10 @@ def demonstrate(order: int, duration: float | None = None, priority=None, refere
             teacher switching priorities, :func:`demonstrate_switch`).
         references: optional function of time giving ``(lateral offset m, share)`` (default
             :func:`_demo_lateral`).
+        saturation: the teacher's candidates saturate at the joint limits (None: as the stack
+            file says, yes; False: the thesis's strict hierarchies, which ignore them).
     """
-    stack = load_stack(stack_content("g1"))
+    stack = load_stack(stack_content("g1", saturation=saturation))
     home = _home_hands(stack)
     plant = KinematicPlant(stack)
     loop = ControlLoop(stack, plant)
@@ -203,11 +226,18 @@ def demonstrate_switch() -> PriorityData:
 
 
 def reproduce(
-    robot: str, model_file: Path, lateral: float, duration: float = RUN_DURATION, base: str = "fixed"
+    robot: str,
+    model_file: Path,
+    lateral: float,
+    duration: float = RUN_DURATION,
+    base: str = "fixed",
+    saturation: bool | None = None,
+    covariance: str | None = None,
 ) -> dict[str, np.ndarray]:
     """The learned priorities on ``robot`` (``base`` fixed, or floating on its feet) in MuJoCo
     for fixed targets ``lateral`` m outwards, for ``duration`` s (default :data:`RUN_DURATION`);
-    a standing robot's targets move there from home over :data:`APPROACH` s.
+    a standing robot's targets move there from home over :data:`APPROACH` s. ``saturation``
+    and ``covariance`` override the stack file's (:func:`stack_content`).
 
     Returns, at 50 Hz: ``time`` (N,) s; per hand ``*_position`` (N, 3) and ``*_error`` (N,) m;
     ``joint_speed`` (N,) the largest measured joint speed, rad/s; per candidate j
@@ -217,7 +247,7 @@ def reproduce(
     m and ``foot_drift`` (N,) m, the feet's largest distance from where they started (zero on
     a fixed base); and the tick ``statuses`` (counts, with ``fell``: whether the base dropped
     below half its home height) and the ``targets``."""
-    stack = load_stack(stack_content(robot, model_file, base))
+    stack = load_stack(stack_content(robot, model_file, base, saturation, covariance))
     sim = Simulator(stack.robot)
     sim.reset(stack.robot.home)
     home = _home_hands(stack)
@@ -329,12 +359,15 @@ def _switch_metrics(run: dict) -> dict:
 
 def run(out_dir: str | Path = "out/priorities", experiment: str = "all", progress: bool = True) -> dict:
     """Run the scenario; returns the metrics (also ``metrics.json``)."""
-    chosen = EXPERIMENTS if experiment == "all" else (experiment,)
+    chosen = ALL if experiment == "all" else (experiment,)
     if any(e not in EXPERIMENTS for e in chosen):
         raise InputError("experiment", f"one of {', '.join(EXPERIMENTS)} or all", repr(experiment))
-    stages = ["demonstrations", "learning", *[e for e in chosen if e != "demonstrate"], "figures"]
+    if chosen == ("ablation",):
+        stages = [f"{teacher} teacher" for teacher in ABLATION_TEACHERS]
+    else:
+        stages = ["demonstrations", "learning", *[e for e in chosen if e != "demonstrate"], "figures"]
     with RunOutputs(out_dir) as outputs, Progress(stages, enabled=progress) as bar:
-        metrics = _run(outputs, bar, chosen)
+        metrics = _ablation(outputs, bar) if chosen == ("ablation",) else _run(outputs, bar, chosen)
         outputs.commit(metrics, default=json_value)
     return metrics
 
@@ -393,6 +426,53 @@ def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...]) -> dict:
     return metrics
 
 
+#: The ablation's teachers: the thesis's strict hierarchies, or saturating ones (the shipped).
+ABLATION_TEACHERS = {"thesis": False, "saturating": True}
+#: Its reproductions: (saturation, covariance); the first is the thesis's reading, the last
+#: the shipped stacks'.
+ABLATION_VARIANTS = {
+    "thesis": (False, "full"),
+    "saturation": (True, "full"),
+    "per_task": (False, "per_task"),
+    "saturation+per_task": (True, "per_task"),
+}
+#: Its cases: (robot, base, lateral offset m), with the left-priority model.
+ABLATION = {
+    "g1_reachable": ("g1", "fixed", REACHABLE),
+    "g1_unreachable": ("g1", "fixed", UNREACHABLE),
+    "g1_floating_reachable": ("g1", "floating", REACHABLE),
+    "g1_floating_unreachable": ("g1", "floating", UNREACHABLE),
+    "talos_unreachable": ("talos", "fixed", UNREACHABLE),
+}
+
+
+def _ablation(outputs: RunOutputs, bar: Progress) -> dict:
+    """Every teacher x reproduction x case of the ablation, left priority: per case the
+    primary's and the secondary's largest error after :data:`SETTLED` s, the secondary's
+    mean, the largest joint speed then (chatter shows there), whether it fell."""
+    wall = clock.perf_counter()
+    metrics: dict = {"scenario": "priorities", "experiment": "ablation", "primary": "left"}
+    for teacher, saturating in ABLATION_TEACHERS.items():
+        demo = demonstrate(0, saturation=saturating)
+        model, path = _learn(outputs, f"{teacher}_teacher_left_priority", demo)
+        table: dict = {"log_det": dict(zip(CANDIDATES, model.log_determinants().tolist()))}
+        for variant, (saturation, covariance) in ABLATION_VARIANTS.items():
+            table[variant] = {}
+            for case, (robot, base, lateral) in ABLATION.items():
+                run = reproduce(robot, path, lateral, base=base, saturation=saturation, covariance=covariance)
+                settled = run["time"] >= SETTLED
+                table[variant][case] = {
+                    **{k: v for k, v in _errors(run, "left").items() if k != "primary"},
+                    "joint_speed_settled_max_rad_s": float(run["joint_speed"][settled].max()),
+                    "fell": bool(run["fell"]),
+                    "failed_ticks": sum(n for status, n in run["statuses"].items() if status != "ok"),
+                }
+        metrics[f"{teacher}_teacher"] = table
+        bar.next()
+    metrics["wall_time_s"] = clock.perf_counter() - wall
+    return metrics
+
+
 def _learn(outputs: RunOutputs, name: str, demo: PriorityData, **options) -> tuple[PriorityModel, Path]:
     """The model of one demonstration (:func:`learn` with ``options``) and its file
     ``model/<name>.npz`` in the run's outputs."""
@@ -445,6 +525,10 @@ def _figures(out: Path, demos: dict[str, PriorityData], runs: dict) -> list[Path
     if run is not None:
         joints = run["waist_joints"]
         fig, axes = plt.subplots(1, len(joints), figsize=(4 * len(joints), 3.2), squeeze=False)
+        # the scale of the settled solutions (the first 0.5 s, the jump to the targets, is off it)
+        settled = run["time"] >= 0.5
+        top = max(np.abs(run[f"waist_velocity_{j}"][settled]).max() for j in range(len(CANDIDATES)))
+        top = 1.2 * max(top + max(run[f"waist_std_{j}"][settled].max() for j in range(len(CANDIDATES))), 0.1)
         for i, (ax, joint) in enumerate(zip(axes[0], joints)):
             for j, name in enumerate(CANDIDATES):
                 mean, std = run[f"waist_velocity_{j}"][:, i], run[f"waist_std_{j}"][:, i]
@@ -452,7 +536,7 @@ def _figures(out: Path, demos: dict[str, PriorityData], runs: dict) -> list[Path
                 ax.fill_between(run["time"], mean - std, mean + std, alpha=0.25)
             ax.set_title(joint, fontsize=9)
             ax.set_xlabel("t, s")
-            ax.set_ylim(-1.0, 1.0)
+            ax.set_ylim(-top, top)
         axes[0][0].set_ylabel("candidate solution, rad/s")
         axes[0][0].legend(fontsize=7)
         fig.suptitle("left priority model, unreachable pair: each candidate's waist velocity and its std", fontsize=9)
@@ -480,6 +564,8 @@ def _figures(out: Path, demos: dict[str, PriorityData], runs: dict) -> list[Path
 
 
 def summary(metrics: dict) -> str:
+    if metrics.get("experiment") == "ablation":
+        return _ablation_summary(metrics)
     lines = [f"priorities, {metrics['robot']}: two demonstrations (left first, right first), K = 1"]
     for name, m in metrics["learning"].items():
         lines.append(f"  {name}: log det " + ", ".join(f"{k} {v:.1f}" for k, v in m["log_det"].items()))
@@ -501,6 +587,24 @@ def summary(metrics: dict) -> str:
             f"switch (K = {m['K']}): from {m['switch_start_s']:.2f} s to {m['switch_end_s']:.2f} s (demonstrated at "
             f"{m['demonstrated_switch_s']:.1f} s), largest joint speed {m['joint_velocity_max_rad_s']:.1f} rad/s"
         )
+    lines.append(f"wall time {metrics['wall_time_s']:.0f} s")
+    return "\n".join(lines)
+
+
+def _ablation_summary(metrics: dict) -> str:
+    lines = ["priorities ablation, left priority: primary / secondary error after 5 s (cm), largest joint speed then"]
+    for teacher in ABLATION_TEACHERS:
+        table = metrics[f"{teacher}_teacher"]
+        lines.append(
+            f"{teacher} teacher (log det " + ", ".join(f"{k} {v:.1f}" for k, v in table["log_det"].items()) + ")"
+        )
+        for variant in ABLATION_VARIANTS:
+            cells = [
+                f"{case} {100 * m['primary_error_max_m']:.2f}/{100 * m['secondary_error_mean_m']:.1f}"
+                f" {m['joint_speed_settled_max_rad_s']:.2f} rad/s" + (" FELL" if m["fell"] else "")
+                for case, m in table[variant].items()
+            ]
+            lines.append(f"  {variant}: " + "; ".join(cells))
     lines.append(f"wall time {metrics['wall_time_s']:.0f} s")
     return "\n".join(lines)
 

@@ -79,3 +79,34 @@ def test_bad_inputs_are_named(demos):
         learn([demos["height"]], [HEIGHT_FIRST])
     with pytest.raises(InputError, match="demos"):
         learn([], [HEIGHT_FIRST, ORIENTATION_FIRST])
+
+
+def test_per_task_covariances_are_the_learned_task_blocks(demos):
+    """K = 1: the per-task covariance of a candidate is the blocks of its data's covariance
+    (the maximum-likelihood covariance with that structure), the cross-task blocks zero."""
+    from tpgmm_wbc.skills.priorities import per_task
+    from tpgmm_wbc.skills.priorities.learning import REG
+
+    data = demos["height"]
+    model = learn([data], [HEIGHT_FIRST, ORIENTATION_FIRST])
+    for (_, full), (_, blocks), x in zip(
+        model.gaussians(), model.gaussians(covariance="per_task"), project(data, [HEIGHT_FIRST, ORIENTATION_FIRST])
+    ):
+        sample = np.cov(x.T, bias=True) + REG * np.eye(2)
+        assert abs(full[0, 1]) > 1e-3 * np.sqrt(full[0, 0] * full[1, 1])  # the tasks are correlated
+        assert np.allclose(np.diag(blocks), np.diag(sample), rtol=1e-9, atol=1e-15)
+        assert blocks[0, 1] == blocks[1, 0] == 0.0
+        assert np.array_equal(per_task(full, (1, 1)), blocks)
+
+
+def test_per_task_needs_the_tasks_sizes_and_a_known_option(demos):
+    from tpgmm_wbc.skills.priorities import PriorityModel
+
+    model = learn([demos["height"]], [HEIGHT_FIRST, ORIENTATION_FIRST])
+    with pytest.raises(InputError, match="covariance"):
+        model.gaussians(covariance="diagonal")
+    anonymous = PriorityModel(model.tpgmm, model.orders, model.with_time)
+    with pytest.raises(InputError, match="covariance"):
+        anonymous.gaussians(covariance="per_task")
+    with pytest.raises(InputError, match="sizes"):
+        PriorityModel(model.tpgmm, model.orders, model.with_time, sizes=(1, 2))
