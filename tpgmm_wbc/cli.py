@@ -121,7 +121,7 @@ def _priorities(parser: argparse.ArgumentParser) -> None:
         "demonstrate: the two strict-hierarchy demonstrations and the learned models only; reproduce: "
         "the models on G1 in MuJoCo, on a fixed base and on its feet; transfer: the same models on Talos; "
         "switch: a K > 1 model whose priority switches mid-task; all (default): these four; ablation (only "
-        "when named, about 12 min): the thesis's reading against the stacks' saturation and per-task covariances",
+        "when named, about 5 min): the thesis's reading against the stacks' saturation and per-task covariances",
     )
 
 
