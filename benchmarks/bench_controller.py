@@ -1,22 +1,21 @@
-"""Controller speed, side by side with mink in one interleaved run (issue 4).
+"""Controller tick against mink's, side by side in one interleaved run (issues 4 and 17).
 
-Talos, fixed base; two hand pose tasks (mink cost 1 -> weight 1), posture on all joints
-(mink cost 1e-3 -> weight 1e-6), configuration limit only, dt = 2 ms, hand targets on 5 cm
-circles at 0.5 Hz; 200 warm-up + 2000 timed ticks. A tick is kinematics update + QP build +
-solve + integration (target updates happen outside the timed region for every variant).
-Variants, interleaved tick by tick in a random order drawn every tick (a fixed rotation
-would always run the same variant right after mink, with mink's data in the caches):
+Talos, fixed base and floating base; two hand pose tasks (mink cost 1 -> weight 1), posture
+on all joints (mink cost 1e-3 -> weight 1e-6), configuration limit only, dt = 2 ms, hand
+targets on 5 cm circles at 0.5 Hz; warm-up + timed ticks per base. A tick is kinematics
+update + QP build + solve + integration (target updates happen outside the timed region).
+Only two variants run, interleaved tick by tick in a random order drawn every tick (a fixed
+order would always run ours right after mink, with mink's data in the caches, and more
+variants of ours would push mink's data out of them):
 
 * ``mink``: ``mink.solve_ik(..., "daqp")`` + ``Configuration.integrate_inplace``;
-* ``ours``: :class:`tpgmm_wbc.control.Controller` (DAQP with the unconstrained fast path);
-* ``ours-full``: the same with full (non-diagonal) 6x6 hand weights and 32x32 posture weight;
-* ``ours-daqp``: the fast path off (every tick goes to DAQP);
-* ``ours-osqp`` / ``ours-proxqp``: the other direct backends (fast path off).
+* ``ours``: :class:`tpgmm_wbc.control.Controller` (DAQP with the unconstrained fast path).
 
-Reports the median tick of each variant, the ratios to mink and the largest difference of
-final joint angles between ours and mink (same diagonal-weight problem).
+Per base: the median tick of each, ours / mink, the largest final joint difference to mink
+(rad), our failed solves and the share of ticks answered by the unconstrained fast path.
+``--profile`` adds a separate sequential run per base with the per-stage medians of both.
 
-    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_controller.py [--ticks 2000] [--warmup 200]
+    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_controller.py [--ticks 2000] [--warmup 200] [--profile]
 """
 
 from __future__ import annotations
@@ -27,12 +26,13 @@ import time
 import mink
 import numpy as np
 
-from tpgmm_wbc.control import ConfigurationLimit, Controller, FramePoseTask, PostureTask, make_solver
+from tpgmm_wbc.control import ConfigurationLimit, Controller, FramePoseTask, PostureTask
 from tpgmm_wbc.robots import load_robot
 
 DT = 0.002
 HANDS = ("left_hand", "right_hand")
 RADIUS, FREQUENCY = 0.05, 0.5
+BASES = ("fixed", "floating")
 
 
 def circle_offset(t: float, side: float) -> np.ndarray:
@@ -42,39 +42,29 @@ def circle_offset(t: float, side: float) -> np.ndarray:
 
 
 def start_configuration(robot) -> np.ndarray:
-    """Home, moved 0.05 rad inside any joint limit it touches (the grippers sit on their upper
-    limit at home), so that no bound is active at the start for any variant."""
+    """Home (nq,), joints moved 0.05 rad inside any limit they touch (the grippers sit on their
+    upper limit at home), so that no bound is active at the start for either variant."""
     limits = robot.kinematics("pinocchio").joint_limits()
-    return np.clip(robot.home, limits.lower + 0.05, limits.upper - 0.05)
-
-
-def random_spd(rng: np.random.Generator, n: int, scale: float) -> np.ndarray:
-    """A full symmetric positive definite matrix with eigenvalues in [0.5, 1.5] * scale."""
-    basis, _ = np.linalg.qr(rng.normal(size=(n, n)))
-    return scale * (basis * rng.uniform(0.5, 1.5, n)) @ basis.T
+    q = robot.home.copy()
+    base = robot.joint_map.n_base_q
+    q[base:] = np.clip(q[base:], limits.lower + 0.05, limits.upper - 0.05)
+    return q
 
 
 class Ours:
     """Our controller on the benchmark problem."""
 
-    def __init__(self, robot, full: bool = False, solver: str = "daqp", fast_path: bool = True):
-        rng = np.random.default_rng(0)
-        self.hands = [FramePoseTask(h, weight=random_spd(rng, 6, 1.0) if full else 1.0) for h in HANDS]
-        n = len(robot.joint_names)
-        posture = PostureTask(weight=random_spd(rng, n, 1e-6) if full else 1e-6)
-        self.controller = Controller(
-            robot,
-            self.hands + [posture],
-            [ConfigurationLimit()],
-            dt=DT,
-            solver=make_solver(solver, unconstrained_first=fast_path),
-        )
+    def __init__(self, robot, profile: bool = False):
+        self.hands = [FramePoseTask(h, weight=1.0) for h in HANDS]
+        posture = PostureTask(weight=1e-6)
+        self.controller = Controller(robot, self.hands + [posture], [ConfigurationLimit()], dt=DT, profile=profile)
         self.q = start_configuration(robot)
         self.controller.model.update(self.q)
         for task in self.hands + [posture]:
             task.set_target_from_configuration(self.controller.model)
         self.start = [task.target.copy() for task in self.hands]
         self.failures = 0
+        self.result = None
 
     def set_targets(self, t: float) -> None:
         for task, start, side in zip(self.hands, self.start, (1.0, -1.0)):
@@ -86,6 +76,13 @@ class Ours:
         result = self.controller.solve(self.q)
         self.failures += not result.ok
         self.q = self.controller.integrate(self.q, result.velocity)
+        self.result = result
+
+    @property
+    def answer_rate(self) -> float:
+        """Share of solves answered by the unconstrained fast path."""
+        solver = self.controller._ctx.solvers[0]
+        return solver.fast_solves / max(solver.calls, 1)
 
 
 class Mink:
@@ -120,62 +117,45 @@ class Mink:
         return self.configuration.q[self.robot.joint_map.mj_qpos_index]
 
 
-def run(ticks: int = 2000, warmup: int = 200) -> dict:
-    robot = load_robot("talos", base="fixed")
-    variants = {
-        "mink": Mink(robot),
-        "ours": Ours(robot),
-        "ours-full": Ours(robot, full=True),
-        "ours-daqp": Ours(robot, fast_path=False),
-        "ours-proxqp": Ours(robot, solver="proxqp", fast_path=False),
-        "ours-osqp": Ours(robot, solver="osqp", fast_path=False),
-    }
+def compare(robot, ticks: int, warmup: int, seed: int) -> dict:
+    """Interleaved run of mink and ours on one robot: medians (us), ratio, joint difference."""
+    variants = {"mink": Mink(robot), "ours": Ours(robot)}
     names = list(variants)
     times = {name: [] for name in names}
     clock = time.perf_counter
-    rng = np.random.default_rng(1)
+    rng = np.random.default_rng(seed)
     for k in range(warmup + ticks):
         t = k * DT
         for index in rng.permutation(len(names)):
-            name = names[index]
-            variant = variants[name]
+            variant = variants[names[index]]
             variant.set_targets(t)
             start = clock()
             variant.tick()
             elapsed = clock() - start
             if k >= warmup:
-                times[name].append(elapsed)
-    medians = {name: float(np.median(times[name])) for name in names}
-    mink_q = variants["mink"].q
-    report = {
-        "median_us": {name: 1e6 * m for name, m in medians.items()},
-        "ratio_to_mink": {name: medians[name] / medians["mink"] for name in names},
-        "full_over_diagonal": medians["ours-full"] / medians["ours"],
-        "final_joint_difference_vs_mink": float(np.abs(variants["ours"].q - mink_q).max()),
-        "final_joint_difference_daqp_vs_mink": float(np.abs(variants["ours-daqp"].q - mink_q).max()),
-        "hand_travel": float(np.abs(mink_q - start_configuration(robot)).max()),
-        "failures": {name: variants[name].failures for name in names if name != "mink"},
-        "fast_path_share": {
-            name: variants[name].controller._ctx.solvers[0].fast_solves
-            / max(variants[name].controller._ctx.solvers[0].calls, 1)
-            for name in names
-            if name != "mink"
-        },
-        "ticks": ticks,
-        "warmup": warmup,
+                times[names[index]].append(elapsed)
+    medians = {name: 1e6 * float(np.median(times[name])) for name in names}
+    ours, reference = variants["ours"], variants["mink"]
+    base = robot.joint_map.n_base_q
+    return {
+        "median_us": medians,
+        "ratio": medians["ours"] / medians["mink"],
+        "joint_difference": float(np.abs(ours.q[base:] - reference.q[base:]).max()),
+        "base_difference": float(np.abs(ours.q[:base] - reference.q[:base]).max()) if base else 0.0,
+        "travel": float(np.abs(reference.q[base:] - start_configuration(robot)[base:]).max()),
+        "failures": ours.failures,
+        "answer_rate": ours.answer_rate,
     }
-    report["breakdown_us"] = breakdown(robot, ticks)
-    return report
 
 
-def breakdown(robot, ticks: int) -> dict:
-    """Median time of each stage of a tick (a separate, sequential run after the comparison):
-    where mink's abstractions spend the tick, and where ours does."""
+def stages(robot, ticks: int) -> dict:
+    """Median time (us) of each stage of a tick, mink's then ours (sequential, not timed
+    against each other): where each spends the tick."""
     import qpsolvers
 
     clock = time.perf_counter
     reference = Mink(robot)
-    stages = {"update": [], "build": [], "solve": [], "integrate": []}
+    parts = {"update": [], "build": [], "solve": [], "integrate": []}
     for k in range(ticks):
         reference.set_targets(k * DT)
         configuration = reference.configuration
@@ -188,52 +168,67 @@ def breakdown(robot, ticks: int) -> dict:
         t3 = clock()
         configuration.integrate_inplace(solution.x / DT, DT)  # (it runs the kinematics again)
         t4 = clock()
-        for name, value in zip(stages, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
-            stages[name].append(value)
-    out = {f"mink.{name}": 1e6 * float(np.median(v)) for name, v in stages.items()}
-    ours = Ours(robot)
-    ours.controller.profile = True
-    parts = {"kinematics": [], "limits": [], "solve": [], "integrate": []}
+        for name, value in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
+            parts[name].append(value)
+    out = {f"mink.{name}": 1e6 * float(np.median(v)) for name, v in parts.items()}
+    ours = Ours(robot, profile=True)
+    names = ("kinematics", "limits", "build", "qp_solver", "bookkeeping", "integrate")
+    parts = {name: [] for name in names}
     for k in range(ticks):
         ours.set_targets(k * DT)
+        start = clock()
         result = ours.controller.solve(ours.q)
-        t0 = clock()
+        t_solve = clock()
         ours.q = ours.controller.integrate(ours.q, result.velocity)
-        parts["integrate"].append(clock() - t0)
-        for name in ("kinematics", "limits", "solve"):
-            parts[name].append(result.timings[name])
+        parts["integrate"].append(clock() - t_solve)
+        timings = result.timings
+        for name in names[:4]:
+            parts[name].append(timings[name])
+        # the call itself and the result (outside the profiled region)
+        parts["bookkeeping"].append(t_solve - start - timings["kinematics"] - timings["limits"] - timings["solve"])
     out.update({f"ours.{name}": 1e6 * float(np.median(v)) for name, v in parts.items()})
     return out
+
+
+def run(ticks: int = 2000, warmup: int = 200, profile: bool = False) -> dict:
+    report = {"ticks": ticks, "warmup": warmup}
+    for seed, base in enumerate(BASES):
+        robot = load_robot("talos", base=base)
+        report[base] = compare(robot, ticks, warmup, seed)
+        if profile:
+            report[base]["stages_us"] = stages(robot, ticks)
+    return report
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--ticks", type=int, default=2000)
     parser.add_argument("--warmup", type=int, default=200)
+    parser.add_argument("--profile", action="store_true", help="per-stage split (separate sequential run)")
     args = parser.parse_args()
-    report = run(args.ticks, args.warmup)
+    report = run(args.ticks, args.warmup, args.profile)
     print(
-        f"Talos fixed base, 2 hand pose tasks + posture, configuration limit, dt {DT * 1e3:.0f} ms, "
-        f"{report['warmup']} warm-up + {report['ticks']} timed ticks, interleaved"
-    )
-    print(f"{'variant':14s} {'median us/tick':>15s} {'ratio to mink':>14s}")
-    for name, value in report["median_us"].items():
-        print(f"{name:14s} {value:15.1f} {report['ratio_to_mink'][name]:14.3f}")
-    print(f"full-weight / diagonal-weight tick: {report['full_over_diagonal']:.3f}")
-    print(
-        f"final joint angles, ours vs mink: max |dq| = {report['final_joint_difference_vs_mink']:.2e} rad "
-        f"(fast path off: {report['final_joint_difference_daqp_vs_mink']:.2e}); "
-        f"largest joint travel {report['hand_travel']:.3f} rad"
-    )
-    print(f"solver failures: {report['failures']}")
-    print(
-        "share of ticks answered by the unconstrained fast path: "
-        + ", ".join(f"{k} {v:.2f}" for k, v in report["fast_path_share"].items())
+        f"Talos, 2 hand pose tasks + posture, configuration limit, DAQP, dt {DT * 1e3:.0f} ms, "
+        f"{report['warmup']} warm-up + {report['ticks']} timed ticks per base, mink and ours interleaved"
     )
     print(
-        "stage medians (us, separate sequential run): "
-        + ", ".join(f"{k} {v:.1f}" for k, v in report["breakdown_us"].items())
+        f"{'base':9s} {'mink us':>8s} {'ours us':>8s} {'ours/mink':>10s} {'max|dq| rad':>12s} "
+        f"{'failed':>7s} {'fast path':>10s}"
     )
+    for base in BASES:
+        r = report[base]
+        print(
+            f"{base:9s} {r['median_us']['mink']:8.1f} {r['median_us']['ours']:8.1f} {r['ratio']:10.3f} "
+            f"{r['joint_difference']:12.2e} {r['failures']:7d} {r['answer_rate']:10.2f}"
+        )
+    for base in BASES:
+        r = report[base]
+        print(
+            f"{base}: largest joint travel {r['travel']:.3f} rad"
+            + (f", final base difference to mink {r['base_difference']:.2e}" if base == "floating" else "")
+        )
+        if "stages_us" in r:
+            print("  stage medians (us): " + ", ".join(f"{k} {v:.1f}" for k, v in r["stages_us"].items()))
 
 
 if __name__ == "__main__":
