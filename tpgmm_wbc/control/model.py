@@ -68,12 +68,16 @@ class ControlModel:
         self._local_stamp: list[int] = []
         self._local_jacobians: list[np.ndarray] = []
         self._com_stamp = -1
+        self._base_stamp = -1
+        self._base_matrix = np.eye(3)
         self._com = np.zeros(3)
         self._com_jacobian = np.zeros((3, self.nv))
         if backend == "pinocchio":
             self._pin_model = robot.pin_model
             self._pin_data = self._pin_model.createData()
             self._pin_v_index = np.asarray(jm.pin_v_index)
+            # Pinocchio columns of canonical columns 3.. (base angular, then the joints)
+            self._pin_joint_v = np.concatenate([np.arange(3, 6), self._pin_v_index]) if self.floating else None
             self._q_pin = np.zeros(jm.pin_nq)
             self._world_inertia = self._pin_model.inertias[0]
         else:
@@ -122,7 +126,10 @@ class ControlModel:
         self._poses.append(np.zeros(7))
         self._rotations.append(np.eye(3))
         self._positions.append(np.zeros(3))
-        self._jacobians.append(np.zeros((6, self.nv)))
+        world = np.zeros((6, self.nv))
+        if self.floating and self.backend == "pinocchio":
+            world[:3, :3] = np.eye(3)  # base linear columns of the world-aligned Jacobian
+        self._jacobians.append(world)
         self._local_stamp.append(-1)
         self._local_jacobians.append(np.zeros((6, self.nv)))
         return handle
@@ -223,10 +230,9 @@ class ControlModel:
         if self.backend == "pinocchio":
             jac = pin.getFrameJacobian(self._pin_model, self._pin_data, ident, pin.LOCAL_WORLD_ALIGNED)
             if self.floating:
-                rotation = self._base_rotation()
-                np.matmul(jac[:, :3], rotation.T, out=out[:, :3])
-                out[:, 3:6] = jac[:, 3:6]
-                out[:, 6:] = jac[:, self._pin_v_index]
+                # Pinocchio's base columns are the base-frame twist; ours take the linear part
+                # in world: J[:, :3] R_b^T, here exactly [I; 0] (R_b R_b^T), set at creation.
+                jac.take(self._pin_joint_v, axis=1, out=out[:, 3:])
             else:
                 jac.take(self._pin_v_index, axis=1, out=out)
         else:
@@ -248,9 +254,9 @@ class ControlModel:
         if self.backend == "pinocchio":
             jac = pin.getFrameJacobian(self._pin_model, self._pin_data, self._ids[handle], pin.LOCAL)
             if self.floating:
+                # base linear columns: the base-frame velocity -> world velocity (J[:, :3] R_b^T)
                 np.matmul(jac[:, :3], self._base_rotation().T, out=out[:, :3])
-                out[:, 3:6] = jac[:, 3:6]
-                out[:, 6:] = jac[:, self._pin_v_index]
+                jac.take(self._pin_joint_v, axis=1, out=out[:, 3:])
             else:
                 jac.take(self._pin_v_index, axis=1, out=out)
         else:
@@ -262,14 +268,14 @@ class ControlModel:
         return out
 
     def _base_rotation(self) -> np.ndarray:
-        w, x, y, z = self.q[3:7] / np.linalg.norm(self.q[3:7])
-        return np.array(
-            [
-                [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-            ]
-        )
+        """World rotation R_b (3, 3) of the floating base at this update (computed once)."""
+        if self._base_stamp == self._stamp:
+            return self._base_matrix
+        # the free-flyer's placement from the update (q's quaternion is unit: the same matrix
+        # as from the normalised q[3:7], to rounding); only the Pinocchio backend uses it
+        self._base_matrix = np.array(self._pin_data.oMi[1].rotation)
+        self._base_stamp = self._stamp
+        return self._base_matrix
 
     # -- centre of mass -------------------------------------------------------------------
 

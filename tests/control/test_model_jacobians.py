@@ -1,0 +1,43 @@
+"""ControlModel's floating-base Jacobians equal Pinocchio's frame Jacobian with its base
+columns re-expressed for the canonical velocity (base linear velocity in world axes):
+``J = J_pin T(q)`` (:meth:`JointMap.jacobian_from_pinocchio`), to 1e-12."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from tpgmm_wbc.control import ControlModel
+from tpgmm_wbc.robots import load_robot
+
+
+@pytest.fixture(scope="module", params=["talos", "g1"])
+def robot(request):
+    return load_robot(request.param, base="floating")
+
+
+def _reference(robot, q, name, frame):
+    """Pinocchio's frame Jacobian (6, pin_nv) at q, columns mapped to canonical v (6, nv)."""
+    model, data = robot.pin_model, robot.pin_model.createData()
+    pin.computeJointJacobians(model, data, robot.joint_map.to_pinocchio_q(q))
+    pin.updateFramePlacements(model, data)
+    jac = pin.getFrameJacobian(model, data, model.getFrameId(name), frame)
+    return robot.joint_map.jacobian_from_pinocchio(q, jac)
+
+
+def test_floating_frame_jacobians_equal_pinocchio_with_canonical_base_columns(robot):
+    control = ControlModel(robot)
+    names = robot.frame_names[:4] + robot.link_names[-1:]
+    handles = [control.frame(name) for name in names]
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = robot.random_configuration(rng, base_spread=1.0)
+        control.update(q)
+        for name, handle in zip(names, handles):
+            world = _reference(robot, q, name, pin.LOCAL_WORLD_ALIGNED)
+            local = _reference(robot, q, name, pin.LOCAL)
+            assert np.abs(control.frame_jacobian(handle) - world).max() < 1e-12
+            assert np.abs(control.frame_jacobian_local(handle) - local).max() < 1e-12
+            # the world-aligned base linear block is the identity (R_b R_b^T)
+            np.testing.assert_allclose(
+                control.frame_jacobian(handle)[:, :3], np.vstack([np.eye(3), np.zeros((3, 3))]), atol=1e-12
+            )
