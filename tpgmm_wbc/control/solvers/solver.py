@@ -14,8 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dposv
 
-# A bound is "active" in a solution within this distance (rad/s).
-_ACTIVE = 1e-9
+# The unconstrained optimum is accepted when it is within this distance (rad/s) of the
+# bounds, then clipped onto them: a joint resting on its limit (bound 0) with an optimum of
+# +-1e-17 there is the QP's optimum to rounding (a strict test would send it to the backend).
+_TOLERANCE = 1e-9
+# After the unconstrained optimum violated a bound, it is not tried again for 1, 2, 4, ... up
+# to this many solves (a bound that stays active costs the Cholesky at most every few ticks).
+_MAX_BACKOFF = 8
 
 
 @dataclass(slots=True)
@@ -50,7 +55,8 @@ class QPSolver(ABC):
             bounds: it is then the QP's optimum (what an active-set solver's first iterate
             would be), at a fraction of a solver call. Falls through to the backend when a
             bound is violated or H is not positive definite, and is skipped while the
-            backend's last solution had an active bound (the next one likely has too).
+            shortcut's last attempts violated a bound (backing off 1, 2, 4, ... 8 solves:
+            the next one likely does too, but the shortcut is always tried again).
         options: the backend's settings.
     """
 
@@ -61,7 +67,8 @@ class QPSolver(ABC):
         self.unconstrained_first = unconstrained_first
         self.calls = 0  # solves requested
         self.fast_solves = 0  # of which answered by the unconstrained fast path
-        self._bounds_active = False
+        self._skip = 0  # solves left before the shortcut is tried again
+        self._backoff = 1  # solves skipped after the next violation
 
     def solve(
         self,
@@ -77,23 +84,38 @@ class QPSolver(ABC):
         """Solve the QP; never raises for numerical failures (``found=False`` instead)."""
         self.calls += 1
         try:
-            if self.unconstrained_first and G is None and A is None and not self._bounds_active:
-                _, x, info = dposv(H, c)
-                if info == 0:
-                    np.negative(x, out=x)
-                    if (lower is None or (lower <= x).all()) and (upper is None or (x <= upper).all()):
+            if self.unconstrained_first and G is None and A is None:
+                if self._skip:
+                    self._skip -= 1
+                else:
+                    x = self._unconstrained(H, c, lower, upper)
+                    if x is not None:
                         self.fast_solves += 1
+                        self._backoff = 1
                         return QPSolution(x, True, "unconstrained optimum within bounds", 0)
-            solution = self._solve(H, c, lower, upper, G, h, A, b)
-            if self.unconstrained_first and solution.found:
-                x = solution.x
-                self._bounds_active = bool(
-                    (lower is not None and (x <= lower + _ACTIVE).any())
-                    or (upper is not None and (x >= upper - _ACTIVE).any())
-                )
-            return solution
+                    self._skip = self._backoff
+                    self._backoff = min(2 * self._backoff, _MAX_BACKOFF)
+            return self._solve(H, c, lower, upper, G, h, A, b)
         except Exception as exc:  # a backend error must not escape the control tick
             return QPSolution(np.zeros(c.shape[0]), False, f"{type(exc).__name__}: {exc}")
+
+    @staticmethod
+    def _unconstrained(H, c, lower, upper) -> np.ndarray | None:
+        """``x = -H^-1 c`` (n,) if H is positive definite and x is within the bounds (to
+        ``_TOLERANCE``, then clipped onto them), else None."""
+        _, x, info = dposv(H, c)
+        if info != 0:
+            return None
+        np.negative(x, out=x)
+        if lower is not None and not (lower <= x).all():
+            if not (lower - _TOLERANCE <= x).all():
+                return None
+            np.maximum(x, lower, out=x)
+        if upper is not None and not (x <= upper).all():
+            if not (x <= upper + _TOLERANCE).all():
+                return None
+            np.minimum(x, upper, out=x)
+        return x
 
     def clone(self) -> QPSolver:
         """A new solver with the same settings and its own workspace (one per QP level)."""
