@@ -1,5 +1,7 @@
 """DAQP (dual active set, dense) called directly: simple bounds stay bounds (qpsolvers turns
-them into general rows for mink), and the workspace is reused across ticks (``daqp.Model``)."""
+them into general rows for mink). One ``daqp.solve`` call per QP: on the control tick's QPs it
+is faster than updating a kept ``daqp.Model`` (17 vs 27 us fixed, 12 vs 22 us floating Talos,
+benchmarks/bench_controller.py problem); only the bound and row buffers are reused."""
 
 from __future__ import annotations
 
@@ -26,14 +28,13 @@ _STATUS = {
 
 class DaqpSolver(QPSolver):
     """DAQP. Options are DAQP settings (``primal_tol``, ``dual_tol``, ``iter_limit``, ...).
-    The previous active set is reused while the problem's sizes are unchanged."""
+    The bound, sense and row buffers are reused while the problem's sizes are unchanged."""
 
     name = "daqp"
 
     def __init__(self, unconstrained_first: bool = True, **options: object):
         super().__init__(unconstrained_first, **options)
         self._shape: tuple[int, int, int] | None = None
-        self._model: daqp.Model | None = None
 
     def clone(self) -> DaqpSolver:
         return DaqpSolver(self.unconstrained_first, **self.options)
@@ -46,11 +47,11 @@ class DaqpSolver(QPSolver):
         self._sense = np.zeros(m, dtype=np.int32)
         self._sense[n + k :] = _EQUALITY
         self._rows = np.empty((k + r, n))
+        self._shape = (n, k, r)
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:
         shape = n, k, r = problem_shape(c, G, A)
-        new = shape != self._shape
-        if new:
+        if shape != self._shape:
             self._arrays(n, k, r)
         bu, bl, rows = self._bupper, self._blower, self._rows
         if upper is None:
@@ -68,16 +69,7 @@ class DaqpSolver(QPSolver):
             bu[n + k :] = b
             bl[n + k :] = b
             rows[k:] = A
-        if new:
-            self._model = daqp.Model()
-            if self.options:
-                self._model.settings = dict(self.options)
-            self._model.setup(H, c, rows, bu, bl, self._sense)
-            self._shape = shape
-        else:
-            self._model.update(H=H, f=c, A=rows if k + r else None, bupper=bu, blower=bl)
-        x, _, flag, info = self._model.solve()
+        x, _, flag, info = daqp.solve(H, c, rows, bu, bl, self._sense, **self.options)
         if flag < 1 or not np.isfinite(x).all():
-            self._shape = None  # do not warm start from a failed active set
             return QPSolution(np.zeros(n), False, _STATUS.get(flag, f"exit flag {flag}"), int(info["iterations"]))
         return QPSolution(np.asarray(x), True, _STATUS.get(flag, "optimal"), int(info["iterations"]))
