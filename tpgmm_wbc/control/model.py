@@ -52,6 +52,7 @@ class ControlModel:
         self.n_base_q, self.n_base_v = jm.n_base_q, jm.n_base_v
         self.limits: JointLimits = robot.kinematics("pinocchio").joint_limits()
         self.q = robot.home.copy()
+        self._q_bytes = b""  # bytes of the configuration of the last update
         self._names: list[str] = []
         self._handles: dict[str, int] = {}
         self._ids: list[int] = []  # backend ids (pinocchio frame id / mujoco site or body id)
@@ -79,6 +80,7 @@ class ControlModel:
             # Pinocchio columns of canonical columns 3.. (base angular, then the joints)
             self._pin_joint_v = np.concatenate([np.arange(3, 6), self._pin_v_index]) if self.floating else None
             self._q_pin = np.zeros(jm.pin_nq)
+            self._q_to_pin = self._pin_gather(jm)
             self._world_inertia = self._pin_model.inertias[0]
         else:
             self._mj_model = robot.mj_model
@@ -94,6 +96,16 @@ class ControlModel:
         self._mj_qpos = robot.mj_model.qpos0.copy()
         self._mj_qvel = np.zeros(robot.mj_model.nv)
         self.update(self.q)
+
+    @staticmethod
+    def _pin_gather(jm) -> np.ndarray | None:
+        """Index (pin_nq,) with ``q_pin = q[index]`` (base ``[p, wxyz]`` -> ``[p, xyzw]``, joints
+        permuted), or None when Pinocchio's q is not a permutation of ours."""
+        index = np.full(jm.pin_nq, -1)
+        if jm.floating:
+            index[:7] = (0, 1, 2, 4, 5, 6, 3)
+        index[np.asarray(jm.pin_q_index)] = jm.n_base_q + np.arange(len(jm.pin_q_index))
+        return index if jm.pin_nq == jm.nq and np.array_equal(np.sort(index), np.arange(jm.nq)) else None
 
     # -- frames ---------------------------------------------------------------------------
 
@@ -152,14 +164,19 @@ class ControlModel:
         A second call with the same configuration is free (the control loop updates the
         kinematics for its targets, then the controller asks again for the QP).
         """
-        if self._computed and np.array_equal(q, self.q):
+        q = np.asarray(q, dtype=float)
+        key = q.tobytes()  # the same bytes: the same configuration (a 20x cheaper test)
+        if self._computed and key == self._q_bytes:
             return
-        self.q = np.array(q, dtype=float)  # a copy: the caller may reuse its array
+        self.q = q.copy()  # a copy: the caller may reuse its array
+        self._q_bytes = key
         self._computed = False  # until the backend has succeeded
         self._stamp += 1
         if self.backend == "pinocchio":
             qp = self._q_pin
-            if self.floating:
+            if self._q_to_pin is not None:
+                np.take(q, self._q_to_pin, out=qp)
+            elif self.floating:
                 qp[:3] = q[:3]
                 qp[3:6] = q[4:7]
                 qp[6] = q[3]

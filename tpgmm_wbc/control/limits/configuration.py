@@ -55,7 +55,7 @@ class ConfigurationLimit(BoxLimit):
         self._scratch = np.empty(len(index))
         # every joint limited and contiguous: assign_bounds writes without intersecting
         self._covers_joints = isinstance(self._v_index, slice) and len(index) == len(model.joint_map.joint_names)
-        self._base = slice(0, model.n_base_v)
+        self._base = slice(0, model.n_base_v) if model.n_base_v else None  # the unlimited base
 
     def assign_bounds(self, model: ControlModel, dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
         if not self._covers_joints:
@@ -63,8 +63,9 @@ class ConfigurationLimit(BoxLimit):
         q = model.q[self._q_index]
         scale = self.gain / dt
         v = self._v_index
-        lower[self._base] = -np.inf
-        upper[self._base] = np.inf
+        if self._base is not None:
+            lower[self._base] = -np.inf
+            upper[self._base] = np.inf
         view = upper[v]
         np.subtract(self._upper, q, out=view)
         view *= scale

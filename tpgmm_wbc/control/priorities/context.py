@@ -73,8 +73,9 @@ class Objective:
         for task, task_rows, task_rhs in self._blocks:
             mu += task.weighted_rows(model, dt, task_rows, task_rhs)
         if rows.shape[0]:
-            np.matmul(rows.T, rows, out=H)
-            np.matmul(rhs, rows, out=c)
+            # np.dot: the same BLAS products as np.matmul with less call overhead per tick
+            np.dot(rows.T, rows, out=H)
+            np.dot(rhs, rows, out=c)
             np.negative(c, out=c)
         else:
             H[:] = 0.0
@@ -89,7 +90,7 @@ class Objective:
                 self._refresh_constant()
             for i, task in enumerate(self._constant):
                 b = task.target_velocity
-                np.matmul(self._constant_maps[i], b, out=self._scratch)
+                np.dot(self._constant_maps[i], b, out=self._scratch)
                 c -= self._scratch
                 if task.lm_damping > 0.0:
                     weighted = task.effective_factor() @ b

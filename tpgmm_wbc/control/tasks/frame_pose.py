@@ -14,6 +14,8 @@ from .task import require_target
 if TYPE_CHECKING:
     from ..model import ControlModel
 
+_EYE6 = np.eye(6)
+
 
 class FramePoseTask(PoseTargetTask):
     """Drive frame ``b`` to a target pose ``T_t`` (6-D, mink's ``FrameTask`` up to sign).
@@ -46,6 +48,8 @@ class FramePoseTask(PoseTargetTask):
     ):
         self.frame = frame
         self._handle = -1
+        self._unit_key: np.ndarray | None = None  # the factor _unit was computed for
+        self._unit = False
         super().__init__(weight_axes, weight, gain, lm_damping, name or f"pose:{frame}")
 
     def bind(self, model: ControlModel) -> None:
@@ -75,6 +79,13 @@ class FramePoseTask(PoseTargetTask):
         # Feed-forward: world [p_dot; omega] -> body twist (B_b^T) -> error rate (jlog).
         return jlog @ block_rotation(model.frame_rotation(self._handle).T)
 
+    def _unit_factor(self, factor: np.ndarray) -> bool:
+        """Whether the factor is exactly the identity (weight 1: the products are skipped)."""
+        if factor is not self._unit_key:
+            self._unit_key = factor
+            self._unit = bool(np.array_equal(factor, _EYE6))
+        return self._unit
+
     def weighted_rows(self, model: ControlModel, dt: float, rows: np.ndarray, rhs: np.ndarray) -> float:
         # Fused per-tick path: rows = (F jlog) J_body; the same numbers as F @ compute().
         require_target(self, self.target)
@@ -82,10 +93,15 @@ class FramePoseTask(PoseTargetTask):
         error, jlog = lie.log_jlog(lie.inverse_multiply(self.target, model.frame_pose(handle)))
         self.error = error
         factor = self._effective
-        np.matmul(factor @ jlog, model.frame_jacobian_local(handle), out=rows)
+        gain = -(1.0 / dt if self._gain is None else self._gain)
         # rhs = F b with b = M xi_ff - K e (target_velocity is refreshed by compute() only)
-        np.matmul(factor, error, out=rhs)
-        rhs *= -(1.0 / dt if self._gain is None else self._gain)
+        if self._unit_factor(factor):
+            np.dot(jlog, model.frame_jacobian_local(handle), out=rows)
+            np.multiply(error, gain, out=rhs)
+        else:
+            np.matmul(factor @ jlog, model.frame_jacobian_local(handle), out=rows)
+            np.matmul(factor, error, out=rhs)
+            rhs *= gain
         if self._feedforward is not None:
             rhs += factor @ (jlog @ (block_rotation(model.frame_rotation(handle).T) @ self._feedforward))
         if self._lm_damping > 0.0:
