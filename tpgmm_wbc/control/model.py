@@ -95,6 +95,13 @@ class ControlModel:
         # Scratch qpos for integrating a floating base on the manifold (MuJoCo's convention).
         self._mj_qpos = robot.mj_model.qpos0.copy()
         self._mj_qvel = np.zeros(robot.mj_model.nv)
+        mj = robot.mj_model
+        self._mj_is_canonical = (
+            mj.nq == self.nq
+            and mj.nv == self.nv
+            and np.array_equal(jm.mj_qpos_index, np.arange(self.nq))
+            and np.array_equal(jm.mj_dof_index, np.arange(self.nv))
+        )
         self.update(self.q)
 
     @staticmethod
@@ -271,8 +278,11 @@ class ControlModel:
         if self.backend == "pinocchio":
             jac = pin.getFrameJacobian(self._pin_model, self._pin_data, self._ids[handle], pin.LOCAL)
             if self.floating:
-                # base linear columns: the base-frame velocity -> world velocity (J[:, :3] R_b^T)
-                np.matmul(jac[:, :3], self._base_rotation().T, out=out[:, :3])
+                # base linear columns, the base-frame velocity -> world velocity: J[:3, :3] R_b^T
+                # = R_f^T R_b R_b^T = R_f^T, and J[3:, :3] = 0 (set at creation)
+                if self._pose_stamp[handle] != self._stamp:
+                    self._place(handle)
+                out[:3, :3] = self._pin_data.oMf[self._ids[handle]].rotation.T
                 jac.take(self._pin_joint_v, axis=1, out=out[:, 3:])
             else:
                 jac.take(self._pin_v_index, axis=1, out=out)
@@ -343,6 +353,10 @@ class ControlModel:
         """
         if not self.floating:
             return q + v * dt
+        if self._mj_is_canonical:  # MuJoCo's qpos and qvel are q and v: no scatter, no gather
+            qpos = np.array(q, dtype=float)
+            mujoco.mj_integratePos(self.robot.mj_model, qpos, np.ascontiguousarray(v, dtype=float), dt)
+            return qpos
         qpos, qvel, jm = self._mj_qpos, self._mj_qvel, self.joint_map
         qpos[jm.mj_qpos_index] = q
         qvel[jm.mj_dof_index] = v
