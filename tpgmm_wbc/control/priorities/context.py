@@ -108,7 +108,7 @@ class QPContext:
         model: kinematics at the tick's configuration.
         dt: tick (s).
         damping: lambda, added to every level's Hessian diagonal.
-        make_solver: builds one QP backend per level (each keeps its own warm start).
+        make_solver: builds one QP backend per level (each keeps its own buffers and shortcut state).
         lower, upper: (nv,) merged box bounds (rad/s).
         G, h: stacked inequality rows, or None.
         A, b: stacked hard equality rows, or None.
@@ -130,7 +130,7 @@ class QPContext:
     solver_seconds: float = 0.0
 
     def solver(self, level: int) -> QPSolver:
-        """The QP backend of one level (created on first use; each keeps its warm start)."""
+        """The QP backend of one level (created on first use, then kept)."""
         while len(self.solvers) <= level:
             self.solvers.append(self.make_solver())
         return self.solvers[level]

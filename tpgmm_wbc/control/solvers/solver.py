@@ -1,8 +1,9 @@
 """QP solver interface: ``min 1/2 x^T H x + c^T x`` s.t. ``lower <= x <= upper``,
 ``G x <= h``, ``A x = b``.
 
-Every backend keeps its workspace between calls when the problem sizes do not change (a
-control loop solves the same-shaped QP every tick) and reports failure through
+Every backend keeps its buffers between calls when the problem sizes do not change (a
+control loop solves the same-shaped QP every tick; OSQP and ProxQP also keep their
+workspace, DAQP is faster called afresh) and reports failure through
 :class:`QPSolution` instead of raising. ``lower``/``upper`` may hold ``-inf``/``inf``.
 """
 
@@ -42,7 +43,7 @@ class QPSolution:
 
 def problem_shape(c: np.ndarray, G: np.ndarray | None, A: np.ndarray | None) -> tuple[int, int, int]:
     """``(n, k, r)``: variables, inequality rows and equality rows of a QP; a solver that
-    keeps a workspace rebuilds it when this changes."""
+    keeps buffers or a workspace rebuilds them when this changes."""
     return c.shape[0], 0 if G is None else G.shape[0], 0 if A is None else A.shape[0]
 
 
@@ -118,7 +119,7 @@ class QPSolver(ABC):
         return x
 
     def clone(self) -> QPSolver:
-        """A new solver with the same settings and its own workspace (one per QP level)."""
+        """A new solver with the same settings and its own buffers (one per QP level)."""
         return type(self)(unconstrained_first=self.unconstrained_first, **self.options)
 
     @abstractmethod
