@@ -292,7 +292,7 @@ def fit_mixture(
     reg_name = "reg" if len(regs) == 1 else "reg[{}]"
     checked = [check_regulariser(r, x.shape[1], reg_name.format(j)) for j, (r, x) in enumerate(zip(regs, arrays))]
     offsets = [x.mean(axis=0) for x in arrays]
-    centred = [x - o for x, o in zip(arrays, offsets)]
+    centred = EMData([x - o for x, o in zip(arrays, offsets)])  # features once, for the initialisation and EM
     if isinstance(init, MixtureParameters):
         dims = [x.shape[1] for x in arrays]
         if init.n_components != k or [m.shape[1] for m in init.means] != dims:

@@ -13,11 +13,16 @@ import warnings
 import numpy as np
 
 from ..errors import DegenerateDataError, InputError
-from .mixture import MixtureParameters, maximization
+from .mixture import EMData, MixtureParameters, maximization
+
+
+def _frames(data: list[np.ndarray] | EMData) -> list[np.ndarray]:
+    """The P arrays ``(N, d_j)`` of ``data``."""
+    return [data.frame(j) for j in range(len(data.dims))] if isinstance(data, EMData) else data
 
 
 def _from_labels(
-    data: list[np.ndarray],
+    data: list[np.ndarray] | EMData,
     labels: np.ndarray,
     n_components: int,
     regs: list[np.ndarray],
@@ -36,15 +41,20 @@ def _from_labels(
 
 
 def time_bins(
-    data: list[np.ndarray], n_components: int, regs: list[np.ndarray], time_dim: int = 0, reg_mode: str = "prior"
+    data: list[np.ndarray] | EMData,
+    n_components: int,
+    regs: list[np.ndarray],
+    time_dim: int = 0,
+    reg_mode: str = "prior",
 ) -> MixtureParameters:
     """Split the input axis by value into K equal intervals, one component each.
 
     As Calinon's ``init_tensorGMM_timeBased``: component k gets the points whose
     ``data[0][:, time_dim]`` lies in the k-th of K equal intervals of its range, with the
-    mean and covariance of those points in every frame. Deterministic.
+    mean and covariance of those points in every frame. Deterministic. ``data``: P arrays
+    ``(N, d_j)``, or their :class:`~tpgmm_wbc.learning.mixture.EMData` (what a fit prepares once).
     """
-    first = data[0]
+    first = _frames(data)[0]
     if not 0 <= time_dim < first.shape[1]:
         raise InputError("time_dim", f"an index in [0, {first.shape[1]})", repr(time_dim))
     t = first[:, time_dim]
@@ -56,13 +66,13 @@ def time_bins(
 
 
 def kmeans(
-    data: list[np.ndarray], n_components: int, regs: list[np.ndarray], seed: int = 0, reg_mode: str = "prior"
+    data: list[np.ndarray] | EMData, n_components: int, regs: list[np.ndarray], seed: int = 0, reg_mode: str = "prior"
 ) -> MixtureParameters:
     """k-means++ on the concatenated local data of all frames (scipy's ``kmeans2``),
-    seeded: the same seed gives the same initialisation."""
+    seeded: the same seed gives the same initialisation. ``data`` as :func:`time_bins`."""
     from scipy.cluster.vq import kmeans2  # imported when used: scipy.cluster costs ~0.4 s to import
 
-    stacked = np.concatenate(data, axis=1)
+    stacked = np.concatenate(_frames(data), axis=1)
     # Scale each column so no unit dominates the Euclidean distance.
     scale = stacked.std(axis=0)
     scale[scale == 0] = 1.0

@@ -16,7 +16,7 @@ import numpy as np
 
 from .gaussian import LOG_2PI, precision_cholesky
 
-__all__ = ["EMData", "MixtureParameters", "as_em_data", "maximization"]
+__all__ = ["EMData", "MixtureParameters", "as_em_data", "maximization", "second_order_features"]
 
 
 @dataclass
@@ -61,15 +61,20 @@ class EMData:
     def __init__(self, data: list[np.ndarray]):
         self.dims = [x.shape[1] for x in data]
         self.triu = [np.triu_indices(d) for d in self.dims]
-        features = [x[:, r] * x[:, c] for x, (r, c) in zip(data, self.triu)]
         # One block [X_1 .. X_P | F_1 .. F_P]: the M-step's moments in one product.
-        self.stacked = np.concatenate([*data, *features], axis=1)
-        sizes = self.dims + [f.shape[1] for f in features]
+        sizes = self.dims + [d * (d + 1) // 2 for d in self.dims]
         bounds = np.cumsum([0, *sizes])
         n_frames = len(data)
         self.x_slices = [slice(bounds[j], bounds[j + 1]) for j in range(n_frames)]
         self.f_slices = [slice(bounds[n_frames + j], bounds[n_frames + j + 1]) for j in range(n_frames)]
         self.doubling = [np.where(r == c, 1.0, 2.0) for r, c in self.triu]
+        # Filled column by column of the (N, F) block, i.e. stored as its transpose (F, N):
+        # every write is then one contiguous row (BLAS takes either layout).
+        columns = np.empty((bounds[-1], data[0].shape[0]))
+        for x, xs, fs in zip(data, self.x_slices, self.f_slices):
+            columns[xs] = x.T
+            second_order_features(x, out=columns[fs].T)
+        self.stacked = columns.T  # (N, F)
 
     @property
     def n_points(self) -> int:
@@ -127,6 +132,32 @@ class EMData:
             means.append(mean)
             covariances.append(cov)
         return MixtureParameters(weights / weights.sum(), means, covariances)
+
+
+def second_order_features(x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``[x_i x_j for i <= j]`` of every row of ``x (N, d)``, ``(N, d (d + 1) / 2)``, in the
+    order of ``np.triu_indices(d)``; written into ``out`` if given.
+
+    Row ``i`` of the upper triangle is one broadcast product ``x_i * x[:, i:]`` (``d``
+    products instead of two gathers of ``d (d + 1) / 2`` columns each,
+    :func:`second_order_features_reference`; the same numbers), computed on the transposes
+    so that each is contiguous; an ``out`` stored column-major (the transpose of a C array,
+    as :class:`EMData` passes it) is written row by row.
+    """
+    n, d = x.shape
+    out_t = np.empty((d * (d + 1) // 2, n)) if out is None else out.T
+    x_t = np.ascontiguousarray(x.T)
+    start = 0
+    for i in range(d):
+        np.multiply(x_t[i], x_t[i:], out=out_t[start : start + d - i])
+        start += d - i
+    return out_t.T
+
+
+def second_order_features_reference(x: np.ndarray) -> np.ndarray:
+    """:func:`second_order_features` by fancy indexing, ``(N, d (d + 1) / 2)``: the reference."""
+    r, c = np.triu_indices(x.shape[1])
+    return x[:, r] * x[:, c]
 
 
 def as_em_data(data: list[np.ndarray] | EMData) -> EMData:
