@@ -55,3 +55,122 @@ def test_em_on_the_prepared_data_is_em_on_the_arrays():
         np.testing.assert_allclose(y, x, rtol=0.0, atol=1e-12 * np.abs(x).max())
     resp, log_p, _ = expectation(EMData(data), b, regs)
     assert resp.shape == (800, 10) and np.isfinite(log_p).all()
+
+
+# ---------------------------------------------------------------- OnlineTPGMR.step_moving
+
+
+@pytest.fixture(scope="module")
+def arm_models():
+    """The two arms' 8-D marginals of a bimanual TP-GMM (P = 2: other hand, object), K = 10."""
+    from tpgmm_wbc.geometry import quaternion as Q
+    from tpgmm_wbc.learning.pose_frames import pose_task_parameters
+    from tpgmm_wbc.learning.tpgmm import TPGMM, local_data
+    from tpgmm_wbc.skills.bimanual.skill import SIDES, arm_model, without_pose_coupling
+
+    rng = np.random.default_rng(0)
+    per_frame = [[], []]
+    for _ in range(4):
+        t = np.linspace(0.0, 8.0, 400)
+        phase = rng.uniform(0, 0.5)
+        left = np.column_stack([0.4 + 0.1 * np.sin(t + phase), 0.2 + 0.05 * np.cos(2 * t), 0.9 + 0.02 * t])
+        right = left + np.column_stack([0.0 * t, -0.4 + 0.05 * np.sin(t), -0.2 + 0.0 * t])
+        e_l = Q.exp(np.column_stack([0.2 * np.sin(t), 0.1 * np.cos(t), 0.3 + 0.0 * t]))
+        e_r = Q.exp(np.column_stack([0.1 * np.cos(t), 0.2 * np.sin(t + phase), -0.3 + 0.0 * t]))
+        data = np.column_stack([t, left, e_l, right, e_r])
+        other = pose_task_parameters(np.stack([right, left], 1), np.stack([e_r, e_l], 1))
+        obj_q = np.tile(Q.exp(np.array([0.0, 0.0, rng.uniform(-0.3, 0.3)])), (400, 2, 1))
+        obj = pose_task_parameters(np.tile(rng.normal([0.5, 0, 0], 0.05), (400, 2, 1)), obj_q)
+        for j, x in enumerate(local_data(data, [other, obj])):
+            per_frame[j].append(x)
+    model = TPGMM.fit([np.concatenate(x) for x in per_frame], 10, reg=1e-5, n_iter=60)
+    return model, [without_pose_coupling(arm_model(model, side)) for side in SIDES]
+
+
+def arm_frames(rng):
+    """Both arms' frames ``(2 arms, 2 frames, 8, 8)`` and origins: the other hand, the object."""
+    from tpgmm_wbc.geometry import quaternion as Q
+    from tpgmm_wbc.learning.pose_frames import PoseFrameBuilder
+
+    p = np.array([[0.5, -0.2, 1.0], [0.5, 0.2, 1.0]]) + rng.normal(0.0, 0.02, (2, 3))
+    q = Q.normalize(np.array([[1.0, 0.1, -0.1, 0.2], [1.0, -0.1, 0.2, 0.1]]) + rng.normal(0.0, 0.05, (2, 4)))
+    obj = PoseFrameBuilder(1).build(np.array([[[0.5, 0.0, 0.0]]]), Q.exp(np.array([[[0.0, 0.0, 0.1]]])))
+    other = PoseFrameBuilder(1).build(p[::-1, None], q[::-1, None])
+    W = np.stack([np.swapaxes(np.stack([other[0][i], obj[0][0]]), -1, -2) for i in range(2)])
+    b = np.stack([np.stack([other[1][i], obj[1][0]]) for i in range(2)])
+    return W, b
+
+
+def relative_error(reference, value):
+    return float(np.abs(value - reference).max() / np.abs(reference).max())
+
+
+@pytest.mark.parametrize("t", [0.0, 0.37, 2.0, 4.44, 7.9, 8.0])
+def test_step_moving_equals_step(arm_models, t):
+    """The fixed-frame fast path (one Cholesky factorisation) against step (LU solves and
+    inverses), for the batch of both arms and for one arm alone."""
+    from tpgmm_wbc.learning.online import OnlineTPGMR
+
+    _, arms = arm_models
+    W, b = arm_frames(np.random.default_rng(int(10 * t)))
+    batch = OnlineTPGMR(arms)
+    batch.fix_frames(W[:, 1:], b[:, 1:])
+    want = batch.step(W, b, [[t], [t]])
+    got = batch.step_moving(W[:, :1], b[:, :1], [[t], [t]])
+    for reference, value in zip(want, got):
+        assert relative_error(reference, value) < 1e-12
+    one = OnlineTPGMR(arms[0])
+    one.fix_frames(W[0, 1:], b[0, 1:])
+    mean, cov = one.step_moving(W[0, :1], b[0, :1], [t])
+    assert relative_error(want[0][0], mean) < 1e-12 and relative_error(want[1][0], cov) < 1e-12
+
+
+def test_step_moving_far_inputs_and_bad_input_go_as_step(arm_models):
+    from tpgmm_wbc.errors import InputError, ShapeError
+    from tpgmm_wbc.learning.online import OnlineTPGMR
+
+    _, arms = arm_models
+    W, b = arm_frames(np.random.default_rng(1))
+    regressor = OnlineTPGMR(arms)
+    with pytest.raises(InputError, match="fix_frames"):
+        regressor.step_moving(W[:, :1], b[:, :1], [[1.0], [1.0]])
+    regressor.fix_frames(W[:, 1:], b[:, 1:])
+    for t in (-1e6, 1e5, 1e9):  # beyond NEAR, or in the far field: step's path
+        want, got = regressor.step(W, b, [[t], [t]]), regressor.step_moving(W[:, :1], b[:, :1], [[t], [t]])
+        for reference, value in zip(want, got):
+            np.testing.assert_array_equal(value, reference)
+    with pytest.raises(ShapeError, match="A_pinv"):
+        regressor.step_moving(W, b, [[1.0], [1.0]])
+    bad = b[:, :1].copy()
+    bad[0, 0, 2] = np.nan
+    with pytest.raises(InputError, match="finite"):
+        regressor.step_moving(W[:, :1], bad, [[1.0], [1.0]])
+
+
+def test_pose_frame_builder_order_permutes_rows():
+    from tpgmm_wbc.geometry import quaternion as Q
+    from tpgmm_wbc.learning.pose_frames import PoseFrameBuilder
+
+    rng = np.random.default_rng(4)
+    p, q = rng.normal(size=(3, 2, 3)), Q.normalize(rng.normal(size=(3, 2, 4)))
+    order = np.r_[1:15, 0]
+    A, b = PoseFrameBuilder(2).build(p, q)
+    A_o, b_o = PoseFrameBuilder(2, order=order).build(p, q)
+    np.testing.assert_array_equal(A_o, A[:, order])
+    np.testing.assert_array_equal(b_o, b[:, order])
+
+
+def test_both_hand_targets_at_once_equal_each_hand_alone():
+    from tpgmm_wbc.geometry import quaternion as Q
+    from tpgmm_wbc.skills.bimanual.layout import hand_target_of_checked, hand_targets_of_checked
+
+    rng = np.random.default_rng(5)
+    means = np.column_stack([rng.normal(size=(2, 3)), 0.9 * Q.normalize(rng.normal(size=(2, 4)))])
+    root = rng.normal(size=(2, 7, 7))
+    covariances = root @ np.swapaxes(root, -1, -2) * 1e-4
+    references = Q.normalize(rng.normal(size=(2, 4)))
+    both = hand_targets_of_checked(means, covariances, references)
+    for target, mean, covariance, reference in zip(both, means, covariances, references):
+        alone = hand_target_of_checked(mean, covariance, float(np.linalg.norm(mean[3:])), reference)
+        for field in ("position", "orientation", "position_covariance", "orientation_covariance"):
+            np.testing.assert_allclose(getattr(target, field), getattr(alone, field), rtol=1e-12, atol=1e-15)

@@ -35,6 +35,17 @@ from .tpgmm import PRODUCT_REG, TPGMM
 # moment matching (their contribution is below it, relative).
 ACTIVE = 1e-12
 
+# step_moving's own arithmetic serves inputs within this squared Mahalanobis distance
+# (1000 standard deviations) of some component's input marginal; farther out the conditional
+# means cancel (y - z x with |z x| >> the result) and it would differ from step's by more
+# than rounding, so those inputs, like the far field (FAR_FIELD), go through step's path.
+NEAR = 1e6
+
+# The diagonal of the border of step_moving's Cholesky factorisation: larger than the squared
+# norm of any whitened information or column of Lambda_OO^-1/2 of a product in double
+# precision (1e100 = (1e50)^2), small enough that its factor's entries stay normal numbers.
+BORDER = 1e100
+
 
 class OnlineTPGMR:
     """Product of frames and GMR at one input, for a TP-GMM whose frames all have the
@@ -48,7 +59,10 @@ class OnlineTPGMR:
         in_dims: input dimensions (e.g. ``(0,)`` for time).
         reg: ridge on the summed precision (as :data:`tpgmm_wbc.learning.tpgmm.PRODUCT_REG`).
 
-    Use :meth:`step` every tick.
+    Use :meth:`step` every tick; or, when the last frames do not move (e.g. an object
+    frame), :meth:`fix_frames` once and :meth:`step_moving` every tick, which takes only the
+    moving frames and reuses the fixed frames' share of the product (the same numbers,
+    fewer and larger array operations; :meth:`step` is its reference).
     """
 
     def __init__(self, model: TPGMM | Sequence[TPGMM], in_dims: object = (0,), reg: float = PRODUCT_REG):
@@ -94,6 +108,13 @@ class OnlineTPGMR:
         # Right-hand side of the solve for all components: [eta_O | Lambda_OI].
         self._rhs = np.zeros((len(models), k, n_out, 1 + self.in_idx.size))
         self._ridge = self.reg * np.eye(self.dim)
+        # step_moving's bordered matrix [[Lambda, E], [E^T, C]]: E's identity block and C set
+        # once (see _reproduce_moving).
+        size = self.dim + 1 + n_out
+        self._bordered = np.zeros((len(models), k, size, size))
+        self._bordered[..., self.dim + 1 :, :n_out] = np.eye(n_out)
+        self._bordered[..., self.dim :, self.dim :] = BORDER * np.eye(1 + n_out)
+        self._fixed: tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
 
     def step(self, A_pinv: object, b: object, x_in: object) -> tuple[np.ndarray, np.ndarray]:
         """Reproduce at one tick.
@@ -135,6 +156,158 @@ class OnlineTPGMR:
         with np.errstate(over="ignore", invalid="ignore"):
             mean, covariance = self._reproduce(W[..., self._order], b, x)
         return (mean, covariance) if self.batched else (mean[0], covariance[0])
+
+    # -------------------------------------------------- fixed frames: the per-tick fast path
+    def fix_frames(self, A_pinv: object, b: object) -> None:
+        """Fix the last ``F`` frames (``1 <= F <= P``) for :meth:`step_moving`.
+
+        Args:
+            A_pinv: their left inverses ``(F, d, D)``, or ``(B, F, d, D)`` for a batch.
+            b: their origins ``(F, D)``, or ``(B, F, D)``.
+
+        Their information-form terms ``W^T P W`` and ``W^T (P mu + P W b)`` (see
+        :meth:`step`) are summed here once.
+        """
+        W = np.asarray(A_pinv, dtype=float)
+        b = np.asarray(b, dtype=float)
+        n = self._log_priors.shape[0]
+        W, b = (W, b) if self.batched else (W[None], b[None])
+        D = W.shape[-1] if W.ndim else 0
+        if W.ndim != 4 or not (1 <= W.shape[1] <= self.n_frames) or W.shape != (n, W.shape[1], self.dim, D):
+            batch = f"{n}, " if self.batched else ""
+            raise ShapeError("A_pinv", f"({batch}F, {self.dim}, D) with 1 <= F <= {self.n_frames}", f"{W.shape}")
+        if b.shape != W.shape[:2] + (D,):
+            raise ShapeError("b", f"{W.shape[:2] + (D,)} like A_pinv", f"{b.shape}")
+        if not (np.isfinite(W).all() and np.isfinite(b).all()):
+            raise InputError("A_pinv, b", "finite values")
+        W, b = W[..., self._order], b[..., self._order]
+        fixed = W.shape[1]
+        precision = self._precision[:, self.n_frames - fixed :]
+        p_mu = self._p_mu[:, self.n_frames - fixed :]
+        pw = precision @ W[:, :, None]  # (B, F, K, d, D), as _reproduce
+        wt = np.swapaxes(W, -1, -2)[:, :, None]
+        lam = (wt @ pw).sum(1) + self._ridge  # (B, K, D, D), with the ridge
+        local = p_mu + (pw @ b[:, :, None, :, None])[..., 0]
+        eta = (wt @ local[..., None]).sum(1)[..., 0]  # (B, K, D)
+        # The moving frames' local precisions stacked by rows, (B, M, K d, d): P_k W for all
+        # K in one product per frame.
+        moving = self._precision[:, : self.n_frames - fixed]
+        rows = moving.reshape(n, self.n_frames - fixed, moving.shape[2] * self.dim, self.dim)
+        self._fixed = (lam, eta, rows, (W, b))
+
+    def step_moving(self, A_pinv: object, b: object, x_in: object) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` with the frames fixed by :meth:`fix_frames` and the first ``M = P - F``
+        given here: ``A_pinv (M, d, D)``, ``b (M, D)`` (``(B, M, d, D)``, ``(B, M, D)`` for a
+        batch; ``M = 0`` allowed), ``x_in`` as :meth:`step`. Same returns and errors.
+
+        Vector inputs, inputs beyond :data:`NEAR` of every component, or a product that is
+        singular or not finite go through :meth:`step`'s path (which handles or reports them).
+        """
+        if self._fixed is None:
+            raise InputError("fix_frames", "a call before step_moving")
+        lam_fixed, eta_fixed, rows, (W_fixed, b_fixed) = self._fixed
+        W = np.asarray(A_pinv, dtype=float)
+        b = np.asarray(b, dtype=float)
+        x = np.asarray(x_in, dtype=float)
+        n, m = self._log_priors.shape[0], rows.shape[1]
+        lead = (n,) if self.batched else ()
+        D = W_fixed.shape[-1]
+        if not self.batched:
+            x = x.reshape(-1)
+        elif x.size == n * self.in_idx.size:
+            x = x.reshape(n, -1)
+        if W.shape != lead + (m, self.dim, D) or b.shape != lead + (m, D) or x.shape != lead + self.in_idx.shape:
+            batch = f"{n}, " if self.batched else ""
+            raise ShapeError(
+                "A_pinv, b, x_in",
+                f"({batch}{m}, {self.dim}, {D}), ({batch}{m}, {D}), ({batch}{self.in_idx.size},)",
+                f"{W.shape}, {b.shape}, {x.shape}",
+            )
+        if not (np.isfinite(W).all() and np.isfinite(b).all() and np.isfinite(x).all()):
+            raise InputError("A_pinv, b, x_in", "finite values")
+        if not self.batched:
+            W, b, x = W[None], b[None], x[None]
+        mean, covariance = self.step_moving_checked(W[..., self._order], b[..., self._order], x)
+        return (mean, covariance) if self.batched else (mean[0], covariance[0])
+
+    def step_moving_checked(self, W: np.ndarray, b: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step_moving` of checked arguments, for a per-tick caller that builds them:
+        always batched (``W (B, M, d, D)``, ``b (B, M, D)``, ``x (B, |I|)``; ``B = 1`` for one
+        model), finite, with the global dimensions in the order :attr:`order` (outputs first).
+        Returns ``(mean (B, O), covariance (B, O, O))``."""
+        lam_fixed, eta_fixed, rows, (W_fixed, b_fixed) = self._fixed
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = self._reproduce_moving(W, b, x, lam_fixed, eta_fixed, rows)
+            if out is None:  # far inputs, or not finite: the reference path handles or reports them
+                b_all = np.concatenate([b, b_fixed], 1)[..., np.argsort(self._order)]  # _reproduce orders b itself
+                out = self._reproduce(np.concatenate([W, W_fixed], 1), b_all, x)
+        return out
+
+    @property
+    def order(self) -> np.ndarray:
+        """The global dimensions as :meth:`step_moving_checked` takes them: outputs, then inputs."""
+        return self._order
+
+    def _reproduce_moving(self, W, b, x, lam_fixed, eta_fixed, rows):
+        """:meth:`_reproduce` for a scalar input near the data, given the fixed frames' terms
+        (ridge included); ``W`` and ``b`` of the moving frames with the dimensions reordered
+        outputs first, as :meth:`_reproduce` takes them. None where that path must decide (a
+        vector input, an input far from every component, a singular or non-finite product).
+
+        :meth:`_reproduce`'s quantities in fewer array operations: ``P_k W`` of all K is one
+        product per frame, and one Cholesky factorisation (no LU solve, no inverse) gives the
+        input marginals of all components and their conditional means and covariances; the
+        results agree to rounding (tests/learning/test_fast_paths.py)."""
+        n, k, d = self._log_priors.shape[0], self._log_priors.shape[1], self.dim
+        n_out, D = self.out_idx.size, W.shape[-1]
+        if self.in_idx.size != 1 or D != d:
+            return None
+        bordered = self._bordered
+        precision, information = bordered[..., :D, :D], bordered[..., D, :D]  # written in place
+        precision[...], information[...] = lam_fixed, eta_fixed
+        for j in range(W.shape[1]):  # moving frames: Lambda = W^T (P W), eta = W^T (P mu + P W b)
+            w = W[:, j]  # (B, d, D)
+            pw = (rows[:, j] @ w).reshape(n, k, d, D)  # P_k W of all K in one product
+            local = self._p_mu[:, j] + (pw @ b[:, j, None, :, None])[..., 0]
+            precision += np.swapaxes(pw, -1, -2) @ w[:, None]  # (P_k W)^T W = W^T P_k W
+            information += local @ w
+        # One Cholesky factorisation of the bordered matrix [[Lambda, E], [E^T, C]] with
+        # E = [eta | I_O; 0] and C = BORDER I gives L (Lambda = L L^T) and, as its last rows,
+        # (L^-1 E)^T: the whitened information u = L^-1 eta and V^T, V = L_OO^-1 (numpy reads
+        # the lower triangle only). BORDER exceeds every |L^-1 E_i|^2 of a representable
+        # product; where it would not, the factorisation fails and step's path decides.
+        try:
+            lower = np.linalg.cholesky(bordered)
+        except np.linalg.LinAlgError:
+            return None
+        l_ii, l_io = lower[..., n_out, n_out], lower[..., n_out, :n_out]
+        u = lower[..., D, :D]
+        v_t = lower[..., D + 1 :, :n_out]  # V^T, (B, K, O, O)
+        # Input marginal (3.43): precision s = Lambda_II - Lambda_IO Lambda_OO^-1 Lambda_OI = l_II^2,
+        # mean (eta_I - Lambda_IO Lambda_OO^-1 eta_O) / s = u_I / l_II, so s (x - mean)^2 = (l_II x - u_I)^2.
+        s = l_ii * l_ii
+        quad = l_ii * x[:, :1] - u[..., n_out]
+        quad *= quad
+        if not quad.min(axis=1).max() <= NEAR:
+            return None
+        log_h = self._log_priors + 0.5 * (np.log(s) - quad)
+        h = np.exp(log_h - log_h.max(axis=1, keepdims=True))
+        h = np.where(h > ACTIVE, h, 0.0)  # as _reproduce: below ACTIVE a component has no weight
+        h /= h.sum(axis=1, keepdims=True)
+        # Conditional means Lambda_OO^-1 (eta_O - Lambda_OI x) = V^T (u_O - l_IO x) (3.41); the
+        # covariance (3.46) sum_k h_k (V_k^T V_k + d_k d_k^T), d_k = mu_k - mu, as Z Z^T with
+        # Z = [sqrt(h_k) [V_k^T | d_k] for all k] (O, K (O + 1)).
+        means = (v_t @ (u[..., :n_out] - l_io * x[:, :1, None])[..., None])[..., 0]  # (B, K, O)
+        mean = np.einsum("bk,bko->bo", h, means)  # (3.45)
+        z = np.concatenate([v_t, (means - mean[:, None])[..., None]], axis=-1)  # (B, K, O, O + 1)
+        z *= np.sqrt(h)[..., None, None]
+        z = z.transpose(0, 2, 1, 3).reshape(n, n_out, k * (n_out + 1))
+        covariance = z @ np.swapaxes(z, -1, -2)
+        covariance += np.swapaxes(covariance, -1, -2)
+        covariance *= 0.5
+        if not np.isfinite(mean.sum() + covariance.sum()):
+            return None
+        return mean, covariance
 
     def _reproduce(self, W: np.ndarray, b: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # Shapes: B models, P frames, K components, local d, global D, O outputs, I inputs.

@@ -101,9 +101,12 @@ class PoseFrameBuilder:
     Args:
         n_blocks: poses per frame (2 for the bimanual model).
         with_time: whether the data start with an untransformed time coordinate.
+        order: optional permutation of the global dimensions: ``A``'s rows and ``b``'s
+            entries come out in this order, ``A[order]`` and ``b[order]`` (e.g.
+            :attr:`tpgmm_wbc.learning.online.OnlineTPGMR.order`).
     """
 
-    def __init__(self, n_blocks: int, with_time: bool = True):
+    def __init__(self, n_blocks: int, with_time: bool = True, order: object | None = None):
         self.n_blocks = int(n_blocks)
         offset = int(with_time)
         self.dim = offset + 7 * self.n_blocks
@@ -121,7 +124,12 @@ class PoseFrameBuilder:
             table[f : f + 16, s : s + 3, s : s + 3] = rotation
             table[f + 16 : f + 20, s + 3 : s + 7, s + 3 : s + 7] = hplus_table
             self._b_index.extend(range(s, s + 3))
-        self._table = table.reshape(n_features, dim * dim)
+        self.order = np.arange(dim) if order is None else np.asarray(order, dtype=int)
+        if np.sort(self.order).tolist() != list(range(dim)):
+            raise InputError("order", f"a permutation of range({dim})", repr(order))
+        # b's entries: where each position coordinate lands after the reordering.
+        self._b_index = np.argsort(self.order)[self._b_index]
+        self._table = table[:, self.order].reshape(n_features, dim * dim)
 
     def build(self, positions: np.ndarray, orientations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``A (P, D, D)`` and ``b (P, D)`` of P frames.
@@ -142,6 +150,12 @@ class PoseFrameBuilder:
         norms = np.einsum("pni,pni->pn", q, q)
         if not (np.isfinite(p).all() and np.abs(norms - 1.0).max() < 2 * UNIT_ATOL):
             raise InputError("positions, orientations", "finite positions and unit quaternions")
+        return self.build_checked(p, q)
+
+    def build_checked(self, p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`build` of checked arguments (float arrays ``(P, n, 3)``, ``(P, n, 4)``,
+        finite, unit quaternions): the per-tick path."""
+        n = self.n_blocks
         frames = p.shape[0]
         features = np.empty((frames, n, 20))
         features[:, :, :16] = (q[:, :, :, None] * q[:, :, None, :]).reshape(frames, n, 16)

@@ -166,3 +166,34 @@ def test_bad_inputs_are_refused(models):
         skill.attractors(1.0, xl[:2], el, xr, er)
     with pytest.raises(InputError, match="right_orientation"):
         skill.attractors(1.0, xl, el, xr, 2 * er)
+
+
+@pytest.mark.parametrize("p", [2, 1])
+def test_per_tick_fast_path_equals_the_online_reference(models, p):
+    """The skill's per tick path (fixed object frame, one Cholesky factorisation, both hands'
+    targets at once) against OnlineTPGMR.step of both frames and each hand's hand_target."""
+    from tpgmm_wbc.learning.online import OnlineTPGMR
+    from tpgmm_wbc.learning.pose_frames import PoseFrameBuilder
+    from tpgmm_wbc.skills.bimanual.skill import SIDES
+
+    skill = BimanualSkill(models[p], *OBJECT)
+    reference = OnlineTPGMR([without_pose_coupling(arm_model(models[p], side)) for side in SIDES])
+    builder = PoseFrameBuilder(1)
+    A_obj, b_obj = builder.build(OBJECT[0][None, None], OBJECT[1][None, None])
+    for t, phase in ((0.0, 0.0), (1.0, 0.2), (2.3, 0.5), (2.98, 0.1)):
+        xl, el, xr, er = measured(t, phase)
+        el_ref, er_ref = (Q.nearest_sign(e, r) for e, r in zip((el, er), skill._references))
+        got = skill.attractors(t, xl, el, xr, er)
+        frames = []
+        if p == 2:
+            A, b = builder.build(np.array([[xr], [xl]]), np.array([[er_ref], [el_ref]]))
+            frames.append((np.swapaxes(A, -1, -2), b))
+        frames.append((np.repeat(np.swapaxes(A_obj, -1, -2), 2, 0), np.repeat(b_obj, 2, 0)))
+        W = np.stack([w for w, _ in frames], axis=1)
+        b = np.stack([o for _, o in frames], axis=1)
+        means, covs = reference.step(W, b, [[t], [t]])
+        for target, mean, cov, e in zip(got, means, covs, (el_ref, er_ref)):
+            want = bimanual.hand_target_of_checked(mean, cov, float(np.linalg.norm(mean[3:])), e)
+            for field in ("position", "orientation", "position_covariance", "orientation_covariance"):
+                value, expected = getattr(target, field), getattr(want, field)
+                assert np.abs(value - expected).max() <= 1e-12 * np.abs(expected).max()

@@ -186,6 +186,34 @@ def hand_target_of_checked(mu: np.ndarray, sigma: np.ndarray, norm: float, refer
     )
 
 
+def hand_targets_of_checked(
+    means: np.ndarray, covariances: np.ndarray, references: np.ndarray
+) -> tuple[HandTarget, HandTarget]:
+    """Both hands' :func:`hand_target_of_checked` at once (the per-tick path): ``means (2, 7)``,
+    ``covariances (2, 7, 7)`` (each hand's GMR output over its ``[x, e]``), measured
+    ``references (2, 4)``; ``(left, right)``. The same arithmetic on a batch of two.
+
+    Raises:
+        InputError: as :func:`hand_target`, naming the hand, for a zero quaternion mean.
+    """
+    mu = means[:, 3:]
+    norms = np.sqrt(np.einsum("hi,hi->h", mu, mu))
+    if not norms.min() > 0.0:  # the per-hand path names the hand
+        for side, mean, covariance, reference in zip(("left", "right"), means, covariances, references):
+            norm = check_positive(float(np.linalg.norm(mean[3:])), f"|{side} quaternion attractor|")
+            hand_target_of_checked(mean, covariance, norm, reference)
+    unit = mu / norms[:, None]
+    e = qk.nearest_sign(unit, references)
+    jacobian = 2.0 * qk.hminus(qk.conj(unit))[:, 1:, :] / norms[:, None, None]  # as qk.tangent_covariance
+    tangent = jacobian @ covariances[:, 3:, 3:] @ np.swapaxes(jacobian, -1, -2)
+    tangent = 0.5 * (tangent + np.swapaxes(tangent, -1, -2))
+    positions, position_covariances = means[:, :3].copy(), covariances[:, :3, :3].copy()
+    return (
+        HandTarget(positions[0], e[0], position_covariances[0], tangent[0]),
+        HandTarget(positions[1], e[1], position_covariances[1], tangent[1]),
+    )
+
+
 def split_output(
     mean: object, covariance: object, reference: tuple[object, object] | None = None
 ) -> tuple[HandTarget, HandTarget]:

@@ -82,7 +82,7 @@ from .layout import (
     TIME,
     Gains,
     HandTarget,
-    hand_target_of_checked,
+    hand_targets_of_checked,
 )
 
 if TYPE_CHECKING:
@@ -229,9 +229,13 @@ class BimanualSkill(Skill):
         arms = {side: arm_model(model, side) for side in SIDES}
         if not self.pose_coupling:
             arms = {side: without_pose_coupling(arm) for side, arm in arms.items()}
-        # Both arms in one batch: one set of array operations per tick for the two products.
+        # Both arms in one batch: one set of array operations per tick for the two products;
+        # the object frame is fixed (OnlineTPGMR.fix_frames), frame 1 moves every tick.
         self._arms = OnlineTPGMR([arms[side] for side in SIDES], in_dims=(0,))
         self._builder = PoseFrameBuilder(1)  # frames of one pose block: [t, x, e]
+        # The same frames with the dimensions as OnlineTPGMR.step_moving_checked takes them.
+        self._tick_builder = PoseFrameBuilder(1, order=self._arms.order)
+        self._no_moving_frame = (np.zeros((2, 0, 8, 8)), np.zeros((2, 0, 8)))  # P = 1: the object only
         self.set_object(object_position, object_orientation)
         self.frames = dict(self.FRAMES if frames is None else frames)
         self.tasks = dict(self.TASKS if tasks is None else tasks)
@@ -254,18 +258,15 @@ class BimanualSkill(Skill):
         p = as_array(position, "object_position", (3,))
         e = quat.check_unit(orientation, "object_orientation")
         A, b = self._builder.build(p[None, None], e[None, None])
-        # Each arm's frames as OnlineTPGMR takes them, (2 arms, P, 8, 8) and (2, P, 8); the
-        # object is the last frame; frame 1 (P = 2) is written every tick. A^+ = A^T.
-        n = self.model.n_frames
-        self._W = np.repeat(np.swapaxes(A, -1, -2)[None], 2 * n, axis=0).reshape(2, n, 8, 8)
-        self._b = np.repeat(b[None], 2 * n, axis=0).reshape(2, n, 8)
+        # The object frame of each arm, fixed: (2 arms, 1, 8, 8) and (2, 1, 8); A^+ = A^T.
+        self._arms.fix_frames(np.repeat(np.swapaxes(A, -1, -2)[None], 2, axis=0), np.repeat(b[None], 2, axis=0))
         self.object_position, self.object_orientation = p.copy(), e.copy()
 
     def reset(self) -> None:
         """Spring–dampers unset (the next step starts them at the measured pose, at rest);
         measured quaternion signs referred to the model again."""
         self.springs: dict[str, tuple[PositionSpringDamper, OrientationSpringDamper] | None] = {s: None for s in SIDES}
-        self._reference = dict(self._hemisphere)
+        self._references = np.stack([self._hemisphere[side] for side in SIDES])  # (2, 4), left then right
 
     def _start_springs(self, side: str, position: np.ndarray, orientation: np.ndarray) -> None:
         kp, kv, ko, kw = self.gains.of(side)
@@ -300,20 +301,17 @@ class BimanualSkill(Skill):
     ) -> tuple[HandTarget, HandTarget]:
         """:meth:`attractors` of checked poses (finite (3,) positions, unit (4,) quaternions)."""
         start = perf_counter()
-        el = qk.nearest_sign(el, self._reference["left"])
-        er = qk.nearest_sign(er, self._reference["right"])
+        measured = qk.nearest_sign(np.stack([el, er]), self._references)  # (2, 4), left then right
         if self.with_other_hand:
             # frame 1: the left arm's is the right hand's pose and vice versa (4.3.2)
-            A, b = self._builder.build(np.array([[xr], [xl]]), np.array([[er], [el]]))
-            self._W[:, 0], self._b[:, 0] = np.swapaxes(A, -1, -2), b
+            A, b = self._tick_builder.build_checked(np.stack([xr, xl])[:, None], measured[::-1, None])
+            W, b = np.swapaxes(A, -1, -2)[:, None], b[:, None]
+        else:
+            W, b = self._no_moving_frame
         middle = perf_counter()
-        means, covariances = self._arms.step(self._W, self._b, [[time], [time]])
-        targets = []
-        for side, mean, covariance, e in zip(SIDES, means, covariances, (el, er)):
-            norm = check_positive(float(np.linalg.norm(mean[3:])), f"|{side} quaternion attractor|")
-            targets.append(hand_target_of_checked(mean, covariance, norm, e))
-        left, right = targets
-        self._reference = {"left": left.orientation, "right": right.orientation}
+        means, covariances = self._arms.step_moving_checked(W, b, np.full((2, 1), time))
+        left, right = hand_targets_of_checked(means, covariances, measured)
+        self._references = np.stack([left.orientation, right.orientation])
         end = perf_counter()
         self.timing.frames, self.timing.tpgmm = middle - start, end - middle
         return left, right
@@ -334,10 +332,10 @@ class BimanualSkill(Skill):
         (spring–dampers, quaternion sign references) is left as it was."""
         step = check_positive(step, "step")
         base = list(_checked_poses(left_position, left_orientation, right_position, right_orientation))
-        saved, timing = dict(self._reference), SkillTiming(**vars(self.timing))
+        saved, timing = self._references.copy(), SkillTiming(**vars(self.timing))
 
         def attractor(side: str, pose: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-            self._reference = dict(saved)
+            self._references = saved.copy()
             targets = dict(zip(SIDES, self.attractors(time, *pose)))
             return targets[side].position, targets[side].orientation
 
@@ -360,7 +358,7 @@ class BimanualSkill(Skill):
                 J[:3, j] = (x_plus - x_minus) / (2 * step)
                 J[3:, j] = 2 * qk.log(qk.nearest_sign(qk.mul(e_plus, qk.conj(e_minus)), quat.IDENTITY)) / (2 * step)
             jacobians[follower] = J
-        self._reference, self.timing = saved, timing
+        self._references, self.timing = saved, timing
         return HandCoupling(jacobians["left"], jacobians["right"])
 
     def step(
