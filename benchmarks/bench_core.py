@@ -9,6 +9,10 @@ per demonstration), K = 10, 4 demonstrations x 800 steps. Reports medians from o
 - one online step: both frames from measured poses, their product for all K, GMR at one
   time input.
 
+First, the skill numbers of issue 17: ``BimanualSkill.attractors`` (both arms), one arm's
+online step, product + GMR over 800 moving frames, and EM's fixed cost against its cost per
+iteration.
+
 Run: ``python benchmarks/bench_core.py``.
 """
 
@@ -24,7 +28,7 @@ from tpgmm_wbc.learning.initialization import time_bins
 from tpgmm_wbc.learning.online import OnlineTPGMR
 from tpgmm_wbc.learning.pose_frames import PoseFrameBuilder, pose_task_parameters
 from tpgmm_wbc.learning.tpgmm import TPGMM, local_data
-from tpgmm_wbc.skills.bimanual.skill import BimanualSkill
+from tpgmm_wbc.skills.bimanual.skill import BimanualSkill, arm_model, without_pose_coupling
 
 K, N_DEMOS, N_STEPS = 10, 4, 800
 
@@ -125,6 +129,41 @@ def main() -> None:
     # and GMRs), frames from the measured poses, sign alignment and each hand's target.
     skill = BimanualSkill(model, obj_p[0], obj_q[0])
     arms = median_time(lambda: skill.attractors(3.2, poses_p[1], poses_q[1], poses_p[0], poses_q[0]), 5000)
+
+    # One arm's online step: its 8-D marginal, the object frame fixed, the other hand's frame
+    # from a measured pose (the skill's per-tick product + GMR, OnlineTPGMR.step_moving).
+    arm = OnlineTPGMR(without_pose_coupling(arm_model(model, "left")))
+    arm_builder = PoseFrameBuilder(n_blocks=1)
+    A_obj, b_obj = arm_builder.build(obj_p[:1, None], obj_q[:1, None])
+    arm.fix_frames(np.swapaxes(A_obj, -1, -2), b_obj)
+
+    def arm_step():
+        A, b = arm_builder.build(poses_p[:1, None], poses_q[:1, None])  # the right hand
+        return arm.step_moving(np.swapaxes(A, -1, -2), b, t_now[0])
+
+    one_arm = median_time(arm_step, 5000)
+
+    # EM's cost as a function of the number of iterations: the fixed cost of a fit (checks,
+    # centring, features, initialisation, the first E-step) is the intercept of a line fitted
+    # to the medians of fits of n = 1, 5, 10, 20 iterations; the per-iteration cost its slope.
+    counts = np.array([1, 5, 10, 20])
+    fits = np.array([median_time(lambda n=n: TPGMM.fit(data, K, reg=1e-5, n_iter=int(n)), 7) for n in counts])
+    per_iteration, fixed_cost = np.polyfit(counts, fits, 1)
+
+    skill_rows = [
+        ("BimanualSkill.attractors (both arms)", arms * 1e6, "us", 60.0),
+        ("one arm's online step (frame + product + GMR)", one_arm * 1e6, "us", 30.0),
+        ("product + GMR, 800 steps, frames moving every step", moving * 1e3, "ms", 5.0),
+        ("EM fixed cost of a fit (intercept)", fixed_cost * 1e3, "ms", 2 * per_iteration * 1e3),
+        ("EM cost per iteration (slope)", per_iteration * 1e3, "ms", None),
+    ]
+    print("skill numbers (issue 17), medians:")
+    print(f"{'case':55s} {'median':>12s} {'target':>10s}")
+    for name, value, unit, target in skill_rows:
+        target_text = f"{target:7.2f} {unit}" if target is not None else "-"
+        print(f"{name:55s} {value:9.3f} {unit} {target_text:>10s}")
+    print(f"EM fixed cost / per-iteration cost: {fixed_cost / per_iteration:.2f} iterations (target <= 2)")
+    print()
 
     rows = [
         ("EM iteration (N=3200, D=15, P=2, K=10)", em * 1e3, "ms", 3.0, 32.0),

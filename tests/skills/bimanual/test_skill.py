@@ -197,3 +197,28 @@ def test_per_tick_fast_path_equals_the_online_reference(models, p):
             for field in ("position", "orientation", "position_covariance", "orientation_covariance"):
                 value, expected = getattr(target, field), getattr(want, field)
                 assert np.abs(value - expected).max() <= 1e-12 * np.abs(expected).max()
+
+
+def test_pose_checks_of_the_per_tick_path_name_the_argument(models):
+    skill = BimanualSkill(models[2], *OBJECT)
+    xl, el, xr, er = measured()
+    from tpgmm_wbc.errors import NonFiniteError, QuaternionError
+
+    for index, bad, error in (
+        (0, np.array([np.nan, 0.0, 0.0]), NonFiniteError),
+        (2, np.array([0.0, np.inf, 0.0]), NonFiniteError),
+        (1, np.array([np.nan, 0.0, 0.0, 1.0]), NonFiniteError),
+        (3, 1.01 * er, QuaternionError),
+        (1, el[:3], ShapeError),
+    ):
+        args = [xl, el, xr, er]
+        args[index] = bad
+        name = ("left_position", "left_orientation", "right_position", "right_orientation")[index]
+        with pytest.raises(error, match=name):
+            skill.attractors(1.0, *args)
+    within = er * (1.0 + 0.8e-6)  # inside the tolerance, outside the fast check's margin
+    np.testing.assert_allclose(
+        skill.attractors(1.0, xl, el, xr, within)[0].position,
+        skill.attractors(1.0, xl, el, xr, er)[0].position,
+        atol=1e-5,
+    )

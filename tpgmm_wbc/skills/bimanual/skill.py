@@ -57,6 +57,7 @@ unstable on our position-servoed joints: their lag enters the spring–damper lo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from time import perf_counter
 from typing import TYPE_CHECKING
@@ -153,7 +154,22 @@ def without_pose_coupling(arm: TPGMM) -> TPGMM:
 def _checked_poses(
     left_position: object, left_orientation: object, right_position: object, right_orientation: object
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(x_L, e_L, x_R, e_R)``: finite (3,) positions and unit (4,) quaternions, or a named error."""
+    """``(x_L, e_L, x_R, e_R)``: finite (3,) positions and unit (4,) quaternions, or a named error.
+
+    Poses that pass with a margin (unit norms within half the tolerance) are accepted by a few
+    operations on all four at once; any other goes through the named checks, which decide."""
+    try:
+        poses = [
+            np.asarray(v, dtype=float) for v in (left_position, left_orientation, right_position, right_orientation)
+        ]
+    except (TypeError, ValueError):
+        poses = None
+    if poses is not None and [v.shape for v in poses] == [(3,), (4,), (3,), (4,)]:
+        xl, el, xr, er = poses
+        margin = 0.5 * quat.UNIT_ATOL  # NaN fails every comparison: the named checks report it
+        unit = abs(math.sqrt(float(el @ el)) - 1.0) <= margin and abs(math.sqrt(float(er @ er)) - 1.0) <= margin
+        if unit and math.isfinite(float(xl @ xl + xr @ xr)):
+            return xl, el, xr, er
     return (
         as_array(left_position, "left_position", (3,)),
         quat.check_unit(left_orientation, "left_orientation"),
