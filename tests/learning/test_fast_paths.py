@@ -174,3 +174,70 @@ def test_both_hand_targets_at_once_equal_each_hand_alone():
         alone = hand_target_of_checked(mean, covariance, float(np.linalg.norm(mean[3:])), reference)
         for field in ("position", "orientation", "position_covariance", "orientation_covariance"):
             np.testing.assert_allclose(getattr(target, field), getattr(alone, field), rtol=1e-12, atol=1e-15)
+
+
+def test_scalar_input_conditioning_equals_the_factorisation(arm_models):
+    """GMR's conditioning of a per-input mixture on a scalar input (elementwise) against the
+    Cholesky factorisation and inverse of every 1 x 1 block, on an 800-step product."""
+    from tpgmm_wbc.learning.gmr import _conditioning, _conditioning_reference
+    from tpgmm_wbc.learning.pose_frames import pose_task_parameters
+
+    model, _ = arm_models
+    rng = np.random.default_rng(6)
+    t = np.linspace(0.0, 8.0, 800)
+    p = np.stack([np.column_stack([0.5 + 0.0 * t, -0.2 + 0.01 * np.sin(t), 1.0 + 0.0 * t])] * 2, 1)
+    q = np.tile(np.array([1.0, 0.0, 0.0, 0.0]), (800, 2, 1)) + rng.normal(0.0, 0.01, (800, 2, 4))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    frames = [pose_task_parameters(p, q), pose_task_parameters(p + 0.1, q)]
+    _, covs = model.product(frames)
+    blocks = covs[..., :1, :1], covs[..., 1:, :1], covs[..., 1:, 1:]
+    for fast, reference in zip(_conditioning(*blocks), _conditioning_reference(*blocks)):
+        assert fast.shape == reference.shape
+        assert relative_error(reference, fast) < 1e-14
+
+
+@pytest.mark.parametrize("dim", [1, 2, 8, 15])
+def test_batched_triangular_inverse_equals_lapack(dim):
+    from tpgmm_wbc.learning.gaussian import BATCHED_SUBSTITUTION, triangular_inverse, triangular_inverse_reference
+
+    rng = np.random.default_rng(dim)
+    root = rng.normal(size=(80, 10, dim, dim))
+    lower = np.linalg.cholesky(root @ np.swapaxes(root, -1, -2) + 1e-3 * np.eye(dim))
+    assert lower.size // dim**2 >= BATCHED_SUBSTITUTION
+    reference = triangular_inverse_reference(lower)
+    fast = triangular_inverse(lower)
+    assert fast.shape == reference.shape and fast.flags.c_contiguous
+    # Normwise per matrix: the inverse of an ill-conditioned factor has entries of all sizes.
+    scale = np.abs(reference).max(axis=(-2, -1), keepdims=True)
+    assert (np.abs(fast - reference) / scale).max() < 1e-12
+    np.testing.assert_array_equal(np.triu(fast, 1), 0.0)
+
+
+def test_moving_frames_product_and_regression_equal_the_reference(arm_models):
+    """TPGMM.regress over 800 moving frames against the same computation with LAPACK's
+    triangular inverses and 1 x 1 factorisations (the reference paths)."""
+    from unittest import mock
+
+    from tpgmm_wbc.learning import gaussian, gmr
+    from tpgmm_wbc.learning.pose_frames import pose_task_parameters
+
+    model, _ = arm_models
+    t = np.linspace(0.0, 8.0, 800)
+    p = np.stack([np.column_stack([0.5 + 0.05 * np.sin(t), -0.2 + 0.01 * t, 1.0 + 0.0 * t])] * 2, 1)
+    angle = 0.2 * np.sin(t)
+    q = np.stack([np.column_stack([np.cos(angle), 0.0 * t, 0.0 * t, np.sin(angle)])] * 2, 1)
+    frames = [pose_task_parameters(p, q), pose_task_parameters(np.tile([0.5, 0.0, 0.0], (800, 2, 1)), q[::-1])]
+    fast, fast_product = model.regress(frames, t[:, None]), model.product(frames)
+    with (
+        mock.patch.object(gaussian, "BATCHED_SUBSTITUTION", 10**9),
+        mock.patch.object(gmr, "_conditioning", gmr._conditioning_reference),
+    ):
+        reference, reference_product = model.regress(frames, t[:, None]), model.product(frames)
+    for want, got in zip(reference_product, fast_product):  # the product (3.56): to rounding
+        assert relative_error(want, got) < 1e-12
+    assert relative_error(reference.mean, fast.mean) < 1e-12
+    assert relative_error(reference.activations, fast.activations) < 1e-12
+    # The output covariance (3.42, 3.46) subtracts Sigma_OI Sigma_II^-1 Sigma_IO from Sigma_OO
+    # with time strongly correlated with the outputs: rounding-level differences of the
+    # product's covariances come out ~1e3 larger (either arithmetic is only that accurate).
+    assert relative_error(reference.covariance, fast.covariance) < 1e-11

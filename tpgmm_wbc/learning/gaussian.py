@@ -139,8 +139,8 @@ def from_information(
         raise SingularMatrixError(
             name, "a positive definite summed precision (no direction may be unconstrained; use reg > 0)"
         ) from None
-    with np.errstate(over="ignore", invalid="ignore"):
-        v = np.linalg.inv(lower)  # V = L^-1: Sigma = V^T V
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        v = triangular_inverse(lower)  # V = L^-1: Sigma = V^T V
         covariance = np.swapaxes(v, -1, -2) @ v
         covariance += np.swapaxes(covariance, -1, -2)
         covariance *= 0.5
@@ -148,6 +148,39 @@ def from_information(
     if not (np.isfinite(mean).all() and np.isfinite(covariance).all()):
         raise SingularMatrixError(name, "a well-conditioned summed precision (use reg > 0)")
     return mean, covariance
+
+
+# From this many matrices on, triangular_inverse substitutes across the batch in numpy:
+# LAPACK's per-matrix cost (~6 us for 15 x 15 through numpy) exceeds the substitution's.
+BATCHED_SUBSTITUTION = 256
+
+
+def triangular_inverse(lower: np.ndarray) -> np.ndarray:
+    """``L^-1`` of lower-triangular ``L (..., D, D)`` with a non-zero diagonal.
+
+    A batch of at least :data:`BATCHED_SUBSTITUTION` matrices (e.g. a TP-GMM product over
+    800 moving frames, 8000 matrices) is inverted by forward substitution vectorised across
+    the batch, ``V_iq = -(sum_{q <= p < i} L_ip V_pq) / L_ii``, ``V_ii = 1 / L_ii``, with
+    the batch as the last, contiguous axis: ``D (D - 1) / 2`` operations on whole batches
+    instead of one LAPACK call per matrix. Smaller batches use ``np.linalg.inv`` (the
+    reference, :func:`triangular_inverse_reference`); the two agree to rounding.
+    """
+    dim = lower.shape[-1]
+    if lower.ndim < 3 or lower.size // (dim * dim) < BATCHED_SUBSTITUTION:
+        return triangular_inverse_reference(lower)
+    by_entry = np.moveaxis(lower, (-2, -1), (0, 1)).copy()  # (D, D, ...)
+    inverse = np.zeros_like(by_entry)
+    diag = 1.0 / np.moveaxis(np.diagonal(lower, axis1=-2, axis2=-1), -1, 0)  # (D, ...)
+    for i in range(dim):
+        inverse[i, i] = diag[i]
+        for q in range(i):
+            inverse[i, q] = -(by_entry[i, q:i] * inverse[q:i, q]).sum(0) * diag[i]
+    return np.ascontiguousarray(np.moveaxis(inverse, (0, 1), (-2, -1)))
+
+
+def triangular_inverse_reference(lower: np.ndarray) -> np.ndarray:
+    """:func:`triangular_inverse` by ``np.linalg.inv`` (LAPACK, one matrix at a time)."""
+    return np.linalg.inv(lower)
 
 
 # Beyond this squared Mahalanobis distance from every component, (3.43) is evaluated by

@@ -131,18 +131,39 @@ def gmr(
 
     # Everything that depends only on the mixture is computed at the mixture's batch
     # shape, so a fixed mixture costs K factorisations, whatever N.
+    lower, lower_inv, gain, cond_cov = _conditioning(s_ii, s_oi, s_oo)
+
+    # Far from the data, overflow is expected and handled (the far-field activations, the
+    # representability check): no floating-point warnings.
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        return _regress(x, priors, means, mu_i, mu_o, lower, lower_inv, gain, cond_cov, in_idx.size)
+
+
+def _conditioning(s_ii: np.ndarray, s_oi: np.ndarray, s_oo: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(L, L^-1, gain, cond_cov)`` of covariance blocks ``(..., I, I)``, ``(..., O, I)``,
+    ``(..., O, O)``: ``S_II = L L^T``, ``gain = S_OI S_II^-1 (..., O, I)`` and the conditional
+    covariances (3.42). A scalar input (``I = 1``, e.g. time, with one mixture per input: a
+    TP-GMM product over moving frames) takes the same arithmetic elementwise, without a
+    factorisation and an inverse of each 1 x 1 block (:func:`_conditioning_reference`)."""
+    if s_ii.shape[-1] == 1 and s_ii.ndim > 3 and (s_ii > 0.0).all():
+        lower = np.sqrt(s_ii)
+        lower_inv = 1.0 / lower
+        half = lower_inv * np.swapaxes(s_oi, -1, -2)  # L^-1 S_IO, (..., 1, O)
+        gain = np.swapaxes(lower_inv * half, -1, -2)
+        cond_cov = s_oo - np.swapaxes(half, -1, -2) * half
+        return lower, lower_inv, gain, 0.5 * (cond_cov + np.swapaxes(cond_cov, -1, -2))
+    return _conditioning_reference(s_ii, s_oi, s_oo)
+
+
+def _conditioning_reference(s_ii: np.ndarray, s_oi: np.ndarray, s_oo: np.ndarray) -> tuple[np.ndarray, ...]:
+    """:func:`_conditioning` by a Cholesky factorisation and triangular inverse of every block."""
     lower = cholesky(s_ii, "covariances[in, in]")
     lower_inv = np.linalg.inv(lower)
     # gain = S_OI S_II^-1 = (L^-T L^-1 S_IO)^T
     half = lower_inv @ np.swapaxes(s_oi, -1, -2)  # L^-1 S_IO
     gain = np.swapaxes(np.swapaxes(lower_inv, -1, -2) @ half, -1, -2)
     cond_cov = s_oo - np.swapaxes(half, -1, -2) @ half
-    cond_cov = 0.5 * (cond_cov + np.swapaxes(cond_cov, -1, -2))
-
-    # Far from the data, overflow is expected and handled (the far-field activations, the
-    # representability check): no floating-point warnings.
-    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        return _regress(x, priors, means, mu_i, mu_o, lower, lower_inv, gain, cond_cov, in_idx.size)
+    return lower, lower_inv, gain, 0.5 * (cond_cov + np.swapaxes(cond_cov, -1, -2))
 
 
 class FixedGMR:
