@@ -206,7 +206,7 @@ def test_batched_triangular_inverse_equals_lapack(dim):
     assert lower.size // dim**2 >= BATCHED_SUBSTITUTION
     reference = triangular_inverse_reference(lower)
     fast = triangular_inverse(lower)
-    assert fast.shape == reference.shape and fast.flags.c_contiguous
+    assert fast.shape == reference.shape
     # Normwise per matrix: the inverse of an ill-conditioned factor has entries of all sizes.
     scale = np.abs(reference).max(axis=(-2, -1), keepdims=True)
     assert (np.abs(fast - reference) / scale).max() < 1e-12

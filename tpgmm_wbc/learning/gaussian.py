@@ -169,13 +169,15 @@ def triangular_inverse(lower: np.ndarray) -> np.ndarray:
     if lower.ndim < 3 or lower.size // (dim * dim) < BATCHED_SUBSTITUTION:
         return triangular_inverse_reference(lower)
     by_entry = np.moveaxis(lower, (-2, -1), (0, 1)).copy()  # (D, D, ...)
-    inverse = np.zeros_like(by_entry)
+    inverse = np.empty_like(by_entry)
+    for i in range(dim):
+        inverse[i, i + 1 :] = 0.0
     diag = 1.0 / np.moveaxis(np.diagonal(lower, axis1=-2, axis2=-1), -1, 0)  # (D, ...)
     for i in range(dim):
         inverse[i, i] = diag[i]
         for q in range(i):
             inverse[i, q] = -(by_entry[i, q:i] * inverse[q:i, q]).sum(0) * diag[i]
-    return np.ascontiguousarray(np.moveaxis(inverse, (0, 1), (-2, -1)))
+    return np.moveaxis(inverse, (0, 1), (-2, -1))  # a view (..., D, D): no second copy of the batch
 
 
 def triangular_inverse_reference(lower: np.ndarray) -> np.ndarray:
