@@ -73,7 +73,7 @@ class EMData:
         columns = np.empty((bounds[-1], data[0].shape[0]))
         for x, xs, fs in zip(data, self.x_slices, self.f_slices):
             columns[xs] = x.T
-            second_order_features(x, out=columns[fs].T)
+            second_order_features(columns[xs].T, out=columns[fs].T)  # x^T already contiguous: no second copy
         self.stacked = columns.T  # (N, F)
 
     @property

@@ -252,7 +252,8 @@ class OnlineTPGMR:
         """:meth:`_reproduce` for a scalar input near the data, given the fixed frames' terms
         (ridge included); ``W`` and ``b`` of the moving frames with the dimensions reordered
         outputs first, as :meth:`_reproduce` takes them. None where that path must decide (a
-        vector input, an input far from every component, a singular or non-finite product).
+        vector input, an input beyond :data:`NEAR` of every component, a singular or
+        non-finite product).
 
         :meth:`_reproduce`'s quantities in fewer array operations: ``P_k W`` of all K is one
         product per frame, and one Cholesky factorisation (no LU solve, no inverse) gives the
