@@ -117,12 +117,14 @@ def test_step_moving_equals_step(arm_models, t):
     batch.fix_frames(W[:, 1:], b[:, 1:])
     want = batch.step(W, b, [[t], [t]])
     got = batch.step_moving(W[:, :1], b[:, :1], [[t], [t]])
-    for reference, value in zip(want, got):
-        assert relative_error(reference, value) < 1e-12
+    # Means to 1e-12; covariances to 1e-11: (3.46) sums the components' covariances and the
+    # spread of their means, whose rounding differs between the two factorisations by a few
+    # 1e-12 of the largest entry (measured up to 1.6e-12, depending on the BLAS's order).
+    assert relative_error(want[0], got[0]) < 1e-12 and relative_error(want[1], got[1]) < 1e-11
     one = OnlineTPGMR(arms[0])
     one.fix_frames(W[0, 1:], b[0, 1:])
     mean, cov = one.step_moving(W[0, :1], b[0, :1], [t])
-    assert relative_error(want[0][0], mean) < 1e-12 and relative_error(want[1][0], cov) < 1e-12
+    assert relative_error(want[0][0], mean) < 1e-12 and relative_error(want[1][0], cov) < 1e-11
 
 
 def test_step_moving_far_inputs_and_bad_input_go_as_step(arm_models):

@@ -194,9 +194,15 @@ def test_per_tick_fast_path_equals_the_online_reference(models, p):
         means, covs = reference.step(W, b, [[t], [t]])
         for target, mean, cov, e in zip(got, means, covs, (el_ref, er_ref)):
             want = bimanual.hand_target_of_checked(mean, cov, float(np.linalg.norm(mean[3:])), e)
-            for field in ("position", "orientation", "position_covariance", "orientation_covariance"):
+            # covariances to 1e-11 (their rounding differs by a few 1e-12, tests/learning/test_fast_paths.py)
+            for field, tolerance in (
+                ("position", 1e-12),
+                ("orientation", 1e-12),
+                ("position_covariance", 1e-11),
+                ("orientation_covariance", 1e-11),
+            ):
                 value, expected = getattr(target, field), getattr(want, field)
-                assert np.abs(value - expected).max() <= 1e-12 * np.abs(expected).max()
+                assert np.abs(value - expected).max() <= tolerance * np.abs(expected).max()
 
 
 def test_pose_checks_of_the_per_tick_path_name_the_argument(models):
