@@ -13,15 +13,17 @@ variants of ours would push mink's data out of them):
 
 Per base: the median tick of each, ours / mink, the largest final joint difference to mink
 (rad), our failed solves and the share of ticks answered by the unconstrained fast path.
-``--profile`` adds a separate sequential run per base with the per-stage medians of both.
+``--profile`` adds a separate sequential run per base with the per-stage medians of both;
+``--plot PNG`` (implies ``--profile``) draws them as stacked bars (docs/performance.md).
 
-    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_controller.py [--ticks 2000] [--warmup 200] [--profile]
+    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_controller.py [--ticks 2000] [--warmup 200] [--profile] [--plot PNG]
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import mink
 import numpy as np
@@ -200,13 +202,48 @@ def run(ticks: int = 2000, warmup: int = 200, profile: bool = False) -> dict:
     return report
 
 
+def plot_stages(report: dict, path: str) -> None:
+    """Stacked bars (us) of each stage's median tick time, mink and ours, per base."""
+    from tpgmm_wbc.scenarios.plotting import pyplot, save
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 3.6))
+    # one name per stage for both (mink's limits are inside its build)
+    common = {"update": "kinematics", "solve": "qp", "qp_solver": "qp", "build": "task rows, H, c"}
+    stages = ("kinematics", "limits", "task rows, H, c", "qp", "bookkeeping", "integrate")
+    colours = dict(zip(stages, plt.cm.tab10.colors))
+    bars = [(f"{who}\n{base}", who, report[base]["stages_us"]) for base in BASES for who in ("mink", "ours")]
+    top = 0.0
+    for x, (label, who, st) in enumerate(bars):
+        values = {
+            common.get(k.split(".", 1)[1], k.split(".", 1)[1]): v for k, v in st.items() if k.startswith(who + ".")
+        }
+        bottom = 0.0
+        for stage in stages:
+            value = values.get(stage, 0.0)
+            ax.bar(x, value, bottom=bottom, color=colours[stage], label=stage)
+            bottom += value
+        ax.text(x, bottom, f"{bottom:.0f}", ha="center", va="bottom", fontsize=8)
+        top = max(top, bottom)
+    ax.set_ylim(0.0, 1.15 * top)
+    handles, labels = ax.get_legend_handles_labels()
+    unique = dict(zip(labels, handles))
+    ax.legend(unique.values(), unique.keys(), fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    ax.set_xticks(range(len(bars)), [label for label, _, _ in bars], fontsize=8)
+    ax.set_ylabel("median per tick, us")
+    ax.set_title("Talos IK tick by stage (sequential runs; bars: sum of stage medians)", fontsize=9)
+    fig.tight_layout()
+    save(fig, Path(path))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--ticks", type=int, default=2000)
     parser.add_argument("--warmup", type=int, default=200)
     parser.add_argument("--profile", action="store_true", help="per-stage split (separate sequential run)")
+    parser.add_argument("--plot", metavar="PNG", help="save the per-stage split as stacked bars (implies --profile)")
     args = parser.parse_args()
-    report = run(args.ticks, args.warmup, args.profile)
+    report = run(args.ticks, args.warmup, args.profile or bool(args.plot))
     print(
         f"Talos, 2 hand pose tasks + posture, configuration limit, DAQP, dt {DT * 1e3:.0f} ms, "
         f"{report['warmup']} warm-up + {report['ticks']} timed ticks per base, mink and ours interleaved"
@@ -229,6 +266,9 @@ def main() -> None:
         )
         if "stages_us" in r:
             print("  stage medians (us): " + ", ".join(f"{k} {v:.1f}" for k, v in r["stages_us"].items()))
+    if args.plot:
+        plot_stages(report, args.plot)
+        print(f"wrote {args.plot}")
 
 
 if __name__ == "__main__":
