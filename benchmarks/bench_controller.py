@@ -214,7 +214,7 @@ def plot_stages(report: dict, path: str) -> None:
     colours = dict(zip(stages, plt.cm.tab10.colors))
     bars = [(f"{who}\n{base}", who, report[base]["stages_us"]) for base in BASES for who in ("mink", "ours")]
     top = 0.0
-    for x, (label, who, st) in enumerate(bars):
+    for x, (_label, who, st) in enumerate(bars):
         values = {
             common.get(k.split(".", 1)[1], k.split(".", 1)[1]): v for k, v in st.items() if k.startswith(who + ".")
         }
