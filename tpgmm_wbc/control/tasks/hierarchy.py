@@ -276,11 +276,12 @@ class HierarchyTask(Task):
         if not thesis:  # the offset is in the rates; in (6.6) it is in the projected mean
             mu += self.offset
         hard = [task.compute(model, dt) for task in self.constraints]
-        free = np.ones(model.nv, dtype=bool) if self._columns is None else self._columns.copy()
-        fixed = np.zeros(model.nv)  # velocities of the saturated coordinates
+        hard = (np.vstack([jac for jac, _ in hard]), np.concatenate([b for _, b in hard])) if hard else None
+        columns = np.ones(model.nv, dtype=bool) if self._columns is None else self._columns
+        free = columns.copy()
         bounds = self._velocity_bounds(model, dt)
         for _ in range(model.nv + 1):
-            used, velocity = self._strict_solution(model, jacobians, mu, hard, free, fixed)
+            used, velocity = self._strict_solution(model, jacobians, mu, hard, free)
             if bounds is None:
                 break
             lower, upper = bounds
@@ -291,7 +292,7 @@ class HierarchyTask(Task):
             # bounds stand still (the QP gives them no weight, so they could not follow another
             # velocity) and the hierarchy is rebuilt on the others
             free &= ~over
-        self.saturated = ~free if self._columns is None else self._columns & ~free
+        self.saturated = columns & ~free
         self.strict_velocity = velocity
         self.jacobian = self.hierarchy.T
         if thesis:  # (6.6) with the candidate's projected mean mu^(j) = J_bar A_j mu (6.9)
@@ -314,25 +315,21 @@ class HierarchyTask(Task):
         model: ControlModel,
         jacobians: list[np.ndarray],
         mu: np.ndarray,
-        hard: list[tuple[np.ndarray, np.ndarray]],
+        hard: tuple[np.ndarray, np.ndarray] | None,
         free: np.ndarray,
-        fixed: np.ndarray,
     ) -> tuple[list[np.ndarray], np.ndarray]:
-        """The strict solution on the ``free`` coordinates with the others at ``fixed``:
-        sets :attr:`hierarchy` (zero rows off ``free``) and returns the Jacobians used (columns
-        off ``free`` zero, in the hard tasks' null space) and the velocity (nv,)."""
+        """The strict solution on the ``free`` coordinates, the others standing still: sets
+        :attr:`hierarchy` (zero rows off ``free``) and returns the Jacobians used (columns off
+        ``free`` zero, in the null space of the hard tasks ``hard = (C, b_C)``) and the
+        velocity (nv,)."""
         everything = bool(free.all())
         used = list(jacobians) if everything else [np.where(free, jac, 0.0) for jac in jacobians]
-        rates = mu if everything else mu - np.vstack(jacobians) @ fixed
-        base = np.zeros(model.nv)
-        if hard:
-            C = np.vstack([jac for jac, _ in hard])
-            b = np.concatenate([rhs for _, rhs in hard]) - C @ fixed
-            if not everything:
-                C = np.where(free, C, 0.0)
-            base, used, rates = self._constrain(C, b, used, rates)
+        rates, base = mu, np.zeros(model.nv)
+        if hard is not None:
+            C, b = hard
+            base, used, rates = self._constrain(C if everything else np.where(free, C, 0.0), b, used, rates)
         self.hierarchy = hierarchy_matrix(used, self.compensated, self.pinv_damping, self.rcond)
-        return used, fixed + base + self.hierarchy @ rates
+        return used, base + self.hierarchy @ rates
 
     def _constrain(
         self, C: np.ndarray, b: np.ndarray, jacobians: list[np.ndarray], rates: np.ndarray
