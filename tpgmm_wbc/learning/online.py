@@ -47,6 +47,19 @@ NEAR = 1e6
 BORDER = 1e100
 
 
+def _information(
+    precision: np.ndarray, p_mu: np.ndarray, W: np.ndarray, b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The frames' product in information form: ``Lambda = sum_j W_j^T P_jk W_j`` (B, K, D, D)
+    and ``eta = sum_j W_j^T (P_jk mu_jk + P_jk W_j b_j)`` (B, K, D), from the local
+    precisions ``P`` (B, F, K, d, d), ``P mu`` (B, F, K, d), the frames' left inverses ``W``
+    (B, F, d, D) and origins ``b`` (B, F, D), both in the same global order."""
+    pw = precision @ W[:, :, None]  # (B, F, K, d, D)
+    wt = np.swapaxes(W, -1, -2)[:, :, None]  # (B, F, 1, D, d)
+    local = p_mu + (pw @ b[:, :, None, :, None])[..., 0]  # (B, F, K, d)
+    return (wt @ pw).sum(1), (wt @ local[..., None]).sum(1)[..., 0]
+
+
 class OnlineTPGMR:
     """Product of frames and GMR at one input, for a TP-GMM whose frames all have the
     same local dimension ``d`` and full column rank.
@@ -130,32 +143,45 @@ class OnlineTPGMR:
             ``(mean (O,), covariance (O, O))`` of the output dimensions given the input;
             ``(B, O)`` and ``(B, O, O)`` for a batch.
         """
-        W = np.asarray(A_pinv, dtype=float)
-        b = np.asarray(b, dtype=float)
-        x = np.asarray(x_in, dtype=float)
-        p, n = self.n_frames, self._log_priors.shape[0]
-        lead = (n,) if self.batched else ()
-        D = W.shape[-1] if W.ndim else 0
-        if not self.batched:  # one input (|I|,), in any shape holding |I| values
-            x = x.reshape(-1)
-        elif x.size == n * self.in_idx.size:  # one input per model
-            x = x.reshape(n, -1)
-        if W.shape != lead + (p, self.dim, D) or b.shape != lead + (p, D) or x.shape != lead + self.in_idx.shape:
-            batch = f"{n}, " if self.batched else ""
-            raise ShapeError(
-                "A_pinv, b, x_in",
-                f"({batch}{p}, {self.dim}, D), ({batch}{p}, D), ({batch}{self.in_idx.size},)",
-                f"{W.shape}, {b.shape}, {x.shape}",
-            )
-        if not (np.isfinite(W).all() and np.isfinite(b).all() and np.isfinite(x).all()):
-            raise InputError("A_pinv, b, x_in", "finite values")
-        if not self.batched:
-            W, b, x = W[None], b[None], x[None]
+        W, b, x = self._batched_arguments(A_pinv, b, x_in, self.n_frames, None)
         # Overflow (absurd task parameters) surfaces as the typed error below, not as
         # floating-point warnings.
         with np.errstate(over="ignore", invalid="ignore"):
             mean, covariance = self._reproduce(W[..., self._order], b, x)
         return (mean, covariance) if self.batched else (mean[0], covariance[0])
+
+    def _batched_arguments(
+        self, A_pinv: object, b: object, x_in: object, frames: int, D: int | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(W (B, frames, d, D), b (B, frames, D), x (B, |I|))`` of :meth:`step`'s arguments
+        for ``frames`` frames (``D`` None: any global dimension), checked for shape and
+        finiteness (``B = 1`` for one model)."""
+        W = np.asarray(A_pinv, dtype=float)
+        b = np.asarray(b, dtype=float)
+        x = np.asarray(x_in, dtype=float)
+        n = self._log_priors.shape[0]
+        lead = (n,) if self.batched else ()
+        given = W.shape[-1] if W.ndim else 0
+        if not self.batched:  # one input (|I|,), in any shape holding |I| values
+            x = x.reshape(-1)
+        elif x.size == n * self.in_idx.size:  # one input per model
+            x = x.reshape(n, -1)
+        width = given if D is None else D
+        if (
+            W.shape != lead + (frames, self.dim, width)
+            or b.shape != lead + (frames, width)
+            or x.shape != lead + self.in_idx.shape
+        ):
+            batch = f"{n}, " if self.batched else ""
+            size = "D" if D is None else D
+            raise ShapeError(
+                "A_pinv, b, x_in",
+                f"({batch}{frames}, {self.dim}, {size}), ({batch}{frames}, {size}), ({batch}{self.in_idx.size},)",
+                f"{W.shape}, {b.shape}, {x.shape}",
+            )
+        if not (np.isfinite(W).all() and np.isfinite(b).all() and np.isfinite(x).all()):
+            raise InputError("A_pinv, b, x_in", "finite values")
+        return (W, b, x) if self.batched else (W[None], b[None], x[None])
 
     # -------------------------------------------------- fixed frames: the per-tick fast path
     def fix_frames(self, A_pinv: object, b: object) -> None:
@@ -184,11 +210,8 @@ class OnlineTPGMR:
         fixed = W.shape[1]
         precision = self._precision[:, self.n_frames - fixed :]
         p_mu = self._p_mu[:, self.n_frames - fixed :]
-        pw = precision @ W[:, :, None]  # (B, F, K, d, D), as _reproduce
-        wt = np.swapaxes(W, -1, -2)[:, :, None]
-        lam = (wt @ pw).sum(1) + self._ridge  # (B, K, D, D), with the ridge
-        local = p_mu + (pw @ b[:, :, None, :, None])[..., 0]
-        eta = (wt @ local[..., None]).sum(1)[..., 0]  # (B, K, D)
+        lam, eta = _information(precision, p_mu, W, b)
+        lam += self._ridge
         # The moving frames' local precisions stacked by rows, (B, M, K d, d): P_k W for all
         # K in one product per frame.
         moving = self._precision[:, : self.n_frames - fixed]
@@ -205,28 +228,8 @@ class OnlineTPGMR:
         """
         if self._fixed is None:
             raise InputError("fix_frames", "a call before step_moving")
-        lam_fixed, eta_fixed, rows, (W_fixed, b_fixed) = self._fixed
-        W = np.asarray(A_pinv, dtype=float)
-        b = np.asarray(b, dtype=float)
-        x = np.asarray(x_in, dtype=float)
-        n, m = self._log_priors.shape[0], rows.shape[1]
-        lead = (n,) if self.batched else ()
-        D = W_fixed.shape[-1]
-        if not self.batched:
-            x = x.reshape(-1)
-        elif x.size == n * self.in_idx.size:
-            x = x.reshape(n, -1)
-        if W.shape != lead + (m, self.dim, D) or b.shape != lead + (m, D) or x.shape != lead + self.in_idx.shape:
-            batch = f"{n}, " if self.batched else ""
-            raise ShapeError(
-                "A_pinv, b, x_in",
-                f"({batch}{m}, {self.dim}, {D}), ({batch}{m}, {D}), ({batch}{self.in_idx.size},)",
-                f"{W.shape}, {b.shape}, {x.shape}",
-            )
-        if not (np.isfinite(W).all() and np.isfinite(b).all() and np.isfinite(x).all()):
-            raise InputError("A_pinv, b, x_in", "finite values")
-        if not self.batched:
-            W, b, x = W[None], b[None], x[None]
+        _, _, rows, (W_fixed, _) = self._fixed
+        W, b, x = self._batched_arguments(A_pinv, b, x_in, rows.shape[1], W_fixed.shape[-1])
         mean, covariance = self.step_moving_checked(W[..., self._order], b[..., self._order], x)
         return (mean, covariance) if self.batched else (mean[0], covariance[0])
 
@@ -314,11 +317,7 @@ class OnlineTPGMR:
         # Shapes: B models, P frames, K components, local d, global D, O outputs, I inputs.
         # Information form of every frame's transformed component (see
         # TaskParameters.information): Lambda = W^T P W, eta = W^T (P mu + P W b).
-        pw = self._precision @ W[:, :, None]  # (B, P, K, d, D)
-        wt = np.swapaxes(W, -1, -2)[:, :, None]  # (B, P, 1, D, d)
-        precision = (wt @ pw).sum(1)  # (B, K, D, D)
-        local = self._p_mu + (pw @ b[:, :, None, self._order, None])[..., 0]  # (B, P, K, d)
-        information = (wt @ local[..., None]).sum(1)[..., 0]  # (B, K, D)
+        precision, information = _information(self._precision, self._p_mu, W, b[..., self._order])
         precision += self._ridge
 
         n_out = self.out_idx.size
