@@ -167,10 +167,7 @@ class PriorityModel:
             covariance: ``"full"`` (the learned covariance) or ``"per_task"``: only each
                 task's own block of it, the cross-task blocks zero (:func:`per_task`).
         """
-        if covariance not in COVARIANCES:
-            raise InputError("covariance", f"one of {', '.join(COVARIANCES)}", repr(covariance))
-        if covariance == "per_task" and self.sizes is None:
-            raise InputError("covariance", "'full' for a model without task sizes", repr(covariance))
+        self.check_covariance(covariance)
         if self._regressors is not None:
             if time is None:
                 raise InputError("time", "the time (s) of a model learned with time", "None")
@@ -184,6 +181,14 @@ class PriorityModel:
                 (mu, per_task(sigma, [self.sizes[k] for k in order])) for (mu, sigma), order in zip(out, self.orders)
             ]
         return out
+
+    def check_covariance(self, covariance: str) -> None:
+        """Raise :class:`InputError` unless ``covariance`` is one of :data:`COVARIANCES` this
+        model can give (``"per_task"`` needs its task sizes)."""
+        if covariance not in COVARIANCES:
+            raise InputError("covariance", f"one of {', '.join(COVARIANCES)}", repr(covariance))
+        if covariance == "per_task" and self.sizes is None:
+            raise InputError("covariance", "'full' for a model without task sizes", repr(covariance))
 
     def log_determinants(self, time: float | None = None) -> np.ndarray:
         """(P,) ``log det Sigma_j``: lower is a more precise, hence a more likely demonstrated,

@@ -36,7 +36,7 @@ class PrioritySkill(Skill):
     def __init__(self, model: PriorityModel, candidates: Sequence[str], delay: float = 0.0, covariance: str = "full"):
         if len(candidates) != len(model.orders):
             raise InputError("candidates", f"{len(model.orders)} task names (one per candidate)", repr(candidates))
-        model.gaussians(0.0 if model.with_time else None, covariance)  # checks the option
+        model.check_covariance(covariance)
         self.covariance = covariance
         self.model = model
         self.task_names = tuple(candidates)
