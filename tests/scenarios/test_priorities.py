@@ -114,28 +114,35 @@ def test_a_skill_covariance_that_is_not_known_is_named():
         load_stack(content)
 
 
+def _kinematic_run(stack, lateral: float, seconds: float, joint: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``stack`` on a kinematic plant for ``seconds`` s, both hands' targets at the pair
+    ``lateral`` m out: ``joint``'s commanded velocity (rad/s) over the last second (empty
+    without ``joint``) and the hands' errors (m) at the end."""
+    plant = KinematicPlant(stack)
+    targets = pr._targets(pr._home_hands(stack), lateral)
+    loop = ControlLoop(stack, plant)
+    loop.start()
+    for side, task in zip(("left", "right"), pr.TASKS):
+        stack.task(task).set_target(targets[side])
+    index = None if joint is None else stack.robot.joint_map.n_base_v + stack.robot.joint_names.index(joint)
+    late = []
+    for _ in range(int(round(seconds / stack.dt))):
+        report = loop.tick()
+        if index is not None and loop.time > seconds - 1.0:
+            late.append(report.velocity[index])
+    model = loop.model
+    model.update(plant.q)
+    errors = np.array([np.linalg.norm(targets[s] - model.frame_position(model.frame(pr.HANDS[s]))) for s in pr.HANDS])
+    return np.array(late), errors
+
+
 def _elbow_velocities_at_the_waist_pitch_bound(**overrides) -> tuple[np.ndarray, np.ndarray]:
     """The left elbow's velocity (rad/s) over 5-6 s and the hands' errors (m) at 6 s on a
     kinematic G1 with the shipped left-priority model on the pair both hands cannot reach
     (the waist pitch reaches its bound within 1 s)."""
     model = tasks_dir() / "models" / "g1_priorities_left.npz"
     stack = load_stack(pr.stack_content("g1", model, **overrides))
-    plant = KinematicPlant(stack)
-    targets = pr._targets(pr._home_hands(stack), pr.UNREACHABLE)
-    loop = ControlLoop(stack, plant)
-    loop.start()
-    elbow = stack.robot.joint_map.n_base_v + stack.robot.joint_names.index("left_elbow_joint")
-    for side, task in zip(("left", "right"), pr.TASKS):
-        stack.task(task).set_target(targets[side])
-    late = []
-    for _ in range(int(round(6.0 / stack.dt))):
-        report = loop.tick()
-        if loop.time > 5.0:
-            late.append(report.velocity[elbow])
-    model = loop.model
-    model.update(plant.q)
-    errors = np.array([np.linalg.norm(targets[s] - model.frame_position(model.frame(pr.HANDS[s]))) for s in pr.HANDS])
-    return np.array(late), errors
+    return _kinematic_run(stack, pr.UNREACHABLE, 6.0, "left_elbow_joint")
 
 
 def test_at_the_waist_pitch_bound_saturation_removes_the_chatter_of_the_thesis_reading():
@@ -155,17 +162,7 @@ def _strict_teacher_errors(robot: str, lateral: float) -> np.ndarray:
     stack = load_stack(pr.stack_content(robot))
     for j, name in enumerate(pr.CANDIDATES):
         stack.task(name).set_covariance((pr.DOMINANT if j == 0 else pr.OTHER) * np.eye(6))
-    plant = KinematicPlant(stack)
-    targets = pr._targets(pr._home_hands(stack), lateral)
-    loop = ControlLoop(stack, plant)
-    loop.start()
-    for side, task in zip(("left", "right"), pr.TASKS):
-        stack.task(task).set_target(targets[side])
-    for _ in range(int(round(4.0 / stack.dt))):
-        loop.tick()
-    model = loop.model
-    model.update(plant.q)
-    return np.array([np.linalg.norm(targets[s] - model.frame_position(model.frame(pr.HANDS[s]))) for s in pr.HANDS])
+    return _kinematic_run(stack, lateral, 4.0)[1]
 
 
 def test_on_talos_the_strict_hierarchy_reaches_both_hands_of_the_unreachable_pair_of_g1():
