@@ -208,6 +208,7 @@ class StackBuilder:
         tasks: dict[str, tk.Task] = {}
         hard: list[str] = []
         components: set[str] = set()
+        saturating: list[str] = []  # hierarchies whose candidates saturate at the joint limits
         for name, kind, node in specs:
             if kind != "hierarchy":
                 tasks[name] = self._task(name, kind, node)
@@ -215,8 +216,10 @@ class StackBuilder:
                     hard.append(name)
         for name, kind, node in specs:
             if kind == "hierarchy":
-                tasks[name], used = self._hierarchy(name, node, tasks, hard)
+                tasks[name], used, saturates = self._hierarchy(name, node, tasks, hard)
                 components.update(used)
+                if saturates:
+                    saturating.append(name)
         order = [n for n in names if n not in hard and n not in components]
         if not order:
             raise entries["tasks"].error("at least one task that is an objective (not hard, not only in a hierarchy)")
@@ -225,9 +228,8 @@ class StackBuilder:
         limits = self._limits(entries["limits"]) if "limits" in entries else [lim.ConfigurationLimit()]
         # saturating candidates respect the joints' position limits (a velocity limit does not
         # block a joint: the QP slows the tasks instead)
-        for name, kind, node in specs:
-            if kind == "hierarchy" and node.value.get("saturation", False):
-                tasks[name].set_saturation([limit for limit in limits if isinstance(limit, lim.ConfigurationLimit)])
+        for name in saturating:
+            tasks[name].set_saturation([limit for limit in limits if isinstance(limit, lim.ConfigurationLimit)])
         constraints = [lim.EqualityConstraint(tasks[n]) for n in hard]
         skills = self._skills(entries.get("skills"), tasks)
         stack = TaskStack(
@@ -421,7 +423,8 @@ class StackBuilder:
     # -- hierarchies and levels ----------------------------------------------------------
     def _hierarchy(
         self, name: str, node: Node, tasks: dict[str, tk.Task], hard: list[str]
-    ) -> tuple[tk.Task, list[str]]:
+    ) -> tuple[tk.Task, list[str], bool]:
+        """A hierarchy task, the names of its ordered tasks and whether it saturates."""
         entries = node.mapping(COMMON_TASK_KEYS + TYPE_KEYS["hierarchy"], required=("name", "type", "order"))
         for key in ("hard", "target", "gain", "lm_damping"):
             if key in entries:
@@ -437,8 +440,7 @@ class StackBuilder:
         form = entries["form"].string(HIERARCHY_FORMS) if "form" in entries else "joint"
         compensated = entries["compensated"].boolean() if "compensated" in entries else False
         damping = entries["pinv_damping"].number(minimum=0.0) if "pinv_damping" in entries else 0.0
-        if "saturation" in entries:
-            entries["saturation"].boolean()  # applied once the limits are built
+        saturates = entries["saturation"].boolean() if "saturation" in entries else False  # set once limits exist
         task = tk.HierarchyTask(
             [tasks[m] for m in order],
             form=form,
@@ -450,7 +452,7 @@ class StackBuilder:
         )
         if "weight" in entries:
             self._weight(task, "hierarchy", entries["weight"])
-        return task, order
+        return task, order, saturates
 
     def _levels(self, node: Node, order: list[str], tasks: dict[str, tk.Task]) -> list[list[tk.Task]]:
         levels, seen = [], []
