@@ -13,9 +13,12 @@ A learned Gaussian ``N(mu, Sigma)`` gives ``W = scale * Sigma^-1``. With ``Sigma
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.linalg
 
+from . import weight_kernels
 from .errors import WeightError
 
 #: Relative tolerance for symmetry and for negative eigenvalues of a "PSD" weight: an
@@ -178,6 +181,32 @@ def precision_factor(covariance: object, m: int, scale: float = 1.0, name: str =
     Raises:
         WeightError: not (m, m), not finite, not symmetric positive definite, or scale <= 0.
     """
+    return precision_factor_and_weight(covariance, m, scale, name)[0]
+
+
+def precision_factor_and_weight(
+    covariance: object, m: int, scale: float = 1.0, name: str = "covariance"
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`precision_factor`'s ``F`` (lower triangular) and the weight ``W = F^T F``, in one
+    compiled call (:mod:`.weight_kernels`; :func:`precision_factor_reference` is its numpy
+    reference). Same arguments and errors."""
+    array = np.ascontiguousarray(covariance, dtype=float)
+    if array.shape != (m, m):
+        raise WeightError(name, f"an ({m}, {m}) covariance", f"shape {array.shape}")
+    if not (math.isfinite(scale) and scale > 0):
+        raise WeightError("scale", "a positive finite number", repr(scale))
+    factor, weight = np.empty((m, m)), np.empty((m, m))
+    status = weight_kernels.precision_factor_into(array, float(scale), factor, weight)
+    if status == weight_kernels.NOT_FINITE:
+        raise WeightError(name, "finite values", "NaN or infinity")
+    if status != weight_kernels.OK:
+        raise WeightError(name, "a symmetric positive definite covariance", "a singular or indefinite matrix")
+    return factor, weight
+
+
+def precision_factor_reference(covariance: object, m: int, scale: float = 1.0, name: str = "covariance") -> np.ndarray:
+    """:func:`precision_factor` by numpy's Cholesky and LAPACK's triangular inverse: the
+    reference of the compiled path (tests/control/test_weight_kernels.py)."""
     array = np.asarray(covariance, dtype=float)
     if array.shape != (m, m):
         raise WeightError(name, f"an ({m}, {m}) covariance", f"shape {array.shape}")
@@ -189,9 +218,7 @@ def precision_factor(covariance: object, m: int, scale: float = 1.0, name: str =
         lower = np.linalg.cholesky(0.5 * (array + array.T))
     except np.linalg.LinAlgError:
         raise WeightError(name, "a symmetric positive definite covariance", "a singular or indefinite matrix") from None
-    # F = sqrt(scale) L^-1: then F^T F = scale L^-T L^-1 = scale Sigma^-1. LAPACK's
-    # triangular inverse directly: called for every learned task at every tick, and the
-    # checks of scipy.linalg.solve_triangular cost more than the 3 x 3 solve.
+    # F = sqrt(scale) L^-1: then F^T F = scale L^-T L^-1 = scale Sigma^-1.
     inverse, info = scipy.linalg.lapack.dtrtri(lower, lower=1)
     if info != 0:
         raise WeightError(name, "a symmetric positive definite covariance", "a singular Cholesky factor")

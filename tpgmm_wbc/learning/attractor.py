@@ -51,6 +51,7 @@ from ..checks import as_array, check_positive
 from ..errors import DegenerateDataError, InputError, ShapeError, SingularMatrixError
 from ..geometry import quaternion as quat
 from ..geometry import quaternion_kernels as qk
+from . import spring_damper_kernels as kernels
 
 # Thesis gains (ch. 4.3.1, bimanual sweeping with two WAM arms); scalars multiply I_3.
 LEFT_ARM_KP = 500.0  #: left-arm position stiffness (1/s^2, unit mass)
@@ -534,10 +535,11 @@ class PositionSpringDamper:
         """:meth:`step` for per-tick code whose attractor is already a finite float ``(3,)``
         array (e.g. a GMR output): the same update without re-validating it."""
         dt = _checked_dt(self._stable_dt, self.stiffness, self.damping, dt)
-        self.position, self.velocity = _position_step(
-            self.position, self.velocity, attractor, dt, self.stiffness, self.damping
-        )
-        return self.position.copy(), self.velocity.copy()
+        # The compiled step (spring_damper_kernels); _position_step is its reference.
+        x, v = np.empty(3), np.empty(3)
+        kernels.position_step(self.position, self.velocity, attractor, dt, self.stiffness, self.damping, x, v)
+        self.position, self.velocity = x, v
+        return x.copy(), v.copy()
 
 
 class OrientationSpringDamper:
@@ -570,10 +572,13 @@ class OrientationSpringDamper:
         """:meth:`step` for per-tick code whose attractor is already a unit float ``(4,)``
         array (e.g. a normalised GMR output): the same update without re-validating it."""
         dt = _checked_dt(self._stable_dt, self.stiffness, self.damping, dt)
-        self.orientation, self.angular_velocity = _orientation_step(
-            self.orientation, self.angular_velocity, attractor, dt, self.stiffness, self.damping
+        # The compiled step (spring_damper_kernels); _orientation_step is its reference.
+        e, w = np.empty(4), np.empty(3)
+        kernels.orientation_step(
+            self.orientation, self.angular_velocity, attractor, dt, self.stiffness, self.damping, e, w
         )
-        return self.orientation.copy(), self.angular_velocity.copy()
+        self.orientation, self.angular_velocity = e, w
+        return e.copy(), w.copy()
 
 
 def _checked_dt(cache: set[float], K: np.ndarray, D: np.ndarray, dt: float) -> float:

@@ -64,9 +64,11 @@ class TaskCommand:
         for value in (self.target, self.feedforward, self.covariance):
             if value is None:
                 continue
-            parts = value if isinstance(value, tuple) else (value,)
-            if not all(math.isfinite(float(np.sum(part))) for part in parts):
-                return False
+            for part in value if isinstance(value, tuple) else (value,):
+                # A sum is finite iff every entry is (or the sum overflowed: then too large).
+                total = part.sum() if isinstance(part, np.ndarray) else np.sum(part)
+                if not math.isfinite(total):
+                    return False
         return math.isfinite(self.scale)
 
 

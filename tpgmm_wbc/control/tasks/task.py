@@ -31,7 +31,7 @@ import numpy as np
 
 from ...checks import as_array
 from ..errors import TargetNotSetError, TaskDefinitionError
-from ..weights import precision_factor, weight_and_factor
+from ..weights import precision_factor_and_weight, weight_and_factor
 
 if TYPE_CHECKING:
     from ..model import ControlModel
@@ -139,8 +139,7 @@ class Task(ABC):
         Raises:
             WeightError: not (m, m), not symmetric positive definite, or scale <= 0.
         """
-        self._factor = precision_factor(covariance, self.dim, scale, f"{self.name}.covariance")
-        self._weight = self._factor.T @ self._factor
+        self._factor, self._weight = precision_factor_and_weight(covariance, self.dim, scale, f"{self.name}.covariance")
         self._effective = self._factor
         self._weight_changed()
 
