@@ -260,6 +260,8 @@ def plot(path: str, ik: list[dict], by_k: list[dict], by_p: list[dict], by_t: li
     axes[1].plot([r["K"] for r in by_k], [r["us"] for r in by_k], "o-")
     axes[1].set(xlabel="components K (P = 2)", ylabel="µs", title="one arm's online step")
     axes[2].plot([r["P"] for r in by_p], [r["us"] for r in by_p], "o-")
+    axes[2].set_xticks(FRAME_COUNTS)
+    axes[0].set_xticks(TASK_COUNTS)
     axes[2].set(xlabel="frames P (K = 10)", ylabel="µs", title="one arm's online step")
     axes[3].plot([r["T"] for r in by_t], [r["ms"] for r in by_t], "o-")
     axes[3].set(xlabel="steps T (moving frames)", ylabel="ms", title="product + GMR, d = 8, K = 10")

@@ -42,7 +42,10 @@ def as_array(value: object, name: str, shape: ShapePattern | None = None) -> np.
         raise ShapeError(name, "a numeric array", f"{type(value).__name__} ({exc})") from None
     if shape is not None:
         check_shape(array, name, shape)
-    if not np.isfinite(array).all():
+    # A finite sum means finite entries (a NaN or infinity makes any sum NaN or infinite);
+    # only a non-finite sum (which may be an overflow of finite entries) needs the
+    # elementwise test: one numpy call instead of two on the per-tick path.
+    if not math.isfinite(array.sum()) and not np.isfinite(array).all():
         bad = np.argwhere(~np.isfinite(array))[0]
         raise NonFiniteError(name, "finite values", f"{array[tuple(bad)]} at index {tuple(int(i) for i in bad)}")
     return array

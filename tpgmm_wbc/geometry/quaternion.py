@@ -23,6 +23,8 @@ and control ticks after the inputs have been validated once, are the kernels of
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..checks import as_array, check_positive
@@ -51,6 +53,10 @@ def check_unit(q: object, name: str = "q", atol: float = UNIT_ATOL) -> np.ndarra
             offending index and its norm.
     """
     array = as_array(q, name, (..., 4))
+    if array.shape == (4,):  # one quaternion (every control tick): the norm without numpy's reductions
+        w, x, y, z = array.tolist()
+        if abs(math.sqrt(w * w + x * x + y * y + z * z) - 1.0) <= atol:
+            return array
     deviation = np.abs(np.linalg.norm(array, axis=-1) - 1.0)
     if deviation.size and deviation.max() > atol:
         index = np.unravel_index(int(np.argmax(deviation > atol)), deviation.shape)
