@@ -13,6 +13,9 @@ numpy's rules. Equation numbers are the thesis's (ch. 3.2.1).
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 __all__ = [
@@ -25,7 +28,9 @@ __all__ = [
     "mul",
     "nearest_sign",
     "tangent_covariance",
+    "tangent_covariance_into",
     "to_matrix",
+    "unit_attractor_into",
 ]
 
 # Below this norm of the vector part (log) or of the rotation vector (exp), the Taylor
@@ -153,3 +158,54 @@ def tangent_covariance(mu: np.ndarray, sigma: np.ndarray, norm: float, axes: str
     jacobian = 2.0 * operator[1:, :] / norm
     out = jacobian @ sigma @ jacobian.T
     return 0.5 * (out + out.T)
+
+
+# ------------------------------------------------------------- compiled, for per-tick kernels
+
+
+@numba.njit(cache=True, nogil=True)
+def unit_attractor_into(mu: np.ndarray, reference: np.ndarray, unit: np.ndarray) -> float:
+    """Compiled: ``mu (4,) / |mu|`` with the sign nearest ``reference (4,)`` (as
+    :func:`nearest_sign`) into ``unit (4,)``; returns ``|mu|`` (0 or NaN: ``unit`` unset)."""
+    norm = math.sqrt(mu[0] * mu[0] + mu[1] * mu[1] + mu[2] * mu[2] + mu[3] * mu[3])
+    if not norm > 0.0:
+        return norm
+    dot = 0.0
+    for i in range(4):
+        unit[i] = mu[i] / norm
+        dot += unit[i] * reference[i]
+    if dot < 0.0:
+        for i in range(4):
+            unit[i] = -unit[i]
+    return norm
+
+
+@numba.njit(cache=True, nogil=True)
+def tangent_covariance_into(mu: np.ndarray, sigma: np.ndarray, norm: float, out: np.ndarray) -> None:
+    """Compiled :func:`tangent_covariance` with ``axes="world"``: ``mu (4,)``, ``sigma (4, 4)``
+    (the lower triangle is read), ``norm = |mu| > 0``, into ``out (3, 3)``, symmetric.
+
+    ``J = 2 Hminus(conj(mu / |mu|))[1:] / |mu|`` (3.21, 3.28), ``out = J sigma J^T``."""
+    w, x, y, z = mu[0] / norm, mu[1] / norm, mu[2] / norm, mu[3] / norm
+    jacobian = np.empty((3, 4))
+    # rows 1..3 of Hminus([w, -x, -y, -z])
+    jacobian[0, 0], jacobian[0, 1], jacobian[0, 2], jacobian[0, 3] = -x, w, -z, y
+    jacobian[1, 0], jacobian[1, 1], jacobian[1, 2], jacobian[1, 3] = -y, z, w, -x
+    jacobian[2, 0], jacobian[2, 1], jacobian[2, 2], jacobian[2, 3] = -z, -y, x, w
+    for r in range(3):
+        for c in range(4):
+            jacobian[r, c] = 2.0 * jacobian[r, c] / norm
+    js = np.empty((3, 4))
+    for r in range(3):
+        for c in range(4):
+            acc = 0.0
+            for m in range(4):
+                acc += jacobian[r, m] * (sigma[m, c] if m >= c else sigma[c, m])
+            js[r, c] = acc
+    for r in range(3):
+        for c in range(r + 1):
+            acc = 0.0
+            for m in range(4):
+                acc += js[r, m] * jacobian[c, m]
+            out[r, c] = acc
+            out[c, r] = acc

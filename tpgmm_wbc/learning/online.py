@@ -29,6 +29,7 @@ import numpy as np
 from ..errors import InputError, NonFiniteError, ShapeError, SingularMatrixError
 from .gaussian import FAR_FIELD, far_log_weights
 from .gmr import dims_complement
+from .online_kernel import moving_step
 from .tpgmm import PRODUCT_REG, TPGMM
 
 # Components with an activation below this fraction of the largest are left out of the
@@ -71,6 +72,9 @@ class OnlineTPGMR:
             set of array operations, each with its own frames and input.
         in_dims: input dimensions (e.g. ``(0,)`` for time).
         reg: ridge on the summed precision (as :data:`tpgmm_wbc.learning.tpgmm.PRODUCT_REG`).
+        compiled: :meth:`step_moving` by the compiled kernel
+            (:func:`tpgmm_wbc.learning.online_kernel.moving_step`) where it applies (a scalar
+            input, moving frames with ``D = d``); False: by its numpy reference.
 
     Use :meth:`step` every tick; or, when the last frames do not move (e.g. an object
     frame), :meth:`fix_frames` once and :meth:`step_moving` every tick, which takes only the
@@ -78,7 +82,13 @@ class OnlineTPGMR:
     fewer and larger array operations; :meth:`step` is its reference).
     """
 
-    def __init__(self, model: TPGMM | Sequence[TPGMM], in_dims: object = (0,), reg: float = PRODUCT_REG):
+    def __init__(
+        self,
+        model: TPGMM | Sequence[TPGMM],
+        in_dims: object = (0,),
+        reg: float = PRODUCT_REG,
+        compiled: bool = True,
+    ):
         self.batched = not isinstance(model, TPGMM)
         models = list(model) if self.batched else [model]
         if not models or not all(isinstance(m, TPGMM) for m in models):
@@ -128,6 +138,8 @@ class OnlineTPGMR:
         self._bordered[..., self.dim + 1 :, :n_out] = np.eye(n_out)
         self._bordered[..., self.dim :, self.dim :] = BORDER * np.eye(1 + n_out)
         self._fixed: tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
+        self.compiled = bool(compiled)
+        self._kernel_terms: tuple[np.ndarray, ...] | None = None
 
     def step(self, A_pinv: object, b: object, x_in: object) -> tuple[np.ndarray, np.ndarray]:
         """Reproduce at one tick.
@@ -217,6 +229,11 @@ class OnlineTPGMR:
         moving = self._precision[:, : self.n_frames - fixed]
         rows = moving.reshape(n, self.n_frames - fixed, moving.shape[2] * self.dim, self.dim)
         self._fixed = (lam, eta, rows, (W, b))
+        # The kernel's operands, C-contiguous once here rather than per tick.
+        self._kernel_terms = tuple(
+            np.ascontiguousarray(a)
+            for a in (lam, eta, moving, self._p_mu[:, : self.n_frames - fixed], self._log_priors)
+        )
 
     def step_moving(self, A_pinv: object, b: object, x_in: object) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`step` with the frames fixed by :meth:`fix_frames` and the first ``M = P - F``
@@ -240,11 +257,33 @@ class OnlineTPGMR:
         Returns ``(mean (B, O), covariance (B, O, O))``."""
         lam_fixed, eta_fixed, rows, (W_fixed, b_fixed) = self._fixed
         with np.errstate(over="ignore", invalid="ignore"):
-            out = self._reproduce_moving(W, b, x, lam_fixed, eta_fixed, rows)
+            if self.compiled and self.kernel_applies(W.shape[-1]):
+                W, b, x = (np.ascontiguousarray(a) for a in (W, b, x))
+                n, n_out = x.shape[0], self.out_idx.size
+                mean, covariance = np.empty((n, n_out)), np.empty((n, n_out, n_out))
+                status = moving_step(*self.moving_terms(), W, b, x, NEAR, ACTIVE, BORDER, mean, covariance)
+                out = (mean, covariance) if status == 0 else None
+            else:
+                out = self._reproduce_moving(W, b, x, lam_fixed, eta_fixed, rows)
             if out is None:  # far inputs, or not finite: the reference path handles or reports them
                 b_all = np.concatenate([b, b_fixed], 1)[..., np.argsort(self._order)]  # _reproduce orders b itself
                 out = self._reproduce(np.concatenate([W, W_fixed], 1), b_all, x)
         return out
+
+    def kernel_applies(self, D: int) -> bool:
+        """Whether :func:`~tpgmm_wbc.learning.online_kernel.moving_step` serves moving frames
+        of global dimension ``D``: a scalar input and ``D = d``."""
+        return self.in_idx.size == 1 and D == self.dim
+
+    def moving_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The operands of :func:`~tpgmm_wbc.learning.online_kernel.moving_step` set by
+        :meth:`fix_frames`, for a compiled caller: the fixed frames' ``Lambda (B, K, D, D)``
+        (ridge included) and ``eta (B, K, D)``, the moving frames' local precisions
+        ``(B, M, K, d, d)`` and ``P mu (B, M, K, d)``, and the log-priors ``(B, K)``; global
+        dimensions in the order :attr:`order`, C-contiguous. Not to be modified."""
+        if self._kernel_terms is None:
+            raise InputError("fix_frames", "a call before step_moving")
+        return self._kernel_terms
 
     @property
     def order(self) -> np.ndarray:

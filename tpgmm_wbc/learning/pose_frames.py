@@ -17,6 +17,7 @@ hand's block and vice versa; the object frame uses the object's pose for both bl
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ..checks import as_array
@@ -90,6 +91,76 @@ def _rotation_table() -> np.ndarray:
     return table
 
 
+@numba.njit(cache=True, nogil=True)
+def pose_frame_into(
+    p: np.ndarray, q: np.ndarray, offset: int, position: np.ndarray, out: np.ndarray, b: np.ndarray, transposed: bool
+) -> None:
+    """One frame's ``A`` (4.2–4.5) and ``b``, compiled, with the global dimensions permuted.
+
+    Args:
+        p: ``(n, 3)`` origins of the frame's pose blocks, metres; q: ``(n, 4)`` unit
+            quaternions (not checked).
+        offset: 1 with a leading time coordinate, else 0.
+        position: ``(D,)`` where each global dimension lands (``argsort`` of the order).
+        out: ``(D, D)``, written: ``A[order]`` (rows permuted), or with ``transposed`` its
+            transpose ``A^T[:, order] = A^+[:, order]``, the left inverse as
+            :class:`~tpgmm_wbc.learning.online.OnlineTPGMR` takes it.
+        b: ``(D,)``, written: ``b[order]``.
+
+    ``R(q)`` in the homogeneous form of :class:`PoseFrameBuilder`'s table (every entry a
+    quadratic form in ``q``), ``Hplus(q)`` linear (3.20).
+    """
+    D = out.shape[0]
+    for r in range(D):
+        b[r] = 0.0
+        for c in range(D):
+            out[r, c] = 0.0
+    block = np.empty((7, 7))
+    if offset:
+        if transposed:
+            out[0, position[0]] = 1.0
+        else:
+            out[position[0], 0] = 1.0
+    for i in range(p.shape[0]):
+        w, x, y, z = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
+        for r in range(7):
+            for c in range(7):
+                block[r, c] = 0.0
+        block[0, 0] = w * w + x * x - y * y - z * z
+        block[0, 1] = 2.0 * (x * y) - 2.0 * (w * z)
+        block[0, 2] = 2.0 * (x * z) + 2.0 * (w * y)
+        block[1, 0] = 2.0 * (x * y) + 2.0 * (w * z)
+        block[1, 1] = w * w - x * x + y * y - z * z
+        block[1, 2] = 2.0 * (y * z) - 2.0 * (w * x)
+        block[2, 0] = 2.0 * (x * z) - 2.0 * (w * y)
+        block[2, 1] = 2.0 * (y * z) + 2.0 * (w * x)
+        block[2, 2] = w * w - x * x - y * y + z * z
+        # Hplus(q) = [[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]]
+        block[3, 3], block[3, 4], block[3, 5], block[3, 6] = w, -x, -y, -z
+        block[4, 3], block[4, 4], block[4, 5], block[4, 6] = x, w, -z, y
+        block[5, 3], block[5, 4], block[5, 5], block[5, 6] = y, z, w, -x
+        block[6, 3], block[6, 4], block[6, 5], block[6, 6] = z, -y, x, w
+        s = offset + 7 * i
+        for r in range(7):
+            for c in range(7):
+                if (r < 3) == (c < 3):  # the two diagonal blocks
+                    if transposed:
+                        out[s + c, position[s + r]] = block[r, c]
+                    else:
+                        out[position[s + r], s + c] = block[r, c]
+        for a in range(3):
+            b[position[s + a]] = p[i, a]
+
+
+@numba.njit(cache=True, nogil=True)
+def pose_frames_into(
+    p: np.ndarray, q: np.ndarray, offset: int, position: np.ndarray, out: np.ndarray, b: np.ndarray, transposed: bool
+) -> None:
+    """:func:`pose_frame_into` of ``F`` frames: ``p (F, n, 3)``, ``q (F, n, 4)``, ``out (F, D, D)``, ``b (F, D)``."""
+    for f in range(p.shape[0]):
+        pose_frame_into(p[f], q[f], offset, position, out[f], b[f], transposed)
+
+
 class PoseFrameBuilder:
     """Builds the ``A`` and ``b`` of several pose frames at once, for the control tick.
 
@@ -104,11 +175,15 @@ class PoseFrameBuilder:
         order: optional permutation of the global dimensions: ``A``'s rows and ``b``'s
             entries come out in this order, ``A[order]`` and ``b[order]`` (e.g.
             :attr:`tpgmm_wbc.learning.online.OnlineTPGMR.order`).
+        compiled: :meth:`build_checked` by :func:`pose_frame_into`; False: by the table
+            (its numpy reference).
     """
 
-    def __init__(self, n_blocks: int, with_time: bool = True, order: object | None = None):
+    def __init__(self, n_blocks: int, with_time: bool = True, order: object | None = None, compiled: bool = True):
         self.n_blocks = int(n_blocks)
+        self.compiled = bool(compiled)
         offset = int(with_time)
+        self.offset = offset
         self.dim = offset + 7 * self.n_blocks
         dim = self.dim
         n_features = 1 + 20 * self.n_blocks
@@ -127,8 +202,10 @@ class PoseFrameBuilder:
         self.order = np.arange(dim) if order is None else np.asarray(order, dtype=int)
         if np.sort(self.order).tolist() != list(range(dim)):
             raise InputError("order", f"a permutation of range({dim})", repr(order))
+        # Where each global dimension lands after the reordering (pose_frame_into's position).
+        self.position = np.ascontiguousarray(np.argsort(self.order))
         # b's entries: where each position coordinate lands after the reordering.
-        self._b_index = np.argsort(self.order)[self._b_index]
+        self._b_index = self.position[self._b_index]
         self._table = table[:, self.order].reshape(n_features, dim * dim)
 
     def build(self, positions: np.ndarray, orientations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -155,6 +232,16 @@ class PoseFrameBuilder:
     def build_checked(self, p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`build` of checked arguments (float arrays ``(P, n, 3)``, ``(P, n, 4)``,
         finite, unit quaternions): the per-tick path."""
+        if not self.compiled:
+            return self.build_checked_reference(p, q)
+        p, q = np.ascontiguousarray(p), np.ascontiguousarray(q)
+        frames = p.shape[0]
+        A, b = np.empty((frames, self.dim, self.dim)), np.empty((frames, self.dim))
+        pose_frames_into(p, q, self.offset, self.position, A, b, False)
+        return A, b
+
+    def build_checked_reference(self, p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`build_checked` by one product with the table (the numpy reference)."""
         n = self.n_blocks
         frames = p.shape[0]
         features = np.empty((frames, n, 20))

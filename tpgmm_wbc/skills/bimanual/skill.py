@@ -70,10 +70,11 @@ from ...geometry import quaternion as quat
 from ...geometry import quaternion_kernels as qk
 from ...learning.attractor import OrientationSpringDamper, PositionSpringDamper
 from ...learning.gaussian import independent_given
-from ...learning.online import OnlineTPGMR
+from ...learning.online import ACTIVE, BORDER, NEAR, OnlineTPGMR
 from ...learning.pose_frames import PoseFrameBuilder
 from ...learning.tpgmm import TPGMM
 from ..skill import Skill, TaskCommand
+from .attractor_kernel import DONE, ZERO_QUATERNION, attractors_into
 from .coupling import HandCoupling
 from .layout import (
     LEFT_ORIENTATION,
@@ -109,7 +110,10 @@ class HandCommand:
 
 @dataclass
 class SkillTiming:
-    """Seconds of the last step: task parameters, TP-GMM (product + GMR), spring–dampers."""
+    """Seconds of the last step: task parameters, TP-GMM (product + GMR), spring–dampers.
+
+    The compiled tick (``BimanualSkill(compiled=True)``) builds the frames inside its one
+    kernel call: ``frames`` is then 0 and ``tpgmm`` the whole of steps 1–2."""
 
     frames: float = 0.0
     tpgmm: float = 0.0
@@ -203,6 +207,9 @@ class BimanualSkill(Skill):
             :attr:`TASKS`).
         delay: s of loop time before the skill's clock starts (its time input is held at 0:
             the robot settles at the start pose).
+        compiled: steps 1–2 by one compiled kernel
+            (:func:`tpgmm_wbc.skills.bimanual.attractor_kernel.attractors_into`); False: by
+            the numpy path, its reference (the same numbers to rounding).
 
     Attributes:
         springs: per side, the position and orientation spring–dampers (4.6, 4.8)
@@ -228,6 +235,7 @@ class BimanualSkill(Skill):
         frames: dict[str, str] | None = None,
         tasks: dict[str, tuple[str, str]] | None = None,
         delay: float = 0.0,
+        compiled: bool = True,
     ):
         if not (0.0 <= compliance <= 1.0):
             raise InputError("compliance", "a fraction in [0, 1]", repr(compliance))
@@ -247,11 +255,17 @@ class BimanualSkill(Skill):
             arms = {side: without_pose_coupling(arm) for side, arm in arms.items()}
         # Both arms in one batch: one set of array operations per tick for the two products;
         # the object frame is fixed (OnlineTPGMR.fix_frames), frame 1 moves every tick.
-        self._arms = OnlineTPGMR([arms[side] for side in SIDES], in_dims=(0,))
+        self.compiled = bool(compiled)
+        self._arms = OnlineTPGMR([arms[side] for side in SIDES], in_dims=(0,), compiled=self.compiled)
         self._builder = PoseFrameBuilder(1)  # frames of one pose block: [t, x, e]
         # The same frames with the dimensions as OnlineTPGMR.step_moving_checked takes them.
-        self._tick_builder = PoseFrameBuilder(1, order=self._arms.order)
+        self._tick_builder = PoseFrameBuilder(1, order=self._arms.order, compiled=self.compiled)
         self._no_moving_frame = (np.zeros((2, 0, 8, 8)), np.zeros((2, 0, 8)))  # P = 1: the object only
+        # The compiled tick's work space: its moving frames and inputs (as step_moving_checked
+        # takes them, for the reference path when it must decide) and GMR outputs.
+        moving = int(self.with_other_hand)
+        self._work = (np.zeros((2, moving, 8, 8)), np.zeros((2, moving, 8)), np.zeros((2, 1)))
+        self._gmr = (np.zeros((2, 7)), np.zeros((2, 7, 7)))
         self.set_object(object_position, object_orientation)
         self.frames = dict(self.FRAMES if frames is None else frames)
         self.tasks = dict(self.TASKS if tasks is None else tasks)
@@ -316,6 +330,59 @@ class BimanualSkill(Skill):
         self, time: float, xl: np.ndarray, el: np.ndarray, xr: np.ndarray, er: np.ndarray
     ) -> tuple[HandTarget, HandTarget]:
         """:meth:`attractors` of checked poses (finite (3,) positions, unit (4,) quaternions)."""
+        if self.compiled:
+            return self._compiled_attractors(time, xl, el, xr, er)
+        return self._reference_attractors(time, xl, el, xr, er)
+
+    def _compiled_attractors(
+        self, time: float, xl: np.ndarray, el: np.ndarray, xr: np.ndarray, er: np.ndarray
+    ) -> tuple[HandTarget, HandTarget]:
+        """:meth:`_attractors` by one kernel call; where it cannot decide, the reference path's
+        steps from the kernel's frames (the product and GMR, or the named error of a zero
+        quaternion attractor)."""
+        start = perf_counter()
+        positions, orientations = np.empty((2, 3)), np.empty((2, 4))
+        position_covariances, tangents = np.empty((2, 3, 3)), np.empty((2, 3, 3))
+        W, b, x = self._work
+        means, covariances = self._gmr
+        status = attractors_into(
+            time,
+            xl,
+            el,
+            xr,
+            er,
+            self._references,
+            *self._arms.moving_terms(),
+            self._tick_builder.position,
+            NEAR,
+            ACTIVE,
+            BORDER,
+            W,
+            b,
+            x,
+            means,
+            covariances,
+            positions,
+            orientations,
+            position_covariances,
+            tangents,
+        )
+        if status != DONE:
+            measured = qk.nearest_sign(np.stack([el, er]), self._references)
+            if status != ZERO_QUATERNION:
+                means, covariances = self._arms.step_moving_checked(W, b, x)
+            left, right = hand_targets_of_checked(means, covariances, measured)  # or its named error
+            self._references = np.stack([left.orientation, right.orientation])
+        else:
+            left = HandTarget(positions[0], orientations[0], position_covariances[0], tangents[0])
+            right = HandTarget(positions[1], orientations[1], position_covariances[1], tangents[1])
+        self.timing.frames, self.timing.tpgmm = 0.0, perf_counter() - start
+        return left, right
+
+    def _reference_attractors(
+        self, time: float, xl: np.ndarray, el: np.ndarray, xr: np.ndarray, er: np.ndarray
+    ) -> tuple[HandTarget, HandTarget]:
+        """:meth:`_attractors` by numpy, the reference of the compiled tick."""
         start = perf_counter()
         measured = qk.nearest_sign(np.stack([el, er]), self._references)  # (2, 4), left then right
         if self.with_other_hand:
