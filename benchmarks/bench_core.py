@@ -11,13 +11,16 @@ per demonstration), K = 10, 4 demonstrations x 800 steps. Reports medians from o
 
 First, the skill numbers of issue 17: ``BimanualSkill.attractors`` (both arms), one arm's
 online step, product + GMR over 800 moving frames, and EM's fixed cost against its cost per
-iteration.
+iteration. The first two are timed for the compiled tick and its numpy reference
+(``compiled=False``), alternately in one loop, with their ratio.
 
-Run: ``python benchmarks/bench_core.py``.
+Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_core.py`` (``--quick``: only the first
+two rows, in seconds).
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
@@ -66,14 +69,80 @@ def median_time(fn, repeat: int) -> float:
     return float(np.median(samples))
 
 
-def main() -> None:
+def alternating_medians(fns, repeat: int) -> list[float]:
+    """Medians of ``fns`` called in turn ``repeat`` times (one warm-up each): the same load
+    and cache state for all."""
+    for fn in fns:
+        fn()
+    samples = [[] for _ in fns]
+    for _ in range(repeat):
+        for fn, out in zip(fns, samples):
+            start = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - start)
+    return [float(np.median(s)) for s in samples]
+
+
+POSES_P = np.array([[0.5, -0.2, 1.0], [0.5, 0.2, 1.0]])
+OBJECT_P, OBJECT_Q = np.array([[0.5, 0.0, 0.0]] * 2), np.array([[1.0, 0.0, 0.0, 0.0]] * 2)
+
+
+def skill_tick_rows(model: TPGMM, poses_q: np.ndarray, repeat: int = 5000) -> list[tuple]:
+    """``(name, reference s, compiled s)`` of ``BimanualSkill.attractors`` (both arms) and one
+    arm's online step (frame from a measured pose, product + GMR, the object frame fixed)."""
+    t_now = np.array([3.2])
+    attractors, steps = [], []
+    for compiled in (False, True):
+        skill = BimanualSkill(model, OBJECT_P[0], OBJECT_Q[0], compiled=compiled)
+        attractors.append(lambda skill=skill: skill.attractors(3.2, POSES_P[1], poses_q[1], POSES_P[0], poses_q[0]))
+        # One arm's online step: its 8-D marginal, the object frame fixed, the other hand's
+        # frame from a measured pose (the skill's per-tick product + GMR, OnlineTPGMR.step_moving).
+        arm = OnlineTPGMR(without_pose_coupling(arm_model(model, "left")), compiled=compiled)
+        arm_builder = PoseFrameBuilder(n_blocks=1, compiled=compiled)
+        A_obj, b_obj = arm_builder.build(OBJECT_P[:1, None], OBJECT_Q[:1, None])
+        arm.fix_frames(np.swapaxes(A_obj, -1, -2), b_obj)
+
+        def arm_step(arm=arm, arm_builder=arm_builder):
+            A, b = arm_builder.build(POSES_P[:1, None], poses_q[:1, None])  # the right hand
+            return arm.step_moving(np.swapaxes(A, -1, -2), b, t_now)
+
+        steps.append(arm_step)
+    return [
+        ("BimanualSkill.attractors (both arms)", *alternating_medians(attractors, repeat)),
+        ("one arm's online step (frame + product + GMR)", *alternating_medians(steps, repeat)),
+    ]
+
+
+def print_skill_ticks(rows: list[tuple]) -> None:
+    print(f"{'case':55s} {'reference':>12s} {'compiled':>12s} {'ratio':>6s} {'target':>9s}")
+    for (name, reference, compiled), target in zip(rows, (60.0, 30.0)):
+        print(
+            f"{name:55s} {reference * 1e6:9.1f} us {compiled * 1e6:9.1f} us "
+            f"{compiled / reference:6.3f} {target:6.0f} us"
+        )
+
+
+def fitted_model() -> tuple[np.random.Generator, list, list, TPGMM]:
     rng = np.random.default_rng(0)
     demos = synthetic_bimanual(rng)
     per_demo = [local_data(d, f) for d, f in demos]
     data = [np.concatenate([x[j] for x in per_demo]) for j in range(2)]
     # A fixed 100 M-steps (what the default max_iter ran before EM warned on it): the timings
     # need this model, not a converged one.
-    model = TPGMM.fit(data, K, reg=1e-5, n_iter=100)
+    return rng, demos, data, TPGMM.fit(data, K, reg=1e-5, n_iter=100)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="only the two per-tick rows of the skill")
+    quick = parser.parse_args().quick
+    rng, demos, data, model = fitted_model()
+    poses_q = Q.normalize(rng.normal(size=(2, 4)))  # the measured orientations
+    ticks = skill_tick_rows(model, poses_q)
+    if quick:
+        print("skill per-tick numbers (issue 17), medians, reference and compiled alternating:")
+        print_skill_ticks(ticks)
+        return
 
     # One EM iteration = E-step + M-step, as fit_em runs it.
     centred = [x - x.mean(0) for x in data]
@@ -98,9 +167,7 @@ def main() -> None:
     fixed = median_time(lambda: model.regress(static, t), 30)
     moving = median_time(lambda: model.regress(frames, t), 10)
 
-    poses_p = np.array([[0.5, -0.2, 1.0], [0.5, 0.2, 1.0]])
-    poses_q = Q.normalize(rng.normal(size=(2, 4)))
-    obj_p, obj_q = np.array([[0.5, 0.0, 0.0]] * 2), np.array([[1.0, 0.0, 0.0, 0.0]] * 2)
+    poses_p, obj_p, obj_q = POSES_P, OBJECT_P, OBJECT_Q
     t_now = np.array([[3.2]])
 
     def online_step():
@@ -125,23 +192,7 @@ def main() -> None:
     W = np.swapaxes(A, -1, -2)
     step_only = median_time(lambda: regressor.step(W, bb, t_now[0]), 5000)
 
-    # The per-tick path of the bimanual skill: each arm from its marginal (two 8-D products
-    # and GMRs), frames from the measured poses, sign alignment and each hand's target.
-    skill = BimanualSkill(model, obj_p[0], obj_q[0])
-    arms = median_time(lambda: skill.attractors(3.2, poses_p[1], poses_q[1], poses_p[0], poses_q[0]), 5000)
-
-    # One arm's online step: its 8-D marginal, the object frame fixed, the other hand's frame
-    # from a measured pose (the skill's per-tick product + GMR, OnlineTPGMR.step_moving).
-    arm = OnlineTPGMR(without_pose_coupling(arm_model(model, "left")))
-    arm_builder = PoseFrameBuilder(n_blocks=1)
-    A_obj, b_obj = arm_builder.build(obj_p[:1, None], obj_q[:1, None])
-    arm.fix_frames(np.swapaxes(A_obj, -1, -2), b_obj)
-
-    def arm_step():
-        A, b = arm_builder.build(poses_p[:1, None], poses_q[:1, None])  # the right hand
-        return arm.step_moving(np.swapaxes(A, -1, -2), b, t_now[0])
-
-    one_arm = median_time(arm_step, 5000)
+    arms = ticks[0][2]  # the compiled attractors
 
     # EM's cost as a function of the number of iterations: the fixed cost of a fit (checks,
     # centring, features, initialisation, the first E-step) is the intercept of a line fitted
@@ -150,14 +201,13 @@ def main() -> None:
     fits = np.array([median_time(lambda n=n: TPGMM.fit(data, K, reg=1e-5, n_iter=int(n)), 7) for n in counts])
     per_iteration, fixed_cost = np.polyfit(counts, fits, 1)
 
+    print("skill numbers (issue 17), medians; per-tick rows: reference and compiled alternating:")
+    print_skill_ticks(ticks)
     skill_rows = [
-        ("BimanualSkill.attractors (both arms)", arms * 1e6, "us", 60.0),
-        ("one arm's online step (frame + product + GMR)", one_arm * 1e6, "us", 30.0),
         ("product + GMR, 800 steps, frames moving every step", moving * 1e3, "ms", 5.0),
         ("EM fixed cost of a fit (intercept)", fixed_cost * 1e3, "ms", 2 * per_iteration * 1e3),
         ("EM cost per iteration (slope)", per_iteration * 1e3, "ms", None),
     ]
-    print("skill numbers (issue 17), medians:")
     print(f"{'case':55s} {'median':>12s} {'target':>10s}")
     for name, value, unit, target in skill_rows:
         target_text = f"{target:7.2f} {unit}" if target is not None else "-"

@@ -18,9 +18,8 @@ TP-GMR"):
   ``V^T (u_O - l_IO x)`` (3.41) and the conditional covariance ``V^T V`` (3.42);
 - the activations in log space, the ``ACTIVE`` cut-off, and the moment-matched mean (3.45)
   and covariance (3.46), symmetric by construction. Components below the cut-off have no
-  weight: their ``V^T V`` is not formed (as the reference, which inverts only the active
-  ``Lambda_OO``), but their means enter the sums with weight 0, so that a non-finite one
-  still makes the result not finite.
+  weight: as in the reference, which inverts only the active ``Lambda_OO``, their ``V``,
+  conditional means and covariances are not formed.
 
 It reports instead of deciding (return value 1) where the reference path must: a failed
 factorisation (a pivot not positive, or not finite), an input beyond ``near`` of every
@@ -177,7 +176,7 @@ def moving_step(
     pw = np.empty((d, D))
     local = np.empty(d)
     u = np.empty((k_count, D))
-    inv_diag = np.empty(D)
+    inv_diag = np.empty((k_count, D))  # the reciprocals of the factor's diagonal
     lo = np.empty((n_moving, D), np.int64)
     hi = np.empty((n_moving, D), np.int64)
     pose = np.empty(n_moving, np.bool_)
@@ -188,8 +187,7 @@ def moving_step(
         xb = x[bi, 0]
         for j in range(n_moving):
             pose[j] = _support(W[bi, j], lo[j], hi[j])
-        # Pass 1, every component: the product, its factorisation, the activation (3.43) and
-        # the conditional mean (3.41).
+        # Pass 1, every component: the product, its factorisation and the activation (3.43).
         nearest = np.inf
         for k in range(k_count):
             lam = lower[k]
@@ -215,7 +213,7 @@ def moving_step(
                 pivot = math.sqrt(pivot)
                 lam[c, c] = pivot
                 inv = 1.0 / pivot
-                inv_diag[c] = inv
+                inv_diag[k, c] = inv
                 for r in range(c + 1, D):
                     acc = lam[r, c]
                     for m in range(c):
@@ -226,21 +224,9 @@ def moving_step(
                 acc = eta[r]
                 for m in range(r):
                     acc -= lam[r, m] * u[k, m]
-                u[k, r] = acc * inv_diag[r]
+                u[k, r] = acc * inv_diag[k, r]
                 whitened += u[k, r] * u[k, r]
-            # V = L_OO^-1 (lower triangular), by columns
-            spread = 0.0
-            vk = v[k]
-            for c in range(n_out):
-                vk[c, c] = inv_diag[c]
-                spread += vk[c, c] * vk[c, c]
-                for r in range(c + 1, n_out):
-                    acc = 0.0
-                    for m in range(c, r):
-                        acc -= lam[r, m] * vk[m, c]
-                    vk[r, c] = acc * inv_diag[r]
-                    spread += vk[r, c] * vk[r, c]
-            if not (whitened < border and spread < border):
+            if not whitened < border:
                 return 1
             l_ii = lam[n_out, n_out]
             quad = l_ii * xb - u[k, n_out]
@@ -248,11 +234,6 @@ def moving_step(
             if quad < nearest:
                 nearest = quad
             h[k] = log_priors[bi, k] + 0.5 * (math.log(l_ii * l_ii) - quad)
-            for r in range(n_out):
-                acc = 0.0
-                for m in range(r, n_out):
-                    acc += vk[m, r] * (u[k, m] - lam[n_out, m] * xb)
-                means[k, r] = acc
         if not nearest <= near:  # far from every component, or NaN
             return 1
         # The activations, normalised; below ACTIVE of the largest without weight.
@@ -267,23 +248,40 @@ def moving_step(
                 weight = 0.0
             h[k] = weight
             total += weight
+        # Pass 2, the components with weight: V = L_OO^-1 (lower triangular, by columns), the
+        # conditional mean V^T (u_O - l_IO x) (3.41).
         for k in range(k_count):
             h[k] /= total
-        # Moment matching (3.45), (3.46): the mean over every component (weight 0 included).
+            if h[k] == 0.0:
+                continue
+            lam = lower[k]
+            vk = v[k]
+            spread = 0.0
+            for c in range(n_out):
+                vk[c, c] = inv_diag[k, c]
+                spread += vk[c, c] * vk[c, c]
+                for r in range(c + 1, n_out):
+                    acc = 0.0
+                    for m in range(c, r):
+                        acc -= lam[r, m] * vk[m, c]
+                    vk[r, c] = acc * inv_diag[k, r]
+                    spread += vk[r, c] * vk[r, c]
+            if not spread < border:
+                return 1
+            for r in range(n_out):
+                acc = 0.0
+                for m in range(r, n_out):
+                    acc += vk[m, r] * (u[k, m] - lam[n_out, m] * xb)
+                means[k, r] = acc
+        # Moment matching (3.45), (3.46).
         for r in range(n_out):
             acc = 0.0
             for k in range(k_count):
-                acc += h[k] * means[k, r]
+                if h[k] > 0.0:
+                    acc += h[k] * means[k, r]
             if not math.isfinite(acc):
                 return 1
             mean[bi, r] = acc
-        for k in range(k_count):  # a component of no weight whose spread squared overflows
-            if h[k] == 0.0:
-                largest = 0.0
-                for r in range(n_out):
-                    largest = max(largest, abs(means[k, r] - mean[bi, r]))
-                if not math.isfinite(largest * largest):
-                    return 1
         for r in range(n_out):
             for c in range(r + 1):
                 acc = 0.0
