@@ -139,6 +139,7 @@ class OnlineTPGMR:
         self._bordered[..., self.dim :, self.dim :] = BORDER * np.eye(1 + n_out)
         self._fixed: tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
         self.compiled = bool(compiled)
+        self._identity = np.arange(self.dim)  # the kernel's columns for frames already in order
         self._kernel_terms: tuple[np.ndarray, ...] | None = None
 
     def step(self, A_pinv: object, b: object, x_in: object) -> tuple[np.ndarray, np.ndarray]:
@@ -163,11 +164,11 @@ class OnlineTPGMR:
         return (mean, covariance) if self.batched else (mean[0], covariance[0])
 
     def _batched_arguments(
-        self, A_pinv: object, b: object, x_in: object, frames: int, D: int | None
+        self, A_pinv: object, b: object, x_in: object, frames: int, D: int | None, check_finite: bool = True
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(W (B, frames, d, D), b (B, frames, D), x (B, |I|))`` of :meth:`step`'s arguments
-        for ``frames`` frames (``D`` None: any global dimension), checked for shape and
-        finiteness (``B = 1`` for one model)."""
+        for ``frames`` frames (``D`` None: any global dimension), checked for shape and (unless
+        ``check_finite`` is False) finiteness (``B = 1`` for one model)."""
         W = np.asarray(A_pinv, dtype=float)
         b = np.asarray(b, dtype=float)
         x = np.asarray(x_in, dtype=float)
@@ -191,7 +192,7 @@ class OnlineTPGMR:
                 f"({batch}{frames}, {self.dim}, {size}), ({batch}{frames}, {size}), ({batch}{self.in_idx.size},)",
                 f"{W.shape}, {b.shape}, {x.shape}",
             )
-        if not (np.isfinite(W).all() and np.isfinite(b).all() and np.isfinite(x).all()):
+        if check_finite and not (np.isfinite(W).all() and np.isfinite(b).all() and np.isfinite(x).all()):
             raise InputError("A_pinv, b, x_in", "finite values")
         return (W, b, x) if self.batched else (W[None], b[None], x[None])
 
@@ -246,9 +247,32 @@ class OnlineTPGMR:
         if self._fixed is None:
             raise InputError("fix_frames", "a call before step_moving")
         _, _, rows, (W_fixed, _) = self._fixed
-        W, b, x = self._batched_arguments(A_pinv, b, x_in, rows.shape[1], W_fixed.shape[-1])
-        mean, covariance = self.step_moving_checked(W[..., self._order], b[..., self._order], x)
+        D = W_fixed.shape[-1]
+        compiled = self.compiled and self.kernel_applies(D)
+        # The kernel checks finiteness itself (and reorders the dimensions while it reads).
+        W, b, x = self._batched_arguments(A_pinv, b, x_in, rows.shape[1], D, check_finite=not compiled)
+        out = None
+        if compiled:
+            status, out = self._compiled_step(W, b, x, self._order)
+            if status == 2:
+                raise InputError("A_pinv, b, x_in", "finite values")
+        if out is None:
+            out = self.step_moving_checked(W[..., self._order], b[..., self._order], x)
+        mean, covariance = out
         return (mean, covariance) if self.batched else (mean[0], covariance[0])
+
+    def _compiled_step(
+        self, W: np.ndarray, b: np.ndarray, x: np.ndarray, columns: np.ndarray
+    ) -> tuple[int, tuple[np.ndarray, np.ndarray] | None]:
+        """``(status, (mean, covariance) or None)`` of
+        :func:`~tpgmm_wbc.learning.online_kernel.moving_step` (status 0: done, 1: the reference
+        path must decide, 2: arguments not finite), ``W``, ``b`` with their dimensions read in
+        the order ``columns``."""
+        W, b, x = (np.ascontiguousarray(a) for a in (W, b, x))
+        n, n_out = x.shape[0], self.out_idx.size
+        mean, covariance = np.empty((n, n_out)), np.empty((n, n_out, n_out))
+        status = moving_step(*self.moving_terms(), W, b, x, columns, NEAR, ACTIVE, BORDER, mean, covariance)
+        return status, ((mean, covariance) if status == 0 else None)
 
     def step_moving_checked(self, W: np.ndarray, b: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`step_moving` of checked arguments, for a per-tick caller that builds them:
@@ -258,11 +282,7 @@ class OnlineTPGMR:
         lam_fixed, eta_fixed, rows, (W_fixed, b_fixed) = self._fixed
         with np.errstate(over="ignore", invalid="ignore"):
             if self.compiled and self.kernel_applies(W.shape[-1]):
-                W, b, x = (np.ascontiguousarray(a) for a in (W, b, x))
-                n, n_out = x.shape[0], self.out_idx.size
-                mean, covariance = np.empty((n, n_out)), np.empty((n, n_out, n_out))
-                status = moving_step(*self.moving_terms(), W, b, x, NEAR, ACTIVE, BORDER, mean, covariance)
-                out = (mean, covariance) if status == 0 else None
+                out = self._compiled_step(W, b, x, self._identity)[1]
             else:
                 out = self._reproduce_moving(W, b, x, lam_fixed, eta_fixed, rows)
             if out is None:  # far inputs, or not finite: the reference path handles or reports them

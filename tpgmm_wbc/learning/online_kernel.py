@@ -144,6 +144,7 @@ def moving_step(
     W: np.ndarray,
     b: np.ndarray,
     x: np.ndarray,
+    columns: np.ndarray,
     near: float,
     active: float,
     border: float,
@@ -162,15 +163,19 @@ def moving_step(
       precisions ``P_jk`` and ``P_jk mu_jk``;
     - ``log_priors (B, K)``;
     - ``W (B, M, d, D)``, ``b (B, M, D)``: the moving frames' left inverses and origins
-      (``M = 0`` allowed);
+      (``M = 0`` allowed), their global dimensions in any order: ``columns (D,)`` lists them
+      in the kernel's (``W[..., columns]``, ``b[..., columns]``; ``arange(D)`` when already so);
     - ``x (B, 1)``: the input of each model;
     - out: ``mean (B, O)``, ``covariance (B, O, O)``.
 
-    Returns 0, or 1 where the reference path must decide (the outputs are then unspecified).
+    Returns 0; 1 where the reference path must decide; 2 for a ``W``, ``b`` or ``x`` that is
+    not finite (the outputs are then unspecified).
     """
     n, k_count, D = lam_fixed.shape[0], lam_fixed.shape[1], lam_fixed.shape[2]
     n_moving, d = W.shape[1], W.shape[2]
     n_out = D - 1
+    frames = np.empty((n_moving, d, D))  # one model's moving frames, columns in order
+    origins = np.empty((n_moving, D))
     lower = np.empty((k_count, D, D))  # Lambda, then its Cholesky factor, per component
     eta = np.empty(D)
     pw = np.empty((d, D))
@@ -185,8 +190,18 @@ def moving_step(
     v = np.empty((k_count, n_out, n_out))  # V = L_OO^-1 of each component
     for bi in range(n):
         xb = x[bi, 0]
+        finite = math.isfinite(xb)
         for j in range(n_moving):
-            pose[j] = _support(W[bi, j], lo[j], hi[j])
+            for g in range(D):
+                column = columns[g]
+                origins[j, g] = b[bi, j, column]
+                finite &= math.isfinite(origins[j, g])
+                for m in range(d):
+                    frames[j, m, g] = W[bi, j, m, column]
+                    finite &= math.isfinite(frames[j, m, g])
+            pose[j] = _support(frames[j], lo[j], hi[j])
+        if not finite:
+            return 2
         # Pass 1, every component: the product, its factorisation and the activation (3.43).
         nearest = np.inf
         for k in range(k_count):
@@ -197,10 +212,10 @@ def moving_step(
                     lam[g, c] = lam_fixed[bi, k, g, c]
             for j in range(n_moving):
                 if pose[j]:
-                    _add_pose_frame(precision[bi, j, k], p_mu[bi, j, k], W[bi, j], b[bi, j], pw, local, lam, eta)
+                    _add_pose_frame(precision[bi, j, k], p_mu[bi, j, k], frames[j], origins[j], pw, local, lam, eta)
                 else:
                     _add_frame(
-                        precision[bi, j, k], p_mu[bi, j, k], W[bi, j], b[bi, j], lo[j], hi[j], pw, local, lam, eta
+                        precision[bi, j, k], p_mu[bi, j, k], frames[j], origins[j], lo[j], hi[j], pw, local, lam, eta
                     )
             # Cholesky factorisation in place (lower triangle), then u = L^-1 eta. Divisions
             # by a pivot are products with its reciprocal (one division per pivot).

@@ -17,6 +17,8 @@ hand's block and vice versa; the object frame uses the object's pose for both bl
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -154,11 +156,29 @@ def pose_frame_into(
 
 @numba.njit(cache=True, nogil=True)
 def pose_frames_into(
-    p: np.ndarray, q: np.ndarray, offset: int, position: np.ndarray, out: np.ndarray, b: np.ndarray, transposed: bool
-) -> None:
-    """:func:`pose_frame_into` of ``F`` frames: ``p (F, n, 3)``, ``q (F, n, 4)``, ``out (F, D, D)``, ``b (F, D)``."""
+    p: np.ndarray,
+    q: np.ndarray,
+    offset: int,
+    position: np.ndarray,
+    out: np.ndarray,
+    b: np.ndarray,
+    transposed: bool,
+    tolerance: float,
+) -> bool:
+    """:func:`pose_frame_into` of ``F`` frames: ``p (F, n, 3)``, ``q (F, n, 4)``, ``out (F, D, D)``,
+    ``b (F, D)``. Returns whether every position is finite and every ``|q|^2`` within
+    ``tolerance`` of 1 (the frames are built either way)."""
+    valid = True
     for f in range(p.shape[0]):
+        for i in range(p.shape[1]):
+            for a in range(3):
+                valid &= math.isfinite(p[f, i, a])
+            squared = (
+                q[f, i, 0] * q[f, i, 0] + q[f, i, 1] * q[f, i, 1] + q[f, i, 2] * q[f, i, 2] + q[f, i, 3] * q[f, i, 3]
+            )
+            valid &= abs(squared - 1.0) < tolerance
         pose_frame_into(p[f], q[f], offset, position, out[f], b[f], transposed)
+    return valid
 
 
 class PoseFrameBuilder:
@@ -224,6 +244,11 @@ class PoseFrameBuilder:
         n = self.n_blocks
         if p.ndim != 3 or p.shape[1:] != (n, 3) or q.shape != (p.shape[0], n, 4):
             raise ShapeError("positions, orientations", f"(P, {n}, 3) and (P, {n}, 4)", f"{p.shape} and {q.shape}")
+        if self.compiled and p.shape[0] > 0:  # the kernel checks while it builds
+            A, b, valid = self._compiled(p, q, 2 * UNIT_ATOL)
+            if not valid:
+                raise InputError("positions, orientations", "finite positions and unit quaternions")
+            return A, b
         norms = np.einsum("pni,pni->pn", q, q)
         if not (np.isfinite(p).all() and np.abs(norms - 1.0).max() < 2 * UNIT_ATOL):
             raise InputError("positions, orientations", "finite positions and unit quaternions")
@@ -234,11 +259,15 @@ class PoseFrameBuilder:
         finite, unit quaternions): the per-tick path."""
         if not self.compiled:
             return self.build_checked_reference(p, q)
+        return self._compiled(p, q, np.inf)[:2]
+
+    def _compiled(self, p: np.ndarray, q: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray, bool]:
+        """``(A, b, valid)`` by :func:`pose_frames_into`."""
         p, q = np.ascontiguousarray(p), np.ascontiguousarray(q)
         frames = p.shape[0]
         A, b = np.empty((frames, self.dim, self.dim)), np.empty((frames, self.dim))
-        pose_frames_into(p, q, self.offset, self.position, A, b, False)
-        return A, b
+        valid = pose_frames_into(p, q, self.offset, self.position, A, b, False, tolerance)
+        return A, b, valid
 
     def build_checked_reference(self, p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`build_checked` by one product with the table (the numpy reference)."""

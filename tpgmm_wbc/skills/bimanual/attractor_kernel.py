@@ -100,8 +100,9 @@ def attractors_into(
             pose_frame_into(p, q, 1, position, W[arm, 0], b[arm, 0], True)
     x[0, 0] = time
     x[1, 0] = time
+    columns = np.arange(8)  # the frames are built in order
     if moving_step(
-        lam_fixed, eta_fixed, precision, p_mu, log_priors, W, b, x, near, active, border, means, covariances
+        lam_fixed, eta_fixed, precision, p_mu, log_priors, W, b, x, columns, near, active, border, means, covariances
     ):
         return REFERENCE_STEP
     for hand in range(2):
