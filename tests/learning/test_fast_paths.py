@@ -243,3 +243,211 @@ def test_moving_frames_product_and_regression_equal_the_reference(arm_models):
     # with time strongly correlated with the outputs: rounding-level differences of the
     # product's covariances come out ~1e3 larger (either arithmetic is only that accurate).
     assert relative_error(reference.covariance, fast.covariance) < 1e-11
+
+
+# ---------------------------------------------- the compiled per-tick step (online_kernel.py)
+
+
+def random_arm_model(rng, n_frames=2, k=6, coupled=True):
+    """A random 8-D TP-GMM ([t, x, e] per frame): times spread over [0, 8] s, covariances
+    with every entry coupled (or, ``coupled=False``, position and orientation independent
+    given time, the skill's default)."""
+    from tpgmm_wbc.learning.tpgmm import TPGMM
+    from tpgmm_wbc.skills.bimanual.skill import without_pose_coupling
+
+    priors = rng.uniform(0.5, 1.0, k)
+    means, covariances = [], []
+    for _ in range(n_frames):
+        mu = np.column_stack(
+            [np.sort(rng.uniform(0.0, 8.0, k)), rng.normal(0.0, 0.3, (k, 3)), rng.normal(0.0, 0.5, (k, 4))]
+        )
+        # correlations away from 1 (a random Gram matrix plus I / 2), scaled by the
+        # standard deviations of time (s), positions (m) and quaternions
+        root = rng.normal(size=(k, 8, 8))
+        scale = np.r_[1.0, [0.05] * 3, [0.1] * 4]
+        means.append(mu)
+        covariances.append((root @ np.swapaxes(root, -1, -2) + 0.5 * np.eye(8)) * np.outer(scale, scale))
+    model = TPGMM(priors / priors.sum(), means, covariances)
+    return model if coupled else without_pose_coupling(model)
+
+
+def random_pose_frames(rng, n_models, n_frames):
+    """``W = A^T (B, F, 8, 8)`` and ``b (B, F, 8)`` of random pose frames of one pose block."""
+    from tpgmm_wbc.geometry import quaternion as Q
+    from tpgmm_wbc.learning.pose_frames import PoseFrameBuilder
+
+    p = rng.normal(0.0, 0.5, (n_models * n_frames, 1, 3))
+    q = Q.normalize(rng.normal(size=(n_models * n_frames, 1, 4)))
+    A, b = PoseFrameBuilder(1, compiled=False).build(p, q)
+    return np.swapaxes(A, -1, -2).reshape(n_models, n_frames, 8, 8), b.reshape(n_models, n_frames, 8)
+
+
+def compiled_and_reference(models, n_fixed, W, b):
+    from tpgmm_wbc.learning.online import OnlineTPGMR
+
+    out = []
+    for compiled in (True, False):
+        regressor = OnlineTPGMR(models, compiled=compiled)
+        regressor.fix_frames(W[:, W.shape[1] - n_fixed :], b[:, W.shape[1] - n_fixed :])
+        out.append(regressor)
+    return out
+
+
+def assert_agree(want, got):
+    """Means to 1e-12, covariances to 1e-11 of the largest entry (as test_step_moving_equals_step)."""
+    assert relative_error(want[0], got[0]) < 1e-12 and relative_error(want[1], got[1]) < 1e-11
+
+
+@pytest.mark.parametrize("coupled", [True, False])
+@pytest.mark.parametrize("n_frames, n_fixed", [(2, 1), (3, 1), (2, 2), (1, 1)])
+def test_compiled_step_moving_equals_the_numpy_paths_on_random_models(coupled, n_frames, n_fixed):
+    """The kernel (pose frames by fixed-length block loops; M = 0, 1 or 2 moving frames;
+    coupled or block-sparse precisions) against step_moving's numpy fast path and step, at
+    random poses and times, inside and around the data."""
+    rng = np.random.default_rng(100 * n_frames + 10 * n_fixed + coupled)
+    for _ in range(4):
+        models = [random_arm_model(rng, n_frames, coupled=coupled) for _ in range(2)]
+        W, b = random_pose_frames(rng, 2, n_frames)
+        compiled, reference = compiled_and_reference(models, n_fixed, W, b)
+        moving = n_frames - n_fixed
+        for t in rng.uniform(-1.0, 9.0, 5):
+            x = [[t], [t + 0.1]]
+            got = compiled.step_moving(W[:, :moving], b[:, :moving], x)
+            assert_agree(reference.step_moving(W[:, :moving], b[:, :moving], x), got)
+            assert_agree(reference.step(W, b, x), got)
+
+
+def test_compiled_step_moving_with_dense_frames_equals_the_reference():
+    """Frames that are not pose frames (dense W: every column read over all its rows), and
+    one with some zero entries (columns of partial support)."""
+    rng = np.random.default_rng(7)
+    models = [random_arm_model(rng, 2) for _ in range(2)]
+    W = np.eye(8) + 0.2 * rng.normal(size=(2, 2, 8, 8))
+    W[0, 0, 2:5, 1] = 0.0
+    W[1, 0, :, 6] = 0.0
+    W[1, 0, 7, 6] = 0.5
+    b = rng.normal(0.0, 0.3, (2, 2, 8))
+    compiled, reference = compiled_and_reference(models, 1, W, b)
+    for t in (0.5, 3.0, 7.5):
+        got = compiled.step_moving(W[:, :1], b[:, :1], [[t], [t]])
+        assert_agree(reference.step_moving(W[:, :1], b[:, :1], [[t], [t]]), got)
+        assert_agree(reference.step(W, b, [[t], [t]]), got)
+
+
+def test_compiled_step_moving_hands_far_and_failing_cases_to_step():
+    """Inputs beyond NEAR or in the far field, and a product the kernel cannot factorise,
+    give step's numbers exactly (the reference path decides); non-finite arguments raise."""
+    from unittest import mock
+
+    from tpgmm_wbc.errors import InputError
+    from tpgmm_wbc.learning import online
+
+    rng = np.random.default_rng(8)
+    models = [random_arm_model(rng, 2) for _ in range(2)]
+    W, b = random_pose_frames(rng, 2, 2)
+    compiled, _ = compiled_and_reference(models, 1, W, b)
+    for t in (-1e6, 1e5, 1e9, 3e200):
+        want = compiled.step(W, b, [[t], [t]])
+        for value, reference in zip(compiled.step_moving(W[:, :1], b[:, :1], [[t], [t]]), want):
+            np.testing.assert_array_equal(value, reference)
+    # One model near its data, the other far: the whole batch goes as step.
+    want = compiled.step(W, b, [[2.0], [1e5]])
+    for value, reference in zip(compiled.step_moving(W[:, :1], b[:, :1], [[2.0], [1e5]]), want):
+        np.testing.assert_array_equal(value, reference)
+    # An indefinite fixed share: the factorisation fails, step's path (which has its own
+    # terms) answers.
+    lam, *rest = compiled.moving_terms()
+    broken = (lam - 1e9 * np.eye(8),) + tuple(rest)
+    with mock.patch.object(compiled, "moving_terms", return_value=broken):
+        status, out = compiled._compiled_step(W[:, :1], b[:, :1], np.full((2, 1), 2.0), np.arange(8))
+        assert status == 1 and out is None
+    with mock.patch.object(online, "moving_step", return_value=1):  # the kernel undecided: step's numbers
+        got = compiled.step_moving(W[:, :1], b[:, :1], [[2.0], [3.0]])
+    for value, reference in zip(got, compiled.step(W, b, [[2.0], [3.0]])):
+        np.testing.assert_array_equal(value, reference)
+    for field in range(3):
+        args = [W[:, :1].copy(), b[:, :1].copy(), np.array([[2.0], [2.0]])]
+        args[field].flat[1] = (np.nan, np.inf, -np.inf)[field]
+        with pytest.raises(InputError, match="finite"):
+            compiled.step_moving(*args)
+
+
+def test_moving_step_reports_what_it_cannot_decide():
+    """The kernel's return values: 0 done, 1 (a pivot not positive or NaN, an input beyond
+    NEAR, whitened terms beyond BORDER) for the reference path, 2 for arguments not finite."""
+    from tpgmm_wbc.learning.online import ACTIVE, BORDER, NEAR
+    from tpgmm_wbc.learning.online_kernel import moving_step
+
+    rng = np.random.default_rng(9)
+    W, b = random_pose_frames(rng, 2, 2)
+    compiled, _ = compiled_and_reference([random_arm_model(rng, 2) for _ in range(2)], 1, W, b)
+    terms = compiled.moving_terms()
+    Wm = np.ascontiguousarray(W[:, :1][..., compiled.order])
+    bm = np.ascontiguousarray(b[:, :1][..., compiled.order])
+    x = np.full((2, 1), 2.0)
+    identity = np.arange(8)
+
+    def run(terms=terms, W=Wm, b=bm, x=x, border=BORDER):
+        return moving_step(*terms, W, b, x, identity, NEAR, ACTIVE, border, np.empty((2, 7)), np.empty((2, 7, 7)))
+
+    assert run() == 0
+    lam = terms[0].copy()
+    lam[1, 3, 2, 2] = -1e9  # Lambda indefinite
+    assert run(terms=(lam,) + terms[1:]) == 1
+    lam[1, 3, 2, 2] = np.nan
+    assert run(terms=(lam,) + terms[1:]) == 1
+    assert run(x=np.array([[2.0], [1e7]])) == 1
+    assert run(border=1.0) == 1
+    for bad in (np.nan, np.inf):
+        x_bad, W_bad = x.copy(), Wm.copy()
+        x_bad[1, 0], W_bad[0, 0, 3, 4] = bad, bad
+        assert run(x=x_bad) == 2 and run(W=W_bad) == 2
+
+
+def test_compiled_pose_frames_equal_the_table():
+    """PoseFrameBuilder's kernel against its table product, with and without a reordering,
+    for one and two pose blocks; its checks as build's."""
+    from tpgmm_wbc.errors import InputError
+    from tpgmm_wbc.geometry import quaternion as Q
+    from tpgmm_wbc.learning.pose_frames import PoseFrameBuilder, pose_frame_into
+
+    rng = np.random.default_rng(10)
+    for blocks, order in ((1, None), (1, np.r_[1:8, 0]), (2, np.r_[1:15, 0]), (2, rng.permutation(15))):
+        p, q = rng.normal(size=(4, blocks, 3)), Q.normalize(rng.normal(size=(4, blocks, 4)))
+        compiled = PoseFrameBuilder(blocks, order=order).build(p, q)
+        reference = PoseFrameBuilder(blocks, order=order, compiled=False).build(p, q)
+        np.testing.assert_allclose(compiled[0], reference[0], rtol=0.0, atol=1e-15)
+        np.testing.assert_array_equal(compiled[1], reference[1])
+        builder = PoseFrameBuilder(blocks, order=order)
+        W, b = np.empty((builder.dim, builder.dim)), np.empty(builder.dim)
+        pose_frame_into(p[1], q[1], 1, builder.position, W, b, True)  # the transposed form
+        np.testing.assert_array_equal(W, np.swapaxes(compiled[0][1], -1, -2))
+        np.testing.assert_array_equal(b, compiled[1][1])
+    builder = PoseFrameBuilder(1)
+    p, q = rng.normal(size=(2, 1, 3)), Q.normalize(rng.normal(size=(2, 1, 4)))
+    for bad_p, bad_q in ((np.nan, 1.0), (np.inf, 1.0), (0.0, 1.01), (0.0, np.nan)):
+        pp, qq = p.copy(), q.copy()
+        pp[1, 0, 2] += bad_p
+        qq[1, 0] *= bad_q
+        with pytest.raises(InputError, match="unit"):
+            builder.build(pp, qq)
+
+
+def test_compiled_quaternion_targets_equal_the_numpy_kernels():
+    from tpgmm_wbc.geometry import quaternion_kernels as qk
+
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        mu, reference = rng.normal(size=4), rng.normal(size=4)
+        root = rng.normal(size=(4, 4))
+        sigma = root @ root.T
+        unit = np.empty(4)
+        norm = qk.unit_attractor_into(mu, reference, unit)
+        assert norm == pytest.approx(np.linalg.norm(mu), rel=1e-15)
+        np.testing.assert_allclose(unit, qk.nearest_sign(mu / np.linalg.norm(mu), reference), rtol=0.0, atol=1e-15)
+        out = np.empty((3, 3))
+        qk.tangent_covariance_into(mu, np.tril(sigma), norm, out)  # the lower triangle is read
+        want = qk.tangent_covariance(mu, sigma, norm, "world")
+        np.testing.assert_allclose(out, want, rtol=0.0, atol=1e-14 * np.abs(want).max())
+        assert np.array_equal(out, out.T)
+    assert qk.unit_attractor_into(np.zeros(4), reference, unit) == 0.0

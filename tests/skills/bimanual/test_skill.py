@@ -228,3 +228,70 @@ def test_pose_checks_of_the_per_tick_path_name_the_argument(models):
         skill.attractors(1.0, xl, el, xr, er)[0].position,
         atol=1e-5,
     )
+
+
+TARGET_FIELDS = ("position", "orientation", "position_covariance", "orientation_covariance")
+
+
+def assert_targets_agree(want, got):
+    """Attractors to 1e-12, covariances to 1e-11 of the largest entry."""
+    for a, b in zip(want, got):
+        for field, tolerance in zip(TARGET_FIELDS, (1e-12, 1e-12, 1e-11, 1e-11)):
+            value, expected = getattr(b, field), getattr(a, field)
+            assert value.shape == expected.shape
+            assert np.abs(value - expected).max() <= tolerance * np.abs(expected).max()
+
+
+@pytest.mark.parametrize("p, pose_coupling", [(2, False), (2, True), (1, False)])
+def test_compiled_tick_equals_the_numpy_tick(models, p, pose_coupling):
+    """BimanualSkill's one-kernel tick against its numpy path (compiled=False) at random
+    poses near and away from the demonstrations, random quaternion signs and times,
+    including times beyond the data and in the far field (the reference path decides)."""
+    rng = np.random.default_rng(p + 10 * pose_coupling)
+    skills = [BimanualSkill(models[p], *OBJECT, pose_coupling=pose_coupling, compiled=c) for c in (True, False)]
+    for t in np.r_[rng.uniform(-0.5, 3.5, 12), 1e4, -1e6, 1e9]:
+        xl, el, xr, er = measured(rng.uniform(0.0, 3.0), rng.uniform(0.0, 0.6))
+        xl = xl + rng.normal(0.0, 0.05, 3)
+        er = Q.multiply(Q.exp(rng.normal(0.0, 0.2, 3)), er) * rng.choice([-1.0, 1.0])
+        compiled, reference = (s.attractors(t, xl, el, xr, er) for s in skills)
+        assert_targets_agree(reference, compiled)
+        np.testing.assert_allclose(skills[0]._references, skills[1]._references, rtol=0.0, atol=1e-12)
+
+
+def test_compiled_steps_follow_the_numpy_steps(models):
+    """A closed loop of 200 ticks (the measured poses are the desired ones of the last tick):
+    the spring-dampers' poses and velocities of the two paths stay together."""
+    skills = [BimanualSkill(models[2], *OBJECT, compliance=0.3, compiled=c) for c in (True, False)]
+    poses = [list(measured(0.0, 0.1)) for _ in skills]
+    for tick in range(200):
+        for skill, pose in zip(skills, poses):
+            left, right = skill.step(0.01 * tick, 0.01, *pose)
+            pose[:] = [left.position, left.orientation, right.position, right.orientation]
+    for a, b in zip(*poses):
+        np.testing.assert_allclose(b, a, rtol=0.0, atol=1e-9)
+
+
+def test_compiled_tick_reports_as_the_numpy_tick(models):
+    """Bad poses and a zero quaternion attractor raise the same named errors on both paths."""
+    from tpgmm_wbc.errors import NonFiniteError
+
+    xl, el, xr, er = measured()
+    for compiled in (True, False):
+        skill = BimanualSkill(models[2], *OBJECT, compiled=compiled)
+        with pytest.raises(NonFiniteError, match="right_position"):
+            skill.attractors(1.0, xl, el, np.array([0.0, np.nan, 0.0]), er)
+    # A product whose quaternion means are zero (Lambda = I, eta = 0, no moving share): the
+    # kernel leaves it to hand_targets_of_checked, which names the hand; the numpy path too.
+    from unittest import mock
+
+    skill = BimanualSkill(models[2], *OBJECT)
+    lam, eta, precision, p_mu, log_priors = skill._arms.moving_terms()
+    flat = (np.broadcast_to(np.eye(8), lam.shape).copy(), 0 * eta, 0 * precision, 0 * p_mu, log_priors)
+    with mock.patch.object(skill._arms, "moving_terms", return_value=flat):
+        with pytest.raises(InputError, match="left quaternion attractor"):
+            skill.attractors(1.0, xl, el, xr, er)
+    reference = BimanualSkill(models[2], *OBJECT, compiled=False)
+    zero = (np.zeros((2, 7)), np.broadcast_to(np.eye(7), (2, 7, 7)).copy())
+    with mock.patch.object(reference._arms, "step_moving_checked", return_value=zero):
+        with pytest.raises(InputError, match="left quaternion attractor"):
+            reference.attractors(1.0, xl, el, xr, er)
