@@ -268,10 +268,21 @@ class OnlineTPGMR:
         :func:`~tpgmm_wbc.learning.online_kernel.moving_step` (status 0: done, 1: the reference
         path must decide, 2: arguments not finite), ``W``, ``b`` with their dimensions read in
         the order ``columns``."""
-        W, b, x = (np.ascontiguousarray(a) for a in (W, b, x))
+        contiguous = np.ascontiguousarray  # the kernel is compiled for C-contiguous arrays
         n, n_out = x.shape[0], self.out_idx.size
         mean, covariance = np.empty((n, n_out)), np.empty((n, n_out, n_out))
-        status = moving_step(*self.moving_terms(), W, b, x, columns, NEAR, ACTIVE, BORDER, mean, covariance)
+        status = moving_step(
+            *self._kernel_terms,
+            contiguous(W),
+            contiguous(b),
+            contiguous(x),
+            columns,
+            NEAR,
+            ACTIVE,
+            BORDER,
+            mean,
+            covariance,
+        )
         return status, ((mean, covariance) if status == 0 else None)
 
     def step_moving_checked(self, W: np.ndarray, b: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

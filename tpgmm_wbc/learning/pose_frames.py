@@ -245,8 +245,9 @@ class PoseFrameBuilder:
         if p.ndim != 3 or p.shape[1:] != (n, 3) or q.shape != (p.shape[0], n, 4):
             raise ShapeError("positions, orientations", f"(P, {n}, 3) and (P, {n}, 4)", f"{p.shape} and {q.shape}")
         if self.compiled and p.shape[0] > 0:  # the kernel checks while it builds
-            A, b, valid = self._compiled(p, q, 2 * UNIT_ATOL)
-            if not valid:
+            A, b = np.empty((p.shape[0], self.dim, self.dim)), np.empty((p.shape[0], self.dim))
+            p, q = np.ascontiguousarray(p), np.ascontiguousarray(q)
+            if not pose_frames_into(p, q, self.offset, self.position, A, b, False, 2 * UNIT_ATOL):
                 raise InputError("positions, orientations", "finite positions and unit quaternions")
             return A, b
         norms = np.einsum("pni,pni->pn", q, q)
@@ -259,15 +260,11 @@ class PoseFrameBuilder:
         finite, unit quaternions): the per-tick path."""
         if not self.compiled:
             return self.build_checked_reference(p, q)
-        return self._compiled(p, q, np.inf)[:2]
-
-    def _compiled(self, p: np.ndarray, q: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray, bool]:
-        """``(A, b, valid)`` by :func:`pose_frames_into`."""
-        p, q = np.ascontiguousarray(p), np.ascontiguousarray(q)
-        frames = p.shape[0]
-        A, b = np.empty((frames, self.dim, self.dim)), np.empty((frames, self.dim))
-        valid = pose_frames_into(p, q, self.offset, self.position, A, b, False, tolerance)
-        return A, b, valid
+        A, b = np.empty((p.shape[0], self.dim, self.dim)), np.empty((p.shape[0], self.dim))
+        pose_frames_into(
+            np.ascontiguousarray(p), np.ascontiguousarray(q), self.offset, self.position, A, b, False, np.inf
+        )
+        return A, b
 
     def build_checked_reference(self, p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`build_checked` by one product with the table (the numpy reference)."""

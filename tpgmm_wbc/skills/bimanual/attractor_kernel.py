@@ -14,6 +14,8 @@ the skill (``BimanualSkill(compiled=False)``) is the reference.
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -23,6 +25,23 @@ from ...learning.pose_frames import pose_frame_into
 
 # Return values of attractors_into.
 DONE, REFERENCE_STEP, ZERO_QUATERNION = 0, 1, 2
+
+
+@numba.njit(cache=True, nogil=True)
+def poses_pass(xl: np.ndarray, el: np.ndarray, xr: np.ndarray, er: np.ndarray, margin: float) -> bool:
+    """Whether ``(3,)`` positions ``xl``, ``xr`` are finite (``|xl|^2 + |xr|^2`` is) and
+    ``(4,)`` quaternions ``el``, ``er`` have unit norms within ``margin`` (NaN fails): the
+    skill's fast acceptance of measured poses, in one call."""
+    unit = True
+    for e in (el, er):
+        squared = 0.0
+        for i in range(4):
+            squared += e[i] * e[i]
+        unit &= abs(math.sqrt(squared) - 1.0) <= margin
+    squared = 0.0
+    for i in range(3):
+        squared += xl[i] * xl[i] + xr[i] * xr[i]
+    return unit and math.isfinite(squared)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -57,7 +57,6 @@ unstable on our position-servoed joints: their lag enters the spring–damper lo
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from time import perf_counter
 from typing import TYPE_CHECKING
@@ -74,7 +73,7 @@ from ...learning.online import ACTIVE, BORDER, NEAR, OnlineTPGMR
 from ...learning.pose_frames import PoseFrameBuilder
 from ...learning.tpgmm import TPGMM
 from ..skill import Skill, TaskCommand
-from .attractor_kernel import DONE, ZERO_QUATERNION, attractors_into
+from .attractor_kernel import DONE, ZERO_QUATERNION, attractors_into, poses_pass
 from .coupling import HandCoupling
 from .layout import (
     LEFT_ORIENTATION,
@@ -170,9 +169,8 @@ def _checked_poses(
         poses = None
     if poses is not None and [v.shape for v in poses] == [(3,), (4,), (3,), (4,)]:
         xl, el, xr, er = poses
-        margin = 0.5 * quat.UNIT_ATOL  # NaN fails every comparison: the named checks report it
-        unit = abs(math.sqrt(float(el @ el)) - 1.0) <= margin and abs(math.sqrt(float(er @ er)) - 1.0) <= margin
-        if unit and math.isfinite(float(xl @ xl + xr @ xr)):
+        # NaN fails every comparison: the named checks report it
+        if poses_pass(xl, el, xr, er, 0.5 * quat.UNIT_ATOL):
             return xl, el, xr, er
     return (
         as_array(left_position, "left_position", (3,)),
