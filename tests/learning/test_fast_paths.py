@@ -358,7 +358,7 @@ def test_compiled_step_moving_hands_far_and_failing_cases_to_step():
     # terms) answers.
     lam, *rest = compiled.moving_terms()
     broken = (lam - 1e9 * np.eye(8),) + tuple(rest)
-    with mock.patch.object(compiled, "moving_terms", return_value=broken):
+    with mock.patch.object(compiled, "_kernel_terms", broken):
         status, out = compiled._compiled_step(W[:, :1], b[:, :1], np.full((2, 1), 2.0), np.arange(8))
         assert status == 1 and out is None
     with mock.patch.object(online, "moving_step", return_value=1):  # the kernel undecided: step's numbers
@@ -402,6 +402,8 @@ def test_moving_step_reports_what_it_cannot_decide():
         x_bad, W_bad = x.copy(), Wm.copy()
         x_bad[1, 0], W_bad[0, 0, 3, 4] = bad, bad
         assert run(x=x_bad) == 2 and run(W=W_bad) == 2
+    # arguments are checked before any model can hand over: model 0 far, model 1 not finite
+    assert run(x=np.array([[1e7], [np.nan]])) == 2
 
 
 def test_compiled_pose_frames_equal_the_table():

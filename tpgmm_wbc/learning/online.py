@@ -18,6 +18,11 @@ blocks, solves with ``Lambda_OO`` give
 
 which equals conditioning the moment form of the product. Only components with a
 non-negligible activation (see :data:`ACTIVE`) have their ``Lambda_OO`` inverted.
+
+With fixed frames (:meth:`OnlineTPGMR.fix_frames`) and a scalar input, a tick is one call of
+a compiled kernel (:func:`tpgmm_wbc.learning.online_kernel.moving_step`); the numpy code
+(``compiled=False``, and :meth:`OnlineTPGMR.step`) is its reference and decides wherever the
+kernel does not.
 """
 
 from __future__ import annotations

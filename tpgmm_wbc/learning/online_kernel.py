@@ -3,8 +3,8 @@ the frames (3.56) and GMR at one scalar input (3.41–3.46), for the fixed-frame
 (:meth:`~tpgmm_wbc.learning.online.OnlineTPGMR.step_moving_checked`).
 
 The same quantities as ``OnlineTPGMR._reproduce_moving`` (its numpy reference), per model
-and component, in explicit loops over the small matrices (``docs/method.md``, "Online
-TP-GMR"):
+and component, in explicit loops over the small matrices (``docs/method.md`` §3, "Per
+tick"):
 
 - the moving frames' share of the product in information form, ``W^T P_jk W`` and
   ``W^T (P_jk mu_jk + P_jk W b)``, added to the fixed frames' share (ridge included). Each
@@ -188,20 +188,25 @@ def moving_step(
     h = np.empty(k_count)
     means = np.empty((k_count, n_out))
     v = np.empty((k_count, n_out, n_out))  # V = L_OO^-1 of each component
+    finite = True  # every argument of every model, before any model may hand over to the reference
+    for bi in range(n):
+        finite &= math.isfinite(x[bi, 0])
+        for j in range(n_moving):
+            for g in range(D):
+                finite &= math.isfinite(b[bi, j, g])
+                for m in range(d):
+                    finite &= math.isfinite(W[bi, j, m, g])
+    if not finite:
+        return 2
     for bi in range(n):
         xb = x[bi, 0]
-        finite = math.isfinite(xb)
         for j in range(n_moving):
             for g in range(D):
                 column = columns[g]
                 origins[j, g] = b[bi, j, column]
-                finite &= math.isfinite(origins[j, g])
                 for m in range(d):
                     frames[j, m, g] = W[bi, j, m, column]
-                    finite &= math.isfinite(frames[j, m, g])
             pose[j] = _support(frames[j], lo[j], hi[j])
-        if not finite:
-            return 2
         # Pass 1, every component: the product, its factorisation and the activation (3.43).
         nearest = np.inf
         for k in range(k_count):

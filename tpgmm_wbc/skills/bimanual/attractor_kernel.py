@@ -1,8 +1,8 @@
 """Compiled per-tick attractors of both arms: steps 1–2 of
 :class:`tpgmm_wbc.skills.bimanual.skill.BimanualSkill` in one call.
 
-From the measured hand poses to both hands' attractors and covariances (``docs/method.md``,
-the bimanual skill): the measured quaternions get the sign nearest to the last attractors,
+From the measured hand poses to both hands' attractors and covariances (``docs/method.md``
+§4): the measured quaternions get the sign nearest to the last attractors,
 frame 1 "the other hand" (4.3.2) is built for each arm
 (:func:`tpgmm_wbc.learning.pose_frames.pose_frame_into`), both arms' products and GMRs run at
 the current time (3.56, 3.41–3.46, :func:`tpgmm_wbc.learning.online_kernel.moving_step`),
@@ -10,6 +10,11 @@ and each quaternion attractor is normalised, given the sign nearest to the measu
 orientation and its covariance mapped to rotation-vector coordinates, world axes
 (:func:`tpgmm_wbc.geometry.quaternion_kernels.tangent_covariance_into`). The numpy path of
 the skill (``BimanualSkill(compiled=False)``) is the reference.
+
+numba's on-disk cache of :func:`attractors_into` is keyed to this file only: after editing a
+kernel it calls (``learning/online_kernel.py``, ``learning/pose_frames.py``,
+``geometry/quaternion_kernels.py``) delete this package's ``__pycache__/*.nbi``, ``*.nbc``
+(or touch this file), or the old code keeps running.
 """
 
 from __future__ import annotations
