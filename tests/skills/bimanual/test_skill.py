@@ -280,6 +280,13 @@ def test_compiled_tick_reports_as_the_numpy_tick(models):
         skill = BimanualSkill(models[2], *OBJECT, compiled=compiled)
         with pytest.raises(NonFiniteError, match="right_position"):
             skill.attractors(1.0, xl, el, np.array([0.0, np.nan, 0.0]), er)
+        for t in (np.nan, np.inf):  # the kernel hands a time that is not finite to the numpy path
+            with pytest.raises(NonFiniteError, match="activations"):
+                skill.attractors(t, xl, el, xr, er)
+    # an absurd time: both paths give the far field's (overflowing) answer
+    far = [BimanualSkill(models[2], *OBJECT, compiled=c).attractors(1e300, xl, el, xr, er) for c in (True, False)]
+    for a, b in zip(*far):
+        np.testing.assert_array_equal(a.position, b.position)
     # A product whose quaternion means are zero (Lambda = I, eta = 0, no moving share): the
     # kernel leaves it to hand_targets_of_checked, which names the hand; the numpy path too.
     from unittest import mock
