@@ -186,8 +186,10 @@ class PoseFrameBuilder:
 
     The entries of ``A`` are linear in ``[1, q_i q_i^T, q_i]`` (``R(q)`` is a quadratic
     form in ``q``, ``Hplus(q)`` is linear), so all frames come out of one matrix product
-    with a table computed here once. Equivalent to :func:`pose_task_parameters`, without
-    its per-call validation beyond finiteness and unit norms.
+    with a table computed here once (the numpy reference), or of one compiled call
+    (:func:`pose_frames_into`, the default) writing the same entries. Equivalent to
+    :func:`pose_task_parameters`, without its per-call validation beyond finiteness and unit
+    norms.
 
     Args:
         n_blocks: poses per frame (2 for the bimanual model).
