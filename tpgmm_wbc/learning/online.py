@@ -18,6 +18,11 @@ blocks, solves with ``Lambda_OO`` give
 
 which equals conditioning the moment form of the product. Only components with a
 non-negligible activation (see :data:`ACTIVE`) have their ``Lambda_OO`` inverted.
+
+With fixed frames (:meth:`OnlineTPGMR.fix_frames`) and a scalar input, a tick is one call of
+a compiled kernel (:func:`tpgmm_wbc.learning.online_kernel.moving_step`); the numpy code
+(``compiled=False``, and :meth:`OnlineTPGMR.step`) is its reference and decides wherever the
+kernel does not.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ import numpy as np
 from ..errors import InputError, NonFiniteError, ShapeError, SingularMatrixError
 from .gaussian import FAR_FIELD, far_log_weights
 from .gmr import dims_complement
+from .online_kernel import moving_step
 from .tpgmm import PRODUCT_REG, TPGMM
 
 # Components with an activation below this fraction of the largest are left out of the
@@ -71,6 +77,9 @@ class OnlineTPGMR:
             set of array operations, each with its own frames and input.
         in_dims: input dimensions (e.g. ``(0,)`` for time).
         reg: ridge on the summed precision (as :data:`tpgmm_wbc.learning.tpgmm.PRODUCT_REG`).
+        compiled: :meth:`step_moving` by the compiled kernel
+            (:func:`tpgmm_wbc.learning.online_kernel.moving_step`) where it applies (a scalar
+            input, moving frames with ``D = d``); False: by its numpy reference.
 
     Use :meth:`step` every tick; or, when the last frames do not move (e.g. an object
     frame), :meth:`fix_frames` once and :meth:`step_moving` every tick, which takes only the
@@ -78,7 +87,13 @@ class OnlineTPGMR:
     fewer and larger array operations; :meth:`step` is its reference).
     """
 
-    def __init__(self, model: TPGMM | Sequence[TPGMM], in_dims: object = (0,), reg: float = PRODUCT_REG):
+    def __init__(
+        self,
+        model: TPGMM | Sequence[TPGMM],
+        in_dims: object = (0,),
+        reg: float = PRODUCT_REG,
+        compiled: bool = True,
+    ):
         self.batched = not isinstance(model, TPGMM)
         models = list(model) if self.batched else [model]
         if not models or not all(isinstance(m, TPGMM) for m in models):
@@ -128,6 +143,9 @@ class OnlineTPGMR:
         self._bordered[..., self.dim + 1 :, :n_out] = np.eye(n_out)
         self._bordered[..., self.dim :, self.dim :] = BORDER * np.eye(1 + n_out)
         self._fixed: tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
+        self.compiled = bool(compiled)
+        self._identity = np.arange(self.dim)  # the kernel's columns for frames already in order
+        self._kernel_terms: tuple[np.ndarray, ...] | None = None
 
     def step(self, A_pinv: object, b: object, x_in: object) -> tuple[np.ndarray, np.ndarray]:
         """Reproduce at one tick.
@@ -151,11 +169,11 @@ class OnlineTPGMR:
         return (mean, covariance) if self.batched else (mean[0], covariance[0])
 
     def _batched_arguments(
-        self, A_pinv: object, b: object, x_in: object, frames: int, D: int | None
+        self, A_pinv: object, b: object, x_in: object, frames: int, D: int | None, check_finite: bool = True
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(W (B, frames, d, D), b (B, frames, D), x (B, |I|))`` of :meth:`step`'s arguments
-        for ``frames`` frames (``D`` None: any global dimension), checked for shape and
-        finiteness (``B = 1`` for one model)."""
+        for ``frames`` frames (``D`` None: any global dimension), checked for shape and (unless
+        ``check_finite`` is False) finiteness (``B = 1`` for one model)."""
         W = np.asarray(A_pinv, dtype=float)
         b = np.asarray(b, dtype=float)
         x = np.asarray(x_in, dtype=float)
@@ -179,7 +197,7 @@ class OnlineTPGMR:
                 f"({batch}{frames}, {self.dim}, {size}), ({batch}{frames}, {size}), ({batch}{self.in_idx.size},)",
                 f"{W.shape}, {b.shape}, {x.shape}",
             )
-        if not (np.isfinite(W).all() and np.isfinite(b).all() and np.isfinite(x).all()):
+        if check_finite and not (np.isfinite(W).all() and np.isfinite(b).all() and np.isfinite(x).all()):
             raise InputError("A_pinv, b, x_in", "finite values")
         return (W, b, x) if self.batched else (W[None], b[None], x[None])
 
@@ -217,6 +235,11 @@ class OnlineTPGMR:
         moving = self._precision[:, : self.n_frames - fixed]
         rows = moving.reshape(n, self.n_frames - fixed, moving.shape[2] * self.dim, self.dim)
         self._fixed = (lam, eta, rows, (W, b))
+        # The kernel's operands, C-contiguous once here rather than per tick.
+        self._kernel_terms = tuple(
+            np.ascontiguousarray(a)
+            for a in (lam, eta, moving, self._p_mu[:, : self.n_frames - fixed], self._log_priors)
+        )
 
     def step_moving(self, A_pinv: object, b: object, x_in: object) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`step` with the frames fixed by :meth:`fix_frames` and the first ``M = P - F``
@@ -229,9 +252,43 @@ class OnlineTPGMR:
         if self._fixed is None:
             raise InputError("fix_frames", "a call before step_moving")
         _, _, rows, (W_fixed, _) = self._fixed
-        W, b, x = self._batched_arguments(A_pinv, b, x_in, rows.shape[1], W_fixed.shape[-1])
-        mean, covariance = self.step_moving_checked(W[..., self._order], b[..., self._order], x)
+        D = W_fixed.shape[-1]
+        compiled = self.compiled and self.kernel_applies(D)
+        # The kernel checks finiteness itself (and reorders the dimensions while it reads).
+        W, b, x = self._batched_arguments(A_pinv, b, x_in, rows.shape[1], D, check_finite=not compiled)
+        out = None
+        if compiled:
+            status, out = self._compiled_step(W, b, x, self._order)
+            if status == 2:
+                raise InputError("A_pinv, b, x_in", "finite values")
+        if out is None:
+            out = self.step_moving_checked(W[..., self._order], b[..., self._order], x)
+        mean, covariance = out
         return (mean, covariance) if self.batched else (mean[0], covariance[0])
+
+    def _compiled_step(
+        self, W: np.ndarray, b: np.ndarray, x: np.ndarray, columns: np.ndarray
+    ) -> tuple[int, tuple[np.ndarray, np.ndarray] | None]:
+        """``(status, (mean, covariance) or None)`` of
+        :func:`~tpgmm_wbc.learning.online_kernel.moving_step` (status 0: done, 1: the reference
+        path must decide, 2: arguments not finite), ``W``, ``b`` with their dimensions read in
+        the order ``columns``."""
+        contiguous = np.ascontiguousarray  # the kernel is compiled for C-contiguous arrays
+        n, n_out = x.shape[0], self.out_idx.size
+        mean, covariance = np.empty((n, n_out)), np.empty((n, n_out, n_out))
+        status = moving_step(
+            *self._kernel_terms,
+            contiguous(W),
+            contiguous(b),
+            contiguous(x),
+            columns,
+            NEAR,
+            ACTIVE,
+            BORDER,
+            mean,
+            covariance,
+        )
+        return status, ((mean, covariance) if status == 0 else None)
 
     def step_moving_checked(self, W: np.ndarray, b: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`step_moving` of checked arguments, for a per-tick caller that builds them:
@@ -240,11 +297,29 @@ class OnlineTPGMR:
         Returns ``(mean (B, O), covariance (B, O, O))``."""
         lam_fixed, eta_fixed, rows, (W_fixed, b_fixed) = self._fixed
         with np.errstate(over="ignore", invalid="ignore"):
-            out = self._reproduce_moving(W, b, x, lam_fixed, eta_fixed, rows)
+            if self.compiled and self.kernel_applies(W.shape[-1]):
+                out = self._compiled_step(W, b, x, self._identity)[1]
+            else:
+                out = self._reproduce_moving(W, b, x, lam_fixed, eta_fixed, rows)
             if out is None:  # far inputs, or not finite: the reference path handles or reports them
                 b_all = np.concatenate([b, b_fixed], 1)[..., np.argsort(self._order)]  # _reproduce orders b itself
                 out = self._reproduce(np.concatenate([W, W_fixed], 1), b_all, x)
         return out
+
+    def kernel_applies(self, D: int) -> bool:
+        """Whether :func:`~tpgmm_wbc.learning.online_kernel.moving_step` serves moving frames
+        of global dimension ``D``: a scalar input and ``D = d``."""
+        return self.in_idx.size == 1 and D == self.dim
+
+    def moving_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The operands of :func:`~tpgmm_wbc.learning.online_kernel.moving_step` set by
+        :meth:`fix_frames`, for a compiled caller: the fixed frames' ``Lambda (B, K, D, D)``
+        (ridge included) and ``eta (B, K, D)``, the moving frames' local precisions
+        ``(B, M, K, d, d)`` and ``P mu (B, M, K, d)``, and the log-priors ``(B, K)``; global
+        dimensions in the order :attr:`order`, C-contiguous. Not to be modified."""
+        if self._kernel_terms is None:
+            raise InputError("fix_frames", "a call before step_moving")
+        return self._kernel_terms
 
     @property
     def order(self) -> np.ndarray:
