@@ -52,11 +52,13 @@ def check_unit(q: object, name: str = "q", atol: float = UNIT_ATOL) -> np.ndarra
         QuaternionError: if some ``| |q| - 1 | > atol``; the message gives the first
             offending index and its norm.
     """
-    array = as_array(q, name, (..., 4))
-    if array.shape == (4,):  # one quaternion (every control tick): the norm without numpy's reductions
-        w, x, y, z = array.tolist()
+    if type(q) is np.ndarray and q.shape == (4,) and q.dtype == np.float64:
+        # One float quaternion (every control tick): the norm without numpy's reductions.
+        # NaN or infinity fail the comparison and go the checked way below, which names them.
+        w, x, y, z = q.tolist()
         if abs(math.sqrt(w * w + x * x + y * y + z * z) - 1.0) <= atol:
-            return array
+            return q
+    array = as_array(q, name, (..., 4))
     deviation = np.abs(np.linalg.norm(array, axis=-1) - 1.0)
     if deviation.size and deviation.max() > atol:
         index = np.unravel_index(int(np.argmax(deviation > atol)), deviation.shape)

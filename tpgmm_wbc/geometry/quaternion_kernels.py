@@ -114,6 +114,10 @@ def exp(n: np.ndarray) -> np.ndarray:
 
 def to_matrix(e: np.ndarray) -> np.ndarray:
     """Rotation matrices ``(..., 3, 3)`` of unit quaternions ``(..., 4)`` (not checked)."""
+    if e.shape == (4,):  # one quaternion (a control tick's target): one compiled call
+        out = np.empty((3, 3))
+        _to_matrix_into(e, out)
+        return out
     w, x, y, z = e[..., 0], e[..., 1], e[..., 2], e[..., 3]
     xx, yy, zz = x * x, y * y, z * z
     xy, xz, yz = x * y, x * z, y * z
@@ -125,6 +129,18 @@ def to_matrix(e: np.ndarray) -> np.ndarray:
     out[..., 1, 0], out[..., 1, 1], out[..., 1, 2] = 2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)
     out[..., 2, 0], out[..., 2, 1], out[..., 2, 2] = 2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _to_matrix_into(e: np.ndarray, out: np.ndarray) -> None:
+    """:func:`to_matrix` of one quaternion ``(4,)`` into ``out`` ``(3, 3)``, the same arithmetic."""
+    w, x, y, z = e[0], e[1], e[2], e[3]
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    out[0, 0], out[0, 1], out[0, 2] = 1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)
+    out[1, 0], out[1, 1], out[1, 2] = 2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)
+    out[2, 0], out[2, 1], out[2, 2] = 2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)
 
 
 def integrate(e: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:

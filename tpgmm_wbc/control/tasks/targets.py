@@ -16,6 +16,8 @@ def as_orientation(value: object, name: str) -> np.ndarray:
     Raises:
         ShapeError, NonFiniteError, QuaternionError: malformed or not a rotation.
     """
+    if type(value) is np.ndarray and value.shape == (4,):  # the per-tick case: check_unit checks it all
+        return quat.check_unit(value, name)
     array = as_array(value, name)
     if array.shape == (4,):
         return quat.check_unit(array, name)
