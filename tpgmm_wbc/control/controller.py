@@ -44,6 +44,9 @@ class Controller:
         damping: lambda >= 0 added to the Hessian diagonal of every QP (mink's default 1e-12).
         backend: kinematics backend of a new ControlModel (``"pinocchio"`` or ``"mujoco"``).
         profile: record per-tick timings in :attr:`SolveResult.timings`.
+        fused: build the soft priorities' objective with the compiled per-task kernels
+            (default); False runs the reference numpy path (the same QP, summed in another
+            order: tests/control/test_fused_objective.py compares them).
 
     Raises:
         TaskDefinitionError, LimitDefinitionError, SolverError, UnknownFrameError: at
@@ -61,6 +64,7 @@ class Controller:
         backend: str = "pinocchio",
         solver_options: dict | None = None,
         profile: bool = False,
+        fused: bool = True,
     ):
         self.model = robot if isinstance(robot, ControlModel) else ControlModel(robot, backend)
         self.priority = tasks if isinstance(tasks, Priority) else SoftPriority(tasks)
@@ -85,6 +89,8 @@ class Controller:
                 "a priority scheme that supports bounds and inequalities (null-space projection does not)",
                 type(self.priority).__name__,
             )
+        self.fused = bool(fused)
+        self.priority.fused = self.fused
         self.priority.bind(self.model)
         for limit in self.limits:
             limit.bind(self.model)

@@ -21,9 +21,7 @@ from ..errors import InputError
 from ..geometry import se3 as lie
 from ..robots import JointLimits, Robot
 from ..robots.errors import UnknownFrameError
-
-# Reorders Pinocchio's SE3ToXYZQUAT output into mink's wxyz_xyz.
-_XYZQUAT_TO_WXYZ_XYZ = np.array([6, 3, 4, 5, 0, 1, 2])
+from .kinematics_kernels import gather, gather_columns, place_frame
 
 
 class ControlModel:
@@ -76,9 +74,11 @@ class ControlModel:
         if backend == "pinocchio":
             self._pin_model = robot.pin_model
             self._pin_data = self._pin_model.createData()
-            self._pin_v_index = np.asarray(jm.pin_v_index)
+            self._pin_v_index = np.ascontiguousarray(jm.pin_v_index, dtype=np.int64)
             # Pinocchio columns of canonical columns 3.. (base angular, then the joints)
-            self._pin_joint_v = np.concatenate([np.arange(3, 6), self._pin_v_index]) if self.floating else None
+            self._pin_joint_v = (
+                np.concatenate([np.arange(3, 6), self._pin_v_index]).astype(np.int64) if self.floating else None
+            )
             self._q_pin = np.zeros(jm.pin_nq)
             self._q_to_pin = self._pin_gather(jm)
             self._world_inertia = self._pin_model.inertias[0]
@@ -112,7 +112,8 @@ class ControlModel:
         if jm.floating:
             index[:7] = (0, 1, 2, 4, 5, 6, 3)
         index[np.asarray(jm.pin_q_index)] = jm.n_base_q + np.arange(len(jm.pin_q_index))
-        return index if jm.pin_nq == jm.nq and np.array_equal(np.sort(index), np.arange(jm.nq)) else None
+        permutation = jm.pin_nq == jm.nq and np.array_equal(np.sort(index), np.arange(jm.nq))
+        return index.astype(np.int64) if permutation else None
 
     # -- frames ---------------------------------------------------------------------------
 
@@ -182,7 +183,7 @@ class ControlModel:
         if self.backend == "pinocchio":
             qp = self._q_pin
             if self._q_to_pin is not None:
-                np.take(q, self._q_to_pin, out=qp)
+                gather(q, self._q_to_pin, qp)
             elif self.floating:
                 qp[:3] = q[:3]
                 qp[3:6] = q[4:7]
@@ -201,11 +202,14 @@ class ControlModel:
         ident = self._ids[handle]
         if self.backend == "pinocchio":
             placement = pin.updateFramePlacement(self._pin_model, self._pin_data, ident)
-            # [x, y, z, qx, qy, qz, qw] -> [w, x, y, z, px, py, pz] (a copy: the bindings'
-            # arrays are views into the data). The SE(3) log and jlog ignore the sign of q.
-            self._poses[handle] = pin.SE3ToXYZQUAT(placement)[_XYZQUAT_TO_WXYZ_XYZ]
-            self._pose_stamp[handle] = self._stamp
-            self._rotation_stamp[handle] = -1  # rotation and position copied on demand
+            # New arrays every update (a caller may keep last tick's): the pose wxyz_xyz with
+            # the quaternion of SE3ToXYZQUAT (Eigen's conversion), the rotation and position.
+            pose, rotation, position = np.empty(7), np.empty((3, 3)), np.empty(3)
+            place_frame(placement.homogeneous, pose, rotation, position)
+            self._poses[handle] = pose
+            self._rotations[handle] = rotation
+            self._positions[handle] = position
+            self._pose_stamp[handle] = self._rotation_stamp[handle] = self._stamp
             return
         if self._is_site[handle]:
             rotation = self._mj_data.site_xmat[ident].reshape(3, 3).copy()
@@ -218,15 +222,6 @@ class ControlModel:
         self._poses[handle] = lie.pose_from_matrix(rotation, position)
         self._pose_stamp[handle] = self._rotation_stamp[handle] = self._stamp
 
-    def _place_matrices(self, handle: int) -> None:
-        if self._pose_stamp[handle] != self._stamp:
-            self._place(handle)
-        if self._rotation_stamp[handle] != self._stamp:
-            placement = self._pin_data.oMf[self._ids[handle]]  # placed this tick by _place
-            self._rotations[handle] = np.array(placement.rotation, order="C")
-            self._positions[handle] = np.array(placement.translation)
-            self._rotation_stamp[handle] = self._stamp
-
     def frame_pose(self, handle: int) -> np.ndarray:
         """World pose ``wxyz_xyz`` (7,) of a frame (do not modify)."""
         if self._pose_stamp[handle] != self._stamp:
@@ -236,13 +231,13 @@ class ControlModel:
     def frame_rotation(self, handle: int) -> np.ndarray:
         """World rotation (3, 3) of a frame (do not modify)."""
         if self._rotation_stamp[handle] != self._stamp:
-            self._place_matrices(handle)
+            self._place(handle)
         return self._rotations[handle]
 
     def frame_position(self, handle: int) -> np.ndarray:
         """World position (3,) m of a frame origin (do not modify)."""
         if self._rotation_stamp[handle] != self._stamp:
-            self._place_matrices(handle)
+            self._place(handle)
         return self._positions[handle]
 
     def frame_jacobian(self, handle: int) -> np.ndarray:
@@ -256,9 +251,9 @@ class ControlModel:
             if self.floating:
                 # Pinocchio's base columns are the base-frame twist; ours take the linear part
                 # in world: J[:, :3] R_b^T, here exactly [I; 0] (R_b R_b^T), set at creation.
-                jac.take(self._pin_joint_v, axis=1, out=out[:, 3:])
+                gather_columns(jac, self._pin_joint_v, out, 3)
             else:
-                jac.take(self._pin_v_index, axis=1, out=out)
+                gather_columns(jac, self._pin_v_index, out, 0)
         else:
             if self._is_site[handle]:
                 mujoco.mj_jacSite(self._mj_model, self._mj_data, self._jacp, self._jacr, ident)
@@ -280,12 +275,10 @@ class ControlModel:
             if self.floating:
                 # base linear columns, the base-frame velocity -> world velocity: J[:3, :3] R_b^T
                 # = R_f^T R_b R_b^T = R_f^T, and J[3:, :3] = 0 (set at creation)
-                if self._pose_stamp[handle] != self._stamp:
-                    self._place(handle)
-                out[:3, :3] = self._pin_data.oMf[self._ids[handle]].rotation.T
-                jac.take(self._pin_joint_v, axis=1, out=out[:, 3:])
+                out[:3, :3] = self.frame_rotation(handle).T
+                gather_columns(jac, self._pin_joint_v, out, 3)
             else:
-                jac.take(self._pin_v_index, axis=1, out=out)
+                gather_columns(jac, self._pin_v_index, out, 0)
         else:
             world = self.frame_jacobian(handle)
             rotation_t = self.frame_rotation(handle).T

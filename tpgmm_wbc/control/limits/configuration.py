@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..bounds_kernels import assign_position_bounds
 from ..errors import LimitDefinitionError
 from ..tasks.task import index_or_slice
 from .limit import BoxLimit
@@ -29,6 +30,8 @@ class ConfigurationLimit(BoxLimit):
     """
 
     name = "configuration"
+    #: assign_bounds by one compiled call (False: the numpy reference, the same operations).
+    compiled = True
 
     def __init__(self, gain: float = 0.95, margin: float = 0.0, joints: Sequence[str] | None = None):
         if not 0.0 < gain <= 1.0:
@@ -56,10 +59,27 @@ class ConfigurationLimit(BoxLimit):
         # every joint limited and contiguous: assign_bounds writes without intersecting
         self._covers_joints = isinstance(self._v_index, slice) and len(index) == len(model.joint_map.joint_names)
         self._base = slice(0, model.n_base_v) if model.n_base_v else None  # the unlimited base
+        if self._covers_joints:  # the compiled assign_bounds: contiguous starts in q and v
+            self._q_start, self._v_start = model.n_base_q + int(index[0]), model.n_base_v + int(index[0])
+            self._lower = np.ascontiguousarray(lower, dtype=float)
+            self._upper = np.ascontiguousarray(upper, dtype=float)
 
     def assign_bounds(self, model: ControlModel, dt: float, lower: np.ndarray, upper: np.ndarray) -> None:
         if not self._covers_joints:
             return super().assign_bounds(model, dt, lower, upper)
+        if self.compiled:
+            assign_position_bounds(
+                model.q,
+                self._q_start,
+                self._lower,
+                self._upper,
+                self.gain / dt,
+                self._v_start,
+                model.n_base_v,
+                lower,
+                upper,
+            )
+            return None
         q = model.q[self._q_index]
         scale = self.gain / dt
         v = self._v_index

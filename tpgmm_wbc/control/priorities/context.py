@@ -4,7 +4,11 @@
 
 built as ``H = R^T R`` from the stacked weighted rows ``R = [F_1 J_1; F_2 J_2; ...]``
 (``F_k^T F_k = W_k``) and ``c = -R^T r`` with ``r = [F_1 b_1; ...]`` (one product for all
-tasks, as mink does). Buffers are allocated once per task list.
+tasks, as mink does): the reference path. The fused path (``fused=True``, the soft
+priorities' default) adds each task's term to ``H`` and ``c`` in place with one compiled call
+per built-in task (:mod:`tpgmm_wbc.control.objective_kernels`; any other task through its
+``weighted_rows`` and one compiled accumulation): the same terms, summed in another order.
+Buffers are allocated once per task list.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..objective_kernels import add_diagonal, start
 from ..solvers import QPSolution, QPSolver
 
 if TYPE_CHECKING:
@@ -32,11 +37,14 @@ class Objective:
         fuse_constant: add tasks whose Jacobian does not depend on q (posture) through a
             cached ``J^T W J`` and ``J^T W`` instead of stacking their rows (then ``rows``
             holds only the other tasks' rows; strict stacks need every row and pass False).
+        fused: add each task's term in place (:meth:`Task.add_term`) instead of one product
+            of the stacked rows (the reference path); only with ``fuse_constant``.
     """
 
-    def __init__(self, tasks: Sequence[Task], nv: int, fuse_constant: bool = False):
+    def __init__(self, tasks: Sequence[Task], nv: int, fuse_constant: bool = False, fused: bool = False):
         self.tasks = list(tasks)
         self.nv = nv
+        self.fused = bool(fused and fuse_constant)
         self._varying = [t for t in self.tasks if t.jacobian_varies or not fuse_constant]
         self._constant = [t for t in self.tasks if not (t.jacobian_varies or not fuse_constant)]
         offset = sum(task.dim for task in self._varying)
@@ -57,17 +65,59 @@ class Objective:
         self._constant_H = np.zeros((nv, nv))
         self._constant_maps: list[np.ndarray] = [np.zeros((nv, t.dim)) for t in self._constant]
         self._scratch = np.zeros(nv)
+        self._columns = np.zeros(nv, dtype=np.int64)  # scratch of the kernels
+        # constant tasks with a compiled share of c (posture), else None
+        self._constant_fused = [getattr(t, "add_constant_rhs", None) for t in self._constant]
 
     def _refresh_constant(self) -> None:
         self._constant_H[:] = 0.0
         for i, task in enumerate(self._constant):
             weighted = task.effective_factor() @ task.jacobian
             self._constant_H += weighted.T @ weighted
-            self._constant_maps[i] = weighted.T @ task.effective_factor()
+            self._constant_maps[i] = np.ascontiguousarray(weighted.T @ task.effective_factor())
             self._constant_key[i] = (task.effective_factor(), task.jacobian)
 
     def assemble(self, model: ControlModel, dt: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
         """``(H (nv, nv), c (nv,))`` at the model's configuration (buffers reused)."""
+        if self.fused:
+            return self._assemble_fused(model, dt, damping)
+        return self.assemble_reference(model, dt, damping)
+
+    def _assemble_fused(self, model: ControlModel, dt: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
+        H, c, columns = self.H, self.c, self._columns
+        mu = damping
+        if self._constant:
+            for i, task in enumerate(self._constant):
+                key = self._constant_key[i]
+                if key is None or key[0] is not task.effective_factor() or key[1] is not task.jacobian:
+                    self._refresh_constant()  # a weight (or a task's matrix) was replaced
+                    break
+            start(H, self._constant_H, c)
+            for i, task in enumerate(self._constant):
+                fused = self._constant_fused[i]
+                if fused is not None:
+                    fused(model, dt, self._constant_maps[i], c)
+                    b = task.target_velocity
+                else:
+                    jac, b = task.compute(model, dt)
+                    if jac is not self._constant_key[i][1]:  # compute replaced its matrix
+                        self._refresh_constant()
+                        np.copyto(H, self._constant_H)
+                    np.dot(self._constant_maps[i], b, out=self._scratch)
+                    c -= self._scratch
+                if task.lm_damping > 0.0:
+                    weighted = task.effective_factor() @ b
+                    mu += task.lm_damping * dt * dt * float(weighted @ weighted)
+        else:
+            H.fill(0.0)
+            c.fill(0.0)
+        for task, task_rows, task_rhs in self._blocks:
+            mu += task.add_term(model, dt, task_rows, task_rhs, H, c, columns)
+        add_diagonal(H, mu)
+        return H, c
+
+    def assemble_reference(self, model: ControlModel, dt: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
+        """The reference assembly: every task's ``weighted_rows``, then ``H = R^T R`` (one product)."""
         rows, rhs, H, c = self.rows, self.rhs, self.H, self.c
         mu = damping
         for task, task_rows, task_rhs in self._blocks:

@@ -32,6 +32,9 @@ class Priority(ABC):
 
     #: Whether the scheme supports inequality and box limits.
     supports_inequalities = True
+    #: Whether the objective is assembled by the compiled per-task path (soft priorities;
+    #: False: the reference numpy path). Set by the controller before :meth:`bind`.
+    fused = True
 
     def __init__(self, levels: list[list[Task]]):
         self.levels = levels

@@ -47,7 +47,7 @@ class SoftPriority(Priority):
         super().__init__([check_tasks(tasks, "tasks")])
 
     def _allocate(self, model: ControlModel) -> None:
-        self._objective = Objective(self.levels[0], model.nv, fuse_constant=True)
+        self._objective = Objective(self.levels[0], model.nv, fuse_constant=True, fused=self.fused)
 
     def solve(self, ctx: QPContext) -> Outcome:
         H, c = self._objective.assemble(ctx.model, ctx.dt, ctx.damping)

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dposv
 
+from ..bounds_kernels import accept_within_bounds
+
 # The unconstrained optimum is accepted when it is within this distance (rad/s) of the
 # bounds, then clipped onto them: a joint resting on its limit (bound 0) with an optimum of
 # +-1e-17 there is the QP's optimum to rounding (a strict test would send it to the backend).
@@ -107,6 +109,8 @@ class QPSolver(ABC):
         _, x, info = dposv(H, c)
         if info != 0:
             return None
+        if lower is not None and upper is not None:  # one compiled test (the numpy one below)
+            return x if accept_within_bounds(x, lower, upper, True, _TOLERANCE) else None
         np.negative(x, out=x)
         if lower is not None and not (lower <= x).all():
             if not (lower - _TOLERANCE <= x).all():

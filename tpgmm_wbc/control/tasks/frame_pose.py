@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...geometry import se3 as lie
+from ..objective_kernels import pose_term
 from .pose_target import PoseTargetTask
 from .targets import block_rotation
 from .task import require_target
@@ -15,6 +16,8 @@ if TYPE_CHECKING:
     from ..model import ControlModel
 
 _EYE6 = np.eye(6)
+_EYE3 = np.eye(3)
+_ZERO6 = np.zeros(6)
 
 
 class FramePoseTask(PoseTargetTask):
@@ -50,6 +53,10 @@ class FramePoseTask(PoseTargetTask):
         self._handle = -1
         self._unit_key: np.ndarray | None = None  # the factor _unit was computed for
         self._unit = False
+        # scratch of the fused term (add_term): relative pose, jlog, F jlog
+        self._relative = np.zeros(7)
+        self._jlog = np.zeros((6, 6))
+        self._weighted_jlog = np.zeros((6, 6))
         super().__init__(weight_axes, weight, gain, lm_damping, name or f"pose:{frame}")
 
     def bind(self, model: ControlModel) -> None:
@@ -104,6 +111,54 @@ class FramePoseTask(PoseTargetTask):
             rhs *= gain
         if self._feedforward is not None:
             rhs += factor @ (jlog @ (block_rotation(model.frame_rotation(handle).T) @ self._feedforward))
+        if self._lm_damping > 0.0:
+            return self._lm_damping * dt * dt * float(rhs @ rhs)
+        return 0.0
+
+    def add_term(
+        self,
+        model: ControlModel,
+        dt: float,
+        rows: np.ndarray,
+        rhs: np.ndarray,
+        H: np.ndarray,
+        c: np.ndarray,
+        columns: np.ndarray,
+    ) -> float:
+        # Fused path: error, rows, rhs and the H, c update in one kernel; the numbers of
+        # weighted_rows (the reference) up to the order of the sums.
+        require_target(self, self.target)
+        handle = self._handle
+        pose = model.frame_pose(handle)
+        jacobian = model.frame_jacobian_local(handle)
+        factor = self._effective
+        unit = self._unit_factor(factor)
+        gain = -(1.0 / dt if self._gain is None else self._gain)
+        feedforward = self._feedforward
+        if feedforward is None:
+            feedforward, rotation, has_feedforward = _ZERO6, _EYE3, False
+        else:
+            rotation, has_feedforward = model.frame_rotation(handle), True
+        pose_term(
+            self.target,
+            pose,
+            jacobian,
+            factor,
+            unit,
+            gain,
+            feedforward,
+            rotation,
+            has_feedforward,
+            self._relative,
+            self.error,
+            self._jlog,
+            self._weighted_jlog,
+            rows,
+            rhs,
+            H,
+            c,
+            columns,
+        )
         if self._lm_damping > 0.0:
             return self._lm_damping * dt * dt * float(rhs @ rhs)
         return 0.0

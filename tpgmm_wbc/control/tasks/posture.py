@@ -9,6 +9,7 @@ import numpy as np
 
 from ...checks import as_array
 from ..errors import TaskDefinitionError
+from ..objective_kernels import constant_rhs
 from .task import Task, index_or_slice, require_target
 
 if TYPE_CHECKING:
@@ -47,6 +48,7 @@ class PostureTask(Task):
         self.target: np.ndarray | None = None
         self._pending_weight = weight
         self._q_index = np.zeros(0, dtype=int)
+        self._q_array = np.zeros(0, dtype=np.int64)  # the same indices, for the kernel
         super().__init__(len(joints) if joints else 1, weight, gain, lm_damping, name or "posture")
 
     def bind(self, model: ControlModel) -> None:
@@ -60,6 +62,7 @@ class PostureTask(Task):
             self.set_weight(self._pending_weight)
         super().bind(model)
         self._q_index = index_or_slice(model.n_base_q + indices)
+        self._q_array = np.ascontiguousarray(model.n_base_q + indices, dtype=np.int64)
         self.jacobian[:] = 0.0
         self.jacobian[np.arange(self.dim), model.n_base_v + indices] = 1.0
 
@@ -89,3 +92,23 @@ class PostureTask(Task):
         require_target(self, self.target)
         np.subtract(model.q[self._q_index], self.target, out=self.error)
         return None
+
+    def add_constant_rhs(self, model: ControlModel, dt: float, c_map: np.ndarray, c: np.ndarray) -> None:
+        """Fused path: refresh ``error`` and ``target_velocity`` and subtract ``c_map b`` from
+        ``c`` (nv,), ``c_map`` (nv, k) the cached ``J^T W`` (the reference: ``compute`` and a
+        product)."""
+        require_target(self, self.target)
+        gain = -(1.0 / dt if self._gain is None else self._gain)
+        feedforward = self._feedforward
+        constant_rhs(
+            model.q,
+            self._q_array,
+            self.target,
+            gain,
+            self.target if feedforward is None else feedforward,
+            feedforward is not None,
+            self.error,
+            self.target_velocity,
+            c_map,
+            c,
+        )

@@ -31,6 +31,7 @@ import numpy as np
 
 from ...checks import as_array
 from ..errors import TargetNotSetError, TaskDefinitionError
+from ..objective_kernels import add_rows
 from ..weights import precision_factor, weight_and_factor
 
 if TYPE_CHECKING:
@@ -198,6 +199,27 @@ class Task(ABC):
         if self._lm_damping > 0.0:
             return self._lm_damping * dt * dt * float(rhs @ rhs)
         return 0.0
+
+    def add_term(
+        self,
+        model: ControlModel,
+        dt: float,
+        rows: np.ndarray,
+        rhs: np.ndarray,
+        H: np.ndarray,
+        c: np.ndarray,
+        columns: np.ndarray,
+    ) -> float:
+        """Add this task's ``J^T W J`` to ``H`` (nv, nv) and ``-J^T W b`` to ``c`` (nv,) in place
+        (the fused objective); return the LM damping term, as :meth:`weighted_rows`.
+
+        ``rows`` (m, nv) and ``rhs`` (m,) receive ``F J`` and ``F b``; ``columns`` (nv,) int64
+        is scratch. This generic path (any task) is :meth:`weighted_rows` followed by one
+        compiled accumulation; built-in tasks override it with one kernel call.
+        """
+        mu = self.weighted_rows(model, dt, rows, rhs)
+        add_rows(rows, rhs, H, c, columns)
+        return mu
 
     def effective_factor(self) -> np.ndarray:
         """Factor applied to this tick's rows (the weight's, or rotated into the error's axes)."""

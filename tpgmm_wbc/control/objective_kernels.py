@@ -1,0 +1,186 @@
+"""Compiled (numba) terms of the IK QP objective (eq. 3.61 weighted, §6.2.1; docs/method.md §7).
+
+A task's term ``1/2 || J v - b ||^2_W`` adds ``J^T W J`` to the Hessian ``H`` and
+``-J^T W b`` to ``c``; with the factor ``F`` (``F^T F = W``) and the weighted rows
+``R = F J``, ``r = F b``, that is ``H += R^T R`` and ``c -= R^T r``. The reference path
+(:class:`tpgmm_wbc.control.priorities.context.Objective` with ``fused=False``) stacks every
+task's rows and forms ``R^T R`` in one BLAS product; these kernels add each built-in task's
+term in place instead, in one call per task, with the same numbers up to the order of the
+floating-point sums (tests/control/test_fused_objective.py compares both).
+
+Shapes: ``nv`` velocity coordinates, ``H`` (nv, nv) and ``c`` (nv,) C-contiguous float64,
+updated in place; every other array float64 of the documented shape.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..geometry.se3_kernels import inverse_multiply_into, log_jlog_into
+
+__all__ = ["add_diagonal", "add_rows", "constant_rhs", "pose_term", "start"]
+
+
+@numba.njit(cache=True, nogil=True)
+def start(H: np.ndarray, constant_H: np.ndarray, c: np.ndarray) -> None:
+    """``H = constant_H`` (the cached ``sum J^T W J`` of the q-independent tasks), ``c = 0``."""
+    n = H.shape[0]
+    for i in range(n):
+        c[i] = 0.0
+        for j in range(n):
+            H[i, j] = constant_H[i, j]
+
+
+@numba.njit(cache=True, nogil=True)
+def add_diagonal(H: np.ndarray, mu: float) -> None:
+    """``H += mu I`` (the damping lambda and the tasks' LM terms)."""
+    for i in range(H.shape[0]):
+        H[i, i] += mu
+
+
+@numba.njit(cache=True, nogil=True)
+def add_rows(rows: np.ndarray, rhs: np.ndarray, H: np.ndarray, c: np.ndarray, columns: np.ndarray) -> None:
+    """``H += R^T R`` and ``c -= R^T r`` for weighted rows ``R`` (m, nv), ``r`` (m,).
+
+    Only the columns where ``R`` is not zero are visited (a hand's rows touch its chain's
+    joints and the base): a product with an exact zero adds nothing. ``columns`` (nv,) int64
+    is scratch. ``H`` stays exactly symmetric.
+    """
+    m, nv = rows.shape
+    count = 0
+    for j in range(nv):
+        for i in range(m):
+            if rows[i, j] != 0.0:
+                columns[count] = j
+                count += 1
+                break
+    for a in range(count):
+        ja = columns[a]
+        s = 0.0
+        for i in range(m):
+            s += rows[i, ja] * rhs[i]
+        c[ja] -= s
+        for b in range(a, count):
+            jb = columns[b]
+            s = 0.0
+            for i in range(m):
+                s += rows[i, ja] * rows[i, jb]
+            H[ja, jb] += s
+            if jb != ja:
+                H[jb, ja] += s
+
+
+@numba.njit(cache=True, nogil=True)
+def pose_term(
+    target: np.ndarray,
+    pose: np.ndarray,
+    body_jacobian: np.ndarray,
+    factor: np.ndarray,
+    unit: bool,
+    gain: float,
+    feedforward: np.ndarray,
+    rotation: np.ndarray,
+    has_feedforward: bool,
+    relative: np.ndarray,
+    error: np.ndarray,
+    jlog: np.ndarray,
+    weighted_jlog: np.ndarray,
+    rows: np.ndarray,
+    rhs: np.ndarray,
+    H: np.ndarray,
+    c: np.ndarray,
+    columns: np.ndarray,
+) -> None:
+    """A frame pose task's term (:class:`tpgmm_wbc.control.tasks.FramePoseTask`), added to H, c.
+
+    Error ``e = log(T_t^-1 T_b)`` (6,) ``[m; rad]`` in the target's axes, rows
+    ``R = F jlog(T_t^-1 T_b) J_body`` (6, nv), ``r = F b`` with ``b = M xi_ff - K e`` and
+    ``M = jlog blkdiag(R_b^T, R_b^T)`` (the task's docstring), then :func:`add_rows`.
+
+    Args:
+        target, pose: ``T_t`` and ``T_b`` ``wxyz_xyz`` (7,), world.
+        body_jacobian: ``J_body`` (6, nv), the frame's twist in its own axes.
+        factor: ``F`` (6, 6), ignored when ``unit`` (F = I: the products are skipped, as in
+            the reference path).
+        gain: ``-K`` (1/s, the sign included).
+        feedforward: ``xi_ff`` (6,) world ``[p_dot; omega]``; ``rotation`` ``R_b`` (3, 3);
+            both used only when ``has_feedforward``.
+        relative (7,), error (6,), jlog (6, 6), weighted_jlog (6, 6), rows (6, nv), rhs (6,),
+        columns (nv,) int64: outputs and scratch (error, rows and rhs are the task's).
+    """
+    inverse_multiply_into(target, pose, relative)
+    log_jlog_into(relative, error, jlog)
+    nv = body_jacobian.shape[1]
+    if unit:
+        for i in range(6):
+            for k in range(6):
+                weighted_jlog[i, k] = jlog[i, k]
+            rhs[i] = error[i] * gain
+    else:
+        for i in range(6):
+            s = 0.0
+            for k in range(6):
+                t = 0.0
+                for m in range(6):
+                    t += factor[i, m] * jlog[m, k]
+                weighted_jlog[i, k] = t
+                s += factor[i, k] * error[k]
+            rhs[i] = s * gain
+    for i in range(6):
+        for j in range(nv):
+            rows[i, j] = 0.0
+    for k in range(6):
+        for j in range(nv):
+            x = body_jacobian[k, j]
+            if x != 0.0:
+                for i in range(6):
+                    rows[i, j] += weighted_jlog[i, k] * x
+    if has_feedforward:
+        # F jlog (B_b^T xi_ff): the world velocity in the frame's axes, then its error rate
+        body = np.empty(6)
+        for i in range(3):
+            body[i] = (
+                rotation[0, i] * feedforward[0] + rotation[1, i] * feedforward[1] + rotation[2, i] * feedforward[2]
+            )
+            body[3 + i] = (
+                rotation[0, i] * feedforward[3] + rotation[1, i] * feedforward[4] + rotation[2, i] * feedforward[5]
+            )
+        for i in range(6):
+            s = 0.0
+            for k in range(6):
+                s += weighted_jlog[i, k] * body[k]
+            rhs[i] += s
+    add_rows(rows, rhs, H, c, columns)
+
+
+@numba.njit(cache=True, nogil=True)
+def constant_rhs(
+    q: np.ndarray,
+    q_index: np.ndarray,
+    target: np.ndarray,
+    gain: float,
+    feedforward: np.ndarray,
+    has_feedforward: bool,
+    error: np.ndarray,
+    b: np.ndarray,
+    c_map: np.ndarray,
+    c: np.ndarray,
+) -> None:
+    """A posture task's share of ``c``: ``c -= (J^T W) b`` with the cached ``J^T W`` (nv, k).
+
+    ``e = q[q_index] - q_t`` (k,) rad, ``b = xi_ff - K e`` (``gain`` is ``-K``); its
+    ``J^T W J`` does not depend on q and is added to H from the cache by the caller.
+    """
+    k = q_index.shape[0]
+    for i in range(k):
+        error[i] = q[q_index[i]] - target[i]
+        b[i] = error[i] * gain
+        if has_feedforward:
+            b[i] += feedforward[i]
+    nv = c_map.shape[0]
+    for j in range(nv):
+        s = 0.0
+        for i in range(k):
+            s += c_map[j, i] * b[i]
+        c[j] -= s
