@@ -86,3 +86,54 @@ def test_identity():
 
 def test_pose_vector_layout():
     assert np.array_equal(se3.pose_vector(np.array([4.0, 5, 6]), np.array([1.0, 0, 0, 0])), [1, 0, 0, 0, 4, 5, 6])
+
+
+def test_compiled_kernels_equal_the_reference(poses):
+    """se3_kernels (the fused tick's) give se3's relative pose and error bit for bit, and its
+    jlog to rounding, including the zero rotation (identity) and tiny rotations (series)."""
+    from tpgmm_wbc.geometry import se3_kernels as sk
+
+    relative, error, jacobian = np.zeros(7), np.zeros(6), np.zeros((6, 6))
+    rng = np.random.default_rng(8)
+    cases = list(zip(poses[:-1], poses[1:]))
+    for scale in (0.0, 1e-12, 1e-6, 1e-3):  # b = a exp(small twist)
+        a = poses[0]
+        b = (SE3(wxyz_xyz=a) @ SE3.exp(rng.normal(size=6) * scale)).wxyz_xyz
+        cases.append((a, b))
+    cases.append((poses[3], poses[3]))
+    for a, b in cases:
+        sk.inverse_multiply_into(a, b, relative)
+        assert np.array_equal(relative, se3.inverse_multiply(a, b))
+        sk.log_jlog_into(relative, error, jacobian)
+        reference_error, reference_jlog = se3.log_jlog(relative)
+        assert np.array_equal(error, reference_error)
+        assert np.abs(jacobian - reference_jlog).max() < 1e-14
+    sk.log_jlog_into(se3.inverse_multiply(poses[3], poses[3]), error, jacobian)
+    assert np.array_equal(jacobian, np.eye(6))
+
+
+def test_compiled_jlog_is_the_first_order_map_of_the_log(poses):
+    """Finite differences of the compiled log along body twists equal its jlog."""
+    from tpgmm_wbc.geometry import se3_kernels as sk
+
+    rng = np.random.default_rng(9)
+    error, moved_error, jacobian, scratch = np.zeros(6), np.zeros(6), np.zeros((6, 6)), np.zeros((6, 6))
+    checked = 0
+    for pose in poses[:60]:
+        sk.log_jlog_into(pose, error, jacobian)
+        if np.linalg.norm(error[3:]) > 3.0:  # keep away from the cut at pi
+            continue
+        for k in range(6):
+            h = 1e-6
+            xi = np.zeros(6)
+            xi[k] = h
+            plus = (SE3(wxyz_xyz=pose) @ SE3.exp(xi)).wxyz_xyz
+            minus = (SE3(wxyz_xyz=pose) @ SE3.exp(-xi)).wxyz_xyz
+            sk.log_jlog_into(plus, moved_error, scratch)
+            column = moved_error.copy()
+            sk.log_jlog_into(minus, moved_error, scratch)
+            column = (column - moved_error) / (2 * h)
+            assert np.abs(column - jacobian[:, k]).max() < 1e-7
+        checked += 1
+    assert checked > 20
+    assert rng is not None
