@@ -41,3 +41,26 @@ def test_floating_frame_jacobians_equal_pinocchio_with_canonical_base_columns(ro
             np.testing.assert_allclose(
                 control.frame_jacobian(handle)[:, :3], np.vstack([np.eye(3), np.zeros((3, 3))]), atol=1e-12
             )
+
+
+@pytest.mark.parametrize("base", ["fixed", "floating"])
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_compiled_body_jacobians_equal_pinocchios_frame_jacobian(name, base):
+    """The compiled body Jacobian (from data.J and the placement) equals the reference path
+    (pin.getFrameJacobian(LOCAL) and a gather) to 1e-13, on every frame kind, including a
+    frame whose support misses most joints (a foot) and after the CoM Jacobian's update."""
+    robot = load_robot(name, base=base)
+    compiled, reference = ControlModel(robot), ControlModel(robot)
+    reference.compiled_jacobians = False
+    names = robot.frame_names + robot.link_names[-1:]
+    handles = [(compiled.frame(n), reference.frame(n)) for n in names]
+    rng = np.random.default_rng(11)
+    for trial in range(6):
+        q = robot.random_configuration(rng, base_spread=1.0)
+        compiled.update(q)
+        reference.update(q)
+        if trial % 2:
+            compiled.com_jacobian()
+        for a, b in handles:
+            got, expected = compiled.frame_jacobian_local(a), reference.frame_jacobian_local(b)
+            assert np.abs(got - expected).max() < 1e-13

@@ -14,7 +14,7 @@ from math import sqrt
 import numba
 import numpy as np
 
-__all__ = ["gather", "gather_columns", "place_frame"]
+__all__ = ["body_jacobian", "gather", "gather_columns", "place_frame"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -70,3 +70,46 @@ def place_frame(homogeneous: np.ndarray, pose: np.ndarray, rotation: np.ndarray,
     pose[0] = (m[k, j] - m[j, k]) * t
     pose[1 + j] = (m[j, i] + m[i, j]) * t
     pose[1 + k] = (m[k, i] + m[i, k]) * t
+
+
+@numba.njit(cache=True, nogil=True)
+def body_jacobian(
+    joint_jacobians: np.ndarray,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    pin_columns: np.ndarray,
+    columns: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """A frame's body Jacobian (6, nv) ``[linear; angular]`` from Pinocchio's joint Jacobians.
+
+    ``joint_jacobians`` (6, pin_nv) is ``data.J`` after ``computeJointJacobians``: column j the
+    world-frame twist ``[v; w]`` (at the world origin) of joint coordinate j. The frame at
+    ``(R, p)`` (world) moves with ``[R^T (v - p x w); R^T w]`` (Pinocchio's ``actInv``, what
+    ``getFrameJacobian(..., LOCAL)`` computes), for the Pinocchio columns ``pin_columns`` that
+    support the frame, written into the canonical ``columns``. A canonical column ``-1``
+    marks a floating base's linear columns (Pinocchio's base-frame velocity): the canonical
+    world linear velocity moves the frame by ``R^T``, written once into ``out[:, :3]``.
+    The other columns of ``out`` are left as they are (zero: they do not move the frame).
+    """
+    base = False
+    for n in range(pin_columns.shape[0]):
+        j, col = pin_columns[n], columns[n]
+        if col < 0:
+            base = True
+            continue
+        vx, vy, vz = joint_jacobians[0, j], joint_jacobians[1, j], joint_jacobians[2, j]
+        wx, wy, wz = joint_jacobians[3, j], joint_jacobians[4, j], joint_jacobians[5, j]
+        px, py, pz = position[0], position[1], position[2]
+        # v - p x w
+        lx = vx - (py * wz - pz * wy)
+        ly = vy - (pz * wx - px * wz)
+        lz = vz - (px * wy - py * wx)
+        for i in range(3):
+            out[i, col] = rotation[0, i] * lx + rotation[1, i] * ly + rotation[2, i] * lz
+            out[3 + i, col] = rotation[0, i] * wx + rotation[1, i] * wy + rotation[2, i] * wz
+    if base:
+        for i in range(3):
+            for k in range(3):
+                out[i, k] = rotation[k, i]
+                out[3 + i, k] = 0.0

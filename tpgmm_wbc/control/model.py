@@ -21,7 +21,7 @@ from ..errors import InputError
 from ..geometry import se3 as lie
 from ..robots import JointLimits, Robot
 from ..robots.errors import UnknownFrameError
-from .kinematics_kernels import gather, gather_columns, place_frame
+from .kinematics_kernels import body_jacobian, gather, gather_columns, place_frame
 
 
 class ControlModel:
@@ -37,6 +37,11 @@ class ControlModel:
         q: (nq,) configuration of the last update (read-only use).
         limits: the robot's joint limits (rad, rad/s, N m), canonical joint order.
     """
+
+    #: Body Jacobians (Pinocchio backend) by one compiled call from the joint Jacobians
+    #: ``data.J`` and the frame's placement; False: ``pin.getFrameJacobian(..., LOCAL)`` and a
+    #: column gather (the reference; the same columns to rounding, tests/control).
+    compiled_jacobians = True
 
     def __init__(self, robot: Robot, backend: str = "pinocchio"):
         if backend not in ("pinocchio", "mujoco"):
@@ -82,6 +87,13 @@ class ControlModel:
             self._q_pin = np.zeros(jm.pin_nq)
             self._q_to_pin = self._pin_gather(jm)
             self._world_inertia = self._pin_model.inertias[0]
+            self._pin_J = self._pin_data.J  # a view: computeJointJacobians writes in place
+            # canonical column of each Pinocchio velocity column (-1: a floating base's linear part)
+            self._canonical_v = np.full(self._pin_model.nv, -1, dtype=np.int64)
+            if self.floating:
+                self._canonical_v[3:6] = (3, 4, 5)
+            self._canonical_v[self._pin_v_index] = self.n_base_v + np.arange(len(self._pin_v_index))
+            self._support: list[tuple[np.ndarray, np.ndarray]] = []  # per frame: pin and canonical columns
         else:
             self._mj_model = robot.mj_model
             self._mj_data = mujoco.MjData(self._mj_model)
@@ -152,6 +164,15 @@ class ControlModel:
         self._jacobians.append(world)
         self._local_stamp.append(-1)
         self._local_jacobians.append(np.zeros((6, self.nv)))
+        if self.backend == "pinocchio":
+            # the velocity columns that move the frame: its parent joint's, then up the tree
+            joint = self._pin_model.joints[self._pin_model.frames[ident].parentJoint]
+            parents, column, support = self._pin_data.parents_fromRow, joint.idx_v + joint.nv - 1, []
+            while column >= 0:
+                support.append(column)
+                column = parents[column]
+            support = np.array(support, dtype=np.int64)
+            self._support.append((support, self._canonical_v[support]))
         return handle
 
     def frame_name(self, handle: int) -> str:
@@ -270,7 +291,12 @@ class ControlModel:
         if self._local_stamp[handle] == self._stamp:
             return self._local_jacobians[handle]
         out = self._local_jacobians[handle]
-        if self.backend == "pinocchio":
+        if self.backend == "pinocchio" and self.compiled_jacobians:
+            if self._pose_stamp[handle] != self._stamp:
+                self._place(handle)
+            pin_columns, columns = self._support[handle]
+            body_jacobian(self._pin_J, self._rotations[handle], self._positions[handle], pin_columns, columns, out)
+        elif self.backend == "pinocchio":
             jac = pin.getFrameJacobian(self._pin_model, self._pin_data, self._ids[handle], pin.LOCAL)
             if self.floating:
                 # base linear columns, the base-frame velocity -> world velocity: J[:3, :3] R_b^T
