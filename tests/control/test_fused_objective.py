@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from tpgmm_wbc.control import ConfigurationLimit, Controller, FramePoseTask, PostureTask, Task
-from tpgmm_wbc.control.bounds_kernels import accept_within_bounds
 from tpgmm_wbc.control.priorities.context import Objective
-from tpgmm_wbc.control.solvers.solver import QPSolver
+from tpgmm_wbc.control.solvers.daqp_solver import DaqpSolver
+from tpgmm_wbc.control.solvers.fast_path_kernels import accept_within_bounds
 from tpgmm_wbc.geometry import quaternion as Q
 from tpgmm_wbc.robots import load_robot
 
@@ -175,11 +175,41 @@ def test_compiled_fast_path_test_equals_numpy():
         assert accepted == (expected is not None)
         if accepted:
             assert np.array_equal(got, expected)
-    # the solver takes the compiled test: an optimum 1e-12 past a bound is clipped onto it
+
+
+def test_compiled_unconstrained_optimum_equals_dposv():
+    """The compiled fast path (decoupled rows by division, Cholesky of the coupled block)
+    gives dposv's optimum to 1e-12 relative, accepts and rejects alike, and rejects an H
+    that is not positive definite (a zero or negative pivot, decoupled or coupled)."""
+    solver = DaqpSolver()
+    reference = DaqpSolver()
+    reference.compiled = False
+    rng = np.random.default_rng(12)
+    accepted = 0
+    for trial in range(200):
+        n = 12
+        a = rng.normal(size=(5, n))
+        a[:, 7:] = 0.0  # decoupled coordinates: only the diagonal term below weighs them
+        H = a.T @ a + np.diag(rng.uniform(0.1, 1.0, n))
+        c = rng.normal(size=n)
+        if trial % 50 == 1:
+            H[8, 8] = 0.0 if trial % 100 == 1 else -1.0  # a decoupled zero / negative pivot
+        if trial % 50 == 2:
+            H[:7, :7] -= 10.0 * np.eye(7)  # an indefinite coupled block
+        bound = rng.uniform(0.5, 20.0)
+        lower, upper = np.full(n, -bound), np.full(n, bound)
+        x, expected = solver._unconstrained(H, c, lower, upper), reference._unconstrained(H, c, lower, upper)
+        assert (x is None) == (expected is None)
+        if x is not None:
+            accepted += 1
+            assert np.abs(x - expected).max() <= 1e-12 * np.abs(expected).max()
+        free, free_reference = solver._unconstrained(H, c, None, None), reference._unconstrained(H, c, None, None)
+        assert (free is None) == (free_reference is None)
+    assert 20 < accepted < 190
+    # an optimum 1e-12 past a bound is clipped onto it; one 0.1 past it is rejected
     H, c = np.eye(3), np.array([-1.0 - 1e-12, 0.5, 0.0])
-    x = QPSolver._unconstrained(H, c, np.full(3, -1.0), np.ones(3))
-    assert np.array_equal(x, [1.0, -0.5, 0.0])
-    assert QPSolver._unconstrained(H, c, np.full(3, -1.0), np.full(3, 0.9)) is None
+    assert np.array_equal(solver._unconstrained(H, c, np.full(3, -1.0), np.ones(3)), [1.0, -0.5, 0.0])
+    assert solver._unconstrained(H, c, np.full(3, -1.0), np.full(3, 0.9)) is None
 
 
 def test_frame_placement_quaternion_is_pinocchios():

@@ -1,10 +1,8 @@
-"""Compiled (numba) box bounds of the IK QP: joint position limits over one tick, and the
-test of the unconstrained optimum against the bounds (docs/method.md §7, limits).
+"""Compiled (numba) box bounds of the IK QP: joint position limits over one tick
+(docs/method.md §7, limits).
 
 Position limits as velocity bounds: ``gain (q_min - q) / dt <= v <= gain (q_max - q) / dt``
-(margins folded into ``q_min``, ``q_max``). The QP's unconstrained optimum ``x = -H^-1 c`` is
-its solution when it satisfies the bounds; one within ``tolerance`` of a bound is clipped
-onto it. Arrays are float64 (nv,) unless stated; bounds may hold ``-inf``/``inf``.
+(margins folded into ``q_min``, ``q_max``). Arrays are float64 (nv,) unless stated.
 """
 
 from __future__ import annotations
@@ -12,7 +10,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["accept_within_bounds", "assign_position_bounds"]
+__all__ = ["assign_position_bounds"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -38,26 +36,3 @@ def assign_position_bounds(
         x = q[q_start + i]
         upper[v_start + i] = (q_upper[i] - x) * scale
         lower[v_start + i] = (q_lower[i] - x) * scale
-
-
-@numba.njit(cache=True, nogil=True)
-def accept_within_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, bounded: bool, tolerance: float) -> bool:
-    """Negate ``x`` in place (``dposv`` solved ``H x = c``) and test ``lower <= x <= upper``.
-
-    Returns False if a coordinate violates a bound by more than ``tolerance``; otherwise the
-    coordinates within ``tolerance`` outside are clipped onto their bound and True is
-    returned. ``bounded=False``: no bounds (``lower``/``upper`` ignored)."""
-    n = x.shape[0]
-    for i in range(n):
-        x[i] = -x[i]
-    if not bounded:
-        return True
-    for i in range(n):
-        if x[i] < lower[i] - tolerance or x[i] > upper[i] + tolerance or x[i] != x[i]:
-            return False
-    for i in range(n):
-        if x[i] < lower[i]:  # np.maximum then np.minimum, as the numpy path
-            x[i] = lower[i]
-        if x[i] > upper[i]:
-            x[i] = upper[i]
-    return True

@@ -44,9 +44,11 @@ class Controller:
         damping: lambda >= 0 added to the Hessian diagonal of every QP (mink's default 1e-12).
         backend: kinematics backend of a new ControlModel (``"pinocchio"`` or ``"mujoco"``).
         profile: record per-tick timings in :attr:`SolveResult.timings`.
-        fused: build the soft priorities' objective with the compiled per-task kernels
-            (default); False runs the reference numpy path (the same QP, summed in another
-            order: tests/control/test_fused_objective.py compares them).
+        fused: the compiled tick (default): the soft priorities' objective by per-task
+            kernels, the configuration limit's bounds, body Jacobians and the solver's
+            unconstrained fast path. False runs the reference path of each (numpy, Pinocchio's
+            frame Jacobians, LAPACK's dposv): the same QP and velocity to rounding
+            (tests/control/test_fused_objective.py). A ControlModel passed in is switched too.
 
     Raises:
         TaskDefinitionError, LimitDefinitionError, SolverError, UnknownFrameError: at
@@ -73,8 +75,10 @@ class Controller:
             raise TaskDefinitionError("damping", "a finite value >= 0", repr(damping))
         self.damping = float(damping)
         options = dict(solver_options or {})
+        self.fused = bool(fused)
         first = make_solver(solver, **options)
-        self._make_solver = first.clone
+        first.compiled = self.fused
+        self._make_solver = self._clone_solver(first)
         self.solver_name = first.name
         self.limits = list(limits)
         bad = [lim for lim in self.limits if not isinstance(lim, Limit)]
@@ -89,11 +93,13 @@ class Controller:
                 "a priority scheme that supports bounds and inequalities (null-space projection does not)",
                 type(self.priority).__name__,
             )
-        self.fused = bool(fused)
         self.priority.fused = self.fused
+        self.model.compiled_jacobians = self.fused
         self.priority.bind(self.model)
         for limit in self.limits:
             limit.bind(self.model)
+            if hasattr(limit, "compiled"):
+                limit.compiled = self.fused
         nv = self.model.nv
         self._lower = np.full(nv, -np.inf)
         self._upper = np.full(nv, np.inf)
@@ -104,6 +110,16 @@ class Controller:
         self.last_result: SolveResult | None = None
         self._q_shape = (self.model.nq,)
         self._levels = len(self.priority.levels)
+
+    def _clone_solver(self, first: QPSolver):
+        """A maker of the further levels' solvers: clones with the first's path (compiled or not)."""
+
+        def make() -> QPSolver:
+            solver = first.clone()
+            solver.compiled = first.compiled
+            return solver
+
+        return make
 
     @property
     def tasks(self) -> list[Task]:

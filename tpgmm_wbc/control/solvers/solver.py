@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dposv
 
-from ..bounds_kernels import accept_within_bounds
+from .fast_path_kernels import unconstrained_optimum
 
 # The unconstrained optimum is accepted when it is within this distance (rad/s) of the
 # bounds, then clipped onto them: a joint resting on its limit (bound 0) with an optimum of
@@ -64,10 +64,14 @@ class QPSolver(ABC):
     """
 
     name: str = "solver"
+    #: The fast path by one compiled call (:mod:`.fast_path_kernels`); False: LAPACK's
+    #: ``dposv`` and the numpy bound test (the reference, the same optimum to rounding).
+    compiled = True
 
     def __init__(self, unconstrained_first: bool = True, **options: object):
         self.options = dict(options)
         self.unconstrained_first = unconstrained_first
+        self._scratch: tuple[np.ndarray, np.ndarray] | None = None  # the compiled path's
         self.calls = 0  # solves requested
         self.fast_solves = 0  # of which answered by the unconstrained fast path
         self._skip = 0  # solves left before the shortcut is tried again
@@ -102,15 +106,29 @@ class QPSolver(ABC):
         except Exception as exc:  # a backend error must not escape the control tick
             return QPSolution(np.zeros(c.shape[0]), False, f"{type(exc).__name__}: {exc}")
 
-    @staticmethod
-    def _unconstrained(H, c, lower, upper) -> np.ndarray | None:
+    def _unconstrained(self, H, c, lower, upper) -> np.ndarray | None:
         """``x = -H^-1 c`` (n,) if H is positive definite and x is within the bounds (to
         ``_TOLERANCE``, then clipped onto them), else None."""
+        if not self.compiled:
+            return self.unconstrained_reference(H, c, lower, upper)
+        n = c.shape[0]
+        if self._scratch is None or self._scratch[1].shape[0] != n:
+            self._scratch = (np.zeros((n, n)), np.zeros(n, dtype=np.int64))
+        x = np.empty(n)  # a new array: it is the returned velocity
+        bounded = lower is not None and upper is not None
+        if not bounded and (lower is not None or upper is not None):
+            return self.unconstrained_reference(H, c, lower, upper)
+        lo, up = (lower, upper) if bounded else (x, x)
+        if unconstrained_optimum(H, c, lo, up, bounded, _TOLERANCE, x, *self._scratch):
+            return x
+        return None
+
+    @staticmethod
+    def unconstrained_reference(H, c, lower, upper) -> np.ndarray | None:
+        """The reference fast path: LAPACK's ``dposv`` and the numpy bound test."""
         _, x, info = dposv(H, c)
         if info != 0:
             return None
-        if lower is not None and upper is not None:  # one compiled test (the numpy one below)
-            return x if accept_within_bounds(x, lower, upper, True, _TOLERANCE) else None
         np.negative(x, out=x)
         if lower is not None and not (lower <= x).all():
             if not (lower - _TOLERANCE <= x).all():
