@@ -14,7 +14,14 @@ from math import sqrt
 import numba
 import numpy as np
 
-__all__ = ["body_jacobian", "gather", "gather_columns", "place_frame"]
+__all__ = [
+    "body_jacobian",
+    "gather",
+    "gather_columns",
+    "integrate_fixed",
+    "place_frame",
+    "place_frame_and_body_jacobian",
+]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -113,3 +120,28 @@ def body_jacobian(
             for k in range(3):
                 out[i, k] = rotation[k, i]
                 out[3 + i, k] = 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def place_frame_and_body_jacobian(
+    homogeneous: np.ndarray,
+    pose: np.ndarray,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    joint_jacobians: np.ndarray,
+    pin_columns: np.ndarray,
+    columns: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`place_frame` then :func:`body_jacobian` (one call per frame and tick)."""
+    place_frame(homogeneous, pose, rotation, position)
+    body_jacobian(joint_jacobians, rotation, position, pin_columns, columns, out)
+
+
+@numba.njit(cache=True, nogil=True)
+def integrate_fixed(q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
+    """``q + v dt`` (a new (n,) array; a fixed base's configuration after one tick)."""
+    out = np.empty(q.shape[0])
+    for i in range(q.shape[0]):
+        out[i] = q[i] + v[i] * dt
+    return out

@@ -21,7 +21,14 @@ from ..errors import InputError
 from ..geometry import se3 as lie
 from ..robots import JointLimits, Robot
 from ..robots.errors import UnknownFrameError
-from .kinematics_kernels import body_jacobian, gather, gather_columns, place_frame
+from .kinematics_kernels import (
+    body_jacobian,
+    gather,
+    gather_columns,
+    integrate_fixed,
+    place_frame,
+    place_frame_and_body_jacobian,
+)
 
 
 class ControlModel:
@@ -313,6 +320,27 @@ class ControlModel:
         self._local_stamp[handle] = self._stamp
         return out
 
+    def frame_pose_and_body_jacobian(self, handle: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`frame_pose` and :meth:`frame_jacobian_local` in one call (the fused pose
+        task's inputs: one compiled call for both on the Pinocchio backend)."""
+        stamp = self._stamp
+        if self._local_stamp[handle] == stamp:
+            return self._poses[handle], self._local_jacobians[handle]
+        if self.backend != "pinocchio" or not self.compiled_jacobians or self._pose_stamp[handle] == stamp:
+            return self.frame_pose(handle), self.frame_jacobian_local(handle)
+        placement = pin.updateFramePlacement(self._pin_model, self._pin_data, self._ids[handle])
+        pose, rotation, position = np.empty(7), np.empty((3, 3)), np.empty(3)
+        out = self._local_jacobians[handle]
+        pin_columns, columns = self._support[handle]
+        place_frame_and_body_jacobian(
+            placement.homogeneous, pose, rotation, position, self._pin_J, pin_columns, columns, out
+        )
+        self._poses[handle] = pose
+        self._rotations[handle] = rotation
+        self._positions[handle] = position
+        self._pose_stamp[handle] = self._rotation_stamp[handle] = self._local_stamp[handle] = stamp
+        return pose, out
+
     def _base_rotation(self) -> np.ndarray:
         """World rotation R_b (3, 3) of the floating base at this update (computed once)."""
         if self._base_stamp == self._stamp:
@@ -371,6 +399,8 @@ class ControlModel:
         position by the world velocity, quaternion by the base-frame angular velocity).
         """
         if not self.floating:
+            if self.compiled_jacobians and q.dtype == v.dtype == np.float64 and q.shape == v.shape == (self.nq,):
+                return integrate_fixed(q, v, dt)  # one call: the same sums as q + v * dt
             return q + v * dt
         if self._mj_is_canonical:  # MuJoCo's qpos and qvel are q and v: no scatter, no gather
             qpos = np.array(q, dtype=float)

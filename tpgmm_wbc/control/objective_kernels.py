@@ -77,15 +77,11 @@ def pose_term(
     pose: np.ndarray,
     body_jacobian: np.ndarray,
     factor: np.ndarray,
-    unit: bool,
     gain: float,
     feedforward: np.ndarray,
     rotation: np.ndarray,
     has_feedforward: bool,
-    relative: np.ndarray,
     error: np.ndarray,
-    jlog: np.ndarray,
-    weighted_jlog: np.ndarray,
     rows: np.ndarray,
     rhs: np.ndarray,
     H: np.ndarray,
@@ -101,17 +97,24 @@ def pose_term(
     Args:
         target, pose: ``T_t`` and ``T_b`` ``wxyz_xyz`` (7,), world.
         body_jacobian: ``J_body`` (6, nv), the frame's twist in its own axes.
-        factor: ``F`` (6, 6), ignored when ``unit`` (F = I: the products are skipped, as in
-            the reference path).
+        factor: ``F`` (6, 6); exactly the identity (weight 1) skips its products, as the
+            reference path does.
         gain: ``-K`` (1/s, the sign included).
         feedforward: ``xi_ff`` (6,) world ``[p_dot; omega]``; ``rotation`` ``R_b`` (3, 3);
             both used only when ``has_feedforward``.
-        relative (7,), error (6,), jlog (6, 6), weighted_jlog (6, 6), rows (6, nv), rhs (6,),
-        columns (nv,) int64: outputs and scratch (error, rows and rhs are the task's).
+        error (6,), rows (6, nv), rhs (6,): outputs (the task's); columns (nv,) int64 scratch.
     """
+    relative = np.empty(7)
+    jlog = np.empty((6, 6))
+    weighted_jlog = np.empty((6, 6))
     inverse_multiply_into(target, pose, relative)
     log_jlog_into(relative, error, jlog)
     nv = body_jacobian.shape[1]
+    unit = True
+    for i in range(6):
+        for k in range(6):
+            if factor[i, k] != (1.0 if i == k else 0.0):
+                unit = False
     if unit:
         for i in range(6):
             for k in range(6):
@@ -156,6 +159,9 @@ def pose_term(
 
 @numba.njit(cache=True, nogil=True)
 def constant_rhs(
+    starts: bool,
+    H: np.ndarray,
+    constant_H: np.ndarray,
     q: np.ndarray,
     q_index: np.ndarray,
     target: np.ndarray,
@@ -170,8 +176,11 @@ def constant_rhs(
     """A posture task's share of ``c``: ``c -= (J^T W) b`` with the cached ``J^T W`` (nv, k).
 
     ``e = q[q_index] - q_t`` (k,) rad, ``b = xi_ff - K e`` (``gain`` is ``-K``); its
-    ``J^T W J`` does not depend on q and is added to H from the cache by the caller.
+    ``J^T W J`` does not depend on q and comes from the cache: with ``starts``, first
+    :func:`start` (``H = constant_H``, ``c = 0``; else ``H``, ``constant_H`` are unused).
     """
+    if starts:
+        start(H, constant_H, c)
     k = q_index.shape[0]
     for i in range(k):
         error[i] = q[q_index[i]] - target[i]

@@ -92,11 +92,14 @@ class Objective:
                 if key is None or key[0] is not task.effective_factor() or key[1] is not task.jacobian:
                     self._refresh_constant()  # a weight (or a task's matrix) was replaced
                     break
-            start(H, self._constant_H, c)
+            first = self._constant_fused[0]
+            if first is None:
+                start(H, self._constant_H, c)
             for i, task in enumerate(self._constant):
                 fused = self._constant_fused[i]
                 if fused is not None:
-                    fused(model, dt, self._constant_maps[i], c)
+                    # the first one also starts H = constant_H, c = 0 (one call fewer)
+                    fused(model, dt, self._constant_maps[i], c, (H, self._constant_H) if i == 0 else None)
                     b = task.target_velocity
                 else:
                     jac, b = task.compute(model, dt)

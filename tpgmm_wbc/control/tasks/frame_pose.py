@@ -53,10 +53,6 @@ class FramePoseTask(PoseTargetTask):
         self._handle = -1
         self._unit_key: np.ndarray | None = None  # the factor _unit was computed for
         self._unit = False
-        # scratch of the fused term (add_term): relative pose, jlog, F jlog
-        self._relative = np.zeros(7)
-        self._jlog = np.zeros((6, 6))
-        self._weighted_jlog = np.zeros((6, 6))
         super().__init__(weight_axes, weight, gain, lm_damping, name or f"pose:{frame}")
 
     def bind(self, model: ControlModel) -> None:
@@ -129,36 +125,44 @@ class FramePoseTask(PoseTargetTask):
         # weighted_rows (the reference) up to the order of the sums.
         require_target(self, self.target)
         handle = self._handle
-        pose = model.frame_pose(handle)
-        jacobian = model.frame_jacobian_local(handle)
-        factor = self._effective
-        unit = self._unit_factor(factor)
+        pose, jacobian = model.frame_pose_and_body_jacobian(handle)
         gain = -(1.0 / dt if self._gain is None else self._gain)
         feedforward = self._feedforward
         if feedforward is None:
-            feedforward, rotation, has_feedforward = _ZERO6, _EYE3, False
+            pose_term(
+                self.target,
+                pose,
+                jacobian,
+                self._effective,
+                gain,
+                _ZERO6,
+                _EYE3,
+                False,
+                self.error,
+                rows,
+                rhs,
+                H,
+                c,
+                columns,
+            )
         else:
-            rotation, has_feedforward = model.frame_rotation(handle), True
-        pose_term(
-            self.target,
-            pose,
-            jacobian,
-            factor,
-            unit,
-            gain,
-            feedforward,
-            rotation,
-            has_feedforward,
-            self._relative,
-            self.error,
-            self._jlog,
-            self._weighted_jlog,
-            rows,
-            rhs,
-            H,
-            c,
-            columns,
-        )
+            rotation = model.frame_rotation(handle)
+            pose_term(
+                self.target,
+                pose,
+                jacobian,
+                self._effective,
+                gain,
+                feedforward,
+                rotation,
+                True,
+                self.error,
+                rows,
+                rhs,
+                H,
+                c,
+                columns,
+            )
         if self._lm_damping > 0.0:
             return self._lm_damping * dt * dt * float(rhs @ rhs)
         return 0.0

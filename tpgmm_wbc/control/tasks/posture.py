@@ -15,6 +15,8 @@ from .task import Task, index_or_slice, require_target
 if TYPE_CHECKING:
     from ..model import ControlModel
 
+_EMPTY = np.zeros((0, 0))
+
 
 class PostureTask(Task):
     """Drive the selected joints to target angles.
@@ -93,14 +95,26 @@ class PostureTask(Task):
         np.subtract(model.q[self._q_index], self.target, out=self.error)
         return None
 
-    def add_constant_rhs(self, model: ControlModel, dt: float, c_map: np.ndarray, c: np.ndarray) -> None:
+    def add_constant_rhs(
+        self,
+        model: ControlModel,
+        dt: float,
+        c_map: np.ndarray,
+        c: np.ndarray,
+        start: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         """Fused path: refresh ``error`` and ``target_velocity`` and subtract ``c_map b`` from
         ``c`` (nv,), ``c_map`` (nv, k) the cached ``J^T W`` (the reference: ``compute`` and a
-        product)."""
+        product). ``start = (H, H0)``: first set ``H = H0`` and ``c = 0`` (the objective's
+        first term)."""
         require_target(self, self.target)
         gain = -(1.0 / dt if self._gain is None else self._gain)
         feedforward = self._feedforward
+        H, H0 = (_EMPTY, _EMPTY) if start is None else start
         constant_rhs(
+            start is not None,
+            H,
+            H0,
             model.q,
             self._q_array,
             self.target,
