@@ -9,14 +9,20 @@ order would always run ours right after mink, with mink's data in the caches, an
 variants of ours would push mink's data out of them):
 
 * ``mink``: ``mink.solve_ik(..., "daqp")`` + ``Configuration.integrate_inplace``;
-* ``ours``: :class:`tpgmm_wbc.control.Controller` (DAQP with the unconstrained fast path).
+* ``ours``: :class:`tpgmm_wbc.control.Controller` (DAQP with the unconstrained fast path;
+  the compiled tick, ``fused=True``).
 
 Per base: the median tick of each, ours / mink, the largest final joint difference to mink
 (rad), our failed solves and the share of ticks answered by the unconstrained fast path.
 ``--profile`` adds a separate sequential run per base with the per-stage medians of both;
 ``--plot PNG`` (implies ``--profile``) draws them as stacked bars (docs/performance.md).
+``--reference`` adds a separate interleaved run of ours against our reference path
+(``Controller(fused=False)``: numpy objective and bounds, Pinocchio's frame Jacobians,
+LAPACK's dposv) on the same ticks: compiled / reference medians and the largest velocity
+difference (both solved at the reference's configuration).
 
-    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_controller.py [--ticks 2000] [--warmup 200] [--profile] [--plot PNG]
+    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_controller.py [--ticks 2000] [--warmup 200] \\
+        [--profile] [--plot PNG] [--reference]
 """
 
 from __future__ import annotations
@@ -56,10 +62,12 @@ def start_configuration(robot) -> np.ndarray:
 class Ours:
     """Our controller on the benchmark problem."""
 
-    def __init__(self, robot, profile: bool = False):
+    def __init__(self, robot, profile: bool = False, fused: bool = True):
         self.hands = [FramePoseTask(h, weight=1.0) for h in HANDS]
         posture = PostureTask(weight=1e-6)
-        self.controller = Controller(robot, self.hands + [posture], [ConfigurationLimit()], dt=DT, profile=profile)
+        self.controller = Controller(
+            robot, self.hands + [posture], [ConfigurationLimit()], dt=DT, profile=profile, fused=fused
+        )
         self.q = start_configuration(robot)
         self.controller.model.update(self.q)
         for task in self.hands + [posture]:
@@ -150,6 +158,33 @@ def compare(robot, ticks: int, warmup: int, seed: int) -> dict:
     }
 
 
+def compare_reference(robot, ticks: int, warmup: int, seed: int) -> dict:
+    """Interleaved run of ours (compiled) and our reference path, both solving at the
+    reference's configuration: medians (us), ratio, largest velocity difference (rad/s)."""
+    variants = {"compiled": Ours(robot), "reference": Ours(robot, fused=False)}
+    names = list(variants)
+    times = {name: [] for name in names}
+    clock = time.perf_counter
+    rng = np.random.default_rng(seed)
+    largest = 0.0
+    for k in range(warmup + ticks):
+        q = variants["reference"].q
+        velocities = {}
+        for index in rng.permutation(len(names)):
+            variant = variants[names[index]]
+            variant.set_targets(k * DT)
+            variant.q = q
+            start = clock()
+            variant.tick()
+            elapsed = clock() - start
+            velocities[names[index]] = variant.result.velocity
+            if k >= warmup:
+                times[names[index]].append(elapsed)
+        largest = max(largest, float(np.abs(velocities["compiled"] - velocities["reference"]).max()))
+    medians = {name: 1e6 * float(np.median(times[name])) for name in names}
+    return {"median_us": medians, "ratio": medians["compiled"] / medians["reference"], "velocity_difference": largest}
+
+
 def stages(robot, ticks: int) -> dict:
     """Median time (us) of each stage of a tick, mink's then ours (sequential, not timed
     against each other): where each spends the tick."""
@@ -192,13 +227,15 @@ def stages(robot, ticks: int) -> dict:
     return out
 
 
-def run(ticks: int = 2000, warmup: int = 200, profile: bool = False) -> dict:
+def run(ticks: int = 2000, warmup: int = 200, profile: bool = False, reference: bool = False) -> dict:
     report = {"ticks": ticks, "warmup": warmup}
     for seed, base in enumerate(BASES):
         robot = load_robot("talos", base=base)
         report[base] = compare(robot, ticks, warmup, seed)
         if profile:
             report[base]["stages_us"] = stages(robot, ticks)
+        if reference:
+            report[base]["reference"] = compare_reference(robot, ticks, warmup, seed)
     return report
 
 
@@ -242,8 +279,9 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=200)
     parser.add_argument("--profile", action="store_true", help="per-stage split (separate sequential run)")
     parser.add_argument("--plot", metavar="PNG", help="save the per-stage split as stacked bars (implies --profile)")
+    parser.add_argument("--reference", action="store_true", help="also time ours against our reference path")
     args = parser.parse_args()
-    report = run(args.ticks, args.warmup, args.profile or bool(args.plot))
+    report = run(args.ticks, args.warmup, args.profile or bool(args.plot), args.reference)
     print(
         f"Talos, 2 hand pose tasks + posture, configuration limit, DAQP, dt {DT * 1e3:.0f} ms, "
         f"{report['warmup']} warm-up + {report['ticks']} timed ticks per base, mink and ours interleaved"
@@ -266,6 +304,13 @@ def main() -> None:
         )
         if "stages_us" in r:
             print("  stage medians (us): " + ", ".join(f"{k} {v:.1f}" for k, v in r["stages_us"].items()))
+        if "reference" in r:
+            ref = r["reference"]
+            print(
+                f"  ours compiled / reference path (interleaved): {ref['median_us']['compiled']:.1f} / "
+                f"{ref['median_us']['reference']:.1f} us = {ref['ratio']:.3f}, "
+                f"largest velocity difference {ref['velocity_difference']:.2e} rad/s"
+            )
     if args.plot:
         plot_stages(report, args.plot)
         print(f"wrote {args.plot}")

@@ -12,7 +12,7 @@ compiled limits and fast-path test are compared with their numpy versions.
 import numpy as np
 import pytest
 
-from tpgmm_wbc.control import ConfigurationLimit, Controller, FramePoseTask, PostureTask, Task
+from tpgmm_wbc.control import ConfigurationLimit, Controller, ControlModel, FramePoseTask, PostureTask, Task
 from tpgmm_wbc.control.priorities.context import Objective
 from tpgmm_wbc.control.solvers.daqp_solver import DaqpSolver
 from tpgmm_wbc.control.solvers.fast_path_kernels import accept_within_bounds
@@ -76,12 +76,20 @@ def _set_targets(rng, model, tasks, posture_target):
 
 @pytest.mark.parametrize("kind", ["unit", "full"])
 def test_fused_objective_equals_the_reference(robot, kind):
+    """The fused objective on the compiled model (placement, body Jacobian and term in one
+    call per pose task) against the reference objective on a reference model (Pinocchio's
+    frame Jacobians), the same tasks (the frames have the same handles in both models)."""
     rng = np.random.default_rng(17)
     tasks = _tasks(rng, kind)
     controller = Controller(robot, tasks, [ConfigurationLimit()], dt=DT)
     model = controller.model
     fused = controller.priority._objective
-    assert fused.fused
+    assert fused.fused and model.compiled_jacobians
+    reference_model = ControlModel(robot)
+    reference_model.compiled_jacobians = False
+    for task in tasks:
+        if isinstance(task, FramePoseTask):
+            assert reference_model.frame(task.frame) == model.frame(task.frame)
     reference = Objective(tasks, model.nv, fuse_constant=True, fused=False)
     for trial in range(8):
         q = robot.random_configuration(rng, base_spread=0.5) if trial else robot.home.copy()
@@ -89,14 +97,23 @@ def test_fused_objective_equals_the_reference(robot, kind):
         _set_targets(rng, model, tasks, q[model.n_base_q :] + rng.normal(size=model.nv - model.n_base_v) * 0.02)
         if trial == 1:  # a target at the frame (zero error: jlog is the identity there)
             tasks[0].set_target_from_configuration(model)
-        H0, c0 = (a.copy() for a in reference.assemble(model, DT, 1e-12))
-        errors0 = [t.error.copy() for t in tasks]
+        model._computed = False  # a fresh update: the fused pass places the frames itself
+        model.update(q)
+        reference_model.update(q)
         H1, c1 = (a.copy() for a in fused.assemble(model, DT, 1e-12))
+        errors1 = [t.error.copy() for t in tasks]
+        H0, c0 = (a.copy() for a in reference.assemble(reference_model, DT, 1e-12))
         assert np.abs(H1 - H0).max() <= 1e-12 * np.abs(H0).max()
         assert np.abs(c1 - c0).max() <= 1e-12 * np.abs(c0).max()
         assert np.array_equal(H1, H1.T)
-        for task, error in zip(tasks, errors0):  # the tasks' errors are refreshed alike
+        for task, error in zip(tasks, errors1):  # the tasks' errors are refreshed alike
             np.testing.assert_allclose(task.error, error, rtol=0, atol=1e-15)
+        for task in tasks[:2]:  # the model's frames after the fused pass: the reference's
+            handle = task._handle
+            assert np.abs(model.frame_pose(handle) - reference_model.frame_pose(handle)).max() <= 4.5e-16
+            assert (
+                np.abs(model.frame_jacobian_local(handle) - reference_model.frame_jacobian_local(handle)).max() < 1e-13
+            )
 
 
 def test_fused_controller_velocity_equals_the_reference(robot):

@@ -320,6 +320,36 @@ class ControlModel:
         self._local_stamp[handle] = self._stamp
         return out
 
+    def placement_inputs(self, handle: int) -> tuple | None:
+        """The inputs of a compiled placement of a frame not yet placed this update, or None.
+
+        ``(homogeneous (4, 4), pose (7,), rotation (3, 3), position (3,), data.J, support
+        columns (Pinocchio's, canonical), body Jacobian (6, nv))``: the caller must run
+        :func:`~tpgmm_wbc.control.kinematics_kernels.place_frame_and_body_jacobian` on them
+        right away (the frame counts as placed: its new arrays are the model's). None on the
+        MuJoCo backend, the reference path, or when the frame is already placed.
+        """
+        stamp = self._stamp
+        if self.backend != "pinocchio" or not self.compiled_jacobians or self._pose_stamp[handle] == stamp:
+            return None
+        placement = pin.updateFramePlacement(self._pin_model, self._pin_data, self._ids[handle])
+        pose, rotation, position = np.empty(7), np.empty((3, 3)), np.empty(3)
+        self._poses[handle] = pose
+        self._rotations[handle] = rotation
+        self._positions[handle] = position
+        self._pose_stamp[handle] = self._rotation_stamp[handle] = self._local_stamp[handle] = stamp
+        pin_columns, columns = self._support[handle]
+        return (
+            placement.homogeneous,
+            pose,
+            rotation,
+            position,
+            self._pin_J,
+            pin_columns,
+            columns,
+            self._local_jacobians[handle],
+        )
+
     def frame_pose_and_body_jacobian(self, handle: int) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`frame_pose` and :meth:`frame_jacobian_local` in one call (the fused pose
         task's inputs: one compiled call for both on the Pinocchio backend)."""

@@ -18,8 +18,9 @@ import numba
 import numpy as np
 
 from ..geometry.se3_kernels import inverse_multiply_into, log_jlog_into
+from .kinematics_kernels import place_frame_and_body_jacobian
 
-__all__ = ["add_diagonal", "add_rows", "constant_rhs", "pose_term", "start"]
+__all__ = ["add_diagonal", "add_rows", "constant_rhs", "placed_pose_term", "pose_term", "start"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -155,6 +156,53 @@ def pose_term(
                 s += weighted_jlog[i, k] * body[k]
             rhs[i] += s
     add_rows(rows, rhs, H, c, columns)
+
+
+@numba.njit(cache=True, nogil=True)
+def placed_pose_term(
+    homogeneous: np.ndarray,
+    pose: np.ndarray,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    joint_jacobians: np.ndarray,
+    pin_columns: np.ndarray,
+    columns_map: np.ndarray,
+    body_jacobian: np.ndarray,
+    target: np.ndarray,
+    factor: np.ndarray,
+    gain: float,
+    feedforward: np.ndarray,
+    has_feedforward: bool,
+    error: np.ndarray,
+    rows: np.ndarray,
+    rhs: np.ndarray,
+    H: np.ndarray,
+    c: np.ndarray,
+    columns: np.ndarray,
+) -> None:
+    """The frame's placement and body Jacobian
+    (:func:`~tpgmm_wbc.control.kinematics_kernels.place_frame_and_body_jacobian`: the first
+    eight arguments, outputs ``pose``, ``rotation``, ``position``, ``body_jacobian`` the
+    model's), then :func:`pose_term` with ``R_b = rotation``: one call per pose task and tick."""
+    place_frame_and_body_jacobian(
+        homogeneous, pose, rotation, position, joint_jacobians, pin_columns, columns_map, body_jacobian
+    )
+    pose_term(
+        target,
+        pose,
+        body_jacobian,
+        factor,
+        gain,
+        feedforward,
+        rotation,
+        has_feedforward,
+        error,
+        rows,
+        rhs,
+        H,
+        c,
+        columns,
+    )
 
 
 @numba.njit(cache=True, nogil=True)

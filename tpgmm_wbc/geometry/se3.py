@@ -20,6 +20,10 @@ Per call this costs a few microseconds (``benchmarks/bench_se3.py``): about 2.5 
 for rotations of 1e-5..1e-3 rad (mink's series and Pinocchio's differ there), which
 changed the sweeping scenario's metrics by up to 1e-8 (relative).
 
+The controller's compiled tick uses :mod:`tpgmm_wbc.geometry.se3_kernels`, the same
+operations in numba (the error bit for bit, jlog to rounding; tests/geometry/test_se3.py);
+these functions stay the reference and serve every other caller.
+
 Functions: ``pose_from_matrix(R, p)``, ``inverse_multiply(a, b) = a^-1 b``, ``log(T)`` (6,),
 ``jlog(T)`` (6, 6), ``log_jlog(T)`` (both, sharing the work), ``adjoint(T)`` (6, 6),
 ``inverse(T)``, ``pose_vector(p, e)``. Inputs are not validated (per-tick code): float arrays

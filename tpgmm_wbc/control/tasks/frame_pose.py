@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...geometry import se3 as lie
-from ..objective_kernels import pose_term
+from ..objective_kernels import placed_pose_term, pose_term
 from .pose_target import PoseTargetTask
 from .targets import block_rotation
 from .task import require_target
@@ -123,21 +123,23 @@ class FramePoseTask(PoseTargetTask):
     ) -> float:
         # Fused path: error, rows, rhs and the H, c update in one kernel; the numbers of
         # weighted_rows (the reference) up to the order of the sums.
-        require_target(self, self.target)
+        if self.target is None:
+            require_target(self, self.target)
         handle = self._handle
-        pose, jacobian = model.frame_pose_and_body_jacobian(handle)
         gain = -(1.0 / dt if self._gain is None else self._gain)
         feedforward = self._feedforward
-        if feedforward is None:
-            pose_term(
+        has_feedforward = feedforward is not None
+        if not has_feedforward:
+            feedforward = _ZERO6
+        inputs = model.placement_inputs(handle)
+        if inputs is not None:  # placement, body Jacobian and term in one call
+            placed_pose_term(
+                *inputs,
                 self.target,
-                pose,
-                jacobian,
                 self._effective,
                 gain,
-                _ZERO6,
-                _EYE3,
-                False,
+                feedforward,
+                has_feedforward,
                 self.error,
                 rows,
                 rhs,
@@ -146,7 +148,8 @@ class FramePoseTask(PoseTargetTask):
                 columns,
             )
         else:
-            rotation = model.frame_rotation(handle)
+            pose, jacobian = model.frame_pose_and_body_jacobian(handle)
+            rotation = model.frame_rotation(handle) if has_feedforward else _EYE3
             pose_term(
                 self.target,
                 pose,
@@ -155,7 +158,7 @@ class FramePoseTask(PoseTargetTask):
                 gain,
                 feedforward,
                 rotation,
-                True,
+                has_feedforward,
                 self.error,
                 rows,
                 rhs,

@@ -52,8 +52,8 @@ class Task(ABC):
 
     Attributes:
         error: (m,) error at the last evaluation.
-        jacobian: (m, nv) task Jacobian at the last :meth:`compute` (the fused per-tick path
-            :meth:`weighted_rows` of some tasks does not refresh it).
+        jacobian: (m, nv) task Jacobian at the last :meth:`compute` (the fused per-tick paths,
+            :meth:`weighted_rows` and :meth:`add_term` of some tasks, do not refresh it).
         target_velocity: (m,) ``b`` at the last evaluation.
     """
 
