@@ -4,7 +4,10 @@ The pose tasks call ``inverse_multiply`` and ``log_jlog`` (``log`` and ``jlog`` 
 every tick, the relative pose task also ``adjoint`` and ``inverse``; the MuJoCo backend
 converts frames with ``pose_from_matrix``. Compared, in microseconds per call (best of 5):
 
-* ``tpgmm_wbc.geometry.se3``: mink's closed forms on Python floats (what the package uses);
+* ``tpgmm_wbc.geometry.se3``: mink's closed forms on Python floats (the reference);
+* ``tpgmm_wbc.geometry.se3_kernels``: the same in numba, into preallocated buffers (what the
+  controller's compiled tick uses; ``log`` and ``jlog`` are one call, the others are not
+  compiled: "-");
 * Pinocchio's public functions on the same ``wxyz_xyz`` arrays (``XYZQUATToSE3``,
   ``log6_quat``, ``Jlog6``, ``SE3.actInv``, ``SE3.action``): faster, but its ``Jlog6``
   differs from mink's ``jlog`` by up to ~1e-7 for rotations of 1e-5..1e-3 rad (the
@@ -25,6 +28,7 @@ import pinocchio as pin
 from mink.lie import SE3, SO3
 
 from tpgmm_wbc.geometry import se3
+from tpgmm_wbc.geometry import se3_kernels as sk
 
 NAMES = ("inverse_multiply", "log", "jlog", "log_jlog", "adjoint", "inverse", "pose_from_matrix")
 
@@ -92,8 +96,24 @@ def main() -> None:
     rotation = np.ascontiguousarray(se3.adjoint(a)[:3, :3])
     args = {"inverse_multiply": (a, b), "pose_from_matrix": (rotation, a[4:].copy())}
 
+    buffers = (np.zeros(7), np.zeros(6), np.zeros((6, 6)))
+
+    def _log_jlog_into(x):
+        sk.log_jlog_into(x, buffers[1], buffers[2])
+        return buffers[1], buffers[2]
+
+    def _inverse_multiply_into(x, y):
+        sk.inverse_multiply_into(x, y, buffers[0])
+        return buffers[0]
+
     candidates = {
         "tpgmm_wbc.geometry.se3": {name: getattr(se3, name) for name in NAMES},
+        "tpgmm_wbc.geometry.se3_kernels": {
+            "inverse_multiply": _inverse_multiply_into,
+            "log": lambda x: _log_jlog_into(x)[0],
+            "jlog": lambda x: _log_jlog_into(x)[1],
+            "log_jlog": _log_jlog_into,
+        },
         "Pinocchio (public)": PINOCCHIO,
         "mink SE3 (public, Python)": MINK,
     }
@@ -116,11 +136,14 @@ def main() -> None:
     print(f"{'us per call':34s}" + "".join(f"{name:>17s}" for name in NAMES) + f"{'vs mink: log':>15s}{'jlog':>10s}")
     samples = [_random_pose(rng, theta) for theta in np.geomspace(1e-12, 3.14, 60) for _ in range(20)]
     for label, functions in candidates.items():
-        row = [microseconds(functions[name], args.get(name, (relative,))) for name in NAMES]
+        row = [
+            microseconds(functions[name], args.get(name, (relative,))) if name in functions else None for name in NAMES
+        ]
         agreement = [
             max(_difference(functions[name](x), reference[name](x)) for x in samples) for name in ("log", "jlog")
         ]
-        print(f"{label:34s}" + "".join(f"{value:17.2f}" for value in row) + f"{agreement[0]:15.1e}{agreement[1]:10.1e}")
+        cells = "".join(f"{'-':>17s}" if value is None else f"{value:17.2f}" for value in row)
+        print(f"{label:34s}" + cells + f"{agreement[0]:15.1e}{agreement[1]:10.1e}")
 
 
 if __name__ == "__main__":
