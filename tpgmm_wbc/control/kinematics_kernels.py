@@ -18,7 +18,6 @@ __all__ = [
     "body_jacobian",
     "gather",
     "gather_columns",
-    "integrate_fixed",
     "place_frame",
     "place_frame_and_body_jacobian",
 ]
@@ -136,12 +135,3 @@ def place_frame_and_body_jacobian(
     """:func:`place_frame` then :func:`body_jacobian` (one call per frame and tick)."""
     place_frame(homogeneous, pose, rotation, position)
     body_jacobian(joint_jacobians, rotation, position, pin_columns, columns, out)
-
-
-@numba.njit(cache=True, nogil=True)
-def integrate_fixed(q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
-    """``q + v dt`` (a new (n,) array; a fixed base's configuration after one tick)."""
-    out = np.empty(q.shape[0])
-    for i in range(q.shape[0]):
-        out[i] = q[i] + v[i] * dt
-    return out

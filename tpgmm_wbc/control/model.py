@@ -25,7 +25,6 @@ from .kinematics_kernels import (
     body_jacobian,
     gather,
     gather_columns,
-    integrate_fixed,
     place_frame,
     place_frame_and_body_jacobian,
 )
@@ -429,8 +428,6 @@ class ControlModel:
         position by the world velocity, quaternion by the base-frame angular velocity).
         """
         if not self.floating:
-            if self.compiled_jacobians and q.dtype == v.dtype == np.float64 and q.shape == v.shape == (self.nq,):
-                return integrate_fixed(q, v, dt)  # one call: the same sums as q + v * dt
             return q + v * dt
         if self._mj_is_canonical:  # MuJoCo's qpos and qvel are q and v: no scatter, no gather
             qpos = np.array(q, dtype=float)
