@@ -64,3 +64,32 @@ def test_compiled_body_jacobians_equal_pinocchios_frame_jacobian(name, base):
         for a, b in handles:
             got, expected = compiled.frame_jacobian_local(a), reference.frame_jacobian_local(b)
             assert np.abs(got - expected).max() < 1e-13
+
+
+@pytest.mark.parametrize("base", ["fixed", "floating"])
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_compiled_body_jacobian_is_the_derivative_of_the_frame_pose(name, base):
+    """Central differences of the frame pose along a canonical velocity, ``log(T(q)^-1
+    T(q + v h)) / h`` (the body twist), equal the compiled body Jacobian times v."""
+    from tpgmm_wbc.geometry import se3
+
+    robot = load_robot(name, base=base)
+    model = ControlModel(robot)
+    handles = [model.frame(n) for n in robot.frame_names[:4]]
+    rng = np.random.default_rng(13)
+    h = 1e-6
+    for _ in range(3):
+        q = robot.random_configuration(rng, base_spread=0.5)
+        v = rng.normal(size=model.nv)
+        model.update(q)
+        poses = {k: model.frame_pose(k).copy() for k in handles}
+        jacobians = {k: model.frame_jacobian_local(k).copy() for k in handles}
+        moved = {}
+        for sign in (1.0, -1.0):
+            model.update(model.integrate(q, sign * v, h))
+            moved[sign] = {k: model.frame_pose(k).copy() for k in handles}
+        for k in handles:
+            plus = se3.log(se3.inverse_multiply(poses[k], moved[1.0][k]))
+            minus = se3.log(se3.inverse_multiply(poses[k], moved[-1.0][k]))
+            twist = (plus - minus) / (2 * h)
+            assert np.abs(twist - jacobians[k] @ v).max() < 1e-6 * max(1.0, np.abs(twist).max())
