@@ -24,13 +24,15 @@ __all__ = ["add_diagonal", "add_rows", "constant_rhs", "placed_pose_term", "pose
 
 
 @numba.njit(cache=True, nogil=True)
-def start(H: np.ndarray, constant_H: np.ndarray, c: np.ndarray) -> None:
-    """``H = constant_H`` (the cached ``sum J^T W J`` of the q-independent tasks), ``c = 0``."""
+def start(H: np.ndarray, constant_H: np.ndarray, c: np.ndarray, damping: float) -> None:
+    """``H = constant_H + damping I`` (the cached ``sum J^T W J`` of the q-independent tasks
+    and the damping lambda, added first rather than last: the same sum to rounding), ``c = 0``."""
     n = H.shape[0]
     for i in range(n):
         c[i] = 0.0
         for j in range(n):
             H[i, j] = constant_H[i, j]
+        H[i, i] += damping
 
 
 @numba.njit(cache=True, nogil=True)
@@ -210,6 +212,7 @@ def constant_rhs(
     starts: bool,
     H: np.ndarray,
     constant_H: np.ndarray,
+    damping: float,
     q: np.ndarray,
     q_index: np.ndarray,
     target: np.ndarray,
@@ -225,10 +228,11 @@ def constant_rhs(
 
     ``e = q[q_index] - q_t`` (k,) rad, ``b = xi_ff - K e`` (``gain`` is ``-K``); its
     ``J^T W J`` does not depend on q and comes from the cache: with ``starts``, first
-    :func:`start` (``H = constant_H``, ``c = 0``; else ``H``, ``constant_H`` are unused).
+    :func:`start` (``H = constant_H + damping I``, ``c = 0``; else ``H``, ``constant_H``,
+    ``damping`` are unused).
     """
     if starts:
-        start(H, constant_H, c)
+        start(H, constant_H, c, damping)
     k = q_index.shape[0]
     for i in range(k):
         error[i] = q[q_index[i]] - target[i]

@@ -85,38 +85,37 @@ class Objective:
 
     def _assemble_fused(self, model: ControlModel, dt: float, damping: float) -> tuple[np.ndarray, np.ndarray]:
         H, c, columns = self.H, self.c, self._columns
-        mu = damping
+        mu = 0.0  # the LM terms, added to the diagonal after the damping
         if self._constant:
             for i, task in enumerate(self._constant):
                 key = self._constant_key[i]
                 if key is None or key[0] is not task.effective_factor() or key[1] is not task.jacobian:
                     self._refresh_constant()  # a weight (or a task's matrix) was replaced
                     break
-            first = self._constant_fused[0]
-            if first is None:
-                start(H, self._constant_H, c)
+            if self._constant_fused[0] is None:
+                start(H, self._constant_H, c, damping)
             for i, task in enumerate(self._constant):
                 fused = self._constant_fused[i]
                 if fused is not None:
-                    # the first one also starts H = constant_H, c = 0 (one call fewer)
-                    fused(model, dt, self._constant_maps[i], c, (H, self._constant_H) if i == 0 else None)
+                    # the first one also starts H = constant_H + damping I, c = 0 (one call fewer)
+                    fused(model, dt, self._constant_maps[i], c, (H, self._constant_H, damping) if i == 0 else None)
                     b = task.target_velocity
                 else:
                     jac, b = task.compute(model, dt)
                     if jac is not self._constant_key[i][1]:  # compute replaced its matrix
                         self._refresh_constant()
-                        np.copyto(H, self._constant_H)
+                        start(H, self._constant_H, self._scratch, damping)  # (c is kept)
                     np.dot(self._constant_maps[i], b, out=self._scratch)
                     c -= self._scratch
                 if task.lm_damping > 0.0:
                     weighted = task.effective_factor() @ b
                     mu += task.lm_damping * dt * dt * float(weighted @ weighted)
         else:
-            H.fill(0.0)
-            c.fill(0.0)
+            start(H, self._constant_H, c, damping)  # (no constant task: constant_H is zero)
         for task, task_rows, task_rhs in self._blocks:
             mu += task.add_term(model, dt, task_rows, task_rhs, H, c, columns)
-        add_diagonal(H, mu)
+        if mu != 0.0:
+            add_diagonal(H, mu)
         return H, c
 
     def assemble_reference(self, model: ControlModel, dt: float, damping: float) -> tuple[np.ndarray, np.ndarray]:

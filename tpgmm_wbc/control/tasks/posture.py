@@ -101,20 +101,21 @@ class PostureTask(Task):
         dt: float,
         c_map: np.ndarray,
         c: np.ndarray,
-        start: tuple[np.ndarray, np.ndarray] | None = None,
+        start: tuple[np.ndarray, np.ndarray, float] | None = None,
     ) -> None:
         """Fused path: refresh ``error`` and ``target_velocity`` and subtract ``c_map b`` from
         ``c`` (nv,), ``c_map`` (nv, k) the cached ``J^T W`` (the reference: ``compute`` and a
-        product). ``start = (H, H0)``: first set ``H = H0`` and ``c = 0`` (the objective's
-        first term)."""
+        product). ``start = (H, H0, damping)``: first set ``H = H0 + damping I`` and ``c = 0``
+        (the objective's first term)."""
         require_target(self, self.target)
         gain = -(1.0 / dt if self._gain is None else self._gain)
         feedforward = self._feedforward
-        H, H0 = (_EMPTY, _EMPTY) if start is None else start
+        H, H0, damping = (_EMPTY, _EMPTY, 0.0) if start is None else start
         constant_rhs(
             start is not None,
             H,
             H0,
+            damping,
             model.q,
             self._q_array,
             self.target,
