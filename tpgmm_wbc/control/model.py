@@ -21,9 +21,13 @@ from ..errors import InputError
 from ..geometry import se3 as lie
 from ..robots import JointLimits, Robot
 from ..robots.errors import UnknownFrameError
-
-# Reorders Pinocchio's SE3ToXYZQUAT output into mink's wxyz_xyz.
-_XYZQUAT_TO_WXYZ_XYZ = np.array([6, 3, 4, 5, 0, 1, 2])
+from .kinematics_kernels import (
+    body_jacobian,
+    gather,
+    gather_columns,
+    place_frame,
+    place_frame_and_body_jacobian,
+)
 
 
 class ControlModel:
@@ -39,6 +43,11 @@ class ControlModel:
         q: (nq,) configuration of the last update (read-only use).
         limits: the robot's joint limits (rad, rad/s, N m), canonical joint order.
     """
+
+    #: Body Jacobians (Pinocchio backend) by one compiled call from the joint Jacobians
+    #: ``data.J`` and the frame's placement; False: ``pin.getFrameJacobian(..., LOCAL)`` and a
+    #: column gather (the reference; the same columns to rounding, tests/control).
+    compiled_jacobians = True
 
     def __init__(self, robot: Robot, backend: str = "pinocchio"):
         if backend not in ("pinocchio", "mujoco"):
@@ -76,12 +85,21 @@ class ControlModel:
         if backend == "pinocchio":
             self._pin_model = robot.pin_model
             self._pin_data = self._pin_model.createData()
-            self._pin_v_index = np.asarray(jm.pin_v_index)
+            self._pin_v_index = np.ascontiguousarray(jm.pin_v_index, dtype=np.int64)
             # Pinocchio columns of canonical columns 3.. (base angular, then the joints)
-            self._pin_joint_v = np.concatenate([np.arange(3, 6), self._pin_v_index]) if self.floating else None
+            self._pin_joint_v = (
+                np.concatenate([np.arange(3, 6), self._pin_v_index]).astype(np.int64) if self.floating else None
+            )
             self._q_pin = np.zeros(jm.pin_nq)
             self._q_to_pin = self._pin_gather(jm)
             self._world_inertia = self._pin_model.inertias[0]
+            self._pin_J = self._pin_data.J  # a view: computeJointJacobians writes in place
+            # canonical column of each Pinocchio velocity column (-1: a floating base's linear part)
+            self._canonical_v = np.full(self._pin_model.nv, -1, dtype=np.int64)
+            if self.floating:
+                self._canonical_v[3:6] = (3, 4, 5)
+            self._canonical_v[self._pin_v_index] = self.n_base_v + np.arange(len(self._pin_v_index))
+            self._support: list[tuple[np.ndarray, np.ndarray]] = []  # per frame: pin and canonical columns
         else:
             self._mj_model = robot.mj_model
             self._mj_data = mujoco.MjData(self._mj_model)
@@ -112,7 +130,8 @@ class ControlModel:
         if jm.floating:
             index[:7] = (0, 1, 2, 4, 5, 6, 3)
         index[np.asarray(jm.pin_q_index)] = jm.n_base_q + np.arange(len(jm.pin_q_index))
-        return index if jm.pin_nq == jm.nq and np.array_equal(np.sort(index), np.arange(jm.nq)) else None
+        permutation = jm.pin_nq == jm.nq and np.array_equal(np.sort(index), np.arange(jm.nq))
+        return index.astype(np.int64) if permutation else None
 
     # -- frames ---------------------------------------------------------------------------
 
@@ -151,6 +170,15 @@ class ControlModel:
         self._jacobians.append(world)
         self._local_stamp.append(-1)
         self._local_jacobians.append(np.zeros((6, self.nv)))
+        if self.backend == "pinocchio":
+            # the velocity columns that move the frame: its parent joint's, then up the tree
+            joint = self._pin_model.joints[self._pin_model.frames[ident].parentJoint]
+            parents, column, support = self._pin_data.parents_fromRow, joint.idx_v + joint.nv - 1, []
+            while column >= 0:
+                support.append(column)
+                column = parents[column]
+            support = np.array(support, dtype=np.int64)
+            self._support.append((support, self._canonical_v[support]))
         return handle
 
     def frame_name(self, handle: int) -> str:
@@ -182,7 +210,7 @@ class ControlModel:
         if self.backend == "pinocchio":
             qp = self._q_pin
             if self._q_to_pin is not None:
-                np.take(q, self._q_to_pin, out=qp)
+                gather(q, self._q_to_pin, qp)
             elif self.floating:
                 qp[:3] = q[:3]
                 qp[3:6] = q[4:7]
@@ -201,11 +229,14 @@ class ControlModel:
         ident = self._ids[handle]
         if self.backend == "pinocchio":
             placement = pin.updateFramePlacement(self._pin_model, self._pin_data, ident)
-            # [x, y, z, qx, qy, qz, qw] -> [w, x, y, z, px, py, pz] (a copy: the bindings'
-            # arrays are views into the data). The SE(3) log and jlog ignore the sign of q.
-            self._poses[handle] = pin.SE3ToXYZQUAT(placement)[_XYZQUAT_TO_WXYZ_XYZ]
-            self._pose_stamp[handle] = self._stamp
-            self._rotation_stamp[handle] = -1  # rotation and position copied on demand
+            # New arrays every update (a caller may keep last tick's): the pose wxyz_xyz with
+            # the quaternion of SE3ToXYZQUAT (Eigen's conversion), the rotation and position.
+            pose, rotation, position = np.empty(7), np.empty((3, 3)), np.empty(3)
+            place_frame(placement.homogeneous, pose, rotation, position)
+            self._poses[handle] = pose
+            self._rotations[handle] = rotation
+            self._positions[handle] = position
+            self._pose_stamp[handle] = self._rotation_stamp[handle] = self._stamp
             return
         if self._is_site[handle]:
             rotation = self._mj_data.site_xmat[ident].reshape(3, 3).copy()
@@ -218,15 +249,6 @@ class ControlModel:
         self._poses[handle] = lie.pose_from_matrix(rotation, position)
         self._pose_stamp[handle] = self._rotation_stamp[handle] = self._stamp
 
-    def _place_matrices(self, handle: int) -> None:
-        if self._pose_stamp[handle] != self._stamp:
-            self._place(handle)
-        if self._rotation_stamp[handle] != self._stamp:
-            placement = self._pin_data.oMf[self._ids[handle]]  # placed this tick by _place
-            self._rotations[handle] = np.array(placement.rotation, order="C")
-            self._positions[handle] = np.array(placement.translation)
-            self._rotation_stamp[handle] = self._stamp
-
     def frame_pose(self, handle: int) -> np.ndarray:
         """World pose ``wxyz_xyz`` (7,) of a frame (do not modify)."""
         if self._pose_stamp[handle] != self._stamp:
@@ -236,13 +258,13 @@ class ControlModel:
     def frame_rotation(self, handle: int) -> np.ndarray:
         """World rotation (3, 3) of a frame (do not modify)."""
         if self._rotation_stamp[handle] != self._stamp:
-            self._place_matrices(handle)
+            self._place(handle)
         return self._rotations[handle]
 
     def frame_position(self, handle: int) -> np.ndarray:
         """World position (3,) m of a frame origin (do not modify)."""
         if self._rotation_stamp[handle] != self._stamp:
-            self._place_matrices(handle)
+            self._place(handle)
         return self._positions[handle]
 
     def frame_jacobian(self, handle: int) -> np.ndarray:
@@ -256,9 +278,9 @@ class ControlModel:
             if self.floating:
                 # Pinocchio's base columns are the base-frame twist; ours take the linear part
                 # in world: J[:, :3] R_b^T, here exactly [I; 0] (R_b R_b^T), set at creation.
-                jac.take(self._pin_joint_v, axis=1, out=out[:, 3:])
+                gather_columns(jac, self._pin_joint_v, out, 3)
             else:
-                jac.take(self._pin_v_index, axis=1, out=out)
+                gather_columns(jac, self._pin_v_index, out, 0)
         else:
             if self._is_site[handle]:
                 mujoco.mj_jacSite(self._mj_model, self._mj_data, self._jacp, self._jacr, ident)
@@ -275,17 +297,20 @@ class ControlModel:
         if self._local_stamp[handle] == self._stamp:
             return self._local_jacobians[handle]
         out = self._local_jacobians[handle]
-        if self.backend == "pinocchio":
+        if self.backend == "pinocchio" and self.compiled_jacobians:
+            if self._pose_stamp[handle] != self._stamp:
+                self._place(handle)
+            pin_columns, columns = self._support[handle]
+            body_jacobian(self._pin_J, self._rotations[handle], self._positions[handle], pin_columns, columns, out)
+        elif self.backend == "pinocchio":
             jac = pin.getFrameJacobian(self._pin_model, self._pin_data, self._ids[handle], pin.LOCAL)
             if self.floating:
                 # base linear columns, the base-frame velocity -> world velocity: J[:3, :3] R_b^T
                 # = R_f^T R_b R_b^T = R_f^T, and J[3:, :3] = 0 (set at creation)
-                if self._pose_stamp[handle] != self._stamp:
-                    self._place(handle)
-                out[:3, :3] = self._pin_data.oMf[self._ids[handle]].rotation.T
-                jac.take(self._pin_joint_v, axis=1, out=out[:, 3:])
+                out[:3, :3] = self.frame_rotation(handle).T
+                gather_columns(jac, self._pin_joint_v, out, 3)
             else:
-                jac.take(self._pin_v_index, axis=1, out=out)
+                gather_columns(jac, self._pin_v_index, out, 0)
         else:
             world = self.frame_jacobian(handle)
             rotation_t = self.frame_rotation(handle).T
@@ -293,6 +318,57 @@ class ControlModel:
             np.matmul(rotation_t, world[3:], out=out[3:])
         self._local_stamp[handle] = self._stamp
         return out
+
+    def placement_inputs(self, handle: int) -> tuple | None:
+        """The inputs of a compiled placement of a frame not yet placed this update, or None.
+
+        ``(homogeneous (4, 4), pose (7,), rotation (3, 3), position (3,), data.J, support
+        columns (Pinocchio's, canonical), body Jacobian (6, nv))``: the caller must run
+        :func:`~tpgmm_wbc.control.kinematics_kernels.place_frame_and_body_jacobian` on them
+        right away (the frame counts as placed: its new arrays are the model's). None on the
+        MuJoCo backend, the reference path, or when the frame is already placed.
+        """
+        stamp = self._stamp
+        if self.backend != "pinocchio" or not self.compiled_jacobians or self._pose_stamp[handle] == stamp:
+            return None
+        placement = pin.updateFramePlacement(self._pin_model, self._pin_data, self._ids[handle])
+        pose, rotation, position = np.empty(7), np.empty((3, 3)), np.empty(3)
+        self._poses[handle] = pose
+        self._rotations[handle] = rotation
+        self._positions[handle] = position
+        self._pose_stamp[handle] = self._rotation_stamp[handle] = self._local_stamp[handle] = stamp
+        pin_columns, columns = self._support[handle]
+        return (
+            placement.homogeneous,
+            pose,
+            rotation,
+            position,
+            self._pin_J,
+            pin_columns,
+            columns,
+            self._local_jacobians[handle],
+        )
+
+    def frame_pose_and_body_jacobian(self, handle: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`frame_pose` and :meth:`frame_jacobian_local` in one call (the fused pose
+        task's inputs: one compiled call for both on the Pinocchio backend)."""
+        stamp = self._stamp
+        if self._local_stamp[handle] == stamp:
+            return self._poses[handle], self._local_jacobians[handle]
+        if self.backend != "pinocchio" or not self.compiled_jacobians or self._pose_stamp[handle] == stamp:
+            return self.frame_pose(handle), self.frame_jacobian_local(handle)
+        placement = pin.updateFramePlacement(self._pin_model, self._pin_data, self._ids[handle])
+        pose, rotation, position = np.empty(7), np.empty((3, 3)), np.empty(3)
+        out = self._local_jacobians[handle]
+        pin_columns, columns = self._support[handle]
+        place_frame_and_body_jacobian(
+            placement.homogeneous, pose, rotation, position, self._pin_J, pin_columns, columns, out
+        )
+        self._poses[handle] = pose
+        self._rotations[handle] = rotation
+        self._positions[handle] = position
+        self._pose_stamp[handle] = self._rotation_stamp[handle] = self._local_stamp[handle] = stamp
+        return pose, out
 
     def _base_rotation(self) -> np.ndarray:
         """World rotation R_b (3, 3) of the floating base at this update (computed once)."""

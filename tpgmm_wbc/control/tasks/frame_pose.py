@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...geometry import se3 as lie
+from ..objective_kernels import placed_pose_term, pose_term
 from .pose_target import PoseTargetTask
 from .targets import block_rotation
 from .task import require_target
@@ -15,6 +16,8 @@ if TYPE_CHECKING:
     from ..model import ControlModel
 
 _EYE6 = np.eye(6)
+_EYE3 = np.eye(3)
+_ZERO6 = np.zeros(6)
 
 
 class FramePoseTask(PoseTargetTask):
@@ -104,6 +107,65 @@ class FramePoseTask(PoseTargetTask):
             rhs *= gain
         if self._feedforward is not None:
             rhs += factor @ (jlog @ (block_rotation(model.frame_rotation(handle).T) @ self._feedforward))
+        if self._lm_damping > 0.0:
+            return self._lm_damping * dt * dt * float(rhs @ rhs)
+        return 0.0
+
+    def add_term(
+        self,
+        model: ControlModel,
+        dt: float,
+        rows: np.ndarray,
+        rhs: np.ndarray,
+        H: np.ndarray,
+        c: np.ndarray,
+        columns: np.ndarray,
+    ) -> float:
+        # Fused path: error, rows, rhs and the H, c update in one kernel; the numbers of
+        # weighted_rows (the reference) up to the order of the sums.
+        if self.target is None:
+            require_target(self, self.target)
+        handle = self._handle
+        gain = -(1.0 / dt if self._gain is None else self._gain)
+        feedforward = self._feedforward
+        has_feedforward = feedforward is not None
+        if not has_feedforward:
+            feedforward = _ZERO6
+        inputs = model.placement_inputs(handle)
+        if inputs is not None:  # placement, body Jacobian and term in one call
+            placed_pose_term(
+                *inputs,
+                self.target,
+                self._effective,
+                gain,
+                feedforward,
+                has_feedforward,
+                self.error,
+                rows,
+                rhs,
+                H,
+                c,
+                columns,
+            )
+        else:
+            pose, jacobian = model.frame_pose_and_body_jacobian(handle)
+            rotation = model.frame_rotation(handle) if has_feedforward else _EYE3
+            pose_term(
+                self.target,
+                pose,
+                jacobian,
+                self._effective,
+                gain,
+                feedforward,
+                rotation,
+                has_feedforward,
+                self.error,
+                rows,
+                rhs,
+                H,
+                c,
+                columns,
+            )
         if self._lm_damping > 0.0:
             return self._lm_damping * dt * dt * float(rhs @ rhs)
         return 0.0
