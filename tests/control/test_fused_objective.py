@@ -12,7 +12,16 @@ compiled limits and fast-path test are compared with their numpy versions.
 import numpy as np
 import pytest
 
-from tpgmm_wbc.control import ConfigurationLimit, Controller, ControlModel, FramePoseTask, PostureTask, Task
+from tpgmm_wbc.control import (
+    ConfigurationLimit,
+    Controller,
+    ControlModel,
+    FramePoseTask,
+    OrientationTask,
+    PositionTask,
+    PostureTask,
+    Task,
+)
 from tpgmm_wbc.control.priorities.context import Objective
 from tpgmm_wbc.control.solvers.daqp_solver import DaqpSolver
 from tpgmm_wbc.control.solvers.fast_path_kernels import accept_within_bounds
@@ -114,6 +123,44 @@ def test_fused_objective_equals_the_reference(robot, kind):
             assert (
                 np.abs(model.frame_jacobian_local(handle) - reference_model.frame_jacobian_local(handle)).max() < 1e-13
             )
+
+
+@pytest.mark.parametrize("weight_axes", ["world", "target"])
+def test_fused_position_and_orientation_terms_equal_the_reference(robot, weight_axes):
+    """The sweeping stack's tasks (a position and an orientation task per hand, learned full
+    weights from covariances, gains, feed-forwards, LM damping): the compiled terms
+    (objective_kernels.position_term, orientation_term) against the reference rows."""
+    rng = np.random.default_rng(23)
+    left = [PositionTask("left_hand", gain=50.0), OrientationTask("left_hand", weight_axes=weight_axes, gain=50.0)]
+    right = [PositionTask("right_hand", lm_damping=1e-3), OrientationTask("right_hand", weight_axes=weight_axes)]
+    tasks = left + right + [PostureTask(weight=1e-3)]
+    controller = Controller(robot, tasks, [ConfigurationLimit()], dt=DT)
+    model = controller.model
+    fused = controller.priority._objective
+    reference = Objective(tasks, model.nv, fuse_constant=True, fused=False)
+    for trial in range(6):
+        q = robot.random_configuration(rng, base_spread=0.5) if trial else robot.home.copy()
+        model.update(q)
+        for task in tasks:
+            task.set_target_from_configuration(model)
+        for task in tasks[:4]:
+            if trial == 1 and task is tasks[1]:
+                continue  # a zero orientation error (jlog the identity there)
+            if isinstance(task, PositionTask):
+                task.set_target(task.target + rng.normal(size=3) * 0.03)
+            else:
+                task.set_target(Q.normalize(task.target[:4] + rng.normal(size=4) * 0.05))
+            task.set_weight_from_covariance(_spd(rng, 3, 1e-3), scale=rng.uniform(0.5, 2.0))
+            if trial % 2 == 0:
+                task.set_feedforward(rng.normal(size=3) * 0.1)
+        H1, c1 = (a.copy() for a in fused.assemble(model, DT, 1e-12))
+        errors1 = [t.error.copy() for t in tasks]
+        H0, c0 = (a.copy() for a in reference.assemble(model, DT, 1e-12))
+        assert np.abs(H1 - H0).max() <= 1e-12 * np.abs(H0).max()
+        assert np.abs(c1 - c0).max() <= 1e-12 * np.abs(c0).max()
+        assert np.array_equal(H1, H1.T)
+        for task, error in zip(tasks, errors1):
+            np.testing.assert_allclose(task.error, error, rtol=0, atol=1e-15)
 
 
 def test_fused_controller_velocity_equals_the_reference(robot):

@@ -20,7 +20,16 @@ import numpy as np
 from ..geometry.se3_kernels import inverse_multiply_into, log_jlog_into
 from .kinematics_kernels import place_frame_and_body_jacobian
 
-__all__ = ["add_diagonal", "add_rows", "constant_rhs", "placed_pose_term", "pose_term", "start"]
+__all__ = [
+    "add_diagonal",
+    "add_rows",
+    "constant_rhs",
+    "orientation_term",
+    "placed_pose_term",
+    "pose_term",
+    "position_term",
+    "start",
+]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -245,3 +254,109 @@ def constant_rhs(
         for i in range(k):
             s += c_map[j, i] * b[i]
         c[j] -= s
+
+
+@numba.njit(cache=True, nogil=True)
+def position_term(
+    position: np.ndarray,
+    target: np.ndarray,
+    jacobian: np.ndarray,
+    factor: np.ndarray,
+    gain: float,
+    feedforward: np.ndarray,
+    has_feedforward: bool,
+    error: np.ndarray,
+    rows: np.ndarray,
+    rhs: np.ndarray,
+    H: np.ndarray,
+    c: np.ndarray,
+    columns: np.ndarray,
+) -> None:
+    """A position task's term (:class:`tpgmm_wbc.control.tasks.PositionTask`), added to H, c.
+
+    Error ``e = p_b - p_t`` (3,) m, world axes; rows ``R = F J_lin`` (3, nv) with ``J_lin`` the
+    linear rows of the world-aligned ``jacobian`` (6, nv); ``r = F b``, ``b = xi_ff - K e``
+    (``gain`` is ``-K``; ``feedforward`` (3,) m/s used only when ``has_feedforward``); then
+    :func:`add_rows`. ``factor`` ``F`` (3, 3); error (3,), rows (3, nv), rhs (3,) are outputs.
+    """
+    b = np.empty(3)
+    for i in range(3):
+        error[i] = position[i] - target[i]
+        b[i] = error[i] * gain
+        if has_feedforward:
+            b[i] += feedforward[i]
+    _factor_rows(factor, jacobian, 0, b, rows, rhs)
+    add_rows(rows, rhs, H, c, columns)
+
+
+@numba.njit(cache=True, nogil=True)
+def orientation_term(
+    target: np.ndarray,
+    frame_pose: np.ndarray,
+    rotation: np.ndarray,
+    jacobian: np.ndarray,
+    factor: np.ndarray,
+    gain: float,
+    feedforward: np.ndarray,
+    has_feedforward: bool,
+    error: np.ndarray,
+    rows: np.ndarray,
+    rhs: np.ndarray,
+    H: np.ndarray,
+    c: np.ndarray,
+    columns: np.ndarray,
+) -> None:
+    """An orientation task's term (:class:`tpgmm_wbc.control.tasks.OrientationTask`), added to H, c.
+
+    With ``T_t``, ``T_b`` the target and frame poses with zero translations (``target``,
+    ``frame_pose`` ``wxyz_xyz`` (7,)): error ``e`` the angular part of ``log(T_t^-1 T_b)``
+    (3,) rad, ``M = jlog_aa R_b^T`` (3, 3) (``rotation`` ``R_b``), Jacobian ``M J_ang`` with
+    ``J_ang`` the angular rows of the world-aligned ``jacobian`` (6, nv), ``b = M omega_ff - K e``
+    (``gain`` is ``-K``); rows ``F M J_ang``, ``r = F b``, then :func:`add_rows`.
+    """
+    relative = np.empty(7)
+    error6 = np.empty(6)
+    jlog = np.empty((6, 6))
+    inverse_multiply_into(target, frame_pose, relative)
+    log_jlog_into(relative, error6, jlog)
+    ff_map = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            ff_map[i, j] = (
+                jlog[3 + i, 3] * rotation[j, 0] + jlog[3 + i, 4] * rotation[j, 1] + jlog[3 + i, 5] * rotation[j, 2]
+            )
+    b = np.empty(3)
+    for i in range(3):
+        error[i] = error6[3 + i]
+        b[i] = error[i] * gain
+        if has_feedforward:
+            b[i] += ff_map[i, 0] * feedforward[0] + ff_map[i, 1] * feedforward[1] + ff_map[i, 2] * feedforward[2]
+    # F M (3, 3), then its product with the angular rows
+    weighted = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            weighted[i, j] = factor[i, 0] * ff_map[0, j] + factor[i, 1] * ff_map[1, j] + factor[i, 2] * ff_map[2, j]
+    nv = jacobian.shape[1]
+    for i in range(3):
+        for j in range(nv):
+            rows[i, j] = (
+                weighted[i, 0] * jacobian[3, j] + weighted[i, 1] * jacobian[4, j] + weighted[i, 2] * jacobian[5, j]
+            )
+        rhs[i] = factor[i, 0] * b[0] + factor[i, 1] * b[1] + factor[i, 2] * b[2]
+    add_rows(rows, rhs, H, c, columns)
+
+
+@numba.njit(cache=True, nogil=True)
+def _factor_rows(
+    factor: np.ndarray, jacobian: np.ndarray, first: int, b: np.ndarray, rows: np.ndarray, rhs: np.ndarray
+) -> None:
+    """``rows = F J[first:first + 3]`` and ``rhs = F b`` for a 3-row task."""
+    nv = jacobian.shape[1]
+    for i in range(3):
+        for j in range(nv):
+            rows[i, j] = (
+                factor[i, 0] * jacobian[first, j]
+                + factor[i, 1] * jacobian[first + 1, j]
+                + factor[i, 2] * jacobian[first + 2, j]
+            )
+        rhs[i] = factor[i, 0] * b[0] + factor[i, 1] * b[1] + factor[i, 2] * b[2]

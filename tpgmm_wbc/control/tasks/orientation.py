@@ -9,11 +9,14 @@ import numpy as np
 from ...geometry import quaternion_kernels as qk
 from ...geometry import se3 as lie
 from ..errors import TaskDefinitionError
+from ..objective_kernels import orientation_term
 from .targets import as_orientation
 from .task import Task, require_target
 
 if TYPE_CHECKING:
     from ..model import ControlModel
+
+_ZERO3 = np.zeros(3)
 
 WEIGHT_AXES = ("target", "world")
 
@@ -87,3 +90,40 @@ class OrientationTask(Task):
         np.matmul(jlog[3:, 3:], model.frame_rotation(self._handle).T, out=self._ff_map)
         np.matmul(self._ff_map, model.frame_jacobian(self._handle)[3:], out=self.jacobian)
         return self._ff_map
+
+    def add_term(
+        self,
+        model: ControlModel,
+        dt: float,
+        rows: np.ndarray,
+        rhs: np.ndarray,
+        H: np.ndarray,
+        c: np.ndarray,
+        columns: np.ndarray,
+    ) -> float:
+        # Fused path (objective_kernels.orientation_term): the numbers of weighted_rows (the
+        # reference) up to the order of the sums.
+        require_target(self, self.target)
+        handle = self._handle
+        frame_pose = self._frame_pose
+        frame_pose[:4] = model.frame_pose(handle)[:4]
+        feedforward = self._feedforward
+        orientation_term(
+            self.target,
+            frame_pose,
+            model.frame_rotation(handle),
+            model.frame_jacobian(handle),
+            self._effective,
+            -(1.0 / dt if self._gain is None else self._gain),
+            _ZERO3 if feedforward is None else feedforward,
+            feedforward is not None,
+            self.error,
+            rows,
+            rhs,
+            H,
+            c,
+            columns,
+        )
+        if self._lm_damping > 0.0:
+            return self._lm_damping * dt * dt * float(rhs @ rhs)
+        return 0.0

@@ -7,10 +7,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...checks import as_array
+from ..objective_kernels import position_term
 from .task import Task, require_target
 
 if TYPE_CHECKING:
     from ..model import ControlModel
+
+_ZERO3 = np.zeros(3)
 
 
 class PositionTask(Task):
@@ -57,3 +60,37 @@ class PositionTask(Task):
         np.subtract(model.frame_position(self._handle), self.target, out=self.error)
         self.jacobian[:] = model.frame_jacobian(self._handle)[:3]
         return None
+
+    def add_term(
+        self,
+        model: ControlModel,
+        dt: float,
+        rows: np.ndarray,
+        rhs: np.ndarray,
+        H: np.ndarray,
+        c: np.ndarray,
+        columns: np.ndarray,
+    ) -> float:
+        # Fused path (objective_kernels.position_term): the numbers of weighted_rows (the
+        # reference) up to the order of the sums.
+        require_target(self, self.target)
+        handle = self._handle
+        feedforward = self._feedforward
+        position_term(
+            model.frame_position(handle),
+            self.target,
+            model.frame_jacobian(handle),
+            self._effective,
+            -(1.0 / dt if self._gain is None else self._gain),
+            _ZERO3 if feedforward is None else feedforward,
+            feedforward is not None,
+            self.error,
+            rows,
+            rhs,
+            H,
+            c,
+            columns,
+        )
+        if self._lm_damping > 0.0:
+            return self._lm_damping * dt * dt * float(rhs @ rhs)
+        return 0.0
