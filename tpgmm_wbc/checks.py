@@ -36,11 +36,15 @@ def as_array(value: object, name: str, shape: ShapePattern | None = None) -> np.
         ShapeError: if the shape does not match ``shape``.
         NonFiniteError: if any element is NaN or infinite.
     """
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(name, "a numeric array", f"{type(value).__name__} ({exc})") from None
-    if shape is not None:
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        array = value  # what np.asarray would return, without its call (per-tick arguments)
+    else:
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ShapeError(name, "a numeric array", f"{type(value).__name__} ({exc})") from None
+    # A pattern of sizes only that equals the shape needs no matching (the common case).
+    if shape is not None and array.shape != shape:
         check_shape(array, name, shape)
     # A finite sum means finite entries (a NaN or infinity makes any sum NaN or infinite);
     # only a non-finite sum (which may be an overflow of finite entries) needs the
