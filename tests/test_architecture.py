@@ -31,10 +31,11 @@ SOURCE_ROOT = Path(__file__).resolve().parents[1]
 # Room -> the rooms its modules may import (a room may always import itself). A room is the
 # first component after ``tpgmm_wbc``: a sub-package (``control``) or a root module
 # (``errors``); ``__init__`` is the package's own ``tpgmm_wbc/__init__.py``.
-_BASE = frozenset({"errors", "checks"})
+_BASE = frozenset({"errors", "checks", "compiled"})
 LAYERS: dict[str, frozenset[str]] = {
     "errors": frozenset(),
     "checks": frozenset({"errors"}),
+    "compiled": frozenset(),  # the kernels' decorator (numba)
     "resources": _BASE,
     "geometry": _BASE,
     "learning": _BASE | {"geometry"},

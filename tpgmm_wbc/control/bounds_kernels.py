@@ -7,13 +7,14 @@ Position limits as velocity bounds: ``gain (q_min - q) / dt <= v <= gain (q_max 
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from ..compiled import kernel
 
 __all__ = ["assign_position_bounds"]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def assign_position_bounds(
     q: np.ndarray,
     q_start: int,

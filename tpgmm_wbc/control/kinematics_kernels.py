@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from math import sqrt
 
-import numba
 import numpy as np
+
+from ..compiled import kernel
 
 __all__ = [
     "body_jacobian",
@@ -23,14 +24,14 @@ __all__ = [
 ]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def gather(source: np.ndarray, index: np.ndarray, out: np.ndarray) -> None:
     """``out[i] = source[index[i]]`` for 1-D arrays (``index`` int64, len(out))."""
     for i in range(index.shape[0]):
         out[i] = source[index[i]]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def gather_columns(source: np.ndarray, index: np.ndarray, out: np.ndarray, offset: int) -> None:
     """``out[:, offset + i] = source[:, index[i]]`` (``source`` (m, n) in any layout, ``out`` (m, nv))."""
     m = source.shape[0]
@@ -40,7 +41,7 @@ def gather_columns(source: np.ndarray, index: np.ndarray, out: np.ndarray, offse
             out[r, offset + i] = source[r, col]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def place_frame(homogeneous: np.ndarray, pose: np.ndarray, rotation: np.ndarray, position: np.ndarray) -> None:
     """From a placement (4, 4) ``[[R, p], [0, 1]]``: ``pose`` ``wxyz_xyz`` (7,), ``rotation`` R
     (3, 3), ``position`` p (3,) m.
@@ -78,7 +79,7 @@ def place_frame(homogeneous: np.ndarray, pose: np.ndarray, rotation: np.ndarray,
     pose[1 + k] = (m[k, i] + m[i, k]) * t
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def body_jacobian(
     joint_jacobians: np.ndarray,
     rotation: np.ndarray,
@@ -121,7 +122,7 @@ def body_jacobian(
                 out[3 + i, k] = 0.0
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def place_frame_and_body_jacobian(
     homogeneous: np.ndarray,
     pose: np.ndarray,

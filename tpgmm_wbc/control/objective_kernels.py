@@ -14,9 +14,9 @@ updated in place; every other array float64 of the documented shape.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from ..compiled import kernel
 from ..geometry.se3_kernels import inverse_multiply_into, log_jlog_into
 from .kinematics_kernels import place_frame_and_body_jacobian
 
@@ -32,7 +32,7 @@ __all__ = [
 ]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def start(H: np.ndarray, constant_H: np.ndarray, c: np.ndarray, damping: float) -> None:
     """``H = constant_H + damping I`` (the cached ``sum J^T W J`` of the q-independent tasks
     and the damping lambda, added first rather than last: the same sum to rounding), ``c = 0``."""
@@ -44,14 +44,14 @@ def start(H: np.ndarray, constant_H: np.ndarray, c: np.ndarray, damping: float) 
         H[i, i] += damping
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def add_diagonal(H: np.ndarray, mu: float) -> None:
     """``H += mu I`` (the damping lambda and the tasks' LM terms)."""
     for i in range(H.shape[0]):
         H[i, i] += mu
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def add_rows(rows: np.ndarray, rhs: np.ndarray, H: np.ndarray, c: np.ndarray, columns: np.ndarray) -> None:
     """``H += R^T R`` and ``c -= R^T r`` for weighted rows ``R`` (m, nv), ``r`` (m,).
 
@@ -83,7 +83,7 @@ def add_rows(rows: np.ndarray, rhs: np.ndarray, H: np.ndarray, c: np.ndarray, co
                 H[jb, ja] += s
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def pose_term(
     target: np.ndarray,
     pose: np.ndarray,
@@ -169,7 +169,7 @@ def pose_term(
     add_rows(rows, rhs, H, c, columns)
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def placed_pose_term(
     homogeneous: np.ndarray,
     pose: np.ndarray,
@@ -216,7 +216,7 @@ def placed_pose_term(
     )
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def constant_rhs(
     starts: bool,
     H: np.ndarray,
@@ -256,7 +256,7 @@ def constant_rhs(
         c[j] -= s
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def position_term(
     position: np.ndarray,
     target: np.ndarray,
@@ -289,7 +289,7 @@ def position_term(
     add_rows(rows, rhs, H, c, columns)
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def orientation_term(
     target: np.ndarray,
     frame_pose: np.ndarray,
@@ -346,7 +346,7 @@ def orientation_term(
     add_rows(rows, rhs, H, c, columns)
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _factor_rows(
     factor: np.ndarray, jacobian: np.ndarray, first: int, b: np.ndarray, rows: np.ndarray, rhs: np.ndarray
 ) -> None:

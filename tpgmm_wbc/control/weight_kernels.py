@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from ..compiled import kernel
 
 #: Statuses of :func:`precision_factor_into`.
 OK, NOT_FINITE, NOT_POSITIVE_DEFINITE = 0, 1, 2
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def precision_factor_into(covariance, scale, factor, weight):
     """Cholesky ``L L^T`` of the symmetric part of ``covariance`` (m, m), then
     ``factor = sqrt(scale) L^-1`` (lower triangular) and ``weight = factor^T factor`` (m, m),

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from ..compiled import kernel
 
 __all__ = [
     "conj",
@@ -131,7 +132,7 @@ def to_matrix(e: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _to_matrix_into(e: np.ndarray, out: np.ndarray) -> None:
     """:func:`to_matrix` of one quaternion ``(4,)`` into ``out`` ``(3, 3)``, the same arithmetic."""
     w, x, y, z = e[0], e[1], e[2], e[3]
@@ -179,7 +180,7 @@ def tangent_covariance(mu: np.ndarray, sigma: np.ndarray, norm: float, axes: str
 # ------------------------------------------------------------- compiled, for per-tick kernels
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def unit_attractor_into(mu: np.ndarray, reference: np.ndarray, unit: np.ndarray) -> float:
     """Compiled: ``mu (4,) / |mu|`` with the sign nearest ``reference (4,)`` (as
     :func:`nearest_sign`) into ``unit (4,)``; returns ``|mu|`` (0 or NaN: ``unit`` unset)."""
@@ -196,7 +197,7 @@ def unit_attractor_into(mu: np.ndarray, reference: np.ndarray, unit: np.ndarray)
     return norm
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def tangent_covariance_into(mu: np.ndarray, sigma: np.ndarray, norm: float, out: np.ndarray) -> None:
     """Compiled :func:`tangent_covariance` with ``axes="world"``: ``mu (4,)``, ``sigma (4, 4)``
     (the lower triangle is read), ``norm = |mu| > 0``, into ``out (3, 3)``, symmetric.

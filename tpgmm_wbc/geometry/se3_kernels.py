@@ -18,8 +18,9 @@ from __future__ import annotations
 
 from math import atan2, cos, sin, sqrt
 
-import numba
 import numpy as np
+
+from ..compiled import kernel
 
 __all__ = ["inverse_multiply_into", "log_jlog_into"]
 
@@ -27,7 +28,7 @@ __all__ = ["inverse_multiply_into", "log_jlog_into"]
 _EPS = 1e-10
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@kernel(inline="always")
 def _rotate(w, x, y, z, vx, vy, vz):
     """``q v q^-1`` for a unit ``q = [w, x, y, z]``: ``v + w t + u x t`` with ``t = 2 u x v``."""
     tx = 2.0 * (y * vz - z * vy)
@@ -36,7 +37,7 @@ def _rotate(w, x, y, z, vx, vy, vz):
     return vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def inverse_multiply_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """``out = a^-1 b`` (7,) of two poses ``wxyz_xyz`` (7,) (``se3.inverse_multiply``'s operations)."""
     aw, ax, ay, az, apx, apy, apz = a[0], -a[1], -a[2], -a[3], a[4], a[5], a[6]
@@ -52,7 +53,7 @@ def inverse_multiply_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None
     out[6] = rz + iz
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def log_jlog_into(pose: np.ndarray, error: np.ndarray, jlog: np.ndarray) -> None:
     """``error = log(pose)`` (6,) and ``jlog = jlog(pose)`` (6, 6) of a pose ``wxyz_xyz`` (7,).
 

@@ -32,8 +32,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from ..compiled import kernel
 
 # The nonzero rows [lo, hi) of each column of W for a frame of one pose with time, global
 # dimensions [x, e, t] (an arm's model, outputs first), local [t, x, e]: x <- R^T, e <- Hplus^T, t <- 1.
@@ -41,7 +42,7 @@ POSE_LO = np.array([1, 1, 1, 4, 4, 4, 4, 0])
 POSE_HI = np.array([4, 4, 4, 8, 8, 8, 8, 1])
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _support(W: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
     """Each column's nonzero rows ``[lo, hi)`` of ``W (d, D)`` into ``lo``, ``hi`` ``(D,)``;
     whether ``W`` has the zeros of a pose frame of an arm's layout (:data:`POSE_LO`)."""
@@ -60,7 +61,7 @@ def _support(W: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
     return pose
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _add_frame(
     P: np.ndarray,
     p_mu: np.ndarray,
@@ -98,7 +99,7 @@ def _add_frame(
             lam[g, h] += acc
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _add_pose_frame(
     P: np.ndarray,
     p_mu: np.ndarray,
@@ -134,7 +135,7 @@ def _add_pose_frame(
         lam[7, h] += W[0, 7] * pw[0, h]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def moving_step(
     lam_fixed: np.ndarray,
     eta_fixed: np.ndarray,

@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from ..checks import as_array
+from ..compiled import kernel
 from ..errors import InputError, ShapeError
 from ..geometry import quaternion_kernels as qk
 from ..geometry.quaternion import UNIT_ATOL, check_unit
@@ -93,7 +93,7 @@ def _rotation_table() -> np.ndarray:
     return table
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def pose_frame_into(
     p: np.ndarray, q: np.ndarray, offset: int, position: np.ndarray, out: np.ndarray, b: np.ndarray, transposed: bool
 ) -> None:
@@ -154,7 +154,7 @@ def pose_frame_into(
             b[position[s + a]] = p[i, a]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def pose_frames_into(
     p: np.ndarray,
     q: np.ndarray,

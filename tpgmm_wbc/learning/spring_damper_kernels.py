@@ -14,14 +14,15 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from ..compiled import kernel
 
 # As quaternion_kernels._SMALL: the Taylor branches of log and exp below this norm.
 _SMALL = 1e-4
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _mul(a0, a1, a2, a3, b0, b1, b2, b3):
     """Hamilton product (3.18) of two quaternions given by their components."""
     return (
@@ -32,7 +33,7 @@ def _mul(a0, a1, a2, a3, b0, b1, b2, b3):
     )
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _log_scale(v, s):
     """The factor ``|log e| / |u|`` of the logarithmic map (3.30) for ``e = [v, u]``, ``s = |u|``."""
     angle = math.atan2(s, v)
@@ -44,7 +45,7 @@ def _log_scale(v, s):
     return angle / s if s > 0.0 else 0.0  # a rotation by nearly 2 pi
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _sinc(r):
     """``sin(r) / r`` of the exponential map (3.31), with its series below _SMALL."""
     if r < _SMALL:
@@ -53,7 +54,7 @@ def _sinc(r):
     return math.sin(r) / r
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def position_step(x, v, target, dt, Kp, Kv, x_out, v_out):
     """One step of (4.6): ``v' = v + dt (Kp (x_hat - x) - Kv v)``, ``x' = x + dt v'``.
 
@@ -72,7 +73,7 @@ def position_step(x, v, target, dt, Kp, Kv, x_out, v_out):
         x_out[i] = x[i] + dt * v_out[i]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def orientation_step(e, w, target, dt, Ko, Kw, e_out, w_out):
     """One step of (4.8) on S^3: ``w' = w + dt (Ko 2 log(e_hat conj(e)) - Kw w)`` with the error
     quaternion's scalar part made non-negative, then ``e' = exp(dt/2 w') e`` renormalised (3.32).

@@ -16,13 +16,14 @@ from __future__ import annotations
 
 from math import sqrt
 
-import numba
 import numpy as np
+
+from ...compiled import kernel
 
 __all__ = ["accept_within_bounds", "unconstrained_optimum"]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def accept_within_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, bounded: bool, tolerance: float) -> bool:
     """Negate ``x`` in place (``dposv`` solved ``H x = c``) and test ``lower <= x <= upper``.
 
@@ -45,7 +46,7 @@ def accept_within_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, bo
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def unconstrained_optimum(
     H: np.ndarray,
     c: np.ndarray,

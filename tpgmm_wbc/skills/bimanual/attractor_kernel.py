@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from ...compiled import kernel
 from ...geometry.quaternion_kernels import tangent_covariance_into, unit_attractor_into
 from ...learning.online_kernel import moving_step
 from ...learning.pose_frames import pose_frame_into
@@ -32,7 +32,7 @@ from ...learning.pose_frames import pose_frame_into
 DONE, REFERENCE_STEP, ZERO_QUATERNION = 0, 1, 2
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def poses_pass(xl: np.ndarray, el: np.ndarray, xr: np.ndarray, er: np.ndarray, margin: float) -> bool:
     """Whether ``(3,)`` positions ``xl``, ``xr`` are finite (``|xl|^2 + |xr|^2`` is) and
     ``(4,)`` quaternions ``el``, ``er`` have unit norms within ``margin`` (NaN fails): the
@@ -49,7 +49,7 @@ def poses_pass(xl: np.ndarray, el: np.ndarray, xr: np.ndarray, er: np.ndarray, m
     return unit and math.isfinite(squared)
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def attractors_into(
     time: float,
     xl: np.ndarray,
