@@ -28,19 +28,38 @@ class GMRResult:
             access when the mixture is shared by all inputs (the moments need them only
             where several components have weight, and it is the largest array of the
             result). Far from the data, where a component of no weight overflows, its
-            entries are 0.
+            entries are 0. After the compiled product over moving frames
+            (:mod:`~tpgmm_wbc.learning.product_kernel`), both the component means and
+            covariances are computed on first access.
     """
 
-    def __init__(self, mean, covariance, activations, component_covariances, component_means=None, affine=None):
+    def __init__(
+        self, mean, covariance, activations, component_covariances, component_means=None, affine=None, components=None
+    ):
         self.mean = mean
         self.covariance = covariance
         self.activations = activations
-        self.component_covariances = component_covariances
+        self._component_covariances = component_covariances
         self._component_means = component_means
         self._affine = affine  # (x', c, G) with mu_k = c_k + G_k x'  (x' = shifted input)
+        # () -> (component means, component covariances), for results that formed them only
+        # for the components with weight (the compiled product over moving frames).
+        self._components = components
+
+    @property
+    def component_covariances(self) -> np.ndarray:
+        if self._component_covariances is None:
+            self._component_means, self._component_covariances = self._components()
+        return self._component_covariances
+
+    @component_covariances.setter
+    def component_covariances(self, value: np.ndarray) -> None:
+        self._component_covariances = value
 
     @property
     def component_means(self) -> np.ndarray:
+        if self._component_means is None and self._components is not None:
+            self._component_means, self._component_covariances = self._components()
         if self._component_means is None:
             x, c, gain = self._affine
             with np.errstate(over="ignore", invalid="ignore"):

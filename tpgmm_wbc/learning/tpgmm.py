@@ -19,6 +19,7 @@ from ..errors import InputError, ShapeError
 from .em import EMResult, MixtureParameters, fit_mixture, log_responsibilities, n_free_parameters
 from .gaussian import from_information, precision_cholesky
 from .gmr import GMRResult, dims_complement, gmr
+from .product_kernel import LocalPrecisions, regress_moving
 from .task_parameters import TaskParameters
 
 # Default ridge on the summed precision of a product: a zero-mean prior of standard
@@ -73,6 +74,7 @@ class TPGMM:
         ]
         # Cached once: every reproduction reuses these factors.
         self.prec_chol = [precision_cholesky(c, f"covariances[{j}]") for j, c in enumerate(self.covariances)]
+        self._kernel_data: LocalPrecisions | None = None  # built on the first compiled regression
         self.fit_result: EMResult | None = None
 
     @property
@@ -177,16 +179,71 @@ class TPGMM:
         return from_information(precision, information, reg, name="product precision")
 
     def regress(
-        self, frames: Sequence[TaskParameters], x_in: object, in_dims: object = (0,), reg: float = PRODUCT_REG
+        self,
+        frames: Sequence[TaskParameters],
+        x_in: object,
+        in_dims: object = (0,),
+        reg: float = PRODUCT_REG,
+        compiled: bool = True,
     ) -> GMRResult:
         """Product of the frames, then GMR at ``x_in (N, |I|)``.
 
         With per-step frames (``T`` steps) input ``n`` is paired with step ``n`` (``N = T``).
+        Per-step frames of full column rank with a scalar input are computed by the compiled
+        kernel of :mod:`~tpgmm_wbc.learning.product_kernel` (the same numbers to rounding;
+        the result's component means and covariances are formed on first access); the
+        numpy path (:meth:`regress_reference`, or ``compiled=False``) handles everything
+        else and takes over where the kernel flags a step (far field, failed factorisation,
+        non-finite result).
         """
+        if compiled:
+            result = self._regress_compiled(frames, x_in, in_dims, reg)
+            if result is not None:
+                return result
+        return self.regress_reference(frames, x_in, in_dims, reg)
+
+    def regress_reference(
+        self, frames: Sequence[TaskParameters], x_in: object, in_dims: object = (0,), reg: float = PRODUCT_REG
+    ) -> GMRResult:
+        """:meth:`regress` in numpy: the batched product (3.56), then :func:`gmr`."""
         means, covs = self.product(frames, reg)
         x = self._check_inputs(frames, x_in)
         priors = self.priors if means.ndim == 3 else np.broadcast_to(self.priors, means.shape[:-1])
         return gmr(priors, means, covs, x, in_dims)
+
+    def _regress_compiled(
+        self, frames: Sequence[TaskParameters], x_in: object, in_dims: object, reg: float
+    ) -> GMRResult | None:
+        """The kernel's answer, or ``None`` where the numpy path must answer (or raise)."""
+        frames = self._check_frames(frames)
+        if frames[0].n_steps is None or not all(f.full_column_rank for f in frames):
+            return None
+        in_idx = np.atleast_1d(np.asarray(in_dims))
+        dim = frames[0].global_dim
+        if in_idx.shape != (1,) or in_idx.dtype.kind not in "iu" or not 0 <= in_idx[0] < dim or dim < 2:
+            return None
+        if not (isinstance(reg, (int, float)) and np.isfinite(reg) and reg > 0):
+            return None
+        x = np.asarray(x_in)
+        steps = frames[0].n_steps
+        if x.dtype.kind not in "iuf" or x.shape not in ((steps,), (steps, 1)):
+            return None
+        x = np.ascontiguousarray(x.reshape(steps), dtype=float)
+        if self._kernel_data is None:
+            self._kernel_data = LocalPrecisions(self.priors, self.means, self.prec_chol)
+        data = self._kernel_data
+        answer = regress_moving(data, frames, x, int(in_idx[0]), float(reg))
+        if answer is None:
+            return None
+        mean, covariance, activations = answer
+        in_dim = int(in_idx[0])
+        return GMRResult(
+            mean,
+            covariance,
+            activations,
+            None,
+            components=lambda: regress_moving(data, frames, x, in_dim, float(reg), full=True)[3:],
+        )
 
     def regress_per_frame(
         self, frames: Sequence[TaskParameters], x_in: object, in_dims: object = (0,), reg: float = PRODUCT_REG

@@ -1,0 +1,547 @@
+"""Compiled TP-GMM product over moving frames followed by GMR at a scalar input.
+
+:meth:`TPGMM.regress <tpgmm_wbc.learning.tpgmm.TPGMM.regress>` with per-step task
+parameters (``T`` steps, ``P`` frames, ``K`` components, ``D`` global dimensions) forms,
+for every step and component, the product of the frames' transformed Gaussians (3.55,
+3.56) and conditions it on the input (3.41–3.43), then moment-matches the mixture (3.44–3.46)
+(``docs/method.md`` §2, §3). The numpy path does it with ``T K`` batched ``D x D``
+factorisations, inverses and products; this module does the same per step in one compiled
+loop (steps in parallel with ``prange``):
+
+- the information form of each frame (full column rank ``A``, ``A^+`` given or from its
+  SVD): ``Lambda_j = A^+T Sigma^-1 A^+``, ``eta_j = A^+T Sigma^-1 (mu + A^+ b)``, using only
+  the non-zero entries of ``A^+`` (found once per call over all steps: a pose frame
+  ``blkdiag(1, R, H+(q), ...)`` has 51 of 225);
+- ``Lambda = sum_j Lambda_j + reg I`` is factored with the input dimension ordered last,
+  ``Lambda = L L^T``. Its last row gives the input marginal, ``Sigma_II = 1 / L_II^2``,
+  ``mu_I = w_I / L_II`` with ``w = L^-1 eta``: the activations (3.43) need no inverse. The
+  leading block ``L_OO`` is the factor of the conditional precision ``Lambda_OO``, so the
+  conditional covariance (3.42) is ``L_OO^-T L_OO^-1`` and the conditional mean (3.41)
+  ``L_OO^-T (w_O - x L_IO^T)``: both are formed only for the components with non-zero
+  activation (the cut-off of :func:`~tpgmm_wbc.learning.gaussian.exp_normalised`).
+
+The numbers equal the numpy path's to rounding (tests/learning/test_product_kernel.py). Any
+step whose input is in the far field (:data:`~tpgmm_wbc.learning.gaussian.FAR_FIELD`),
+whose precision does not factor, or whose result is not finite is flagged, and the caller
+falls back to the numpy path for the whole call (which then handles or raises exactly as
+before).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numba
+import numpy as np
+
+from .gaussian import FAR_FIELD, LOG_2PI
+
+# Status of a step.
+_OK, _FAR, _FAILED = 0, 1, 2
+
+# Components are processed in lock-step, innermost and contiguous, padded to a multiple of
+# this (4 doubles: one AVX2 register), so that every loop over them is one vector operation.
+LANES = 4
+
+
+def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The non-zero entries of every frame's ``A^+`` over all steps, by global row.
+
+    Args:
+        frames: P per-step :class:`~tpgmm_wbc.learning.task_parameters.TaskParameters` of
+            full column rank (``A_pinv (T, d_j, D)``).
+        order: ``(D,)`` permutation of the global dimensions (outputs first, the input last).
+
+    Returns:
+        ``ptr (P, D + 1)``: entries ``ptr[j, p]:ptr[j, p + 1]`` are frame ``j``'s non-zeros
+        in (permuted) global row ``p`` of ``A^+T``; ``local (E,)``: their local indices,
+        in a per-frame local order ``perms[j]`` that sorts the local dimensions by the
+        first global row they reach; ``values (T, E)``: their values per step
+        (C-contiguous); ``row_end (P, D)``: local dimensions ``< row_end[j, p]`` are all
+        that reach a global row ``<= p`` (so row ``p`` of ``A^+T Sigma^-1`` is needed
+        only up to there for the lower triangle of ``Lambda``); ``perms``: P arrays;
+        ``constant (P,)``: whether the frame's ``A^+`` and ``b`` are the same at every step.
+    """
+    dim = order.size
+    n_frames = len(frames)
+    ptr = np.zeros((n_frames, dim + 1), dtype=np.int64)
+    row_end = np.zeros((n_frames, dim), dtype=np.int64)
+    constant = np.zeros(n_frames, dtype=np.bool_)
+    local, values, perms, start = [], [], [], 0
+    for j, f in enumerate(frames):
+        pinv_t = np.swapaxes(f.A_pinv, -1, -2)[:, order, :]  # (T, D, d), rows permuted
+        pattern = np.any(pinv_t != 0.0, axis=0)
+        first = np.where(pattern.any(axis=0), pattern.argmax(axis=0), dim)  # first row of each column
+        perm = np.argsort(first, kind="stable")
+        rank = np.argsort(perm)  # new local index of each old one
+        rows, cols = np.nonzero(pattern)  # row-major: sorted by row
+        ptr[j, 0] = start
+        ptr[j, 1:] = start + np.cumsum(np.bincount(rows, minlength=dim))
+        row_end[j] = np.searchsorted(first[perm], np.arange(dim), side="right")
+        start += rows.size
+        local.append(rank[cols])
+        v = pinv_t[:, rows, cols]
+        values.append(v)
+        constant[j] = bool((v == v[:1]).all() and (f.b == f.b[:1]).all())
+        perms.append(perm)
+    values = np.ascontiguousarray(np.concatenate(values, axis=1))
+    return ptr, np.concatenate(local).astype(np.int64), values, row_end, perms, constant
+
+
+@numba.njit(cache=True, nogil=True)
+def _shift(t, j, d, ptr, local, values, b, shift):
+    """``A^+ b`` of frame ``j`` at step ``t`` (local coordinates, kernel order)."""
+    for r in range(d):
+        shift[r] = 0.0
+    for p in range(b.shape[2]):
+        bp = b[t, j, p]
+        for e in range(ptr[j, p], ptr[j, p + 1]):
+            shift[local[e]] += values[t, e] * bp
+
+
+@numba.njit(cache=True, nogil=True)
+def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y, lam_n):
+    """Add frame ``j``'s information form at step ``t`` to ``lam (D, D, LANES)`` (lower
+    triangle) and ``eta (D, LANES)``, for one group of components at once:
+    ``Lambda_j = A^+T Sigma^-1 A^+``, ``eta_j = A^+T Sigma^-1 (mu + A^+ b)`` (3.55, 3.56).
+    ``pk (d, d, LANES)`` and ``pm (d, LANES)`` are the group's local precisions and
+    ``Sigma^-1 mu``; ``shift`` is ``A^+ b`` (:func:`_shift`)."""
+    dim = lam.shape[0]
+    lanes = LANES  # a compile-time trip count: each loop over k is one vector operation
+    for r in range(d):  # y = Sigma^-1 mu + Sigma^-1 A^+ b
+        for k in range(lanes):
+            y[r, k] = pm[r, k]
+        for m in range(d):
+            s = shift[m]
+            for k in range(lanes):
+                y[r, k] += pk[r, m, k] * s
+    for p in range(dim):  # row p of A^+T Sigma^-1 (up to row_end), and eta
+        end = row_end[j, p]
+        for m in range(end):
+            for k in range(lanes):
+                lam_n[p, m, k] = 0.0
+        for e in range(ptr[j, p], ptr[j, p + 1]):
+            v = values[t, e]
+            r = local[e]
+            for k in range(lanes):
+                eta[p, k] += v * y[r, k]
+            for m in range(end):
+                for k in range(lanes):
+                    lam_n[p, m, k] += v * pk[r, m, k]
+    for q in range(dim):  # lower triangle of (A^+T Sigma^-1) A^+
+        for e in range(ptr[j, q], ptr[j, q + 1]):
+            v = values[t, e]
+            r = local[e]
+            for p in range(q, dim):
+                for k in range(lanes):
+                    lam[p, q, k] += lam_n[p, r, k] * v
+
+
+@numba.njit(cache=True, nogil=True)
+def _factor(lam, eta, inv_diag):
+    """In place, for one group of components in lock-step: the lower Cholesky factor ``L``
+    of ``lam (D, D, LANES)`` (lower triangle), ``w = L^-1 eta`` in ``eta (D, LANES)`` and
+    ``1 / L_ii`` in ``inv_diag``. False if a pivot is not positive (or NaN)."""
+    dim = lam.shape[0]
+    lanes = LANES
+    s = np.empty(lanes)
+    for i in range(dim):
+        for c in range(i + 1):
+            for k in range(lanes):
+                s[k] = lam[i, c, k]
+            for m in range(c):
+                for k in range(lanes):
+                    s[k] -= lam[i, m, k] * lam[c, m, k]
+            if i == c:
+                for k in range(lanes):
+                    if not s[k] > 0.0:
+                        return False
+                for k in range(lanes):
+                    piv = np.sqrt(s[k])
+                    lam[i, i, k] = piv
+                    inv_diag[i, k] = 1.0 / piv
+            else:
+                for k in range(lanes):
+                    lam[i, c, k] = s[k] * inv_diag[c, k]
+    for p in range(dim):
+        for m in range(p):
+            for k in range(lanes):
+                eta[p, k] -= lam[p, m, k] * eta[m, k]
+        for k in range(lanes):
+            eta[p, k] *= inv_diag[p, k]
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _step(
+    t,
+    x,
+    log_priors,
+    prec,
+    prec_mean,
+    local_dims,
+    ptr,
+    local,
+    row_end,
+    values,
+    b,
+    moving,
+    base_lam,
+    base_eta,
+    mean_out,
+    cov_out,
+    h_out,
+    full,
+    comp_means,
+    comp_covs,
+):
+    """One step: the products of all components, then GMR at ``x[t]``. Returns the status."""
+    n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
+    n_comp = h_out.shape[1]
+    dim = b.shape[2]
+    n_out = dim - 1
+    lam = base_lam.copy()  # (G, D, D, LANES): the fixed frames' share and reg I
+    eta = base_eta.copy()  # (G, D, LANES)
+    inv_diag = np.empty((n_groups, dim, LANES))
+    shift = np.empty((n_frames, d_max))
+    y = np.empty((d_max, LANES))
+    lam_n = np.empty((dim, d_max, LANES))
+    for j in range(n_frames):
+        if moving[j]:
+            _shift(t, j, local_dims[j], ptr, local, values, b, shift[j])
+    for g in range(n_groups):
+        for j in range(n_frames):
+            if moving[j]:
+                _add_frame(
+                    t,
+                    j,
+                    local_dims[j],
+                    prec[j, g],
+                    prec_mean[j, g],
+                    ptr,
+                    local,
+                    row_end,
+                    values,
+                    shift[j],
+                    lam[g],
+                    eta[g],
+                    y,
+                    lam_n,
+                )
+        if not _factor(lam[g], eta[g], inv_diag[g]):
+            return _FAILED
+    # Activations (3.43) from the input marginal: Sigma_II = 1 / L_II^2, mu_I = w_I / L_II;
+    # as gmr, the whitened distance (x - mu_I) / sqrt(Sigma_II).
+    xt = x[t]
+    log_h = np.empty(n_comp)
+    nearest = np.inf
+    for k in range(n_comp):
+        g, lane = k // LANES, k % LANES
+        l_in = lam[g, n_out, n_out, lane]
+        dist = (xt - eta[g, n_out, lane] / l_in) * l_in
+        quad = dist * dist
+        nearest = min(nearest, quad)
+        log_h[k] = log_priors[k] + np.log(l_in) - 0.5 * quad - 0.5 * LOG_2PI
+    if not nearest <= FAR_FIELD:
+        return _FAR
+    top = -np.inf
+    for k in range(n_comp):
+        top = max(top, log_h[k])
+    total = 0.0
+    h = h_out[t]
+    for k in range(n_comp):
+        rel = log_h[k] - top
+        h[k] = np.exp(rel) if rel > -500.0 else 0.0  # exp_normalised's cut-off
+        total += h[k]
+    for k in range(n_comp):
+        h[k] /= total
+    mean = mean_out[t]
+    cov = cov_out[t]
+    for a in range(n_out):
+        mean[a] = 0.0
+        for c in range(n_out):
+            cov[a, c] = 0.0
+    mus = np.zeros((n_comp, n_out))
+    fac = np.empty((dim, dim))
+    inv = np.empty((n_out, n_out))
+    n_active = 0
+    for k in range(n_comp):
+        hk = h[k]
+        if hk == 0.0 and not full:
+            continue
+        n_active += hk > 0.0
+        g, lane = k // LANES, k % LANES
+        for a in range(dim):
+            for c in range(a + 1):
+                fac[a, c] = lam[g, a, c, lane]
+        mu = mus[k]
+        # (3.41): mu_O|I = L_OO^-T (w_O - x L_IO^T), by back substitution.
+        for a in range(n_out - 1, -1, -1):
+            acc = eta[g, a, lane] - xt * fac[n_out, a]
+            for m in range(a + 1, n_out):
+                acc -= fac[m, a] * mu[m]
+            mu[a] = acc * inv_diag[g, a, lane]
+        # (3.42): Sigma_O|I = V^T V with V = L_OO^-1 (lower), by forward substitution.
+        for c in range(n_out):
+            inv[c, c] = inv_diag[g, c, lane]
+            for a in range(c + 1, n_out):
+                acc = 0.0
+                for m in range(c, a):
+                    acc -= fac[a, m] * inv[m, c]
+                inv[a, c] = acc * inv_diag[g, a, lane]
+        if full:
+            cc = comp_covs[t, k]
+            for a in range(n_out):
+                comp_means[t, k, a] = mu[a]
+                for c in range(a + 1):
+                    acc = 0.0
+                    for m in range(a, n_out):
+                        acc += inv[m, a] * inv[m, c]
+                    cc[a, c] = acc
+                    cc[c, a] = acc
+            if hk == 0.0:
+                continue
+        for a in range(n_out):
+            mean[a] += hk * mu[a]
+            for c in range(a + 1):
+                acc = 0.0
+                for m in range(a, n_out):
+                    acc += inv[m, a] * inv[m, c]
+                cov[a, c] += hk * acc
+    # (3.46): the spread, only where more than one component has weight (else it is 0).
+    if n_active > 1:
+        for k in range(n_comp):
+            hk = h[k]
+            if hk == 0.0:
+                continue
+            for a in range(n_out):
+                da = mus[k, a] - mean[a]
+                for c in range(a + 1):
+                    cov[a, c] += hk * da * (mus[k, c] - mean[c])
+    for a in range(n_out):
+        if not np.isfinite(mean[a]):
+            return _FAILED
+        for c in range(a + 1):
+            if not np.isfinite(cov[a, c]):
+                return _FAILED
+            cov[c, a] = cov[a, c]
+    return _OK
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def regress_scalar(
+    x: np.ndarray,
+    log_priors: np.ndarray,
+    prec: np.ndarray,
+    prec_mean: np.ndarray,
+    local_dims: np.ndarray,
+    ptr: np.ndarray,
+    local: np.ndarray,
+    row_end: np.ndarray,
+    values: np.ndarray,
+    b: np.ndarray,
+    constant: np.ndarray,
+    reg: float,
+    mean_out: np.ndarray,
+    cov_out: np.ndarray,
+    h_out: np.ndarray,
+    status: np.ndarray,
+    full: bool,
+    comp_means: np.ndarray,
+    comp_covs: np.ndarray,
+) -> None:
+    """Product (3.56) over P per-step frames and GMR (3.41–3.46) at a scalar input, per step.
+
+    Args:
+        x: ``(T,)`` inputs, one per step.
+        log_priors: ``(K,)``.
+        prec: ``(P, G, d, d, LANES)`` local precisions ``Sigma_k^(j)-1``, component
+            ``k = LANES g + lane`` (padded to ``G LANES``), local dimensions in the order
+            of :func:`frame_pattern` and zero-padded to the largest ``d``; prec_mean:
+            ``(P, G, d, LANES)``, ``Sigma^-1 mu``.
+        local_dims: ``(P,)``.
+        ptr, local, row_end, values, constant: :func:`frame_pattern`.
+        b: ``(T, P, D)`` the frames' ``b``, global dimensions permuted as for the pattern
+            (outputs first, the input last).
+        reg: ridge added to the summed precision.
+        mean_out: ``(T, O)``; cov_out: ``(T, O, O)``; h_out: ``(T, K)`` activations;
+        status: ``(T,)`` written: 0 done, 1 far field, 2 factorisation or result failed.
+        full: also write every component's conditional mean and covariance into
+            comp_means ``(T, K, O)`` and comp_covs ``(T, K, O, O)`` (else they may be
+            ``(1, 1, 1)`` and ``(1, 1, 1, 1)`` placeholders).
+    """
+    n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
+    dim = b.shape[2]
+    # Frames that do not move enter once, from step 0, with the ridge.
+    base_lam = np.zeros((n_groups, dim, dim, LANES))
+    base_eta = np.zeros((n_groups, dim, LANES))
+    for g in range(n_groups):
+        for p in range(dim):
+            for k in range(LANES):
+                base_lam[g, p, p, k] = reg
+    shift = np.empty(d_max)
+    y = np.empty((d_max, LANES))
+    lam_n = np.empty((dim, d_max, LANES))
+    moving = ~constant
+    for j in range(n_frames):
+        if constant[j]:
+            _shift(0, j, local_dims[j], ptr, local, values, b, shift)
+            for g in range(n_groups):
+                _add_frame(
+                    0,
+                    j,
+                    local_dims[j],
+                    prec[j, g],
+                    prec_mean[j, g],
+                    ptr,
+                    local,
+                    row_end,
+                    values,
+                    shift,
+                    base_lam[g],
+                    base_eta[g],
+                    y,
+                    lam_n,
+                )
+    for t in numba.prange(x.shape[0]):
+        status[t] = _step(
+            t,
+            x,
+            log_priors,
+            prec,
+            prec_mean,
+            local_dims,
+            ptr,
+            local,
+            row_end,
+            values,
+            b,
+            moving,
+            base_lam,
+            base_eta,
+            mean_out,
+            cov_out,
+            h_out,
+            full,
+            comp_means,
+            comp_covs,
+        )
+
+
+class LocalPrecisions:
+    """What the kernel needs of a TP-GMM, computed once per model: the local precisions
+    ``U U^T`` (from the cached precision Cholesky factors ``U``) and ``Sigma^-1 mu``,
+    zero-padded to the largest local dimension, with the components padded to a multiple
+    of :data:`LANES` by copies of component 0 of zero prior (they factor like it and never
+    take weight).
+
+    Args:
+        priors: ``(K,)``; means: P arrays ``(K, d_j)``; prec_chol: P arrays ``(K, d_j, d_j)``.
+    """
+
+    def __init__(self, priors: np.ndarray, means: Sequence[np.ndarray], prec_chol: Sequence[np.ndarray]):
+        n_comp = priors.shape[0]
+        lanes = -(-n_comp // LANES) * LANES
+        pad = np.r_[np.arange(n_comp), np.zeros(lanes - n_comp, dtype=int)]
+        d_max = max(m.shape[1] for m in means)
+        self.local_dims = np.array([m.shape[1] for m in means], dtype=np.int64)
+        self.prec = np.zeros((len(means), lanes, d_max, d_max))
+        self.prec_mean = np.zeros((len(means), lanes, d_max))
+        for j, (m, u) in enumerate(zip(means, prec_chol)):
+            d = m.shape[1]
+            p = u @ np.swapaxes(u, -1, -2)
+            p = 0.5 * (p + np.swapaxes(p, -1, -2))
+            self.prec[j, :, :d, :d] = p[pad]
+            self.prec_mean[j, :, :d] = np.einsum("kij,kj->ki", p, m)[pad]
+        with np.errstate(divide="ignore"):
+            self.log_priors = np.log(priors)
+
+    def permuted(self, perms: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """``prec (P, G, d, d, LANES)`` and ``prec_mean (P, G, d, LANES)`` in each frame's
+        local order ``perms[j]``, components in groups of :data:`LANES` (the kernel's layout)."""
+        n_frames, lanes, d_max = self.prec.shape[:3]
+        groups = lanes // LANES
+        prec = np.zeros((n_frames, d_max, d_max, lanes))
+        prec_mean = np.zeros((n_frames, d_max, lanes))
+        for j, perm in enumerate(perms):
+            d = perm.size
+            prec[j, :d, :d] = np.moveaxis(self.prec[j][:, perm[:, None], perm], 0, -1)
+            prec_mean[j, :d] = self.prec_mean[j][:, perm].T
+        # (P, d, d, G, LANES) -> (P, G, d, d, LANES)
+        prec = np.ascontiguousarray(np.moveaxis(prec.reshape(n_frames, d_max, d_max, groups, LANES), 3, 1))
+        prec_mean = np.ascontiguousarray(np.moveaxis(prec_mean.reshape(n_frames, d_max, groups, LANES), 2, 1))
+        return prec, prec_mean
+
+
+def regress_moving(
+    data: LocalPrecisions,
+    frames: Sequence[object],
+    x: np.ndarray,
+    in_dim: int,
+    reg: float,
+    full: bool = False,
+    threads: int | None = None,
+) -> tuple[np.ndarray, ...] | None:
+    """Product + GMR over per-step frames at scalar inputs, or ``None`` if some step needs
+    the numpy path (far field, failed factorisation, non-finite result).
+
+    Args:
+        data: the model's :class:`LocalPrecisions`.
+        frames: P per-step task parameters of full column rank, ``T`` steps, ``D`` rows.
+        x: ``(T,)`` inputs (global dimension ``in_dim``).
+        reg: ridge on the summed precision (> 0).
+        full: also return every component's conditional means ``(T, K, O)`` and
+            covariances ``(T, K, O, O)``.
+        threads: numba threads for this call (default: numba's current setting).
+
+    Returns:
+        ``(mean (T, O), covariance (T, O, O), activations (T, K))`` and with ``full`` the
+        component means and covariances; outputs in increasing order of global dimension.
+    """
+    dim = frames[0].global_dim
+    order = np.r_[np.delete(np.arange(dim), in_dim), in_dim]
+    ptr, local, values, row_end, perms, constant = frame_pattern(frames, order)
+    prec, prec_mean = data.permuted(perms)
+    b = np.ascontiguousarray(np.stack([f.b[:, order] for f in frames], axis=1))
+    steps, n_comp, n_out = x.shape[0], data.log_priors.shape[0], dim - 1
+    mean = np.empty((steps, n_out))
+    cov = np.empty((steps, n_out, n_out))
+    h = np.empty((steps, n_comp))
+    status = np.empty(steps, dtype=np.int64)
+    if full:
+        comp_means, comp_covs = np.empty((steps, n_comp, n_out)), np.empty((steps, n_comp, n_out, n_out))
+    else:
+        comp_means, comp_covs = np.empty((1, 1, 1)), np.empty((1, 1, 1, 1))
+    args = (
+        np.ascontiguousarray(x, dtype=float),
+        data.log_priors,
+        prec,
+        prec_mean,
+        data.local_dims,
+        ptr,
+        local,
+        row_end,
+        values,
+        b,
+        constant,
+        float(reg),
+        mean,
+        cov,
+        h,
+        status,
+        bool(full),
+        comp_means,
+        comp_covs,
+    )
+    if threads is None:
+        regress_scalar(*args)
+    else:
+        previous = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            regress_scalar(*args)
+        finally:
+            numba.set_num_threads(previous)
+    if status.any():
+        return None
+    return (mean, cov, h, comp_means, comp_covs) if full else (mean, cov, h)
