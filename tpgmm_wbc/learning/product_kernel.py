@@ -41,7 +41,7 @@ _OK, _FAR, _FAILED = 0, 1, 2
 
 # Components are processed in lock-step, innermost and contiguous, padded to a multiple of
 # this (4 doubles: one AVX2 register), so that every loop over them is one vector operation.
-LANES = 4
+LANES = 12
 
 
 def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -105,71 +105,303 @@ def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y,
     triangle) and ``eta (D, LANES)``, for one group of components at once:
     ``Lambda_j = A^+T Sigma^-1 A^+``, ``eta_j = A^+T Sigma^-1 (mu + A^+ b)`` (3.55, 3.56).
     ``pk (d, d, LANES)`` and ``pm (d, LANES)`` are the group's local precisions and
-    ``Sigma^-1 mu``; ``shift`` is ``A^+ b`` (:func:`_shift`)."""
+    ``Sigma^-1 mu``; ``shift`` is ``A^+ b`` (:func:`_shift`).
+
+    The lanes are written out (``a0 ... a11``): sums run in registers, one store per
+    entry, where a loop over the lanes would add through memory (numba cannot tell the
+    arrays apart, so every partial sum would be stored and reloaded)."""
     dim = lam.shape[0]
-    lanes = LANES  # a compile-time trip count: each loop over k is one vector operation
     for r in range(d):  # y = Sigma^-1 mu + Sigma^-1 A^+ b
-        for k in range(lanes):
-            y[r, k] = pm[r, k]
+        a0 = pm[r, 0]
+        a1 = pm[r, 1]
+        a2 = pm[r, 2]
+        a3 = pm[r, 3]
+        a4 = pm[r, 4]
+        a5 = pm[r, 5]
+        a6 = pm[r, 6]
+        a7 = pm[r, 7]
+        a8 = pm[r, 8]
+        a9 = pm[r, 9]
+        a10 = pm[r, 10]
+        a11 = pm[r, 11]
         for m in range(d):
             s = shift[m]
-            for k in range(lanes):
-                y[r, k] += pk[r, m, k] * s
+            a0 += pk[r, m, 0] * s
+            a1 += pk[r, m, 1] * s
+            a2 += pk[r, m, 2] * s
+            a3 += pk[r, m, 3] * s
+            a4 += pk[r, m, 4] * s
+            a5 += pk[r, m, 5] * s
+            a6 += pk[r, m, 6] * s
+            a7 += pk[r, m, 7] * s
+            a8 += pk[r, m, 8] * s
+            a9 += pk[r, m, 9] * s
+            a10 += pk[r, m, 10] * s
+            a11 += pk[r, m, 11] * s
+        y[r, 0] = a0
+        y[r, 1] = a1
+        y[r, 2] = a2
+        y[r, 3] = a3
+        y[r, 4] = a4
+        y[r, 5] = a5
+        y[r, 6] = a6
+        y[r, 7] = a7
+        y[r, 8] = a8
+        y[r, 9] = a9
+        y[r, 10] = a10
+        y[r, 11] = a11
     for p in range(dim):  # row p of A^+T Sigma^-1 (up to row_end), and eta
-        end = row_end[j, p]
-        for m in range(end):
-            for k in range(lanes):
-                lam_n[p, m, k] = 0.0
-        for e in range(ptr[j, p], ptr[j, p + 1]):
+        start, stop = ptr[j, p], ptr[j, p + 1]
+        a0 = eta[p, 0]
+        a1 = eta[p, 1]
+        a2 = eta[p, 2]
+        a3 = eta[p, 3]
+        a4 = eta[p, 4]
+        a5 = eta[p, 5]
+        a6 = eta[p, 6]
+        a7 = eta[p, 7]
+        a8 = eta[p, 8]
+        a9 = eta[p, 9]
+        a10 = eta[p, 10]
+        a11 = eta[p, 11]
+        for e in range(start, stop):
             v = values[t, e]
             r = local[e]
-            for k in range(lanes):
-                eta[p, k] += v * y[r, k]
-            for m in range(end):
-                for k in range(lanes):
-                    lam_n[p, m, k] += v * pk[r, m, k]
+            a0 += v * y[r, 0]
+            a1 += v * y[r, 1]
+            a2 += v * y[r, 2]
+            a3 += v * y[r, 3]
+            a4 += v * y[r, 4]
+            a5 += v * y[r, 5]
+            a6 += v * y[r, 6]
+            a7 += v * y[r, 7]
+            a8 += v * y[r, 8]
+            a9 += v * y[r, 9]
+            a10 += v * y[r, 10]
+            a11 += v * y[r, 11]
+        eta[p, 0] = a0
+        eta[p, 1] = a1
+        eta[p, 2] = a2
+        eta[p, 3] = a3
+        eta[p, 4] = a4
+        eta[p, 5] = a5
+        eta[p, 6] = a6
+        eta[p, 7] = a7
+        eta[p, 8] = a8
+        eta[p, 9] = a9
+        eta[p, 10] = a10
+        eta[p, 11] = a11
+        for m in range(row_end[j, p]):
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            a3 = 0.0
+            a4 = 0.0
+            a5 = 0.0
+            a6 = 0.0
+            a7 = 0.0
+            a8 = 0.0
+            a9 = 0.0
+            a10 = 0.0
+            a11 = 0.0
+            for e in range(start, stop):
+                v = values[t, e]
+                r = local[e]
+                a0 += v * pk[r, m, 0]
+                a1 += v * pk[r, m, 1]
+                a2 += v * pk[r, m, 2]
+                a3 += v * pk[r, m, 3]
+                a4 += v * pk[r, m, 4]
+                a5 += v * pk[r, m, 5]
+                a6 += v * pk[r, m, 6]
+                a7 += v * pk[r, m, 7]
+                a8 += v * pk[r, m, 8]
+                a9 += v * pk[r, m, 9]
+                a10 += v * pk[r, m, 10]
+                a11 += v * pk[r, m, 11]
+            lam_n[p, m, 0] = a0
+            lam_n[p, m, 1] = a1
+            lam_n[p, m, 2] = a2
+            lam_n[p, m, 3] = a3
+            lam_n[p, m, 4] = a4
+            lam_n[p, m, 5] = a5
+            lam_n[p, m, 6] = a6
+            lam_n[p, m, 7] = a7
+            lam_n[p, m, 8] = a8
+            lam_n[p, m, 9] = a9
+            lam_n[p, m, 10] = a10
+            lam_n[p, m, 11] = a11
     for q in range(dim):  # lower triangle of (A^+T Sigma^-1) A^+
-        for e in range(ptr[j, q], ptr[j, q + 1]):
-            v = values[t, e]
-            r = local[e]
-            for p in range(q, dim):
-                for k in range(lanes):
-                    lam[p, q, k] += lam_n[p, r, k] * v
+        start, stop = ptr[j, q], ptr[j, q + 1]
+        if start == stop:
+            continue
+        for p in range(q, dim):
+            a0 = lam[p, q, 0]
+            a1 = lam[p, q, 1]
+            a2 = lam[p, q, 2]
+            a3 = lam[p, q, 3]
+            a4 = lam[p, q, 4]
+            a5 = lam[p, q, 5]
+            a6 = lam[p, q, 6]
+            a7 = lam[p, q, 7]
+            a8 = lam[p, q, 8]
+            a9 = lam[p, q, 9]
+            a10 = lam[p, q, 10]
+            a11 = lam[p, q, 11]
+            for e in range(start, stop):
+                v = values[t, e]
+                r = local[e]
+                a0 += lam_n[p, r, 0] * v
+                a1 += lam_n[p, r, 1] * v
+                a2 += lam_n[p, r, 2] * v
+                a3 += lam_n[p, r, 3] * v
+                a4 += lam_n[p, r, 4] * v
+                a5 += lam_n[p, r, 5] * v
+                a6 += lam_n[p, r, 6] * v
+                a7 += lam_n[p, r, 7] * v
+                a8 += lam_n[p, r, 8] * v
+                a9 += lam_n[p, r, 9] * v
+                a10 += lam_n[p, r, 10] * v
+                a11 += lam_n[p, r, 11] * v
+            lam[p, q, 0] = a0
+            lam[p, q, 1] = a1
+            lam[p, q, 2] = a2
+            lam[p, q, 3] = a3
+            lam[p, q, 4] = a4
+            lam[p, q, 5] = a5
+            lam[p, q, 6] = a6
+            lam[p, q, 7] = a7
+            lam[p, q, 8] = a8
+            lam[p, q, 9] = a9
+            lam[p, q, 10] = a10
+            lam[p, q, 11] = a11
 
 
 @numba.njit(cache=True, nogil=True)
 def _factor(lam, eta, inv_diag):
     """In place, for one group of components in lock-step: the lower Cholesky factor ``L``
     of ``lam (D, D, LANES)`` (lower triangle), ``w = L^-1 eta`` in ``eta (D, LANES)`` and
-    ``1 / L_ii`` in ``inv_diag``. False if a pivot is not positive (or NaN)."""
+    ``1 / L_ii`` in ``inv_diag``. False if a pivot is not positive (or NaN). Lanes written
+    out as in :func:`_add_frame`."""
     dim = lam.shape[0]
-    lanes = LANES
-    s = np.empty(lanes)
     for i in range(dim):
         for c in range(i + 1):
-            for k in range(lanes):
-                s[k] = lam[i, c, k]
+            a0 = lam[i, c, 0]
+            a1 = lam[i, c, 1]
+            a2 = lam[i, c, 2]
+            a3 = lam[i, c, 3]
+            a4 = lam[i, c, 4]
+            a5 = lam[i, c, 5]
+            a6 = lam[i, c, 6]
+            a7 = lam[i, c, 7]
+            a8 = lam[i, c, 8]
+            a9 = lam[i, c, 9]
+            a10 = lam[i, c, 10]
+            a11 = lam[i, c, 11]
             for m in range(c):
-                for k in range(lanes):
-                    s[k] -= lam[i, m, k] * lam[c, m, k]
+                a0 -= lam[i, m, 0] * lam[c, m, 0]
+                a1 -= lam[i, m, 1] * lam[c, m, 1]
+                a2 -= lam[i, m, 2] * lam[c, m, 2]
+                a3 -= lam[i, m, 3] * lam[c, m, 3]
+                a4 -= lam[i, m, 4] * lam[c, m, 4]
+                a5 -= lam[i, m, 5] * lam[c, m, 5]
+                a6 -= lam[i, m, 6] * lam[c, m, 6]
+                a7 -= lam[i, m, 7] * lam[c, m, 7]
+                a8 -= lam[i, m, 8] * lam[c, m, 8]
+                a9 -= lam[i, m, 9] * lam[c, m, 9]
+                a10 -= lam[i, m, 10] * lam[c, m, 10]
+                a11 -= lam[i, m, 11] * lam[c, m, 11]
             if i == c:
-                for k in range(lanes):
-                    if not s[k] > 0.0:
-                        return False
-                for k in range(lanes):
-                    piv = np.sqrt(s[k])
-                    lam[i, i, k] = piv
-                    inv_diag[i, k] = 1.0 / piv
+                if not min(a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11) > 0.0:
+                    return False
+                lam[i, i, 0] = np.sqrt(a0)
+                lam[i, i, 1] = np.sqrt(a1)
+                lam[i, i, 2] = np.sqrt(a2)
+                lam[i, i, 3] = np.sqrt(a3)
+                lam[i, i, 4] = np.sqrt(a4)
+                lam[i, i, 5] = np.sqrt(a5)
+                lam[i, i, 6] = np.sqrt(a6)
+                lam[i, i, 7] = np.sqrt(a7)
+                lam[i, i, 8] = np.sqrt(a8)
+                lam[i, i, 9] = np.sqrt(a9)
+                lam[i, i, 10] = np.sqrt(a10)
+                lam[i, i, 11] = np.sqrt(a11)
+                inv_diag[i, 0] = 1.0 / lam[i, i, 0]
+                inv_diag[i, 1] = 1.0 / lam[i, i, 1]
+                inv_diag[i, 2] = 1.0 / lam[i, i, 2]
+                inv_diag[i, 3] = 1.0 / lam[i, i, 3]
+                inv_diag[i, 4] = 1.0 / lam[i, i, 4]
+                inv_diag[i, 5] = 1.0 / lam[i, i, 5]
+                inv_diag[i, 6] = 1.0 / lam[i, i, 6]
+                inv_diag[i, 7] = 1.0 / lam[i, i, 7]
+                inv_diag[i, 8] = 1.0 / lam[i, i, 8]
+                inv_diag[i, 9] = 1.0 / lam[i, i, 9]
+                inv_diag[i, 10] = 1.0 / lam[i, i, 10]
+                inv_diag[i, 11] = 1.0 / lam[i, i, 11]
             else:
-                for k in range(lanes):
-                    lam[i, c, k] = s[k] * inv_diag[c, k]
+                lam[i, c, 0] = a0 * inv_diag[c, 0]
+                lam[i, c, 1] = a1 * inv_diag[c, 1]
+                lam[i, c, 2] = a2 * inv_diag[c, 2]
+                lam[i, c, 3] = a3 * inv_diag[c, 3]
+                lam[i, c, 4] = a4 * inv_diag[c, 4]
+                lam[i, c, 5] = a5 * inv_diag[c, 5]
+                lam[i, c, 6] = a6 * inv_diag[c, 6]
+                lam[i, c, 7] = a7 * inv_diag[c, 7]
+                lam[i, c, 8] = a8 * inv_diag[c, 8]
+                lam[i, c, 9] = a9 * inv_diag[c, 9]
+                lam[i, c, 10] = a10 * inv_diag[c, 10]
+                lam[i, c, 11] = a11 * inv_diag[c, 11]
     for p in range(dim):
+        a0 = eta[p, 0]
+        a1 = eta[p, 1]
+        a2 = eta[p, 2]
+        a3 = eta[p, 3]
+        a4 = eta[p, 4]
+        a5 = eta[p, 5]
+        a6 = eta[p, 6]
+        a7 = eta[p, 7]
+        a8 = eta[p, 8]
+        a9 = eta[p, 9]
+        a10 = eta[p, 10]
+        a11 = eta[p, 11]
         for m in range(p):
-            for k in range(lanes):
-                eta[p, k] -= lam[p, m, k] * eta[m, k]
-        for k in range(lanes):
-            eta[p, k] *= inv_diag[p, k]
+            a0 -= lam[p, m, 0] * eta[m, 0]
+            a1 -= lam[p, m, 1] * eta[m, 1]
+            a2 -= lam[p, m, 2] * eta[m, 2]
+            a3 -= lam[p, m, 3] * eta[m, 3]
+            a4 -= lam[p, m, 4] * eta[m, 4]
+            a5 -= lam[p, m, 5] * eta[m, 5]
+            a6 -= lam[p, m, 6] * eta[m, 6]
+            a7 -= lam[p, m, 7] * eta[m, 7]
+            a8 -= lam[p, m, 8] * eta[m, 8]
+            a9 -= lam[p, m, 9] * eta[m, 9]
+            a10 -= lam[p, m, 10] * eta[m, 10]
+            a11 -= lam[p, m, 11] * eta[m, 11]
+        eta[p, 0] = a0 * inv_diag[p, 0]
+        eta[p, 1] = a1 * inv_diag[p, 1]
+        eta[p, 2] = a2 * inv_diag[p, 2]
+        eta[p, 3] = a3 * inv_diag[p, 3]
+        eta[p, 4] = a4 * inv_diag[p, 4]
+        eta[p, 5] = a5 * inv_diag[p, 5]
+        eta[p, 6] = a6 * inv_diag[p, 6]
+        eta[p, 7] = a7 * inv_diag[p, 7]
+        eta[p, 8] = a8 * inv_diag[p, 8]
+        eta[p, 9] = a9 * inv_diag[p, 9]
+        eta[p, 10] = a10 * inv_diag[p, 10]
+        eta[p, 11] = a11 * inv_diag[p, 11]
     return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _add_gram(rows, weight, out):
+    """``out += weight V^T V`` (lower triangle) for lower-triangular ``V`` given by its rows
+    ``rows (n, n)``, as rank-one updates row by row (independent updates, no dependent sums)."""
+    n = rows.shape[0]
+    for m in range(n):
+        for a in range(m + 1):
+            w = weight * rows[m, a]
+            for c in range(a + 1):
+                out[a, c] += w * rows[m, c]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -262,8 +494,9 @@ def _step(
         for c in range(n_out):
             cov[a, c] = 0.0
     mus = np.zeros((n_comp, n_out))
-    fac = np.empty((dim, dim))
-    inv = np.empty((n_out, n_out))
+    col = np.empty((dim, dim))  # col[m, a] = L[a, m]: the factor's columns, contiguous
+    vt = np.empty((n_out, n_out))  # vt[c, a] = V[a, c], V = L_OO^-1
+    rows = np.empty((n_out, n_out))  # rows[m, c] = V[m, c]
     n_active = 0
     for k in range(n_comp):
         hk = h[k]
@@ -271,43 +504,46 @@ def _step(
             continue
         n_active += hk > 0.0
         g, lane = k // LANES, k % LANES
-        for a in range(dim):
-            for c in range(a + 1):
-                fac[a, c] = lam[g, a, c, lane]
+        dinv = inv_diag[g, :, lane]
+        for m in range(dim):
+            for a in range(m, dim):
+                col[m, a] = lam[g, a, m, lane]
         mu = mus[k]
         # (3.41): mu_O|I = L_OO^-T (w_O - x L_IO^T), by back substitution.
         for a in range(n_out - 1, -1, -1):
-            acc = eta[g, a, lane] - xt * fac[n_out, a]
+            acc = eta[g, a, lane] - xt * col[a, n_out]
             for m in range(a + 1, n_out):
-                acc -= fac[m, a] * mu[m]
-            mu[a] = acc * inv_diag[g, a, lane]
-        # (3.42): Sigma_O|I = V^T V with V = L_OO^-1 (lower), by forward substitution.
+                acc -= col[a, m] * mu[m]
+            mu[a] = acc * dinv[a]
+        # (3.42): Sigma_O|I = V^T V. V column by column (L_OO x = e_c), each step an update
+        # of the remaining entries: independent operations, no chain of dependent sums.
         for c in range(n_out):
-            inv[c, c] = inv_diag[g, c, lane]
-            for a in range(c + 1, n_out):
-                acc = 0.0
-                for m in range(c, a):
-                    acc -= fac[a, m] * inv[m, c]
-                inv[a, c] = acc * inv_diag[g, a, lane]
+            x = vt[c]
+            for a in range(c, n_out):
+                x[a] = 0.0
+            x[c] = 1.0
+            for m in range(c, n_out):
+                xm = x[m] * dinv[m]
+                x[m] = xm
+                for a in range(m + 1, n_out):
+                    x[a] -= col[m, a] * xm
+            for a in range(c, n_out):
+                rows[a, c] = x[a]
         if full:
             cc = comp_covs[t, k]
             for a in range(n_out):
                 comp_means[t, k, a] = mu[a]
-                for c in range(a + 1):
-                    acc = 0.0
-                    for m in range(a, n_out):
-                        acc += inv[m, a] * inv[m, c]
-                    cc[a, c] = acc
-                    cc[c, a] = acc
+                for c in range(n_out):
+                    cc[a, c] = 0.0
+            _add_gram(rows, 1.0, cc)
+            for a in range(n_out):
+                for c in range(a):
+                    cc[c, a] = cc[a, c]
             if hk == 0.0:
                 continue
         for a in range(n_out):
             mean[a] += hk * mu[a]
-            for c in range(a + 1):
-                acc = 0.0
-                for m in range(a, n_out):
-                    acc += inv[m, a] * inv[m, c]
-                cov[a, c] += hk * acc
+        _add_gram(rows, hk, cov)
     # (3.46): the spread, only where more than one component has weight (else it is 0).
     if n_active > 1:
         for k in range(n_comp):
