@@ -6,7 +6,7 @@ for every step and component, the product of the frames' transformed Gaussians (
 3.56) and conditions it on the input (3.41–3.43), then moment-matches the mixture (3.44–3.46)
 (``docs/method.md`` §2, §3). The numpy path does it with ``T K`` batched ``D x D``
 factorisations, inverses and products; this module does the same per step in one compiled
-loop (steps in parallel with ``prange``):
+loop (optionally with the steps shared among threads, :data:`THREADS`):
 
 - the information form of each frame (full column rank ``A``, ``A^+`` given or from its
   SVD): ``Lambda_j = A^+T Sigma^-1 A^+``, ``eta_j = A^+T Sigma^-1 (mu + A^+ b)``, using only
@@ -18,7 +18,13 @@ loop (steps in parallel with ``prange``):
   leading block ``L_OO`` is the factor of the conditional precision ``Lambda_OO``, so the
   conditional covariance (3.42) is ``L_OO^-T L_OO^-1`` and the conditional mean (3.41)
   ``L_OO^-T (w_O - x L_IO^T)``: both are formed only for the components with non-zero
-  activation (the cut-off of :func:`~tpgmm_wbc.learning.gaussian.exp_normalised`).
+  activation (the cut-off of :func:`~tpgmm_wbc.learning.gaussian.exp_normalised`);
+- a frame whose ``A^+`` and ``b`` are the same at every step (the object frame of the
+  bimanual skill) enters once per call, not once per step;
+- components go through the product and factorisation 12 at a time in lock-step (the
+  bimanual model's K = 10, padded), the conditionals 4 at a time.
+
+First compilation takes about a minute (then cached, ``cache=True``).
 
 The numbers equal the numpy path's to rounding (tests/learning/test_product_kernel.py). Any
 step whose input is in the far field (:data:`~tpgmm_wbc.learning.gaussian.FAR_FIELD`),
@@ -29,9 +35,11 @@ before).
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 
 import numba
+import numba.core.config
 import numpy as np
 
 from .gaussian import FAR_FIELD, LOG_2PI
@@ -42,6 +50,12 @@ _OK, _FAR, _FAILED = 0, 1, 2
 # Components are processed in lock-step, innermost and contiguous, padded to a multiple of
 # this (4 doubles: one AVX2 register), so that every loop over them is one vector operation.
 LANES = 12
+# Threads for the steps of one call (TPGMM.regress): on this project's 2-core machine with
+# other jobs running, two threads were 4x slower than one (a thread waiting for a core holds
+# up the whole call), and on a quiet one 1.7x faster. Set to 2 (or more) where cores are free.
+THREADS = 1
+# The conditionals are formed for the components with weight only, this many at a time.
+COND_LANES = 4
 
 
 def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -69,8 +83,7 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
     constant = np.zeros(n_frames, dtype=np.bool_)
     local, values, perms, start = [], [], [], 0
     for j, f in enumerate(frames):
-        pinv_t = np.swapaxes(f.A_pinv, -1, -2)[:, order, :]  # (T, D, d), rows permuted
-        pattern = np.any(pinv_t != 0.0, axis=0)
+        pattern = _nonzero_pattern(f.A_pinv).T[order]  # (D, d): rows of A^+T, permuted
         first = np.where(pattern.any(axis=0), pattern.argmax(axis=0), dim)  # first row of each column
         perm = np.argsort(first, kind="stable")
         rank = np.argsort(perm)  # new local index of each old one
@@ -80,12 +93,26 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
         row_end[j] = np.searchsorted(first[perm], np.arange(dim), side="right")
         start += rows.size
         local.append(rank[cols])
-        v = pinv_t[:, rows, cols]
+        v = f.A_pinv[:, cols, order[rows]]
         values.append(v)
         constant[j] = bool((v == v[:1]).all() and (f.b == f.b[:1]).all())
         perms.append(perm)
     values = np.ascontiguousarray(np.concatenate(values, axis=1))
     return ptr, np.concatenate(local).astype(np.int64), values, row_end, perms, constant
+
+
+@numba.njit(cache=True, nogil=True)
+def _nonzero_pattern(matrices):
+    """``(m, n)`` whether each entry of ``matrices (T, m, n)`` is non-zero at some step (one
+    pass, no temporaries)."""
+    steps, rows, cols = matrices.shape
+    pattern = np.zeros((rows, cols), dtype=np.bool_)
+    for t in range(steps):
+        for i in range(rows):
+            for j in range(cols):
+                if matrices[t, i, j] != 0.0:
+                    pattern[i, j] = True
+    return pattern
 
 
 @numba.njit(cache=True, nogil=True)
@@ -393,6 +420,94 @@ def _factor(lam, eta, inv_diag):
 
 
 @numba.njit(cache=True, nogil=True)
+def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp_covs, full):
+    """The conditionals (3.41, 3.42) of up to 4 components ``members`` (their factors in
+    the lanes of ``lam``, ``eta``, ``inv_diag``; a member may repeat with weight 0), written
+    out over the 4 as in :func:`_add_frame`: ``mus[k]`` gets the conditional means; ``mean``
+    and ``cov`` (lower triangle) get ``sum h_k mu_k`` and ``sum h_k Sigma_k^O|I``; with
+    ``full``, ``comp_covs[k]`` the conditional covariances ``L_OO^-T L_OO^-1``."""
+    dim = lam.shape[1]
+    n_out = dim - 1
+    col = np.empty((dim, dim, 4))  # col[m, a] = L[a, m]
+    dinv = np.empty((dim, 4))
+    mu = np.empty((n_out, 4))
+    v = np.empty((n_out, n_out, 4))  # V = L_OO^-1, lower
+    for q in range(4):
+        k = members[q]
+        g, lane = k // LANES, k % LANES
+        for m in range(dim):
+            dinv[m, q] = inv_diag[g, m, lane]
+            for a in range(m, dim):
+                col[m, a, q] = lam[g, a, m, lane]
+        for a in range(n_out):
+            mu[a, q] = eta[g, a, lane] - xt * col[a, n_out, q]
+    # (3.41): mu_O|I = L_OO^-T (w_O - x L_IO^T), by back substitution.
+    for a in range(n_out - 1, -1, -1):
+        a0 = mu[a, 0]
+        a1 = mu[a, 1]
+        a2 = mu[a, 2]
+        a3 = mu[a, 3]
+        for m in range(a + 1, n_out):
+            a0 -= col[a, m, 0] * mu[m, 0]
+            a1 -= col[a, m, 1] * mu[m, 1]
+            a2 -= col[a, m, 2] * mu[m, 2]
+            a3 -= col[a, m, 3] * mu[m, 3]
+        mu[a, 0] = a0 * dinv[a, 0]
+        mu[a, 1] = a1 * dinv[a, 1]
+        mu[a, 2] = a2 * dinv[a, 2]
+        mu[a, 3] = a3 * dinv[a, 3]
+    # (3.42): V = L_OO^-1 column by column, then Sigma_O|I = V^T V.
+    for c in range(n_out):
+        v[c, c, 0] = dinv[c, 0]
+        v[c, c, 1] = dinv[c, 1]
+        v[c, c, 2] = dinv[c, 2]
+        v[c, c, 3] = dinv[c, 3]
+        for a in range(c + 1, n_out):
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            a3 = 0.0
+            for m in range(c, a):
+                a0 -= col[m, a, 0] * v[m, c, 0]
+                a1 -= col[m, a, 1] * v[m, c, 1]
+                a2 -= col[m, a, 2] * v[m, c, 2]
+                a3 -= col[m, a, 3] * v[m, c, 3]
+            v[a, c, 0] = a0 * dinv[a, 0]
+            v[a, c, 1] = a1 * dinv[a, 1]
+            v[a, c, 2] = a2 * dinv[a, 2]
+            v[a, c, 3] = a3 * dinv[a, 3]
+    h0 = weights[0]
+    h1 = weights[1]
+    h2 = weights[2]
+    h3 = weights[3]
+    for a in range(n_out):
+        mean[a] += h0 * mu[a, 0] + h1 * mu[a, 1] + h2 * mu[a, 2] + h3 * mu[a, 3]
+        for c in range(a + 1):
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            a3 = 0.0
+            for m in range(a, n_out):
+                a0 += v[m, a, 0] * v[m, c, 0]
+                a1 += v[m, a, 1] * v[m, c, 1]
+                a2 += v[m, a, 2] * v[m, c, 2]
+                a3 += v[m, a, 3] * v[m, c, 3]
+            cov[a, c] += h0 * a0 + h1 * a1 + h2 * a2 + h3 * a3
+            if full:
+                comp_covs[members[0], a, c] = a0
+                comp_covs[members[1], a, c] = a1
+                comp_covs[members[2], a, c] = a2
+                comp_covs[members[3], a, c] = a3
+                comp_covs[members[0], c, a] = a0
+                comp_covs[members[1], c, a] = a1
+                comp_covs[members[2], c, a] = a2
+                comp_covs[members[3], c, a] = a3
+    for q in range(4):
+        for a in range(n_out):
+            mus[members[q], a] = mu[a, q]
+
+
+@numba.njit(cache=True, nogil=True)
 def _add_gram(rows, weight, out):
     """``out += weight V^T V`` (lower triangle) for lower-triangular ``V`` given by its rows
     ``rows (n, n)``, as rank-one updates row by row (independent updates, no dependent sums)."""
@@ -494,56 +609,32 @@ def _step(
         for c in range(n_out):
             cov[a, c] = 0.0
     mus = np.zeros((n_comp, n_out))
-    col = np.empty((dim, dim))  # col[m, a] = L[a, m]: the factor's columns, contiguous
-    vt = np.empty((n_out, n_out))  # vt[c, a] = V[a, c], V = L_OO^-1
-    rows = np.empty((n_out, n_out))  # rows[m, c] = V[m, c]
+    slot = comp_covs[t] if full else comp_covs[0]  # (a placeholder without full)
+    # The components with weight (all with full), four at a time.
+    members = np.empty(COND_LANES, dtype=np.int64)
+    weights = np.zeros(COND_LANES)
     n_active = 0
+    n_members = 0
     for k in range(n_comp):
-        hk = h[k]
-        if hk == 0.0 and not full:
+        if h[k] == 0.0 and not full:
             continue
-        n_active += hk > 0.0
-        g, lane = k // LANES, k % LANES
-        dinv = inv_diag[g, :, lane]
-        for m in range(dim):
-            for a in range(m, dim):
-                col[m, a] = lam[g, a, m, lane]
-        mu = mus[k]
-        # (3.41): mu_O|I = L_OO^-T (w_O - x L_IO^T), by back substitution.
-        for a in range(n_out - 1, -1, -1):
-            acc = eta[g, a, lane] - xt * col[a, n_out]
-            for m in range(a + 1, n_out):
-                acc -= col[a, m] * mu[m]
-            mu[a] = acc * dinv[a]
-        # (3.42): Sigma_O|I = V^T V. V column by column (L_OO x = e_c), each step an update
-        # of the remaining entries: independent operations, no chain of dependent sums.
-        for c in range(n_out):
-            x = vt[c]
-            for a in range(c, n_out):
-                x[a] = 0.0
-            x[c] = 1.0
-            for m in range(c, n_out):
-                xm = x[m] * dinv[m]
-                x[m] = xm
-                for a in range(m + 1, n_out):
-                    x[a] -= col[m, a] * xm
-            for a in range(c, n_out):
-                rows[a, c] = x[a]
-        if full:
-            cc = comp_covs[t, k]
-            for a in range(n_out):
-                comp_means[t, k, a] = mu[a]
-                for c in range(n_out):
-                    cc[a, c] = 0.0
-            _add_gram(rows, 1.0, cc)
-            for a in range(n_out):
-                for c in range(a):
-                    cc[c, a] = cc[a, c]
-            if hk == 0.0:
-                continue
-        for a in range(n_out):
-            mean[a] += hk * mu[a]
-        _add_gram(rows, hk, cov)
+        n_active += h[k] > 0.0
+        members[n_members] = k
+        weights[n_members] = h[k]
+        n_members += 1
+        if n_members == COND_LANES or k == n_comp - 1:
+            for q in range(n_members, COND_LANES):  # pad with the last, of no weight
+                members[q] = members[n_members - 1]
+                weights[q] = 0.0
+            _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, slot, full)
+            n_members = 0
+    if n_members:
+        for q in range(n_members, COND_LANES):
+            members[q] = members[n_members - 1]
+            weights[q] = 0.0
+        _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, slot, full)
+    if full:
+        comp_means[t] = mus
     # (3.46): the spread, only where more than one component has weight (else it is 0).
     if n_active > 1:
         for k in range(n_comp):
@@ -564,7 +655,7 @@ def _step(
     return _OK
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def regress_scalar(
     x: np.ndarray,
     log_priors: np.ndarray,
@@ -606,6 +697,87 @@ def regress_scalar(
             comp_means ``(T, K, O)`` and comp_covs ``(T, K, O, O)`` (else they may be
             ``(1, 1, 1)`` and ``(1, 1, 1, 1)`` placeholders).
     """
+    n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
+    dim = b.shape[2]
+    # Frames that do not move enter once, from step 0, with the ridge.
+    base_lam = np.zeros((n_groups, dim, dim, LANES))
+    base_eta = np.zeros((n_groups, dim, LANES))
+    for g in range(n_groups):
+        for p in range(dim):
+            for k in range(LANES):
+                base_lam[g, p, p, k] = reg
+    shift = np.empty(d_max)
+    y = np.empty((d_max, LANES))
+    lam_n = np.empty((dim, d_max, LANES))
+    moving = ~constant
+    for j in range(n_frames):
+        if constant[j]:
+            _shift(0, j, local_dims[j], ptr, local, values, b, shift)
+            for g in range(n_groups):
+                _add_frame(
+                    0,
+                    j,
+                    local_dims[j],
+                    prec[j, g],
+                    prec_mean[j, g],
+                    ptr,
+                    local,
+                    row_end,
+                    values,
+                    shift,
+                    base_lam[g],
+                    base_eta[g],
+                    y,
+                    lam_n,
+                )
+    for t in range(x.shape[0]):
+        status[t] = _step(
+            t,
+            x,
+            log_priors,
+            prec,
+            prec_mean,
+            local_dims,
+            ptr,
+            local,
+            row_end,
+            values,
+            b,
+            moving,
+            base_lam,
+            base_eta,
+            mean_out,
+            cov_out,
+            h_out,
+            full,
+            comp_means,
+            comp_covs,
+        )
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def regress_scalar_parallel(
+    x: np.ndarray,
+    log_priors: np.ndarray,
+    prec: np.ndarray,
+    prec_mean: np.ndarray,
+    local_dims: np.ndarray,
+    ptr: np.ndarray,
+    local: np.ndarray,
+    row_end: np.ndarray,
+    values: np.ndarray,
+    b: np.ndarray,
+    constant: np.ndarray,
+    reg: float,
+    mean_out: np.ndarray,
+    cov_out: np.ndarray,
+    h_out: np.ndarray,
+    status: np.ndarray,
+    full: bool,
+    comp_means: np.ndarray,
+    comp_covs: np.ndarray,
+) -> None:
+    """:func:`regress_scalar` with the steps shared among numba's threads (``prange``)."""
     n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
     dim = b.shape[2]
     # Frames that do not move enter once, from step 0, with the ridge.
@@ -709,6 +881,23 @@ class LocalPrecisions:
         return prec, prec_mean
 
 
+@contextlib.contextmanager
+def _slp_vectorized():
+    """LLVM's SLP vectoriser on while the kernel is called, hence while it is compiled (at
+    its first call, or when its cache is stale). numba leaves it off by default
+    (``NUMBA_SLP_VECTORIZE=0``); the written-out lanes of :func:`_add_frame` and
+    :func:`_factor` need it to become vector instructions (about 2x faster). It packs
+    independent operations only (no fastmath, no reassociation): the numbers are the same.
+    numba documents setting ``numba.core.config`` values directly; the previous value is
+    restored."""
+    previous = numba.core.config.SLP_VECTORIZE
+    numba.core.config.SLP_VECTORIZE = 1
+    try:
+        yield
+    finally:
+        numba.core.config.SLP_VECTORIZE = previous
+
+
 def regress_moving(
     data: LocalPrecisions,
     frames: Sequence[object],
@@ -728,7 +917,8 @@ def regress_moving(
         reg: ridge on the summed precision (> 0).
         full: also return every component's conditional means ``(T, K, O)`` and
             covariances ``(T, K, O, O)``.
-        threads: numba threads for this call (default: numba's current setting).
+        threads: 1 for the serial kernel, more to share the steps among that many numba
+            threads (default :data:`THREADS`).
 
     Returns:
         ``(mean (T, O), covariance (T, O, O), activations (T, K))`` and with ``full`` the
@@ -769,15 +959,17 @@ def regress_moving(
         comp_means,
         comp_covs,
     )
-    if threads is None:
-        regress_scalar(*args)
-    else:
-        previous = numba.get_num_threads()
-        numba.set_num_threads(threads)
-        try:
+    threads = THREADS if threads is None else threads
+    with _slp_vectorized():
+        if threads <= 1:
             regress_scalar(*args)
-        finally:
-            numba.set_num_threads(previous)
+        else:
+            previous = numba.get_num_threads()
+            numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+            try:
+                regress_scalar_parallel(*args)
+            finally:
+                numba.set_num_threads(previous)
     if status.any():
         return None
     return (mean, cov, h, comp_means, comp_covs) if full else (mean, cov, h)
