@@ -5,7 +5,9 @@ per demonstration), K = 10, 4 demonstrations x 800 steps. Reports medians from o
 
 - one EM iteration (E-step + M-step over the 3200 datapoints);
 - product + GMR over 800 steps, with frames fixed for the reproduction (one product) and
-  with frames that move every step (800 products);
+  with frames that move every step (800 products): the compiled kernel
+  (``learning/product_kernel.py``) on one and two threads against the numpy path, measured
+  alternately;
 - one online step: both frames from measured poses, their product for all K, GMR at one
   time input.
 
@@ -23,10 +25,12 @@ import time
 import numpy as np
 
 from tpgmm_wbc.geometry import quaternion as Q
+from tpgmm_wbc.learning import product_kernel
 from tpgmm_wbc.learning.em import EMData, check_regulariser, expectation, fit_em
 from tpgmm_wbc.learning.initialization import time_bins
 from tpgmm_wbc.learning.online import OnlineTPGMR
 from tpgmm_wbc.learning.pose_frames import PoseFrameBuilder, pose_task_parameters
+from tpgmm_wbc.learning.task_parameters import TaskParameters
 from tpgmm_wbc.learning.tpgmm import TPGMM, local_data
 from tpgmm_wbc.skills.bimanual.skill import BimanualSkill, arm_model, without_pose_coupling
 
@@ -66,6 +70,29 @@ def median_time(fn, repeat: int) -> float:
     return float(np.median(samples))
 
 
+def alternating(fns, repeat: int) -> list[float]:
+    """Medians of ``fns`` called in turn ``repeat`` times (after one warm-up call each)."""
+    for fn in fns:
+        fn()
+    samples = [[] for _ in fns]
+    for _ in range(repeat):
+        for fn, times in zip(fns, samples):
+            start = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - start)
+    return [float(np.median(times)) for times in samples]
+
+
+def with_threads(threads: int, fn, *args):
+    """``fn(*args)`` with the compiled product kernel on ``threads`` threads."""
+    previous = product_kernel.THREADS
+    product_kernel.THREADS = threads
+    try:
+        return fn(*args)
+    finally:
+        product_kernel.THREADS = previous
+
+
 def main() -> None:
     rng = np.random.default_rng(0)
     demos = synthetic_bimanual(rng)
@@ -96,7 +123,21 @@ def main() -> None:
         for f in frames
     ]
     fixed = median_time(lambda: model.regress(static, t), 30)
-    moving = median_time(lambda: model.regress(frames, t), 10)
+    # Over moving frames: the numpy path and the compiled kernel (one and two threads; and
+    # with the object frame moving too, since the kernel enters a fixed frame once per call),
+    # alternately in one loop so that load on the machine hits them alike.
+    drift = np.zeros_like(frames[1].b)
+    drift[:, [1, 2, 3, 8, 9, 10]] = 0.01 * t
+    both = [frames[0], TaskParameters(frames[1].A, frames[1].b + drift, frames[1].A_pinv)]
+    moving_ref, moving, moving_two, moving_both = alternating(
+        [
+            lambda: model.regress_reference(frames, t),
+            lambda: model.regress(frames, t),
+            lambda: with_threads(2, model.regress, frames, t),
+            lambda: model.regress(both, t),
+        ],
+        15,
+    )
 
     poses_p = np.array([[0.5, -0.2, 1.0], [0.5, 0.2, 1.0]])
     poses_q = Q.normalize(rng.normal(size=(2, 4)))
@@ -169,6 +210,9 @@ def main() -> None:
         ("EM iteration (N=3200, D=15, P=2, K=10)", em * 1e3, "ms", 3.0, 32.0),
         ("product + GMR, 800 steps, fixed frames", fixed * 1e3, "ms", 1.0, 9.0),
         ("product + GMR, 800 steps, frames moving every step", moving * 1e3, "ms", 1.0, 9.0),
+        ("  the same, numpy path (regress_reference)", moving_ref * 1e3, "ms", None, None),
+        ("  the same, compiled on 2 threads", moving_two * 1e3, "ms", None, None),
+        ("  the same, the object frame moving too", moving_both * 1e3, "ms", None, None),
         ("online step, TPGMM.regress (general path)", online * 1e6, "us", 50.0, None),
         ("online step, OnlineTPGMR (frames + product + GMR)", tick * 1e6, "us", 50.0, None),
         ("  of which: both frames from poses", frames_only * 1e6, "us", None, None),
@@ -180,6 +224,8 @@ def main() -> None:
         ref_text = f"{ref:.0f} {unit}" if ref is not None else "-"
         target_text = f"{target:6.0f} {unit}" if target is not None else "-"
         print(f"{name:55s} {value:8.3f} {unit} {target_text:>9s} {ref_text:>10s}")
+    ratios = f"{moving / moving_ref:.3f} (2 threads: {moving_two / moving_ref:.3f})"
+    print(f"ratio compiled / numpy path over 800 moving frames: {ratios}")
     print(f"ratio BimanualSkill.attractors (two arm marginals) / joint 15-D OnlineTPGMR tick: {arms / tick:.2f}")
     print("reference: the figures quoted in issue 2 for a widely used implementation on this machine class")
 
