@@ -420,18 +420,19 @@ def _factor(lam, eta, inv_diag):
 
 
 @numba.njit(cache=True, nogil=True)
-def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp_covs, full):
+def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp_covs, full, col, dinv, mu, v, gram):
     """The conditionals (3.41, 3.42) of up to 4 components ``members`` (their factors in
     the lanes of ``lam``, ``eta``, ``inv_diag``; a member may repeat with weight 0), written
     out over the 4 as in :func:`_add_frame`: ``mus[k]`` gets the conditional means; ``mean``
     and ``cov`` (lower triangle) get ``sum h_k mu_k`` and ``sum h_k Sigma_k^O|I``; with
-    ``full``, ``comp_covs[k]`` the conditional covariances ``L_OO^-T L_OO^-1``."""
+    ``full``, ``comp_covs[k]`` the conditional covariances ``L_OO^-T L_OO^-1``.
+
+    Substitutions and products are written as updates of the remaining entries (each
+    update loads its operands before it stores): independent operations, where dot
+    products would chain dependent additions. Scratch: ``col[m, a] = L[a, m] (D, D, 4)``,
+    ``dinv (D, 4)``, ``mu (O, 4)``, ``v = L_OO^-1 (O, O, 4)``, ``gram (O, O, 4)``."""
     dim = lam.shape[1]
     n_out = dim - 1
-    col = np.empty((dim, dim, 4))  # col[m, a] = L[a, m]
-    dinv = np.empty((dim, 4))
-    mu = np.empty((n_out, 4))
-    v = np.empty((n_out, n_out, 4))  # V = L_OO^-1, lower
     for q in range(4):
         k = members[q]
         g, lane = k // LANES, k % LANES
@@ -443,39 +444,73 @@ def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp
             mu[a, q] = eta[g, a, lane] - xt * col[a, n_out, q]
     # (3.41): mu_O|I = L_OO^-T (w_O - x L_IO^T), by back substitution.
     for a in range(n_out - 1, -1, -1):
-        a0 = mu[a, 0]
-        a1 = mu[a, 1]
-        a2 = mu[a, 2]
-        a3 = mu[a, 3]
-        for m in range(a + 1, n_out):
-            a0 -= col[a, m, 0] * mu[m, 0]
-            a1 -= col[a, m, 1] * mu[m, 1]
-            a2 -= col[a, m, 2] * mu[m, 2]
-            a3 -= col[a, m, 3] * mu[m, 3]
-        mu[a, 0] = a0 * dinv[a, 0]
-        mu[a, 1] = a1 * dinv[a, 1]
-        mu[a, 2] = a2 * dinv[a, 2]
-        mu[a, 3] = a3 * dinv[a, 3]
-    # (3.42): V = L_OO^-1 column by column, then Sigma_O|I = V^T V.
+        u0 = mu[a, 0] * dinv[a, 0]
+        u1 = mu[a, 1] * dinv[a, 1]
+        u2 = mu[a, 2] * dinv[a, 2]
+        u3 = mu[a, 3] * dinv[a, 3]
+        mu[a, 0] = u0
+        mu[a, 1] = u1
+        mu[a, 2] = u2
+        mu[a, 3] = u3
+        for m in range(a):
+            r0 = mu[m, 0] - col[m, a, 0] * u0
+            r1 = mu[m, 1] - col[m, a, 1] * u1
+            r2 = mu[m, 2] - col[m, a, 2] * u2
+            r3 = mu[m, 3] - col[m, a, 3] * u3
+            mu[m, 0] = r0
+            mu[m, 1] = r1
+            mu[m, 2] = r2
+            mu[m, 3] = r3
+    # (3.42): V = L_OO^-1 column by column (L_OO x = e_c), then Sigma_O|I = V^T V.
     for c in range(n_out):
-        v[c, c, 0] = dinv[c, 0]
-        v[c, c, 1] = dinv[c, 1]
-        v[c, c, 2] = dinv[c, 2]
-        v[c, c, 3] = dinv[c, 3]
         for a in range(c + 1, n_out):
-            a0 = 0.0
-            a1 = 0.0
-            a2 = 0.0
-            a3 = 0.0
-            for m in range(c, a):
-                a0 -= col[m, a, 0] * v[m, c, 0]
-                a1 -= col[m, a, 1] * v[m, c, 1]
-                a2 -= col[m, a, 2] * v[m, c, 2]
-                a3 -= col[m, a, 3] * v[m, c, 3]
-            v[a, c, 0] = a0 * dinv[a, 0]
-            v[a, c, 1] = a1 * dinv[a, 1]
-            v[a, c, 2] = a2 * dinv[a, 2]
-            v[a, c, 3] = a3 * dinv[a, 3]
+            v[a, c, 0] = 0.0
+            v[a, c, 1] = 0.0
+            v[a, c, 2] = 0.0
+            v[a, c, 3] = 0.0
+        v[c, c, 0] = 1.0
+        v[c, c, 1] = 1.0
+        v[c, c, 2] = 1.0
+        v[c, c, 3] = 1.0
+        for m in range(c, n_out):
+            u0 = v[m, c, 0] * dinv[m, 0]
+            u1 = v[m, c, 1] * dinv[m, 1]
+            u2 = v[m, c, 2] * dinv[m, 2]
+            u3 = v[m, c, 3] * dinv[m, 3]
+            v[m, c, 0] = u0
+            v[m, c, 1] = u1
+            v[m, c, 2] = u2
+            v[m, c, 3] = u3
+            for a in range(m + 1, n_out):
+                r0 = v[a, c, 0] - col[m, a, 0] * u0
+                r1 = v[a, c, 1] - col[m, a, 1] * u1
+                r2 = v[a, c, 2] - col[m, a, 2] * u2
+                r3 = v[a, c, 3] - col[m, a, 3] * u3
+                v[a, c, 0] = r0
+                v[a, c, 1] = r1
+                v[a, c, 2] = r2
+                v[a, c, 3] = r3
+    for a in range(n_out):
+        for c in range(a + 1):
+            gram[a, c, 0] = 0.0
+            gram[a, c, 1] = 0.0
+            gram[a, c, 2] = 0.0
+            gram[a, c, 3] = 0.0
+    for m in range(n_out):  # gram += row m of V, outer product (lower triangle)
+        for a in range(m + 1):
+            u0 = v[m, a, 0]
+            u1 = v[m, a, 1]
+            u2 = v[m, a, 2]
+            u3 = v[m, a, 3]
+            for c in range(a + 1):
+                r0 = gram[a, c, 0] + u0 * v[m, c, 0]
+                r1 = gram[a, c, 1] + u1 * v[m, c, 1]
+                r2 = gram[a, c, 2] + u2 * v[m, c, 2]
+                r3 = gram[a, c, 3] + u3 * v[m, c, 3]
+                gram[a, c, 0] = r0
+                gram[a, c, 1] = r1
+                gram[a, c, 2] = r2
+                gram[a, c, 3] = r3
     h0 = weights[0]
     h1 = weights[1]
     h2 = weights[2]
@@ -483,40 +518,39 @@ def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp
     for a in range(n_out):
         mean[a] += h0 * mu[a, 0] + h1 * mu[a, 1] + h2 * mu[a, 2] + h3 * mu[a, 3]
         for c in range(a + 1):
-            a0 = 0.0
-            a1 = 0.0
-            a2 = 0.0
-            a3 = 0.0
-            for m in range(a, n_out):
-                a0 += v[m, a, 0] * v[m, c, 0]
-                a1 += v[m, a, 1] * v[m, c, 1]
-                a2 += v[m, a, 2] * v[m, c, 2]
-                a3 += v[m, a, 3] * v[m, c, 3]
-            cov[a, c] += h0 * a0 + h1 * a1 + h2 * a2 + h3 * a3
-            if full:
-                comp_covs[members[0], a, c] = a0
-                comp_covs[members[1], a, c] = a1
-                comp_covs[members[2], a, c] = a2
-                comp_covs[members[3], a, c] = a3
-                comp_covs[members[0], c, a] = a0
-                comp_covs[members[1], c, a] = a1
-                comp_covs[members[2], c, a] = a2
-                comp_covs[members[3], c, a] = a3
+            cov[a, c] += h0 * gram[a, c, 0] + h1 * gram[a, c, 1] + h2 * gram[a, c, 2] + h3 * gram[a, c, 3]
+    if full:
+        for q in range(4):
+            k = members[q]
+            for a in range(n_out):
+                for c in range(a + 1):
+                    comp_covs[k, a, c] = gram[a, c, q]
+                    comp_covs[k, c, a] = gram[a, c, q]
     for q in range(4):
         for a in range(n_out):
             mus[members[q], a] = mu[a, q]
 
 
 @numba.njit(cache=True, nogil=True)
-def _add_gram(rows, weight, out):
-    """``out += weight V^T V`` (lower triangle) for lower-triangular ``V`` given by its rows
-    ``rows (n, n)``, as rank-one updates row by row (independent updates, no dependent sums)."""
-    n = rows.shape[0]
-    for m in range(n):
-        for a in range(m + 1):
-            w = weight * rows[m, a]
-            for c in range(a + 1):
-                out[a, c] += w * rows[m, c]
+def _workspace(n_groups, dim, d_max, n_frames, n_comp):
+    """Scratch arrays of one step (allocated once per call, or once per step and thread)."""
+    return (
+        np.empty((n_groups, dim, dim, LANES)),
+        np.empty((n_groups, dim, LANES)),
+        np.empty((n_groups, dim, LANES)),
+        np.empty((n_frames, d_max)),
+        np.empty((d_max, LANES)),
+        np.empty((dim, d_max, LANES)),
+        np.empty(n_comp),
+        np.zeros((n_comp, dim - 1)),
+        np.empty(COND_LANES, dtype=np.int64),
+        np.zeros(COND_LANES),
+        np.empty((dim, dim, COND_LANES)),
+        np.empty((dim, COND_LANES)),
+        np.empty((dim - 1, COND_LANES)),
+        np.empty((dim - 1, dim - 1, COND_LANES)),
+        np.empty((dim - 1, dim - 1, COND_LANES)),
+    )
 
 
 @numba.njit(cache=True, nogil=True)
@@ -541,18 +575,17 @@ def _step(
     full,
     comp_means,
     comp_covs,
+    work,
 ):
-    """One step: the products of all components, then GMR at ``x[t]``. Returns the status."""
-    n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
+    """One step: the products of all components, then GMR at ``x[t]``, in the scratch
+    arrays ``work`` (:func:`_workspace`). Returns the status."""
+    n_frames, n_groups = prec.shape[0], prec.shape[1]
     n_comp = h_out.shape[1]
     dim = b.shape[2]
     n_out = dim - 1
-    lam = base_lam.copy()  # (G, D, D, LANES): the fixed frames' share and reg I
-    eta = base_eta.copy()  # (G, D, LANES)
-    inv_diag = np.empty((n_groups, dim, LANES))
-    shift = np.empty((n_frames, d_max))
-    y = np.empty((d_max, LANES))
-    lam_n = np.empty((dim, d_max, LANES))
+    lam, eta, inv_diag, shift, y, lam_n, log_h, mus, members, weights, col, dinv, mu4, v4, gram = work
+    lam[:] = base_lam  # (G, D, D, LANES): the fixed frames' share and reg I
+    eta[:] = base_eta  # (G, D, LANES)
     for j in range(n_frames):
         if moving[j]:
             _shift(t, j, local_dims[j], ptr, local, values, b, shift[j])
@@ -580,7 +613,6 @@ def _step(
     # Activations (3.43) from the input marginal: Sigma_II = 1 / L_II^2, mu_I = w_I / L_II;
     # as gmr, the whitened distance (x - mu_I) / sqrt(Sigma_II).
     xt = x[t]
-    log_h = np.empty(n_comp)
     nearest = np.inf
     for k in range(n_comp):
         g, lane = k // LANES, k % LANES
@@ -608,11 +640,8 @@ def _step(
         mean[a] = 0.0
         for c in range(n_out):
             cov[a, c] = 0.0
-    mus = np.zeros((n_comp, n_out))
     slot = comp_covs[t] if full else comp_covs[0]  # (a placeholder without full)
     # The components with weight (all with full), four at a time.
-    members = np.empty(COND_LANES, dtype=np.int64)
-    weights = np.zeros(COND_LANES)
     n_active = 0
     n_members = 0
     for k in range(n_comp):
@@ -626,13 +655,15 @@ def _step(
             for q in range(n_members, COND_LANES):  # pad with the last, of no weight
                 members[q] = members[n_members - 1]
                 weights[q] = 0.0
-            _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, slot, full)
+            _conditionals(
+                lam, eta, inv_diag, members, weights, xt, mus, cov, mean, slot, full, col, dinv, mu4, v4, gram
+            )
             n_members = 0
     if n_members:
         for q in range(n_members, COND_LANES):
             members[q] = members[n_members - 1]
             weights[q] = 0.0
-        _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, slot, full)
+        _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, slot, full, col, dinv, mu4, v4, gram)
     if full:
         comp_means[t] = mus
     # (3.46): the spread, only where more than one component has weight (else it is 0).
@@ -730,6 +761,7 @@ def regress_scalar(
                     y,
                     lam_n,
                 )
+    work = _workspace(n_groups, dim, d_max, n_frames, h_out.shape[1])
     for t in range(x.shape[0]):
         status[t] = _step(
             t,
@@ -752,6 +784,7 @@ def regress_scalar(
             full,
             comp_means,
             comp_covs,
+            work,
         )
 
 
@@ -812,6 +845,7 @@ def regress_scalar_parallel(
                     lam_n,
                 )
     for t in numba.prange(x.shape[0]):
+        work = _workspace(n_groups, dim, d_max, n_frames, h_out.shape[1])
         status[t] = _step(
             t,
             x,
@@ -833,6 +867,7 @@ def regress_scalar_parallel(
             full,
             comp_means,
             comp_covs,
+            work,
         )
 
 
