@@ -132,10 +132,10 @@ def random_model(local_dims, n_components, rng, in_dim=0):
     return TPGMM(priors / priors.sum(), means, covs)
 
 
-@pytest.mark.parametrize("n_components", [1, 3, 4, 5])
+@pytest.mark.parametrize("n_components", [1, 3, 5, 13])
 def test_dense_jacobian_frames_equal_the_reference(n_components):
     """Dense A^+ (no zero to skip), frames of different local dimensions, and component
-    counts that leave the kernel's lanes partly empty."""
+    counts that leave the kernel's 12 lanes partly empty or need two groups of them (13)."""
     rng = np.random.default_rng(n_components)
     frames = dense_frames(120, rng)
     assert all(f.full_column_rank and not f.pinv_given for f in frames[:1])
