@@ -995,14 +995,16 @@ def regress_moving(
         comp_covs,
     )
     threads = THREADS if threads is None else threads
-    with _slp_vectorized():
+    kernel = regress_scalar if threads <= 1 else regress_scalar_parallel
+    # Only a call that may compile (or load from the cache) needs the setting.
+    with _slp_vectorized() if not kernel.signatures else contextlib.nullcontext():
         if threads <= 1:
-            regress_scalar(*args)
+            kernel(*args)
         else:
             previous = numba.get_num_threads()
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
             try:
-                regress_scalar_parallel(*args)
+                kernel(*args)
             finally:
                 numba.set_num_threads(previous)
     if status.any():
