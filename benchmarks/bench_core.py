@@ -129,12 +129,14 @@ def main() -> None:
     drift = np.zeros_like(frames[1].b)
     drift[:, [1, 2, 3, 8, 9, 10]] = 0.01 * t
     both = [frames[0], TaskParameters(frames[1].A, frames[1].b + drift, frames[1].A_pinv)]
-    moving_ref, moving, moving_two, moving_both = alternating(
+    # Two threads last: OpenMP's threads keep spinning after a parallel call and slow down
+    # whatever runs next on the two cores.
+    moving_ref, moving, moving_both, moving_two = alternating(
         [
             lambda: model.regress_reference(frames, t),
             lambda: model.regress(frames, t),
-            lambda: with_threads(2, model.regress, frames, t),
             lambda: model.regress(both, t),
+            lambda: with_threads(2, model.regress, frames, t),
         ],
         15,
     )
