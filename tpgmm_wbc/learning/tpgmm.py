@@ -215,8 +215,11 @@ class TPGMM:
         self, frames: Sequence[TaskParameters], x_in: object, in_dims: object, reg: float
     ) -> GMRResult | None:
         """The kernel's answer, or ``None`` where the numpy path must answer (or raise)."""
+        frames = list(frames)
+        if not frames or getattr(frames[0], "n_steps", None) is None:  # fixed frames: numpy (checks there)
+            return None
         frames = self._check_frames(frames)
-        if frames[0].n_steps is None or not all(f.full_column_rank for f in frames):
+        if not all(f.full_column_rank for f in frames):
             return None
         in_idx = np.atleast_1d(np.asarray(in_dims))
         dim = frames[0].global_dim
