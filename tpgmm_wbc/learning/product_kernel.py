@@ -1,0 +1,1012 @@
+"""Compiled TP-GMM product over moving frames followed by GMR at a scalar input.
+
+:meth:`TPGMM.regress <tpgmm_wbc.learning.tpgmm.TPGMM.regress>` with per-step task
+parameters (``T`` steps, ``P`` frames, ``K`` components, ``D`` global dimensions) forms,
+for every step and component, the product of the frames' transformed Gaussians (3.55,
+3.56) and conditions it on the input (3.41–3.43), then moment-matches the mixture (3.44–3.46)
+(``docs/method.md`` §2, §3). The numpy path does it with ``T K`` batched ``D x D``
+factorisations, inverses and products; this module does the same per step in one compiled
+loop (optionally with the steps shared among threads, :data:`THREADS`):
+
+- the information form of each frame (full column rank ``A``, ``A^+`` given or from its
+  SVD): ``Lambda_j = A^+T Sigma^-1 A^+``, ``eta_j = A^+T Sigma^-1 (mu + A^+ b)``, using only
+  the non-zero entries of ``A^+`` (found once per call over all steps: a pose frame
+  ``blkdiag(1, R, H+(q), ...)`` has 51 of 225);
+- ``Lambda = sum_j Lambda_j + reg I`` is factored with the input dimension ordered last,
+  ``Lambda = L L^T``. Its last row gives the input marginal, ``Sigma_II = 1 / L_II^2``,
+  ``mu_I = w_I / L_II`` with ``w = L^-1 eta``: the activations (3.43) need no inverse. The
+  leading block ``L_OO`` is the factor of the conditional precision ``Lambda_OO``, so the
+  conditional covariance (3.42) is ``L_OO^-T L_OO^-1`` and the conditional mean (3.41)
+  ``L_OO^-T (w_O - x L_IO^T)``: both are formed only for the components with non-zero
+  activation (the cut-off of :func:`~tpgmm_wbc.learning.gaussian.exp_normalised`);
+- a frame whose ``A^+`` and ``b`` are the same at every step (the object frame of the
+  bimanual skill) enters once per call, not once per step;
+- components go through the product and factorisation 12 at a time in lock-step (the
+  bimanual model's K = 10, padded), the conditionals 4 at a time.
+
+First compilation takes about a minute (then cached, ``cache=True``).
+
+The numbers equal the numpy path's to rounding (tests/learning/test_product_kernel.py). Any
+step whose input is in the far field (:data:`~tpgmm_wbc.learning.gaussian.FAR_FIELD`),
+whose precision does not factor, or whose result is not finite is flagged, and the caller
+falls back to the numpy path for the whole call (which then handles or raises exactly as
+before).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Sequence
+
+import numba
+import numba.core.config
+import numpy as np
+
+from .gaussian import FAR_FIELD, LOG_2PI
+
+# Status of a step.
+_OK, _FAR, _FAILED = 0, 1, 2
+
+# Components are processed in lock-step, innermost and contiguous, padded to a multiple of
+# this (4 doubles: one AVX2 register), so that every loop over them is one vector operation.
+LANES = 12
+# Threads for the steps of one call (TPGMM.regress): on this project's 2-core machine with
+# other jobs running, two threads were 4x slower than one (a thread waiting for a core holds
+# up the whole call), and on a quiet one 1.7x faster. Set to 2 (or more) where cores are free.
+THREADS = 1
+# The conditionals are formed for the components with weight only, this many at a time.
+COND_LANES = 4
+
+
+def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The non-zero entries of every frame's ``A^+`` over all steps, by global row.
+
+    Args:
+        frames: P per-step :class:`~tpgmm_wbc.learning.task_parameters.TaskParameters` of
+            full column rank (``A_pinv (T, d_j, D)``).
+        order: ``(D,)`` permutation of the global dimensions (outputs first, the input last).
+
+    Returns:
+        ``ptr (P, D + 1)``: entries ``ptr[j, p]:ptr[j, p + 1]`` are frame ``j``'s non-zeros
+        in (permuted) global row ``p`` of ``A^+T``; ``local (E,)``: their local indices,
+        in a per-frame local order ``perms[j]`` that sorts the local dimensions by the
+        first global row they reach; ``values (T, E)``: their values per step
+        (C-contiguous); ``row_end (P, D)``: local dimensions ``< row_end[j, p]`` are all
+        that reach a global row ``<= p`` (so row ``p`` of ``A^+T Sigma^-1`` is needed
+        only up to there for the lower triangle of ``Lambda``); ``perms``: P arrays;
+        ``constant (P,)``: whether the frame's ``A^+`` and ``b`` are the same at every step.
+    """
+    dim = order.size
+    n_frames = len(frames)
+    ptr = np.zeros((n_frames, dim + 1), dtype=np.int64)
+    row_end = np.zeros((n_frames, dim), dtype=np.int64)
+    constant = np.zeros(n_frames, dtype=np.bool_)
+    local, values, perms, start = [], [], [], 0
+    for j, f in enumerate(frames):
+        pattern = _nonzero_pattern(f.A_pinv).T[order]  # (D, d): rows of A^+T, permuted
+        first = np.where(pattern.any(axis=0), pattern.argmax(axis=0), dim)  # first row of each column
+        perm = np.argsort(first, kind="stable")
+        rank = np.argsort(perm)  # new local index of each old one
+        rows, cols = np.nonzero(pattern)  # row-major: sorted by row
+        ptr[j, 0] = start
+        ptr[j, 1:] = start + np.cumsum(np.bincount(rows, minlength=dim))
+        row_end[j] = np.searchsorted(first[perm], np.arange(dim), side="right")
+        start += rows.size
+        local.append(rank[cols])
+        v = f.A_pinv[:, cols, order[rows]]
+        values.append(v)
+        constant[j] = bool((v == v[:1]).all() and (f.b == f.b[:1]).all())
+        perms.append(perm)
+    values = np.ascontiguousarray(np.concatenate(values, axis=1))
+    return ptr, np.concatenate(local).astype(np.int64), values, row_end, perms, constant
+
+
+@numba.njit(cache=True, nogil=True)
+def _nonzero_pattern(matrices):
+    """``(m, n)`` whether each entry of ``matrices (T, m, n)`` is non-zero at some step (one
+    pass, no temporaries)."""
+    steps, rows, cols = matrices.shape
+    pattern = np.zeros((rows, cols), dtype=np.bool_)
+    for t in range(steps):
+        for i in range(rows):
+            for j in range(cols):
+                if matrices[t, i, j] != 0.0:
+                    pattern[i, j] = True
+    return pattern
+
+
+@numba.njit(cache=True, nogil=True)
+def _shift(t, j, d, ptr, local, values, b, shift):
+    """``A^+ b`` of frame ``j`` at step ``t`` (local coordinates, kernel order)."""
+    for r in range(d):
+        shift[r] = 0.0
+    for p in range(b.shape[2]):
+        bp = b[t, j, p]
+        for e in range(ptr[j, p], ptr[j, p + 1]):
+            shift[local[e]] += values[t, e] * bp
+
+
+@numba.njit(cache=True, nogil=True)
+def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y, lam_n):
+    """Add frame ``j``'s information form at step ``t`` to ``lam (D, D, LANES)`` (lower
+    triangle) and ``eta (D, LANES)``, for one group of components at once:
+    ``Lambda_j = A^+T Sigma^-1 A^+``, ``eta_j = A^+T Sigma^-1 (mu + A^+ b)`` (3.55, 3.56).
+    ``pk (d, d, LANES)`` and ``pm (d, LANES)`` are the group's local precisions and
+    ``Sigma^-1 mu``; ``shift`` is ``A^+ b`` (:func:`_shift`).
+
+    The lanes are written out (``a0 ... a11``): sums run in registers, one store per
+    entry, where a loop over the lanes would add through memory (numba cannot tell the
+    arrays apart, so every partial sum would be stored and reloaded)."""
+    dim = lam.shape[0]
+    for r in range(d):  # y = Sigma^-1 mu + Sigma^-1 A^+ b
+        a0 = pm[r, 0]
+        a1 = pm[r, 1]
+        a2 = pm[r, 2]
+        a3 = pm[r, 3]
+        a4 = pm[r, 4]
+        a5 = pm[r, 5]
+        a6 = pm[r, 6]
+        a7 = pm[r, 7]
+        a8 = pm[r, 8]
+        a9 = pm[r, 9]
+        a10 = pm[r, 10]
+        a11 = pm[r, 11]
+        for m in range(d):
+            s = shift[m]
+            a0 += pk[r, m, 0] * s
+            a1 += pk[r, m, 1] * s
+            a2 += pk[r, m, 2] * s
+            a3 += pk[r, m, 3] * s
+            a4 += pk[r, m, 4] * s
+            a5 += pk[r, m, 5] * s
+            a6 += pk[r, m, 6] * s
+            a7 += pk[r, m, 7] * s
+            a8 += pk[r, m, 8] * s
+            a9 += pk[r, m, 9] * s
+            a10 += pk[r, m, 10] * s
+            a11 += pk[r, m, 11] * s
+        y[r, 0] = a0
+        y[r, 1] = a1
+        y[r, 2] = a2
+        y[r, 3] = a3
+        y[r, 4] = a4
+        y[r, 5] = a5
+        y[r, 6] = a6
+        y[r, 7] = a7
+        y[r, 8] = a8
+        y[r, 9] = a9
+        y[r, 10] = a10
+        y[r, 11] = a11
+    for p in range(dim):  # row p of A^+T Sigma^-1 (up to row_end), and eta
+        start, stop = ptr[j, p], ptr[j, p + 1]
+        a0 = eta[p, 0]
+        a1 = eta[p, 1]
+        a2 = eta[p, 2]
+        a3 = eta[p, 3]
+        a4 = eta[p, 4]
+        a5 = eta[p, 5]
+        a6 = eta[p, 6]
+        a7 = eta[p, 7]
+        a8 = eta[p, 8]
+        a9 = eta[p, 9]
+        a10 = eta[p, 10]
+        a11 = eta[p, 11]
+        for e in range(start, stop):
+            v = values[t, e]
+            r = local[e]
+            a0 += v * y[r, 0]
+            a1 += v * y[r, 1]
+            a2 += v * y[r, 2]
+            a3 += v * y[r, 3]
+            a4 += v * y[r, 4]
+            a5 += v * y[r, 5]
+            a6 += v * y[r, 6]
+            a7 += v * y[r, 7]
+            a8 += v * y[r, 8]
+            a9 += v * y[r, 9]
+            a10 += v * y[r, 10]
+            a11 += v * y[r, 11]
+        eta[p, 0] = a0
+        eta[p, 1] = a1
+        eta[p, 2] = a2
+        eta[p, 3] = a3
+        eta[p, 4] = a4
+        eta[p, 5] = a5
+        eta[p, 6] = a6
+        eta[p, 7] = a7
+        eta[p, 8] = a8
+        eta[p, 9] = a9
+        eta[p, 10] = a10
+        eta[p, 11] = a11
+        for m in range(row_end[j, p]):
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            a3 = 0.0
+            a4 = 0.0
+            a5 = 0.0
+            a6 = 0.0
+            a7 = 0.0
+            a8 = 0.0
+            a9 = 0.0
+            a10 = 0.0
+            a11 = 0.0
+            for e in range(start, stop):
+                v = values[t, e]
+                r = local[e]
+                a0 += v * pk[r, m, 0]
+                a1 += v * pk[r, m, 1]
+                a2 += v * pk[r, m, 2]
+                a3 += v * pk[r, m, 3]
+                a4 += v * pk[r, m, 4]
+                a5 += v * pk[r, m, 5]
+                a6 += v * pk[r, m, 6]
+                a7 += v * pk[r, m, 7]
+                a8 += v * pk[r, m, 8]
+                a9 += v * pk[r, m, 9]
+                a10 += v * pk[r, m, 10]
+                a11 += v * pk[r, m, 11]
+            lam_n[p, m, 0] = a0
+            lam_n[p, m, 1] = a1
+            lam_n[p, m, 2] = a2
+            lam_n[p, m, 3] = a3
+            lam_n[p, m, 4] = a4
+            lam_n[p, m, 5] = a5
+            lam_n[p, m, 6] = a6
+            lam_n[p, m, 7] = a7
+            lam_n[p, m, 8] = a8
+            lam_n[p, m, 9] = a9
+            lam_n[p, m, 10] = a10
+            lam_n[p, m, 11] = a11
+    for q in range(dim):  # lower triangle of (A^+T Sigma^-1) A^+
+        start, stop = ptr[j, q], ptr[j, q + 1]
+        if start == stop:
+            continue
+        for p in range(q, dim):
+            a0 = lam[p, q, 0]
+            a1 = lam[p, q, 1]
+            a2 = lam[p, q, 2]
+            a3 = lam[p, q, 3]
+            a4 = lam[p, q, 4]
+            a5 = lam[p, q, 5]
+            a6 = lam[p, q, 6]
+            a7 = lam[p, q, 7]
+            a8 = lam[p, q, 8]
+            a9 = lam[p, q, 9]
+            a10 = lam[p, q, 10]
+            a11 = lam[p, q, 11]
+            for e in range(start, stop):
+                v = values[t, e]
+                r = local[e]
+                a0 += lam_n[p, r, 0] * v
+                a1 += lam_n[p, r, 1] * v
+                a2 += lam_n[p, r, 2] * v
+                a3 += lam_n[p, r, 3] * v
+                a4 += lam_n[p, r, 4] * v
+                a5 += lam_n[p, r, 5] * v
+                a6 += lam_n[p, r, 6] * v
+                a7 += lam_n[p, r, 7] * v
+                a8 += lam_n[p, r, 8] * v
+                a9 += lam_n[p, r, 9] * v
+                a10 += lam_n[p, r, 10] * v
+                a11 += lam_n[p, r, 11] * v
+            lam[p, q, 0] = a0
+            lam[p, q, 1] = a1
+            lam[p, q, 2] = a2
+            lam[p, q, 3] = a3
+            lam[p, q, 4] = a4
+            lam[p, q, 5] = a5
+            lam[p, q, 6] = a6
+            lam[p, q, 7] = a7
+            lam[p, q, 8] = a8
+            lam[p, q, 9] = a9
+            lam[p, q, 10] = a10
+            lam[p, q, 11] = a11
+
+
+@numba.njit(cache=True, nogil=True)
+def _factor(lam, eta, inv_diag):
+    """In place, for one group of components in lock-step: the lower Cholesky factor ``L``
+    of ``lam (D, D, LANES)`` (lower triangle), ``w = L^-1 eta`` in ``eta (D, LANES)`` and
+    ``1 / L_ii`` in ``inv_diag``. False if a pivot is not positive (or NaN). Lanes written
+    out as in :func:`_add_frame`."""
+    dim = lam.shape[0]
+    for i in range(dim):
+        for c in range(i + 1):
+            a0 = lam[i, c, 0]
+            a1 = lam[i, c, 1]
+            a2 = lam[i, c, 2]
+            a3 = lam[i, c, 3]
+            a4 = lam[i, c, 4]
+            a5 = lam[i, c, 5]
+            a6 = lam[i, c, 6]
+            a7 = lam[i, c, 7]
+            a8 = lam[i, c, 8]
+            a9 = lam[i, c, 9]
+            a10 = lam[i, c, 10]
+            a11 = lam[i, c, 11]
+            for m in range(c):
+                a0 -= lam[i, m, 0] * lam[c, m, 0]
+                a1 -= lam[i, m, 1] * lam[c, m, 1]
+                a2 -= lam[i, m, 2] * lam[c, m, 2]
+                a3 -= lam[i, m, 3] * lam[c, m, 3]
+                a4 -= lam[i, m, 4] * lam[c, m, 4]
+                a5 -= lam[i, m, 5] * lam[c, m, 5]
+                a6 -= lam[i, m, 6] * lam[c, m, 6]
+                a7 -= lam[i, m, 7] * lam[c, m, 7]
+                a8 -= lam[i, m, 8] * lam[c, m, 8]
+                a9 -= lam[i, m, 9] * lam[c, m, 9]
+                a10 -= lam[i, m, 10] * lam[c, m, 10]
+                a11 -= lam[i, m, 11] * lam[c, m, 11]
+            if i == c:
+                if not min(a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11) > 0.0:
+                    return False
+                lam[i, i, 0] = np.sqrt(a0)
+                lam[i, i, 1] = np.sqrt(a1)
+                lam[i, i, 2] = np.sqrt(a2)
+                lam[i, i, 3] = np.sqrt(a3)
+                lam[i, i, 4] = np.sqrt(a4)
+                lam[i, i, 5] = np.sqrt(a5)
+                lam[i, i, 6] = np.sqrt(a6)
+                lam[i, i, 7] = np.sqrt(a7)
+                lam[i, i, 8] = np.sqrt(a8)
+                lam[i, i, 9] = np.sqrt(a9)
+                lam[i, i, 10] = np.sqrt(a10)
+                lam[i, i, 11] = np.sqrt(a11)
+                inv_diag[i, 0] = 1.0 / lam[i, i, 0]
+                inv_diag[i, 1] = 1.0 / lam[i, i, 1]
+                inv_diag[i, 2] = 1.0 / lam[i, i, 2]
+                inv_diag[i, 3] = 1.0 / lam[i, i, 3]
+                inv_diag[i, 4] = 1.0 / lam[i, i, 4]
+                inv_diag[i, 5] = 1.0 / lam[i, i, 5]
+                inv_diag[i, 6] = 1.0 / lam[i, i, 6]
+                inv_diag[i, 7] = 1.0 / lam[i, i, 7]
+                inv_diag[i, 8] = 1.0 / lam[i, i, 8]
+                inv_diag[i, 9] = 1.0 / lam[i, i, 9]
+                inv_diag[i, 10] = 1.0 / lam[i, i, 10]
+                inv_diag[i, 11] = 1.0 / lam[i, i, 11]
+            else:
+                lam[i, c, 0] = a0 * inv_diag[c, 0]
+                lam[i, c, 1] = a1 * inv_diag[c, 1]
+                lam[i, c, 2] = a2 * inv_diag[c, 2]
+                lam[i, c, 3] = a3 * inv_diag[c, 3]
+                lam[i, c, 4] = a4 * inv_diag[c, 4]
+                lam[i, c, 5] = a5 * inv_diag[c, 5]
+                lam[i, c, 6] = a6 * inv_diag[c, 6]
+                lam[i, c, 7] = a7 * inv_diag[c, 7]
+                lam[i, c, 8] = a8 * inv_diag[c, 8]
+                lam[i, c, 9] = a9 * inv_diag[c, 9]
+                lam[i, c, 10] = a10 * inv_diag[c, 10]
+                lam[i, c, 11] = a11 * inv_diag[c, 11]
+    for p in range(dim):
+        a0 = eta[p, 0]
+        a1 = eta[p, 1]
+        a2 = eta[p, 2]
+        a3 = eta[p, 3]
+        a4 = eta[p, 4]
+        a5 = eta[p, 5]
+        a6 = eta[p, 6]
+        a7 = eta[p, 7]
+        a8 = eta[p, 8]
+        a9 = eta[p, 9]
+        a10 = eta[p, 10]
+        a11 = eta[p, 11]
+        for m in range(p):
+            a0 -= lam[p, m, 0] * eta[m, 0]
+            a1 -= lam[p, m, 1] * eta[m, 1]
+            a2 -= lam[p, m, 2] * eta[m, 2]
+            a3 -= lam[p, m, 3] * eta[m, 3]
+            a4 -= lam[p, m, 4] * eta[m, 4]
+            a5 -= lam[p, m, 5] * eta[m, 5]
+            a6 -= lam[p, m, 6] * eta[m, 6]
+            a7 -= lam[p, m, 7] * eta[m, 7]
+            a8 -= lam[p, m, 8] * eta[m, 8]
+            a9 -= lam[p, m, 9] * eta[m, 9]
+            a10 -= lam[p, m, 10] * eta[m, 10]
+            a11 -= lam[p, m, 11] * eta[m, 11]
+        eta[p, 0] = a0 * inv_diag[p, 0]
+        eta[p, 1] = a1 * inv_diag[p, 1]
+        eta[p, 2] = a2 * inv_diag[p, 2]
+        eta[p, 3] = a3 * inv_diag[p, 3]
+        eta[p, 4] = a4 * inv_diag[p, 4]
+        eta[p, 5] = a5 * inv_diag[p, 5]
+        eta[p, 6] = a6 * inv_diag[p, 6]
+        eta[p, 7] = a7 * inv_diag[p, 7]
+        eta[p, 8] = a8 * inv_diag[p, 8]
+        eta[p, 9] = a9 * inv_diag[p, 9]
+        eta[p, 10] = a10 * inv_diag[p, 10]
+        eta[p, 11] = a11 * inv_diag[p, 11]
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp_covs, full, col, dinv, mu, v, gram):
+    """The conditionals (3.41, 3.42) of up to 4 components ``members`` (their factors in
+    the lanes of ``lam``, ``eta``, ``inv_diag``; a member may repeat with weight 0), written
+    out over the 4 as in :func:`_add_frame`: ``mus[k]`` gets the conditional means; ``mean``
+    and ``cov`` (lower triangle) get ``sum h_k mu_k`` and ``sum h_k Sigma_k^O|I``; with
+    ``full``, ``comp_covs[k]`` the conditional covariances ``L_OO^-T L_OO^-1``.
+
+    Substitutions and products are written as updates of the remaining entries (each
+    update loads its operands before it stores): independent operations, where dot
+    products would chain dependent additions. Scratch: ``col[m, a] = L[a, m] (D, D, 4)``,
+    ``dinv (D, 4)``, ``mu (O, 4)``, ``v = L_OO^-1 (O, O, 4)``, ``gram (O, O, 4)``."""
+    dim = lam.shape[1]
+    n_out = dim - 1
+    for q in range(4):
+        k = members[q]
+        g, lane = k // LANES, k % LANES
+        for m in range(dim):
+            dinv[m, q] = inv_diag[g, m, lane]
+            for a in range(m, dim):
+                col[m, a, q] = lam[g, a, m, lane]
+        for a in range(n_out):
+            mu[a, q] = eta[g, a, lane] - xt * col[a, n_out, q]
+    # (3.41): mu_O|I = L_OO^-T (w_O - x L_IO^T), by back substitution.
+    for a in range(n_out - 1, -1, -1):
+        u0 = mu[a, 0] * dinv[a, 0]
+        u1 = mu[a, 1] * dinv[a, 1]
+        u2 = mu[a, 2] * dinv[a, 2]
+        u3 = mu[a, 3] * dinv[a, 3]
+        mu[a, 0] = u0
+        mu[a, 1] = u1
+        mu[a, 2] = u2
+        mu[a, 3] = u3
+        for m in range(a):
+            r0 = mu[m, 0] - col[m, a, 0] * u0
+            r1 = mu[m, 1] - col[m, a, 1] * u1
+            r2 = mu[m, 2] - col[m, a, 2] * u2
+            r3 = mu[m, 3] - col[m, a, 3] * u3
+            mu[m, 0] = r0
+            mu[m, 1] = r1
+            mu[m, 2] = r2
+            mu[m, 3] = r3
+    # (3.42): V = L_OO^-1 column by column (L_OO x = e_c), then Sigma_O|I = V^T V.
+    for c in range(n_out):
+        for a in range(c + 1, n_out):
+            v[a, c, 0] = 0.0
+            v[a, c, 1] = 0.0
+            v[a, c, 2] = 0.0
+            v[a, c, 3] = 0.0
+        v[c, c, 0] = 1.0
+        v[c, c, 1] = 1.0
+        v[c, c, 2] = 1.0
+        v[c, c, 3] = 1.0
+        for m in range(c, n_out):
+            u0 = v[m, c, 0] * dinv[m, 0]
+            u1 = v[m, c, 1] * dinv[m, 1]
+            u2 = v[m, c, 2] * dinv[m, 2]
+            u3 = v[m, c, 3] * dinv[m, 3]
+            v[m, c, 0] = u0
+            v[m, c, 1] = u1
+            v[m, c, 2] = u2
+            v[m, c, 3] = u3
+            for a in range(m + 1, n_out):
+                r0 = v[a, c, 0] - col[m, a, 0] * u0
+                r1 = v[a, c, 1] - col[m, a, 1] * u1
+                r2 = v[a, c, 2] - col[m, a, 2] * u2
+                r3 = v[a, c, 3] - col[m, a, 3] * u3
+                v[a, c, 0] = r0
+                v[a, c, 1] = r1
+                v[a, c, 2] = r2
+                v[a, c, 3] = r3
+    for a in range(n_out):
+        for c in range(a + 1):
+            gram[a, c, 0] = 0.0
+            gram[a, c, 1] = 0.0
+            gram[a, c, 2] = 0.0
+            gram[a, c, 3] = 0.0
+    for m in range(n_out):  # gram += row m of V, outer product (lower triangle)
+        for a in range(m + 1):
+            u0 = v[m, a, 0]
+            u1 = v[m, a, 1]
+            u2 = v[m, a, 2]
+            u3 = v[m, a, 3]
+            for c in range(a + 1):
+                r0 = gram[a, c, 0] + u0 * v[m, c, 0]
+                r1 = gram[a, c, 1] + u1 * v[m, c, 1]
+                r2 = gram[a, c, 2] + u2 * v[m, c, 2]
+                r3 = gram[a, c, 3] + u3 * v[m, c, 3]
+                gram[a, c, 0] = r0
+                gram[a, c, 1] = r1
+                gram[a, c, 2] = r2
+                gram[a, c, 3] = r3
+    h0 = weights[0]
+    h1 = weights[1]
+    h2 = weights[2]
+    h3 = weights[3]
+    for a in range(n_out):
+        mean[a] += h0 * mu[a, 0] + h1 * mu[a, 1] + h2 * mu[a, 2] + h3 * mu[a, 3]
+        for c in range(a + 1):
+            cov[a, c] += h0 * gram[a, c, 0] + h1 * gram[a, c, 1] + h2 * gram[a, c, 2] + h3 * gram[a, c, 3]
+    if full:
+        for q in range(4):
+            k = members[q]
+            for a in range(n_out):
+                for c in range(a + 1):
+                    comp_covs[k, a, c] = gram[a, c, q]
+                    comp_covs[k, c, a] = gram[a, c, q]
+    for q in range(4):
+        for a in range(n_out):
+            mus[members[q], a] = mu[a, q]
+
+
+@numba.njit(cache=True, nogil=True)
+def _workspace(n_groups, dim, d_max, n_frames, n_comp):
+    """Scratch arrays of one step (allocated once per call, or once per step and thread)."""
+    return (
+        np.empty((n_groups, dim, dim, LANES)),
+        np.empty((n_groups, dim, LANES)),
+        np.empty((n_groups, dim, LANES)),
+        np.empty((n_frames, d_max)),
+        np.empty((d_max, LANES)),
+        np.empty((dim, d_max, LANES)),
+        np.empty(n_comp),
+        np.zeros((n_comp, dim - 1)),
+        np.empty(COND_LANES, dtype=np.int64),
+        np.zeros(COND_LANES),
+        np.empty((dim, dim, COND_LANES)),
+        np.empty((dim, COND_LANES)),
+        np.empty((dim - 1, COND_LANES)),
+        np.empty((dim - 1, dim - 1, COND_LANES)),
+        np.empty((dim - 1, dim - 1, COND_LANES)),
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _step(
+    t,
+    x,
+    log_priors,
+    prec,
+    prec_mean,
+    local_dims,
+    ptr,
+    local,
+    row_end,
+    values,
+    b,
+    moving,
+    base_lam,
+    base_eta,
+    mean_out,
+    cov_out,
+    h_out,
+    full,
+    comp_means,
+    comp_covs,
+    work,
+):
+    """One step: the products of all components, then GMR at ``x[t]``, in the scratch
+    arrays ``work`` (:func:`_workspace`). Returns the status."""
+    n_frames, n_groups = prec.shape[0], prec.shape[1]
+    n_comp = h_out.shape[1]
+    dim = b.shape[2]
+    n_out = dim - 1
+    lam, eta, inv_diag, shift, y, lam_n, log_h, mus, members, weights, col, dinv, mu4, v4, gram = work
+    lam[:] = base_lam  # (G, D, D, LANES): the fixed frames' share and reg I
+    eta[:] = base_eta  # (G, D, LANES)
+    for j in range(n_frames):
+        if moving[j]:
+            _shift(t, j, local_dims[j], ptr, local, values, b, shift[j])
+    for g in range(n_groups):
+        for j in range(n_frames):
+            if moving[j]:
+                _add_frame(
+                    t,
+                    j,
+                    local_dims[j],
+                    prec[j, g],
+                    prec_mean[j, g],
+                    ptr,
+                    local,
+                    row_end,
+                    values,
+                    shift[j],
+                    lam[g],
+                    eta[g],
+                    y,
+                    lam_n,
+                )
+        if not _factor(lam[g], eta[g], inv_diag[g]):
+            return _FAILED
+    # Activations (3.43) from the input marginal: Sigma_II = 1 / L_II^2, mu_I = w_I / L_II;
+    # as gmr, the whitened distance (x - mu_I) / sqrt(Sigma_II).
+    xt = x[t]
+    nearest = np.inf
+    for k in range(n_comp):
+        g, lane = k // LANES, k % LANES
+        l_in = lam[g, n_out, n_out, lane]
+        dist = (xt - eta[g, n_out, lane] / l_in) * l_in
+        quad = dist * dist
+        nearest = min(nearest, quad)
+        log_h[k] = log_priors[k] + np.log(l_in) - 0.5 * quad - 0.5 * LOG_2PI
+    if not nearest <= FAR_FIELD:
+        return _FAR
+    top = -np.inf
+    for k in range(n_comp):
+        top = max(top, log_h[k])
+    total = 0.0
+    h = h_out[t]
+    for k in range(n_comp):
+        rel = log_h[k] - top
+        h[k] = np.exp(rel) if rel > -500.0 else 0.0  # exp_normalised's cut-off
+        total += h[k]
+    for k in range(n_comp):
+        h[k] /= total
+    mean = mean_out[t]
+    cov = cov_out[t]
+    for a in range(n_out):
+        mean[a] = 0.0
+        for c in range(n_out):
+            cov[a, c] = 0.0
+    slot = comp_covs[t] if full else comp_covs[0]  # (a placeholder without full)
+    # The components with weight (all with full), four at a time.
+    n_active = 0
+    n_members = 0
+    for k in range(n_comp):
+        if h[k] == 0.0 and not full:
+            continue
+        n_active += h[k] > 0.0
+        members[n_members] = k
+        weights[n_members] = h[k]
+        n_members += 1
+        if n_members == COND_LANES or k == n_comp - 1:
+            for q in range(n_members, COND_LANES):  # pad with the last, of no weight
+                members[q] = members[n_members - 1]
+                weights[q] = 0.0
+            _conditionals(
+                lam, eta, inv_diag, members, weights, xt, mus, cov, mean, slot, full, col, dinv, mu4, v4, gram
+            )
+            n_members = 0
+    if n_members:
+        for q in range(n_members, COND_LANES):
+            members[q] = members[n_members - 1]
+            weights[q] = 0.0
+        _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, slot, full, col, dinv, mu4, v4, gram)
+    if full:
+        comp_means[t] = mus
+    # (3.46): the spread, only where more than one component has weight (else it is 0).
+    if n_active > 1:
+        for k in range(n_comp):
+            hk = h[k]
+            if hk == 0.0:
+                continue
+            for a in range(n_out):
+                da = mus[k, a] - mean[a]
+                for c in range(a + 1):
+                    cov[a, c] += hk * da * (mus[k, c] - mean[c])
+    for a in range(n_out):
+        if not np.isfinite(mean[a]):
+            return _FAILED
+        for c in range(a + 1):
+            if not np.isfinite(cov[a, c]):
+                return _FAILED
+            cov[c, a] = cov[a, c]
+    return _OK
+
+
+@numba.njit(cache=True, nogil=True)
+def regress_scalar(
+    x: np.ndarray,
+    log_priors: np.ndarray,
+    prec: np.ndarray,
+    prec_mean: np.ndarray,
+    local_dims: np.ndarray,
+    ptr: np.ndarray,
+    local: np.ndarray,
+    row_end: np.ndarray,
+    values: np.ndarray,
+    b: np.ndarray,
+    constant: np.ndarray,
+    reg: float,
+    mean_out: np.ndarray,
+    cov_out: np.ndarray,
+    h_out: np.ndarray,
+    status: np.ndarray,
+    full: bool,
+    comp_means: np.ndarray,
+    comp_covs: np.ndarray,
+) -> None:
+    """Product (3.56) over P per-step frames and GMR (3.41–3.46) at a scalar input, per step.
+
+    Args:
+        x: ``(T,)`` inputs, one per step.
+        log_priors: ``(K,)``.
+        prec: ``(P, G, d, d, LANES)`` local precisions ``Sigma_k^(j)-1``, component
+            ``k = LANES g + lane`` (padded to ``G LANES``), local dimensions in the order
+            of :func:`frame_pattern` and zero-padded to the largest ``d``; prec_mean:
+            ``(P, G, d, LANES)``, ``Sigma^-1 mu``.
+        local_dims: ``(P,)``.
+        ptr, local, row_end, values, constant: :func:`frame_pattern`.
+        b: ``(T, P, D)`` the frames' ``b``, global dimensions permuted as for the pattern
+            (outputs first, the input last).
+        reg: ridge added to the summed precision.
+        mean_out: ``(T, O)``; cov_out: ``(T, O, O)``; h_out: ``(T, K)`` activations;
+        status: ``(T,)`` written: 0 done, 1 far field, 2 factorisation or result failed.
+        full: also write every component's conditional mean and covariance into
+            comp_means ``(T, K, O)`` and comp_covs ``(T, K, O, O)`` (else they may be
+            ``(1, 1, 1)`` and ``(1, 1, 1, 1)`` placeholders).
+    """
+    n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
+    dim = b.shape[2]
+    # Frames that do not move enter once, from step 0, with the ridge.
+    base_lam = np.zeros((n_groups, dim, dim, LANES))
+    base_eta = np.zeros((n_groups, dim, LANES))
+    for g in range(n_groups):
+        for p in range(dim):
+            for k in range(LANES):
+                base_lam[g, p, p, k] = reg
+    shift = np.empty(d_max)
+    y = np.empty((d_max, LANES))
+    lam_n = np.empty((dim, d_max, LANES))
+    moving = ~constant
+    for j in range(n_frames):
+        if constant[j]:
+            _shift(0, j, local_dims[j], ptr, local, values, b, shift)
+            for g in range(n_groups):
+                _add_frame(
+                    0,
+                    j,
+                    local_dims[j],
+                    prec[j, g],
+                    prec_mean[j, g],
+                    ptr,
+                    local,
+                    row_end,
+                    values,
+                    shift,
+                    base_lam[g],
+                    base_eta[g],
+                    y,
+                    lam_n,
+                )
+    work = _workspace(n_groups, dim, d_max, n_frames, h_out.shape[1])
+    for t in range(x.shape[0]):
+        status[t] = _step(
+            t,
+            x,
+            log_priors,
+            prec,
+            prec_mean,
+            local_dims,
+            ptr,
+            local,
+            row_end,
+            values,
+            b,
+            moving,
+            base_lam,
+            base_eta,
+            mean_out,
+            cov_out,
+            h_out,
+            full,
+            comp_means,
+            comp_covs,
+            work,
+        )
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def regress_scalar_parallel(
+    x: np.ndarray,
+    log_priors: np.ndarray,
+    prec: np.ndarray,
+    prec_mean: np.ndarray,
+    local_dims: np.ndarray,
+    ptr: np.ndarray,
+    local: np.ndarray,
+    row_end: np.ndarray,
+    values: np.ndarray,
+    b: np.ndarray,
+    constant: np.ndarray,
+    reg: float,
+    mean_out: np.ndarray,
+    cov_out: np.ndarray,
+    h_out: np.ndarray,
+    status: np.ndarray,
+    full: bool,
+    comp_means: np.ndarray,
+    comp_covs: np.ndarray,
+) -> None:
+    """:func:`regress_scalar` with the steps shared among numba's threads (``prange``)."""
+    n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
+    dim = b.shape[2]
+    # Frames that do not move enter once, from step 0, with the ridge.
+    base_lam = np.zeros((n_groups, dim, dim, LANES))
+    base_eta = np.zeros((n_groups, dim, LANES))
+    for g in range(n_groups):
+        for p in range(dim):
+            for k in range(LANES):
+                base_lam[g, p, p, k] = reg
+    shift = np.empty(d_max)
+    y = np.empty((d_max, LANES))
+    lam_n = np.empty((dim, d_max, LANES))
+    moving = ~constant
+    for j in range(n_frames):
+        if constant[j]:
+            _shift(0, j, local_dims[j], ptr, local, values, b, shift)
+            for g in range(n_groups):
+                _add_frame(
+                    0,
+                    j,
+                    local_dims[j],
+                    prec[j, g],
+                    prec_mean[j, g],
+                    ptr,
+                    local,
+                    row_end,
+                    values,
+                    shift,
+                    base_lam[g],
+                    base_eta[g],
+                    y,
+                    lam_n,
+                )
+    for t in numba.prange(x.shape[0]):
+        work = _workspace(n_groups, dim, d_max, n_frames, h_out.shape[1])
+        status[t] = _step(
+            t,
+            x,
+            log_priors,
+            prec,
+            prec_mean,
+            local_dims,
+            ptr,
+            local,
+            row_end,
+            values,
+            b,
+            moving,
+            base_lam,
+            base_eta,
+            mean_out,
+            cov_out,
+            h_out,
+            full,
+            comp_means,
+            comp_covs,
+            work,
+        )
+
+
+class LocalPrecisions:
+    """What the kernel needs of a TP-GMM, computed once per model: the local precisions
+    ``U U^T`` (from the cached precision Cholesky factors ``U``) and ``Sigma^-1 mu``,
+    zero-padded to the largest local dimension, with the components padded to a multiple
+    of :data:`LANES` by copies of component 0 of zero prior (they factor like it and never
+    take weight).
+
+    Args:
+        priors: ``(K,)``; means: P arrays ``(K, d_j)``; prec_chol: P arrays ``(K, d_j, d_j)``.
+    """
+
+    def __init__(self, priors: np.ndarray, means: Sequence[np.ndarray], prec_chol: Sequence[np.ndarray]):
+        n_comp = priors.shape[0]
+        lanes = -(-n_comp // LANES) * LANES
+        pad = np.r_[np.arange(n_comp), np.zeros(lanes - n_comp, dtype=int)]
+        d_max = max(m.shape[1] for m in means)
+        self.local_dims = np.array([m.shape[1] for m in means], dtype=np.int64)
+        self.prec = np.zeros((len(means), lanes, d_max, d_max))
+        self.prec_mean = np.zeros((len(means), lanes, d_max))
+        for j, (m, u) in enumerate(zip(means, prec_chol)):
+            d = m.shape[1]
+            p = u @ np.swapaxes(u, -1, -2)
+            p = 0.5 * (p + np.swapaxes(p, -1, -2))
+            self.prec[j, :, :d, :d] = p[pad]
+            self.prec_mean[j, :, :d] = np.einsum("kij,kj->ki", p, m)[pad]
+        with np.errstate(divide="ignore"):
+            self.log_priors = np.log(priors)
+
+    def permuted(self, perms: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """``prec (P, G, d, d, LANES)`` and ``prec_mean (P, G, d, LANES)`` in each frame's
+        local order ``perms[j]``, components in groups of :data:`LANES` (the kernel's layout)."""
+        n_frames, lanes, d_max = self.prec.shape[:3]
+        groups = lanes // LANES
+        prec = np.zeros((n_frames, d_max, d_max, lanes))
+        prec_mean = np.zeros((n_frames, d_max, lanes))
+        for j, perm in enumerate(perms):
+            d = perm.size
+            prec[j, :d, :d] = np.moveaxis(self.prec[j][:, perm[:, None], perm], 0, -1)
+            prec_mean[j, :d] = self.prec_mean[j][:, perm].T
+        # (P, d, d, G, LANES) -> (P, G, d, d, LANES)
+        prec = np.ascontiguousarray(np.moveaxis(prec.reshape(n_frames, d_max, d_max, groups, LANES), 3, 1))
+        prec_mean = np.ascontiguousarray(np.moveaxis(prec_mean.reshape(n_frames, d_max, groups, LANES), 2, 1))
+        return prec, prec_mean
+
+
+@contextlib.contextmanager
+def _slp_vectorized():
+    """LLVM's SLP vectoriser on while the kernel is called, hence while it is compiled (at
+    its first call, or when its cache is stale). numba leaves it off by default
+    (``NUMBA_SLP_VECTORIZE=0``); the written-out lanes of :func:`_add_frame` and
+    :func:`_factor` need it to become vector instructions (about 2x faster). It packs
+    independent operations only (no fastmath, no reassociation): the numbers are the same.
+    numba documents setting ``numba.core.config`` values directly; the previous value is
+    restored."""
+    previous = numba.core.config.SLP_VECTORIZE
+    numba.core.config.SLP_VECTORIZE = 1
+    try:
+        yield
+    finally:
+        numba.core.config.SLP_VECTORIZE = previous
+
+
+def regress_moving(
+    data: LocalPrecisions,
+    frames: Sequence[object],
+    x: np.ndarray,
+    in_dim: int,
+    reg: float,
+    full: bool = False,
+    threads: int | None = None,
+) -> tuple[np.ndarray, ...] | None:
+    """Product + GMR over per-step frames at scalar inputs, or ``None`` if some step needs
+    the numpy path (far field, failed factorisation, non-finite result).
+
+    Args:
+        data: the model's :class:`LocalPrecisions`.
+        frames: P per-step task parameters of full column rank, ``T`` steps, ``D`` rows.
+        x: ``(T,)`` inputs (global dimension ``in_dim``).
+        reg: ridge on the summed precision (> 0).
+        full: also return every component's conditional means ``(T, K, O)`` and
+            covariances ``(T, K, O, O)``.
+        threads: 1 for the serial kernel, more to share the steps among that many numba
+            threads (default :data:`THREADS`).
+
+    Returns:
+        ``(mean (T, O), covariance (T, O, O), activations (T, K))`` and with ``full`` the
+        component means and covariances; outputs in increasing order of global dimension.
+    """
+    dim = frames[0].global_dim
+    order = np.r_[np.delete(np.arange(dim), in_dim), in_dim]
+    ptr, local, values, row_end, perms, constant = frame_pattern(frames, order)
+    prec, prec_mean = data.permuted(perms)
+    b = np.ascontiguousarray(np.stack([f.b[:, order] for f in frames], axis=1))
+    steps, n_comp, n_out = x.shape[0], data.log_priors.shape[0], dim - 1
+    mean = np.empty((steps, n_out))
+    cov = np.empty((steps, n_out, n_out))
+    h = np.empty((steps, n_comp))
+    status = np.empty(steps, dtype=np.int64)
+    if full:
+        comp_means, comp_covs = np.empty((steps, n_comp, n_out)), np.empty((steps, n_comp, n_out, n_out))
+    else:
+        comp_means, comp_covs = np.empty((1, 1, 1)), np.empty((1, 1, 1, 1))
+    args = (
+        np.ascontiguousarray(x, dtype=float),
+        data.log_priors,
+        prec,
+        prec_mean,
+        data.local_dims,
+        ptr,
+        local,
+        row_end,
+        values,
+        b,
+        constant,
+        float(reg),
+        mean,
+        cov,
+        h,
+        status,
+        bool(full),
+        comp_means,
+        comp_covs,
+    )
+    threads = THREADS if threads is None else threads
+    kernel = regress_scalar if threads <= 1 else regress_scalar_parallel
+    # Only a call that may compile (or load from the cache) needs the setting.
+    with _slp_vectorized() if not kernel.signatures else contextlib.nullcontext():
+        if threads <= 1:
+            kernel(*args)
+        else:
+            previous = numba.get_num_threads()
+            numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+            try:
+                kernel(*args)
+            finally:
+                numba.set_num_threads(previous)
+    if status.any():
+        return None
+    return (mean, cov, h, comp_means, comp_covs) if full else (mean, cov, h)
