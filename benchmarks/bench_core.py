@@ -28,9 +28,9 @@ import time
 import numpy as np
 
 from tpgmm_wbc.geometry import quaternion as Q
+from tpgmm_wbc.learning import product_kernel
 from tpgmm_wbc.learning.em import EMData, check_regulariser, expectation, fit_em
 from tpgmm_wbc.learning.initialization import time_bins
-from tpgmm_wbc.learning import product_kernel
 from tpgmm_wbc.learning.online import OnlineTPGMR
 from tpgmm_wbc.learning.pose_frames import PoseFrameBuilder, pose_task_parameters
 from tpgmm_wbc.learning.task_parameters import TaskParameters

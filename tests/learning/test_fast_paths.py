@@ -216,8 +216,9 @@ def test_batched_triangular_inverse_equals_lapack(dim):
 
 
 def test_moving_frames_product_and_regression_equal_the_reference(arm_models):
-    """TPGMM.regress over 800 moving frames against the same computation with LAPACK's
-    triangular inverses and 1 x 1 factorisations (the reference paths)."""
+    """TPGMM.regress's numpy path over 800 moving frames (regress_reference; the compiled
+    kernel is held to it in test_product_kernel.py) against the same computation with
+    LAPACK's triangular inverses and 1 x 1 factorisations (the reference paths)."""
     from unittest import mock
 
     from tpgmm_wbc.learning import gaussian, gmr
@@ -229,12 +230,12 @@ def test_moving_frames_product_and_regression_equal_the_reference(arm_models):
     angle = 0.2 * np.sin(t)
     q = np.stack([np.column_stack([np.cos(angle), 0.0 * t, 0.0 * t, np.sin(angle)])] * 2, 1)
     frames = [pose_task_parameters(p, q), pose_task_parameters(np.tile([0.5, 0.0, 0.0], (800, 2, 1)), q[::-1])]
-    fast, fast_product = model.regress(frames, t[:, None]), model.product(frames)
+    fast, fast_product = model.regress_reference(frames, t[:, None]), model.product(frames)
     with (
         mock.patch.object(gaussian, "BATCHED_SUBSTITUTION", 10**9),
         mock.patch.object(gmr, "_conditioning", gmr._conditioning_reference),
     ):
-        reference, reference_product = model.regress(frames, t[:, None]), model.product(frames)
+        reference, reference_product = model.regress_reference(frames, t[:, None]), model.product(frames)
     for want, got in zip(reference_product, fast_product):  # the product (3.56): to rounding
         assert relative_error(want, got) < 1e-12
     assert relative_error(reference.mean, fast.mean) < 1e-12

@@ -42,6 +42,7 @@ import numba
 import numba.core.config
 import numpy as np
 
+from ..compiled import kernel
 from .gaussian import FAR_FIELD, LOG_2PI
 
 # Status of a step.
@@ -101,7 +102,7 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
     return ptr, np.concatenate(local).astype(np.int64), values, row_end, perms, constant
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _nonzero_pattern(matrices):
     """``(m, n)`` whether each entry of ``matrices (T, m, n)`` is non-zero at some step (one
     pass, no temporaries)."""
@@ -115,7 +116,7 @@ def _nonzero_pattern(matrices):
     return pattern
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _shift(t, j, d, ptr, local, values, b, shift):
     """``A^+ b`` of frame ``j`` at step ``t`` (local coordinates, kernel order)."""
     for r in range(d):
@@ -126,7 +127,7 @@ def _shift(t, j, d, ptr, local, values, b, shift):
             shift[local[e]] += values[t, e] * bp
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y, lam_n):
     """Add frame ``j``'s information form at step ``t`` to ``lam (D, D, LANES)`` (lower
     triangle) and ``eta (D, LANES)``, for one group of components at once:
@@ -304,7 +305,7 @@ def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y,
             lam[p, q, 11] = a11
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _factor(lam, eta, inv_diag):
     """In place, for one group of components in lock-step: the lower Cholesky factor ``L``
     of ``lam (D, D, LANES)`` (lower triangle), ``w = L^-1 eta`` in ``eta (D, LANES)`` and
@@ -419,7 +420,7 @@ def _factor(lam, eta, inv_diag):
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp_covs, full, col, dinv, mu, v, gram):
     """The conditionals (3.41, 3.42) of up to 4 components ``members`` (their factors in
     the lanes of ``lam``, ``eta``, ``inv_diag``; a member may repeat with weight 0), written
@@ -531,7 +532,7 @@ def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp
             mus[members[q], a] = mu[a, q]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _workspace(n_groups, dim, d_max, n_frames, n_comp):
     """Scratch arrays of one step (allocated once per call, or once per step and thread)."""
     return (
@@ -553,7 +554,7 @@ def _workspace(n_groups, dim, d_max, n_frames, n_comp):
     )
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _step(
     t,
     x,
@@ -686,7 +687,7 @@ def _step(
     return _OK
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def regress_scalar(
     x: np.ndarray,
     log_priors: np.ndarray,
@@ -788,7 +789,7 @@ def regress_scalar(
         )
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@kernel(parallel=True)
 def regress_scalar_parallel(
     x: np.ndarray,
     log_priors: np.ndarray,
@@ -995,16 +996,16 @@ def regress_moving(
         comp_covs,
     )
     threads = THREADS if threads is None else threads
-    kernel = regress_scalar if threads <= 1 else regress_scalar_parallel
+    run = regress_scalar if threads <= 1 else regress_scalar_parallel
     # Only a call that may compile (or load from the cache) needs the setting.
-    with _slp_vectorized() if not kernel.signatures else contextlib.nullcontext():
+    with _slp_vectorized() if not run.signatures else contextlib.nullcontext():
         if threads <= 1:
-            kernel(*args)
+            run(*args)
         else:
             previous = numba.get_num_threads()
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
             try:
-                kernel(*args)
+                run(*args)
             finally:
                 numba.set_num_threads(previous)
     if status.any():
