@@ -244,8 +244,9 @@ def test_compiled_fast_path_test_equals_numpy():
 def test_compiled_unconstrained_optimum_equals_dposv():
     """The compiled fast path (decoupled rows by division, Cholesky of the coupled block)
     gives dposv's optimum to 1e-12 relative, accepts and rejects alike, and rejects an H
-    that is not positive definite (a zero or negative pivot, decoupled or coupled)."""
-    solver = DaqpSolver()
+    that is not positive definite (a zero or negative pivot, decoupled or coupled). The box
+    active set that follows a violated bound is off here (tests/control/test_fast_path.py)."""
+    solver = DaqpSolver(box_active_set=False)
     reference = DaqpSolver()
     reference.compiled = False
     rng = np.random.default_rng(12)

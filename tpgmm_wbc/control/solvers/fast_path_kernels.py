@@ -20,7 +20,7 @@ import numpy as np
 
 from ...compiled import kernel
 
-__all__ = ["accept_within_bounds", "unconstrained_optimum"]
+__all__ = ["accept_within_bounds", "box_optimum", "unconstrained_optimum"]
 
 
 @kernel
@@ -107,3 +107,111 @@ def unconstrained_optimum(
     for a in range(m):
         x[index[a]] = y[a]
     return accept_within_bounds(x, lower, upper, bounded, tolerance)
+
+
+@kernel
+def box_optimum(
+    H: np.ndarray,
+    c: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    tolerance: float,
+    max_iterations: int,
+    x: np.ndarray,
+    factor: np.ndarray,
+    index: np.ndarray,
+    state: np.ndarray,
+) -> bool:
+    """The QP's optimum with some bounds active, by a primal-dual active set on the box.
+
+    For a box-constrained QP whose unconstrained optimum violates a few bounds (a joint that
+    the posture pulls into its limit's margin, every tick): coordinates at a bound are held
+    there (``state`` -1 lower, +1 upper, 0 free), the free ones solve
+    ``H_FF x_F = -(c_F + H_FA x_A)`` by Cholesky; a free coordinate beyond its bound by more
+    than ``tolerance`` joins the active set, an active one whose multiplier has the wrong
+    sign (the gradient ``g = H x + c`` pointing into the box) leaves it. Returns True only at
+    a point that satisfies the optimality (KKT) conditions: the free coordinates within
+    their bounds (clipped onto them within ``tolerance``), every active multiplier of the
+    right sign (to ``1e-12`` of the gradient's scale). A strictly convex QP has one such
+    point, so it is the solver's optimum to rounding. False (the solver decides) if H is
+    not positive definite on the free set or ``max_iterations`` pass.
+
+    ``factor`` (n, n), ``index`` (n,) int64 and ``state`` (n,) int64 are scratch.
+    """
+    n = H.shape[0]
+    scale = 1.0
+    for i in range(n):
+        state[i] = 0
+        if abs(c[i]) > scale:
+            scale = abs(c[i])
+    for _ in range(max_iterations):
+        # the free coordinates' system
+        m = 0
+        for i in range(n):
+            if state[i] == 0:
+                index[m] = i
+                m += 1
+            else:
+                x[i] = lower[i] if state[i] < 0 else upper[i]
+        for a in range(m):
+            s = H[index[a], index[a]]
+            for k in range(a):
+                s -= factor[a, k] * factor[a, k]
+            if not s > 0.0:
+                return False
+            d = sqrt(s)
+            factor[a, a] = d
+            for b in range(a + 1, m):
+                s = H[index[b], index[a]]
+                for k in range(a):
+                    s -= factor[b, k] * factor[a, k]
+                factor[b, a] = s / d
+        y = np.empty(m)
+        for a in range(m):  # L y = -(c_F + H_FA x_A)
+            i = index[a]
+            s = -c[i]
+            for j in range(n):
+                if state[j] != 0:
+                    s -= H[i, j] * x[j]
+            for k in range(a):
+                s -= factor[a, k] * y[k]
+            y[a] = s / factor[a, a]
+        for a in range(m - 1, -1, -1):  # L^T x_F = y
+            s = y[a]
+            for k in range(a + 1, m):
+                s -= factor[k, a] * y[k]
+            y[a] = s / factor[a, a]
+        changed = False
+        for a in range(m):
+            i = index[a]
+            x[i] = y[a]
+            if x[i] != x[i]:
+                return False
+            if x[i] < lower[i] - tolerance:
+                state[i] = -1
+                changed = True
+            elif x[i] > upper[i] + tolerance:
+                state[i] = 1
+                changed = True
+        if changed:
+            continue
+        # the multipliers of the active bounds: g_i >= 0 at a lower, <= 0 at an upper bound
+        worst, worst_i = 0.0, -1
+        for i in range(n):
+            if state[i] == 0:
+                continue
+            g = c[i]
+            for j in range(n):
+                g += H[i, j] * x[j]
+            wrong = g * state[i]  # > 0: descent leads back inside the box (the bound is not needed)
+            if wrong > 1e-12 * scale and wrong > worst:
+                worst, worst_i = wrong, i
+        if worst_i < 0:
+            for i in range(n):  # within the tolerance: onto the bound
+                if x[i] < lower[i]:
+                    x[i] = lower[i]
+                if x[i] > upper[i]:
+                    x[i] = upper[i]
+            return True
+        state[worst_i] = 0
+    return False

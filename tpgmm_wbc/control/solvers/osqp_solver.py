@@ -22,7 +22,9 @@ class OsqpSolver(QPSolver):
     name = "osqp"
 
     def clone(self) -> OsqpSolver:
-        return OsqpSolver(self.unconstrained_first, polishing=self.polish, **self.options)
+        return OsqpSolver(
+            self.unconstrained_first, box_active_set=self.box_active_set, polishing=self.polish, **self.options
+        )
 
     def __init__(self, unconstrained_first: bool = True, **options: object):
         settings = {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 20000, "verbose": False}

@@ -17,7 +17,9 @@ class QpsolversSolver(QPSolver):
         self.name = f"qpsolvers:{backend}"
 
     def clone(self) -> QpsolversSolver:
-        return QpsolversSolver(self.backend, self.unconstrained_first, **self.options)
+        return QpsolversSolver(
+            self.backend, self.unconstrained_first, box_active_set=self.box_active_set, **self.options
+        )
 
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution:
         problem = qpsolvers.Problem(H, c, G, h, A, b, lower, upper)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dposv
 
-from .fast_path_kernels import unconstrained_optimum
+from .fast_path_kernels import box_optimum, unconstrained_optimum
 
 # The unconstrained optimum is accepted when it is within this distance (rad/s) of the
 # bounds, then clipped onto them: a joint resting on its limit (bound 0) with an optimum of
@@ -24,6 +24,10 @@ _TOLERANCE = 1e-9
 # After the unconstrained optimum violated a bound, it is not tried again for 1, 2, 4, ... up
 # to this many solves (a bound that stays active costs the Cholesky at most every few ticks).
 _MAX_BACKOFF = 8
+# Active-set iterations of the compiled box path (fast_path_kernels.box_optimum) before the
+# backend decides: a tick's QP has a few active bounds (Talos from home: 7-9, 10-16
+# iterations), each iteration one Cholesky of the free block.
+_BOX_ITERATIONS = 24
 
 
 @dataclass(slots=True)
@@ -59,7 +63,10 @@ class QPSolver(ABC):
             would be), at a fraction of a solver call. Falls through to the backend when a
             bound is violated or H is not positive definite, and is skipped while the
             shortcut's last attempts violated a bound (backing off 1, 2, 4, ... 8 solves:
-            the next one likely does too, but the shortcut is always tried again).
+            the next one likely does too, but the shortcut is always tried again). On the
+            compiled path, a violated bound is first tried as a box QP by a compiled active
+            set (:func:`~.fast_path_kernels.box_optimum`), accepted only at its optimum.
+        box_active_set: that second try (False: a violated bound goes to the backend).
         options: the backend's settings.
     """
 
@@ -68,10 +75,11 @@ class QPSolver(ABC):
     #: ``dposv`` and the numpy bound test (the reference, the same optimum to rounding).
     compiled = True
 
-    def __init__(self, unconstrained_first: bool = True, **options: object):
+    def __init__(self, unconstrained_first: bool = True, box_active_set: bool = True, **options: object):
         self.options = dict(options)
         self.unconstrained_first = unconstrained_first
-        self._scratch: tuple[np.ndarray, np.ndarray] | None = None  # the compiled path's
+        self.box_active_set = box_active_set
+        self._scratch: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # the compiled path's
         self.calls = 0  # solves requested
         self.fast_solves = 0  # of which answered by the unconstrained fast path
         self._skip = 0  # solves left before the shortcut is tried again
@@ -99,7 +107,7 @@ class QPSolver(ABC):
                     if x is not None:
                         self.fast_solves += 1
                         self._backoff = 1
-                        return QPSolution(x, True, "unconstrained optimum within bounds", 0)
+                        return QPSolution(x, True, "optimum of the fast path (no bound active, or a box active set)", 0)
                     self._skip = self._backoff
                     self._backoff = min(2 * self._backoff, _MAX_BACKOFF)
             return self._solve(H, c, lower, upper, G, h, A, b)
@@ -113,13 +121,22 @@ class QPSolver(ABC):
             return self.unconstrained_reference(H, c, lower, upper)
         n = c.shape[0]
         if self._scratch is None or self._scratch[1].shape[0] != n:
-            self._scratch = (np.zeros((n, n)), np.zeros(n, dtype=np.int64))
+            self._scratch = (np.zeros((n, n)), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64))
         x = np.empty(n)  # a new array: it is the returned velocity
         bounded = lower is not None and upper is not None
         if not bounded and (lower is not None or upper is not None):
             return self.unconstrained_reference(H, c, lower, upper)
         lo, up = (lower, upper) if bounded else (x, x)
-        if unconstrained_optimum(H, c, lo, up, bounded, _TOLERANCE, x, *self._scratch):
+        factor, index, state = self._scratch
+        if unconstrained_optimum(H, c, lo, up, bounded, _TOLERANCE, x, factor, index):
+            return x
+        # Some bounds active (e.g. a joint the posture pulls into its limit's margin): the
+        # box QP's optimum by a compiled active set, accepted only where it is optimal.
+        if (
+            bounded
+            and self.box_active_set
+            and box_optimum(H, c, lower, upper, _TOLERANCE, _BOX_ITERATIONS, x, factor, index, state)
+        ):
             return x
         return None
 
@@ -142,7 +159,9 @@ class QPSolver(ABC):
 
     def clone(self) -> QPSolver:
         """A new solver with the same settings and its own buffers (one per QP level)."""
-        return type(self)(unconstrained_first=self.unconstrained_first, **self.options)
+        return type(self)(
+            unconstrained_first=self.unconstrained_first, box_active_set=self.box_active_set, **self.options
+        )
 
     @abstractmethod
     def _solve(self, H, c, lower, upper, G, h, A, b) -> QPSolution: ...
