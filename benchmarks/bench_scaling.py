@@ -7,9 +7,10 @@
    product (3.56) and GMR at a time input (3.41-3.46)) against the number of components K
    (P = 2) and of frames P (K = 10), on random models of one pose block (d = 8).
 3. Product + GMR over T steps of moving frames (``TPGMM.regress``), T = 100 ... 800.
-4. The floor of a tick, against mink's tick in the same run: one Pinocchio kinematics pass
-   with the two hands' frame Jacobians, the QP's Hessian and gradient as two products, one
-   stand-alone DAQP solve of that QP with the joint bounds, and the integration.
+4. The floor of a tick, against mink's and our tick interleaved in the same run: one
+   Pinocchio kinematics pass, the two hands' errors (log6) and frame Jacobians, the QP's
+   Hessian and gradient as products, the joint bounds, one stand-alone DAQP solve of that QP
+   and the integration: the sum of these stages' medians.
 
 Medians of one run; ratios are what to compare across machines.
 
@@ -133,7 +134,12 @@ def random_model(rng: np.random.Generator, k: int, frames: int) -> TPGMM:
         )
         a = rng.normal(size=(k, 8, 8)) * 0.05
         covariance = a @ np.swapaxes(a, -1, -2) + 1e-3 * np.eye(8)
-        covariance[:, 0, 0] += 0.5  # time spread over the component's bin
+        # Time independent of the pose within a component, spread over the component's bin:
+        # the product's input marginal stays where the component is, so that the compiled path
+        # serves every step (a random coupling moves it, at random frames, beyond the kernel's
+        # NEAR bound into the reference path, and the timings would mix the two).
+        covariance[:, 0, 1:] = covariance[:, 1:, 0] = 0.0
+        covariance[:, 0, 0] = 0.5
         means.append(mean)
         covariances.append(covariance)
     return TPGMM(np.full(k, 1.0 / k), means, covariances)
@@ -194,55 +200,95 @@ class Floor:
         self.targets = [pin.SE3(s.rotation, s.translation + circle(t, i)) for i, s in enumerate(self.start)]
 
     def tick(self) -> None:
+        """One tick, each stage timed (``self.stages``: name -> list of s)."""
+        clock = time.perf_counter
         model, data = self.model, self.data
+        t0 = clock()
         pin.computeJointJacobians(model, data, self.q)
         pin.updateFramePlacements(model, data)
+        t1 = clock()
+        errors, jacobians = [], []
+        for frame, target in zip(self.frames, self.targets):
+            errors.append(pin.log6(data.oMf[frame].actInv(target)).vector)  # local frame
+            jacobians.append(pin.getFrameJacobian(model, data, frame, pin.LOCAL))
+        t2 = clock()
         H = self.posture.copy()
         c = np.zeros(self.nv)
-        for frame, target in zip(self.frames, self.targets):
-            error = pin.log6(data.oMf[frame].actInv(target)).vector  # local frame
-            J = pin.getFrameJacobian(model, data, frame, pin.LOCAL)
+        for error, J in zip(errors, jacobians):
             H += J.T @ J
             c -= J.T @ error / DT
+        t3 = clock()
         lower = np.full(self.nv, -1e20)
         upper = np.full(self.nv, 1e20)
         base = 6 if self.floating else 0
         lower[base:] = (self.lower_q[-(self.nv - base) :] - self.q[-(self.nv - base) :]) / DT
         upper[base:] = (self.upper_q[-(self.nv - base) :] - self.q[-(self.nv - base) :]) / DT
+        t4 = clock()
         x, *_ = daqp.solve(H, c, self.no_rows, upper, lower, self.sense)
+        t5 = clock()
         self.q = pin.integrate(model, self.q, x * DT)
+        t6 = clock()
+        for name, value in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5)):
+            self.stages[name].append(value)
+
+
+STAGES = ("kinematics", "errors and frame Jacobians", "H and c", "bounds", "DAQP", "integration")
 
 
 def floor(robot, ticks: int) -> dict:
+    """Medians (µs) of the floor's stages and of mink's and our tick, interleaved in one run:
+    the floor is the sum of its stages' medians (the Python between them not counted)."""
     floor_tick = Floor(robot)
+    floor_tick.stages = {name: [] for name in STAGES}
     configuration = mink.Configuration(robot.mj_model)
     tasks = [mink.FrameTask(f, "site", position_cost=1.0, orientation_cost=1.0) for f in FRAMES[:2]]
     tasks.append(mink.PostureTask(robot.mj_model, cost=1e-3))
     for task in tasks:
         task.set_target_from_configuration(configuration)
     limits = [mink.ConfigurationLimit(robot.mj_model)]
-
     mink_start = [task.transform_target_to_world.wxyz_xyz.copy() for task in tasks[:2]]
+    hands = [FramePoseTask(f, weight=1.0) for f in FRAMES[:2]]
+    posture = PostureTask(weight=1e-6)
+    controller = Controller(robot, hands + [posture], [ConfigurationLimit()], dt=DT)
+    state = {"q": start_configuration(robot)}
+    controller.model.update(state["q"])
+    for task in hands + [posture]:
+        task.set_target_from_configuration(controller.model)
+    ours_start = [task.target.copy() for task in hands]
 
     def tick_mink():
         velocity = mink.solve_ik(configuration, tasks, DT, "daqp", limits=limits)
         configuration.integrate_inplace(velocity, DT)
 
-    times = {"floor": [], "mink": []}
+    def tick_ours():
+        result = controller.solve(state["q"])
+        state["q"] = controller.integrate(state["q"], result.velocity)
+
+    ticks_of = {"floor": floor_tick.tick, "mink": tick_mink, "ours": tick_ours}
+    times = {name: [] for name in ticks_of}
     rng = np.random.default_rng(1)
     for k in range(200 + ticks):
+        if k == 200:
+            floor_tick.stages = {name: [] for name in STAGES}
         floor_tick.set_targets(k * DT)
         for i, (task, start) in enumerate(zip(tasks, mink_start)):
             pose = start.copy()
             pose[4:] += circle(k * DT, i)
             task.set_target(mink.SE3(pose))
-        for name in ("floor", "mink") if rng.random() < 0.5 else ("mink", "floor"):
+        for i, (task, start) in enumerate(zip(hands, ours_start)):
+            pose = start.copy()
+            pose[4:] += circle(k * DT, i)
+            task.set_target_pose(pose)
+        for index in rng.permutation(3):
+            name = list(ticks_of)[index]
             begin = time.perf_counter()
-            floor_tick.tick() if name == "floor" else tick_mink()
+            ticks_of[name]()
             if k >= 200:
                 times[name].append(time.perf_counter() - begin)
-    medians = {name: 1e6 * float(np.median(v)) for name, v in times.items()}
-    return {**medians, "ratio": medians["floor"] / medians["mink"]}
+    out = {name: 1e6 * float(np.median(v)) for name, v in times.items()}
+    out["stages"] = {name: 1e6 * float(np.median(v)) for name, v in floor_tick.stages.items()}
+    out["floor"] = sum(out["stages"].values())
+    return out
 
 
 def plot(path: str, ik: list[dict], by_k: list[dict], by_p: list[dict], by_t: list[dict]) -> None:
@@ -294,7 +340,17 @@ def main() -> None:
     for base in ("fixed", "floating"):
         robot = fixed if base == "fixed" else load_robot("talos", base="floating")
         f = floor(robot, args.ticks)
-        print(f"floor of a tick, {base} base: {f['floor']:.1f} µs against mink's {f['mink']:.1f} µs: {f['ratio']:.3f}")
+        print(
+            f"floor of a tick, {base} base (floor, mink, ours interleaved): floor {f['floor']:.1f} µs, "
+            f"mink {f['mink']:.1f} µs, ours {f['ours']:.1f} µs; floor / mink {f['floor'] / f['mink']:.3f}, "
+            f"ours / floor {f['ours'] / f['floor']:.2f}, ours / mink {f['ours'] / f['mink']:.3f}"
+        )
+        print("  floor stages (µs): " + ", ".join(f"{name} {value:.1f}" for name, value in f["stages"].items()))
+        library = f["stages"]["kinematics"] + f["stages"]["DAQP"]
+        print(
+            f"  the libraries' share (Pinocchio's kinematics + DAQP): {library:.1f} µs, / mink "
+            f"{library / f['mink']:.3f}; ours / it {f['ours'] / library:.2f}"
+        )
     if args.plot:
         plot(args.plot, ik, by_k, by_p, by_t)
         print(f"wrote {args.plot}")
