@@ -59,3 +59,14 @@ def test_a_user_cache_folder_is_respected(monkeypatch, tmp_path):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     folder = compiled.cache_folder.__wrapped__()
     assert folder is not None and folder.startswith(str(tmp_path / "cache" / "tpgmm-wbc" / "numba"))
+
+
+def test_making_a_new_cache_folder_removes_stale_ones(tmp_path):
+    stale, recent, new = (tmp_path / name for name in ("stale", "recent", "new"))
+    for folder in (stale, recent, new):
+        folder.mkdir()
+        (folder / "kernel.nbi").write_text("x")
+    old = time.time() - 2 * compiled.STALE_AFTER
+    os.utime(stale, (old, old))
+    compiled._remove_stale(tmp_path, keep=new)
+    assert not stale.exists() and recent.exists() and new.exists()

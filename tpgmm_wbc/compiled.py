@@ -10,7 +10,9 @@ the size and modification time of every module that uses numba
 use (tens of seconds for all kernels) and loaded from disk afterwards.
 
 The folder is ``$XDG_CACHE_HOME/tpgmm-wbc/numba/<key>`` (``~/.cache`` without
-``XDG_CACHE_HOME``). A ``NUMBA_CACHE_DIR`` set by the user is respected as it is; a cache folder
+``XDG_CACHE_HOME``); making a new one removes the folders of other keys not written to for a
+week (a cache takes a few MB).
+A ``NUMBA_CACHE_DIR`` set by the user is respected as it is; a cache folder
 that cannot be created leaves numba's default (``__pycache__`` beside each module).
 """
 
@@ -19,6 +21,8 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import shutil
+import time
 from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
@@ -28,6 +32,8 @@ import numba
 
 _PACKAGE = Path(__file__).resolve().parent
 _MARKERS = re.compile(r"\bnumba\b|import kernel\b")
+#: s after which another key's cache folder is removed when a new one is made (7 days).
+STALE_AFTER = 7 * 24 * 3600.0
 
 
 def kernel_sources(package: Path = _PACKAGE) -> list[Path]:
@@ -53,10 +59,21 @@ def cache_folder() -> str | None:
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     folder = base / "tpgmm-wbc" / "numba" / cache_key(kernel_sources())
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        if not folder.exists():
+            folder.mkdir(parents=True)
+            _remove_stale(folder.parent, keep=folder)
     except OSError:
         return None
     return str(folder) if os.access(folder, os.W_OK) else None
+
+
+def _remove_stale(parent: Path, keep: Path, age: float = STALE_AFTER) -> None:
+    """Remove the other keys' folders not written to for ``age`` s (each compile writes into
+    its key's folder; a checkout whose folder was removed compiles again)."""
+    now = time.time()
+    for other in parent.iterdir():
+        if other != keep and other.is_dir() and now - other.stat().st_mtime > age:
+            shutil.rmtree(other, ignore_errors=True)
 
 
 def kernel(function: Callable[..., Any] | None = None, **options: Any) -> Any:
