@@ -688,6 +688,44 @@ def _step(
 
 
 @kernel
+def _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg):
+    """The ridge and the frames that do not move, entered once from step 0: the information
+    form's start ``(Lambda (G, D, D, LANES), eta (G, D, LANES))`` of every step."""
+    n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
+    dim = b.shape[2]
+    base_lam = np.zeros((n_groups, dim, dim, LANES))
+    base_eta = np.zeros((n_groups, dim, LANES))
+    for g in range(n_groups):
+        for p in range(dim):
+            for k in range(LANES):
+                base_lam[g, p, p, k] = reg
+    shift = np.empty(d_max)
+    y = np.empty((d_max, LANES))
+    lam_n = np.empty((dim, d_max, LANES))
+    for j in range(n_frames):
+        if constant[j]:
+            _shift(0, j, local_dims[j], ptr, local, values, b, shift)
+            for g in range(n_groups):
+                _add_frame(
+                    0,
+                    j,
+                    local_dims[j],
+                    prec[j, g],
+                    prec_mean[j, g],
+                    ptr,
+                    local,
+                    row_end,
+                    values,
+                    shift,
+                    base_lam[g],
+                    base_eta[g],
+                    y,
+                    lam_n,
+                )
+    return base_lam, base_eta
+
+
+@kernel
 def regress_scalar(
     x: np.ndarray,
     log_priors: np.ndarray,
@@ -731,37 +769,8 @@ def regress_scalar(
     """
     n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
     dim = b.shape[2]
-    # Frames that do not move enter once, from step 0, with the ridge.
-    base_lam = np.zeros((n_groups, dim, dim, LANES))
-    base_eta = np.zeros((n_groups, dim, LANES))
-    for g in range(n_groups):
-        for p in range(dim):
-            for k in range(LANES):
-                base_lam[g, p, p, k] = reg
-    shift = np.empty(d_max)
-    y = np.empty((d_max, LANES))
-    lam_n = np.empty((dim, d_max, LANES))
+    base_lam, base_eta = _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg)
     moving = ~constant
-    for j in range(n_frames):
-        if constant[j]:
-            _shift(0, j, local_dims[j], ptr, local, values, b, shift)
-            for g in range(n_groups):
-                _add_frame(
-                    0,
-                    j,
-                    local_dims[j],
-                    prec[j, g],
-                    prec_mean[j, g],
-                    ptr,
-                    local,
-                    row_end,
-                    values,
-                    shift,
-                    base_lam[g],
-                    base_eta[g],
-                    y,
-                    lam_n,
-                )
     work = _workspace(n_groups, dim, d_max, n_frames, h_out.shape[1])
     for t in range(x.shape[0]):
         status[t] = _step(
@@ -814,37 +823,8 @@ def regress_scalar_parallel(
     """:func:`regress_scalar` with the steps shared among numba's threads (``prange``)."""
     n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
     dim = b.shape[2]
-    # Frames that do not move enter once, from step 0, with the ridge.
-    base_lam = np.zeros((n_groups, dim, dim, LANES))
-    base_eta = np.zeros((n_groups, dim, LANES))
-    for g in range(n_groups):
-        for p in range(dim):
-            for k in range(LANES):
-                base_lam[g, p, p, k] = reg
-    shift = np.empty(d_max)
-    y = np.empty((d_max, LANES))
-    lam_n = np.empty((dim, d_max, LANES))
+    base_lam, base_eta = _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg)
     moving = ~constant
-    for j in range(n_frames):
-        if constant[j]:
-            _shift(0, j, local_dims[j], ptr, local, values, b, shift)
-            for g in range(n_groups):
-                _add_frame(
-                    0,
-                    j,
-                    local_dims[j],
-                    prec[j, g],
-                    prec_mean[j, g],
-                    ptr,
-                    local,
-                    row_end,
-                    values,
-                    shift,
-                    base_lam[g],
-                    base_eta[g],
-                    y,
-                    lam_n,
-                )
     for t in numba.prange(x.shape[0]):
         work = _workspace(n_groups, dim, d_max, n_frames, h_out.shape[1])
         status[t] = _step(

@@ -80,6 +80,21 @@ def unconstrained_optimum(
             if not d > 0.0:  # not positive definite (or NaN)
                 return False
             x[i] = c[i] / d
+    if not _factor_block(H, index, m, factor):
+        return False
+    y = np.empty(m)
+    for a in range(m):
+        y[a] = c[index[a]]
+    _substitute(factor, m, y)  # H_cc x_c = c_c
+    for a in range(m):
+        x[index[a]] = y[a]
+    return accept_within_bounds(x, lower, upper, bounded, tolerance)
+
+
+@kernel
+def _factor_block(H: np.ndarray, index: np.ndarray, m: int, factor: np.ndarray) -> bool:
+    """Cholesky ``L L^T`` of ``H[index[:m]][:, index[:m]]`` into ``factor[:m, :m]`` (lower);
+    False at a pivot that is not positive (or NaN)."""
     for a in range(m):
         s = H[index[a], index[a]]
         for k in range(a):
@@ -93,20 +108,22 @@ def unconstrained_optimum(
             for k in range(a):
                 s -= factor[b, k] * factor[a, k]
             factor[b, a] = s / d
-    y = np.empty(m)
-    for a in range(m):  # L y = c_c
-        s = c[index[a]]
+    return True
+
+
+@kernel
+def _substitute(factor: np.ndarray, m: int, y: np.ndarray) -> None:
+    """``y <- (L L^T)^-1 y`` in place, ``L = factor[:m, :m]``: forward, then backward."""
+    for a in range(m):  # L z = y
+        s = y[a]
         for k in range(a):
             s -= factor[a, k] * y[k]
         y[a] = s / factor[a, a]
-    for a in range(m - 1, -1, -1):  # L^T x_c = y
+    for a in range(m - 1, -1, -1):  # L^T x = z
         s = y[a]
         for k in range(a + 1, m):
             s -= factor[k, a] * y[k]
         y[a] = s / factor[a, a]
-    for a in range(m):
-        x[index[a]] = y[a]
-    return accept_within_bounds(x, lower, upper, bounded, tolerance)
 
 
 @kernel
@@ -153,34 +170,17 @@ def box_optimum(
                 m += 1
             else:
                 x[i] = lower[i] if state[i] < 0 else upper[i]
-        for a in range(m):
-            s = H[index[a], index[a]]
-            for k in range(a):
-                s -= factor[a, k] * factor[a, k]
-            if not s > 0.0:
-                return False
-            d = sqrt(s)
-            factor[a, a] = d
-            for b in range(a + 1, m):
-                s = H[index[b], index[a]]
-                for k in range(a):
-                    s -= factor[b, k] * factor[a, k]
-                factor[b, a] = s / d
+        if not _factor_block(H, index, m, factor):
+            return False
         y = np.empty(m)
-        for a in range(m):  # L y = -(c_F + H_FA x_A)
+        for a in range(m):  # H_FF x_F = -(c_F + H_FA x_A)
             i = index[a]
             s = -c[i]
             for j in range(n):
                 if state[j] != 0:
                     s -= H[i, j] * x[j]
-            for k in range(a):
-                s -= factor[a, k] * y[k]
-            y[a] = s / factor[a, a]
-        for a in range(m - 1, -1, -1):  # L^T x_F = y
-            s = y[a]
-            for k in range(a + 1, m):
-                s -= factor[k, a] * y[k]
-            y[a] = s / factor[a, a]
+            y[a] = s
+        _substitute(factor, m, y)
         changed = False
         for a in range(m):
             i = index[a]
