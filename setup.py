@@ -1,4 +1,4 @@
-"""Build hook: ship the repository's ``robots/`` and ``tasks/`` inside the package.
+"""Build hook: ship the repository's ``robots/``, ``tasks/`` and ``sweeps/`` inside the package.
 
 All metadata lives in ``pyproject.toml``; this file only extends ``build_py``.
 
@@ -8,6 +8,7 @@ can only install what lies inside a package. So ``build_py`` copies
 
     robots/**  ->  <build>/tpgmm_wbc/resources/robots/**
     tasks/**   ->  <build>/tpgmm_wbc/resources/tasks/**
+    sweeps/**  ->  <build>/tpgmm_wbc/resources/sweeps/**
 
 and :mod:`tpgmm_wbc.resources` looks there first, then at the checkout. Why this is robust:
 
@@ -16,7 +17,7 @@ and :mod:`tpgmm_wbc.resources` looks there first, then at the checkout. Why this
   ``--config-settings editable_mode=strict`` links them like any package data;
 * in the default (lenient) editable mode nothing is copied: the package then reads the
   checkout's folders directly, so an edit to ``robots/g1.yaml`` is seen without reinstalling;
-* the sdist carries ``robots/`` and ``tasks/`` (``MANIFEST.in``), so a wheel built from the
+* the sdist carries ``robots/``, ``tasks/`` and ``sweeps/`` (``MANIFEST.in``), so a wheel built from the
   sdist (``python -m build``) gets them too; a build without them fails loudly instead of
   producing a wheel without robots.
 """
@@ -31,8 +32,8 @@ from setuptools.command.build_py import build_py
 
 PACKAGE = "tpgmm_wbc"
 #: Top-level folder -> folder under the package in the build.
-RESOURCES = {"robots": "resources/robots", "tasks": "resources/tasks"}
-#: Files that are shipped (robot and stack definitions, their meshes, the stacks' learned models).
+RESOURCES = {"robots": "resources/robots", "tasks": "resources/tasks", "sweeps": "resources/sweeps"}
+#: Files that are shipped (robot, stack and sweep definitions, their meshes, the stacks' learned models).
 SUFFIXES = {".yaml", ".yml", ".urdf", ".xml", ".stl", ".obj", ".dae", ".msh", ".npz"}
 
 

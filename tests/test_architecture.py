@@ -45,6 +45,9 @@ LAYERS: dict[str, frozenset[str]] = {
     "runtime": _BASE | {"geometry", "learning", "robots", "control", "skills", "simulation", "resources"},
     "scenarios": _BASE
     | {"geometry", "learning", "robots", "control", "skills", "simulation", "runtime", "resources", "__init__"},
+    # Sweeps run the scenarios' sweep modules (scenarios.sweepable) many times.
+    "sweeps": _BASE
+    | {"geometry", "learning", "robots", "control", "skills", "simulation", "runtime", "scenarios", "resources"},
     "cli": _BASE
     | {
         "geometry",
@@ -55,6 +58,7 @@ LAYERS: dict[str, frozenset[str]] = {
         "simulation",
         "runtime",
         "scenarios",
+        "sweeps",
         "resources",
         "__init__",
     },

@@ -1,8 +1,12 @@
-"""Command line: ``tpgmm-wbc run SCENARIO [EXPERIMENT] [options]``.
+"""Command line: ``tpgmm-wbc run SCENARIO [EXPERIMENT] [options]`` and ``tpgmm-wbc sweep FILE``.
 
 ``tpgmm-wbc run SCENARIO --help`` lists a scenario's experiments and options. A run writes its
 files into ``--out`` (default ``out/SCENARIO``), replacing the folder once the run is complete
 (``metrics.json`` last), and prints a short summary (``--json``: all the metrics).
+
+``tpgmm-wbc sweep FILE.yaml`` (or the name of a shipped sweep file) runs a parameter sweep of
+a scenario into ``--out`` (default ``out/sweeps/<file stem>``), resumably: serially, in local
+worker processes (the default) or on Ray (``docs/sweeps.md``).
 
 Errors of the project's own types (bad input, malformed files) and of the operating system (a
 folder that cannot be written) are reported in one line on stderr, exit status 1 (``--debug``:
@@ -29,6 +33,9 @@ SWEEPING_EXPERIMENTS = ("reproduce", "perturb", "perturb_impedance", "extrapolat
 SHAKING_EXPERIMENTS = ("reproduce", "ablation", "null_space")
 #: The priorities scenario's, as :data:`tpgmm_wbc.scenarios.priorities.EXPERIMENTS`.
 PRIORITIES_EXPERIMENTS = ("demonstrate", "reproduce", "transfer", "switch", "ablation")
+
+#: The sweep command's executors, as :data:`tpgmm_wbc.sweeps.executors.EXECUTORS`.
+SWEEP_EXECUTORS = ("serial", "local", "ray")
 
 # Options of the run parser itself, not passed on to the scenario's run().
 _COMMON = ("command", "scenario", "out", "json", "debug")
@@ -202,7 +209,44 @@ def parser() -> argparse.ArgumentParser:
         sub.add_argument(
             "--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error"
         )
+    _sweep_parser(commands)
     return top
+
+
+def _sweep_parser(commands) -> None:
+    sweep = commands.add_parser(
+        "sweep",
+        help="run a parameter sweep of a scenario (resumable; local workers or Ray)",
+        description="Run the unfinished cells of a sweep file; write one metrics.json per cell, results.csv "
+        "and the figures into --out. A rerun skips finished cells. The format: docs/sweeps.md.",
+    )
+    sweep.add_argument("file", metavar="FILE", help="a sweep file (YAML) or the name of a shipped one")
+    sweep.add_argument(
+        "--out", type=_folder, default=None, metavar="DIR", help="output folder (default: out/sweeps/<file stem>)"
+    )
+    sweep.add_argument(
+        "--executor",
+        choices=SWEEP_EXECUTORS,
+        default="local",
+        help="serial: in this process; local (default): worker processes; ray: Ray tasks",
+    )
+    sweep.add_argument(
+        "--workers",
+        type=_at_least(1),
+        default=None,
+        metavar="N",
+        help="worker processes (local) or CPUs of a local Ray (default: the CPU count)",
+    )
+    sweep.add_argument(
+        "--ray",
+        dest="ray_address",
+        default=None,
+        metavar="ADDRESS",
+        help="run on the Ray cluster at ADDRESS (auto: the running one, or HOST:PORT, ray://HOST:10001); "
+        "implies --executor ray",
+    )
+    sweep.add_argument("--retry-failed", action="store_true", help="run the cells that failed before again")
+    sweep.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error")
 
 
 def _one_line(error: BaseException) -> str:
@@ -234,11 +278,34 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    import os
+
+    from .sweeps.work import THREAD_ENV
+
+    # One thread per numerical library here too, set before numpy loads: a cell then computes
+    # the same bits in this process (serial) as in a worker (local, ray).
+    os.environ.update(THREAD_ENV)
+    from .sweeps import run_sweep, summary
+
+    result = run_sweep(
+        args.file,
+        out=args.out,
+        executor=args.executor,
+        workers=args.workers,
+        ray_address=args.ray_address,
+        retry_failed=args.retry_failed,
+    )
+    print(summary(result))
+    print(f"wrote {result.out}/")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line on ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     args = parser().parse_args(argv)
     try:
-        return _run(args)
+        return _sweep(args) if args.command == "sweep" else _run(args)
     except (TpgmmWbcError, OSError) as error:
         if args.debug:
             raise
@@ -247,7 +314,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         if args.debug:
             raise
-        print("tpgmm-wbc: interrupted; the output folder is as it was", file=sys.stderr)
+        if args.command == "sweep":
+            print("tpgmm-wbc: interrupted; the finished cells are kept (rerun to resume)", file=sys.stderr)
+        else:
+            print("tpgmm-wbc: interrupted; the output folder is as it was", file=sys.stderr)
         return 130
 
 

@@ -1,10 +1,12 @@
-"""Where the robot definitions and the task stacks are: the one lookup of the package.
+"""Where the robot definitions, the task stacks and the example sweeps are: the one lookup of the package.
 
-The repository keeps them at its top level (``robots/``, ``tasks/``); the wheel ships a copy
-inside the package, as ``tpgmm_wbc/resources/robots`` and ``tpgmm_wbc/resources/tasks``
-(copied there at build time by ``setup.py``). Each folder is looked up in this order:
+The repository keeps them at its top level (``robots/``, ``tasks/``, ``sweeps/``); the wheel
+ships a copy inside the package, as ``tpgmm_wbc/resources/robots``, ``.../tasks`` and
+``.../sweeps`` (copied there at build time by ``setup.py``). Each folder is looked up in this
+order:
 
-1. the environment variable (``TPGMM_WBC_ROBOTS_DIR``, ``TPGMM_WBC_TASKS_DIR``), if set;
+1. the environment variable (``TPGMM_WBC_ROBOTS_DIR``, ``TPGMM_WBC_TASKS_DIR``,
+   ``TPGMM_WBC_SWEEPS_DIR``), if set;
 2. the copy installed with the package (a regular, non-editable install);
 3. the checkout's top-level folder (an editable install, or the source tree on ``sys.path``).
 """
@@ -21,13 +23,15 @@ from .errors import InputError
 ROBOTS_DIR_ENV = "TPGMM_WBC_ROBOTS_DIR"
 #: Environment variable that points to another folder of task stacks.
 TASKS_DIR_ENV = "TPGMM_WBC_TASKS_DIR"
+#: Environment variable that points to another folder of sweep files.
+SWEEPS_DIR_ENV = "TPGMM_WBC_SWEEPS_DIR"
 
 #: Sub-folder of the installed package that holds the shipped copies.
 INSTALLED_SUBDIR = "resources"
 
 
 class ResourceFolderError(InputError):
-    """A folder of data files (robot definitions, task stacks) cannot be found."""
+    """A folder of data files (robot definitions, task stacks, sweep files) cannot be found."""
 
 
 def _installed(name: str) -> Path | None:
@@ -80,3 +84,13 @@ def tasks_dir() -> Path:
             neither the installed copy nor the checkout's ``tasks/`` exists.
     """
     return _lookup("tasks", TASKS_DIR_ENV)
+
+
+def sweeps_dir() -> Path:
+    """The folder of example sweep files (``*.yaml``, ``tpgmm-wbc sweep NAME``).
+
+    Raises:
+        ResourceFolderError: ``$TPGMM_WBC_SWEEPS_DIR`` is not a folder, or it is unset and
+            neither the installed copy nor the checkout's ``sweeps/`` exists.
+    """
+    return _lookup("sweeps", SWEEPS_DIR_ENV)

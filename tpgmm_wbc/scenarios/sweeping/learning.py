@@ -54,10 +54,12 @@ def learn(
     with_other_hand: bool = True,
     candidates: tuple[int, ...] = (),
     seed: int = 0,
+    reg: float = REGULARISATION,
 ) -> LearnedSkill:
     """Fit the TP-GMM with ``n_components`` Gaussians (None: the K of lowest BIC among
     ``candidates``); the BIC of every K fitted (``n_components`` and ``candidates``, each
-    fitted once) is reported in ``LearnedSkill.bic``."""
+    fitted once) is reported in ``LearnedSkill.bic``. ``reg``: EM's regulariser, m^2 (see
+    :data:`REGULARISATION`); ``seed``: EM's initialisation."""
     if n_components is None and not candidates:
         from ...errors import InputError
 
@@ -65,7 +67,7 @@ def learn(
     data = dataset(recordings, with_other_hand)
     local = data.local_data()
     ks = sorted(set(candidates) | ({n_components} if n_components is not None else set()))
-    models = {k: TPGMM.fit(local, k, reg=REGULARISATION, seed=seed, max_iter=EM_MAX_ITER) for k in ks}
+    models = {k: TPGMM.fit(local, k, reg=reg, seed=seed, max_iter=EM_MAX_ITER) for k in ks}
     bic = {k: float(model.bic(local)) for k, model in models.items()}
     chosen = min(bic, key=bic.get) if n_components is None else n_components
     return LearnedSkill(models[chosen], data, 2 if with_other_hand else 1, bic)
