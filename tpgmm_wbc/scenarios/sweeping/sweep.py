@@ -6,9 +6,10 @@ own: the scripted demonstrations (:func:`.teacher.demonstrations` for the areas 
 :func:`.teacher.demonstration_areas`) and the P = 2 TP-GMM (:func:`.learning.learn`); a cell
 (:func:`run_cell`) is one of the scenario's experiments with the cell's values:
 
-* ``extrapolate``: :func:`.experiments.extrapolate` with the nominal area shifted by
-  ``(shift_x_m, shift_y_m)`` (base frame) and then turned by ``turn_deg`` about the torso
-  axis (the default -45 deg is the scenario's own extrapolation);
+* ``extrapolate``: :func:`.experiments.extrapolate` of the nominal area turned by
+  ``turn_deg`` about the torso axis (the default -45 deg is the scenario's own
+  extrapolation), then shifted by ``(shift_x_m, shift_y_m)`` along the base's axes
+  (:func:`area`);
 * ``perturb`` / ``perturb_impedance``: :func:`.experiments.perturb` of the P = 2 model with
   the cell's :class:`.reproduction.Push` (stiff tracking / the thesis's impedance loop).
 
@@ -28,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...errors import InputError
 from ...learning.storage import read_model, save_model
 from ...skills.bimanual.recording import BimanualRecording
 from ..sweepable import Metric, Parameter, at
@@ -35,7 +37,7 @@ from . import experiments as ex
 from . import learning
 from .motion import AreaPose, SweepMotion
 from .reproduction import Push
-from .scene import NOMINAL_AREA, SweepScene, build_scene
+from .scene import NOMINAL_AREA, TORSO_AXIS, SweepScene, build_scene
 from .teacher import demonstration_areas, demonstrations
 
 SCENARIO = "sweeping"
@@ -52,7 +54,7 @@ PARAMETERS = (
         -180.0,
         180.0,
         False,
-        "the area turned about the torso axis (negative: clockwise seen from above), after the shift",
+        "the nominal area turned about the torso axis (negative: clockwise seen from above)",
         experiments=("extrapolate",),
     ),
     Parameter(
@@ -259,6 +261,23 @@ def learn(params: Mapping[str, float], folder: Path) -> Path:
     )
 
 
+def shifted_base(params: Mapping[str, float]) -> AreaPose:
+    """The area that :func:`.experiments.extrapolate` turns by ``turn_deg`` into the nominal
+    area turned, then shifted by ``(shift_x_m, shift_y_m)`` along the base's axes: the nominal
+    area shifted by the shift turned back."""
+    turn = float(np.deg2rad(params["turn_deg"]))
+    c, s = np.cos(-turn), np.sin(-turn)
+    dx, dy = float(params["shift_x_m"]), float(params["shift_y_m"])
+    x, y = NOMINAL_AREA.center
+    return AreaPose((x + c * dx - s * dy, y + s * dx + c * dy), NOMINAL_AREA.yaw)
+
+
+def area(params: Mapping[str, float]) -> AreaPose:
+    """The area of an ``extrapolate`` cell: the nominal one turned by ``turn_deg`` about the
+    torso axis, then shifted by ``(shift_x_m, shift_y_m)`` along the base's x and y."""
+    return shifted_base(params).rotated_about(TORSO_AXIS, float(np.deg2rad(params["turn_deg"])))
+
+
 @lru_cache(maxsize=4)
 def _learned(model_path: str, stamp: int) -> tuple[learning.LearnedSkill, list[BimanualRecording]]:
     """The model of ``model_path`` and its demonstrations (kept per process; ``stamp``: the
@@ -282,13 +301,8 @@ def run_cell(params: Mapping[str, float], model_path: Path, folder: Path, experi
     scene = _scene(float(params["demonstration_s"]))
     duration = float(params["duration_s"])
     if experiment == "extrapolate":
-        base = AreaPose(
-            (NOMINAL_AREA.center[0] + float(params["shift_x_m"]), NOMINAL_AREA.center[1] + float(params["shift_y_m"])),
-            NOMINAL_AREA.yaw,
-        )
-        result = ex.extrapolate(
-            scene, skill, recordings, base, turn=float(np.deg2rad(params["turn_deg"])), duration=duration
-        )
+        turn = float(np.deg2rad(params["turn_deg"]))
+        result = ex.extrapolate(scene, skill, recordings, shifted_base(params), turn=turn, duration=duration)
     elif experiment in _PUSHED:
         push = Push(
             force=tuple(float(params[f"push_force_{a}_N"]) for a in "xyz"),
@@ -297,9 +311,11 @@ def run_cell(params: Mapping[str, float], model_path: Path, folder: Path, experi
             duration=float(params["push_duration_s"]),
         )
         if push.start + push.duration > duration:
-            from ...errors import InputError
-
-            raise InputError("push_start_s + push_duration_s", f"at most duration_s = {duration}", repr(push.start))
+            raise InputError(
+                "push_start_s, push_duration_s",
+                f"a push that ends by duration_s = {duration} s",
+                f"{push.start} + {push.duration} s",
+            )
         result = ex.perturb(
             scene,
             {"P2": skill},
@@ -309,8 +325,6 @@ def run_cell(params: Mapping[str, float], model_path: Path, folder: Path, experi
             execution="impedance" if experiment == "perturb_impedance" else "tracking",
         )
     else:
-        from ...errors import InputError
-
         raise InputError("experiment", f"one of {', '.join(EXPERIMENTS)}", repr(experiment))
     details = {key: value for key, value in result.metrics.items() if key != "tick_time_ms"}
     return {"metrics": {m.name: m.read(result.metrics) for m in METRICS[experiment]}, "details": details}

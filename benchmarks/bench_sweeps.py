@@ -1,0 +1,93 @@
+"""Wall time of one 8-cell sweep serial, with local worker processes and with Ray (issue 18).
+
+The sweep: the sweeping scenario's extrapolation, 8 area turns from -90 to +45 deg, full
+8 s reproductions (``--duration``), one shared learning (the scenario's: 4 demonstrations,
+K = 10). The learning is done once first (a one-cell sweep of the same learning key into a
+base folder); each executor then runs the same 8 cells in its own copy of that folder, so the
+times compare the cells' execution, not the learning. Each executor is timed end to end as the
+command a user types, ``tpgmm-wbc sweep FILE --executor X --workers N`` (its imports, its
+workers' start, the cells, the table and the figures), in a fresh process.
+
+Run: ``MUJOCO_GL=egl python benchmarks/bench_sweeps.py [--workers 2] [--duration 8]
+[--executors serial,local,ray] [--out out/bench_sweeps]``; it prints each wall time and the
+speed-ups over serial (issue 18's aim: at least 1.7 on 2 cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+AIM = 1.7
+
+
+def sweep_file(duration: float, n: int) -> dict:
+    turns = [round(-90.0 + i * 135.0 / (n - 1), 6) for i in range(n)]
+    return {
+        "scenario": "sweeping",
+        "experiment": "extrapolate",
+        "parameters": {"turn_deg": turns},
+        "fixed": {"duration_s": duration},
+        "metrics": ["area_position_rmse_m", "head_to_sweep_point_m"],
+        "figures": [{"kind": "curve", "x": "turn_deg", "metric": "area_position_rmse_m"}],
+    }
+
+
+def command(*args: str) -> list[str]:
+    return [sys.executable, "-m", "tpgmm_wbc.cli", *args]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--duration", type=float, default=8.0, help="s of each reproduction (default 8)")
+    parser.add_argument("--cells", type=int, default=8)
+    parser.add_argument("--executors", default="serial,local,ray")
+    parser.add_argument("--out", type=Path, default=Path("out/bench_sweeps"))
+    args = parser.parse_args()
+    executors = args.executors.split(",")
+
+    shutil.rmtree(args.out, ignore_errors=True)
+    args.out.mkdir(parents=True)
+    spec = sweep_file(args.duration, args.cells)
+    spec_path = args.out / "bench.yaml"
+    spec_path.write_text(yaml.safe_dump(spec, sort_keys=False))
+    learning = dict(spec, parameters={"turn_deg": [0.0]}, fixed={"duration_s": 0.1}, figures=[])
+    learning_path = args.out / "learning.yaml"
+    learning_path.write_text(yaml.safe_dump(learning, sort_keys=False))
+    base = args.out / "base"
+    start = time.perf_counter()
+    subprocess.run(command("sweep", str(learning_path), "--out", str(base), "--executor", "serial"), check=True)
+    print(f"learning (once, shared by every executor's cells): {time.perf_counter() - start:.1f} s", flush=True)
+
+    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    times = {}
+    for name in executors:
+        out = args.out / name
+        shutil.copytree(base, out)
+        start = time.perf_counter()
+        subprocess.run(
+            command("sweep", str(spec_path), "--out", str(out), "--executor", name, "--workers", str(args.workers)),
+            check=True,
+            env=env,
+            stdout=subprocess.DEVNULL,
+        )
+        times[name] = time.perf_counter() - start
+        print(f"{name:>6}: {times[name]:6.1f} s for {args.cells} cells of {args.duration:g} s", flush=True)
+    if "serial" in times:
+        for name, seconds in times.items():
+            if name != "serial":
+                ratio = times["serial"] / seconds
+                verdict = "meets" if ratio >= AIM else "below"
+                print(f"speed-up {name} / serial: {ratio:.2f}x ({verdict} the aim of {AIM}x, {args.workers} workers)")
+
+
+if __name__ == "__main__":
+    main()

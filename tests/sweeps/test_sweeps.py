@@ -1,0 +1,163 @@
+"""Sweeps of the sweeping scenario, run for real on tiny cells (2 demonstrations of 2 s, 0.3 s
+reproductions): local workers and Ray give the serial run's metrics bit for bit, a failing
+cell is a row with its error, an interrupted sweep resumes where it stopped, and the learning
+is done once per learning key."""
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from tpgmm_wbc.sweeps import run_sweep
+from tpgmm_wbc.sweeps.results import read_record
+
+TINY = {"duration_s": 0.3, "n_demonstrations": 2, "demonstration_s": 2.0}
+# A shift of 0.5 m puts the area's start pose out of the robot's reach: those cells fail.
+SPEC = {
+    "scenario": "sweeping",
+    "experiment": "extrapolate",
+    "parameters": {"turn_deg": [-45.0, 0.0], "shift_y_m": [0.0, 0.5]},
+    "fixed": TINY,
+    "metrics": ["area_position_rmse_m", "head_to_sweep_point_m"],
+    "figures": [
+        {"kind": "heatmap", "x": "turn_deg", "y": "shift_y_m", "metric": "area_position_rmse_m"},
+        {"kind": "curve", "x": "turn_deg", "metric": "head_to_sweep_point_m"},
+    ],
+}
+
+
+def _records(out: Path) -> dict[str, dict]:
+    ids = json.loads((out / "sweep.json").read_text())["cells"]
+    return {cell_id: read_record(out, cell_id) for cell_id in ids}
+
+
+def _rows(out: Path) -> list[dict]:
+    with open(out / "results.csv", newline="") as stream:
+        return list(csv.DictReader(stream))
+
+
+def _resumed_from(source: Path, out: Path) -> Path:
+    """``out`` holding ``source``'s learned model (and sweep record), as a rerun finds it."""
+    out.mkdir(parents=True)
+    shutil.copytree(source / "models", out / "models")
+    shutil.copy(source / "sweep.json", out / "sweep.json")
+    return out
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "serial"
+    result = run_sweep(SPEC, out=out, executor="serial", progress=False)
+    return out, result
+
+
+def test_serial_sweep_records_every_cell_and_a_failed_one_with_its_error(serial):
+    out, result = serial
+    assert (result.cells, result.ran, result.ok, result.failed) == (4, 4, 2, 2)
+    records = _records(out)
+    for record in records.values():
+        assert record["scenario"] == "sweeping" and record["experiment"] == "extrapolate"
+        assert record["parameters"]["duration_s"] == 0.3 and record["wall_time_s"] > 0
+        if record["parameters"]["shift_y_m"] == 0.5:
+            assert record["status"] == "failed" and record["metrics"] == {}
+            assert record["error"].startswith("UnreachableStartError: left hand start")
+        else:
+            assert record["status"] == "ok" and record["error"] is None
+            # a demonstrated motion, kept within a centimetre in the area's frame
+            assert 0 < record["metrics"]["area_position_rmse_m"] < 0.01
+            assert record["metrics"]["head_to_sweep_point_m"] < 0.05
+            assert "area_frame_match" in record["details"] and "tick_time_ms" not in record["details"]
+    # one learning for the four cells, complete
+    (learned,) = (out / "models").iterdir()
+    assert (learned / "learned.json").is_file() and (learned / "model.npz").is_file()
+
+
+def test_results_table_has_one_row_per_cell_in_the_design_order(serial):
+    out, _ = serial
+    rows = _rows(out)
+    records = _records(out)
+    assert [r["id"] for r in rows] == list(records)
+    assert list(rows[0])[:4] == ["id", "turn_deg", "shift_x_m", "shift_y_m"]
+    assert list(rows[0])[-5:] == ["area_position_rmse_m", "head_to_sweep_point_m", "status", "error", "wall_time_s"]
+    assert [(float(r["turn_deg"]), float(r["shift_y_m"])) for r in rows] == [
+        (-45.0, 0.0),
+        (-45.0, 0.5),
+        (0.0, 0.0),
+        (0.0, 0.5),
+    ]
+    for row in rows:
+        record = records[row["id"]]
+        assert row["status"] == record["status"] and float(row["wall_time_s"]) == record["wall_time_s"]
+        if row["status"] == "ok":
+            assert float(row["area_position_rmse_m"]) == record["metrics"]["area_position_rmse_m"]
+            assert row["error"] == ""
+        else:
+            assert row["area_position_rmse_m"] == "" and row["error"] == record["error"]
+
+
+def test_figures_are_written_and_not_blank(serial):
+    out, result = serial
+    names = sorted(p.name for p in result.figures)
+    assert names == ["curve_head_to_sweep_point_m_turn_deg.png", "heatmap_area_position_rmse_m_turn_deg_shift_y_m.png"]
+    for path in result.figures:
+        pixels = np.asarray(Image.open(path).convert("RGB"), dtype=float)
+        assert pixels.shape[0] > 200 and pixels.std() > 10  # drawn, not a blank canvas
+        # colour: the heatmap's tiles and the hatched failed ones, the curve's line
+        assert (np.ptp(pixels, axis=2) > 60).mean() > 0.001
+
+
+@pytest.mark.parametrize("executor", ["local", "ray"])
+def test_parallel_executors_give_the_serial_metrics(serial, executor, tmp_path):
+    if executor == "ray":
+        pytest.importorskip("ray")
+    reference, _ = serial
+    out = _resumed_from(reference, tmp_path / executor)
+    result = run_sweep(SPEC, out=out, executor=executor, workers=2, progress=False)
+    assert (result.ran, result.ok, result.failed) == (4, 2, 2)
+    expected, got = _records(reference), _records(out)
+    for cell_id, record in got.items():
+        for key in ("parameters", "status", "metrics", "error", "details"):
+            assert record[key] == expected[cell_id][key], (executor, cell_id, key)
+
+
+def test_an_interrupted_sweep_resumes_with_the_rest_and_learns_once(tmp_path):
+    out = tmp_path / "interrupted"
+
+    def interrupt(record):
+        raise KeyboardInterrupt  # as Ctrl-C once the first cell is written
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(SPEC, out=out, executor="local", workers=2, progress=False, on_cell=interrupt)
+    finished = {cell_id for cell_id, record in _records(out).items() if record is not None}
+    assert 1 <= len(finished) < 4
+    rows = _rows(out)  # the table is rebuilt at the interrupt: every cell, the unfinished ones empty
+    assert len(rows) == 4 and sum(r["status"] != "" for r in rows) == len(finished)
+    (learned,) = (out / "models").iterdir()  # learned once, by a worker, before the cells
+    model = learned / "model.npz"
+    stamp = model.stat().st_mtime_ns
+
+    rerun = []
+    result = run_sweep(SPEC, out=out, executor="serial", progress=False, on_cell=lambda r: rerun.append(r["id"]))
+    assert set(rerun) == set(_records(out)) - finished  # only the rest
+    assert (result.cells, result.ran, result.ok, result.failed) == (4, 4 - len(finished), 2, 2)
+    assert all(r["status"] in ("ok", "failed") for r in _rows(out))
+    assert model.stat().st_mtime_ns == stamp and len(list((out / "models").iterdir())) == 1  # not learned again
+
+    again = run_sweep(SPEC, out=out, executor="serial", progress=False)
+    assert again.ran == 0  # all finished, failed ones included
+    retried = []
+    run_sweep(SPEC, out=out, executor="serial", progress=False, retry_failed=True, on_cell=lambda r: retried.append(r))
+    assert len(retried) == 2 and all(r["status"] == "failed" for r in retried)
+
+
+def test_an_output_folder_of_something_else_is_refused(tmp_path):
+    from tpgmm_wbc.sweeps.runner import SweepFolderError
+
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(SweepFolderError, match="the folder of an earlier sweep"):
+        run_sweep(SPEC, out=tmp_path, executor="serial", progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
