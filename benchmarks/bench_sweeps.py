@@ -28,13 +28,15 @@ import yaml
 AIM = 1.7
 
 
-def sweep_file(duration: float, n: int) -> dict:
+def sweep_file(duration: float, n: int, quick: bool) -> dict:
     turns = [round(-90.0 + i * 135.0 / (n - 1), 6) for i in range(n)]
+    # --quick: a check of the benchmark itself (2 demonstrations of 2 s), not a measurement
+    learning = {"n_demonstrations": 2, "demonstration_s": 2.0} if quick else {}
     return {
         "scenario": "sweeping",
         "experiment": "extrapolate",
         "parameters": {"turn_deg": turns},
-        "fixed": {"duration_s": duration},
+        "fixed": {"duration_s": duration, **learning},
         "metrics": ["area_position_rmse_m", "head_to_sweep_point_m"],
         "figures": [{"kind": "curve", "x": "turn_deg", "metric": "area_position_rmse_m"}],
     }
@@ -51,15 +53,16 @@ def main() -> None:
     parser.add_argument("--cells", type=int, default=8)
     parser.add_argument("--executors", default="serial,local,ray")
     parser.add_argument("--out", type=Path, default=Path("out/bench_sweeps"))
+    parser.add_argument("--quick", action="store_true", help="a short learning: checks the script, measures nothing")
     args = parser.parse_args()
     executors = args.executors.split(",")
 
     shutil.rmtree(args.out, ignore_errors=True)
     args.out.mkdir(parents=True)
-    spec = sweep_file(args.duration, args.cells)
+    spec = sweep_file(args.duration, args.cells, args.quick)
     spec_path = args.out / "bench.yaml"
     spec_path.write_text(yaml.safe_dump(spec, sort_keys=False))
-    learning = dict(spec, parameters={"turn_deg": [0.0]}, fixed={"duration_s": 0.1}, figures=[])
+    learning = dict(spec, parameters={"turn_deg": [0.0]}, fixed={**spec["fixed"], "duration_s": 0.1}, figures=[])
     learning_path = args.out / "learning.yaml"
     learning_path.write_text(yaml.safe_dump(learning, sort_keys=False))
     base = args.out / "base"

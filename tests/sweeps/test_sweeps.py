@@ -15,20 +15,6 @@ from PIL import Image
 from tpgmm_wbc.sweeps import run_sweep
 from tpgmm_wbc.sweeps.results import read_record
 
-TINY = {"duration_s": 0.3, "n_demonstrations": 2, "demonstration_s": 2.0}
-# A shift of 0.5 m puts the area's start pose out of the robot's reach: those cells fail.
-SPEC = {
-    "scenario": "sweeping",
-    "experiment": "extrapolate",
-    "parameters": {"turn_deg": [-45.0, 0.0], "shift_y_m": [0.0, 0.5]},
-    "fixed": TINY,
-    "metrics": ["area_position_rmse_m", "head_to_sweep_point_m"],
-    "figures": [
-        {"kind": "heatmap", "x": "turn_deg", "y": "shift_y_m", "metric": "area_position_rmse_m"},
-        {"kind": "curve", "x": "turn_deg", "metric": "head_to_sweep_point_m"},
-    ],
-}
-
 
 def _records(out: Path) -> dict[str, dict]:
     ids = json.loads((out / "sweep.json").read_text())["cells"]
@@ -46,13 +32,6 @@ def _resumed_from(source: Path, out: Path) -> Path:
     shutil.copytree(source / "models", out / "models")
     shutil.copy(source / "sweep.json", out / "sweep.json")
     return out
-
-
-@pytest.fixture(scope="module")
-def serial(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sweep") / "serial"
-    result = run_sweep(SPEC, out=out, executor="serial", progress=False)
-    return out, result
 
 
 def test_serial_sweep_records_every_cell_and_a_failed_one_with_its_error(serial):
@@ -111,12 +90,12 @@ def test_figures_are_written_and_not_blank(serial):
 
 
 @pytest.mark.parametrize("executor", ["local", "ray"])
-def test_parallel_executors_give_the_serial_metrics(serial, executor, tmp_path):
+def test_parallel_executors_give_the_serial_metrics(serial, spec, executor, tmp_path):
     if executor == "ray":
         pytest.importorskip("ray")
     reference, _ = serial
     out = _resumed_from(reference, tmp_path / executor)
-    result = run_sweep(SPEC, out=out, executor=executor, workers=2, progress=False)
+    result = run_sweep(spec, out=out, executor=executor, workers=2, progress=False)
     assert (result.ran, result.ok, result.failed) == (4, 2, 2)
     expected, got = _records(reference), _records(out)
     for cell_id, record in got.items():
@@ -124,14 +103,14 @@ def test_parallel_executors_give_the_serial_metrics(serial, executor, tmp_path):
             assert record[key] == expected[cell_id][key], (executor, cell_id, key)
 
 
-def test_an_interrupted_sweep_resumes_with_the_rest_and_learns_once(tmp_path):
+def test_an_interrupted_sweep_resumes_with_the_rest_and_learns_once(spec, tmp_path):
     out = tmp_path / "interrupted"
 
     def interrupt(record):
         raise KeyboardInterrupt  # as Ctrl-C once the first cell is written
 
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(SPEC, out=out, executor="local", workers=2, progress=False, on_cell=interrupt)
+        run_sweep(spec, out=out, executor="local", workers=2, progress=False, on_cell=interrupt)
     finished = {cell_id for cell_id, record in _records(out).items() if record is not None}
     assert 1 <= len(finished) < 4
     rows = _rows(out)  # the table is rebuilt at the interrupt: every cell, the unfinished ones empty
@@ -141,23 +120,23 @@ def test_an_interrupted_sweep_resumes_with_the_rest_and_learns_once(tmp_path):
     stamp = model.stat().st_mtime_ns
 
     rerun = []
-    result = run_sweep(SPEC, out=out, executor="serial", progress=False, on_cell=lambda r: rerun.append(r["id"]))
+    result = run_sweep(spec, out=out, executor="serial", progress=False, on_cell=lambda r: rerun.append(r["id"]))
     assert set(rerun) == set(_records(out)) - finished  # only the rest
     assert (result.cells, result.ran, result.ok, result.failed) == (4, 4 - len(finished), 2, 2)
     assert all(r["status"] in ("ok", "failed") for r in _rows(out))
     assert model.stat().st_mtime_ns == stamp and len(list((out / "models").iterdir())) == 1  # not learned again
 
-    again = run_sweep(SPEC, out=out, executor="serial", progress=False)
+    again = run_sweep(spec, out=out, executor="serial", progress=False)
     assert again.ran == 0  # all finished, failed ones included
     retried = []
-    run_sweep(SPEC, out=out, executor="serial", progress=False, retry_failed=True, on_cell=lambda r: retried.append(r))
+    run_sweep(spec, out=out, executor="serial", progress=False, retry_failed=True, on_cell=lambda r: retried.append(r))
     assert len(retried) == 2 and all(r["status"] == "failed" for r in retried)
 
 
-def test_an_output_folder_of_something_else_is_refused(tmp_path):
+def test_an_output_folder_of_something_else_is_refused(spec, tmp_path):
     from tpgmm_wbc.sweeps.runner import SweepFolderError
 
     (tmp_path / "notes.txt").write_text("mine")
     with pytest.raises(SweepFolderError, match="the folder of an earlier sweep"):
-        run_sweep(SPEC, out=tmp_path, executor="serial", progress=False)
+        run_sweep(spec, out=tmp_path, executor="serial", progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]

@@ -64,7 +64,7 @@ PARAMETERS = (
         -1.0,
         1.0,
         False,
-        "the nominal area shifted along the base's x",
+        "then the area shifted along the base's x",
         experiments=("extrapolate",),
     ),
     Parameter(
@@ -74,7 +74,7 @@ PARAMETERS = (
         -1.0,
         1.0,
         False,
-        "the nominal area shifted along the base's y",
+        "and along the base's y",
         experiments=("extrapolate",),
     ),
     # The push on the right hand (perturb, perturb_impedance), world axes, skill time.
