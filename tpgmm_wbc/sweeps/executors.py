@@ -14,8 +14,11 @@ cells that share it) and calls ``report(cell, outcome)`` in this process as each
   returns the learned folder's bytes; its cells take that object as an argument (Ray's
   object store: no shared disk needed) and each node unpacks it once.
 
-A learning that fails fails its cells (their error says so). An interrupt (Ctrl-C) stops the
-workers at once: the cells reported so far are kept, the running ones are run again by a rerun.
+An executor is started (:meth:`start`: the local workers spawned, Ray joined, each worker
+importing the scenario) before the driver reads the sweep file, run, and closed
+(:meth:`close`; ``abort=True`` after an error or an interrupt stops the workers at once).
+A learning that fails fails its cells (their error says so). After an interrupt (Ctrl-C) the
+cells reported so far are kept, the running ones are run again by a rerun.
 """
 
 from __future__ import annotations
@@ -63,6 +66,12 @@ def _learning_failed(error: str) -> dict:
 class SerialExecutor:
     """Everything in this process, one after the other."""
 
+    def start(self, scenario: str | None) -> None:
+        """Nothing to start."""
+
+    def close(self, abort: bool = False) -> None:
+        """Nothing to stop."""
+
     def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
         for job in jobs:
             try:
@@ -83,12 +92,13 @@ def _learn_task(scenario: str, params: dict, folder: str) -> str:
     return str(models.learn_into(Path(folder), lambda staging: work.learn(scenario, params, staging)))
 
 
-def _worker_start(pids) -> None:
+def _worker_start(pids, scenario: str | None) -> None:
     """A worker's initializer: one thread per library, Ctrl-C left to the driver (which stops
-    the workers), its pid handed to the driver."""
+    the workers), its pid handed to the driver, the scenario imported."""
     work.set_thread_env()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     pids.put(os.getpid())
+    work.warm_up(scenario)
 
 
 @contextmanager
@@ -108,37 +118,55 @@ def _environment(values: dict[str, str]) -> Iterator[None]:
 
 
 class LocalExecutor:
-    """A pool of ``workers`` spawned processes on this machine (default: ``os.cpu_count()``)."""
+    """A pool of ``workers`` spawned processes on this machine (default: ``os.cpu_count()``).
+
+    :meth:`start` spawns them at once (each imports the scenario while the driver reads and
+    checks the sweep file); :meth:`close` shuts them down, or, after an error or an interrupt,
+    stops them at once.
+    """
 
     def __init__(self, workers: int | None = None):
         self.workers = workers or os.cpu_count() or 1
+        self.pool: futures.ProcessPoolExecutor | None = None
+        self._pids = None
+        self._env = None
 
-    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
+    def start(self, scenario: str | None) -> None:
         import multiprocessing
 
         context = multiprocessing.get_context("spawn")
-        pids = context.SimpleQueue()
-        n_cells = sum(len(job.cells) for job in jobs)
-        # The pool spawns its processes when work is submitted: the environment stays set
-        # until it is shut down.
-        with _environment(work.THREAD_ENV):
-            pool = futures.ProcessPoolExecutor(
-                max_workers=max(1, min(self.workers, n_cells)),
-                mp_context=context,
-                initializer=_worker_start,
-                initargs=(pids,),
-            )
-            try:
-                self._run(pool, scenario, experiment, jobs, cells_dir, report)
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                while not pids.empty():  # the pool's own processes, which this run started
+        self._pids = context.SimpleQueue()
+        # The pool spawns its processes as work is submitted: the one-thread environment
+        # stays set until it is shut down.
+        self._env = _environment(work.THREAD_ENV)
+        self._env.__enter__()
+        self.pool = futures.ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=context, initializer=_worker_start, initargs=(self._pids, scenario)
+        )
+        for _ in range(self.workers):  # one process spawned per task submitted
+            self.pool.submit(os.getpid)
+
+    def close(self, abort: bool = False) -> None:
+        if self.pool is None:
+            return
+        try:
+            if abort:
+                self.pool.shutdown(wait=False, cancel_futures=True)
+                while not self._pids.empty():  # the pool's own processes, which start() spawned
                     try:
-                        os.kill(pids.get(), signal.SIGTERM)
+                        os.kill(self._pids.get(), signal.SIGTERM)
                     except ProcessLookupError:
                         pass
-                raise
-            pool.shutdown(wait=True)
+            else:
+                self.pool.shutdown(wait=True)
+        finally:
+            self.pool = None
+            self._env.__exit__(None, None, None)
+
+    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
+        if self.pool is None:
+            self.start(scenario)
+        self._run(self.pool, scenario, experiment, jobs, cells_dir, report)
 
     def _run(self, pool, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
         pending: dict[futures.Future, tuple[str, object]] = {}
@@ -212,17 +240,21 @@ def import_ray():
 class RayExecutor:
     """Ray tasks: on the cluster at ``address`` (``"auto"``: the running one), or, with None, on
     a local Ray of ``workers`` CPUs (default ``os.cpu_count()``). A Ray already initialised in
-    this process (e.g. by a caller's ``ray.init``) is used as it is."""
+    this process (e.g. by a caller's ``ray.init``) is used as it is; one started here is shut
+    down by :meth:`close`."""
 
     def __init__(self, address: str | None = None, workers: int | None = None):
         self.address = address
         self.workers = workers
         self.ray = import_ray()
+        self.started = False
+        self._refs: list = []
 
-    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
+    def start(self, scenario: str | None) -> None:
+        """Join or start Ray; each CPU's worker starts importing the scenario (while the driver
+        reads and checks the sweep file)."""
         ray = self.ray
-        started = not ray.is_initialized()
-        if started:
+        if not ray.is_initialized():
             options = {"runtime_env": {"env_vars": dict(work.THREAD_ENV)}, "logging_level": "warning"}
             if self.address is None:
                 options |= {"num_cpus": self.workers or os.cpu_count() or 1, "include_dashboard": False}
@@ -230,16 +262,25 @@ class RayExecutor:
                 ray.init(address=self.address, **options)
             except ConnectionError as error:
                 raise ExecutorError(f"cannot reach the Ray cluster at {self.address!r}: {error}") from None
-        refs = []
-        try:
-            self._run(ray, scenario, experiment, jobs, report, refs)
-        except BaseException:
-            for ref in refs:
+            self.started = True
+        warm_up = ray.remote(num_cpus=1, max_retries=0)(work.warm_up)
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        self._refs = [warm_up.remote(scenario) for _ in range(cpus)]
+
+    def close(self, abort: bool = False) -> None:
+        ray = self.ray
+        if abort and ray.is_initialized():
+            for ref in self._refs:
                 ray.cancel(ref, force=True)
-            raise
-        finally:
-            if started:
-                ray.shutdown()
+        self._refs = []
+        if self.started:
+            ray.shutdown()
+            self.started = False
+
+    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
+        if not self.ray.is_initialized():
+            self.start(scenario)
+        self._run(self.ray, scenario, experiment, jobs, report, self._refs)
 
     def _run(self, ray, scenario: str, experiment: str, jobs: list[Job], report: Report, refs: list) -> None:
         learn = ray.remote(num_cpus=1, max_retries=0)(_ray_learn)
@@ -254,7 +295,7 @@ class RayExecutor:
                 pending[learned] = ("learn", job)
             for cell in job.cells:
                 pending[cell_task.remote(scenario, experiment, cell.params, learned)] = ("cell", cell)
-        refs.extend(pending)
+        refs.extend(pending)  # cancelled by close(abort=True)
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             for ref in done:

@@ -23,7 +23,7 @@ from ..errors import InputError
 from ..scenarios.outputs import write_json
 from ..scenarios.progress import is_terminal
 from . import design, executors, figures, results
-from .sweep_file import SweepFile, load_sweep
+from .sweep_file import SweepFile, load_sweep, peek_scenario
 
 #: The file that marks a folder as a sweep's output folder.
 SWEEP_RECORD = "sweep.json"
@@ -120,12 +120,24 @@ def run_sweep(
         KeyboardInterrupt: after the table is rebuilt from the cells finished so far.
     """
     start = time.perf_counter()
+    if ray_address is not None:
+        executor = "ray"
+    runner = executors.executor(executor, workers, ray_address)  # Ray missing: before any file is read
+    # The workers start (and import the scenario) while this process reads the file.
+    runner.start(peek_scenario(source))
+    try:
+        result = _sweep(runner, source, out, retry_failed, progress, on_cell, start)
+    except BaseException:
+        runner.close(abort=True)
+        raise
+    runner.close()
+    return result
+
+
+def _sweep(runner, source, out, retry_failed: bool, progress: bool, on_cell, start: float) -> SweepResult:
     sweep = load_sweep(source)
     all_cells = design.cells(sweep)
     out = Path(out) if out is not None else default_out(sweep)
-    if ray_address is not None:
-        executor = "ray"
-    runner = executors.executor(executor, workers, ray_address)  # Ray missing: before any file is written
     _prepare(out)
     write_json(out / SWEEP_RECORD, _record_of_file(sweep, all_cells))
     todo = []

@@ -148,6 +148,17 @@ def _read(source: str | Path | Mapping[str, Any]) -> tuple[object, Any]:
     return path, content
 
 
+def peek_scenario(source: str | Path | Mapping[str, Any]) -> str | None:
+    """The scenario a sweep file names, read without checking anything else (None: no known
+    one, or an unreadable file); lets the workers start importing it early."""
+    try:
+        path, content = _read(source)
+    except SweepFileError:
+        return None
+    scenario = content.get("scenario") if isinstance(content, Mapping) else None
+    return scenario if isinstance(scenario, str) and scenario in SCENARIOS else None
+
+
 def load_sweep(source: str | Path | Mapping[str, Any]) -> SweepFile:
     """Read and validate a sweep file: a YAML file, the name of a shipped one
     (``"sweeping_extrapolation"``, :func:`available_sweeps`), or the content as a mapping.
@@ -261,4 +272,13 @@ def _figure(node: _Node, parameters: dict[str, Values], metrics: tuple[str, ...]
     return Figure(kind, x, metric, y)
 
 
-__all__ = ["DESIGNS", "Figure", "SweepFile", "SweepFileError", "Values", "available_sweeps", "load_sweep"]
+__all__ = [
+    "DESIGNS",
+    "Figure",
+    "SweepFile",
+    "SweepFileError",
+    "Values",
+    "available_sweeps",
+    "load_sweep",
+    "peek_scenario",
+]

@@ -43,6 +43,15 @@ def set_thread_env() -> None:
     os.environ.update(THREAD_ENV)
 
 
+def warm_up(scenario: str | None) -> None:
+    """Import the sweep module of ``scenario`` (None: nothing), so that a worker's first cell
+    does not wait for it."""
+    if scenario is not None:
+        from .scenarios import scenario_sweep
+
+        scenario_sweep(scenario)
+
+
 def learn(scenario: str, params: Mapping[str, float], folder: str | os.PathLike) -> Path:
     """The scenario's learning for ``params`` into ``folder`` (created); returns the model file.
 
@@ -80,4 +89,4 @@ def failed(error: str) -> dict:
     return {"status": FAILED, "metrics": {}, "details": {}, "error": error}
 
 
-__all__ = ["FAILED", "OK", "THREAD_ENV", "failed", "learn", "one_line", "run_cell", "set_thread_env"]
+__all__ = ["FAILED", "OK", "THREAD_ENV", "failed", "learn", "one_line", "run_cell", "set_thread_env", "warm_up"]
