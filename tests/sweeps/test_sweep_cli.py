@@ -1,6 +1,7 @@
 """``tpgmm-wbc sweep``: a malformed file or a missing Ray is one line and exit status 1 (nothing
 written), a finished sweep reruns nothing, and the options are checked by the parser."""
 
+import io
 import shutil
 import sys
 
@@ -55,7 +56,25 @@ def test_a_finished_sweep_reruns_nothing_and_rebuilds_the_table(serial, spec, tm
     path = tmp_path / "sweep.yaml"
     path.write_text(yaml.safe_dump(spec, sort_keys=False))
     assert main(["sweep", str(path), "--out", str(out), "--executor", "serial"]) == 0
-    printed = capsys.readouterr().out
-    assert printed.startswith("4 cells: 2 ok, 2 failed (0 run now, 4 already finished)")
-    assert "failed" in printed and "UnreachableStartError" in printed and f"wrote {out}/" in printed
+    printed = capsys.readouterr()
+    assert printed.out.startswith("4 cells: 2 ok, 2 failed (0 run now, 4 already finished)")
+    assert "failed" in printed.out and "UnreachableStartError" in printed.out and f"wrote {out}/" in printed.out
+    assert printed.err == ""  # no progress bar in a log
     assert (out / "results.csv").read_text() == (finished / "results.csv").read_text()
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_a_progress_bar_over_the_cells_on_a_terminal(serial, spec, tmp_path, monkeypatch):
+    finished, _ = serial
+    out = tmp_path / "again"
+    shutil.copytree(finished, out)
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump(spec, sort_keys=False))
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert main(["sweep", str(path), "--out", str(out), "--executor", "serial"]) == 0
+    assert "4/4" in terminal.getvalue() and "cell" in terminal.getvalue()
