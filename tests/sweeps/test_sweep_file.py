@@ -111,7 +111,9 @@ def test_a_file_is_named_in_its_errors_and_yaml_is_read_strictly(tmp_path):
 
 
 def test_the_shipped_examples_are_valid():
-    assert {"sweeping_extrapolation", "sweeping_push", "sweeping_learning"} <= set(available_sweeps())
+    assert {"sweeping_extrapolation", "sweeping_push", "sweeping_learning", "priorities_reach"} <= set(
+        available_sweeps()
+    )
     for name in available_sweeps():
         sweep = load_sweep(name)
         assert Path(str(sweep.path)).name == f"{name}.yaml" and cells(sweep)

@@ -134,11 +134,13 @@ def stack_content(
     return content
 
 
-def _targets(home: dict[str, np.ndarray], lateral: float, share: float = 1.0) -> dict[str, np.ndarray]:
-    """Each hand's target ``lateral`` m outwards, FORWARD and UP from its home position;
-    ``share`` in [0, 1] of the way there from home."""
+def _targets(
+    home: dict[str, np.ndarray], lateral: float, share: float = 1.0, forward: float = FORWARD, up: float = UP
+) -> dict[str, np.ndarray]:
+    """Each hand's target ``lateral`` m outwards, ``forward`` and ``up`` m from its home
+    position; ``share`` in [0, 1] of the way there from home."""
     return {
-        side: home[side] + share * np.array([FORWARD, lateral if side == "left" else -lateral, UP])
+        side: home[side] + share * np.array([forward, lateral if side == "left" else -lateral, up])
         for side in ("left", "right")
     }
 
@@ -233,11 +235,14 @@ def reproduce(
     base: str = "fixed",
     saturation: bool | None = None,
     covariance: str | None = None,
+    forward: float = FORWARD,
+    up: float = UP,
 ) -> dict[str, np.ndarray]:
     """The learned priorities on ``robot`` (``base`` fixed, or floating on its feet) in MuJoCo
-    for fixed targets ``lateral`` m outwards, for ``duration`` s (default :data:`RUN_DURATION`);
-    a standing robot's targets move there from home over :data:`APPROACH` s. ``saturation``
-    and ``covariance`` override the stack file's (:func:`stack_content`).
+    for fixed targets ``lateral`` m outwards (and ``forward``, ``up`` m) from the hands' home,
+    for ``duration`` s (default :data:`RUN_DURATION`); a standing robot's targets move there
+    from home over :data:`APPROACH` s. ``saturation`` and ``covariance`` override the stack
+    file's (:func:`stack_content`).
 
     Returns, at 50 Hz: ``time`` (N,) s; per hand ``*_position`` (N, 3) and ``*_error`` (N,) m;
     ``joint_speed`` (N,) the largest measured joint speed, rad/s; per candidate j
@@ -251,7 +256,7 @@ def reproduce(
     sim = Simulator(stack.robot)
     sim.reset(stack.robot.home)
     home = _home_hands(stack)
-    targets = _targets(home, lateral)
+    targets = _targets(home, lateral, forward=forward, up=up)
     loop = ControlLoop(stack, sim)
     loop.start()  # (sets the tasks' targets to the measured state: the fixed targets after it)
     floating = stack.robot.floating
@@ -265,7 +270,8 @@ def reproduce(
     approach_ticks = int(round(APPROACH / stack.dt)) if floating else 0
     for k in range(int(round(duration / stack.dt))):
         if k <= approach_ticks:  # (the first tick only on a fixed base)
-            goal = _targets(home, lateral, _smoothstep(k * stack.dt / APPROACH) if approach_ticks else 1.0)
+            share = _smoothstep(k * stack.dt / APPROACH) if approach_ticks else 1.0
+            goal = _targets(home, lateral, share, forward=forward, up=up)
             for side, task in zip(("left", "right"), TASKS):
                 stack.task(task).set_target(goal[side])
         report = loop.tick()

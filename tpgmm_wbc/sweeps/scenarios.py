@@ -9,6 +9,7 @@ from ..scenarios.sweepable import ScenarioSweep
 #: Scenario name -> its sweep module (a :class:`~tpgmm_wbc.scenarios.sweepable.ScenarioSweep`).
 SCENARIOS = {
     "sweeping": "tpgmm_wbc.scenarios.sweeping.sweep",
+    "priorities": "tpgmm_wbc.scenarios.priorities_sweep",
 }
 
 
