@@ -16,3 +16,4 @@ metrics: [area_position_rmse_m, area_orientation_rmse_deg, head_to_sweep_point_m
 figures:
   - {kind: heatmap, x: turn_deg, y: shift_y_m, metric: area_position_rmse_m}
   - {kind: heatmap, x: turn_deg, y: shift_y_m, metric: head_to_sweep_point_m}
+  - {kind: heatmap, x: turn_deg, y: shift_y_m, metric: joint_margin_min_rad}
