@@ -34,7 +34,9 @@ def test_a_malformed_sweep_file_is_one_line_and_exit_1(spec, tmp_path, capsys):
     assert err.startswith(f"tpgmm-wbc: error: {path}: fixed.speed: expected a known key here (one of turn_deg,")
     assert err.count("\n") == 1 and not out.exists()
     assert main(["sweep", "no_such_sweep", "--out", str(out)]) == 1
-    assert "expected an existing sweep file or one of sweeping_extrapolation" in capsys.readouterr().err
+    assert (
+        "expected an existing sweep file or one of priorities_reach, sweeping_extrapolation" in capsys.readouterr().err
+    )
 
 
 def test_ray_missing_is_one_line_naming_the_extra(spec, tmp_path, monkeypatch, capsys):
