@@ -9,8 +9,10 @@ command a user types, ``tpgmm-wbc sweep FILE --executor X --workers N`` (its imp
 workers' start, the cells, the table and the figures), in a fresh process.
 
 Run: ``MUJOCO_GL=egl python benchmarks/bench_sweeps.py [--workers 2] [--duration 8]
-[--executors serial,local,ray] [--out out/bench_sweeps]``; it prints each wall time and the
-speed-ups over serial (issue 18's aim: at least 1.7 on 2 cores).
+[--executors serial,local,ray] [--out out/bench_sweeps] [--learned DIR]``; it prints each wall
+time and the speed-ups over serial (issue 18's aim: at least 1.7 on 2 cores). ``--learned``
+reuses the learning of an earlier sweep folder (the scenario's defaults, e.g. the
+generalisation map's).
 """
 
 from __future__ import annotations
@@ -54,6 +56,14 @@ def main() -> None:
     parser.add_argument("--executors", default="serial,local,ray")
     parser.add_argument("--out", type=Path, default=Path("out/bench_sweeps"))
     parser.add_argument("--quick", action="store_true", help="a short learning: checks the script, measures nothing")
+    parser.add_argument(
+        "--learned",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="a sweep folder that holds this learning already (e.g. out/sweeps/sweeping_extrapolation): "
+        "its models/ are reused instead of learning",
+    )
     args = parser.parse_args()
     executors = args.executors.split(",")
 
@@ -67,6 +77,10 @@ def main() -> None:
     learning_path.write_text(yaml.safe_dump(learning, sort_keys=False))
     base = args.out / "base"
     start = time.perf_counter()
+    if args.learned is not None:
+        base.mkdir()
+        shutil.copytree(args.learned / "models", base / "models")
+        shutil.copy(args.learned / "sweep.json", base / "sweep.json")
     subprocess.run(command("sweep", str(learning_path), "--out", str(base), "--executor", "serial"), check=True)
     print(f"learning (once, shared by every executor's cells): {time.perf_counter() - start:.1f} s", flush=True)
 
