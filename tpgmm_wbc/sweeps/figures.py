@@ -2,7 +2,7 @@
 
 * ``heatmap``: ``x`` and ``y`` the swept parameters, colour the metric. On a grid each cell
   is a tile (tile edges halfway between the values); a cell that failed is a hatched grey
-  tile with a cross, one not run yet is left white. Cells that differ only in other swept
+  tile (the title counts them), one not run yet is left white. Cells that differ only in other swept
   parameters are averaged (said in the title). A random design is drawn as points, failed
   ones as crosses.
 * ``curve``: the metric against ``x``, one line per combination of the other swept
@@ -88,15 +88,12 @@ def heatmap(out: Path, sweep: SweepFile, cells: list[Cell], figure: Figure, unit
                     (ex[j], ey[i]), ex[j + 1] - ex[j], ey[i + 1] - ey[i], facecolor="0.8", hatch="xx", edgecolor="0.35"
                 )
             )
-        if failed.any():
-            ax.add_patch(
-                Rectangle((np.nan, np.nan), 0, 0, facecolor="0.8", hatch="xx", edgecolor="0.35", label="failed")
-            )
-            ax.legend(loc="upper right", fontsize=8)
         ax.set_xlim(ex[0], ex[-1])
         ax.set_ylim(ey[0], ey[-1])
     if others:
         title += f" (mean over {', '.join(others)})"
+    statuses = [p[2] for p in points]
+    title += f"\n{statuses.count('ok')} cells ok, {statuses.count('failed')} failed (hatched)"
     ax.set_xlabel(_label(figure.x, units))
     ax.set_ylabel(_label(figure.y, units))
     ax.set_title(title, fontsize=10)
