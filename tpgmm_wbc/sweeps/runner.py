@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
 from collections import defaultdict
 from collections.abc import Callable, Mapping
@@ -22,7 +23,7 @@ from typing import Any
 from ..errors import InputError
 from ..scenarios.outputs import write_json
 from ..scenarios.progress import is_terminal
-from . import design, executors, figures, results
+from . import design, executors, figures, results, work
 from .sweep_file import SweepFile, load_sweep, peek_scenario
 
 #: The file that marks a folder as a sweep's output folder.
@@ -123,8 +124,15 @@ def run_sweep(
     if ray_address is not None:
         executor = "ray"
     runner = executors.executor(executor, workers, ray_address)  # Ray missing: before any file is read
-    # The workers start (and import the scenario) while this process reads the file.
-    runner.start(peek_scenario(source))
+    # The workers start (and import the scenario) while this process imports it too, in a
+    # thread (ray.init waits on Ray's processes meanwhile), then reads the file.
+    scenario = peek_scenario(source)
+    importing = threading.Thread(target=_import_quietly, args=(scenario,), daemon=True)
+    importing.start()
+    try:
+        runner.start(scenario)
+    finally:
+        importing.join()
     try:
         result = _sweep(runner, source, out, retry_failed, progress, on_cell, start)
     except BaseException:
@@ -132,6 +140,14 @@ def run_sweep(
         raise
     runner.close()
     return result
+
+
+def _import_quietly(scenario: str | None) -> None:
+    """Import the scenario's sweep module, ignoring any error (:func:`load_sweep` reports it)."""
+    try:
+        work.warm_up(scenario)
+    except Exception:  # noqa: BLE001 - only a head start
+        pass
 
 
 def _sweep(runner, source, out, retry_failed: bool, progress: bool, on_cell, start: float) -> SweepResult:
