@@ -89,18 +89,41 @@ def test_figures_are_written_and_not_blank(serial):
         assert (np.ptp(pixels, axis=2) > 60).mean() > 0.001
 
 
-@pytest.mark.parametrize("executor", ["local", "ray"])
-def test_parallel_executors_give_the_serial_metrics(serial, spec, executor, tmp_path):
-    if executor == "ray":
-        pytest.importorskip("ray")
-    reference, _ = serial
-    out = _resumed_from(reference, tmp_path / executor)
-    result = run_sweep(spec, out=out, executor=executor, workers=2, progress=False)
-    assert (result.ran, result.ok, result.failed) == (4, 2, 2)
+def _same_as(reference: Path, out: Path) -> None:
     expected, got = _records(reference), _records(out)
     for cell_id, record in got.items():
         for key in ("parameters", "status", "metrics", "error", "details"):
-            assert record[key] == expected[cell_id][key], (executor, cell_id, key)
+            assert record[key] == expected[cell_id][key], (out.name, cell_id, key)
+
+
+def test_local_workers_give_the_serial_metrics(serial, spec, tmp_path):
+    reference, _ = serial
+    out = _resumed_from(reference, tmp_path / "local")
+    result = run_sweep(spec, out=out, executor="local", workers=2, progress=False)
+    assert (result.ran, result.ok, result.failed) == (4, 2, 2)
+    _same_as(reference, out)
+
+
+def test_ray_gives_the_serial_metrics_and_an_interrupted_ray_sweep_resumes(serial, spec, tmp_path):
+    pytest.importorskip("ray")
+    reference, _ = serial
+    out = _resumed_from(reference, tmp_path / "ray")
+    seen = []
+
+    def interrupt_at_the_third(record):
+        seen.append(record["id"])
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):  # a local Ray of 2 CPUs, started and stopped by the sweep
+        run_sweep(spec, out=out, executor="ray", workers=2, progress=False, on_cell=interrupt_at_the_third)
+    import ray
+
+    assert not ray.is_initialized()  # stopped at the interrupt
+    assert {i for i, r in _records(out).items() if r is not None} == set(seen)
+    rest = run_sweep(spec, out=out, executor="serial", progress=False)
+    assert (rest.ran, rest.ok, rest.failed) == (1, 2, 2)
+    _same_as(reference, out)  # the three cells run on Ray too
 
 
 def test_an_interrupted_sweep_resumes_with_the_rest_and_learns_once(spec, tmp_path):
