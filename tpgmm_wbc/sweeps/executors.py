@@ -30,12 +30,25 @@ from concurrent import futures
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 from ..errors import TpgmmWbcError
 from . import models, work
 from .design import Cell
 
 Report = Callable[[Cell, dict], None]
+
+
+class Executor(Protocol):
+    """What runs a sweep's jobs (see the module docstring)."""
+
+    def start(self, scenario: str | None) -> None: ...
+
+    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None: ...
+
+    def close(self, abort: bool = False) -> None: ...
+
+
 EXECUTORS = ("serial", "local", "ray")
 RAY_MISSING = 'the ray executor needs Ray: pip install "tpgmm-wbc[ray]"'
 
@@ -322,7 +335,7 @@ class RayExecutor:
             models.learn_into(folder, write)
 
 
-def executor(name: str, workers: int | None = None, ray_address: str | None = None):
+def executor(name: str, workers: int | None = None, ray_address: str | None = None) -> Executor:
     """The executor ``name`` (one of :data:`EXECUTORS`)."""
     if name == "serial":
         return SerialExecutor()
@@ -335,4 +348,13 @@ def executor(name: str, workers: int | None = None, ray_address: str | None = No
     raise InputError("executor", f"one of {', '.join(EXECUTORS)}", repr(name))
 
 
-__all__ = ["EXECUTORS", "ExecutorError", "Job", "LocalExecutor", "RayExecutor", "SerialExecutor", "executor"]
+__all__ = [
+    "EXECUTORS",
+    "Executor",
+    "ExecutorError",
+    "Job",
+    "LocalExecutor",
+    "RayExecutor",
+    "SerialExecutor",
+    "executor",
+]

@@ -150,7 +150,16 @@ def _import_quietly(scenario: str | None) -> None:
         pass
 
 
-def _sweep(runner, source, out, retry_failed: bool, progress: bool, on_cell, start: float) -> SweepResult:
+def _sweep(
+    runner: executors.Executor,
+    source: str | os.PathLike | Mapping[str, Any],
+    out: str | os.PathLike | None,
+    retry_failed: bool,
+    progress: bool,
+    on_cell: Callable[[dict], None] | None,
+    start: float,
+) -> SweepResult:
+    """:func:`run_sweep` once the executor is started."""
     sweep = load_sweep(source)
     all_cells = design.cells(sweep)
     out = Path(out) if out is not None else default_out(sweep)
