@@ -46,6 +46,9 @@ LAYERS: dict[str, frozenset[str]] = {
     "runtime": _BASE | {"geometry", "learning", "robots", "control", "skills", "simulation", "resources"},
     "scenarios": _BASE
     | {"geometry", "learning", "robots", "control", "skills", "simulation", "runtime", "resources", "__init__"},
+    # Sweeps run the scenarios' sweep modules (scenarios.sweepable) many times.
+    "sweeps": _BASE
+    | {"geometry", "learning", "robots", "control", "skills", "simulation", "runtime", "scenarios", "resources"},
     "cli": _BASE
     | {
         "geometry",
@@ -56,6 +59,7 @@ LAYERS: dict[str, frozenset[str]] = {
         "simulation",
         "runtime",
         "scenarios",
+        "sweeps",
         "resources",
         "__init__",
     },
