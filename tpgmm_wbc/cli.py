@@ -281,11 +281,11 @@ def _run(args: argparse.Namespace) -> int:
 def _sweep(args: argparse.Namespace) -> int:
     import os
 
-    from .sweeps.work import THREAD_ENV
+    from .sweeps.work import driver_thread_env
 
     # One thread per numerical library here too, set before numpy loads: a cell then computes
     # the same bits in this process (serial) as in a worker (local, ray).
-    os.environ.update(THREAD_ENV)
+    os.environ.update(driver_thread_env())
     from .sweeps import run_sweep, summary
 
     result = run_sweep(

@@ -151,7 +151,7 @@ class LocalExecutor:
         self._pids = context.SimpleQueue()
         # The pool spawns its processes as work is submitted: the one-thread environment
         # stays set until it is shut down.
-        self._env = _environment(work.THREAD_ENV)
+        self._env = _environment(work.driver_thread_env())
         self._env.__enter__()
         self.pool = futures.ProcessPoolExecutor(
             max_workers=self.workers, mp_context=context, initializer=_worker_start, initargs=(self._pids, scenario)

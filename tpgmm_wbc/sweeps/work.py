@@ -13,6 +13,7 @@ same in any executor.
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -41,6 +42,16 @@ def one_line(error: BaseException) -> str:
 def set_thread_env() -> None:
     """Set :data:`THREAD_ENV` in this process (a worker's initializer)."""
     os.environ.update(THREAD_ENV)
+
+
+def driver_thread_env() -> dict[str, str]:
+    """:data:`THREAD_ENV` for the process that runs a sweep (the command, or a program or
+    test calling it): without ``NUMBA_NUM_THREADS`` once numba is imported here. numba reads
+    that variable again at every compilation and raises once its threads run with another
+    count; the workers, fresh processes, get it in their initializer."""
+    if "numba" in sys.modules:
+        return {key: value for key, value in THREAD_ENV.items() if key != "NUMBA_NUM_THREADS"}
+    return dict(THREAD_ENV)
 
 
 def warm_up(scenario: str | None) -> None:
@@ -89,4 +100,15 @@ def failed(error: str) -> dict:
     return {"status": FAILED, "metrics": {}, "details": {}, "error": error}
 
 
-__all__ = ["FAILED", "OK", "THREAD_ENV", "failed", "learn", "one_line", "run_cell", "set_thread_env", "warm_up"]
+__all__ = [
+    "FAILED",
+    "OK",
+    "THREAD_ENV",
+    "driver_thread_env",
+    "failed",
+    "learn",
+    "one_line",
+    "run_cell",
+    "set_thread_env",
+    "warm_up",
+]
