@@ -27,6 +27,10 @@ import mink
 import numpy as np
 import pinocchio as pin
 
+# The sibling scripts' helpers (this folder is on the path when a script runs).
+from bench_controller import start_configuration
+from bench_core import median_time
+
 from tpgmm_wbc.control import ConfigurationLimit, Controller, FramePoseTask, PostureTask
 from tpgmm_wbc.geometry import quaternion as Q
 from tpgmm_wbc.learning.online import OnlineTPGMR
@@ -45,25 +49,6 @@ STEPS = (100, 200, 400, 800)
 def circle(t: float, index: int) -> np.ndarray:
     phase = 2.0 * np.pi * 0.5 * t + index
     return 0.05 * np.array([0.0, np.cos(phase) - np.cos(index), np.sin(phase) - np.sin(index)])
-
-
-def start_configuration(robot) -> np.ndarray:
-    """Home, joints 0.05 rad inside any limit they touch (no bound active at the start)."""
-    limits = robot.kinematics("pinocchio").joint_limits()
-    q = robot.home.copy()
-    base = robot.joint_map.n_base_q
-    q[base:] = np.clip(q[base:], limits.lower + 0.05, limits.upper - 0.05)
-    return q
-
-
-def median_time(fn, repeat: int) -> float:
-    fn()
-    samples = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - start)
-    return float(np.median(samples))
 
 
 # ------------------------------------------------------------------ 1. tasks

@@ -285,7 +285,7 @@ def position_term(
         b[i] = error[i] * gain
         if has_feedforward:
             b[i] += feedforward[i]
-    _factor_rows(factor, jacobian, 0, b, rows, rhs)
+    _three_rows(factor, jacobian, 0, factor, b, rows, rhs)
     add_rows(rows, rhs, H, c, columns)
 
 
@@ -336,27 +336,28 @@ def orientation_term(
     for i in range(3):
         for j in range(3):
             weighted[i, j] = factor[i, 0] * ff_map[0, j] + factor[i, 1] * ff_map[1, j] + factor[i, 2] * ff_map[2, j]
-    nv = jacobian.shape[1]
-    for i in range(3):
-        for j in range(nv):
-            rows[i, j] = (
-                weighted[i, 0] * jacobian[3, j] + weighted[i, 1] * jacobian[4, j] + weighted[i, 2] * jacobian[5, j]
-            )
-        rhs[i] = factor[i, 0] * b[0] + factor[i, 1] * b[1] + factor[i, 2] * b[2]
+    _three_rows(weighted, jacobian, 3, factor, b, rows, rhs)
     add_rows(rows, rhs, H, c, columns)
 
 
 @kernel
-def _factor_rows(
-    factor: np.ndarray, jacobian: np.ndarray, first: int, b: np.ndarray, rows: np.ndarray, rhs: np.ndarray
+def _three_rows(
+    row_map: np.ndarray,
+    jacobian: np.ndarray,
+    first: int,
+    factor: np.ndarray,
+    b: np.ndarray,
+    rows: np.ndarray,
+    rhs: np.ndarray,
 ) -> None:
-    """``rows = F J[first:first + 3]`` and ``rhs = F b`` for a 3-row task."""
+    """``rows = row_map J[first:first + 3]`` (3, nv) and ``rhs = factor b`` (3,) of a 3-row
+    task: ``row_map`` is ``F`` (a position) or ``F M`` (an orientation)."""
     nv = jacobian.shape[1]
     for i in range(3):
         for j in range(nv):
             rows[i, j] = (
-                factor[i, 0] * jacobian[first, j]
-                + factor[i, 1] * jacobian[first + 1, j]
-                + factor[i, 2] * jacobian[first + 2, j]
+                row_map[i, 0] * jacobian[first, j]
+                + row_map[i, 1] * jacobian[first + 1, j]
+                + row_map[i, 2] * jacobian[first + 2, j]
             )
         rhs[i] = factor[i, 0] * b[0] + factor[i, 1] * b[1] + factor[i, 2] * b[2]

@@ -95,8 +95,8 @@ class FramePoseTask(PoseTargetTask):
         handle = self._handle
         error, jlog = lie.log_jlog(lie.inverse_multiply(self.target, model.frame_pose(handle)))
         self.error = error
-        factor = self._effective
-        gain = -(1.0 / dt if self._gain is None else self._gain)
+        factor = self.effective_factor()
+        gain = self.rate_gain(dt)
         # rhs = F b with b = M xi_ff - K e (target_velocity is refreshed by compute() only)
         if self._unit_factor(factor):
             np.dot(jlog, model.frame_jacobian_local(handle), out=rows)
@@ -107,9 +107,7 @@ class FramePoseTask(PoseTargetTask):
             rhs *= gain
         if self._feedforward is not None:
             rhs += factor @ (jlog @ (block_rotation(model.frame_rotation(handle).T) @ self._feedforward))
-        if self._lm_damping > 0.0:
-            return self._lm_damping * dt * dt * float(rhs @ rhs)
-        return 0.0
+        return self.lm_term(dt, rhs)
 
     def add_term(
         self,
@@ -126,7 +124,7 @@ class FramePoseTask(PoseTargetTask):
         if self.target is None:
             require_target(self, self.target)
         handle = self._handle
-        gain = -(1.0 / dt if self._gain is None else self._gain)
+        gain = self.rate_gain(dt)
         feedforward = self._feedforward
         has_feedforward = feedforward is not None
         if not has_feedforward:
@@ -136,7 +134,7 @@ class FramePoseTask(PoseTargetTask):
             placed_pose_term(
                 *inputs,
                 self.target,
-                self._effective,
+                self.effective_factor(),
                 gain,
                 feedforward,
                 has_feedforward,
@@ -154,7 +152,7 @@ class FramePoseTask(PoseTargetTask):
                 self.target,
                 pose,
                 jacobian,
-                self._effective,
+                self.effective_factor(),
                 gain,
                 feedforward,
                 rotation,
@@ -166,6 +164,4 @@ class FramePoseTask(PoseTargetTask):
                 c,
                 columns,
             )
-        if self._lm_damping > 0.0:
-            return self._lm_damping * dt * dt * float(rhs @ rhs)
-        return 0.0
+        return self.lm_term(dt, rhs)

@@ -73,12 +73,11 @@ class OrientationTask(Task):
         self.set_target(mean)
         self.set_weight_from_covariance(covariance, scale)
 
-    def _weight_changed(self) -> None:
+    def _rows_factor(self) -> np.ndarray:
         if self.weight_axes == "world" and self.target is not None:
             # the target was checked by set_target (as_orientation)
-            self._effective = self._factor @ qk.to_matrix(self.target[:4])
-        else:
-            self._effective = self._factor
+            return self._factor @ qk.to_matrix(self.target[:4])
+        return self._factor
 
     def _evaluate(self, model: ControlModel) -> np.ndarray:
         require_target(self, self.target)
@@ -113,8 +112,8 @@ class OrientationTask(Task):
             frame_pose,
             model.frame_rotation(handle),
             model.frame_jacobian(handle),
-            self._effective,
-            -(1.0 / dt if self._gain is None else self._gain),
+            self.effective_factor(),
+            self.rate_gain(dt),
             _ZERO3 if feedforward is None else feedforward,
             feedforward is not None,
             self.error,
@@ -124,6 +123,4 @@ class OrientationTask(Task):
             c,
             columns,
         )
-        if self._lm_damping > 0.0:
-            return self._lm_damping * dt * dt * float(rhs @ rhs)
-        return 0.0
+        return self.lm_term(dt, rhs)

@@ -51,8 +51,7 @@ class PoseTargetTask(Task):
         self.target = as_pose(mean[:3], mean[3:], f"{self.name}.mean")
         self.set_weight_from_covariance(covariance, scale)
 
-    def _weight_changed(self) -> None:
+    def _rows_factor(self) -> np.ndarray:
         if self.weight_axes == self.OTHER_AXES and self.target is not None:
-            self._effective = self._factor @ block_rotation(pose_rotation(self.target))
-        else:
-            self._effective = self._factor
+            return self._factor @ block_rotation(pose_rotation(self.target))
+        return self._factor

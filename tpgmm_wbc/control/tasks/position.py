@@ -80,8 +80,8 @@ class PositionTask(Task):
             model.frame_position(handle),
             self.target,
             model.frame_jacobian(handle),
-            self._effective,
-            -(1.0 / dt if self._gain is None else self._gain),
+            self.effective_factor(),
+            self.rate_gain(dt),
             _ZERO3 if feedforward is None else feedforward,
             feedforward is not None,
             self.error,
@@ -91,6 +91,4 @@ class PositionTask(Task):
             c,
             columns,
         )
-        if self._lm_damping > 0.0:
-            return self._lm_damping * dt * dt * float(rhs @ rhs)
-        return 0.0
+        return self.lm_term(dt, rhs)

@@ -108,7 +108,7 @@ class PostureTask(Task):
         product). ``start = (H, H0, damping)``: first set ``H = H0 + damping I`` and ``c = 0``
         (the objective's first term)."""
         require_target(self, self.target)
-        gain = -(1.0 / dt if self._gain is None else self._gain)
+        gain = self.rate_gain(dt)
         feedforward = self._feedforward
         H, H0, damping = (_EMPTY, _EMPTY, 0.0) if start is None else start
         constant_rhs(

@@ -126,7 +126,6 @@ class Task(ABC):
             WeightError: wrong shape, negative, asymmetric, indefinite or non-finite.
         """
         self._weight, self._factor = weight_and_factor(weight, self.dim, f"{self.name}.weight")
-        self._effective = self._factor
         self._weight_changed()
 
     def set_weight_from_covariance(self, covariance: object, scale: float = 1.0) -> None:
@@ -141,11 +140,16 @@ class Task(ABC):
             WeightError: not (m, m), not symmetric positive definite, or scale <= 0.
         """
         self._factor, self._weight = precision_factor_and_weight(covariance, self.dim, scale, f"{self.name}.covariance")
-        self._effective = self._factor
         self._weight_changed()
 
-    def _weight_changed(self) -> None:  # noqa: B027 - an optional hook, empty by default
-        """Hook for tasks whose rows use a rotated factor (they set ``self._effective``)."""
+    def _weight_changed(self) -> None:
+        """The factor or the target changed: the rows' factor is made again when next used
+        (a skill sets a task's target and its weight every tick; one rotation, not two)."""
+        self._effective = None
+
+    def _rows_factor(self) -> np.ndarray:
+        """The factor applied to the rows (hook: tasks whose weight acts in other axes rotate it)."""
+        return self._factor
 
     @property
     def feedforward(self) -> np.ndarray | None:
@@ -181,9 +185,8 @@ class Task(ABC):
         """Task Jacobian J (m, nv) and desired task rate ``b = M xi_ff - K e`` (m,) at the
         model's current configuration (unweighted; arrays owned by the task)."""
         ff_map = self._evaluate(model)
-        gain = 1.0 / dt if self._gain is None else self._gain
         b = self.target_velocity
-        np.multiply(self.error, -gain, out=b)
+        np.multiply(self.error, self.rate_gain(dt), out=b)
         if self._feedforward is not None:
             b += self._feedforward if ff_map is None else ff_map @ self._feedforward
         return self.jacobian, b
@@ -192,9 +195,19 @@ class Task(ABC):
         """Write ``F J`` into ``rows`` (m, nv) and ``F b`` into ``rhs`` (m,); return the LM
         damping term for the Hessian diagonal (0 unless ``lm_damping`` > 0)."""
         jacobian, b = self.compute(model, dt)
-        factor = self._effective
+        factor = self.effective_factor()
         np.matmul(factor, jacobian, out=rows)
         np.matmul(factor, b, out=rhs)
+        return self.lm_term(dt, rhs)
+
+    def rate_gain(self, dt: float) -> float:
+        """``-K`` (1/s), the factor of the error in ``b = M xi_ff - K e``: the task's gain, or
+        the dead-beat ``1/dt`` without one."""
+        return -(1.0 / dt if self._gain is None else self._gain)
+
+    def lm_term(self, dt: float, rhs: np.ndarray) -> float:
+        """The LM damping term for the Hessian diagonal of this tick's weighted ``rhs`` (0
+        unless ``lm_damping`` > 0)."""
         if self._lm_damping > 0.0:
             return self._lm_damping * dt * dt * float(rhs @ rhs)
         return 0.0
@@ -222,6 +235,8 @@ class Task(ABC):
 
     def effective_factor(self) -> np.ndarray:
         """Factor applied to this tick's rows (the weight's, or rotated into the error's axes)."""
+        if self._effective is None:
+            self._effective = self._rows_factor()
         return self._effective
 
     def __repr__(self) -> str:
