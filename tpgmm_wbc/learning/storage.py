@@ -38,7 +38,7 @@ from .tpgmm import TPGMM
 
 FORMAT = "tpgmm-wbc"
 # Bump when the layout changes; loaders accept every version up to their own.
-VERSIONS = {"dataset": 1, "gmm": 1, "tpgmm": 1, "bimanual_recording": 1, "run": 1}
+VERSIONS = {"dataset": 1, "gmm": 1, "tpgmm": 1, "bimanual_recording": 1, "run": 1, "aligned_demonstrations": 1}
 HEADER_KEY = "__header__"
 #: Keys of a model's header metadata that save_model writes from the model itself.
 STRUCTURE_KEYS = {"tpgmm": ("n_frames", "n_components", "dims"), "gmm": ("n_components", "dim")}

@@ -10,6 +10,7 @@ from ..scenarios.sweepable import ScenarioSweep
 SCENARIOS = {
     "sweeping": "tpgmm_wbc.scenarios.sweeping.sweep",
     "priorities": "tpgmm_wbc.scenarios.priorities_sweep",
+    "shaking": "tpgmm_wbc.scenarios.shaking.sweep",
 }
 
 

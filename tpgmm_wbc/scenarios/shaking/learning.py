@@ -16,12 +16,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ...control.model import ControlModel
+from ...errors import FileFormatError, InputError
 from ...geometry import quaternion as quat
 from ...learning.alignment import AlignmentResult, align
+from ...learning.storage import PathLike, read_archive, require_arrays, write_archive
 from ...robots import Robot
 from ...skills.configuration import (
     ConfigurationFrame,
@@ -99,6 +102,106 @@ class AlignedDemonstrations:
     def joint_columns(self, joint: str) -> int:
         """The column of ``joint`` in the demonstrations' ``q``."""
         return self.joint_names.index(joint)
+
+    # -- files ------------------------------------------------------------------------------
+    def save(self, path: PathLike) -> Path:
+        """Write everything, the DTW result included, atomically to ``path`` (``.npz``, kind
+        ``aligned_demonstrations``): what a reproduction's metrics need in another process
+        (a sweep's learned folder, ``docs/sweeps.md``). Arrays: ``time (T,)``, ``q (M, T, n)``,
+        ``object_position (M, 3)``, ``object_orientation (M, 4)``, ``features (M, T, d)``,
+        ``distances (M,)``, ``mean``/``scale (d,)``, ``paths (sum L_m, 2)`` (the paths one after
+        the other, ``path_lengths (M,)``)."""
+        a = self.alignment
+        arrays = {
+            "time": self.time,
+            "q": np.stack([d.q for d in self.demos]),
+            "object_position": np.stack([d.object_pose[0] for d in self.demos]),
+            "object_orientation": np.stack([d.object_pose[1] for d in self.demos]),
+            "features": a.features,
+            "distances": a.distances,
+            "mean": a.mean,
+            "scale": a.scale,
+            "paths": np.concatenate(a.paths).astype(np.int64),
+            "path_lengths": np.array([len(p) for p in a.paths], dtype=np.int64),
+        }
+        metadata = {
+            "reference": int(a.reference),
+            "phases_s": dict(self.phases),
+            "frequency_hz": self.frequency,
+            "amplitude_rad": self.amplitude,
+            "ramp_s": self.ramp,
+            "joint_names": list(self.joint_names),
+        }
+        return write_archive(path, ALIGNED_KIND, arrays, metadata)
+
+    @classmethod
+    def load(cls, path: PathLike) -> AlignedDemonstrations:
+        """Read a file written by :meth:`save` (the same arrays, bit for bit).
+
+        Raises:
+            FileFormatError: not such a file, a missing array or header entry, or arrays that
+                do not fit each other.
+        """
+        arrays, header = read_archive(path, ALIGNED_KIND)
+        time, q, position, orientation, features, distances, mean, scale, paths, lengths = require_arrays(
+            arrays, path, _ALIGNED_ARRAYS, exact=True, why="an aligned-demonstrations file"
+        )
+        meta = header["metadata"]
+        missing = [
+            k
+            for k in ("reference", "phases_s", "frequency_hz", "amplitude_rad", "ramp_s", "joint_names")
+            if k not in meta
+        ]
+        if missing:
+            raise FileFormatError(path, f"header metadata: missing {missing}")
+        m = q.shape[0] if q.ndim == 3 else -1
+        if (
+            m < 1
+            or time.shape != (q.shape[1],)
+            or position.shape != (m, 3)
+            or orientation.shape != (m, 4)
+            or features.shape[:2] != (m, time.size)
+            or lengths.shape != (m,)
+            or int(lengths.sum()) != paths.shape[0]
+        ):
+            raise FileFormatError(path, "inconsistent aligned-demonstrations arrays")
+        try:
+            demos = [Demonstration(time, q[i], (position[i], orientation[i])) for i in range(m)]
+        except InputError as exc:
+            raise FileFormatError(path, f"inconsistent aligned-demonstrations arrays: {exc}") from None
+        alignment = AlignmentResult(
+            [{"q": d.q} for d in demos],
+            features,
+            np.split(paths, np.cumsum(lengths)[:-1]),
+            int(meta["reference"]),
+            distances,
+            mean,
+            scale,
+        )
+        return cls(
+            demos,
+            alignment,
+            {k: float(v) for k, v in meta["phases_s"].items()},
+            float(meta["frequency_hz"]),
+            float(meta["amplitude_rad"]),
+            float(meta["ramp_s"]),
+            list(meta["joint_names"]),
+        )
+
+
+ALIGNED_KIND = "aligned_demonstrations"
+_ALIGNED_ARRAYS = (
+    "time",
+    "q",
+    "object_position",
+    "object_orientation",
+    "features",
+    "distances",
+    "mean",
+    "scale",
+    "paths",
+    "path_lengths",
+)
 
 
 def _features(robot: Robot, run: TeacherRun) -> np.ndarray:
