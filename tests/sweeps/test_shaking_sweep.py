@@ -52,6 +52,7 @@ def test_a_shaking_sweep_is_checked_against_its_parameters():
         load_sweep({"scenario": "shaking", "experiment": "reproduce", "parameters": {"lateral_m": [0.1]}})
 
 
+@pytest.mark.slow
 def test_the_nominal_bottle_is_grasped_and_one_out_of_reach_is_not(serial):
     out, records = serial
     near, far = records[0.0]["metrics"], records[0.3]["metrics"]
@@ -69,6 +70,7 @@ def test_the_nominal_bottle_is_grasped_and_one_out_of_reach_is_not(serial):
     }
 
 
+@pytest.mark.slow
 def test_a_cell_equals_the_scenario_run_directly_with_a_learning_of_this_process(serial, tmp_path):
     """The same parameters through the scenario's public API: demonstrations, DTW, models,
     one reproduction; the aligned demonstrations read back from the learned folder are the
@@ -91,6 +93,7 @@ def test_a_cell_equals_the_scenario_run_directly_with_a_learning_of_this_process
     assert _same(direct, records[0.0]["details"])
 
 
+@pytest.mark.slow
 def test_worker_processes_read_the_learned_folder_and_give_the_same_metrics(serial, tmp_path):
     out, records = serial
     shutil.copytree(out / "models", tmp_path / "models")  # the learning only: the cells run again

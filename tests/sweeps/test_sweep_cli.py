@@ -35,7 +35,8 @@ def test_a_malformed_sweep_file_is_one_line_and_exit_1(spec, tmp_path, capsys):
     assert err.count("\n") == 1 and not out.exists()
     assert main(["sweep", "no_such_sweep", "--out", str(out)]) == 1
     assert (
-        "expected an existing sweep file or one of priorities_reach, sweeping_extrapolation" in capsys.readouterr().err
+        "expected an existing sweep file or one of priorities_reach, shaking_bottle, sweeping_extrapolation"
+        in capsys.readouterr().err
     )
 
 

@@ -103,10 +103,6 @@ _ABOUT = {p.name: p for p in PARAMETERS}
 LEARNING = tuple(p.name for p in PARAMETERS if p.learning)
 
 
-def _not_ok(m: Mapping) -> float:
-    return float(sum(n for status, n in m["ticks"].items() if status != "ok"))
-
-
 _METRICS = (
     Metric(
         "grasp_position_error_m",
@@ -156,7 +152,7 @@ _METRICS = (
     Metric(
         "torque_saturated_steps", "", "physics steps with a joint torque at its limit", at("torque_saturated_steps")
     ),
-    Metric("qp_not_ok_ticks", "", "control ticks whose QP status was not ok (ticks)", _not_ok),
+    Metric("qp_not_ok_ticks", "", "control ticks whose QP status was not ok (ticks)", at("qp_not_ok_ticks")),
 )
 METRICS = {name: _METRICS for name in EXPERIMENTS}
 
@@ -229,7 +225,7 @@ def _aligned(path: str, stamp: int) -> learning.AlignedDemonstrations:
 
 def cell_metrics(log: RunLog, pose: BottlePose, aligned: learning.AlignedDemonstrations) -> dict:
     """The scenario's metrics of one run (:func:`.metrics.run_metrics`, less the tick timings)
-    with the carry error and the joint-limit margin of :data:`METRICS`."""
+    with the carry error, the joint-limit margin and the count of ticks not ok of :data:`METRICS`."""
     metrics = {k: v for k, v in run_metrics(log, pose, aligned).items() if k not in _TIMINGS}
     rows = log.arrays()
     start = aligned.phases["shake"]
@@ -242,6 +238,7 @@ def cell_metrics(log: RunLog, pose: BottlePose, aligned: learning.AlignedDemonst
     columns = [names.index(j) for j in log.joints]
     q = rows["q"]
     metrics["joint_margin_min_rad"] = float(np.minimum(q - lower[columns], upper[columns] - q).min())
+    metrics["qp_not_ok_ticks"] = sum(n for status, n in log.statuses.items() if status != "ok")
     return metrics
 
 
