@@ -8,6 +8,8 @@ import shutil
 import numpy as np
 import pytest
 
+from tpgmm_wbc.errors import FileFormatError
+from tpgmm_wbc.learning.storage import read_archive, write_archive
 from tpgmm_wbc.scenarios.shaking import learning
 from tpgmm_wbc.scenarios.shaking import sweep as shaking_sweep
 from tpgmm_wbc.scenarios.shaking.motion import ShakeMotion
@@ -94,13 +96,33 @@ def test_a_cell_equals_the_scenario_run_directly_with_a_learning_of_this_process
 
 
 @pytest.mark.slow
-def test_worker_processes_read_the_learned_folder_and_give_the_same_metrics(serial, tmp_path):
+@pytest.mark.parametrize("executor", ["local", "ray"])
+def test_worker_processes_read_the_learned_folder_and_give_the_same_metrics(serial, tmp_path, executor):
+    """The nominal cell again in one worker process: a local worker reads the learned folder
+    from disk, a Ray worker gets it as bytes (its object store) and unpacks it into a
+    temporary folder of its own."""
+    if executor == "ray":
+        pytest.importorskip("ray")
     out, records = serial
-    shutil.copytree(out / "models", tmp_path / "models")  # the learning only: the cells run again
+    shutil.copytree(out / "models", tmp_path / "models")  # the learning only: the cell runs again
     shutil.copy(out / "sweep.json", tmp_path)
+    spec = SPEC | {"parameters": {"shift_x_m": [0.0]}}  # the same cell (its id is its parameters')
     again = []
-    result = run_sweep(SPEC, out=tmp_path, executor="local", workers=2, progress=False, on_cell=again.append)
-    assert (result.cells, result.ok) == (2, 2)
-    for record in again:
-        first = records[record["parameters"]["shift_x_m"]]
-        assert _same(record["metrics"], first["metrics"]) and _same(record["details"], first["details"])
+    result = run_sweep(spec, out=tmp_path, executor=executor, workers=1, progress=False, on_cell=again.append)
+    assert (result.cells, result.ran, result.ok) == (1, 1, 1)
+    (record,) = again
+    assert record["id"] == records[0.0]["id"]
+    assert _same(record["metrics"], records[0.0]["metrics"]) and _same(record["details"], records[0.0]["details"])
+
+
+@pytest.mark.slow
+def test_an_aligned_file_that_does_not_fit_is_refused(serial, tmp_path):
+    out, _ = serial
+    learned = next((out / "models").iterdir())
+    with pytest.raises(FileFormatError, match="holds a 'tpgmm', expected a 'aligned_demonstrations'"):
+        learning.AlignedDemonstrations.load(learned / "P2.npz")
+    arrays, header = read_archive(learned / shaking_sweep.ALIGNED, learning.ALIGNED_KIND)
+    arrays["path_lengths"] = arrays["path_lengths"][:-1]  # one demonstration's path left out
+    bad = write_archive(tmp_path / "bad.npz", learning.ALIGNED_KIND, arrays, header["metadata"])
+    with pytest.raises(FileFormatError, match="inconsistent aligned-demonstrations arrays"):
+        learning.AlignedDemonstrations.load(bad)

@@ -3,7 +3,9 @@ configuration-space TP-GMMs over the upper body's joints.
 
 * **Alignment** (:func:`align_runs`): DTW (:func:`tpgmm_wbc.learning.alignment.align`) on the
   palms' positions in the bottle frame and the shoulder pitch joints, standardised; every
-  demonstration's joints are warped onto the timeline of the one of median length.
+  demonstration's joints are warped onto the timeline of the one of median length. The
+  result has a file of its own (:meth:`AlignedDemonstrations.save`/``load``: everything,
+  the DTW result included), for the metrics of a run in another process (a sweep's cell).
 * **Models** (:func:`learn_models`), each over ``[t, X_j]`` with K = 10 components:
   ``P2``, the thesis's model (per arm P = 2, here both arms in one model): the bottle frame
   (5.15) of both palms through the upper-body pseudo-inverse (5.19–5.21) and the joint frame

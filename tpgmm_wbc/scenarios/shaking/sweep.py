@@ -50,6 +50,8 @@ MODELS = {"reproduce": "P2", "joint_frame_only": "joint_frame_only", "bottle_fra
 EXPERIMENTS = tuple(MODELS)
 #: The aligned demonstrations' file in the learned folder.
 ALIGNED = "aligned.npz"
+#: s, the shortest reproduction a cell runs (its metrics need samples at 100 Hz).
+MIN_DURATION = 0.1
 #: Keys of the scenario's metrics left out of a cell's details (wall-clock times: not the same twice).
 _TIMINGS = ("tick_median_ms", "tick_with_physics_median_ms")
 
@@ -73,7 +75,8 @@ PARAMETERS = (
         0.0,
         60.0,
         False,
-        f"skill time of the reproduction; 0: the demonstrations' duration plus {EXTRA} s (the scenario's)",
+        f"skill time of the reproduction (0, or at least {MIN_DURATION}); 0: the demonstrations' duration "
+        f"plus {EXTRA} s (the scenario's)",
     ),
     Parameter("n_components", "", learning.N_COMPONENTS, 1, 40, True, "K, the models' components", integer=True),
     Parameter(
@@ -253,6 +256,8 @@ def run_cell(params: Mapping[str, float], model_path: Path, folder: Path, experi
     aligned = _aligned(str(aligned_file.resolve()), aligned_file.stat().st_mtime_ns)
     pose = bottle(params)
     duration = float(params["duration_s"]) or None
+    if duration is not None and duration < MIN_DURATION:  # too few samples for any metric
+        raise InputError("duration_s", f"0 (the scenario's) or at least {MIN_DURATION} s", repr(duration))
     log = reproduce(_scene(), learned / f"{MODELS[experiment]}.npz", pose, duration)
     details = cell_metrics(log, pose, aligned)
     return {"metrics": {m.name: m.read(details) for m in METRICS[experiment]}, "details": details}
