@@ -49,6 +49,8 @@ LAYERS: dict[str, frozenset[str]] = {
     # Sweeps run the scenarios' sweep modules (scenarios.sweepable) many times.
     "sweeps": _BASE
     | {"geometry", "learning", "robots", "control", "skills", "simulation", "runtime", "scenarios", "resources"},
+    # The viewer replays the scenarios' run files (scenarios.run_files) on their robots.
+    "viewer": _BASE | {"geometry", "robots", "scenarios", "resources"},
     "cli": _BASE
     | {
         "geometry",
@@ -60,6 +62,7 @@ LAYERS: dict[str, frozenset[str]] = {
         "runtime",
         "scenarios",
         "sweeps",
+        "viewer",
         "resources",
         "__init__",
     },

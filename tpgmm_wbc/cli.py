@@ -210,6 +210,7 @@ def parser() -> argparse.ArgumentParser:
             "--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error"
         )
     _sweep_parser(commands)
+    _view_parser(commands)
     return top
 
 
@@ -247,6 +248,38 @@ def _sweep_parser(commands) -> None:
     )
     sweep.add_argument("--retry-failed", action="store_true", help="run the cells that failed before again")
     sweep.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error")
+
+
+def _port(text: str) -> int:
+    value = _at_least(1)(text)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"expected a port from 1 to 65535, got {text!r}")
+    return value
+
+
+def _view_parser(commands) -> None:
+    view = commands.add_parser(
+        "view",
+        help='replay a recorded run in the browser (needs the extra: pip install "tpgmm-wbc[viewer]")',
+        description="Serve a recorded run (runs/<experiment>.npz, or a scenario's output folder and --run) on a "
+        "Viser server: the robot replaying its joint states, the attractors and their covariance ellipsoids, the "
+        "hand paths, the task frames, the metrics. Blocks until Ctrl-C. docs/viewer.md.",
+    )
+    view.add_argument("path", metavar="PATH", help="a run file or a scenario's output folder")
+    view.add_argument("--run", default=None, metavar="NAME", help="the folder's run to show (default: the first)")
+    view.add_argument("--port", type=_port, default=8080, help="the server's port (default 8080)")
+    view.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="the address to serve on (default 127.0.0.1, this machine only; e.g. 0.0.0.0 exposes it, with a warning)",
+    )
+    view.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error")
+
+
+def _view(args: argparse.Namespace) -> int:
+    from .viewer.command import view
+
+    return view(args.path, run=args.run, host=args.host, port=args.port)
 
 
 def _one_line(error: BaseException) -> str:
@@ -305,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line on ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     args = parser().parse_args(argv)
     try:
-        return _sweep(args) if args.command == "sweep" else _run(args)
+        return {"sweep": _sweep, "view": _view}.get(args.command, _run)(args)
     except (TpgmmWbcError, OSError) as error:
         if args.debug:
             raise

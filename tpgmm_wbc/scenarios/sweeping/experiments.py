@@ -200,6 +200,7 @@ def perturb(
         {
             "execution": execution,
             "compliance": rp.compliance_of(execution, compliance),
+            "area": recording.metadata["area"],
             "push": {
                 "force_N": list(push.force),
                 "torque_Nm": list(push.torque),

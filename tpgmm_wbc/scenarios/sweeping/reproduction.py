@@ -77,6 +77,8 @@ class RunLog:
                 "left_attractor_orientation",
                 "right_attractor",
                 "right_attractor_orientation",
+                "left_attractor_covariance",
+                "right_attractor_covariance",
                 "left_velocity",
                 "right_velocity",
                 "head",
@@ -238,6 +240,7 @@ def _record(log: RunLog, skill: BimanualSkill, sim, report: TickReport, push: Pu
         command = skill.last[side]
         rows[f"{side}_attractor"].append(command.target.position)
         rows[f"{side}_attractor_orientation"].append(command.target.orientation)
+        rows[f"{side}_attractor_covariance"].append(command.target.position_covariance.copy())
         rows[f"{side}_velocity"].append(command.velocity)
     rows["head"].append(sim.frame_pose(f"{BROOM}_head").position)
     q, _ = sim.robot_state()

@@ -17,7 +17,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from ..run_files import QUATERNION, SAMPLES, TIME, key
-from .scene import BROOM, HAND_FRAMES, ROBOT
+from .scene import AREA, AREA_SIZE, BROOM, HAND_FRAMES, HEAD_HEIGHT, ROBOT
 
 BASE = "base (Talos's fixed base, at the world origin)"
 
@@ -38,6 +38,9 @@ for _side, _frame in HAND_FRAMES.items():
         f"{_side}_attractor_orientation": key(
             (SAMPLES, 4), QUATERNION, BASE, f"{_side} hand's attractor orientation (GMR, normalised)"
         ),
+        f"{_side}_attractor_covariance": key(
+            (SAMPLES, 3, 3), "m^2", BASE, f"{_side} hand's attractor position covariance (GMR)"
+        ),
         f"{_side}_velocity": key(
             (SAMPLES, 3), "m/s", BASE, f"{_side} spring-damper's velocity: the position task's feed-forward command"
         ),
@@ -49,6 +52,25 @@ def _entry(name: str, array: np.ndarray) -> dict:
     if name in KEYS:
         return KEYS[name]
     return key((SAMPLES, *array.shape[1:]), "", "", "a row of RunLog not documented in sweeping.runs.KEYS")
+
+
+def _hand(side: str, frame: str) -> dict[str, str]:
+    """A hand's frame and the keys of its recorded rows (the viewer's layers)."""
+    return {
+        "frame": frame,
+        "position": f"{side}_position",
+        "orientation": f"{side}_orientation",
+        "attractor": f"{side}_attractor",
+        "covariance": f"{side}_attractor_covariance",
+    }
+
+
+def _scene(metrics: Mapping) -> dict:
+    """The scene elements beyond the robot: the broom (pivot and holding frames, head key)
+    and the sweep area (its pose when the experiment reports it; its size), m and rad."""
+    area = {"name": AREA, "size": list(AREA_SIZE), **(dict(metrics["area"]) if "area" in metrics else {})}
+    broom = {"name": BROOM, "pivot": HAND_FRAMES["right"], "held_by": HAND_FRAMES["left"], "head": "head"}
+    return {"broom": {**broom, "head_height": HEAD_HEIGHT}, "area": area}
 
 
 def experiment_runs(
@@ -81,6 +103,10 @@ def experiment_runs(
             "base": "fixed",
             "dt_s": dt,
             "model": name.removesuffix("_unpushed"),
+            # what a viewer needs to rebuild the run (tpgmm-wbc view, docs/viewer.md)
+            "skill_model": f"model_{name.removesuffix('_unpushed')}.npz",
+            "hands": {side: _hand(side, frame) for side, frame in HAND_FRAMES.items()},
+            "scene": _scene(metrics),
             # how the robot executed the skill (reproduction.EXECUTIONS)
             "execution": metrics.get("execution", "tracking"),
             "push": dict(metrics["push"]) if pushed else None,

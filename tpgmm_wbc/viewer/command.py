@@ -1,0 +1,46 @@
+"""``tpgmm-wbc view PATH [--run NAME] [--port P] [--host H]``: serve a run's replay until Ctrl-C."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+
+from .scene import robot_of
+from .source import open_run
+
+EXPOSED_WARNING = (
+    "tpgmm-wbc view: warning: serving on {host}:{port}, reachable from other machines; the viewer has no authentication"
+)
+
+
+def view(path: str, run: str | None = None, host: str = "127.0.0.1", port: int = 8080) -> int:
+    """Load the run, start the viewer, block until SIGINT (Ctrl-C) or SIGTERM; returns 0.
+
+    Raises:
+        the typed errors of :func:`.source.open_run`, :func:`.scene.robot_of`,
+        :class:`.replay.Replay` (no joint states), :class:`.errors.PortInUseError` and
+        :class:`.errors.MissingExtraError` (checked first, before anything is loaded).
+    """
+    from .server import ViewerApp, require_extra
+
+    require_extra()
+    source = open_run(path, run)
+    app = ViewerApp(source, robot_of(source), host=host, port=port)
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        print(EXPOSED_WARNING.format(host=host, port=port), file=sys.stderr)
+    others = f"; other runs: {', '.join(source.others)} (--run NAME)" if source.others else ""
+    print(f"viewing {source.path} ({len(app.replay)} frames, {app.replay.duration:.3g} s){others}")
+    print(f"open http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/ (Ctrl-C to stop)", flush=True)
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        app.serve(stop)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    print("tpgmm-wbc view: stopped", file=sys.stderr)
+    return 0
+
+
+__all__ = ["view"]
