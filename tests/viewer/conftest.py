@@ -8,7 +8,13 @@ from tpgmm_wbc.scenarios import talos_standing
 
 #: Whether the optional extra (viser, mjviser) is installed.
 HAS_VIEWER = all(importlib.util.find_spec(m) is not None for m in ("viser", "mjviser"))
-needs_viewer = pytest.mark.skipif(not HAS_VIEWER, reason='the viewer extra is not installed (pip install ".[viewer]")')
+
+
+@pytest.fixture
+def viewer_extra():
+    """Skip a test that needs the optional extra where it is not installed."""
+    if not HAS_VIEWER:
+        pytest.skip('the viewer extra (viser, mjviser) is not installed: pip install ".[viewer]"')
 
 
 @pytest.fixture(scope="session")

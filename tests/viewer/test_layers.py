@@ -1,0 +1,52 @@
+"""The layers' geometry: covariance ellipsoids, path segments, the metrics panel's lines."""
+
+import numpy as np
+import pytest
+
+from tpgmm_wbc.errors import InputError
+from tpgmm_wbc.geometry import quaternion as quat
+from tpgmm_wbc.viewer.layers import ellipsoid, segments
+from tpgmm_wbc.viewer.server import metrics_lines
+
+
+def test_the_ellipsoid_of_a_covariance_is_its_n_std_level_set():
+    rng = np.random.default_rng(3)
+    rotation = quat.to_matrix(quat.normalize(rng.normal(size=4)))
+    stds = np.array([0.004, 0.01, 0.02])  # m
+    sigma = rotation @ np.diag(stds**2) @ rotation.T
+    axes, wxyz = ellipsoid(sigma, n_std=2.0)
+    assert np.allclose(np.sort(axes), 2.0 * stds, rtol=1e-9)
+    # points of the unit sphere, scaled by the axes and turned by wxyz, lie on x^T Sigma^-1 x = 4
+    sphere = rng.normal(size=(50, 3))
+    sphere /= np.linalg.norm(sphere, axis=1, keepdims=True)
+    points = (quat.to_matrix(wxyz) @ (axes * sphere).T).T
+    levels = np.einsum("ni,ij,nj->n", points, np.linalg.inv(sigma), points)
+    assert np.allclose(levels, 4.0, rtol=1e-9)
+
+
+def test_a_degenerate_covariance_gives_a_flat_ellipsoid_and_a_bad_one_is_refused():
+    axes, _ = ellipsoid(np.diag([1e-4, 0.0, 4e-4]), n_std=1.0)
+    assert np.allclose(np.sort(axes), [0.0, 0.01, 0.02])
+    with pytest.raises(InputError, match="covariance"):
+        ellipsoid(np.array([[1.0, 2.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))
+    with pytest.raises(InputError, match="eigenvalues >= 0"):
+        ellipsoid(-np.eye(3))
+
+
+def test_segments_subsample_a_path_and_keep_its_ends():
+    path = np.cumsum(np.ones((1001, 3)), axis=0)
+    lines = segments(path, max_segments=300)
+    assert lines.shape[1:] == (2, 3) and len(lines) <= 300
+    assert np.array_equal(lines[0, 0], path[0]) and np.array_equal(lines[-1, 1], path[-1])
+    assert np.array_equal(lines[1:, 0], lines[:-1, 1])  # a connected polyline
+
+
+def test_the_metrics_panel_shows_the_experiments_section():
+    metrics = {
+        "scenario": "sweeping",
+        "perturb": {"P1": {"recovery_time_s": 0.123456}, "push": {"force_N": [0, 30.0, 0]}},
+        "reproduce": {"rmse_m": 0.01},
+    }
+    lines = metrics_lines(metrics, "perturb_P1")
+    assert lines == ["perturb.P1.recovery_time_s: 0.1235", "perturb.push.force_N: [0, 30, 0]"]
+    assert metrics_lines(metrics, "standing") == ["scenario: sweeping"]
