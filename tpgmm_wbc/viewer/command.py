@@ -15,7 +15,8 @@ EXPOSED_WARNING = (
 
 
 def view(path: str, run: str | None = None, host: str = "127.0.0.1", port: int = 8080) -> int:
-    """Load the run, start the viewer, block until SIGINT (Ctrl-C) or SIGTERM; returns 0.
+    """Load the run, start the viewer, block until SIGINT (Ctrl-C) or SIGTERM; returns 0
+    (130 when interrupted while loading).
 
     Raises:
         the typed errors of :func:`.source.open_run`, :func:`.scene.robot_of`,
@@ -26,7 +27,11 @@ def view(path: str, run: str | None = None, host: str = "127.0.0.1", port: int =
 
     require_extra()
     source = open_run(path, run)
-    app = ViewerApp(source, robot_of(source), host=host, port=port)
+    try:
+        app = ViewerApp(source, robot_of(source), host=host, port=port)
+    except KeyboardInterrupt:  # Ctrl-C while loading: the server (if started) is stopped
+        print("tpgmm-wbc view: interrupted while loading", file=sys.stderr)
+        return 130
     if host not in ("127.0.0.1", "localhost", "::1"):
         print(EXPOSED_WARNING.format(host=host, port=port), file=sys.stderr)
     others = f"; other runs: {', '.join(source.others)} (--run NAME)" if source.others else ""

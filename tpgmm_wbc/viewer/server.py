@@ -105,14 +105,18 @@ class ViewerApp:
             raise PortInUseError(host, port, "taken while starting")
         self.port = port
         self._lock = threading.RLock()
-        self.scene = mjviser.ViserMujocoScene(self.server, robot.mj_model, num_envs=1)
-        self.scene.camera_tracking_enabled = False  # the layers are drawn in world coordinates
-        self.layers = self._layers()
-        self.playing = True
-        self.t = float(self.replay.time[0])
-        self._gui()
-        self._camera()
-        self.render(0)
+        try:
+            self.scene = mjviser.ViserMujocoScene(self.server, robot.mj_model, num_envs=1)
+            self.scene.camera_tracking_enabled = False  # the layers are drawn in world coordinates
+            self.layers = self._layers()
+            self.playing = True
+            self.t = float(self.replay.time[0])
+            self._gui()
+            self._camera()
+            self.render(0)
+        except BaseException:  # an error or Ctrl-C while building: no server left behind
+            self.server.stop()
+            raise
 
     # -- building -------------------------------------------------------------------------
 
