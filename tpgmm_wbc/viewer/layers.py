@@ -28,6 +28,7 @@ MAX_SEGMENTS = 2000  # a path's segments drawn (the run is subsampled beyond)
 COLORS = {"left": (40, 110, 230), "right": (230, 60, 50)}
 COMMANDED = (250, 170, 20)
 ATTRACTOR_RADIUS = 0.008  # m
+MIN_AXIS = 1e-5  # m: a flat ellipsoid keeps a drawable thickness
 
 
 def ellipsoid(covariance: np.ndarray, n_std: float = N_STD) -> tuple[np.ndarray, np.ndarray]:
@@ -99,8 +100,16 @@ class AttractorLayer(Layer):
         )
         self.ellipsoid = None
         if self.covariance is not None:
-            self.ellipsoid = scene.add_icosphere(
-                f"/layers/{self.key}/ellipsoid", radius=1.0, color=color, opacity=0.35, cast_shadow=False
+            axes, wxyz = ellipsoid(self.covariance[0], n_std)
+            self.ellipsoid = scene.add_icosphere(  # a unit sphere, scaled (created at frame 0's size)
+                f"/layers/{self.key}/ellipsoid",
+                radius=1.0,
+                color=color,
+                opacity=0.35,
+                cast_shadow=False,
+                scale=tuple(np.maximum(axes, MIN_AXIS)),
+                wxyz=wxyz,
+                position=self.attractor[0],
             )
 
     def update(self, i: int) -> None:
@@ -109,7 +118,7 @@ class AttractorLayer(Layer):
             axes, wxyz = ellipsoid(self.covariance[i], self.n_std)
             self.ellipsoid.position = self.attractor[i]
             self.ellipsoid.wxyz = wxyz
-            self.ellipsoid.scale = tuple(np.maximum(axes, 1e-5))
+            self.ellipsoid.scale = tuple(np.maximum(axes, MIN_AXIS))
 
 
 class PathLayer(Layer):
