@@ -7,6 +7,7 @@
 * :class:`PathLayer`: a hand's executed path and its commanded one (the attractor's), the
   whole run as line segments;
 * :class:`FrameLayer`: a task frame recorded in the metadata (the sweep area, its outline);
+* :class:`ObjectLayer`: a recorded object's moving frame (the shaking scenario's bottle);
 * :class:`BroomLayer`: the broom's handle from the pivot hand to the recorded head.
 
 A layer gets the Viser server's ``scene`` API (no import of Viser here) and the run's
@@ -26,8 +27,8 @@ from .scene import Hand
 N_STD = 2.0  # the ellipsoids' half-axes, in standard deviations
 MAX_SEGMENTS = 2000  # a path's segments drawn (the run is subsampled beyond)
 COLORS = {"left": (40, 110, 230), "right": (230, 60, 50)}
-COMMANDED = (250, 170, 20)
-ATTRACTOR_RADIUS = 0.008  # m
+COMMANDED = (220, 30, 200)  # magenta: Talos's grippers are orange
+ATTRACTOR_RADIUS = 0.003  # m (smaller than the ellipsoids, about a centimetre)
 MIN_AXIS = 1e-5  # m: a flat ellipsoid keeps a drawable thickness
 
 
@@ -125,7 +126,8 @@ class PathLayer(Layer):
     """A hand's executed path (its colour) and commanded path (orange), the whole run."""
 
     def __init__(self, scene, hand: Hand, arrays: Mapping[str, np.ndarray]):
-        super().__init__(scene, f"{hand.side}_paths", f"{hand.side} paths (executed, commanded)")
+        label = f"{hand.side} path" + (" (executed, commanded)" if hand.attractor else " (executed)")
+        super().__init__(scene, f"{hand.side}_paths", label)
         color = COLORS.get(hand.side, (120, 120, 120))
         scene.add_line_segments(f"/layers/{self.key}/executed", segments(arrays[hand.position]), color, thickness=0.003)
         if hand.attractor is not None:
@@ -151,6 +153,24 @@ class FrameLayer(Layer):
         self.frame = frame
 
 
+class ObjectLayer(Layer):
+    """A recorded object's moving frame: position (T, 3) m and orientation (T, 4) wxyz, world."""
+
+    def __init__(self, scene, name: str, position: np.ndarray, orientation: np.ndarray):
+        super().__init__(scene, name, f"{name} (frame)")
+        self.position, self.orientation = np.asarray(position, float), np.asarray(orientation, float)
+        self.frame = scene.add_frame(
+            f"/layers/{name}/frame",
+            position=self.position[0],
+            wxyz=self.orientation[0],
+            axes_length=0.1,
+            axes_radius=0.004,
+        )
+
+    def update(self, i: int) -> None:
+        self.frame.position, self.frame.wxyz = self.position[i], self.orientation[i]
+
+
 class BroomLayer(Layer):
     """The broom's handle: a segment from the pivot hand (T, 3) to the broom head (T, 3), m."""
 
@@ -174,6 +194,7 @@ __all__ = [
     "FrameLayer",
     "Layer",
     "N_STD",
+    "ObjectLayer",
     "PathLayer",
     "ellipsoid",
     "segments",

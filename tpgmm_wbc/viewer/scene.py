@@ -49,6 +49,7 @@ def _sides(position: str, attractor: str | None, frames: tuple[str, str] = ("lef
 #: scenario -> its hands, for run files without a ``hands`` entry (``docs/runs.md``).
 KNOWN_HANDS: dict[str, dict[str, dict]] = {
     "sweeping": _sides("{}_position", "{}_attractor"),
+    "shaking": _sides("{}_position", None),
     "talos_standing": _sides("{}_hand_position", "{}_hand_target"),
     "robustness": _sides("{}_hand_position", "{}_hand_target_position"),
 }
@@ -67,6 +68,18 @@ def hands_of(source: RunSource) -> tuple[Hand, ...]:
         keys = {k: entry.get(k) if entry.get(k) in arrays else None for k in ("attractor", "covariance")}
         out.append(Hand(str(side), str(entry["frame"]), str(entry["position"]), **keys))
     return tuple(out)
+
+
+#: scenario -> the objects whose pose it records: (name, position key (T, 3) m, orientation key (T, 4) wxyz).
+KNOWN_OBJECTS: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "shaking": (("bottle", "bottle_position", "bottle_orientation"),),
+}
+
+
+def objects_of(source: RunSource) -> tuple[tuple[str, str, str], ...]:
+    """The recorded objects of a run whose rows it holds (:data:`KNOWN_OBJECTS`)."""
+    known = KNOWN_OBJECTS.get(str(source.metadata.get("scenario")), ())
+    return tuple(o for o in known if o[1] in source.arrays and o[2] in source.arrays)
 
 
 def robot_of(source: RunSource) -> Robot:
@@ -100,4 +113,4 @@ def area_frame(metadata: Mapping) -> tuple[np.ndarray, np.ndarray, tuple[float, 
     return np.array([x, y, 0.0]), np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]), size
 
 
-__all__ = ["KNOWN_HANDS", "Hand", "area_frame", "hands_of", "robot_of"]
+__all__ = ["KNOWN_HANDS", "KNOWN_OBJECTS", "Hand", "area_frame", "hands_of", "objects_of", "robot_of"]

@@ -20,9 +20,9 @@ import numpy as np
 
 from ..robots import Robot
 from .errors import MissingExtraError, PortInUseError
-from .layers import AttractorLayer, BroomLayer, FrameLayer, Layer, PathLayer
+from .layers import N_STD, AttractorLayer, BroomLayer, FrameLayer, Layer, ObjectLayer, PathLayer
 from .replay import Replay
-from .scene import area_frame, hands_of
+from .scene import area_frame, hands_of, objects_of
 from .source import RunSource
 
 LOCAL = "127.0.0.1"
@@ -132,6 +132,8 @@ class ViewerApp:
         area = area_frame(metadata)
         if area is not None:
             layers.append(FrameLayer(scene, "area", "sweep area (frame)", area[0], area[1], area[2]))
+        for name, position, orientation in objects_of(self.source):
+            layers.append(ObjectLayer(scene, name, arrays[position], arrays[orientation]))
         broom = metadata.get("scene", {}).get("broom") if isinstance(metadata.get("scene"), Mapping) else None
         pivot = next((h for h in hands if broom and h.frame == broom.get("pivot")), None)
         if broom and pivot is not None and broom.get("head") in arrays:
@@ -156,9 +158,15 @@ class ViewerApp:
             self.play_button.on_click(lambda _: self.toggle())
             self.slider.on_update(lambda _: self._scrubbed())
         with gui.add_folder("Layers"):
+            robot = gui.add_checkbox("robot", initial_value=True)
+            robot.on_update(lambda event: self.show_robot(event.target.value))
             for layer in self.layers:
                 box = gui.add_checkbox(layer.label, initial_value=True)
                 box.on_update(lambda event, layer=layer: setattr(layer, "visible", event.target.value))
+            if any(isinstance(layer, AttractorLayer) and layer.ellipsoid is not None for layer in self.layers):
+                # about a centimetre at 2 std: inside the hand's mesh; larger to see its shape
+                size = gui.add_slider("ellipsoid (std)", min=1.0, max=10.0, step=0.5, initial_value=N_STD)
+                size.on_update(lambda _: self._ellipsoid_size(float(size.value)))
         lines = metrics_lines(self.source.metrics, str(meta.get("experiment", self.source.name)))
         if lines:
             with gui.add_folder("Metrics", expand_by_default=False):
@@ -186,6 +194,23 @@ class ViewerApp:
             if abs(float(self.slider.value) - self.t) < 0.5 * self.slider.step:
                 return  # the playback's own update (step), already rendered
             self.t = float(self.slider.value)
+            self.render(self.replay.index_at(self.t))
+
+    def show_robot(self, visible: bool) -> None:
+        """Show or hide the robot's meshes (the ellipsoids, about a centimetre across at 2 std,
+        sit inside the hands); mjviser rebuilds its handles with the geom groups switched."""
+        with self._lock:
+            groups = self.scene.geom_groups_visible
+            self._shown_groups = getattr(self, "_shown_groups", list(groups))
+            groups[:] = self._shown_groups if visible else [False] * len(groups)
+            self.scene.rebuild_visual_handles()
+            self.render(self.replay.index_at(self.t))
+
+    def _ellipsoid_size(self, n_std: float) -> None:
+        with self._lock:
+            for layer in self.layers:
+                if isinstance(layer, AttractorLayer):
+                    layer.n_std = n_std
             self.render(self.replay.index_at(self.t))
 
     def render(self, i: int) -> None:
