@@ -77,3 +77,27 @@ def test_a_port_out_of_range_is_refused_by_the_parser(capsys):
     with pytest.raises(SystemExit) as exit:
         main(["view", "x.npz", "--port", "70000"])
     assert exit.value.code == 2 and "1 to 65535" in capsys.readouterr().err
+
+
+def test_view_help_imports_neither_the_viewer_nor_physics():
+    import json
+    import os
+    import subprocess
+    from pathlib import Path
+
+    code = (
+        "import json, sys\n"
+        "from tpgmm_wbc.cli import main\n"
+        "try:\n"
+        "    main(['view', '--help'])\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print(json.dumps(sorted(sys.modules)))\n"
+    )
+    source = str(Path(__file__).resolve().parents[2])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, (source, os.environ.get("PYTHONPATH"))))}
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert "--run NAME" in result.stdout and "--host HOST" in result.stdout
+    modules = json.loads(result.stdout.splitlines()[-1])
+    heavy = {"viser", "mjviser", "mujoco", "pinocchio", "numpy"}
+    assert [m for m in modules if m.split(".")[0] in heavy or m.startswith("tpgmm_wbc.viewer")] == []
