@@ -7,6 +7,7 @@
 * :class:`PathLayer`: a hand's executed path and its commanded one (the attractor's), the
   whole run as line segments;
 * :class:`FrameLayer`: a task frame recorded in the metadata (the sweep area, its outline);
+* :class:`TargetsLayer`: fixed targets recorded in the metadata (the priorities' hand targets);
 * :class:`ObjectLayer`: a recorded object's moving frame (the shaking scenario's bottle);
 * :class:`BroomLayer`: the broom's handle from the pivot hand to the recorded head.
 
@@ -153,6 +154,22 @@ class FrameLayer(Layer):
         self.frame = frame
 
 
+class TargetsLayer(Layer):
+    """Fixed targets ``{name: position (3,) m, world}`` (the priorities runs' hand targets),
+    small spheres in the hands' colours."""
+
+    def __init__(self, scene, targets: Mapping[str, Sequence[float]]):
+        super().__init__(scene, "targets", "targets")
+        for name, position in targets.items():
+            scene.add_icosphere(
+                f"/layers/targets/{name}",
+                radius=0.02,
+                color=COLORS.get(name, COMMANDED),
+                opacity=0.6,
+                position=position,
+            )
+
+
 class ObjectLayer(Layer):
     """A recorded object's moving frame: position (T, 3) m and orientation (T, 4) wxyz, world."""
 
@@ -196,6 +213,7 @@ __all__ = [
     "N_STD",
     "ObjectLayer",
     "PathLayer",
+    "TargetsLayer",
     "ellipsoid",
     "segments",
 ]

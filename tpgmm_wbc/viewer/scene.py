@@ -100,6 +100,19 @@ def robot_of(source: RunSource) -> Robot:
     return load_robot(robot, base=base if isinstance(base, str) else None)
 
 
+def fixed_targets(metadata: Mapping) -> dict[str, np.ndarray]:
+    """The metadata's fixed ``targets`` ``{name: (3,) m, world}`` (the priorities runs'), or ``{}``."""
+    targets = metadata.get("targets")
+    if not isinstance(targets, Mapping):
+        return {}
+    out = {}
+    for name, value in targets.items():
+        point = np.asarray(value, dtype=float) if isinstance(value, list) else None
+        if point is not None and point.shape == (3,) and np.isfinite(point).all():
+            out[str(name)] = point
+    return out
+
+
 def area_frame(metadata: Mapping) -> tuple[np.ndarray, np.ndarray, tuple[float, float]] | None:
     """The sweep area's frame, ``(position (3,) m, quaternion (4,) wxyz, size (2,) m)`` on the
     floor, from ``metadata['scene']['area']`` or ``metadata['area']`` (center (x, y), yaw rad)."""
@@ -113,4 +126,4 @@ def area_frame(metadata: Mapping) -> tuple[np.ndarray, np.ndarray, tuple[float, 
     return np.array([x, y, 0.0]), np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]), size
 
 
-__all__ = ["KNOWN_HANDS", "KNOWN_OBJECTS", "Hand", "area_frame", "hands_of", "objects_of", "robot_of"]
+__all__ = ["KNOWN_HANDS", "KNOWN_OBJECTS", "Hand", "area_frame", "fixed_targets", "hands_of", "objects_of", "robot_of"]

@@ -20,9 +20,9 @@ import numpy as np
 
 from ..robots import Robot
 from .errors import MissingExtraError, PortInUseError
-from .layers import N_STD, AttractorLayer, BroomLayer, FrameLayer, Layer, ObjectLayer, PathLayer
+from .layers import N_STD, AttractorLayer, BroomLayer, FrameLayer, Layer, ObjectLayer, PathLayer, TargetsLayer
 from .replay import Replay
-from .scene import area_frame, hands_of, objects_of
+from .scene import area_frame, fixed_targets, hands_of, objects_of
 from .source import RunSource
 
 LOCAL = "127.0.0.1"
@@ -132,6 +132,9 @@ class ViewerApp:
         area = area_frame(metadata)
         if area is not None:
             layers.append(FrameLayer(scene, "area", "sweep area (frame)", area[0], area[1], area[2]))
+        targets = fixed_targets(metadata)
+        if targets:
+            layers.append(TargetsLayer(scene, targets))
         for name, position, orientation in objects_of(self.source):
             layers.append(ObjectLayer(scene, name, arrays[position], arrays[orientation]))
         broom = metadata.get("scene", {}).get("broom") if isinstance(metadata.get("scene"), Mapping) else None
