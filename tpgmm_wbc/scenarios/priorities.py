@@ -43,7 +43,7 @@ from ..skills.priorities import PriorityData, PriorityModel, PrioritySkill, lear
 from .outputs import RunOutputs, json_value
 from .plotting import pyplot, save
 from .progress import Progress
-from .run_files import SAMPLES, TIME, key, write_runs
+from .run_files import QUATERNION, SAMPLES, TIME, key, write_runs
 
 #: The experiments of ``all``; ``ablation`` runs only when named.
 ALL = ("demonstrate", "reproduce", "transfer", "switch")
@@ -92,6 +92,10 @@ RUN_KEYS = {
         for what, shape, unit in (("position", (3,), "m"), ("error", (), "m"))
     },
     "joint_speed": key((SAMPLES,), "rad/s", "joints", "largest measured joint speed"),
+    # the robot's state, for a replay (tpgmm-wbc view, docs/viewer.md)
+    "q": key((SAMPLES, "n"), "rad", "", "measured joint positions (the robot's joint order)"),
+    "base_position": key((SAMPLES, 3), "m", "world", "the base's position (fixed: where it is mounted)"),
+    "base_orientation": key((SAMPLES, 4), QUATERNION, "world", "the base's orientation"),
     "base_height": key((SAMPLES,), "m", "world", "floating base height (0 on a fixed base)"),
     "foot_drift": key((SAMPLES,), "m", "world", "the feet's largest distance from their start"),
     "log_det": key((SAMPLES, 2), "", "candidates", "log det of each candidate's covariance (left first, right first)"),
@@ -285,6 +289,10 @@ def reproduce(
             rows[f"{side}_error"].append(float(np.linalg.norm(position - targets[side])))
         q, v = sim.robot_state()
         rows["joint_speed"].append(float(np.abs(v[offset:]).max()))
+        base_q = stack.robot.joint_map.n_base_q
+        rows["q"].append(q[base_q:])
+        rows["base_position"].append(q[:3] if floating else stack.robot.base_pose[:3])
+        rows["base_orientation"].append(q[3:7] if floating else stack.robot.base_pose[3:])
         rows["base_height"].append(float(q[2]) if floating else 0.0)
         rows["foot_drift"].append(
             max((np.linalg.norm(sim.frame_pose(f).position - p) for f, p in feet.items()), default=0.0)
@@ -300,6 +308,7 @@ def reproduce(
     out["targets"] = targets
     out["waist_joints"] = [stack.robot.joint_names[i - offset] for i in waist]
     out["fell"] = fell
+    out["robot"], out["base"] = robot, base
     return out
 
 
@@ -421,6 +430,10 @@ def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...]) -> dict:
                     "keys": RUN_KEYS,
                     "targets": {s: v.tolist() for s, v in run["targets"].items()},
                     "waist_joints": run["waist_joints"],
+                    # what a replay needs (tpgmm-wbc view, docs/viewer.md)
+                    "robot": run["robot"],
+                    "base": run["base"],
+                    "hands": {side: {"frame": frame, "position": f"{side}_position"} for side, frame in HANDS.items()},
                 },
             )
             for name, run in runs.items()
