@@ -108,6 +108,7 @@ class ViewerApp:
         try:
             self.scene = mjviser.ViserMujocoScene(self.server, robot.mj_model, num_envs=1)
             self.scene.camera_tracking_enabled = False  # the layers are drawn in world coordinates
+            self._shown_groups = list(self.scene.geom_groups_visible)
             self.layers = self._layers()
             self.playing = True
             self.t = float(self.replay.time[0])
@@ -176,7 +177,7 @@ class ViewerApp:
                 gui.add_markdown("\n".join(f"- `{line}`" for line in lines))
 
     def _camera(self) -> None:
-        """Look at the hands' mean position from the front left, 2.5 m away."""
+        """Look at the robot's bodies' mean position (frame 0) from its front left, about 2.4 m away."""
         data = self.replay.update(0)
         ids = [i for i in self.robot.mj_body_ids if i > 0]
         center = data.xpos[ids].mean(axis=0) if ids else np.zeros(3)
@@ -204,7 +205,6 @@ class ViewerApp:
         sit inside the hands); mjviser rebuilds its handles with the geom groups switched."""
         with self._lock:
             groups = self.scene.geom_groups_visible
-            self._shown_groups = getattr(self, "_shown_groups", list(groups))
             groups[:] = self._shown_groups if visible else [False] * len(groups)
             self.scene.rebuild_visual_handles()
             self.render(self.replay.index_at(self.t))

@@ -1,0 +1,45 @@
+"""The viewer's server in this process (no browser): its layers, the playback clock, the
+layers following the frames."""
+
+import numpy as np
+import pytest
+
+from tpgmm_wbc.viewer.scene import robot_of
+from tpgmm_wbc.viewer.source import open_run
+
+
+@pytest.fixture
+def app(standing_folder, free_port, viewer_extra):
+    from tpgmm_wbc.viewer.server import ViewerApp
+
+    source = open_run(standing_folder)
+    app = ViewerApp(source, robot_of(source), port=free_port)
+    yield app
+    app.server.stop()
+
+
+def test_the_layers_of_a_standing_run(app):
+    assert [layer.key for layer in app.layers] == ["left_attractor", "right_attractor", "left_paths", "right_paths"]
+    assert all(layer.ellipsoid is None for layer in app.layers[:2])  # talos_standing records no covariance
+
+
+def test_the_playback_clock_advances_loops_and_pauses(app):
+    t0, t1 = float(app.replay.time[0]), float(app.replay.time[-1])
+    app.step(0.25 * (t1 - t0))
+    assert app.t == pytest.approx(t0 + 0.25 * (t1 - t0))
+    assert app.replay.index == app.replay.index_at(app.t)
+    app.step(t1 - t0)  # past the end: around again
+    assert app.t == pytest.approx(t0 + 0.25 * (t1 - t0), abs=1e-9)
+    app.toggle()
+    before = app.t
+    app.step(0.1)
+    assert not app.playing and app.t == before
+
+
+def test_a_rendered_frame_moves_the_attractors_to_the_recorded_targets(app):
+    i = len(app.replay) - 1
+    app.render(i)
+    targets = app.source.arrays["right_hand_target"]
+    assert np.allclose(app.layers[1].sphere.position, targets[i]) and not np.allclose(targets[i], targets[0])
+    app.layers[1].visible = False
+    assert not app.layers[1].root.visible
