@@ -43,3 +43,11 @@ def test_a_rendered_frame_moves_the_attractors_to_the_recorded_targets(app):
     assert np.allclose(app.layers[1].sphere.position, targets[i]) and not np.allclose(targets[i], targets[0])
     app.layers[1].visible = False
     assert not app.layers[1].root.visible
+
+
+def test_the_plot_shows_the_chosen_quantity(app):
+    app.show_plot("com")
+    data = app.plot.data
+    assert len(data) == 4 and np.allclose(data[3], app.source.arrays["com"][:, 2])
+    app.show_plot("left_hand_position")
+    assert np.allclose(app.plot.data[1], app.source.arrays["left_hand_position"][:, 0])

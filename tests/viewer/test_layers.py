@@ -50,3 +50,17 @@ def test_the_metrics_panel_shows_the_experiments_section():
     lines = metrics_lines(metrics, "perturb_P1")
     assert lines == ["perturb.P1.recovery_time_s: 0.1235", "perturb.push.force_N: [0, 30, 0]"]
     assert metrics_lines(metrics, "standing") == ["scenario: sweeping"]
+
+
+def test_plots_take_the_runs_small_arrays_subsampled_with_the_ends_kept():
+    from tpgmm_wbc.viewer.plots import plot_data, plottable
+
+    t = np.linspace(0.0, 1.0, 2501)
+    arrays = {"time": t, "q": np.zeros((2501, 32)), "error": t**2, "hand": np.c_[t, 2 * t, 3 * t]}
+    assert plottable(arrays) == ["error", "hand"]  # not time, not the 32 joints
+    data, labels = plot_data(arrays, "hand", max_points=1000)
+    assert labels == ("hand[0]", "hand[1]", "hand[2]") and len(data) == 4
+    assert len(data[0]) <= 1001 and data[0][0] == 0.0 and data[0][-1] == 1.0
+    assert np.allclose(data[2], 2 * data[0]) and np.all(np.diff(data[0]) > 0)
+    with pytest.raises(InputError, match="plot: expected one of error, hand"):
+        plot_data(arrays, "q")

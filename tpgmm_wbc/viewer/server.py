@@ -1,9 +1,10 @@
-"""The Viser server of a replayed run: the robot (mjviser), the layers, playback and metrics.
+"""The Viser server of a replayed run: the robot (mjviser), the layers, playback, plots, metrics.
 
 :class:`ViewerApp` draws the run's robot with :class:`mjviser.ViserMujocoScene` (its bodies
 posed from :class:`.replay.Replay`), adds the :mod:`.layers` with one checkbox each, a
-playback panel (play / pause, a time slider to scrub, a speed choice) and a panel of the
-run's metrics; :meth:`ViewerApp.serve` advances the time while playing until interrupted.
+playback panel (play / pause, a time slider to scrub, a speed choice), a time plot of a
+chosen quantity (:mod:`.plots`) and a panel of the run's metrics; :meth:`ViewerApp.serve`
+advances the time while playing until interrupted.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 from ..robots import Robot
 from .errors import MissingExtraError, PortInUseError
 from .layers import N_STD, AttractorLayer, BroomLayer, FrameLayer, Layer, ObjectLayer, PathLayer, TargetsLayer
+from .plots import STROKES, plot_data, plottable
 from .replay import Replay
 from .scene import area_frame, fixed_targets, hands_of, objects_of
 from .source import RunSource
@@ -171,10 +173,36 @@ class ViewerApp:
                 # about a centimetre at 2 std: inside the hand's mesh; larger to see its shape
                 size = gui.add_slider("ellipsoid (std)", min=1.0, max=10.0, step=0.5, initial_value=N_STD)
                 size.on_update(lambda _: self._ellipsoid_size(float(size.value)))
+        self._plot_gui()
         lines = metrics_lines(self.source.metrics, str(meta.get("experiment", self.source.name)))
         if lines:
             with gui.add_folder("Metrics", expand_by_default=False):
                 gui.add_markdown("\n".join(f"- `{line}`" for line in lines))
+
+    def _plot_gui(self) -> None:
+        """A time plot of a chosen quantity of the run (:mod:`.plots`)."""
+        gui, arrays = self.server.gui, self.source.arrays
+        keys = plottable(arrays)
+        if not keys:
+            return
+        self.plot_folder = gui.add_folder("Plot", expand_by_default=False)
+        with self.plot_folder:
+            choice = gui.add_dropdown("quantity", tuple(keys), initial_value=keys[0])
+        self.plot = None
+        self.show_plot(keys[0])
+        choice.on_update(lambda _: self.show_plot(str(choice.value)))
+
+    def show_plot(self, name: str) -> None:
+        """Plot ``name``'s columns over the run's time (replacing the plot shown)."""
+        data, labels = plot_data(self.source.arrays, name)
+        series = ({"label": "t (s)"},) + tuple(
+            {"label": label, "stroke": STROKES[j % len(STROKES)], "width": 1.5} for j, label in enumerate(labels)
+        )
+        with self._lock:
+            if self.plot is not None:
+                self.plot.remove()
+            with self.plot_folder:
+                self.plot = self.server.gui.add_uplot(data, series, aspect=1.5)
 
     def _camera(self) -> None:
         """Look at the robot's bodies' mean position (frame 0) from its front left, about 2.4 m away."""

@@ -1,0 +1,53 @@
+"""Time plots of a run's quantities: which arrays can be plotted and their columns over time.
+
+A key can be plotted when its array is (T,) or (T, k) with k <= :data:`MAX_COLUMNS` (a
+position, a quaternion, an error, a speed...); ``time`` is the x axis. The plot holds at most
+:data:`MAX_POINTS` samples (every m-th, the last kept), so that a 4000-tick run stays light
+in the browser.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from ..errors import InputError
+
+MAX_COLUMNS = 4
+MAX_POINTS = 1000
+#: The columns' colours (x, y, z, w order of the arrays' columns).
+STROKES = ("#d62728", "#2ca02c", "#1f77b4", "#7f7f7f")
+
+
+def plottable(arrays: Mapping[str, np.ndarray]) -> list[str]:
+    """The keys of ``arrays`` that :func:`plot_data` accepts, in the file's order."""
+    return [
+        name
+        for name, array in arrays.items()
+        if name != "time" and (array.ndim == 1 or (array.ndim == 2 and 1 <= array.shape[1] <= MAX_COLUMNS))
+    ]
+
+
+def plot_data(
+    arrays: Mapping[str, np.ndarray], name: str, max_points: int = MAX_POINTS
+) -> tuple[tuple[np.ndarray, ...], tuple[str, ...]]:
+    """``((time, column 0, column 1, ...), (labels))`` of ``arrays[name]``, at most
+    ``max_points`` samples each (1-D, float).
+
+    Raises:
+        InputError: ``name`` is not one of :func:`plottable`'s keys.
+    """
+    keys = plottable(arrays)
+    if name not in keys:
+        raise InputError("plot", f"one of {', '.join(keys)}", repr(name))
+    time, values = np.asarray(arrays["time"], float), np.asarray(arrays[name], float)
+    values = values[:, None] if values.ndim == 1 else values
+    step = max(1, int(np.ceil(len(time) / max_points)))
+    kept = np.unique(np.r_[np.arange(0, len(time), step), len(time) - 1])
+    columns = tuple(values[kept, j] for j in range(values.shape[1]))
+    labels = (name,) if len(columns) == 1 else tuple(f"{name}[{j}]" for j in range(len(columns)))
+    return (time[kept], *columns), labels
+
+
+__all__ = ["MAX_COLUMNS", "MAX_POINTS", "STROKES", "plot_data", "plottable"]
