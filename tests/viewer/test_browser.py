@@ -2,8 +2,8 @@
 through the DevTools protocol, loads the client of ``tpgmm-wbc view`` on a short sweeping
 run; the client connects and shows the run's GUI (both hands' attractor + covariance
 layers), the rendered scene is not blank, and switching the two attractor layers off
-changes the picture only in a small region (the attractors and their ellipsoids at the
-hands) and back on restores it; the server then stops cleanly.
+changes the picture, the robot hidden, only in a small region holding a blue (left) and a
+red (right) translucent ellipsoid, and back on restores it; the server then stops cleanly.
 
 Skipped where ``chromium`` is not on PATH (CI: ``apt-get install -y chromium``)."""
 
@@ -107,16 +107,16 @@ def click_checkbox(browser: Browser, label: str) -> None:
     assert clicked, f"no checkbox {label!r}"
 
 
-def settled(browser: Browser, stable: int = 3) -> np.ndarray:
-    """A screenshot once ``stable`` taken a second apart agree and the robot is drawn (its
-    dark links: the meshes arrive over a few seconds in software WebGL)."""
+def settled(browser: Browser, stable: int = 3, robot: bool = True) -> np.ndarray:
+    """A screenshot once ``stable`` taken a second apart agree and, with ``robot``, the robot
+    is drawn (its dark links: the meshes arrive over a few seconds in software WebGL)."""
     deadline = time.monotonic() + LOAD_TIMEOUT
     shots = [browser.screenshot()]
     while time.monotonic() < deadline:
         time.sleep(1.0)
         shots = [*shots[-(stable - 1) :], browser.screenshot()]
         same = len(shots) == stable and all(np.array_equal(shots[0], shot) for shot in shots)
-        if same and dark_pixels(shots[0]) > 1000:
+        if same and (not robot or dark_pixels(shots[0]) > 1000):
             return shots[0]
     pytest.fail(f"the page did not settle within {LOAD_TIMEOUT} s")
 
@@ -158,17 +158,25 @@ def test_the_browser_shows_the_robot_and_both_ellipsoids(sweeping_folder, start_
         Image.fromarray(shown).save(tmp_path / "viewer.png")  # kept with the test's files
         # not blank: the robot's dark links and the broom cover many pixels of many colours
         assert dark_pixels(shown) > 1000 and len(np.unique(shown.reshape(-1, 3), axis=0)) > 200
+        # the robot hidden (the ellipsoids, about a centimetre across, sit inside its hands)
+        click_checkbox(browser, "robot")
+        bare = settled(browser, robot=False)
+        assert dark_pixels(bare) < 0.2 * dark_pixels(shown)
         for label in ATTRACTORS:
             click_checkbox(browser, label)
-        hidden = settled(browser)
-        rows, cols = np.nonzero(changed(shown, hidden))
+        hidden = settled(browser, robot=False)
+        drawn = changed(bare, hidden)
+        rows, cols = np.nonzero(drawn)
         assert rows.size > 0, "the attractor layers drew nothing"
         # ... only around the hands: a small part of the picture
         height, width = shown.shape[0], shown.shape[1] - PANEL
         assert (np.ptp(rows) + 1) * (np.ptp(cols) + 1) < 0.05 * height * width
+        # ... both ellipsoids: the left one's blue and the right one's red (translucent)
+        r, g, b = (bare[:, :-PANEL][drawn].astype(int)[:, k] for k in range(3))
+        assert (b > r + 20).sum() > 0 and (r > b + 20).sum() > 0
         for label in ATTRACTORS:
             click_checkbox(browser, label)
-        assert changed(shown, settled(browser)).sum() < 0.1 * rows.size
+        assert changed(bare, settled(browser, robot=False)).sum() < 0.1 * rows.size
     finally:
         browser.close()
         code, err = viewer.stop()
