@@ -79,12 +79,14 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
     """
     dim = order.size
     n_frames = len(frames)
+    steps = frames[0].A_pinv.shape[0]
     ptr = np.zeros((n_frames, dim + 1), dtype=np.int64)
     row_end = np.zeros((n_frames, dim), dtype=np.int64)
     constant = np.zeros(n_frames, dtype=np.bool_)
-    local, values, perms, start = [], [], [], 0
+    local, rows_cols, perms, start = [], [], [], 0
     for j, f in enumerate(frames):
-        pattern = _nonzero_pattern(f.A_pinv).T[order]  # (D, d): rows of A^+T, permuted
+        nonzero, same = _scan(f.A_pinv)
+        pattern = nonzero.T[order]  # (D, d): rows of A^+T, permuted
         first = np.where(pattern.any(axis=0), pattern.argmax(axis=0), dim)  # first row of each column
         perm = np.argsort(first, kind="stable")
         rank = np.argsort(perm)  # new local index of each old one
@@ -94,26 +96,40 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
         row_end[j] = np.searchsorted(first[perm], np.arange(dim), side="right")
         start += rows.size
         local.append(rank[cols])
-        v = f.A_pinv[:, cols, order[rows]]
-        values.append(v)
-        constant[j] = bool((v == v[:1]).all() and (f.b == f.b[:1]).all())
+        rows_cols.append((cols, order[rows]))
+        constant[j] = same and bool((f.b == f.b[:1]).all())
         perms.append(perm)
-    values = np.ascontiguousarray(np.concatenate(values, axis=1))
+    values = np.empty((steps, start))
+    for j, (f, (cols, rows)) in enumerate(zip(frames, rows_cols)):
+        # A constant frame's values are read at step 0 only: gathered once, then repeated.
+        _gather(f.A_pinv[:1] if constant[j] else f.A_pinv, cols, rows, values, ptr[j, 0])
+        if constant[j]:
+            values[1:, ptr[j, 0] : ptr[j, -1]] = values[0, ptr[j, 0] : ptr[j, -1]]
     return ptr, np.concatenate(local).astype(np.int64), values, row_end, perms, constant
 
 
 @kernel
-def _nonzero_pattern(matrices):
-    """``(m, n)`` whether each entry of ``matrices (T, m, n)`` is non-zero at some step (one
-    pass, no temporaries)."""
+def _scan(matrices):
+    """``(m, n)`` whether each entry of ``matrices (T, m, n)`` is non-zero at some step, and
+    whether every step equals step 0 (one pass, no temporaries)."""
     steps, rows, cols = matrices.shape
     pattern = np.zeros((rows, cols), dtype=np.bool_)
+    same = True
     for t in range(steps):
         for i in range(rows):
             for j in range(cols):
-                if matrices[t, i, j] != 0.0:
-                    pattern[i, j] = True
-    return pattern
+                v = matrices[t, i, j]
+                pattern[i, j] |= v != 0.0
+                same &= v == matrices[0, i, j]
+    return pattern, same
+
+
+@kernel
+def _gather(matrices, cols, rows, values, offset):
+    """``values[t, offset + e] = matrices[t, cols[e], rows[e]]`` for every step."""
+    for t in range(matrices.shape[0]):
+        for e in range(cols.size):
+            values[t, offset + e] = matrices[t, cols[e], rows[e]]
 
 
 @kernel
@@ -128,7 +144,7 @@ def _shift(t, j, d, ptr, local, values, b, shift):
 
 
 @kernel
-def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y, lam_n):
+def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, src_lam, src_eta, lam, eta, y, lam_n):
     """Add frame ``j``'s information form at step ``t`` to ``lam (D, D, LANES)`` (lower
     triangle) and ``eta (D, LANES)``, for one group of components at once:
     ``Lambda_j = A^+T Sigma^-1 A^+``, ``eta_j = A^+T Sigma^-1 (mu + A^+ b)`` (3.55, 3.56).
@@ -180,18 +196,18 @@ def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y,
         y[r, 11] = a11
     for p in range(dim):  # row p of A^+T Sigma^-1 (up to row_end), and eta
         start, stop = ptr[j, p], ptr[j, p + 1]
-        a0 = eta[p, 0]
-        a1 = eta[p, 1]
-        a2 = eta[p, 2]
-        a3 = eta[p, 3]
-        a4 = eta[p, 4]
-        a5 = eta[p, 5]
-        a6 = eta[p, 6]
-        a7 = eta[p, 7]
-        a8 = eta[p, 8]
-        a9 = eta[p, 9]
-        a10 = eta[p, 10]
-        a11 = eta[p, 11]
+        a0 = src_eta[p, 0]
+        a1 = src_eta[p, 1]
+        a2 = src_eta[p, 2]
+        a3 = src_eta[p, 3]
+        a4 = src_eta[p, 4]
+        a5 = src_eta[p, 5]
+        a6 = src_eta[p, 6]
+        a7 = src_eta[p, 7]
+        a8 = src_eta[p, 8]
+        a9 = src_eta[p, 9]
+        a10 = src_eta[p, 10]
+        a11 = src_eta[p, 11]
         for e in range(start, stop):
             v = values[t, e]
             r = local[e]
@@ -261,21 +277,19 @@ def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y,
             lam_n[p, m, 11] = a11
     for q in range(dim):  # lower triangle of (A^+T Sigma^-1) A^+
         start, stop = ptr[j, q], ptr[j, q + 1]
-        if start == stop:
-            continue
         for p in range(q, dim):
-            a0 = lam[p, q, 0]
-            a1 = lam[p, q, 1]
-            a2 = lam[p, q, 2]
-            a3 = lam[p, q, 3]
-            a4 = lam[p, q, 4]
-            a5 = lam[p, q, 5]
-            a6 = lam[p, q, 6]
-            a7 = lam[p, q, 7]
-            a8 = lam[p, q, 8]
-            a9 = lam[p, q, 9]
-            a10 = lam[p, q, 10]
-            a11 = lam[p, q, 11]
+            a0 = src_lam[p, q, 0]
+            a1 = src_lam[p, q, 1]
+            a2 = src_lam[p, q, 2]
+            a3 = src_lam[p, q, 3]
+            a4 = src_lam[p, q, 4]
+            a5 = src_lam[p, q, 5]
+            a6 = src_lam[p, q, 6]
+            a7 = src_lam[p, q, 7]
+            a8 = src_lam[p, q, 8]
+            a9 = src_lam[p, q, 9]
+            a10 = src_lam[p, q, 10]
+            a11 = src_lam[p, q, 11]
             for e in range(start, stop):
                 v = values[t, e]
                 r = local[e]
@@ -303,6 +317,19 @@ def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y,
             lam[p, q, 9] = a9
             lam[p, q, 10] = a10
             lam[p, q, 11] = a11
+
+
+@kernel
+def _copy_lower(src_lam, src_eta, lam, eta):
+    """The lower triangle of ``src_lam (D, D, LANES)`` and ``src_eta (D, LANES)`` into
+    ``lam``, ``eta`` (a step without moving frames)."""
+    dim = lam.shape[0]
+    for p in range(dim):
+        for k in range(LANES):
+            eta[p, k] = src_eta[p, k]
+        for q in range(p + 1):
+            for k in range(LANES):
+                lam[p, q, k] = src_lam[p, q, k]
 
 
 @kernel
@@ -585,14 +612,17 @@ def _step(
     dim = b.shape[2]
     n_out = dim - 1
     lam, eta, inv_diag, shift, y, lam_n, log_h, mus, members, weights, col, dinv, mu4, v4, gram = work
-    lam[:] = base_lam  # (G, D, D, LANES): the fixed frames' share and reg I
-    eta[:] = base_eta  # (G, D, LANES)
     for j in range(n_frames):
         if moving[j]:
             _shift(t, j, local_dims[j], ptr, local, values, b, shift[j])
     for g in range(n_groups):
+        first = True
         for j in range(n_frames):
             if moving[j]:
+                # The first moving frame reads the fixed frames' share (and reg I), the
+                # others the running sum: no copy of it per step.
+                src_lam = base_lam[g] if first else lam[g]
+                src_eta = base_eta[g] if first else eta[g]
                 _add_frame(
                     t,
                     j,
@@ -604,11 +634,16 @@ def _step(
                     row_end,
                     values,
                     shift[j],
+                    src_lam,
+                    src_eta,
                     lam[g],
                     eta[g],
                     y,
                     lam_n,
                 )
+                first = False
+        if first:
+            _copy_lower(base_lam[g], base_eta[g], lam[g], eta[g])
         if not _factor(lam[g], eta[g], inv_diag[g]):
             return _FAILED
     # Activations (3.43) from the input marginal: Sigma_II = 1 / L_II^2, mu_I = w_I / L_II;
@@ -717,6 +752,8 @@ def _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, c
                     row_end,
                     values,
                     shift,
+                    base_lam[g],
+                    base_eta[g],
                     base_lam[g],
                     base_eta[g],
                     y,
