@@ -45,6 +45,12 @@ import numpy as np
 from ..compiled import kernel
 from .gaussian import FAR_FIELD, LOG_2PI
 
+# fastmath flags of the arithmetic kernels: contraction of a * b + c into one fused
+# multiply-add (rounded once) only; no reassociation, no assumption on NaN or infinity (the
+# checks below hold). The numbers stay equal to the numpy path's to rounding, the same for
+# any number of threads (the same machine code per step); about 8% faster here.
+CONTRACT = {"contract"}
+
 # Status of a step.
 _OK, _FAR, _FAILED = 0, 1, 2
 
@@ -143,7 +149,7 @@ def _shift(t, j, d, ptr, local, values, b, shift):
             shift[local[e]] += values[t, e] * bp
 
 
-@kernel
+@kernel(fastmath=CONTRACT)
 def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, src_lam, src_eta, lam, eta, y, lam_n):
     """Add frame ``j``'s information form at step ``t`` to ``lam (D, D, LANES)`` (lower
     triangle) and ``eta (D, LANES)``, for one group of components at once:
@@ -332,7 +338,7 @@ def _copy_lower(src_lam, src_eta, lam, eta):
                 lam[p, q, k] = src_lam[p, q, k]
 
 
-@kernel
+@kernel(fastmath=CONTRACT)
 def _factor(lam, eta, inv_diag):
     """In place, for one group of components in lock-step: the lower Cholesky factor ``L``
     of ``lam (D, D, LANES)`` (lower triangle), ``w = L^-1 eta`` in ``eta (D, LANES)`` and
@@ -369,30 +375,42 @@ def _factor(lam, eta, inv_diag):
             if i == c:
                 if not min(a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11) > 0.0:
                     return False
-                lam[i, i, 0] = np.sqrt(a0)
-                lam[i, i, 1] = np.sqrt(a1)
-                lam[i, i, 2] = np.sqrt(a2)
-                lam[i, i, 3] = np.sqrt(a3)
-                lam[i, i, 4] = np.sqrt(a4)
-                lam[i, i, 5] = np.sqrt(a5)
-                lam[i, i, 6] = np.sqrt(a6)
-                lam[i, i, 7] = np.sqrt(a7)
-                lam[i, i, 8] = np.sqrt(a8)
-                lam[i, i, 9] = np.sqrt(a9)
-                lam[i, i, 10] = np.sqrt(a10)
-                lam[i, i, 11] = np.sqrt(a11)
-                inv_diag[i, 0] = 1.0 / lam[i, i, 0]
-                inv_diag[i, 1] = 1.0 / lam[i, i, 1]
-                inv_diag[i, 2] = 1.0 / lam[i, i, 2]
-                inv_diag[i, 3] = 1.0 / lam[i, i, 3]
-                inv_diag[i, 4] = 1.0 / lam[i, i, 4]
-                inv_diag[i, 5] = 1.0 / lam[i, i, 5]
-                inv_diag[i, 6] = 1.0 / lam[i, i, 6]
-                inv_diag[i, 7] = 1.0 / lam[i, i, 7]
-                inv_diag[i, 8] = 1.0 / lam[i, i, 8]
-                inv_diag[i, 9] = 1.0 / lam[i, i, 9]
-                inv_diag[i, 10] = 1.0 / lam[i, i, 10]
-                inv_diag[i, 11] = 1.0 / lam[i, i, 11]
+                a0 = np.sqrt(a0)
+                a1 = np.sqrt(a1)
+                a2 = np.sqrt(a2)
+                a3 = np.sqrt(a3)
+                a4 = np.sqrt(a4)
+                a5 = np.sqrt(a5)
+                a6 = np.sqrt(a6)
+                a7 = np.sqrt(a7)
+                a8 = np.sqrt(a8)
+                a9 = np.sqrt(a9)
+                a10 = np.sqrt(a10)
+                a11 = np.sqrt(a11)
+                lam[i, i, 0] = a0
+                lam[i, i, 1] = a1
+                lam[i, i, 2] = a2
+                lam[i, i, 3] = a3
+                lam[i, i, 4] = a4
+                lam[i, i, 5] = a5
+                lam[i, i, 6] = a6
+                lam[i, i, 7] = a7
+                lam[i, i, 8] = a8
+                lam[i, i, 9] = a9
+                lam[i, i, 10] = a10
+                lam[i, i, 11] = a11
+                inv_diag[i, 0] = 1.0 / a0
+                inv_diag[i, 1] = 1.0 / a1
+                inv_diag[i, 2] = 1.0 / a2
+                inv_diag[i, 3] = 1.0 / a3
+                inv_diag[i, 4] = 1.0 / a4
+                inv_diag[i, 5] = 1.0 / a5
+                inv_diag[i, 6] = 1.0 / a6
+                inv_diag[i, 7] = 1.0 / a7
+                inv_diag[i, 8] = 1.0 / a8
+                inv_diag[i, 9] = 1.0 / a9
+                inv_diag[i, 10] = 1.0 / a10
+                inv_diag[i, 11] = 1.0 / a11
             else:
                 lam[i, c, 0] = a0 * inv_diag[c, 0]
                 lam[i, c, 1] = a1 * inv_diag[c, 1]
@@ -447,7 +465,7 @@ def _factor(lam, eta, inv_diag):
     return True
 
 
-@kernel
+@kernel(fastmath=CONTRACT)
 def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp_covs, full, col, dinv, mu, v, gram):
     """The conditionals (3.41, 3.42) of up to 4 components ``members`` (their factors in
     the lanes of ``lam``, ``eta``, ``inv_diag``; a member may repeat with weight 0), written
@@ -461,13 +479,21 @@ def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp
     ``dinv (D, 4)``, ``mu (O, 4)``, ``v = L_OO^-1 (O, O, 4)``, ``gram (O, O, 4)``."""
     dim = lam.shape[1]
     n_out = dim - 1
+    # The members' factors, four at a time per entry (contiguous stores).
+    k0, k1, k2, k3 = members[0], members[1], members[2], members[3]
+    f0, f1, f2, f3 = lam[k0 // LANES], lam[k1 // LANES], lam[k2 // LANES], lam[k3 // LANES]
+    l0, l1, l2, l3 = k0 % LANES, k1 % LANES, k2 % LANES, k3 % LANES
+    for m in range(dim):
+        for a in range(m, dim):
+            col[m, a, 0] = f0[a, m, l0]
+            col[m, a, 1] = f1[a, m, l1]
+            col[m, a, 2] = f2[a, m, l2]
+            col[m, a, 3] = f3[a, m, l3]
     for q in range(4):
         k = members[q]
         g, lane = k // LANES, k % LANES
         for m in range(dim):
             dinv[m, q] = inv_diag[g, m, lane]
-            for a in range(m, dim):
-                col[m, a, q] = lam[g, a, m, lane]
         for a in range(n_out):
             mu[a, q] = eta[g, a, lane] - xt * col[a, n_out, q]
     # (3.41): mu_O|I = L_OO^-T (w_O - x L_IO^T), by back substitution.
@@ -916,10 +942,20 @@ class LocalPrecisions:
             self.prec_mean[j, :, :d] = np.einsum("kij,kj->ki", p, m)[pad]
         with np.errstate(divide="ignore"):
             self.log_priors = np.log(priors)
+        self._permuted: dict[tuple[bytes, ...], tuple[np.ndarray, np.ndarray]] = {}
 
     def permuted(self, perms: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """``prec (P, G, d, d, LANES)`` and ``prec_mean (P, G, d, LANES)`` in each frame's
         local order ``perms[j]``, components in groups of :data:`LANES` (the kernel's layout)."""
+        key = tuple(np.asarray(p, dtype=np.int64).tobytes() for p in perms)
+        if key not in self._permuted:  # frames of the same kinds give the same orders: once
+            if len(self._permuted) >= 8:
+                self._permuted.clear()
+            self._permuted[key] = self._permute(perms)
+        return self._permuted[key]
+
+    def _permute(self, perms: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`permuted`, computed (the kernel only reads the arrays it returns)."""
         n_frames, lanes, d_max = self.prec.shape[:3]
         groups = lanes // LANES
         prec = np.zeros((n_frames, d_max, d_max, lanes))
