@@ -228,3 +228,26 @@ def test_pattern_keeps_every_non_zero_of_a_pose_frame():
             rebuilt[:, p, perms[0][local[e]]] = values[:, e]
     np.testing.assert_array_equal(rebuilt, np.swapaxes(frames[0].A_pinv, -1, -2)[:, order])
     assert (np.diff(row_end[0]) >= 0).all() and row_end[0, -1] == 15
+
+
+def test_pattern_and_constancy_of_extreme_entries():
+    """frame_pattern's one-pass scan: an entry non-zero at one step only (even the smallest
+    subnormal) is in the pattern; a frame is constant only if every step equals the first
+    (one ulp at one step makes it per-step), and a constant frame's values are repeated for
+    every step."""
+    steps, order = 5, np.array([1, 2, 0])
+    a_pinv = np.zeros((steps, 2, 3))
+    a_pinv[:, 0, 0] = 2.0
+    a_pinv[3, 1, 2] = 5e-324
+    frames = [TaskParameters(np.swapaxes(a_pinv, -1, -2), np.zeros((steps, 3)), a_pinv)]
+    fixed = np.tile(np.array([[0.0, 3.0, 0.0], [0.0, 0.0, -1.0]]), (steps, 1, 1))
+    frames.append(TaskParameters(np.swapaxes(fixed, -1, -2), np.ones((steps, 3)), fixed))
+    ptr, local, values, _, _, constant = product_kernel.frame_pattern(frames, order)
+    assert ptr[0, -1] - ptr[0, 0] == 2 and ptr[1, -1] - ptr[1, 0] == 2
+    assert constant.tolist() == [False, True]
+    np.testing.assert_array_equal(values[:, ptr[1, 0] : ptr[1, -1]], np.tile([3.0, -1.0], (steps, 1)))
+    spoilt = fixed.copy()
+    spoilt[2, 1, 2] = np.nextafter(-1.0, 0.0)  # one step differs by one ulp
+    frame = TaskParameters(np.swapaxes(spoilt, -1, -2), np.ones((steps, 3)), spoilt)
+    ptr, _, values, _, _, constant = product_kernel.frame_pattern([frame], order)
+    assert ptr[0, -1] == 2 and not constant[0] and values[2, 1] == spoilt[2, 1, 2]

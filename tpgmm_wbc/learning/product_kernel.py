@@ -91,7 +91,9 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
     constant = np.zeros(n_frames, dtype=np.bool_)
     local, rows_cols, perms, start = [], [], [], 0
     for j, f in enumerate(frames):
-        nonzero, same = _scan(f.A_pinv)
+        shape = f.A_pinv.shape[1:]
+        nonzero, same = _scan(np.ascontiguousarray(f.A_pinv).reshape(steps, -1))
+        nonzero = nonzero.reshape(shape)
         pattern = nonzero.T[order]  # (D, d): rows of A^+T, permuted
         first = np.where(pattern.any(axis=0), pattern.argmax(axis=0), dim)  # first row of each column
         perm = np.argsort(first, kind="stable")
@@ -115,19 +117,20 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
 
 
 @kernel
-def _scan(matrices):
-    """``(m, n)`` whether each entry of ``matrices (T, m, n)`` is non-zero at some step, and
-    whether every step equals step 0 (one pass, no temporaries)."""
-    steps, rows, cols = matrices.shape
-    pattern = np.zeros((rows, cols), dtype=np.bool_)
-    same = True
+def _scan(flat):
+    """Whether each entry of ``flat (T, n)`` (the steps' matrices, flattened) is non-zero at
+    some step, and whether every step equals step 0, in one pass: sums of ``|v|`` and
+    ``|v - v_0|`` (vector operations), 0 only if every term is (NaN is not 0; a step
+    differing by inf - inf counts as different)."""
+    steps, size = flat.shape
+    mass = np.zeros(size)
+    change = np.zeros(size)
     for t in range(steps):
-        for i in range(rows):
-            for j in range(cols):
-                v = matrices[t, i, j]
-                pattern[i, j] |= v != 0.0
-                same &= v == matrices[0, i, j]
-    return pattern, same
+        for i in range(size):
+            v = flat[t, i]
+            mass[i] += abs(v)
+            change[i] += abs(v - flat[0, i])
+    return mass != 0.0, not (change != 0.0).any()
 
 
 @kernel
