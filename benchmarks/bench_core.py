@@ -17,7 +17,8 @@ iteration. The first two are timed for the compiled tick and its numpy reference
 (``compiled=False``), alternately in one loop, with their ratio.
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_core.py`` (``--quick``: only the first
-two rows, in seconds).
+two rows, in seconds; ``--product``: only product + GMR over 800 moving frames, 200 calls of
+the kernel alternating with 20 of the numpy path, about 40 s).
 """
 
 from __future__ import annotations
@@ -136,6 +137,27 @@ def print_skill_ticks(rows: list[tuple]) -> None:
         )
 
 
+def print_moving_product(model: TPGMM, demos: list, calls: int = 200, every: int = 10) -> None:
+    """Product + GMR over 800 moving frames: median and minimum of ``calls`` compiled calls,
+    with a numpy-path call after every ``every`` of them (the same load for both)."""
+    _, frames = demos[0]
+    t = demos[0][0][:, :1]
+    compiled, reference = [], []
+    model.regress(frames, t)  # compiles or loads the kernel
+    for i in range(calls):
+        start = time.perf_counter()
+        model.regress(frames, t)
+        compiled.append(time.perf_counter() - start)
+        if i % every == 0:
+            start = time.perf_counter()
+            model.regress_reference(frames, t)
+            reference.append(time.perf_counter() - start)
+    fast, slow = np.median(compiled), np.median(reference)
+    print("product + GMR, 800 moving frames (TPGMM.regress, one thread):")
+    print(f"  compiled: median {fast * 1e3:.3f} ms, min {min(compiled) * 1e3:.3f} ms ({calls} calls)")
+    print(f"  numpy path: median {slow * 1e3:.1f} ms ({len(reference)} calls); ratio {fast / slow:.3f}")
+
+
 def fitted_model() -> tuple[np.random.Generator, list, list, TPGMM]:
     rng = np.random.default_rng(0)
     demos = synthetic_bimanual(rng)
@@ -149,8 +171,13 @@ def fitted_model() -> tuple[np.random.Generator, list, list, TPGMM]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="only the two per-tick rows of the skill")
-    quick = parser.parse_args().quick
+    parser.add_argument("--product", action="store_true", help="only product + GMR over 800 moving frames")
+    args = parser.parse_args()
+    quick = args.quick
     rng, demos, data, model = fitted_model()
+    if args.product:
+        print_moving_product(model, demos)
+        return
     poses_q = Q.normalize(rng.normal(size=(2, 4)))  # the measured orientations
     ticks = skill_tick_rows(model, poses_q)
     if quick:
