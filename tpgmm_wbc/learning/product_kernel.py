@@ -607,6 +607,7 @@ def _workspace(n_groups, dim, d_max, n_frames, n_comp):
         np.empty((dim - 1, COND_LANES)),
         np.empty((dim - 1, dim - 1, COND_LANES)),
         np.empty((dim - 1, dim - 1, COND_LANES)),
+        np.empty(dim - 1),
     )
 
 
@@ -640,7 +641,7 @@ def _step(
     n_comp = h_out.shape[1]
     dim = b.shape[2]
     n_out = dim - 1
-    lam, eta, inv_diag, shift, y, lam_n, log_h, mus, members, weights, col, dinv, mu4, v4, gram = work
+    lam, eta, inv_diag, shift, y, lam_n, log_h, mus, members, weights, col, dinv, mu4, v4, gram, dev = work
     for j in range(n_frames):
         if moving[j]:
             _shift(t, j, local_dims[j], ptr, local, values, b, shift[j])
@@ -738,15 +739,27 @@ def _step(
             if hk == 0.0:
                 continue
             for a in range(n_out):
-                da = mus[k, a] - mean[a]
+                dev[a] = mus[k, a] - mean[a]
+            for a in range(n_out):
+                da = dev[a]
                 for c in range(a + 1):
-                    cov[a, c] += hk * da * (mus[k, c] - mean[c])
+                    cov[a, c] += hk * da * dev[c]
+    # A finite sum means finite entries (NaN and infinity propagate); only a non-finite sum
+    # (perhaps an overflow of finite entries) needs the entries tested.
+    total = 0.0
     for a in range(n_out):
-        if not np.isfinite(mean[a]):
-            return _FAILED
+        total += mean[a]
         for c in range(a + 1):
-            if not np.isfinite(cov[a, c]):
+            total += cov[a, c]
+    if not np.isfinite(total):
+        for a in range(n_out):
+            if not np.isfinite(mean[a]):
                 return _FAILED
+            for c in range(a + 1):
+                if not np.isfinite(cov[a, c]):
+                    return _FAILED
+    for a in range(n_out):
+        for c in range(a):
             cov[c, a] = cov[a, c]
     return _OK
 
