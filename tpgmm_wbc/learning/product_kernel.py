@@ -20,9 +20,11 @@ loop (optionally with the steps shared among threads, :data:`THREADS`):
   ``L_OO^-T (w_O - x L_IO^T)``: both are formed only for the components with non-zero
   activation (the cut-off of :func:`~tpgmm_wbc.learning.gaussian.exp_normalised`);
 - a frame whose ``A^+`` and ``b`` are the same at every step (the object frame of the
-  bimanual skill) enters once per call, not once per step;
+  bimanual skill) enters once per call, not once per step: the first moving frame reads
+  that share (and the ridge) and writes the sum, no copy per step;
 - components go through the product and factorisation 12 at a time in lock-step (the
-  bimanual model's K = 10, padded), the conditionals 4 at a time.
+  bimanual model's K = 10, padded), the conditionals 4 at a time; multiply-adds are fused
+  (:data:`CONTRACT`).
 
 First compilation takes about a minute (then cached, ``cache=True``).
 
