@@ -20,9 +20,11 @@ loop (optionally with the steps shared among threads, :data:`THREADS`):
   ``L_OO^-T (w_O - x L_IO^T)``: both are formed only for the components with non-zero
   activation (the cut-off of :func:`~tpgmm_wbc.learning.gaussian.exp_normalised`);
 - a frame whose ``A^+`` and ``b`` are the same at every step (the object frame of the
-  bimanual skill) enters once per call, not once per step;
+  bimanual skill) enters once per call, not once per step: the first moving frame reads
+  that share (and the ridge) and writes the sum, no copy per step;
 - components go through the product and factorisation 12 at a time in lock-step (the
-  bimanual model's K = 10, padded), the conditionals 4 at a time.
+  bimanual model's K = 10, padded), the conditionals 4 at a time; multiply-adds are fused
+  (:data:`CONTRACT`).
 
 First compilation takes about a minute (then cached, ``cache=True``).
 
@@ -44,6 +46,12 @@ import numpy as np
 
 from ..compiled import kernel
 from .gaussian import FAR_FIELD, LOG_2PI
+
+# fastmath flags of the arithmetic kernels: contraction of a * b + c into one fused
+# multiply-add (rounded once) only; no reassociation, no assumption on NaN or infinity (the
+# checks below hold). The numbers stay equal to the numpy path's to rounding, the same for
+# any number of threads (the same machine code per step); about 8% faster here.
+CONTRACT = {"contract"}
 
 # Status of a step.
 _OK, _FAR, _FAILED = 0, 1, 2
@@ -79,12 +87,16 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
     """
     dim = order.size
     n_frames = len(frames)
+    steps = frames[0].A_pinv.shape[0]
     ptr = np.zeros((n_frames, dim + 1), dtype=np.int64)
     row_end = np.zeros((n_frames, dim), dtype=np.int64)
     constant = np.zeros(n_frames, dtype=np.bool_)
-    local, values, perms, start = [], [], [], 0
+    local, rows_cols, perms, start = [], [], [], 0
     for j, f in enumerate(frames):
-        pattern = _nonzero_pattern(f.A_pinv).T[order]  # (D, d): rows of A^+T, permuted
+        shape = f.A_pinv.shape[1:]
+        nonzero, same = _scan(np.ascontiguousarray(f.A_pinv).reshape(steps, -1))
+        nonzero = nonzero.reshape(shape)
+        pattern = nonzero.T[order]  # (D, d): rows of A^+T, permuted
         first = np.where(pattern.any(axis=0), pattern.argmax(axis=0), dim)  # first row of each column
         perm = np.argsort(first, kind="stable")
         rank = np.argsort(perm)  # new local index of each old one
@@ -94,26 +106,41 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
         row_end[j] = np.searchsorted(first[perm], np.arange(dim), side="right")
         start += rows.size
         local.append(rank[cols])
-        v = f.A_pinv[:, cols, order[rows]]
-        values.append(v)
-        constant[j] = bool((v == v[:1]).all() and (f.b == f.b[:1]).all())
+        rows_cols.append((cols, order[rows]))
+        constant[j] = same and bool((f.b == f.b[:1]).all())
         perms.append(perm)
-    values = np.ascontiguousarray(np.concatenate(values, axis=1))
+    values = np.empty((steps, start))
+    for j, (f, (cols, rows)) in enumerate(zip(frames, rows_cols)):
+        # A constant frame's values are read at step 0 only: gathered once, then repeated.
+        _gather(f.A_pinv[:1] if constant[j] else f.A_pinv, cols, rows, values, ptr[j, 0])
+        if constant[j]:
+            values[1:, ptr[j, 0] : ptr[j, -1]] = values[0, ptr[j, 0] : ptr[j, -1]]
     return ptr, np.concatenate(local).astype(np.int64), values, row_end, perms, constant
 
 
 @kernel
-def _nonzero_pattern(matrices):
-    """``(m, n)`` whether each entry of ``matrices (T, m, n)`` is non-zero at some step (one
-    pass, no temporaries)."""
-    steps, rows, cols = matrices.shape
-    pattern = np.zeros((rows, cols), dtype=np.bool_)
+def _scan(flat):
+    """Whether each entry of ``flat (T, n)`` (the steps' matrices, flattened) is non-zero at
+    some step, and whether every step equals step 0, in one pass: sums of ``|v|`` and
+    ``|v - v_0|`` (vector operations), 0 only if every term is (NaN is not 0; a step
+    differing by inf - inf counts as different)."""
+    steps, size = flat.shape
+    mass = np.zeros(size)
+    change = np.zeros(size)
     for t in range(steps):
-        for i in range(rows):
-            for j in range(cols):
-                if matrices[t, i, j] != 0.0:
-                    pattern[i, j] = True
-    return pattern
+        for i in range(size):
+            v = flat[t, i]
+            mass[i] += abs(v)
+            change[i] += abs(v - flat[0, i])
+    return mass != 0.0, not (change != 0.0).any()
+
+
+@kernel
+def _gather(matrices, cols, rows, values, offset):
+    """``values[t, offset + e] = matrices[t, cols[e], rows[e]]`` for every step."""
+    for t in range(matrices.shape[0]):
+        for e in range(cols.size):
+            values[t, offset + e] = matrices[t, cols[e], rows[e]]
 
 
 @kernel
@@ -127,8 +154,8 @@ def _shift(t, j, d, ptr, local, values, b, shift):
             shift[local[e]] += values[t, e] * bp
 
 
-@kernel
-def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y, lam_n):
+@kernel(fastmath=CONTRACT)
+def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, src_lam, src_eta, lam, eta, y, lam_n):
     """Add frame ``j``'s information form at step ``t`` to ``lam (D, D, LANES)`` (lower
     triangle) and ``eta (D, LANES)``, for one group of components at once:
     ``Lambda_j = A^+T Sigma^-1 A^+``, ``eta_j = A^+T Sigma^-1 (mu + A^+ b)`` (3.55, 3.56).
@@ -180,18 +207,18 @@ def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y,
         y[r, 11] = a11
     for p in range(dim):  # row p of A^+T Sigma^-1 (up to row_end), and eta
         start, stop = ptr[j, p], ptr[j, p + 1]
-        a0 = eta[p, 0]
-        a1 = eta[p, 1]
-        a2 = eta[p, 2]
-        a3 = eta[p, 3]
-        a4 = eta[p, 4]
-        a5 = eta[p, 5]
-        a6 = eta[p, 6]
-        a7 = eta[p, 7]
-        a8 = eta[p, 8]
-        a9 = eta[p, 9]
-        a10 = eta[p, 10]
-        a11 = eta[p, 11]
+        a0 = src_eta[p, 0]
+        a1 = src_eta[p, 1]
+        a2 = src_eta[p, 2]
+        a3 = src_eta[p, 3]
+        a4 = src_eta[p, 4]
+        a5 = src_eta[p, 5]
+        a6 = src_eta[p, 6]
+        a7 = src_eta[p, 7]
+        a8 = src_eta[p, 8]
+        a9 = src_eta[p, 9]
+        a10 = src_eta[p, 10]
+        a11 = src_eta[p, 11]
         for e in range(start, stop):
             v = values[t, e]
             r = local[e]
@@ -261,21 +288,19 @@ def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y,
             lam_n[p, m, 11] = a11
     for q in range(dim):  # lower triangle of (A^+T Sigma^-1) A^+
         start, stop = ptr[j, q], ptr[j, q + 1]
-        if start == stop:
-            continue
         for p in range(q, dim):
-            a0 = lam[p, q, 0]
-            a1 = lam[p, q, 1]
-            a2 = lam[p, q, 2]
-            a3 = lam[p, q, 3]
-            a4 = lam[p, q, 4]
-            a5 = lam[p, q, 5]
-            a6 = lam[p, q, 6]
-            a7 = lam[p, q, 7]
-            a8 = lam[p, q, 8]
-            a9 = lam[p, q, 9]
-            a10 = lam[p, q, 10]
-            a11 = lam[p, q, 11]
+            a0 = src_lam[p, q, 0]
+            a1 = src_lam[p, q, 1]
+            a2 = src_lam[p, q, 2]
+            a3 = src_lam[p, q, 3]
+            a4 = src_lam[p, q, 4]
+            a5 = src_lam[p, q, 5]
+            a6 = src_lam[p, q, 6]
+            a7 = src_lam[p, q, 7]
+            a8 = src_lam[p, q, 8]
+            a9 = src_lam[p, q, 9]
+            a10 = src_lam[p, q, 10]
+            a11 = src_lam[p, q, 11]
             for e in range(start, stop):
                 v = values[t, e]
                 r = local[e]
@@ -306,6 +331,19 @@ def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, lam, eta, y,
 
 
 @kernel
+def _copy_lower(src_lam, src_eta, lam, eta):
+    """The lower triangle of ``src_lam (D, D, LANES)`` and ``src_eta (D, LANES)`` into
+    ``lam``, ``eta`` (a step without moving frames)."""
+    dim = lam.shape[0]
+    for p in range(dim):
+        for k in range(LANES):
+            eta[p, k] = src_eta[p, k]
+        for q in range(p + 1):
+            for k in range(LANES):
+                lam[p, q, k] = src_lam[p, q, k]
+
+
+@kernel(fastmath=CONTRACT)
 def _factor(lam, eta, inv_diag):
     """In place, for one group of components in lock-step: the lower Cholesky factor ``L``
     of ``lam (D, D, LANES)`` (lower triangle), ``w = L^-1 eta`` in ``eta (D, LANES)`` and
@@ -342,30 +380,42 @@ def _factor(lam, eta, inv_diag):
             if i == c:
                 if not min(a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11) > 0.0:
                     return False
-                lam[i, i, 0] = np.sqrt(a0)
-                lam[i, i, 1] = np.sqrt(a1)
-                lam[i, i, 2] = np.sqrt(a2)
-                lam[i, i, 3] = np.sqrt(a3)
-                lam[i, i, 4] = np.sqrt(a4)
-                lam[i, i, 5] = np.sqrt(a5)
-                lam[i, i, 6] = np.sqrt(a6)
-                lam[i, i, 7] = np.sqrt(a7)
-                lam[i, i, 8] = np.sqrt(a8)
-                lam[i, i, 9] = np.sqrt(a9)
-                lam[i, i, 10] = np.sqrt(a10)
-                lam[i, i, 11] = np.sqrt(a11)
-                inv_diag[i, 0] = 1.0 / lam[i, i, 0]
-                inv_diag[i, 1] = 1.0 / lam[i, i, 1]
-                inv_diag[i, 2] = 1.0 / lam[i, i, 2]
-                inv_diag[i, 3] = 1.0 / lam[i, i, 3]
-                inv_diag[i, 4] = 1.0 / lam[i, i, 4]
-                inv_diag[i, 5] = 1.0 / lam[i, i, 5]
-                inv_diag[i, 6] = 1.0 / lam[i, i, 6]
-                inv_diag[i, 7] = 1.0 / lam[i, i, 7]
-                inv_diag[i, 8] = 1.0 / lam[i, i, 8]
-                inv_diag[i, 9] = 1.0 / lam[i, i, 9]
-                inv_diag[i, 10] = 1.0 / lam[i, i, 10]
-                inv_diag[i, 11] = 1.0 / lam[i, i, 11]
+                a0 = np.sqrt(a0)
+                a1 = np.sqrt(a1)
+                a2 = np.sqrt(a2)
+                a3 = np.sqrt(a3)
+                a4 = np.sqrt(a4)
+                a5 = np.sqrt(a5)
+                a6 = np.sqrt(a6)
+                a7 = np.sqrt(a7)
+                a8 = np.sqrt(a8)
+                a9 = np.sqrt(a9)
+                a10 = np.sqrt(a10)
+                a11 = np.sqrt(a11)
+                lam[i, i, 0] = a0
+                lam[i, i, 1] = a1
+                lam[i, i, 2] = a2
+                lam[i, i, 3] = a3
+                lam[i, i, 4] = a4
+                lam[i, i, 5] = a5
+                lam[i, i, 6] = a6
+                lam[i, i, 7] = a7
+                lam[i, i, 8] = a8
+                lam[i, i, 9] = a9
+                lam[i, i, 10] = a10
+                lam[i, i, 11] = a11
+                inv_diag[i, 0] = 1.0 / a0
+                inv_diag[i, 1] = 1.0 / a1
+                inv_diag[i, 2] = 1.0 / a2
+                inv_diag[i, 3] = 1.0 / a3
+                inv_diag[i, 4] = 1.0 / a4
+                inv_diag[i, 5] = 1.0 / a5
+                inv_diag[i, 6] = 1.0 / a6
+                inv_diag[i, 7] = 1.0 / a7
+                inv_diag[i, 8] = 1.0 / a8
+                inv_diag[i, 9] = 1.0 / a9
+                inv_diag[i, 10] = 1.0 / a10
+                inv_diag[i, 11] = 1.0 / a11
             else:
                 lam[i, c, 0] = a0 * inv_diag[c, 0]
                 lam[i, c, 1] = a1 * inv_diag[c, 1]
@@ -420,7 +470,7 @@ def _factor(lam, eta, inv_diag):
     return True
 
 
-@kernel
+@kernel(fastmath=CONTRACT)
 def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp_covs, full, col, dinv, mu, v, gram):
     """The conditionals (3.41, 3.42) of up to 4 components ``members`` (their factors in
     the lanes of ``lam``, ``eta``, ``inv_diag``; a member may repeat with weight 0), written
@@ -434,13 +484,21 @@ def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp
     ``dinv (D, 4)``, ``mu (O, 4)``, ``v = L_OO^-1 (O, O, 4)``, ``gram (O, O, 4)``."""
     dim = lam.shape[1]
     n_out = dim - 1
+    # The members' factors, four at a time per entry (contiguous stores).
+    k0, k1, k2, k3 = members[0], members[1], members[2], members[3]
+    f0, f1, f2, f3 = lam[k0 // LANES], lam[k1 // LANES], lam[k2 // LANES], lam[k3 // LANES]
+    l0, l1, l2, l3 = k0 % LANES, k1 % LANES, k2 % LANES, k3 % LANES
+    for m in range(dim):
+        for a in range(m, dim):
+            col[m, a, 0] = f0[a, m, l0]
+            col[m, a, 1] = f1[a, m, l1]
+            col[m, a, 2] = f2[a, m, l2]
+            col[m, a, 3] = f3[a, m, l3]
     for q in range(4):
         k = members[q]
         g, lane = k // LANES, k % LANES
         for m in range(dim):
             dinv[m, q] = inv_diag[g, m, lane]
-            for a in range(m, dim):
-                col[m, a, q] = lam[g, a, m, lane]
         for a in range(n_out):
             mu[a, q] = eta[g, a, lane] - xt * col[a, n_out, q]
     # (3.41): mu_O|I = L_OO^-T (w_O - x L_IO^T), by back substitution.
@@ -551,6 +609,7 @@ def _workspace(n_groups, dim, d_max, n_frames, n_comp):
         np.empty((dim - 1, COND_LANES)),
         np.empty((dim - 1, dim - 1, COND_LANES)),
         np.empty((dim - 1, dim - 1, COND_LANES)),
+        np.empty(dim - 1),
     )
 
 
@@ -584,15 +643,18 @@ def _step(
     n_comp = h_out.shape[1]
     dim = b.shape[2]
     n_out = dim - 1
-    lam, eta, inv_diag, shift, y, lam_n, log_h, mus, members, weights, col, dinv, mu4, v4, gram = work
-    lam[:] = base_lam  # (G, D, D, LANES): the fixed frames' share and reg I
-    eta[:] = base_eta  # (G, D, LANES)
+    lam, eta, inv_diag, shift, y, lam_n, log_h, mus, members, weights, col, dinv, mu4, v4, gram, dev = work
     for j in range(n_frames):
         if moving[j]:
             _shift(t, j, local_dims[j], ptr, local, values, b, shift[j])
     for g in range(n_groups):
+        first = True
         for j in range(n_frames):
             if moving[j]:
+                # The first moving frame reads the fixed frames' share (and reg I), the
+                # others the running sum: no copy of it per step.
+                src_lam = base_lam[g] if first else lam[g]
+                src_eta = base_eta[g] if first else eta[g]
                 _add_frame(
                     t,
                     j,
@@ -604,11 +666,16 @@ def _step(
                     row_end,
                     values,
                     shift[j],
+                    src_lam,
+                    src_eta,
                     lam[g],
                     eta[g],
                     y,
                     lam_n,
                 )
+                first = False
+        if first:
+            _copy_lower(base_lam[g], base_eta[g], lam[g], eta[g])
         if not _factor(lam[g], eta[g], inv_diag[g]):
             return _FAILED
     # Activations (3.43) from the input marginal: Sigma_II = 1 / L_II^2, mu_I = w_I / L_II;
@@ -674,15 +741,27 @@ def _step(
             if hk == 0.0:
                 continue
             for a in range(n_out):
-                da = mus[k, a] - mean[a]
+                dev[a] = mus[k, a] - mean[a]
+            for a in range(n_out):
+                da = dev[a]
                 for c in range(a + 1):
-                    cov[a, c] += hk * da * (mus[k, c] - mean[c])
+                    cov[a, c] += hk * da * dev[c]
+    # A finite sum means finite entries (NaN and infinity propagate); only a non-finite sum
+    # (perhaps an overflow of finite entries) needs the entries tested.
+    total = 0.0
     for a in range(n_out):
-        if not np.isfinite(mean[a]):
-            return _FAILED
+        total += mean[a]
         for c in range(a + 1):
-            if not np.isfinite(cov[a, c]):
+            total += cov[a, c]
+    if not np.isfinite(total):
+        for a in range(n_out):
+            if not np.isfinite(mean[a]):
                 return _FAILED
+            for c in range(a + 1):
+                if not np.isfinite(cov[a, c]):
+                    return _FAILED
+    for a in range(n_out):
+        for c in range(a):
             cov[c, a] = cov[a, c]
     return _OK
 
@@ -717,6 +796,8 @@ def _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, c
                     row_end,
                     values,
                     shift,
+                    base_lam[g],
+                    base_eta[g],
                     base_lam[g],
                     base_eta[g],
                     y,
@@ -879,10 +960,20 @@ class LocalPrecisions:
             self.prec_mean[j, :, :d] = np.einsum("kij,kj->ki", p, m)[pad]
         with np.errstate(divide="ignore"):
             self.log_priors = np.log(priors)
+        self._permuted: dict[tuple[bytes, ...], tuple[np.ndarray, np.ndarray]] = {}
 
     def permuted(self, perms: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """``prec (P, G, d, d, LANES)`` and ``prec_mean (P, G, d, LANES)`` in each frame's
         local order ``perms[j]``, components in groups of :data:`LANES` (the kernel's layout)."""
+        key = tuple(np.asarray(p, dtype=np.int64).tobytes() for p in perms)
+        if key not in self._permuted:  # frames of the same kinds give the same orders: once
+            if len(self._permuted) >= 8:
+                self._permuted.clear()
+            self._permuted[key] = self._permute(perms)
+        return self._permuted[key]
+
+    def _permute(self, perms: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`permuted`, computed (the kernel only reads the arrays it returns)."""
         n_frames, lanes, d_max = self.prec.shape[:3]
         groups = lanes // LANES
         prec = np.zeros((n_frames, d_max, d_max, lanes))
