@@ -1,9 +1,10 @@
 """Compiled kernels: numba's decorator with the project's flags, and a cache that cannot go stale.
 
 Every per-tick kernel of the package is decorated with :func:`kernel` (``numba.njit`` with
-``cache=True, nogil=True``, no fastmath: NaN and infinity checks must hold). numba's own cache
-checks only the source file of the function it compiled, so a kernel that calls a kernel of
-another module (``objective_kernels`` calls ``se3_kernels``) would keep running its old
+``cache=True, nogil=True``; no fastmath, so that NaN and infinity checks hold, except a kernel
+that asks for the contraction of ``a * b + c`` into fused multiply-adds alone, as the product
+kernel does). numba's own cache checks only the source file of the function it compiled, so
+a kernel that calls a kernel of another module (``objective_kernels`` calls ``se3_kernels``) would keep running its old
 machine code after that other module changed. The cache therefore lives in a folder keyed by
 the size and modification time of every module that uses numba
 (:func:`cache_folder`): any edit of any kernel module starts a fresh cache, compiled on first

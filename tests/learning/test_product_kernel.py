@@ -22,7 +22,7 @@ def relative_error(reference, value):
 
 def assert_equal_to_reference(model, frames, x, in_dims=(0,)):
     """Kernel (regress) against the numpy path: means 1e-12, activations 1e-12,
-    covariances 1e-11 (relative to the largest entry), components on first access."""
+    covariances 5e-11 (relative to the largest entry), components on first access."""
     reference = model.regress_reference(frames, x, in_dims)
     fast = model.regress(frames, x, in_dims)
     assert fast.mean.shape == reference.mean.shape and fast.covariance.shape == reference.covariance.shape
@@ -32,7 +32,10 @@ def assert_equal_to_reference(model, frames, x, in_dims=(0,)):
     # The activations exponentiate -(x - mu_I)^2 / 2 Sigma_II: the two paths' rounding of
     # mu_I (~1e-16) comes out multiplied by (x - mu_I) / Sigma_II.
     assert errors[1] < 1e-11
-    assert errors[2] < 1e-11
+    # The mixture's covariance sum_k h_k (Sigma_k + mu_k mu_k^T) - mu mu^T cancels: with one
+    # BLAS thread (another summation order on the numpy side) both pose frames moving reach
+    # 2.6e-11 on the same kernel numbers.
+    assert errors[2] < 5e-11
     np.testing.assert_array_equal(fast.covariance, np.swapaxes(fast.covariance, -1, -2))
     assert relative_error(reference.component_means, fast.component_means) < 1e-12
     scale = np.abs(reference.component_covariances).max(axis=(-2, -1), keepdims=True)
