@@ -4,9 +4,9 @@ Every per-tick kernel of the package is decorated with :func:`kernel` (``numba.n
 ``cache=True, nogil=True``; no fastmath, so that NaN and infinity checks hold, except a kernel
 that asks for the contraction of ``a * b + c`` into fused multiply-adds alone, as the product
 kernel does). numba's own cache checks only the source file of the function it compiled, so
-a kernel that calls a kernel of another module (``objective_kernels`` calls ``se3_kernels``) would keep running its old
-machine code after that other module changed. The cache therefore lives in a folder keyed by
-the size and modification time of every module that uses numba
+a kernel that calls a kernel of another module (``objective_kernels`` calls ``se3_kernels``)
+would keep running its old machine code after that other module changed. The cache therefore
+lives in a folder keyed by the size and modification time of every module that uses numba
 (:func:`cache_folder`): any edit of any kernel module starts a fresh cache, compiled on first
 use (tens of seconds for all kernels) and loaded from disk afterwards.
 
