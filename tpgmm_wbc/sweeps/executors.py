@@ -2,15 +2,20 @@
 
 Every executor gets the same :class:`Job` list (one per learning key: the learning and the
 cells that share it) and calls ``report(cell, outcome)`` in this process as each cell ends
-(:mod:`.work`). A learning is done once, before the cells that need it, never per cell:
+(:mod:`.work`). A learning is done once, before the cells that need it, never per cell. The
+work is one queue (:mod:`.scheduling`) that the driver (this process) and the workers take
+from, one item at a time, so that every one of them computes until the last cell:
 
-* :class:`SerialExecutor`: one after the other, here.
-* :class:`LocalExecutor` (the default): a ``concurrent.futures.ProcessPoolExecutor`` of
-  ``workers`` spawned processes (one thread each, :data:`.work.THREAD_ENV`); a learning is a
-  task of the pool, its cells are submitted when it is done and read its model file from the
-  sweep's folder.
+* :class:`SerialExecutor`: the driver alone.
+* :class:`LocalExecutor` (the default): ``workers`` processes compute, the driver and a
+  ``concurrent.futures.ProcessPoolExecutor`` of ``workers - 1`` spawned ones (one thread
+  each, :data:`.work.THREAD_ENV`); the driver is a worker that needs no start (it imported
+  the scenario anyway) and computes while the spawned ones start. A learned model is read
+  from the sweep's folder.
 * :class:`RayExecutor`: Ray tasks (``ray.init(address)``: ``"auto"`` or an address joins a
-  running cluster, None starts a local Ray of ``workers`` CPUs). A learning is one task that
+  running cluster, None starts a local Ray). A local Ray started here gets ``workers - 1``
+  CPUs and the driver computes too; on a cluster joined (or a Ray the caller started) the
+  driver only drives: its CPUs are the cluster's already. A learning is one task that
   returns the learned folder's bytes; its cells take that object as an argument (Ray's
   object store: no shared disk needed) and each node unpacks it once.
 
@@ -25,18 +30,16 @@ from __future__ import annotations
 
 import os
 import signal
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from concurrent import futures
 from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
 from ..errors import TpgmmWbcError
 from . import models, work
 from .design import Cell
-
-Report = Callable[[Cell, dict], None]
+from .scheduling import Job, Learned, LearningFailed, Report, WorkQueue, drive
 
 
 class Executor(Protocol):
@@ -57,23 +60,28 @@ class ExecutorError(TpgmmWbcError):
     """An executor cannot run (Ray missing or unreachable, a worker process that died)."""
 
 
-@dataclass
-class Job:
-    """A learning and the cells that share it.
-
-    Attributes:
-        params: the parameters of the learning (any of its cells' full set).
-        folder: the learned model's folder (``<out>/models/<learning id>``).
-        cells: the cells to run with it.
-    """
-
-    params: dict
-    folder: Path
-    cells: list[Cell]
+def _learned_before(job: Job) -> Learned | None:
+    """The model a job's folder holds already (a rerun's), or None."""
+    model = models.model_file(job.folder)
+    return None if model is None else Learned(model)
 
 
-def _learning_failed(error: str) -> dict:
-    return work.failed(f"learning failed: {error}")
+class _Here:
+    """The driver as a taker: learning and cells in this process (the serial executor's way),
+    ``share(folder)`` making a model it learned readable by the remote takers."""
+
+    def __init__(self, scenario: str, experiment: str, cells_dir: Path, share=None):
+        self.scenario, self.experiment, self.cells_dir, self.share = scenario, experiment, cells_dir, share
+
+    def learn(self, job: Job) -> Learned:
+        try:
+            model = models.learn_into(job.folder, lambda staging: work.learn(self.scenario, job.params, staging))
+        except Exception as error:  # noqa: BLE001 - the cells fail with it
+            raise LearningFailed(work.one_line(error)) from error
+        return Learned(model, None if self.share is None else self.share(job.folder))
+
+    def cell(self, cell: Cell, learned: Learned) -> dict:
+        return work.run_cell(self.scenario, self.experiment, cell.params, learned.path, str(self.cells_dir / cell.id))
 
 
 class SerialExecutor:
@@ -86,23 +94,17 @@ class SerialExecutor:
         """Nothing to stop."""
 
     def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
-        for job in jobs:
-            try:
-                model = models.model_file(job.folder) or models.learn_into(
-                    job.folder, lambda staging, job=job: work.learn(scenario, job.params, staging)
-                )
-            except Exception as error:  # noqa: BLE001 - the cells fail with it
-                for cell in job.cells:
-                    report(cell, _learning_failed(work.one_line(error)))
-                continue
-            for cell in job.cells:
-                report(cell, work.run_cell(scenario, experiment, cell.params, model, str(cells_dir / cell.id)))
+        drive(WorkQueue(jobs, _learned_before), None, 0, _Here(scenario, experiment, cells_dir), report)
 
 
 # ------------------------------------------------------------------------ local workers
-def _learn_task(scenario: str, params: dict, folder: str) -> str:
-    """A worker's learning into ``folder`` (complete or absent); the model file."""
-    return str(models.learn_into(Path(folder), lambda staging: work.learn(scenario, params, staging)))
+def _learn_task(scenario: str, params: dict, folder: str) -> str | dict:
+    """A worker's learning into ``folder`` (complete or absent): the model file, or
+    ``{"error": text}``."""
+    try:
+        return str(models.learn_into(Path(folder), lambda staging: work.learn(scenario, params, staging)))
+    except Exception as error:  # noqa: BLE001 - the cells fail with it
+        return {"error": work.one_line(error)}
 
 
 def _worker_start(pids, scenario: str | None) -> None:
@@ -130,12 +132,38 @@ def _environment(values: dict[str, str]) -> Iterator[None]:
                 os.environ[key] = value
 
 
-class LocalExecutor:
-    """A pool of ``workers`` spawned processes on this machine (default: ``os.cpu_count()``).
+def _result(future: futures.Future):
+    """A pool task's result; a worker that died is an :class:`ExecutorError`."""
+    try:
+        return future.result()
+    except futures.process.BrokenProcessPool as error:
+        raise ExecutorError(f"a worker process died ({error}); rerun to resume the sweep") from error
 
-    :meth:`start` spawns them at once (each imports the scenario while the driver reads and
-    checks the sweep file); :meth:`close` shuts them down, or, after an error or an interrupt,
-    stops them at once.
+
+class _Pool:
+    """A local worker process as a taker (a pool task at a time)."""
+
+    def __init__(self, pool: futures.ProcessPoolExecutor, scenario: str, experiment: str, cells_dir: Path):
+        self.pool, self.scenario, self.experiment, self.cells_dir = pool, scenario, experiment, cells_dir
+
+    def learn(self, job: Job) -> Learned:
+        model = _result(self.pool.submit(_learn_task, self.scenario, job.params, str(job.folder)))
+        if isinstance(model, dict):
+            raise LearningFailed(model["error"])
+        return Learned(Path(model))
+
+    def cell(self, cell: Cell, learned: Learned) -> dict:
+        task = (self.scenario, self.experiment, cell.params, str(learned.path), str(self.cells_dir / cell.id))
+        return _result(self.pool.submit(work.run_cell, *task))
+
+
+class LocalExecutor:
+    """``workers`` processes computing on this machine (default: ``os.cpu_count()``): the
+    driver and a pool of ``workers - 1`` spawned ones.
+
+    :meth:`start` spawns them at once (each imports the scenario while the driver imports it
+    too and reads and checks the sweep file); :meth:`close` shuts them down, or, after an
+    error or an interrupt, stops them at once.
     """
 
     def __init__(self, workers: int | None = None):
@@ -147,16 +175,19 @@ class LocalExecutor:
     def start(self, scenario: str | None) -> None:
         import multiprocessing
 
+        if self.pool is not None or self.workers == 1:  # one worker: the driver alone
+            return
         context = multiprocessing.get_context("spawn")
         self._pids = context.SimpleQueue()
         # The pool spawns its processes as work is submitted: the one-thread environment
         # stays set until it is shut down.
         self._env = _environment(work.driver_thread_env())
         self._env.__enter__()
+        spawned = self.workers - 1
         self.pool = futures.ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=context, initializer=_worker_start, initargs=(self._pids, scenario)
+            max_workers=spawned, mp_context=context, initializer=_worker_start, initargs=(self._pids, scenario)
         )
-        for _ in range(self.workers):  # one process spawned per task submitted
+        for _ in range(spawned):  # one process spawned per task submitted
             self.pool.submit(os.getpid)
 
     def close(self, abort: bool = False) -> None:
@@ -177,41 +208,10 @@ class LocalExecutor:
             self._env.__exit__(None, None, None)
 
     def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
-        if self.pool is None:
-            self.start(scenario)
-        self._run(self.pool, scenario, experiment, jobs, cells_dir, report)
-
-    def _run(self, pool, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
-        pending: dict[futures.Future, tuple[str, object]] = {}
-
-        def submit_cells(job: Job, model: str) -> None:
-            for cell in job.cells:
-                future = pool.submit(work.run_cell, scenario, experiment, cell.params, model, str(cells_dir / cell.id))
-                pending[future] = ("cell", cell)
-
-        for job in jobs:
-            model = models.model_file(job.folder)
-            if model is not None:
-                submit_cells(job, str(model))
-            else:
-                pending[pool.submit(_learn_task, scenario, job.params, str(job.folder))] = ("learn", job)
-        while pending:
-            done, _ = futures.wait(pending, return_when=futures.FIRST_COMPLETED)
-            for future in done:
-                kind, item = pending.pop(future)
-                error = future.exception()
-                if isinstance(error, futures.process.BrokenProcessPool):
-                    raise ExecutorError(f"a worker process died ({error}); rerun to resume the sweep") from error
-                if kind == "learn":
-                    if error is not None:
-                        for cell in item.cells:
-                            report(cell, _learning_failed(work.one_line(error)))
-                    else:
-                        submit_cells(item, future.result())
-                elif error is not None:  # run_cell returns failures; this is an interrupt in the worker
-                    raise error
-                else:
-                    report(item, future.result())
+        self.start(scenario)
+        slots = self.workers - 1
+        remote = _Pool(self.pool, scenario, experiment, cells_dir) if slots else None
+        drive(WorkQueue(jobs, _learned_before), remote, slots, _Here(scenario, experiment, cells_dir), report)
 
 
 # -------------------------------------------------------------------------------- Ray
@@ -233,8 +233,6 @@ def _ray_cell(scenario: str, experiment: str, params: dict, learned: dict) -> di
     """A Ray task: one cell with the learned bundle (unpacked once per node)."""
     import tempfile
 
-    if "error" in learned:
-        return _learning_failed(learned["error"])
     work.set_thread_env()
     model = models.unpack(learned["bundle"])
     with tempfile.TemporaryDirectory(prefix="tpgmm-wbc-cell-") as folder:
@@ -250,35 +248,93 @@ def import_ray():
     return ray
 
 
+def _keep(folder: Path, bundle: models.Bundle) -> Path:
+    """A learned bundle written into the sweep's ``folder`` (a rerun does not learn again, the
+    driver reads it); the model file."""
+
+    def write(staging: Path) -> Path:
+        for name, data in bundle.items():
+            if name != models.MARKER:
+                (staging / name).write_bytes(data)
+        return staging / models.model_name(bundle)
+
+    return models.model_file(folder) or models.learn_into(folder, write)
+
+
+class _Stopped(Exception):
+    """The sweep stopped while a taker waited for its task."""
+
+
+class _RayTasks:
+    """A Ray CPU as a taker (a task at a time); the tasks in flight are listed in ``refs`` (to
+    be cancelled at an abort), the wait ends when ``stop`` is set."""
+
+    def __init__(self, ray, scenario: str, experiment: str, refs: list, stop):
+        self.ray, self.scenario, self.experiment, self.refs, self.stop = ray, scenario, experiment, refs, stop
+        self._learn = ray.remote(num_cpus=1, max_retries=0)(_ray_learn)
+        self._cell = ray.remote(num_cpus=1, max_retries=0)(_ray_cell)
+
+    def _get(self, ref):
+        ray = self.ray
+        self.refs.append(ref)
+        while not ray.wait([ref], timeout=0.5)[0]:
+            if self.stop.is_set():
+                raise _Stopped  # this taker's thread ends
+        try:
+            return ray.get(ref)
+        except ray.exceptions.RayError as error:  # a task's process died, or Ray lost it
+            raise ExecutorError(f"a Ray task failed ({work.one_line(error)}); rerun to resume") from error
+
+    def learn(self, job: Job) -> Learned:
+        ref = self._learn.remote(self.scenario, job.params)
+        result = self._get(ref)
+        if "error" in result:
+            raise LearningFailed(result["error"])
+        return Learned(_keep(job.folder, result["bundle"]), ref)
+
+    def cell(self, cell: Cell, learned: Learned) -> dict:
+        return self._get(self._cell.remote(self.scenario, self.experiment, cell.params, learned.shared))
+
+
 class RayExecutor:
     """Ray tasks: on the cluster at ``address`` (``"auto"``: the running one), or, with None, on
-    a local Ray of ``workers`` CPUs (default ``os.cpu_count()``). A Ray already initialised in
-    this process (e.g. by a caller's ``ray.init``) is used as it is; one started here is shut
-    down by :meth:`close`."""
+    a local Ray started here. ``workers`` (default ``os.cpu_count()``) processes then compute:
+    the driver and a Ray of ``workers - 1`` CPUs (one worker: a Ray of 1 CPU, the driver only
+    drives). A Ray already initialised in this process (e.g. by a caller's ``ray.init``) is
+    used as it is, as a cluster joined: the driver only drives. One started here is shut down
+    by :meth:`close`."""
 
     def __init__(self, address: str | None = None, workers: int | None = None):
         self.address = address
-        self.workers = workers
+        self.workers = workers or os.cpu_count() or 1
         self.ray = import_ray()
         self.started = False
         self._refs: list = []
 
+    @property
+    def driver_computes(self) -> bool:
+        """Whether the driver runs cells too: on a local Ray it started, with two workers or more."""
+        return self.started and self.address is None and self.workers > 1
+
     def start(self, scenario: str | None) -> None:
         """Join or start Ray; each CPU's worker starts importing the scenario (while the driver
-        reads and checks the sweep file)."""
+        imports it too and reads and checks the sweep file)."""
         ray = self.ray
-        if not ray.is_initialized():
-            options = {"runtime_env": {"env_vars": dict(work.THREAD_ENV)}, "logging_level": "warning"}
-            if self.address is None:
-                options |= {"num_cpus": self.workers or os.cpu_count() or 1, "include_dashboard": False}
-            try:
-                ray.init(address=self.address, **options)
-            except ConnectionError as error:
-                raise ExecutorError(f"cannot reach the Ray cluster at {self.address!r}: {error}") from None
-            self.started = True
+        if ray.is_initialized():
+            return
+        options = {"runtime_env": {"env_vars": dict(work.THREAD_ENV)}, "logging_level": "warning"}
+        if self.address is None:
+            options |= {"num_cpus": max(self.workers - 1, 1), "include_dashboard": False}
+        try:
+            ray.init(address=self.address, **options)
+        except ConnectionError as error:
+            raise ExecutorError(f"cannot reach the Ray cluster at {self.address!r}: {error}") from None
+        self.started = True
         warm_up = ray.remote(num_cpus=1, max_retries=0)(work.warm_up)
-        cpus = int(ray.cluster_resources().get("CPU", 1))
-        self._refs = [warm_up.remote(scenario) for _ in range(cpus)]
+        self._refs = [warm_up.remote(scenario) for _ in range(self._cpus())]
+
+    def _cpus(self) -> int:
+        return int(self.ray.cluster_resources().get("CPU", 1))
 
     def close(self, abort: bool = False) -> None:
         ray = self.ray
@@ -291,48 +347,19 @@ class RayExecutor:
             self.started = False
 
     def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
-        if not self.ray.is_initialized():
-            self.start(scenario)
-        self._run(self.ray, scenario, experiment, jobs, report, self._refs)
+        ray = self.ray
+        self.start(scenario)
 
-    def _run(self, ray, scenario: str, experiment: str, jobs: list[Job], report: Report, refs: list) -> None:
-        learn = ray.remote(num_cpus=1, max_retries=0)(_ray_learn)
-        cell_task = ray.remote(num_cpus=1, max_retries=0)(_ray_cell)
-        pending = {}
-        for job in jobs:
+        def learned_before(job: Job) -> Learned | None:
             model = models.model_file(job.folder)
-            if model is not None:
-                learned = ray.put({"bundle": models.pack(job.folder)})
-            else:
-                learned = learn.remote(scenario, job.params)
-                pending[learned] = ("learn", job)
-            for cell in job.cells:
-                pending[cell_task.remote(scenario, experiment, cell.params, learned)] = ("cell", cell)
-        refs.extend(pending)  # cancelled by close(abort=True)
-        while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            for ref in done:
-                kind, item = pending.pop(ref)
-                try:
-                    result = ray.get(ref)
-                except ray.exceptions.RayError as error:  # a task's process died, or Ray lost it
-                    raise ExecutorError(f"a Ray task failed ({work.one_line(error)}); rerun to resume") from error
-                if kind == "learn":
-                    if "bundle" in result:  # kept in the sweep's folder: a rerun does not learn again
-                        self._keep(item.folder, result["bundle"])
-                else:
-                    report(item, result)
+            return None if model is None else Learned(model, ray.put({"bundle": models.pack(job.folder)}))
 
-    @staticmethod
-    def _keep(folder: Path, bundle: models.Bundle) -> None:
-        def write(staging: Path) -> Path:
-            for name, data in bundle.items():
-                if name != models.MARKER:
-                    (staging / name).write_bytes(data)
-            return staging / models.model_name(bundle)
-
-        if models.model_file(folder) is None:
-            models.learn_into(folder, write)
+        queue_ = WorkQueue(jobs, learned_before)
+        remote = _RayTasks(ray, scenario, experiment, self._refs, queue_.stop)
+        here = None
+        if self.driver_computes:
+            here = _Here(scenario, experiment, cells_dir, lambda folder: ray.put({"bundle": models.pack(folder)}))
+        drive(queue_, remote, self._cpus(), here, report)
 
 
 def executor(name: str, workers: int | None = None, ray_address: str | None = None) -> Executor:
