@@ -1,12 +1,17 @@
-"""The priorities scenario (ch. 6) as a sweep: its targets are swept through its public API, and
-the demonstrated priority decides which hand reaches."""
+"""The priorities scenario (ch. 6) as a sweep: its targets are swept through its public API (a
+cell's metrics are those of the scenario's own reproduction with the cell's values), and the
+demonstrated priority decides which hand is the primary one."""
 
 import pytest
 
+from tpgmm_wbc.scenarios import priorities, priorities_sweep
 from tpgmm_wbc.sweeps import SweepFileError, load_sweep, run_sweep
+from tpgmm_wbc.sweeps.design import learning_id
+from tpgmm_wbc.sweeps.models import model_file
 
-# A quick demonstration (1 s: both hands still reach) and 0.6 s reproductions.
-QUICK = {"demonstration_s": 1.0, "duration_s": 0.6, "settled_s": 0.4}
+# A quick demonstration (1 s: both hands still reach) and 0.6 s reproductions; targets also
+# 0.1 m forward and 0.3 m up (not the defaults, so that they must reach the scenario).
+QUICK = {"demonstration_s": 1.0, "duration_s": 0.6, "settled_s": 0.4, "forward_m": 0.1, "up_m": 0.3}
 
 
 def test_a_priorities_sweep_is_checked_against_its_parameters():
@@ -35,3 +40,14 @@ def test_the_targets_are_swept_and_each_priority_learned_once(tmp_path):
         assert far["primary_error_max_m"] > near["primary_error_max_m"]
         assert far["secondary_error_max_m"] > near["secondary_error_max_m"]
     assert records[0]["details"]["primary"] == "left" and records[-1]["details"]["primary"] == "right"
+
+    # The last cell (the right hand first, 0.6 m out) again, through the scenario's public
+    # API with the cell's values and the sweep's learned model: the same errors, bit for bit.
+    last = records[-1]
+    assert last["parameters"]["right_first"] == 1 and last["parameters"]["lateral_m"] == 0.6
+    learned = tmp_path / "models" / learning_id("priorities", priorities_sweep.learning_key(last["parameters"]))
+    run = priorities.reproduce("g1", model_file(learned), 0.6, duration=0.6, base="fixed", forward=0.1, up=0.3)
+    settled = run["time"] >= 0.4
+    assert last["metrics"]["primary_error_max_m"] == float(run["right_error"][settled].max())
+    assert last["metrics"]["secondary_error_max_m"] == float(run["left_error"][settled].max())
+    assert last["metrics"]["secondary_error_mean_m"] == float(run["left_error"][settled].mean())

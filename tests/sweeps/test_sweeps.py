@@ -1,19 +1,24 @@
 """Sweeps of the sweeping scenario, run for real on tiny cells (2 demonstrations of 2 s, 0.3 s
 reproductions): local workers and Ray give the serial run's metrics bit for bit, a failing
-cell is a row with its error, an interrupted sweep resumes where it stopped, and the learning
+cell (and a failing learning) is a row with its error, an interrupted sweep resumes where it stopped, and the learning
 is done once per learning key."""
 
 import csv
+import dataclasses
 import json
 import shutil
+import sys
+import types
 from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
+from tpgmm_wbc.scenarios.sweeping import sweep as sweeping
 from tpgmm_wbc.sweeps import run_sweep
 from tpgmm_wbc.sweeps.results import read_record
+from tpgmm_wbc.sweeps.scenarios import SCENARIOS
 
 
 def _records(out: Path) -> dict[str, dict]:
@@ -163,3 +168,59 @@ def test_an_output_folder_of_something_else_is_refused(spec, tmp_path):
     with pytest.raises(SweepFolderError, match="the folder of an earlier sweep"):
         run_sweep(spec, out=tmp_path, executor="serial", progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+# A learning that raises: the sweeping scenario's own learning, for real. A demonstration of
+# 0.05 s is shorter than the scripted motion's two 1 s ramps, and the scenario's SweepMotion
+# refuses it; its sweep module declares demonstrations of at least 2 s, so the test runs it
+# through a stand-in that is the same module with that range widened (registered for this
+# test only, in this process: the serial executor).
+TOO_SHORT = 0.05  # s: less than the motion's two ramps
+
+
+def _widened() -> types.ModuleType:
+    """The sweeping scenario's sweep module, but accepting demonstrations from 0.05 s."""
+    module = types.ModuleType("sweeping_short_demonstrations")
+    module.__dict__.update({name: getattr(sweeping, name) for name in sweeping.__all__})
+    module.PARAMETERS = tuple(
+        dataclasses.replace(p, low=TOO_SHORT) if p.name == "demonstration_s" else p for p in sweeping.PARAMETERS
+    )
+    return module
+
+
+def test_a_learning_that_fails_fails_its_cells_and_the_others_run(serial, spec, monkeypatch, tmp_path):
+    reference, _ = serial
+    module = _widened()
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    monkeypatch.setitem(SCENARIOS, "sweeping", module.__name__)
+    # The too short learning first (the file's first parameter varies slowest), then the
+    # reference's learning of 2 s demonstrations, already learned in the copied folder.
+    spec["parameters"] = {"demonstration_s": [TOO_SHORT, 2.0], "turn_deg": [-45.0, 0.0]}
+    spec["fixed"] = {key: value for key, value in spec["fixed"].items() if key != "demonstration_s"}
+    spec["figures"] = []
+    out = _resumed_from(reference, tmp_path / "failing")
+    result = run_sweep(spec, out=out, executor="serial", progress=False)
+
+    assert (result.cells, result.ran, result.ok, result.failed) == (4, 4, 2, 2)
+    expected = _records(reference)
+    for cell_id, record in _records(out).items():
+        if record["parameters"]["demonstration_s"] == TOO_SHORT:
+            assert record["status"] == "failed" and record["metrics"] == {}
+            assert record["error"] == (
+                f"learning failed: InputError: SweepMotion.ramp: expected at most half the duration {TOO_SHORT}, "
+                "got 1.0"
+            )
+        else:  # the same cells as the reference's (same ids), with the same metrics
+            assert record["status"] == "ok"
+            assert record["metrics"] == expected[cell_id]["metrics"]
+    rows = _rows(out)
+    assert [(r["demonstration_s"], r["status"]) for r in rows] == [
+        (str(TOO_SHORT), "failed"),
+        (str(TOO_SHORT), "failed"),
+        ("2.0", "ok"),
+        ("2.0", "ok"),
+    ]
+    assert all(r["error"].startswith("learning failed: InputError: SweepMotion.ramp") for r in rows[:2])
+    # nothing left of the failed learning: only the copied model folder, complete
+    (learned,) = (out / "models").iterdir()
+    assert (learned / "learned.json").is_file()

@@ -322,13 +322,19 @@ class RayExecutor:
         ray = self.ray
         if ray.is_initialized():
             return
-        options = {"runtime_env": {"env_vars": dict(work.THREAD_ENV)}, "logging_level": "warning"}
-        if self.address is None:
-            options |= {"num_cpus": max(self.workers - 1, 1), "include_dashboard": False}
-        try:
-            ray.init(address=self.address, **options)
-        except ConnectionError as error:
-            raise ExecutorError(f"cannot reach the Ray cluster at {self.address!r}: {error}") from None
+        options = {"logging_level": "warning"}
+        with _environment(work.driver_thread_env()):
+            if self.address is None:
+                options |= {"num_cpus": max(self.workers - 1, 1), "include_dashboard": False}
+            # A local Ray's processes inherit this environment: complete, its prestarted
+            # workers are one-thread already. A runtime environment would make Ray start
+            # other workers for it (about 2 s more before the first task here).
+            if self.address is not None or any(os.environ.get(k) != v for k, v in work.THREAD_ENV.items()):
+                options["runtime_env"] = {"env_vars": dict(work.THREAD_ENV)}
+            try:
+                ray.init(address=self.address, **options)
+            except ConnectionError as error:
+                raise ExecutorError(f"cannot reach the Ray cluster at {self.address!r}: {error}") from None
         self.started = True
         warm_up = ray.remote(num_cpus=1, max_retries=0)(work.warm_up)
         self._refs = [warm_up.remote(scenario) for _ in range(self._cpus())]
