@@ -235,7 +235,8 @@ def _sweep_parser(commands) -> None:
         type=_at_least(1),
         default=None,
         metavar="N",
-        help="worker processes (local) or CPUs of a local Ray (default: the CPU count)",
+        help="processes computing, this one included: local, N-1 worker processes; a local Ray, N-1 CPUs "
+        "(default: the CPU count)",
     )
     sweep.add_argument(
         "--ray",

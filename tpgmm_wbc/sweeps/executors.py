@@ -21,7 +21,8 @@ from, one item at a time, so that every one of them computes until the last cell
 
 An executor is started (:meth:`start`: the local workers spawned, Ray joined, each worker
 importing the scenario) before the driver reads the sweep file, run, and closed
-(:meth:`close`; ``abort=True`` after an error or an interrupt stops the workers at once).
+(:meth:`close`; ``abort=True`` after an error or an interrupt stops the workers at once);
+``run``'s ``idle()`` is called once when the driver first waits for the workers' last items.
 A learning that fails fails its cells (their error says so). After an interrupt (Ctrl-C) the
 cells reported so far are kept, the running ones are run again by a rerun.
 """
@@ -47,7 +48,9 @@ class Executor(Protocol):
 
     def start(self, scenario: str | None) -> None: ...
 
-    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None: ...
+    def run(
+        self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report, idle=None
+    ) -> None: ...
 
     def close(self, abort: bool = False) -> None: ...
 
@@ -93,8 +96,8 @@ class SerialExecutor:
     def close(self, abort: bool = False) -> None:
         """Nothing to stop."""
 
-    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
-        drive(WorkQueue(jobs, _learned_before), None, 0, _Here(scenario, experiment, cells_dir), report)
+    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report, idle=None) -> None:
+        drive(WorkQueue(jobs, _learned_before), None, 0, _Here(scenario, experiment, cells_dir), report, idle)
 
 
 # ------------------------------------------------------------------------ local workers
@@ -207,11 +210,11 @@ class LocalExecutor:
             self.pool = None
             self._env.__exit__(None, None, None)
 
-    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
+    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report, idle=None) -> None:
         self.start(scenario)
         slots = self.workers - 1
         remote = _Pool(self.pool, scenario, experiment, cells_dir) if slots else None
-        drive(WorkQueue(jobs, _learned_before), remote, slots, _Here(scenario, experiment, cells_dir), report)
+        drive(WorkQueue(jobs, _learned_before), remote, slots, _Here(scenario, experiment, cells_dir), report, idle)
 
 
 # -------------------------------------------------------------------------------- Ray
@@ -352,7 +355,7 @@ class RayExecutor:
             ray.shutdown()
             self.started = False
 
-    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report) -> None:
+    def run(self, scenario: str, experiment: str, jobs: list[Job], cells_dir: Path, report: Report, idle=None) -> None:
         ray = self.ray
         self.start(scenario)
 
@@ -365,7 +368,7 @@ class RayExecutor:
         here = None
         if self.driver_computes:
             here = _Here(scenario, experiment, cells_dir, lambda folder: ray.put({"bundle": models.pack(folder)}))
-        drive(queue_, remote, self._cpus(), here, report)
+        drive(queue_, remote, self._cpus(), here, report, idle)
 
 
 def executor(name: str, workers: int | None = None, ray_address: str | None = None) -> Executor:

@@ -24,6 +24,12 @@ from .sweep_file import Figure, SweepFile
 FIGURES = "figures"
 
 
+def prepare() -> None:
+    """Import what drawing needs (matplotlib), e.g. while waiting for the last cells."""
+    pyplot()
+    from matplotlib.patches import Rectangle  # noqa: F401 - the heatmaps' tiles
+
+
 def _label(name: str, units: dict[str, str]) -> str:
     unit = units.get(name, "")
     return f"{name} ({unit})" if unit else name
@@ -138,4 +144,4 @@ def save_all(out: Path, sweep: SweepFile, cells: list[Cell]) -> list[Path]:
     return paths
 
 
-__all__ = ["FIGURES", "curve", "heatmap", "save_all"]
+__all__ = ["FIGURES", "curve", "heatmap", "prepare", "save_all"]

@@ -109,7 +109,8 @@ def run_sweep(
         source: a sweep file, the name of a shipped one, or its content as a mapping.
         out: the output folder (default ``out/sweeps/<file stem>``).
         executor: ``serial``, ``local`` (worker processes) or ``ray`` (:mod:`.executors`).
-        workers: worker processes (local) or CPUs of a local Ray (default ``os.cpu_count()``).
+        workers: processes computing, this one included (default ``os.cpu_count()``): local,
+            this one and ``workers - 1`` spawned; a local Ray, this one and ``workers - 1`` CPUs.
         ray_address: a Ray cluster's address (``auto``: the running one); implies ``ray``.
         retry_failed: also run the cells whose record says ``failed``.
         progress: a progress bar over the cells on stderr, if it is a terminal.
@@ -194,7 +195,9 @@ def _sweep(
     parameters = [p.name for p in sweep.module().PARAMETERS]
     try:
         if jobs:
-            runner.run(sweep.scenario, sweep.experiment, jobs, out / results.CELLS, report)
+            # the figures' imports (matplotlib) while the driver waits for the workers' last cells
+            idle = figures.prepare if sweep.figures else None
+            runner.run(sweep.scenario, sweep.experiment, jobs, out / results.CELLS, report, idle)
     finally:
         if bar is not None:
             bar.close()

@@ -121,6 +121,11 @@ class WorkQueue:
             self._learning += item[0] == "learn"
             return item
 
+    def pending(self) -> bool:
+        """Whether an item is left or a learning (which puts cells) is running."""
+        with self._ready:
+            return bool(self._items or self._learning)
+
     def halt(self) -> None:
         """Stop: :meth:`take` returns None from now on."""
         with self._ready:
@@ -161,9 +166,18 @@ class WorkQueue:
             self.messages.put(_DONE)
 
 
-def drive(queue_: WorkQueue, remote: Taker | None, slots: int, here: Taker | None, report: Report) -> None:
+def drive(
+    queue_: WorkQueue,
+    remote: Taker | None,
+    slots: int,
+    here: Taker | None,
+    report: Report,
+    idle: Callable[[], None] | None = None,
+) -> None:
     """Run every item of ``queue_`` with ``slots`` threads handing items to ``remote`` and, if
     ``here`` is given, with this thread too; ``report(cell, outcome)`` here as each cell ends.
+    ``idle()`` is called once, the first time this thread has nothing to take while a slot
+    still runs an item (time to prepare what comes after the cells: the figures' imports).
 
     Raises:
         whatever a remote slot's thread failed with, or an interrupt (after the queue is
@@ -193,6 +207,9 @@ def drive(queue_: WorkQueue, remote: Taker | None, slots: int, here: Taker | Non
             elif serving == 0:  # nothing left to take, and no slot still running an item
                 break
             else:
+                if idle is not None and (here is None or not queue_.pending()):
+                    idle()
+                    idle = None
                 handle(queue_.messages.get())
     except BaseException:
         queue_.halt()
