@@ -57,6 +57,8 @@ class Executor(Protocol):
 
 EXECUTORS = ("serial", "local", "ray")
 RAY_MISSING = 'the ray executor needs Ray: pip install "tpgmm-wbc[ray]"'
+#: Ray's setting of its workers' niceness (its default: 15).
+RAY_NICENESS = "RAY_worker_niceness"
 
 
 class ExecutorError(TpgmmWbcError):
@@ -326,9 +328,13 @@ class RayExecutor:
         if ray.is_initialized():
             return
         options = {"logging_level": "warning"}
-        with _environment(work.driver_thread_env()):
-            if self.address is None:
-                options |= {"num_cpus": max(self.workers - 1, 1), "include_dashboard": False}
+        env = work.driver_thread_env()
+        if self.address is None:
+            options |= {"num_cpus": max(self.workers - 1, 1), "include_dashboard": False}
+            # Ray's workers run at niceness 15 by default; the sweep's compute as local workers
+            # do, beside the driver (on a busy machine they would otherwise get little CPU).
+            env[RAY_NICENESS] = "0"
+        with _environment(env):
             # A local Ray's processes inherit this environment: complete, its prestarted
             # workers are one-thread already. A runtime environment would make Ray start
             # other workers for it (about 2 s more before the first task here).
