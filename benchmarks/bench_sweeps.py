@@ -9,17 +9,21 @@ command a user types, ``tpgmm-wbc sweep FILE --executor X --workers N`` (its imp
 workers' start, the cells, the table and the figures), in a fresh process.
 
 Run: ``MUJOCO_GL=egl python benchmarks/bench_sweeps.py [--workers 2] [--duration 8]
-[--executors serial,local,ray] [--out out/bench_sweeps] [--learned DIR]``; it prints each wall
-time and the speed-ups over serial (issue 18's aim: at least 1.7 on 2 cores). ``--learned``
-reuses the learning of an earlier sweep folder (the scenario's defaults, e.g. the
-generalisation map's).
+[--executors serial,local,ray] [--repeat 1] [--out out/bench_sweeps] [--learned DIR]``; it
+prints each wall time (and the CPU time of the command and the processes it waited for) and
+the speed-ups over serial (issue 18's aim: at least 1.7 on 2 cores). ``--repeat N`` runs the
+executors N times in turn (serial, local, ray, serial, ...: on a shared machine the load
+drifts alike for all) and compares the medians. ``--learned`` reuses the learning of an
+earlier sweep folder (the scenario's defaults, e.g. the generalisation map's).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import time
@@ -54,6 +58,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=8.0, help="s of each reproduction (default 8)")
     parser.add_argument("--cells", type=int, default=8)
     parser.add_argument("--executors", default="serial,local,ray")
+    parser.add_argument("--repeat", type=int, default=1, help="runs of each executor, in turn (medians compared)")
     parser.add_argument("--out", type=Path, default=Path("out/bench_sweeps"))
     parser.add_argument("--quick", action="store_true", help="a short learning: checks the script, measures nothing")
     parser.add_argument(
@@ -85,25 +90,43 @@ def main() -> None:
     print(f"learning (once, shared by every executor's cells): {time.perf_counter() - start:.1f} s", flush=True)
 
     env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    times = {}
-    for name in executors:
-        out = args.out / name
-        shutil.copytree(base, out)
-        start = time.perf_counter()
-        subprocess.run(
-            command("sweep", str(spec_path), "--out", str(out), "--executor", name, "--workers", str(args.workers)),
-            check=True,
-            env=env,
-            stdout=subprocess.DEVNULL,
-        )
-        times[name] = time.perf_counter() - start
-        print(f"{name:>6}: {times[name]:6.1f} s for {args.cells} cells of {args.duration:g} s", flush=True)
-    if "serial" in times:
-        for name, seconds in times.items():
+    times: dict[str, list[float]] = {name: [] for name in executors}
+    for run in range(args.repeat):
+        for name in executors:
+            out = args.out / f"{name}_{run}"
+            shutil.copytree(base, out)
+            seconds, cpu = timed(
+                command("sweep", str(spec_path), "--out", str(out), "--executor", name, "--workers", str(args.workers)),
+                env,
+            )
+            times[name].append(seconds)
+            load = os.getloadavg()[0]
+            print(
+                f"{name:>6}: {seconds:6.1f} s for {args.cells} cells of {args.duration:g} s "
+                f"(cpu {cpu:5.1f} s, load {load:.1f})",
+                flush=True,
+            )
+    median = {name: statistics.median(values) for name, values in times.items()}
+    if args.repeat > 1:
+        print("medians: " + ", ".join(f"{name} {value:.1f} s" for name, value in median.items()))
+    if "serial" in median:
+        for name, seconds in median.items():
             if name != "serial":
-                ratio = times["serial"] / seconds
+                ratio = median["serial"] / seconds
                 verdict = "meets" if ratio >= AIM else "below"
                 print(f"speed-up {name} / serial: {ratio:.2f}x ({verdict} the aim of {AIM}x, {args.workers} workers)")
+
+
+def timed(cmd: list[str], env: dict) -> tuple[float, float]:
+    """The wall time of ``cmd`` and the CPU time (user + system) of it and the processes it
+    waited for (a local Ray's workers are the children of its raylet: counted as far as each
+    parent waited), s."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL)
+    seconds = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return seconds, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 if __name__ == "__main__":
