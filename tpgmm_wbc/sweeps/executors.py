@@ -217,6 +217,8 @@ class LocalExecutor:
         slots = self.workers - 1
         remote = _Pool(self.pool, scenario, experiment, cells_dir) if slots else None
         drive(WorkQueue(jobs, _learned_before), remote, slots, _Here(scenario, experiment, cells_dir), report, idle)
+        if self.pool is not None:  # the workers exit while the driver writes the table and figures
+            self.pool.shutdown(wait=False)
 
 
 # -------------------------------------------------------------------------------- Ray
