@@ -20,6 +20,7 @@ earlier sweep folder (the scenario's defaults, e.g. the generalisation map's).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import shutil
@@ -103,7 +104,7 @@ def main() -> None:
             load = os.getloadavg()[0]
             print(
                 f"{name:>6}: {seconds:6.1f} s for {args.cells} cells of {args.duration:g} s "
-                f"(cpu {cpu:5.1f} s, load {load:.1f})",
+                f"(cpu {cpu:5.1f} s, a cell's median wall time {median_cell(out):.2f} s, load {load:.1f})",
                 flush=True,
             )
     median = {name: statistics.median(values) for name, values in times.items()}
@@ -115,6 +116,15 @@ def main() -> None:
                 ratio = median["serial"] / seconds
                 verdict = "meets" if ratio >= AIM else "below"
                 print(f"speed-up {name} / serial: {ratio:.2f}x ({verdict} the aim of {AIM}x, {args.workers} workers)")
+
+
+def median_cell(out: Path) -> float:
+    """The median wall time of the sweep's cells in ``out`` (its records), s: with two cells
+    side by side on two cores, how much each slows the other (memory, a shared core)."""
+    from tpgmm_wbc.sweeps.results import read_record
+
+    ids = json.loads((out / "sweep.json").read_text())["cells"]
+    return statistics.median(read_record(out, cell_id)["wall_time_s"] for cell_id in ids)
 
 
 def timed(cmd: list[str], env: dict) -> tuple[float, float]:
