@@ -141,7 +141,8 @@ class WorkQueue:
         job = item[1]
         cells = []
         try:
-            cells = [("cell", cell, taker.learn(job)) for cell in job.cells]
+            learned = taker.learn(job)
+            cells = [("cell", cell, learned) for cell in job.cells]
         except LearningFailed as failure:
             for cell in job.cells:
                 self.messages.put((cell, learning_failed(failure.text)))
