@@ -267,6 +267,15 @@ def _view_parser(commands) -> None:
     )
     view.add_argument("path", metavar="PATH", help="a run file or a scenario's output folder")
     view.add_argument("--run", default=None, metavar="NAME", help="the folder's run to show (default: the first)")
+    view.add_argument(
+        "--ghost", default=None, metavar="PATH2", help="a second run (file or folder) drawn as a translucent ghost"
+    )
+    view.add_argument(
+        "--ghost-run",
+        default=None,
+        metavar="NAME",
+        help="the ghost's run in PATH2's folder (without --ghost: in PATH's folder, e.g. --ghost-run perturb_P2)",
+    )
     view.add_argument("--port", type=_port, default=8080, help="the server's port (default 8080)")
     view.add_argument(
         "--host",
@@ -279,7 +288,7 @@ def _view_parser(commands) -> None:
 def _view(args: argparse.Namespace) -> int:
     from .viewer.command import view
 
-    return view(args.path, run=args.run, host=args.host, port=args.port)
+    return view(args.path, run=args.run, host=args.host, port=args.port, ghost=args.ghost, ghost_run=args.ghost_run)
 
 
 def _one_line(error: BaseException) -> str:

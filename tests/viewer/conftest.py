@@ -98,3 +98,11 @@ def free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         return probe.getsockname()[1]
+
+
+@pytest.fixture(scope="session")
+def short_standing_folder(tmp_path_factory):
+    """A second, shorter talos_standing folder (0.05 s, a smaller circle): the ghost run."""
+    out = tmp_path_factory.mktemp("viewer") / "talos_standing_short"
+    talos_standing.run(out, duration=0.05, radius=0.02, progress=False)
+    return out

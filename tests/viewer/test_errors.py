@@ -101,3 +101,11 @@ def test_view_help_imports_neither_the_viewer_nor_physics():
     modules = json.loads(result.stdout.splitlines()[-1])
     heavy = {"viser", "mjviser", "mujoco", "pinocchio", "numpy"}
     assert [m for m in modules if m.split(".")[0] in heavy or m.startswith("tpgmm_wbc.viewer")] == []
+
+
+@pytest.mark.usefixtures("viewer_extra")
+def test_an_unknown_ghost_run_or_path_is_one_line(standing_folder, tmp_path, capsys):
+    line = _one_line(capsys, [str(standing_folder), "--ghost-run", "nope"])
+    assert "--ghost-run: expected one of standing" in line
+    line = _one_line(capsys, [str(standing_folder), "--ghost", str(tmp_path / "nowhere")])
+    assert "does not exist" in line

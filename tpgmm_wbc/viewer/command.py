@@ -14,9 +14,19 @@ EXPOSED_WARNING = (
 )
 
 
-def view(path: str, run: str | None = None, host: str = "127.0.0.1", port: int = 8080) -> int:
+def view(
+    path: str,
+    run: str | None = None,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    ghost: str | None = None,
+    ghost_run: str | None = None,
+) -> int:
     """Load the run, start the viewer, block until SIGINT (Ctrl-C) or SIGTERM; returns 0
     (130 when interrupted while loading).
+
+    ``ghost`` (a run file or folder) and/or ``ghost_run`` (a run of that folder, or of
+    ``path``'s folder without ``ghost``) name a second run drawn as a ghost (:mod:`.ghost`).
 
     Raises:
         the typed errors of :func:`.source.open_run`, :func:`.scene.robot_of`,
@@ -27,8 +37,11 @@ def view(path: str, run: str | None = None, host: str = "127.0.0.1", port: int =
 
     require_extra()
     source = open_run(path, run)
+    second = None
+    if ghost is not None or ghost_run is not None:
+        second = open_run(ghost if ghost is not None else source.folder or source.path, ghost_run, "--ghost-run")
     try:
-        app = ViewerApp(source, robot_of(source), host=host, port=port)
+        app = ViewerApp(source, robot_of(source), host=host, port=port, ghost=second)
     except KeyboardInterrupt:  # Ctrl-C while loading: the server (if started) is stopped
         print("tpgmm-wbc view: interrupted while loading", file=sys.stderr)
         return 130
@@ -36,6 +49,8 @@ def view(path: str, run: str | None = None, host: str = "127.0.0.1", port: int =
         print(EXPOSED_WARNING.format(host=host, port=port), file=sys.stderr)
     others = f"; other runs: {', '.join(source.others)} (--run NAME)" if source.others else ""
     print(f"viewing {source.path} ({len(app.replay)} frames, {app.replay.duration:.3g} s){others}")
+    if second is not None:
+        print(f"ghost {second.path} ({len(app.ghost_replay)} frames, {app.ghost_replay.duration:.3g} s)")
     print(f"open http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/ (Ctrl-C to stop)", flush=True)
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}

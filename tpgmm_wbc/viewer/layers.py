@@ -53,6 +53,11 @@ def ellipsoid(covariance: np.ndarray, n_std: float = N_STD) -> tuple[np.ndarray,
     return n_std * np.sqrt(np.clip(values, 0.0, None)), quat.from_matrix(vectors)
 
 
+def pale(color: tuple[int, int, int], amount: float = 0.5) -> tuple[int, int, int]:
+    """``color`` (RGB, 0-255) ``amount`` of the way to white (the ghost run's colours)."""
+    return tuple(int(round(c + amount * (255 - c))) for c in color)
+
+
 def segments(points: np.ndarray, max_segments: int = MAX_SEGMENTS) -> np.ndarray:
     """A path (T, 3) as line segments (N, 2, 3), N <= ``max_segments`` (every k-th point, the
     last one kept)."""
@@ -124,16 +129,20 @@ class AttractorLayer(Layer):
 
 
 class PathLayer(Layer):
-    """A hand's executed path (its colour) and commanded path (orange), the whole run."""
+    """A hand's executed path (its colour) and commanded path (magenta), the whole run;
+    ``ghost``: the ghost run's (key ``ghost_<side>_paths``, the colours paled)."""
 
-    def __init__(self, scene, hand: Hand, arrays: Mapping[str, np.ndarray]):
+    def __init__(self, scene, hand: Hand, arrays: Mapping[str, np.ndarray], ghost: bool = False):
         label = f"{hand.side} path" + (" (executed, commanded)" if hand.attractor else " (executed)")
-        super().__init__(scene, f"{hand.side}_paths", label)
+        super().__init__(scene, f"{'ghost_' * ghost}{hand.side}_paths", "ghost " * ghost + label)
         color = COLORS.get(hand.side, (120, 120, 120))
+        commanded = COMMANDED
+        if ghost:
+            color, commanded = pale(color), pale(COMMANDED)
         scene.add_line_segments(f"/layers/{self.key}/executed", segments(arrays[hand.position]), color, thickness=0.003)
         if hand.attractor is not None:
             scene.add_line_segments(
-                f"/layers/{self.key}/commanded", segments(arrays[hand.attractor]), COMMANDED, thickness=0.002
+                f"/layers/{self.key}/commanded", segments(arrays[hand.attractor]), commanded, thickness=0.002
             )
 
 
@@ -215,5 +224,6 @@ __all__ = [
     "PathLayer",
     "TargetsLayer",
     "ellipsoid",
+    "pale",
     "segments",
 ]

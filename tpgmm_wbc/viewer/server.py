@@ -21,10 +21,11 @@ import numpy as np
 
 from ..robots import Robot
 from .errors import MissingExtraError, PortInUseError
+from .ghost import GhostRobot
 from .layers import N_STD, AttractorLayer, BroomLayer, FrameLayer, Layer, ObjectLayer, PathLayer, TargetsLayer
 from .plots import STROKES, plot_data, plottable
 from .replay import Replay
-from .scene import area_frame, fixed_targets, hands_of, objects_of
+from .scene import area_frame, fixed_targets, hands_of, objects_of, robot_of
 from .source import RunSource
 
 LOCAL = "127.0.0.1"
@@ -94,12 +95,26 @@ class ViewerApp:
     Args:
         source: the run; robot: its robot (:func:`.scene.robot_of`).
         host, port: where to serve (``check_port`` first).
+        ghost: a second run drawn as a ghost (:mod:`.ghost`) on the first run's clock, and
+            ghost_robot its robot (default: :func:`.scene.robot_of` of it).
     """
 
-    def __init__(self, source: RunSource, robot: Robot, host: str = LOCAL, port: int = 8080):
+    def __init__(
+        self,
+        source: RunSource,
+        robot: Robot,
+        host: str = LOCAL,
+        port: int = 8080,
+        ghost: RunSource | None = None,
+        ghost_robot: Robot | None = None,
+    ):
         viser, mjviser = require_extra()
         self.source, self.robot = source, robot
         self.replay = Replay(robot, source)
+        self.ghost = ghost
+        self.ghost_replay = None
+        if ghost is not None:
+            self.ghost_replay = Replay(ghost_robot or robot_of(ghost), ghost)
         check_port(host, port)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         if self.server.get_port() != port:  # taken between the check and the bind
@@ -112,6 +127,7 @@ class ViewerApp:
             self.scene.camera_tracking_enabled = False  # the layers are drawn in world coordinates
             self._shown_groups = list(self.scene.geom_groups_visible)
             self.layers = self._layers()
+            self.ghost_layers = self._ghost_layers()
             self.playing = True
             self.t = float(self.replay.time[0])
             self._gui()
@@ -146,10 +162,20 @@ class ViewerApp:
             layers.append(BroomLayer(scene, arrays[pivot.position], arrays[broom["head"]]))
         return layers
 
+    def _ghost_layers(self) -> list[Layer]:
+        """The ghost run's robot and hand paths (none without a ghost)."""
+        if self.ghost is None:
+            return []
+        scene = self.server.scene
+        paths = [PathLayer(scene, hand, self.ghost.arrays, ghost=True) for hand in hands_of(self.ghost)]
+        return [GhostRobot(scene, self.ghost_replay), *paths]
+
     def _gui(self) -> None:
         gui, replay = self.server.gui, self.replay
         meta = self.source.metadata
         title = f"**{meta.get('scenario')}** / {self.source.name} — {self.robot.name} ({self.robot.base_mode} base)"
+        if self.ghost is not None:
+            title += f"; ghost: {self.ghost.name} — {self.ghost_replay.robot.name}"
         gui.add_markdown(title)
         with gui.add_folder("Playback"):
             self.play_button = gui.add_button("Pause")
@@ -166,7 +192,7 @@ class ViewerApp:
         with gui.add_folder("Layers"):
             robot = gui.add_checkbox("robot", initial_value=True)
             robot.on_update(lambda event: self.show_robot(event.target.value))
-            for layer in self.layers:
+            for layer in self.layers + self.ghost_layers:
                 box = gui.add_checkbox(layer.label, initial_value=True)
                 box.on_update(lambda event, layer=layer: setattr(layer, "visible", event.target.value))
             if any(isinstance(layer, AttractorLayer) and layer.ellipsoid is not None for layer in self.layers):
@@ -250,6 +276,10 @@ class ViewerApp:
             self.scene.update_from_mjdata(self.replay.update(i))
             for layer in self.layers:
                 layer.update(i)
+            if self.ghost_replay is not None:  # on the first run's clock, held past its end
+                j = self.ghost_replay.index_at(float(self.replay.time[i]))
+                for layer in self.ghost_layers:
+                    layer.update(j)
 
     def step(self, elapsed: float) -> None:
         """Advance the playback clock by ``elapsed`` s of wall time times the speed (looping)."""

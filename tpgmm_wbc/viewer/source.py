@@ -64,13 +64,14 @@ def run_names(folder: Path, metrics: dict) -> list[str]:
     return [n for n in listed if n in on_disk] + [n for n in on_disk if n not in listed]
 
 
-def open_run(path: str | Path, run: str | None = None) -> RunSource:
+def open_run(path: str | Path, run: str | None = None, option: str = "--run") -> RunSource:
     """Load the run ``path`` names.
 
     Args:
         path: a run file (``.../runs/<experiment>.npz``) or a scenario's output folder.
         run: with a folder, the run's name (default: the first, see the module docstring);
             with a file, None or the file's own name.
+        option: the command line's name of ``run`` in the errors (``--ghost-run``).
 
     Raises:
         InputError: ``path`` does not exist, holds no run, or ``run`` is not one of its runs
@@ -87,12 +88,12 @@ def open_run(path: str | Path, run: str | None = None) -> RunSource:
             raise InputError("PATH", f"a run file or a scenario folder with {FOLDER}/*.npz", f"{path} holds no run")
         name = run if run is not None else names[0]
         if name not in names:
-            raise InputError("--run", f"one of {', '.join(names)}", repr(name))
+            raise InputError(option, f"one of {', '.join(names)}", repr(name))
         file = folder / FOLDER / f"{name}.npz"
     elif path.is_file():
         file, name = path, path.stem
         if run is not None and run != name:
-            raise InputError("--run", f"none with a run file, or its own name {name!r}", repr(run))
+            raise InputError(option, f"none with a run file, or its own name {name!r}", repr(run))
         folder = path.parent.parent if path.parent.name == FOLDER else None
         metrics = _metrics(folder) if folder is not None else {}
         names = run_names(folder, metrics) if folder is not None else [name]

@@ -1,0 +1,53 @@
+"""A second run as a ghost: its robot replays its own recorded hands, on the first run's
+clock, and holds its last frame past its end."""
+
+import numpy as np
+import pytest
+
+from tpgmm_wbc.viewer.ghost import GhostRobot
+from tpgmm_wbc.viewer.scene import hands_of, robot_of
+from tpgmm_wbc.viewer.source import open_run
+
+
+@pytest.fixture
+def app(standing_folder, short_standing_folder, free_port, viewer_extra):
+    from tpgmm_wbc.viewer.server import ViewerApp
+
+    source = open_run(standing_folder)
+    app = ViewerApp(source, robot_of(source), port=free_port, ghost=open_run(short_standing_folder))
+    yield app
+    app.server.stop()
+
+
+def test_the_ghost_layers_are_its_robot_and_its_hand_paths(app):
+    assert [layer.key for layer in app.ghost_layers] == ["ghost_robot", "ghost_left_paths", "ghost_right_paths"]
+    assert isinstance(app.ghost_layers[0], GhostRobot) and len(app.ghost_layers[0].bodies) > 10
+    assert len(app.ghost_replay) < len(app.replay)  # the ghost is the shorter run
+
+
+def test_the_ghosts_replayed_hands_are_its_recorded_ones(app):
+    ghost, replay = app.ghost, app.ghost_replay
+    worst = 0.0
+    for j in range(len(replay)):
+        for hand in hands_of(ghost):
+            worst = max(worst, np.abs(replay.frame_position(j, hand.frame) - ghost.arrays[hand.position][j]).max())
+    assert worst < 1e-9
+    # the two runs differ (another circle): a ghost drawn from the first run's q would not pass
+    i = len(replay) - 1
+    first = app.source.arrays["left_hand_position"][i]
+    assert np.abs(ghost.arrays["left_hand_position"][i] - first).max() > 1e-6
+
+
+def test_the_two_replays_advance_on_one_clock_and_the_ghost_holds_its_end(app):
+    robot = app.ghost_layers[0]
+    t0, ghost_end = float(app.replay.time[0]), float(app.ghost_replay.time[-1])
+    app.step(0.5 * (ghost_end - t0))
+    assert app.replay.index == app.replay.index_at(app.t)
+    assert app.ghost_replay.index == app.ghost_replay.index_at(app.t) > 0
+    assert app.replay.time[app.replay.index] == pytest.approx(app.ghost_replay.time[app.ghost_replay.index])
+    app.step(ghost_end - t0)  # past the ghost's end, within the first run
+    assert app.replay.index < len(app.replay) - 1 and app.ghost_replay.index == len(app.ghost_replay) - 1
+    # the drawn ghost bodies sit where its replay poses them
+    data = app.ghost_replay.update(app.ghost_replay.index)
+    body, handle = next(iter(robot.bodies.items()))
+    assert np.allclose(handle.position, data.xpos[body]) and np.allclose(handle.wxyz, data.xquat[body])
