@@ -6,6 +6,7 @@
   is the hand position task's weight (``docs/method.md``, the QP's weighted tasks);
 * :class:`PathLayer`: a hand's executed path and its commanded one (the attractor's), the
   whole run as line segments;
+* :class:`DemonstrationLayer`: the skill's demonstrated hand paths in the run's task frame;
 * :class:`FrameLayer`: a task frame recorded in the metadata (the sweep area, its outline);
 * :class:`TargetsLayer`: fixed targets recorded in the metadata (the priorities' hand targets);
 * :class:`ObjectLayer`: a recorded object's moving frame (the shaking scenario's bottle);
@@ -146,6 +147,23 @@ class PathLayer(Layer):
             )
 
 
+class DemonstrationLayer(Layer):
+    """The skill's demonstrated hand paths in the run's task frame (:mod:`.demonstrations`):
+    thin lines, each hand's colour paled, ``paths`` ``{"<demonstration>/<side>": (T, 3) m}``."""
+
+    def __init__(self, scene, paths: Mapping[str, np.ndarray], frame: str):
+        super().__init__(scene, "demonstrations", f"demonstrations ({len(paths) // 2}, in the {frame} frame)")
+        self.lines = {}
+        for name, points in paths.items():
+            side = name.rsplit("/", 1)[-1]
+            self.lines[name] = scene.add_line_segments(
+                f"/layers/{self.key}/{name}",
+                segments(points),
+                pale(COLORS.get(side, (120, 120, 120)), 0.6),
+                thickness=0.0015,
+            )
+
+
 class FrameLayer(Layer):
     """A task frame (position (3,) m, orientation wxyz, world) as axes, with a rectangle
     outline of ``size`` (2,) m in its x-y plane when given."""
@@ -217,6 +235,7 @@ class BroomLayer(Layer):
 __all__ = [
     "AttractorLayer",
     "BroomLayer",
+    "DemonstrationLayer",
     "FrameLayer",
     "Layer",
     "N_STD",

@@ -20,9 +20,20 @@ from typing import Any
 import numpy as np
 
 from ..robots import Robot
+from .demonstrations import demonstrated_paths
 from .errors import MissingExtraError, PortInUseError
 from .ghost import GhostRobot
-from .layers import N_STD, AttractorLayer, BroomLayer, FrameLayer, Layer, ObjectLayer, PathLayer, TargetsLayer
+from .layers import (
+    N_STD,
+    AttractorLayer,
+    BroomLayer,
+    DemonstrationLayer,
+    FrameLayer,
+    Layer,
+    ObjectLayer,
+    PathLayer,
+    TargetsLayer,
+)
 from .plots import STROKES, plot_data, plottable
 from .replay import Replay
 from .scene import area_frame, fixed_targets, hands_of, objects_of, robot_of
@@ -148,6 +159,9 @@ class ViewerApp:
                 layers.append(AttractorLayer(scene, hand, arrays))
         for hand in hands:
             layers.append(PathLayer(scene, hand, arrays))
+        demonstrated = demonstrated_paths(self.source)
+        if demonstrated is not None:
+            layers.append(DemonstrationLayer(scene, demonstrated.paths, demonstrated.frame))
         area = area_frame(metadata)
         if area is not None:
             layers.append(FrameLayer(scene, "area", "sweep area (frame)", area[0], area[1], area[2]))
