@@ -45,9 +45,17 @@ def test_a_rendered_frame_moves_the_attractors_to_the_recorded_targets(app):
     assert not app.layers[1].root.visible
 
 
-def test_the_plot_shows_the_chosen_quantity(app):
+def test_the_plot_shows_the_chosen_quantity_and_a_cursor_at_the_replayed_time(app):
     app.show_plot("com")
     data = app.plot.data
-    assert len(data) == 4 and np.allclose(data[3], app.source.arrays["com"][:, 2])
+    assert len(data) == 5  # time, x, y, z, the cursor
+    assert np.allclose(app._plot_data[3], app.source.arrays["com"][:, 2])
+    t = app.source.arrays["time"]
+    assert np.allclose(np.interp(t, data[0], data[3]), app.source.arrays["com"][:, 2])  # the curve unchanged
+    app.slider.value = float(t[len(t) // 2])  # a scrub moves the cursor at once
+    app._scrubbed()
+    data = app.plot.data
+    cursor = np.flatnonzero(np.isfinite(data[4]))
+    assert np.allclose(data[0][cursor], app.t) and np.array_equal(data[4][cursor], [0.0, 1.0])
     app.show_plot("left_hand_position")
-    assert np.allclose(app.plot.data[1], app.source.arrays["left_hand_position"][:, 0])
+    assert np.allclose(app.plot.data[1][np.isnan(app.plot.data[4])], app.source.arrays["left_hand_position"][:, 0])

@@ -64,3 +64,19 @@ def test_plots_take_the_runs_small_arrays_subsampled_with_the_ends_kept():
     assert np.allclose(data[2], 2 * data[0]) and np.all(np.diff(data[0]) > 0)
     with pytest.raises(InputError, match="plot: expected one of error, hand"):
         plot_data(arrays, "q")
+
+
+def test_the_plot_cursor_is_a_vertical_line_at_t_and_leaves_the_curves_unchanged():
+    from tpgmm_wbc.viewer.plots import with_cursor
+
+    t = np.linspace(0.0, 1.0, 11)
+    data = (t, 3 * t, t**2)
+    out = with_cursor(data, 0.35)
+    assert len(out) == 4 and all(len(c) == 13 for c in out)
+    assert np.all(np.diff(out[0]) >= 0)  # x in order (uPlot's aligned data)
+    finite = np.flatnonzero(np.isfinite(out[3]))
+    assert np.array_equal(finite, [4, 5]) and np.array_equal(out[3][finite], [0.0, 1.0])
+    assert np.array_equal(out[0][finite], [0.35, 0.35])
+    assert np.allclose(out[1], 3 * out[0]) and np.allclose(np.delete(out[2], finite), t**2)
+    assert np.allclose(out[2][finite], np.interp(0.35, t, t**2))
+    assert np.array_equal(with_cursor(data, 7.0)[0][-2:], [1.0, 1.0])  # clipped to the run

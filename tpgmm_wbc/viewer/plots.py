@@ -50,4 +50,34 @@ def plot_data(
     return (time[kept], *columns), labels
 
 
-__all__ = ["MAX_COLUMNS", "MAX_POINTS", "STROKES", "plot_data", "plottable"]
+def with_cursor(data: tuple[np.ndarray, ...], t: float) -> tuple[np.ndarray, ...]:
+    """``data`` (:func:`plot_data`'s ``(time, columns...)``) with a cursor at time ``t`` s:
+    two samples at ``t`` inserted in order (each column linearly interpolated, so its curve
+    is unchanged) and one more column, NaN but 0 and 1 at those two samples. Drawn on a
+    scale of its own fixed to [0, 1] (:data:`CURSOR_SCALE`), that column is a vertical line
+    across the plot; uPlot's own cursor follows the mouse only (viser sets no position), and
+    uPlot's aligned data need x in order (repeated values are allowed).
+    """
+    time = np.asarray(data[0], float)
+    t = float(np.clip(t, time[0], time[-1]))
+    k = int(np.searchsorted(time, t, side="right"))
+    columns = [np.insert(np.asarray(c, float), k, [np.interp(t, time, c)] * 2) for c in data[1:]]
+    cursor = np.full(len(time) + 2, np.nan)
+    cursor[k : k + 2] = (0.0, 1.0)
+    return (np.insert(time, k, [t, t]), *columns, cursor)
+
+
+#: The cursor column's scale and series (:func:`with_cursor`).
+CURSOR_SCALE = {"cursor": {"auto": False, "range": (0.0, 1.0)}}
+CURSOR_SERIES = {"label": "now", "scale": "cursor", "stroke": "#000000", "width": 1.0}
+
+__all__ = [
+    "CURSOR_SCALE",
+    "CURSOR_SERIES",
+    "MAX_COLUMNS",
+    "MAX_POINTS",
+    "STROKES",
+    "plot_data",
+    "plottable",
+    "with_cursor",
+]

@@ -34,7 +34,7 @@ from .layers import (
     PathLayer,
     TargetsLayer,
 )
-from .plots import STROKES, plot_data, plottable
+from .plots import CURSOR_SCALE, CURSOR_SERIES, STROKES, plot_data, plottable, with_cursor
 from .replay import Replay
 from .scene import area_frame, fixed_targets, hands_of, objects_of, robot_of
 from .source import RunSource
@@ -42,6 +42,7 @@ from .source import RunSource
 LOCAL = "127.0.0.1"
 SPEEDS = ("0.1x", "0.25x", "0.5x", "1x", "2x", "4x")
 RENDER_RATE = 30.0  # Hz, of the playback loop
+CURSOR_RATE = 5.0  # Hz: the plot cursor's moves while playing (each resends the plot's data)
 MAX_METRICS = 60  # lines of the metrics panel
 
 
@@ -233,16 +234,35 @@ class ViewerApp:
         choice.on_update(lambda _: self.show_plot(str(choice.value)))
 
     def show_plot(self, name: str) -> None:
-        """Plot ``name``'s columns over the run's time (replacing the plot shown)."""
+        """Plot ``name``'s columns over the run's time (replacing the plot shown), with a
+        cursor at the replayed time (:func:`.plots.with_cursor`)."""
         data, labels = plot_data(self.source.arrays, name)
-        series = ({"label": "t (s)"},) + tuple(
-            {"label": label, "stroke": STROKES[j % len(STROKES)], "width": 1.5} for j, label in enumerate(labels)
+        series = (
+            ({"label": "t (s)"},)
+            + tuple(
+                {"label": label, "stroke": STROKES[j % len(STROKES)], "width": 1.5} for j, label in enumerate(labels)
+            )
+            + (CURSOR_SERIES,)
         )
         with self._lock:
             if self.plot is not None:
                 self.plot.remove()
+            self._plot_data = data
             with self.plot_folder:
-                self.plot = self.server.gui.add_uplot(data, series, aspect=1.5)
+                self.plot = self.server.gui.add_uplot(
+                    with_cursor(data, self.t), series, scales=CURSOR_SCALE, aspect=1.5
+                )
+            self._cursor_wall = time.perf_counter()
+
+    def _move_cursor(self, force: bool) -> None:
+        """The plot's cursor to the replayed time; while playing at most :data:`CURSOR_RATE`
+        times a second (each move sends the plot's data again)."""
+        if getattr(self, "plot", None) is None:
+            return
+        now = time.perf_counter()
+        if force or now - self._cursor_wall >= 1.0 / CURSOR_RATE:
+            self.plot.data = with_cursor(self._plot_data, self.t)
+            self._cursor_wall = now
 
     def _camera(self) -> None:
         """Look at the robot's bodies' mean position (frame 0) from its front left, about 2.4 m away."""
@@ -267,6 +287,7 @@ class ViewerApp:
                 return  # the playback's own update (step), already rendered
             self.t = float(self.slider.value)
             self.render(self.replay.index_at(self.t))
+            self._move_cursor(force=True)
 
     def show_robot(self, visible: bool) -> None:
         """Show or hide the robot's meshes (the ellipsoids, about a centimetre across at 2 std,
@@ -305,6 +326,7 @@ class ViewerApp:
             self.t = t0 + (t - t0) % (t1 - t0) if t > t1 else t
             self.slider.value = self.t
             self.render(self.replay.index_at(self.t))
+            self._move_cursor(force=False)
 
     def serve(self, stop: threading.Event | None = None) -> None:
         """Play until ``stop`` is set or KeyboardInterrupt; the server is stopped either way."""
