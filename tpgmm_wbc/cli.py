@@ -98,6 +98,15 @@ def _sweeping(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--viewer", action="store_true", help="interactive MuJoCo viewer on the reproduction, where a display exists"
     )
+    parser.add_argument(
+        "--view",
+        action="store_true",
+        help="show the reproduce and extrapolate runs live in the browser viewer, serving until Ctrl-C after "
+        'the run (the extra: pip install "tpgmm-wbc[viewer]")',
+    )
+    parser.add_argument(
+        "--view-port", type=_port, default=8080, metavar="PORT", help="the live viewer's port (default 8080)"
+    )
     _duration(parser, "the demonstrations' 8 s")
 
 
@@ -306,8 +315,21 @@ def _one_line(error: BaseException) -> str:
 def _run(args: argparse.Namespace) -> int:
     out = args.out or f"out/{args.scenario}"
     options = {key: value for key, value in vars(args).items() if key not in _COMMON}
+    live = None
+    if options.pop("view", False):
+        from .viewer.live import LiveView
+
+        live = LiveView(port=options.pop("view_port"), title=f"{args.scenario} (live)")
+        print(f"live view: open {live.url} (it keeps serving after the run until Ctrl-C)", flush=True)
+        options["live"] = live.observe
+    options.pop("view_port", None)
     module = import_module(f".scenarios.{args.scenario}", __package__)
-    metrics = module.run(out_dir=out, **options)
+    try:
+        metrics = module.run(out_dir=out, **options)
+    except BaseException:
+        if live is not None:
+            live.close()
+        raise
     files = metrics.get("files", [])
     wrote = f"wrote {out}/ ({len(files)} files, metrics.json last)"
     if args.json:
@@ -317,7 +339,25 @@ def _run(args: argparse.Namespace) -> int:
     else:
         print(module.summary(metrics))
         print(wrote)
+    if live is not None:
+        _keep_serving(live)
     return 0
+
+
+def _keep_serving(live) -> None:
+    """Serve the live view's last state until SIGINT (Ctrl-C) or SIGTERM."""
+    import signal
+    import threading
+
+    print(f"live view: still serving {live.url} (Ctrl-C to stop)", file=sys.stderr, flush=True)
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        live.serve(stop)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    print("live view: stopped", file=sys.stderr)
 
 
 def _sweep(args: argparse.Namespace) -> int:

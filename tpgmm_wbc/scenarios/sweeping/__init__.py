@@ -58,6 +58,7 @@ def run(
     n_demonstrations: int = N_DEMONSTRATIONS,
     progress: bool = True,
     bic: bool = True,
+    live: Callable | None = None,
 ) -> dict:
     """Run the sweeping scenario; returns the metrics (also written to ``metrics.json``).
 
@@ -69,6 +70,9 @@ def run(
             are for tests.
         progress: a progress bar on stderr if it is a terminal (never in a log).
         bic: also fit the other K of :data:`BIC_CANDIDATES` and report their BIC (K = 10 is used).
+        live: an extra ``observer(sim, skill)`` called after every tick of the reproduce and
+            extrapolate runs (``tpgmm-wbc run sweeping --view``: the browser viewer,
+            :class:`tpgmm_wbc.viewer.live.LiveView`); None: nothing is called.
 
     The files (``metrics.json`` last, listing them all in ``files``) replace ``out_dir`` once
     the run is complete; a failure or an interrupt leaves ``out_dir`` as it was.
@@ -82,7 +86,7 @@ def run(
         [f"demonstration {i + 1}/{n_demonstrations}" for i in range(n_demonstrations)] + ["learning"] + list(chosen)
     )
     with RunOutputs(out_dir) as outputs, Progress(stages, enabled=progress) as bar:
-        metrics = _run(outputs, bar, chosen, video, viewer, duration, n_demonstrations, bic)
+        metrics = _run(outputs, bar, chosen, video, viewer, duration, n_demonstrations, bic, live)
         outputs.commit(metrics, default=json_value)
     return metrics
 
@@ -96,6 +100,7 @@ def _run(
     duration: float | None,
     n_demonstrations: int,
     bic: bool,
+    live: Callable | None = None,
 ) -> dict:
     """The scenario, writing into the staging folder ``outputs.folder``; returns the metrics."""
     out = outputs.folder
@@ -154,6 +159,7 @@ def _run(
             renderer.overlays.append(hands)
             writer = VideoWriter(renderer, out / f"{name}.mp4", fps=30)
         observer = _viewer_observer(sim, hands) if viewer and name == "reproduce" else _video_observer(writer, hands)
+        observer = _both(observer, live)
         if name == "reproduce":
             result = ex.reproduce(
                 scene,
@@ -215,6 +221,18 @@ def _run(
     metrics["simulated_control_s"] = simulated * stack.dt
     metrics["control_tick_ms"] = 1e3 * stack.dt
     return metrics
+
+
+def _both(first: Callable | None, second: Callable | None) -> Callable | None:
+    """``observer(sim, skill)`` calling ``first`` then ``second`` (either may be None)."""
+    if first is None or second is None:
+        return first or second
+
+    def observe(sim, skill) -> None:
+        first(sim, skill)
+        second(sim, skill)
+
+    return observe
 
 
 def _video_observer(writer, hands: HandOverlay) -> Callable | None:

@@ -1,0 +1,130 @@
+"""Live: a running simulation in the viewer (``tpgmm-wbc run sweeping reproduce --view``).
+
+:class:`LiveView` starts the Viser server first (the URL is printed before the long
+demonstrations and learning), and its :meth:`LiveView.observe` is the scenario's per-tick
+hook (``observer(sim, skill)``, :func:`tpgmm_wbc.scenarios.sweeping.reproduction.run`): on
+the first tick it draws the simulation's own MuJoCo model (robot and scene: the broom, the
+area), then after every tick it records the joint state and, at most :data:`RATE` times a
+second of wall time, poses the scene from the simulation's data and moves each hand's
+attractor and its covariance ellipsoid (the skill's last command, :func:`.layers.ellipsoid`).
+After the run the server keeps serving the last state until Ctrl-C (:meth:`LiveView.serve`).
+"""
+
+from __future__ import annotations
+
+import copy
+import threading
+import time
+
+import numpy as np
+
+from .layers import ATTRACTOR_RADIUS, COLORS, COMMANDED, MIN_AXIS, N_STD, ellipsoid
+from .server import LOCAL, check_port, require_extra
+
+RATE = 30.0  # Hz of wall time: the scene's updates while the simulation runs
+
+
+class LiveView:
+    """A Viser server showing a simulation as it runs.
+
+    Args:
+        host, port: where to serve (``check_port`` first).
+        title: the panel's first line.
+        keep: keep every tick's joint state in :attr:`states` (for the tests).
+
+    Raises:
+        MissingExtraError: viser or mjviser is not installed; PortInUseError: ``port`` is taken.
+    """
+
+    def __init__(self, host: str = LOCAL, port: int = 8080, title: str = "live", keep: bool = False):
+        viser, _ = require_extra()
+        check_port(host, port)
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.host, self.port = host, port
+        self.scene = None
+        self.ticks = 0
+        self.states: list[np.ndarray] = []
+        self.keep = keep
+        self._last = -np.inf
+        self._lock = threading.Lock()
+        self.title = title
+        self.status = self.server.gui.add_markdown(f"**{title}**: waiting for the simulation")
+        self.attractors: dict[str, tuple[object, object]] = {}
+        self._sim = self._skill = None
+
+    @property
+    def url(self) -> str:
+        return f"http://{'127.0.0.1' if self.host in ('0.0.0.0', '::') else self.host}:{self.port}/"
+
+    def _build(self, sim) -> None:
+        from mjviser import ViserMujocoScene
+
+        # a copy: mjviser rescales the model's visual options, the simulation's are left alone
+        self.scene = ViserMujocoScene(self.server, copy.copy(sim.model), num_envs=1)
+        self.scene.camera_tracking_enabled = False
+        self.server.initial_camera.look_at = (0.5, 0.0, 0.8)
+        self.server.initial_camera.position = (2.5, 1.2, 1.4)
+        self.server.initial_camera.up = (0.0, 0.0, 1.0)
+
+    def _attractor(self, side: str) -> tuple[object, object]:
+        if side not in self.attractors:
+            scene = self.server.scene
+            point = scene.add_icosphere(f"/live/{side}/point", radius=ATTRACTOR_RADIUS, color=COMMANDED)
+            shell = scene.add_icosphere(
+                f"/live/{side}/ellipsoid",
+                radius=1.0,
+                color=COLORS.get(side, COMMANDED),
+                opacity=0.35,
+                cast_shadow=False,
+            )
+            self.attractors[side] = (point, shell)
+        return self.attractors[side]
+
+    def observe(self, sim, skill=None) -> None:
+        """The per-tick hook: keep the joint state, redraw at most :data:`RATE` times a second."""
+        with self._lock:
+            self.ticks += 1
+            self._sim, self._skill = sim, skill
+            if self.keep:
+                self.states.append(sim.robot_state()[0].copy())
+            now = time.perf_counter()
+            if now - self._last < 1.0 / RATE:
+                return
+            self._last = now
+            self.draw(sim, skill)
+
+    def draw(self, sim, skill=None) -> None:
+        """Pose the scene from ``sim``'s data and the attractors from the skill's last command."""
+        if self.scene is None:
+            self._build(sim)
+        with self.server.atomic():
+            self.scene.update_from_mjdata(sim.data)
+            last = getattr(skill, "last", None) or {}
+            for side in ("left", "right"):
+                command = last.get(side)
+                if command is None:
+                    continue
+                point, shell = self._attractor(side)
+                target = command.target
+                point.position = shell.position = np.asarray(target.position, float)
+                if target.position_covariance is not None:
+                    axes, wxyz = ellipsoid(target.position_covariance, N_STD)
+                    shell.scale, shell.wxyz = tuple(np.maximum(axes, MIN_AXIS)), wxyz
+            self.status.content = f"**{self.title}**: simulated t = {sim.time:.2f} s, tick {self.ticks}"
+
+    def serve(self, stop: threading.Event) -> None:
+        """Keep serving the last state until ``stop`` is set; then stop the server."""
+        try:
+            if self._sim is not None:  # the last tick, which the rate limit may have skipped
+                with self._lock:
+                    self.draw(self._sim, self._skill)
+            while not stop.wait(0.2):
+                pass
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        self.server.stop()
+
+
+__all__ = ["LiveView", "RATE"]
