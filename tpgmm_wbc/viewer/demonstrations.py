@@ -24,8 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from ..geometry import quaternion as quat
-from ..learning.storage import read_model
-from ..skills.bimanual.recording import BimanualRecording
+
+# Through the scenarios (the viewer's layer may not import learning or skills): the archive
+# reader of the run files, and the sweeping scenario's own recording class.
+from ..scenarios.run_files import read_archive
+from ..scenarios.sweeping.teacher import BimanualRecording
 from .scene import area_frame
 from .source import RunSource
 
@@ -72,7 +75,8 @@ def demonstrated_paths(source: RunSource) -> DemonstratedPaths | None:
     area = area_frame(source.metadata)
     if not model.is_file() or not files or area is None:
         return None
-    frames = [f.strip() for f in str(read_model(model)[1].get("frames", "")).split(",")]
+    metadata = read_archive(model, "tpgmm")[1]["metadata"]
+    frames = [f.strip() for f in str(metadata.get("frames", "")).split(",")]
     if FRAME not in frames:
         return None
     paths = {}
