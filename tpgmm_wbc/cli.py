@@ -346,17 +346,10 @@ def _run(args: argparse.Namespace) -> int:
 
 def _keep_serving(live) -> None:
     """Serve the live view's last state until SIGINT (Ctrl-C) or SIGTERM."""
-    import signal
-    import threading
+    from .viewer.command import serve_until_signal
 
     print(f"live view: still serving {live.url} (Ctrl-C to stop)", file=sys.stderr, flush=True)
-    stop = threading.Event()
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        live.serve(stop)
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+    serve_until_signal(live.serve)
     print("live view: stopped", file=sys.stderr)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+from collections.abc import Callable
 
 from .scene import robot_of
 from .source import open_run
@@ -52,15 +53,21 @@ def view(
     if second is not None:
         print(f"ghost {second.path} ({len(app.ghost_replay)} frames, {app.ghost_replay.duration:.3g} s)")
     print(f"open http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/ (Ctrl-C to stop)", flush=True)
-    stop = threading.Event()
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        app.serve(stop)
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+    serve_until_signal(app.serve)
     print("tpgmm-wbc view: stopped", file=sys.stderr)
     return 0
 
 
-__all__ = ["view"]
+def serve_until_signal(serve: Callable[[threading.Event], None]) -> None:
+    """Run ``serve(stop)`` with ``stop`` set on SIGINT (Ctrl-C) or SIGTERM (the handlers
+    restored after)."""
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        serve(stop)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+__all__ = ["serve_until_signal", "view"]
