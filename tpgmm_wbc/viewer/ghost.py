@@ -19,8 +19,8 @@ import numpy as np
 from .layers import Layer
 from .replay import Replay
 
-GHOST_COLOR = (150, 170, 200)
-GHOST_OPACITY = 0.35
+GHOST_COLOR = (60, 180, 255)  # a light blue: apart from the grey robot
+GHOST_OPACITY = 0.4
 VISUAL_GROUPS = (0, 1, 2)  # the geom groups mjviser shows by default (the visual meshes)
 
 
