@@ -55,7 +55,7 @@ def test_the_plot_shows_the_chosen_quantity_and_a_cursor_at_the_replayed_time(ap
     app.slider.value = float(t[len(t) // 2])  # a scrub moves the cursor at once
     app._scrubbed()
     data = app.plot.data
-    cursor = np.flatnonzero(np.isfinite(data[4]))
-    assert np.allclose(data[0][cursor], app.t) and np.array_equal(data[4][cursor], [0.0, 1.0])
+    cursor = np.flatnonzero(data[4] >= 0)
+    assert np.allclose(data[0][cursor], app.t) and np.array_equal(data[4][cursor], [0.0, 1.0, 0.0])
     app.show_plot("left_hand_position")
-    assert np.allclose(app.plot.data[1][np.isnan(app.plot.data[4])], app.source.arrays["left_hand_position"][:, 0])
+    assert np.allclose(app.plot.data[1][app.plot.data[4] < 0], app.source.arrays["left_hand_position"][:, 0])

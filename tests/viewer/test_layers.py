@@ -72,11 +72,11 @@ def test_the_plot_cursor_is_a_vertical_line_at_t_and_leaves_the_curves_unchanged
     t = np.linspace(0.0, 1.0, 11)
     data = (t, 3 * t, t**2)
     out = with_cursor(data, 0.35)
-    assert len(out) == 4 and all(len(c) == 13 for c in out)
+    assert len(out) == 4 and all(len(c) == 14 for c in out)
     assert np.all(np.diff(out[0]) >= 0)  # x in order (uPlot's aligned data)
-    finite = np.flatnonzero(np.isfinite(out[3]))
-    assert np.array_equal(finite, [4, 5]) and np.array_equal(out[3][finite], [0.0, 1.0])
-    assert np.array_equal(out[0][finite], [0.35, 0.35])
-    assert np.allclose(out[1], 3 * out[0]) and np.allclose(np.delete(out[2], finite), t**2)
-    assert np.allclose(out[2][finite], np.interp(0.35, t, t**2))
-    assert np.array_equal(with_cursor(data, 7.0)[0][-2:], [1.0, 1.0])  # clipped to the run
+    line = np.flatnonzero(out[3] >= 0)  # on the cursor's [0, 1] scale: the rest is off the plot
+    assert np.array_equal(line, [4, 5, 6]) and np.array_equal(out[3][line], [0.0, 1.0, 0.0])
+    assert np.array_equal(out[0][line], [0.35] * 3) and np.isfinite(out[3]).all()
+    assert np.allclose(out[1], 3 * out[0]) and np.allclose(np.delete(out[2], line), t**2)
+    assert np.allclose(out[2][line], np.interp(0.35, t, t**2))
+    assert np.array_equal(with_cursor(data, 7.0)[0][-3:], [1.0] * 3)  # clipped to the run

@@ -52,26 +52,32 @@ def plot_data(
 
 def with_cursor(data: tuple[np.ndarray, ...], t: float) -> tuple[np.ndarray, ...]:
     """``data`` (:func:`plot_data`'s ``(time, columns...)``) with a cursor at time ``t`` s:
-    two samples at ``t`` inserted in order (each column linearly interpolated, so its curve
-    is unchanged) and one more column, NaN but 0 and 1 at those two samples. Drawn on a
-    scale of its own fixed to [0, 1] (:data:`CURSOR_SCALE`), that column is a vertical line
-    across the plot; uPlot's own cursor follows the mouse only (viser sets no position), and
-    uPlot's aligned data need x in order (repeated values are allowed).
+    :data:`CURSOR_SAMPLES` samples at ``t`` inserted in order (each column linearly
+    interpolated, so its curve is unchanged) and one more column, ``0, 1, 0`` at those
+    samples and -1 elsewhere. Drawn on a scale of its own fixed to [0, 1]
+    (:data:`CURSOR_SCALE`), that column is a vertical line across the plot at ``t`` (the rest,
+    at -1, is outside the plot: uPlot clips it; no NaN, which uPlot's per-pixel decimation of
+    dense data does not skip). uPlot's own cursor follows the mouse only (viser sets no
+    position), and uPlot's aligned data need x in order (repeated values are allowed).
     """
     time = np.asarray(data[0], float)
     t = float(np.clip(t, time[0], time[-1]))
     k = int(np.searchsorted(time, t, side="right"))
-    columns = [np.insert(np.asarray(c, float), k, [np.interp(t, time, c)] * 2) for c in data[1:]]
-    cursor = np.full(len(time) + 2, np.nan)
-    cursor[k : k + 2] = (0.0, 1.0)
-    return (np.insert(time, k, [t, t]), *columns, cursor)
+    n = len(CURSOR_LINE)
+    columns = [np.insert(np.asarray(c, float), k, [np.interp(t, time, c)] * n) for c in data[1:]]
+    cursor = np.full(len(time) + n, -1.0)
+    cursor[k : k + n] = CURSOR_LINE
+    return (np.insert(time, k, [t] * n), *columns, cursor)
 
 
-#: The cursor column's scale and series (:func:`with_cursor`).
-CURSOR_SCALE = {"cursor": {"auto": False, "range": (0.0, 1.0)}}
+#: The cursor column at its samples (up, down: the line back to the plot's bottom edge).
+CURSOR_LINE = (0.0, 1.0, 0.0)
+#: The plot's scales: x in seconds (not uPlot's default, dates), the cursor's [0, 1].
+CURSOR_SCALE = {"x": {"time": False}, "cursor": {"auto": False, "range": (0.0, 1.0)}}
 CURSOR_SERIES = {"label": "now", "scale": "cursor", "stroke": "#000000", "width": 1.0}
 
 __all__ = [
+    "CURSOR_LINE",
     "CURSOR_SCALE",
     "CURSOR_SERIES",
     "MAX_COLUMNS",
