@@ -51,3 +51,32 @@ def test_the_two_replays_advance_on_one_clock_and_the_ghost_holds_its_end(app):
     data = app.ghost_replay.update(app.ghost_replay.index)
     body, handle = next(iter(robot.bodies.items()))
     assert np.allclose(handle.position, data.xpos[body]) and np.allclose(handle.wxyz, data.xquat[body])
+
+
+def test_a_ghost_of_another_robot_is_drawn_as_its_own_robot(standing_folder, free_port, tmp_path, viewer_extra):
+    from tpgmm_wbc.robots import load_robot
+    from tpgmm_wbc.scenarios.run_files import TIME, key, save_run
+    from tpgmm_wbc.viewer.ghost import body_geoms
+    from tpgmm_wbc.viewer.server import ViewerApp
+
+    g1 = load_robot("g1", base="fixed")
+    q = np.tile(g1.home, (3, 1))
+    q[:, 0] = [0.0, 0.3, 0.6]  # one joint moves
+    arrays = {"time": np.arange(3) * 0.01, "q": q}
+    keys = {"time": TIME, "q": key(("T", "n"), "rad", "", "joints")}
+    path = save_run(
+        tmp_path / "g1.npz",
+        arrays,
+        {"scenario": "test", "experiment": "g1", "robot": "g1", "base": "fixed", "keys": keys},
+    )
+    source = open_run(standing_folder)
+    app = ViewerApp(source, robot_of(source), port=free_port, ghost=open_run(path))
+    try:
+        ghost = app.ghost_layers[0]
+        assert app.ghost_replay.robot.name == "g1" and app.robot.name == "talos"
+        assert set(ghost.bodies) == set(body_geoms(app.ghost_replay.model)) and len(ghost.bodies) > 10
+        app.render(len(app.replay) - 1)  # past the ghost's 0.02 s: its last frame
+        data = app.ghost_replay.update(2)
+        assert all(np.allclose(h.position, data.xpos[b]) for b, h in ghost.bodies.items())
+    finally:
+        app.server.stop()
