@@ -6,6 +6,7 @@
   is the hand position task's weight (``docs/method.md``, the QP's weighted tasks);
 * :class:`PathLayer`: a hand's executed path and its commanded one (the attractor's), the
   whole run as line segments;
+* :class:`DemonstrationLayer`: the skill's demonstrated hand paths in the run's task frame;
 * :class:`FrameLayer`: a task frame recorded in the metadata (the sweep area, its outline);
 * :class:`TargetsLayer`: fixed targets recorded in the metadata (the priorities' hand targets);
 * :class:`ObjectLayer`: a recorded object's moving frame (the shaking scenario's bottle);
@@ -51,6 +52,11 @@ def ellipsoid(covariance: np.ndarray, n_std: float = N_STD) -> tuple[np.ndarray,
     if np.linalg.det(vectors) < 0:  # eigh's basis may be left-handed
         vectors[:, 0] = -vectors[:, 0]
     return n_std * np.sqrt(np.clip(values, 0.0, None)), quat.from_matrix(vectors)
+
+
+def pale(color: tuple[int, int, int], amount: float = 0.5) -> tuple[int, int, int]:
+    """``color`` (RGB, 0-255) ``amount`` of the way to white (the ghost run's colours)."""
+    return tuple(int(round(c + amount * (255 - c))) for c in color)
 
 
 def segments(points: np.ndarray, max_segments: int = MAX_SEGMENTS) -> np.ndarray:
@@ -124,16 +130,37 @@ class AttractorLayer(Layer):
 
 
 class PathLayer(Layer):
-    """A hand's executed path (its colour) and commanded path (orange), the whole run."""
+    """A hand's executed path (its colour) and commanded path (magenta), the whole run;
+    ``ghost``: the ghost run's (key ``ghost_<side>_paths``, the colours paled)."""
 
-    def __init__(self, scene, hand: Hand, arrays: Mapping[str, np.ndarray]):
+    def __init__(self, scene, hand: Hand, arrays: Mapping[str, np.ndarray], ghost: bool = False):
         label = f"{hand.side} path" + (" (executed, commanded)" if hand.attractor else " (executed)")
-        super().__init__(scene, f"{hand.side}_paths", label)
+        super().__init__(scene, f"{'ghost_' * ghost}{hand.side}_paths", "ghost " * ghost + label)
         color = COLORS.get(hand.side, (120, 120, 120))
+        commanded = COMMANDED
+        if ghost:
+            color, commanded = pale(color), pale(COMMANDED)
         scene.add_line_segments(f"/layers/{self.key}/executed", segments(arrays[hand.position]), color, thickness=0.003)
         if hand.attractor is not None:
             scene.add_line_segments(
-                f"/layers/{self.key}/commanded", segments(arrays[hand.attractor]), COMMANDED, thickness=0.002
+                f"/layers/{self.key}/commanded", segments(arrays[hand.attractor]), commanded, thickness=0.002
+            )
+
+
+class DemonstrationLayer(Layer):
+    """The skill's demonstrated hand paths in the run's task frame (:mod:`.demonstrations`):
+    thin lines, each hand's colour paled, ``paths`` ``{"<demonstration>/<side>": (T, 3) m}``."""
+
+    def __init__(self, scene, paths: Mapping[str, np.ndarray], frame: str):
+        super().__init__(scene, "demonstrations", f"demonstrations ({len(paths) // 2}, in the {frame} frame)")
+        self.lines = {}
+        for name, points in paths.items():
+            side = name.rsplit("/", 1)[-1]
+            self.lines[name] = scene.add_line_segments(
+                f"/layers/{self.key}/{name}",
+                segments(points),
+                pale(COLORS.get(side, (120, 120, 120)), 0.6),
+                thickness=0.0015,
             )
 
 
@@ -208,6 +235,7 @@ class BroomLayer(Layer):
 __all__ = [
     "AttractorLayer",
     "BroomLayer",
+    "DemonstrationLayer",
     "FrameLayer",
     "Layer",
     "N_STD",
@@ -215,5 +243,6 @@ __all__ = [
     "PathLayer",
     "TargetsLayer",
     "ellipsoid",
+    "pale",
     "segments",
 ]

@@ -20,16 +20,29 @@ from typing import Any
 import numpy as np
 
 from ..robots import Robot
+from .demonstrations import demonstrated_paths
 from .errors import MissingExtraError, PortInUseError
-from .layers import N_STD, AttractorLayer, BroomLayer, FrameLayer, Layer, ObjectLayer, PathLayer, TargetsLayer
-from .plots import STROKES, plot_data, plottable
+from .ghost import GhostRobot
+from .layers import (
+    N_STD,
+    AttractorLayer,
+    BroomLayer,
+    DemonstrationLayer,
+    FrameLayer,
+    Layer,
+    ObjectLayer,
+    PathLayer,
+    TargetsLayer,
+)
+from .plots import CURSOR_SCALE, CURSOR_SERIES, STROKES, plot_data, plottable, with_cursor
 from .replay import Replay
-from .scene import area_frame, fixed_targets, hands_of, objects_of
+from .scene import area_frame, fixed_targets, hands_of, objects_of, robot_of
 from .source import RunSource
 
 LOCAL = "127.0.0.1"
 SPEEDS = ("0.1x", "0.25x", "0.5x", "1x", "2x", "4x")
 RENDER_RATE = 30.0  # Hz, of the playback loop
+CURSOR_RATE = 5.0  # Hz: the plot cursor's moves while playing (each resends the plot's data)
 MAX_METRICS = 60  # lines of the metrics panel
 
 
@@ -94,12 +107,26 @@ class ViewerApp:
     Args:
         source: the run; robot: its robot (:func:`.scene.robot_of`).
         host, port: where to serve (``check_port`` first).
+        ghost: a second run drawn as a ghost (:mod:`.ghost`) on the first run's clock, and
+            ghost_robot its robot (default: :func:`.scene.robot_of` of it).
     """
 
-    def __init__(self, source: RunSource, robot: Robot, host: str = LOCAL, port: int = 8080):
+    def __init__(
+        self,
+        source: RunSource,
+        robot: Robot,
+        host: str = LOCAL,
+        port: int = 8080,
+        ghost: RunSource | None = None,
+        ghost_robot: Robot | None = None,
+    ):
         viser, mjviser = require_extra()
         self.source, self.robot = source, robot
         self.replay = Replay(robot, source)
+        self.ghost = ghost
+        self.ghost_replay = None
+        if ghost is not None:
+            self.ghost_replay = Replay(ghost_robot or robot_of(ghost), ghost)
         check_port(host, port)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         if self.server.get_port() != port:  # taken between the check and the bind
@@ -112,6 +139,7 @@ class ViewerApp:
             self.scene.camera_tracking_enabled = False  # the layers are drawn in world coordinates
             self._shown_groups = list(self.scene.geom_groups_visible)
             self.layers = self._layers()
+            self.ghost_layers = self._ghost_layers()
             self.playing = True
             self.t = float(self.replay.time[0])
             self._gui()
@@ -132,6 +160,9 @@ class ViewerApp:
                 layers.append(AttractorLayer(scene, hand, arrays))
         for hand in hands:
             layers.append(PathLayer(scene, hand, arrays))
+        demonstrated = demonstrated_paths(self.source)
+        if demonstrated is not None:
+            layers.append(DemonstrationLayer(scene, demonstrated.paths, demonstrated.frame))
         area = area_frame(metadata)
         if area is not None:
             layers.append(FrameLayer(scene, "area", "sweep area (frame)", area[0], area[1], area[2]))
@@ -146,10 +177,20 @@ class ViewerApp:
             layers.append(BroomLayer(scene, arrays[pivot.position], arrays[broom["head"]]))
         return layers
 
+    def _ghost_layers(self) -> list[Layer]:
+        """The ghost run's robot and hand paths (none without a ghost)."""
+        if self.ghost is None:
+            return []
+        scene = self.server.scene
+        paths = [PathLayer(scene, hand, self.ghost.arrays, ghost=True) for hand in hands_of(self.ghost)]
+        return [GhostRobot(scene, self.ghost_replay), *paths]
+
     def _gui(self) -> None:
         gui, replay = self.server.gui, self.replay
         meta = self.source.metadata
         title = f"**{meta.get('scenario')}** / {self.source.name} — {self.robot.name} ({self.robot.base_mode} base)"
+        if self.ghost is not None:
+            title += f"; ghost: {self.ghost.name} — {self.ghost_replay.robot.name}"
         gui.add_markdown(title)
         with gui.add_folder("Playback"):
             self.play_button = gui.add_button("Pause")
@@ -166,7 +207,7 @@ class ViewerApp:
         with gui.add_folder("Layers"):
             robot = gui.add_checkbox("robot", initial_value=True)
             robot.on_update(lambda event: self.show_robot(event.target.value))
-            for layer in self.layers:
+            for layer in self.layers + self.ghost_layers:
                 box = gui.add_checkbox(layer.label, initial_value=True)
                 box.on_update(lambda event, layer=layer: setattr(layer, "visible", event.target.value))
             if any(isinstance(layer, AttractorLayer) and layer.ellipsoid is not None for layer in self.layers):
@@ -193,16 +234,35 @@ class ViewerApp:
         choice.on_update(lambda _: self.show_plot(str(choice.value)))
 
     def show_plot(self, name: str) -> None:
-        """Plot ``name``'s columns over the run's time (replacing the plot shown)."""
+        """Plot ``name``'s columns over the run's time (replacing the plot shown), with a
+        cursor at the replayed time (:func:`.plots.with_cursor`)."""
         data, labels = plot_data(self.source.arrays, name)
-        series = ({"label": "t (s)"},) + tuple(
-            {"label": label, "stroke": STROKES[j % len(STROKES)], "width": 1.5} for j, label in enumerate(labels)
+        series = (
+            ({"label": "t (s)"},)
+            + tuple(
+                {"label": label, "stroke": STROKES[j % len(STROKES)], "width": 1.5} for j, label in enumerate(labels)
+            )
+            + (CURSOR_SERIES,)
         )
         with self._lock:
             if self.plot is not None:
                 self.plot.remove()
+            self._plot_data = data
             with self.plot_folder:
-                self.plot = self.server.gui.add_uplot(data, series, aspect=1.5)
+                self.plot = self.server.gui.add_uplot(
+                    with_cursor(data, self.t), series, scales=CURSOR_SCALE, aspect=1.5
+                )
+            self._cursor_wall = time.perf_counter()
+
+    def _move_cursor(self, force: bool) -> None:
+        """The plot's cursor to the replayed time; while playing at most :data:`CURSOR_RATE`
+        times a second (each move sends the plot's data again)."""
+        if getattr(self, "plot", None) is None:
+            return
+        now = time.perf_counter()
+        if force or now - self._cursor_wall >= 1.0 / CURSOR_RATE:
+            self.plot.data = with_cursor(self._plot_data, self.t)
+            self._cursor_wall = now
 
     def _camera(self) -> None:
         """Look at the robot's bodies' mean position (frame 0) from its front left, about 2.4 m away."""
@@ -227,6 +287,7 @@ class ViewerApp:
                 return  # the playback's own update (step), already rendered
             self.t = float(self.slider.value)
             self.render(self.replay.index_at(self.t))
+            self._move_cursor(force=True)
 
     def show_robot(self, visible: bool) -> None:
         """Show or hide the robot's meshes (the ellipsoids, about a centimetre across at 2 std,
@@ -250,6 +311,10 @@ class ViewerApp:
             self.scene.update_from_mjdata(self.replay.update(i))
             for layer in self.layers:
                 layer.update(i)
+            if self.ghost_replay is not None:  # on the first run's clock, held past its end
+                j = self.ghost_replay.index_at(float(self.replay.time[i]))
+                for layer in self.ghost_layers:
+                    layer.update(j)
 
     def step(self, elapsed: float) -> None:
         """Advance the playback clock by ``elapsed`` s of wall time times the speed (looping)."""
@@ -261,6 +326,7 @@ class ViewerApp:
             self.t = t0 + (t - t0) % (t1 - t0) if t > t1 else t
             self.slider.value = self.t
             self.render(self.replay.index_at(self.t))
+            self._move_cursor(force=False)
 
     def serve(self, stop: threading.Event | None = None) -> None:
         """Play until ``stop`` is set or KeyboardInterrupt; the server is stopped either way."""
