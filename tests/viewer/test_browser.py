@@ -143,7 +143,9 @@ def test_the_browser_shows_the_robot_and_both_ellipsoids(sweeping_folder, start_
     viewer.wait_ready()
     browser = Browser()
     try:
-        browser.call("Page.navigate", url=f"http://127.0.0.1:{free_port}/")
+        # fixedDpr: viser lowers the pixel ratio of a slow (software WebGL) page on its own, so two
+        # renders of one still scene differ at every edge (seen: 70 000 pixels)
+        browser.call("Page.navigate", url=f"http://127.0.0.1:{free_port}/?fixedDpr=1")
         deadline = time.monotonic() + LOAD_TIMEOUT
         while not all(label in browser.text() for label in ATTRACTORS) and time.monotonic() < deadline:
             time.sleep(0.5)
@@ -165,6 +167,8 @@ def test_the_browser_shows_the_robot_and_both_ellipsoids(sweeping_folder, start_
         for label in ATTRACTORS:
             click_checkbox(browser, label)
         hidden = settled(browser, robot=False)
+        Image.fromarray(bare).save(tmp_path / "bare.png")
+        Image.fromarray(hidden).save(tmp_path / "hidden.png")
         drawn = changed(bare, hidden)
         rows, cols = np.nonzero(drawn)
         assert rows.size > 0, "the attractor layers drew nothing"
@@ -176,7 +180,9 @@ def test_the_browser_shows_the_robot_and_both_ellipsoids(sweeping_folder, start_
         assert (b > r + 20).sum() > 0 and (r > b + 20).sum() > 0
         for label in ATTRACTORS:
             click_checkbox(browser, label)
-        assert changed(bare, settled(browser, robot=False)).sum() < 0.1 * rows.size
+        restored = settled(browser, robot=False)
+        Image.fromarray(restored).save(tmp_path / "restored.png")
+        assert changed(bare, restored).sum() < 0.1 * rows.size
     finally:
         browser.close()
         code, err = viewer.stop()
