@@ -254,3 +254,18 @@ def test_pattern_and_constancy_of_extreme_entries():
     frame = TaskParameters(np.swapaxes(spoilt, -1, -2), np.ones((steps, 3)), spoilt)
     ptr, _, values, _, _, constant = product_kernel.frame_pattern([frame], order)
     assert ptr[0, -1] == 2 and not constant[0] and values[2, 1] == spoilt[2, 1, 2]
+
+
+def test_pattern_is_the_same_for_any_layout_of_a_pinv():
+    """frame_pattern scans a transposed view of A^+ as its contiguous transpose: the same
+    pattern, values and constancy as from a C-contiguous copy (a pose frame, 40 steps)."""
+    _, _, frames = bimanual(np.random.default_rng(3), 40, 0.0)
+    order = np.r_[np.arange(1, 15), 0]
+    results = []
+    for layout in (np.ascontiguousarray, lambda a: np.swapaxes(np.ascontiguousarray(np.swapaxes(a, 1, 2)), 1, 2)):
+        stored = [TaskParameters(f.A, f.b, layout(f.A_pinv)) for f in frames]
+        assert stored[0].A_pinv.flags.c_contiguous == (layout is np.ascontiguousarray)
+        results.append(product_kernel.frame_pattern(stored, order))
+    for a, b in zip(*results):
+        for x, y in zip(a, b) if isinstance(a, list) else [(a, b)]:
+            np.testing.assert_array_equal(x, y)

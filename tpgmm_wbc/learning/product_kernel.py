@@ -93,9 +93,13 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
     constant = np.zeros(n_frames, dtype=np.bool_)
     local, rows_cols, perms, start = [], [], [], 0
     for j, f in enumerate(frames):
-        shape = f.A_pinv.shape[1:]
-        nonzero, same = _scan(np.ascontiguousarray(f.A_pinv).reshape(steps, -1))
-        nonzero = nonzero.reshape(shape)
+        # A^+ is often a transposed view: scanned as its transpose (contiguous, no copy).
+        transposed = f.A_pinv.strides[1] < f.A_pinv.strides[2]
+        scanned = np.swapaxes(f.A_pinv, 1, 2) if transposed else f.A_pinv
+        nonzero, same = _scan(np.ascontiguousarray(scanned).reshape(steps, -1))
+        nonzero = nonzero.reshape(scanned.shape[1:])
+        if transposed:
+            nonzero = nonzero.T
         pattern = nonzero.T[order]  # (D, d): rows of A^+T, permuted
         first = np.where(pattern.any(axis=0), pattern.argmax(axis=0), dim)  # first row of each column
         perm = np.argsort(first, kind="stable")
