@@ -52,6 +52,11 @@ from .gaussian import FAR_FIELD, LOG_2PI
 # checks below hold). The numbers stay equal to the numpy path's to rounding, the same for
 # any number of threads (the same machine code per step); about 8% faster here.
 CONTRACT = {"contract"}
+# The kernels that divide use numba's "numpy" error model: a division by zero gives inf or
+# NaN instead of raising ZeroDivisionError, so each division is not preceded by a test and
+# a branch (none divides by zero: a pivot is > 0 or the factor fails, the activations' sum is
+# >= 1). The same numbers; about 3% faster (the Cholesky 7%).
+IEEE = "numpy"
 
 # Status of a step.
 _OK, _FAR, _FAILED = 0, 1, 2
@@ -347,7 +352,7 @@ def _copy_lower(src_lam, src_eta, lam, eta):
                 lam[p, q, k] = src_lam[p, q, k]
 
 
-@kernel(fastmath=CONTRACT)
+@kernel(fastmath=CONTRACT, error_model=IEEE)
 def _factor(lam, eta, inv_diag):
     """In place, for one group of components in lock-step: the lower Cholesky factor ``L``
     of ``lam (D, D, LANES)`` (lower triangle), ``w = L^-1 eta`` in ``eta (D, LANES)`` and
@@ -617,7 +622,7 @@ def _workspace(n_groups, dim, d_max, n_frames, n_comp):
     )
 
 
-@kernel
+@kernel(error_model=IEEE)
 def _step(
     t,
     x,
