@@ -54,8 +54,8 @@ from .gaussian import FAR_FIELD, LOG_2PI
 CONTRACT = {"contract"}
 # The kernels that divide use numba's "numpy" error model: a division by zero gives inf or
 # NaN instead of raising ZeroDivisionError, so each division is not preceded by a test and
-# a branch (none divides by zero: a pivot is > 0 or the factor fails, the activations' sum is
-# >= 1). The same numbers; about 3% faster (the Cholesky 7%).
+# a branch (a pivot is > 0 or the factor fails; the activations' sum is >= 1, or NaN, which
+# the checks flag). The same numbers; about 3% faster (the Cholesky 7%).
 IEEE = "numpy"
 
 # Status of a step.
