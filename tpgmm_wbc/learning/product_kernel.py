@@ -52,6 +52,11 @@ from .gaussian import FAR_FIELD, LOG_2PI
 # checks below hold). The numbers stay equal to the numpy path's to rounding, the same for
 # any number of threads (the same machine code per step); about 8% faster here.
 CONTRACT = {"contract"}
+# The kernels that divide use numba's "numpy" error model: a division by zero gives inf or
+# NaN instead of raising ZeroDivisionError, so each division is not preceded by a test and
+# a branch (a pivot is > 0 or the factor fails; the activations' sum is >= 1, or NaN, which
+# the checks flag). The same numbers; about 3% faster (the Cholesky 7%).
+IEEE = "numpy"
 
 # Status of a step.
 _OK, _FAR, _FAILED = 0, 1, 2
@@ -93,9 +98,13 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
     constant = np.zeros(n_frames, dtype=np.bool_)
     local, rows_cols, perms, start = [], [], [], 0
     for j, f in enumerate(frames):
-        shape = f.A_pinv.shape[1:]
-        nonzero, same = _scan(np.ascontiguousarray(f.A_pinv).reshape(steps, -1))
-        nonzero = nonzero.reshape(shape)
+        # A^+ is often a transposed view: scanned as its transpose (contiguous, no copy).
+        transposed = f.A_pinv.strides[1] < f.A_pinv.strides[2]
+        scanned = np.swapaxes(f.A_pinv, 1, 2) if transposed else f.A_pinv
+        nonzero, same = _scan(np.ascontiguousarray(scanned).reshape(steps, -1))
+        nonzero = nonzero.reshape(scanned.shape[1:])
+        if transposed:
+            nonzero = nonzero.T
         pattern = nonzero.T[order]  # (D, d): rows of A^+T, permuted
         first = np.where(pattern.any(axis=0), pattern.argmax(axis=0), dim)  # first row of each column
         perm = np.argsort(first, kind="stable")
@@ -343,7 +352,7 @@ def _copy_lower(src_lam, src_eta, lam, eta):
                 lam[p, q, k] = src_lam[p, q, k]
 
 
-@kernel(fastmath=CONTRACT)
+@kernel(fastmath=CONTRACT, error_model=IEEE)
 def _factor(lam, eta, inv_diag):
     """In place, for one group of components in lock-step: the lower Cholesky factor ``L``
     of ``lam (D, D, LANES)`` (lower triangle), ``w = L^-1 eta`` in ``eta (D, LANES)`` and
@@ -613,7 +622,7 @@ def _workspace(n_groups, dim, d_max, n_frames, n_comp):
     )
 
 
-@kernel
+@kernel(error_model=IEEE)
 def _step(
     t,
     x,
