@@ -86,6 +86,19 @@ def _duration(parser: argparse.ArgumentParser, default: str) -> None:
     )
 
 
+def _view_option(parser: argparse.ArgumentParser, runs: str) -> None:
+    """``--view`` and ``--view-port``: the live browser viewer on ``runs``."""
+    parser.add_argument(
+        "--view",
+        action="store_true",
+        help=f"show {runs} live in the browser viewer, serving until Ctrl-C after "
+        'the run (the extra: pip install "tpgmm-wbc[viewer]")',
+    )
+    parser.add_argument(
+        "--view-port", type=_port, default=8080, metavar="PORT", help="the live viewer's port (default 8080)"
+    )
+
+
 def _sweeping(parser: argparse.ArgumentParser) -> None:
     _experiment(
         parser,
@@ -98,15 +111,7 @@ def _sweeping(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--viewer", action="store_true", help="interactive MuJoCo viewer on the reproduction, where a display exists"
     )
-    parser.add_argument(
-        "--view",
-        action="store_true",
-        help="show the reproduce and extrapolate runs live in the browser viewer, serving until Ctrl-C after "
-        'the run (the extra: pip install "tpgmm-wbc[viewer]")',
-    )
-    parser.add_argument(
-        "--view-port", type=_port, default=8080, metavar="PORT", help="the live viewer's port (default 8080)"
-    )
+    _view_option(parser, "the reproduce and extrapolate runs")
     _duration(parser, "the demonstrations' 8 s")
 
 
@@ -119,6 +124,7 @@ def _shaking(parser: argparse.ArgumentParser) -> None:
         "(5.17) against no elbow frame (runs the ablation too); all (default): the three",
     )
     parser.add_argument("--video", action="store_true", help="also save reproduce.mp4 (the first new bottle)")
+    _view_option(parser, "the reproduce runs (the three new bottles)")
     _duration(parser, "the demonstrations' aligned duration + 0.5 s")
     parser.add_argument(
         "--demonstrations",
@@ -139,6 +145,7 @@ def _priorities(parser: argparse.ArgumentParser) -> None:
         "switch: a K > 1 model whose priority switches mid-task; all (default): these four; ablation (only "
         "when named, about 5 min): the thesis's reading against the stacks' saturation and per-task covariances",
     )
+    _view_option(parser, "the reproduce, transfer and switch runs")
 
 
 def _two_frames(parser: argparse.ArgumentParser) -> None:

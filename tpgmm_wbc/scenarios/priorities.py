@@ -241,12 +241,14 @@ def reproduce(
     covariance: str | None = None,
     forward: float = FORWARD,
     up: float = UP,
+    live=None,
 ) -> dict[str, np.ndarray]:
     """The learned priorities on ``robot`` (``base`` fixed, or floating on its feet) in MuJoCo
     for fixed targets ``lateral`` m outwards (and ``forward``, ``up`` m) from the hands' home,
     for ``duration`` s (default :data:`RUN_DURATION`); a standing robot's targets move there
     from home over :data:`APPROACH` s. ``saturation`` and ``covariance`` override the stack
-    file's (:func:`stack_content`).
+    file's (:func:`stack_content`). ``live``: an ``f(sim, None)`` called after every tick
+    (``tpgmm-wbc run priorities --view``, :class:`tpgmm_wbc.viewer.live.LiveView`).
 
     Returns, at 50 Hz: ``time`` (N,) s; per hand ``*_position`` (N, 3) and ``*_error`` (N,) m;
     ``joint_speed`` (N,) the largest measured joint speed, rad/s; per candidate j
@@ -280,6 +282,8 @@ def reproduce(
                 stack.task(task).set_target(goal[side])
         report = loop.tick()
         statuses[report.status.value] = statuses.get(report.status.value, 0) + 1
+        if live is not None:
+            live(sim, None)
         if k % RECORD_EVERY:
             continue
         rows["time"].append(loop.time)
@@ -323,12 +327,12 @@ def _errors(run: dict, primary: str) -> dict:
     }
 
 
-def _robot_metrics(robot: str, files: dict[str, Path], base: str = "fixed") -> tuple[dict, dict]:
+def _robot_metrics(robot: str, files: dict[str, Path], base: str = "fixed", live=None) -> tuple[dict, dict]:
     metrics, runs = {}, {}
     label = robot if base == "fixed" else f"{robot}_{base}"
     for name, primary in (("left_priority", "left"), ("right_priority", "right")):
-        reachable = reproduce(robot, files[name], REACHABLE, base=base)
-        unreachable = reproduce(robot, files[name], UNREACHABLE, base=base)
+        reachable = reproduce(robot, files[name], REACHABLE, base=base, live=live)
+        unreachable = reproduce(robot, files[name], UNREACHABLE, base=base, live=live)
         r, u = _errors(reachable, primary), _errors(unreachable, primary)
         metrics[name] = {
             "primary_error_max_m": max(r["primary_error_max_m"], u["primary_error_max_m"]),
@@ -372,8 +376,10 @@ def _switch_metrics(run: dict) -> dict:
     }
 
 
-def run(out_dir: str | Path = "out/priorities", experiment: str = "all", progress: bool = True) -> dict:
-    """Run the scenario; returns the metrics (also ``metrics.json``)."""
+def run(out_dir: str | Path = "out/priorities", experiment: str = "all", progress: bool = True, live=None) -> dict:
+    """Run the scenario; returns the metrics (also ``metrics.json``). ``live``: an extra
+    ``observer(sim, None)`` called after every tick of the reproduce, transfer and switch runs
+    (``tpgmm-wbc run priorities --view``); None: nothing is called."""
     chosen = ALL if experiment == "all" else (experiment,)
     if any(e not in EXPERIMENTS for e in chosen):
         raise InputError("experiment", f"one of {', '.join(EXPERIMENTS)} or all", repr(experiment))
@@ -382,12 +388,12 @@ def run(out_dir: str | Path = "out/priorities", experiment: str = "all", progres
     else:
         stages = ["demonstrations", "learning", *[e for e in chosen if e != "demonstrate"], "figures"]
     with RunOutputs(out_dir) as outputs, Progress(stages, enabled=progress) as bar:
-        metrics = _ablation(outputs, bar) if chosen == ("ablation",) else _run(outputs, bar, chosen)
+        metrics = _ablation(outputs, bar) if chosen == ("ablation",) else _run(outputs, bar, chosen, live)
         outputs.commit(metrics, default=json_value)
     return metrics
 
 
-def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...]) -> dict:
+def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...], live=None) -> dict:
     wall = clock.perf_counter()
     demos = {"left_priority": demonstrate(0), "right_priority": demonstrate(1)}
     bar.next()
@@ -406,17 +412,17 @@ def _run(outputs: RunOutputs, bar: Progress, chosen: tuple[str, ...]) -> dict:
     bar.next()
     runs: dict = {}
     if "reproduce" in chosen:
-        metrics["g1"], g1_runs = _robot_metrics("g1", files)
-        metrics["g1_floating"], floating_runs = _robot_metrics("g1", files, "floating")
+        metrics["g1"], g1_runs = _robot_metrics("g1", files, live=live)
+        metrics["g1_floating"], floating_runs = _robot_metrics("g1", files, "floating", live)
         runs |= g1_runs | floating_runs
         bar.next()
     if "transfer" in chosen:
-        metrics["talos"], talos_runs = _robot_metrics("talos", files)
+        metrics["talos"], talos_runs = _robot_metrics("talos", files, live=live)
         runs |= talos_runs
         bar.next()
     if "switch" in chosen:
         _, files["switch"] = _learn(outputs, "switch", demonstrate_switch(), n_components=SWITCH_K, with_time=True)
-        runs["g1_switch"] = reproduce("g1", files["switch"], UNREACHABLE, SWITCH_DURATION)
+        runs["g1_switch"] = reproduce("g1", files["switch"], UNREACHABLE, SWITCH_DURATION, live=live)
         metrics["switch"] = {**_switch_metrics(runs["g1_switch"]), "K": SWITCH_K}
         bar.next()
     metrics["runs"] = write_runs(

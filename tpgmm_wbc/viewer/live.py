@@ -51,6 +51,7 @@ class LiveView:
         self.status = self.server.gui.add_markdown(f"**{title}**: waiting for the simulation")
         self.attractors: dict[str, tuple[object, object]] = {}
         self._sim = self._skill = None
+        self._model = None  # the simulation model the scene was built from
 
     @property
     def url(self) -> str:
@@ -59,6 +60,10 @@ class LiveView:
     def _build(self, sim) -> None:
         from mjviser import ViserMujocoScene
 
+        if self.scene is not None:  # a new simulation (the next robot of a scenario): a new scene
+            self.server.scene.reset()
+            self.attractors.clear()
+        self._model = sim.model
         # a copy: mjviser rescales the model's visual options, the simulation's are left alone
         self.scene = ViserMujocoScene(self.server, copy.copy(sim.model), num_envs=1)
         self.scene.camera_tracking_enabled = False
@@ -94,12 +99,15 @@ class LiveView:
             self.draw(sim, skill)
 
     def draw(self, sim, skill=None) -> None:
-        """Pose the scene from ``sim``'s data and the attractors from the skill's last command."""
-        if self.scene is None:
+        """Pose the scene from ``sim``'s data and the attractors from the skill's last command
+        (a skill without per-hand commands, e.g. the shaking's configuration-space one: none);
+        a simulation of another model than the last (the next run) rebuilds the scene."""
+        if self.scene is None or sim.model is not self._model:
             self._build(sim)
         with self.server.atomic():
             self.scene.update_from_mjdata(sim.data)
-            last = getattr(skill, "last", None) or {}
+            last = getattr(skill, "last", None)
+            last = last if isinstance(last, dict) else {}
             for side in ("left", "right"):
                 command = last.get(side)
                 if command is None:

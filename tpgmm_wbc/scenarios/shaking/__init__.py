@@ -57,6 +57,7 @@ def run(
     progress: bool = True,
     bic: bool = True,
     frequency_table: bool = True,
+    live=None,
 ) -> dict:
     """Run the shaking scenario; returns the metrics (also written to ``metrics.json``).
 
@@ -69,6 +70,9 @@ def run(
         bic: also fit the other K of :data:`.learning.BIC_CANDIDATES` (K = 10 is used).
         frequency_table: also measure the shake-frequency limit of GMR over time
             (:func:`.amplitude.amplitude_table`).
+        live: an extra ``observer(sim, skill)`` called after every tick of the reproduce runs
+            (``tpgmm-wbc run shaking --view``: :class:`tpgmm_wbc.viewer.live.LiveView`); None:
+            nothing is called.
     """
     chosen = EXPERIMENTS if experiment == "all" else (experiment,)
     if any(e not in EXPERIMENTS for e in chosen):
@@ -81,12 +85,12 @@ def run(
     stages = [f"demonstration {i + 1}/{n_demonstrations}" for i in range(n_demonstrations)] + ["learning"]
     stages += list(chosen) + ["figures"]
     with RunOutputs(out_dir) as outputs, Progress(stages, enabled=progress) as bar:
-        metrics = _run(outputs, bar, chosen, video, duration, int(n_demonstrations), bic, frequency_table)
+        metrics = _run(outputs, bar, chosen, video, duration, int(n_demonstrations), bic, frequency_table, live)
         outputs.commit(metrics, default=json_value)
     return metrics
 
 
-def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency_table) -> dict:
+def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency_table, live=None) -> dict:
     out = outputs.folder
     wall = time.perf_counter()
     scene = build_scene()
@@ -181,6 +185,7 @@ def _run(outputs, bar, chosen, video, duration, n_demonstrations, bic, frequency
                 progress=lambda i, f, k=here: bar.at(k, (i + f) / len(new)),
                 observer=observer,
                 sim=sim,
+                live=live,
             )
             metrics["reproduce"] = {"poses": result}
             if writer is not None:

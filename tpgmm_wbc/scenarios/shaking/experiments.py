@@ -33,9 +33,11 @@ def reproduce_poses(
     progress: Callable[[int, float], None] | None = None,
     observer=None,
     sim=None,
+    live=None,
 ) -> tuple[list[dict], list[RunLog]]:
     """One run per pose; ``reproduce.poses[i]`` metrics and the logs. ``observer`` (e.g. a
-    video writer of ``sim``'s renderer) watches the first run, on ``sim``."""
+    video writer of ``sim``'s renderer) watches the first run, on ``sim``; ``live`` (an
+    ``f(sim, skill)``, the browser viewer's) watches every run."""
     metrics, logs = [], []
     for i, pose in enumerate(poses):
         log = reproduce(
@@ -44,12 +46,19 @@ def reproduce_poses(
             pose,
             duration,
             sim=sim if i == 0 else None,
-            observer=observer if i == 0 else None,
+            observer=_both(observer if i == 0 else None, live),
             progress=None if progress is None else (lambda f, i=i: progress(i, f)),
         )
         metrics.append(run_metrics(log, pose, aligned))
         logs.append(log)
     return metrics, logs
+
+
+def _both(first, second):
+    """One ``f(sim, skill)`` calling the two that are not None (None if neither is)."""
+    if first is None or second is None:
+        return first or second
+    return lambda sim, skill: (first(sim, skill), second(sim, skill))
 
 
 ABLATIONS = ("joint_frame_only", "bottle_frame_only")
