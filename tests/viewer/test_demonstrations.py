@@ -101,3 +101,60 @@ def test_no_layer_without_a_model_its_area_frame_or_the_runs_area(tmp_path, case
     if case == "no area":
         source.metadata.pop("scene")
     assert demonstrated_paths(source) is None
+
+
+RUN_BOTTLE = {"center_m": [0.4, -0.1], "yaw_rad": -0.6, "position_m": [0.4, -0.1, 0.83]}
+RUN_BOTTLE["quaternion_wxyz"] = [np.cos(-0.3), 0.0, 0.0, np.sin(-0.3)]
+DEMO_BOTTLES = (((0.3, 0.1, 0.8), 0.5), ((0.38, -0.05, 0.8), -0.2))  # (position, yaw)
+
+
+def _shaking_folder(tmp_path, metadata_pose=True):
+    rng = np.random.default_rng(8)
+    (tmp_path / "model").mkdir()
+    (tmp_path / "model" / "P2.npz").write_bytes(b"")  # only its presence is read
+    recordings = []
+    for m, (position, yaw) in enumerate(DEMO_BOTTLES):
+        unit = np.tile([1.0, 0.0, 0.0, 0.0], (15, 1))
+        recording = BimanualRecording(
+            time=np.arange(15) * 0.01,
+            left_position=rng.normal(size=(15, 3)),
+            left_orientation=unit,
+            right_position=rng.normal(size=(15, 3)),
+            right_orientation=unit,
+            q=np.zeros((15, 0)),
+            v=np.zeros((15, 0)),
+            object_position=list(position),
+            object_orientation=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)],
+        )
+        recording.save(tmp_path / "demonstrations" / f"demonstration_{m}.npz")
+        recordings.append(recording)
+    bottle = dict(RUN_BOTTLE) if metadata_pose else {"center_m": RUN_BOTTLE["center_m"], "yaw_rad": -0.6}
+    arrays = {  # the bottle's measured poses: the first is the frame of an older file
+        "bottle_position": np.array([RUN_BOTTLE["position_m"], [9.0, 9.0, 9.0]]),
+        "bottle_orientation": np.array([RUN_BOTTLE["quaternion_wxyz"], [1.0, 0.0, 0.0, 0.0]]),
+    }
+    metadata = {"scenario": "shaking", "model": "P2", "bottle": bottle}
+    return RunSource(
+        tmp_path / "runs" / "reproduce_0.npz", "reproduce_0", arrays, metadata, folder=tmp_path
+    ), recordings
+
+
+@pytest.mark.parametrize("metadata_pose", [True, False], ids=["metadata", "first measured pose"])
+def test_shaking_palms_are_drawn_in_the_runs_bottle_frame(tmp_path, metadata_pose):
+    source, recordings = _shaking_folder(tmp_path, metadata_pose)
+    drawn = demonstrated_paths(source)
+    assert drawn.frame == "bottle" and drawn.model == tmp_path / "model" / "P2.npz"
+    assert len(drawn.paths) == 4
+    for m, recording in enumerate(recordings):
+        position, yaw = DEMO_BOTTLES[m]
+        for side in ("left", "right"):
+            local = (getattr(recording, f"{side}_position") - position) @ _rz(yaw)
+            expected = local @ _rz(-0.6).T + RUN_BOTTLE["position_m"]
+            assert np.allclose(drawn.paths[f"demonstration_{m}/{side}"], expected, atol=1e-12)
+            assert np.abs(expected - getattr(recording, f"{side}_position")).max() > 0.05
+
+
+def test_no_shaking_layer_without_its_model(tmp_path):
+    source, _ = _shaking_folder(tmp_path)
+    (tmp_path / "model" / "P2.npz").unlink()
+    assert demonstrated_paths(source) is None

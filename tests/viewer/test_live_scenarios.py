@@ -62,6 +62,12 @@ def test_shaking_streams_every_reproduction(live, tmp_path):
         index = [model.jnt_qposadr[model.joint(j).id] for j in metadata["joints"]]
         recorded = mine[::SHAKING_EVERY][-len(arrays["q"]) :, index]
         assert np.array_equal(recorded, arrays["q"])
+    # the folder holds what the demonstrations layer needs: 2 demonstrations, 2 palms each
+    from tpgmm_wbc.viewer.demonstrations import demonstrated_paths
+    from tpgmm_wbc.viewer.source import open_run
+
+    drawn = demonstrated_paths(open_run(out, "reproduce_1"))
+    assert drawn.frame == "bottle" and len(drawn.paths) == 4
 
 
 def test_priorities_streams_its_reproduction(live, tmp_path):

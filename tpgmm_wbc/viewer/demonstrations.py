@@ -14,6 +14,16 @@ becomes
 
 (:func:`to_frame`): what the model saw, where this run asked for it. The moving frame (the
 other hand) has no one pose per run, so it is not drawn.
+
+A shaking run's skill (``model/<metadata model>.npz``) is learned in configuration space from
+the palms' paths in the bottle frame (the bottle's *initial* pose, each demonstration's
+``object_position``, ``object_orientation``; thesis (5.15)); the run's bottle frame is its
+metadata's ``bottle`` (``position_m``, ``quaternion_wxyz``; older files: the bottle's first
+measured pose), and the palms' paths are mapped with the same :func:`to_frame`.
+
+The priorities scenario has no such layer: its demonstrations are strict hierarchies on a
+kinematic G1 whose data are the hands' Jacobians and tracking errors (no task frame: the
+model holds velocity covariances, not paths), and they are not written to its folder.
 """
 
 from __future__ import annotations
@@ -34,6 +44,7 @@ from .source import RunSource
 
 FOLDER = "demonstrations"
 FRAME = "area"  # the model frame with one pose per run (the other hand moves)
+BOTTLE = "bottle"  # the shaking skill's task frame
 SIDES = ("left", "right")
 
 
@@ -42,7 +53,7 @@ class DemonstratedPaths:
     """The demonstrations of a run's skill in its task frame.
 
     Attributes:
-        frame: the frame they are drawn in (``"area"``).
+        frame: the frame they are drawn in (``"area"``, ``"bottle"``).
         model: the skill model file.
         paths: ``{"demonstration_<i>/<side>": (T, 3) m, world}``, in the files' order.
     """
@@ -60,13 +71,15 @@ def to_frame(points: np.ndarray, origin, wxyz, target_origin, target_wxyz) -> np
 
 
 def demonstrated_paths(source: RunSource) -> DemonstratedPaths | None:
-    """The demonstrations of ``source``'s skill in its area frame, or None where the run names
-    no skill model, its folder lacks the model or the demonstrations, the model has no
-    ``area`` frame, or the run records no area.
+    """The demonstrations of ``source``'s skill in its task frame (sweeping: the area;
+    shaking: the bottle), or None where the run names no skill model, its folder lacks the
+    model or the demonstrations, the model has no such frame, or the run records no pose of it.
 
     Raises:
         FileFormatError: the model or a demonstration file is not of its kind.
     """
+    if source.metadata.get("scenario") == "shaking":
+        return _shaking(source)
     name = source.metadata.get("skill_model")
     if not isinstance(name, str) or source.folder is None:
         return None
@@ -79,15 +92,44 @@ def demonstrated_paths(source: RunSource) -> DemonstratedPaths | None:
     frames = [f.strip() for f in str(metadata.get("frames", "")).split(",")]
     if FRAME not in frames:
         return None
+    return DemonstratedPaths(FRAME, model, _mapped(files, area[0], area[1]))
+
+
+def _mapped(files: list[Path], origin: np.ndarray, wxyz: np.ndarray) -> dict[str, np.ndarray]:
+    """Each recording's hand paths, from its object frame onto ``(origin, wxyz)``."""
     paths = {}
     for file in files:
         recording = BimanualRecording.load(file)
         for side in SIDES:
             points = getattr(recording, f"{side}_position")
             paths[f"{file.stem}/{side}"] = to_frame(
-                points, recording.object_position, recording.object_orientation, area[0], area[1]
+                points, recording.object_position, recording.object_orientation, origin, wxyz
             )
-    return DemonstratedPaths(FRAME, model, paths)
+    return paths
 
 
-__all__ = ["DemonstratedPaths", "FOLDER", "FRAME", "demonstrated_paths", "to_frame"]
+def bottle_frame(source: RunSource) -> tuple[np.ndarray, np.ndarray] | None:
+    """A shaking run's bottle frame ``(position (3,) m, wxyz (4,))``: its metadata's, else the
+    bottle's first measured pose, else None."""
+    bottle = source.metadata.get("bottle")
+    if isinstance(bottle, dict) and "position_m" in bottle and "quaternion_wxyz" in bottle:
+        return np.asarray(bottle["position_m"], float), np.asarray(bottle["quaternion_wxyz"], float)
+    arrays = source.arrays
+    if "bottle_position" in arrays and "bottle_orientation" in arrays and len(arrays["bottle_position"]):
+        return np.asarray(arrays["bottle_position"][0], float), np.asarray(arrays["bottle_orientation"][0], float)
+    return None
+
+
+def _shaking(source: RunSource) -> DemonstratedPaths | None:
+    name = source.metadata.get("model")
+    if not isinstance(name, str) or source.folder is None:
+        return None
+    model = source.folder / "model" / f"{name}.npz"
+    files = sorted((source.folder / FOLDER).glob("*.npz"))
+    frame = bottle_frame(source)
+    if not model.is_file() or not files or frame is None:
+        return None
+    return DemonstratedPaths(BOTTLE, model, _mapped(files, *frame))
+
+
+__all__ = ["BOTTLE", "DemonstratedPaths", "FOLDER", "FRAME", "bottle_frame", "demonstrated_paths", "to_frame"]

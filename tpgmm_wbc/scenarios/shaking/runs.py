@@ -46,7 +46,13 @@ def run_file(name: str, log: RunLog, pose: BottlePose, model: str, dt: float) ->
         "model": model,
         "joints": log.joints,
         "frames": log.frames,
-        "bottle": {"center_m": list(pose.center), "yaw_rad": pose.yaw},
+        # the bottle frame as a pose (the demonstrations' object frame; tpgmm-wbc view draws them in it)
+        "bottle": {
+            "center_m": list(pose.center),
+            "yaw_rad": pose.yaw,
+            "position_m": pose.position.tolist(),
+            "quaternion_wxyz": pose.quaternion.tolist(),
+        },
         "grasp_time_s": log.grasp_time,
         "keys": {k: KEYS[k] for k in arrays},
     }
