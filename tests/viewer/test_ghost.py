@@ -20,7 +20,13 @@ def app(standing_folder, short_standing_folder, free_port, viewer_extra):
 
 
 def test_the_ghost_layers_are_its_robot_and_its_hand_paths(app):
-    assert [layer.key for layer in app.ghost_layers] == ["ghost_robot", "ghost_left_paths", "ghost_right_paths"]
+    assert [layer.key for layer in app.ghost_layers] == [
+        "ghost_robot",
+        "ghost_left_attractor",
+        "ghost_right_attractor",
+        "ghost_left_paths",
+        "ghost_right_paths",
+    ]
     assert isinstance(app.ghost_layers[0], GhostRobot) and len(app.ghost_layers[0].bodies) > 10
     assert len(app.ghost_replay) < len(app.replay)  # the ghost is the shorter run
 
@@ -78,5 +84,63 @@ def test_a_ghost_of_another_robot_is_drawn_as_its_own_robot(standing_folder, fre
         app.render(len(app.replay) - 1)  # past the ghost's 0.02 s: its last frame
         data = app.ghost_replay.update(2)
         assert all(np.allclose(h.position, data.xpos[b]) for b, h in ghost.bodies.items())
+    finally:
+        app.server.stop()
+
+
+def test_the_ghosts_attractors_and_ellipsoids_are_drawn_at_its_recorded_ones(
+    standing_folder, free_port, tmp_path, viewer_extra
+):
+    from tpgmm_wbc.robots import load_robot
+    from tpgmm_wbc.scenarios.run_files import TIME, key, save_run
+    from tpgmm_wbc.viewer.layers import COLORS, GHOST_ELLIPSOID_OPACITY, MIN_AXIS, N_STD, AttractorLayer, ellipsoid
+    from tpgmm_wbc.viewer.server import ViewerApp
+
+    g1 = load_robot("g1", base="fixed")
+    rng = np.random.default_rng(3)
+    n = 4
+    factors = rng.normal(scale=0.05, size=(n, 3, 3))
+    arrays = {
+        "time": np.arange(n) * 0.01,
+        "q": np.tile(g1.home, (n, 1)),
+        "left_position": rng.normal(size=(n, 3)),
+        "left_attractor": rng.normal(size=(n, 3)),
+        "left_covariance": factors @ factors.transpose(0, 2, 1),
+    }
+    keys = {
+        "time": TIME,
+        "q": key(("T", "n"), "rad", "", "joints"),
+        **{k: key(("T", 3), "m", "world", k) for k in ("left_position", "left_attractor")},
+        "left_covariance": key(("T", 3, 3), "m^2", "world", "covariance"),
+    }
+    hands = {
+        "left": {
+            "frame": "left_tool",
+            "position": "left_position",
+            "attractor": "left_attractor",
+            "covariance": "left_covariance",
+        }
+    }
+    path = save_run(
+        tmp_path / "g1.npz",
+        arrays,
+        {"scenario": "test", "experiment": "g1", "robot": "g1", "base": "fixed", "keys": keys, "hands": hands},
+    )
+    source = open_run(standing_folder)
+    app = ViewerApp(source, robot_of(source), port=free_port, ghost=open_run(path))
+    try:
+        layer = next(x for x in app.ghost_layers if isinstance(x, AttractorLayer))
+        assert layer.key == "ghost_left_attractor" and layer.ellipsoid is not None
+        assert layer.ellipsoid.opacity == GHOST_ELLIPSOID_OPACITY < 0.35
+        assert all(p > c for p, c in zip(layer.ellipsoid.color, COLORS["left"]))  # paler
+        for i in range(len(app.replay)):
+            app.render(i)
+            j = app.ghost_replay.index_at(float(app.replay.time[i]))
+            axes, wxyz = ellipsoid(arrays["left_covariance"][j], N_STD)
+            assert np.allclose(layer.sphere.position, arrays["left_attractor"][j])
+            assert np.allclose(layer.ellipsoid.position, arrays["left_attractor"][j])
+            assert np.allclose(layer.ellipsoid.scale, np.maximum(axes, MIN_AXIS))
+            assert np.allclose(np.abs(np.dot(layer.ellipsoid.wxyz, wxyz)), 1.0)
+        assert j == n - 1  # the ghost's last frame, held
     finally:
         app.server.stop()

@@ -32,6 +32,9 @@ COLORS = {"left": (40, 110, 230), "right": (230, 60, 50)}
 COMMANDED = (220, 30, 200)  # magenta: Talos's grippers are orange
 ATTRACTOR_RADIUS = 0.003  # m (smaller than the ellipsoids, about a centimetre)
 MIN_AXIS = 1e-5  # m: a flat ellipsoid keeps a drawable thickness
+ELLIPSOID_OPACITY = 0.35
+GHOST_ELLIPSOID_OPACITY = 0.18  # the ghost's: fainter than the first run's
+GHOST_PALE = 0.5  # the ghost's colours, this share of the way to white (:func:`pale`)
 
 
 def ellipsoid(covariance: np.ndarray, n_std: float = N_STD) -> tuple[np.ndarray, np.ndarray]:
@@ -93,18 +96,23 @@ class Layer:
 
 
 class AttractorLayer(Layer):
-    """A hand's attractor (T, 3) m and, if recorded, its covariance ellipsoid (T, 3, 3) m²."""
+    """A hand's attractor (T, 3) m and, if recorded, its covariance ellipsoid (T, 3, 3) m²;
+    ``ghost``: the ghost run's (key ``ghost_<side>_attractor``, paler and more transparent)."""
 
-    def __init__(self, scene, hand: Hand, arrays: Mapping[str, np.ndarray], n_std: float = N_STD):
+    def __init__(self, scene, hand: Hand, arrays: Mapping[str, np.ndarray], n_std: float = N_STD, ghost: bool = False):
         super().__init__(
-            scene, f"{hand.side}_attractor", f"{hand.side} attractor" + (" + covariance" * bool(hand.covariance))
+            scene,
+            f"{'ghost_' * ghost}{hand.side}_attractor",
+            "ghost " * ghost + f"{hand.side} attractor" + (" + covariance" * bool(hand.covariance)),
         )
-        color = COLORS.get(hand.side, COMMANDED)
+        color, point = COLORS.get(hand.side, COMMANDED), COMMANDED
+        if ghost:
+            color, point = pale(color, GHOST_PALE), pale(point, GHOST_PALE)
         self.attractor = np.asarray(arrays[hand.attractor], dtype=float)
         self.covariance = None if hand.covariance is None else np.asarray(arrays[hand.covariance], dtype=float)
         self.n_std = n_std
         self.sphere = scene.add_icosphere(
-            f"/layers/{self.key}/point", radius=ATTRACTOR_RADIUS, color=COMMANDED, cast_shadow=False
+            f"/layers/{self.key}/point", radius=ATTRACTOR_RADIUS, color=point, cast_shadow=False
         )
         self.ellipsoid = None
         if self.covariance is not None:
@@ -113,7 +121,7 @@ class AttractorLayer(Layer):
                 f"/layers/{self.key}/ellipsoid",
                 radius=1.0,
                 color=color,
-                opacity=0.35,
+                opacity=GHOST_ELLIPSOID_OPACITY if ghost else ELLIPSOID_OPACITY,
                 cast_shadow=False,
                 scale=tuple(np.maximum(axes, MIN_AXIS)),
                 wxyz=wxyz,

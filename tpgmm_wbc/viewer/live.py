@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from .layers import ATTRACTOR_RADIUS, COLORS, COMMANDED, MIN_AXIS, N_STD, ellipsoid
+from .layers import ATTRACTOR_RADIUS, COLORS, COMMANDED, ELLIPSOID_OPACITY, MIN_AXIS, N_STD, ellipsoid
 from .server import LOCAL, check_port, require_extra
 
 RATE = 30.0  # Hz of wall time: the scene's updates while the simulation runs
@@ -79,7 +79,7 @@ class LiveView:
                 f"/live/{side}/ellipsoid",
                 radius=1.0,
                 color=COLORS.get(side, COMMANDED),
-                opacity=0.35,
+                opacity=ELLIPSOID_OPACITY,
                 cast_shadow=False,
             )
             self.attractors[side] = (point, shell)

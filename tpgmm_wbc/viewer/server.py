@@ -178,12 +178,13 @@ class ViewerApp:
         return layers
 
     def _ghost_layers(self) -> list[Layer]:
-        """The ghost run's robot and hand paths (none without a ghost)."""
+        """The ghost run's robot, attractors (with their ellipsoids) and hand paths (none without a ghost)."""
         if self.ghost is None:
             return []
-        scene = self.server.scene
-        paths = [PathLayer(scene, hand, self.ghost.arrays, ghost=True) for hand in hands_of(self.ghost)]
-        return [GhostRobot(scene, self.ghost_replay), *paths]
+        scene, arrays, hands = self.server.scene, self.ghost.arrays, hands_of(self.ghost)
+        attractors = [AttractorLayer(scene, hand, arrays, ghost=True) for hand in hands if hand.attractor is not None]
+        paths = [PathLayer(scene, hand, arrays, ghost=True) for hand in hands]
+        return [GhostRobot(scene, self.ghost_replay), *attractors, *paths]
 
     def _gui(self) -> None:
         gui, replay = self.server.gui, self.replay
@@ -210,7 +211,8 @@ class ViewerApp:
             for layer in self.layers + self.ghost_layers:
                 box = gui.add_checkbox(layer.label, initial_value=True)
                 box.on_update(lambda event, layer=layer: setattr(layer, "visible", event.target.value))
-            if any(isinstance(layer, AttractorLayer) and layer.ellipsoid is not None for layer in self.layers):
+            attractors = self.layers + self.ghost_layers
+            if any(isinstance(layer, AttractorLayer) and layer.ellipsoid is not None for layer in attractors):
                 # about a centimetre at 2 std: inside the hand's mesh; larger to see its shape
                 size = gui.add_slider("ellipsoid (std)", min=1.0, max=10.0, step=0.5, initial_value=N_STD)
                 size.on_update(lambda _: self._ellipsoid_size(float(size.value)))
@@ -300,7 +302,7 @@ class ViewerApp:
 
     def _ellipsoid_size(self, n_std: float) -> None:
         with self._lock:
-            for layer in self.layers:
+            for layer in self.layers + self.ghost_layers:
                 if isinstance(layer, AttractorLayer):
                     layer.n_std = n_std
             self.render(self.replay.index_at(self.t))
