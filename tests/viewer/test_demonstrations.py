@@ -20,27 +20,33 @@ def _rz(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _recordings(folder, rng, poses, n):
+    """A recording of ``n`` random hand positions per object pose ``(position (3,), yaw)``,
+    saved as ``folder/demonstrations/demonstration_<m>.npz``."""
+    recordings = []
+    for m, (position, yaw) in enumerate(poses):
+        unit = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        recording = BimanualRecording(
+            time=np.arange(n) * 0.01,
+            left_position=rng.normal(size=(n, 3)),
+            left_orientation=unit,
+            right_position=rng.normal(size=(n, 3)),
+            right_orientation=unit,
+            q=np.zeros((n, 0)),
+            v=np.zeros((n, 0)),
+            object_position=list(position),
+            object_orientation=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)],
+        )
+        recording.save(folder / "demonstrations" / f"demonstration_{m}.npz")
+        recordings.append(recording)
+    return recordings
+
+
 def _folder(tmp_path, frames="other hand, area"):
     rng = np.random.default_rng(5)
     model = TPGMM([1.0], [np.zeros((1, 3))] * 2, [np.eye(3)[None]] * 2)
     save_model(tmp_path / "model_P2.npz", model, metadata={"skill": "sweeping", "frames": frames})
-    recordings = []
-    for m, ((x, y), yaw) in enumerate(DEMO_AREAS):
-        t = np.arange(20) * 0.01
-        unit = np.tile([1.0, 0.0, 0.0, 0.0], (20, 1))
-        recording = BimanualRecording(
-            time=t,
-            left_position=rng.normal(size=(20, 3)),
-            left_orientation=unit,
-            right_position=rng.normal(size=(20, 3)),
-            right_orientation=unit,
-            q=np.zeros((20, 0)),
-            v=np.zeros((20, 0)),
-            object_position=[x, y, 0.0],
-            object_orientation=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)],
-        )
-        recording.save(tmp_path / "demonstrations" / f"demonstration_{m}.npz")
-        recordings.append(recording)
+    recordings = _recordings(tmp_path, rng, [((x, y, 0.0), yaw) for (x, y), yaw in DEMO_AREAS], 20)
     metadata = {"scenario": "sweeping", "skill_model": "model_P2.npz", "scene": {"area": RUN_AREA}}
     source = RunSource(tmp_path / "runs" / "reproduce.npz", "reproduce", {}, metadata, folder=tmp_path)
     return source, recordings
@@ -112,22 +118,7 @@ def _shaking_folder(tmp_path, metadata_pose=True):
     rng = np.random.default_rng(8)
     (tmp_path / "model").mkdir()
     (tmp_path / "model" / "P2.npz").write_bytes(b"")  # only its presence is read
-    recordings = []
-    for m, (position, yaw) in enumerate(DEMO_BOTTLES):
-        unit = np.tile([1.0, 0.0, 0.0, 0.0], (15, 1))
-        recording = BimanualRecording(
-            time=np.arange(15) * 0.01,
-            left_position=rng.normal(size=(15, 3)),
-            left_orientation=unit,
-            right_position=rng.normal(size=(15, 3)),
-            right_orientation=unit,
-            q=np.zeros((15, 0)),
-            v=np.zeros((15, 0)),
-            object_position=list(position),
-            object_orientation=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)],
-        )
-        recording.save(tmp_path / "demonstrations" / f"demonstration_{m}.npz")
-        recordings.append(recording)
+    recordings = _recordings(tmp_path, rng, DEMO_BOTTLES, 15)
     bottle = dict(RUN_BOTTLE) if metadata_pose else {"center_m": RUN_BOTTLE["center_m"], "yaw_rad": -0.6}
     arrays = {  # the bottle's measured poses: the first is the frame of an older file
         "bottle_position": np.array([RUN_BOTTLE["position_m"], [9.0, 9.0, 9.0]]),

@@ -85,3 +85,21 @@ def test_priorities_streams_its_reproduction(live, tmp_path):
     for k, run in enumerate((first, second)):
         states = np.array(view.states[k * ticks : (k + 1) * ticks])
         assert np.array_equal(states[:: priorities.RECORD_EVERY], run["q"])  # fixed base: q is the joints
+
+
+@pytest.mark.parametrize("scenario", ["shaking", "priorities"])
+def test_view_is_an_option_of_these_scenarios_and_without_the_extra_one_line(monkeypatch, capsys, tmp_path, scenario):
+    from tpgmm_wbc.cli import main
+    from tpgmm_wbc.viewer.errors import MissingExtraError
+
+    def missing():
+        raise MissingExtraError("viser")
+
+    monkeypatch.setattr("tpgmm_wbc.viewer.live.require_extra", missing)
+    out = tmp_path / "o"
+    assert main(["run", scenario, "reproduce", "--view", "--view-port", "8099", "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "tpgmm-wbc: error: the viewer needs its extra: pip install \"tpgmm-wbc[viewer]\" (no module 'viser')"
+    ]
+    assert not out.exists()
