@@ -94,10 +94,21 @@ PINV_RCOND = 1e-10
 def damped_pinv(matrix: np.ndarray, damping: float = 0.0, rcond: float = PINV_RCOND) -> np.ndarray:
     """Pseudo-inverse (n, m) of ``matrix`` (m, n): SVD with cut-off ``rcond``, or the damped
     least-squares inverse ``M^T (M M^T + damping^2 I)^-1`` when ``damping > 0``."""
+    return _pinv_and_row_space(matrix, damping, rcond)[0]
+
+
+def _pinv_and_row_space(matrix: np.ndarray, damping: float, rcond: float) -> tuple[np.ndarray, np.ndarray]:
+    """From one SVD of ``matrix`` (m, n): its (damped) pseudo-inverse (n, m) as in
+    :func:`damped_pinv`, and an orthonormal basis ``V_r`` (r, n) of its row space (singular
+    values above ``rcond`` times the largest), so that ``M^+ M = V_r^T V_r`` exactly (the
+    null-space projector ``I - M^+ M`` without a second decomposition)."""
+    u, s, vt = np.linalg.svd(matrix, full_matrices=False)
+    keep = s > rcond * (s[0] if s.size else 0.0)  # as numpy's pinv: kept above the cut-off
     if damping > 0.0:
-        u, s, vt = np.linalg.svd(matrix, full_matrices=False)
-        return (vt.T * (s / (s * s + damping * damping))) @ u.T
-    return np.linalg.pinv(matrix, rcond=rcond)
+        pinv = (vt.T * (s / (s * s + damping * damping))) @ u.T
+    else:
+        pinv = (vt[keep].T / s[keep]) @ u[:, keep].T
+    return pinv, vt[keep]
 
 
 def hierarchy_matrix(
@@ -123,19 +134,23 @@ def hierarchy_matrix(
     for k, jac in enumerate(jacobians):
         block = slice(offset, offset + sizes[k])
         last = k + 1 == len(jacobians)  # the last task needs no projector
+        # One SVD gives both the pseudo-inverse and the projector's row space (the first task's
+        # stacked Jacobian is its own).
         if compensated:
             projected = jac @ projector
-            pinv = damped_pinv(projected, damping, rcond)
+            pinv, rows = _pinv_and_row_space(projected, damping, rcond)
             # v_k = v_{k-1} + (J_k N)^+ (xdot_k - J_k v_{k-1}); v_{k-1} = out[:, :offset] xdot.
             out[:, :offset] -= pinv @ (jac @ out[:, :offset])
             out[:, block] = pinv
             if not last:
-                projector = projector - np.linalg.pinv(projected, rcond=rcond) @ projected
+                projector = projector - rows.T @ rows
         else:
-            out[:, block] = projector @ damped_pinv(jac, damping, rcond)
+            pinv, rows = _pinv_and_row_space(jac, damping, rcond)
+            out[:, block] = projector @ pinv
             if not last:
-                stacked = np.vstack(jacobians[: k + 1])
-                projector = np.eye(nv) - np.linalg.pinv(stacked, rcond=rcond) @ stacked
+                if k > 0:
+                    rows = _pinv_and_row_space(np.vstack(jacobians[: k + 1]), 0.0, rcond)[1]
+                projector = np.eye(nv) - rows.T @ rows
         offset += sizes[k]
     return out
 
