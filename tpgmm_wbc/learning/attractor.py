@@ -45,7 +45,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from ..checks import as_array, check_positive
 from ..errors import DegenerateDataError, InputError, ShapeError, SingularMatrixError
@@ -205,9 +204,18 @@ def smooth_derivatives(
     polyorder = _check_polyorder(polyorder)
     _check_length(x, "x")
     samples = _window_samples(window, dt, polyorder, x.shape[0], "x")
-    smooth = x if samples is None else savgol_filter(x, samples, polyorder, axis=0, mode="interp")
+    smooth = x if samples is None else _savgol(x, samples, polyorder)
     velocity = np.gradient(smooth, dt, axis=0, edge_order=2)
     return smooth, velocity, _acceleration_from_midpoints(np.diff(smooth, axis=0) / dt, dt)
+
+
+def _savgol(x: np.ndarray, samples: int, polyorder: int) -> np.ndarray:
+    """The Savitzky–Golay filter along axis 0 (edges fitted, ``mode="interp"``)."""
+    # Imported here: scipy.signal takes about 0.9 s to import, and only learning filters
+    # (a sweep's or a replay's process that loads a model never does).
+    from scipy.signal import savgol_filter
+
+    return savgol_filter(x, samples, polyorder, axis=0, mode="interp")
 
 
 def angular_derivatives(
@@ -235,7 +243,7 @@ def angular_derivatives(
     if samples is not None:
         # Filtering the components is valid on a sign-continuous sequence: it stays in one
         # hemisphere, and renormalising projects the (slightly shrunk) result back on S^3.
-        e = savgol_filter(e, samples, polyorder, axis=0, mode="interp")
+        e = _savgol(e, samples, polyorder)
         e = e / np.linalg.norm(e, axis=-1, keepdims=True)
     # r[i, k] = rotation vector 2 log(e[k + i] * conj(e[k])) for i = 1, 2.
     r1 = 2.0 * qk.log(qk.mul(e[1:], qk.conj(e[:-1])))
