@@ -72,3 +72,36 @@ def test_without_the_extra_view_is_one_line(monkeypatch, capsys, tmp_path):
         "tpgmm-wbc: error: the viewer needs its extra: pip install \"tpgmm-wbc[viewer]\" (no module 'viser')"
     ]
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("cost", [0.002, 0.020])
+def test_redraws_keep_to_the_rate_and_to_the_budget(viewer_extra, free_port, cost):
+    """On a clock of the test's own (1 ms ticks, each redraw taking ``cost`` s): a cheap
+    redraw comes every 1/RATE s, an expensive one every cost / BUDGET s, so the redraws never
+    take more than BUDGET of the run; none waits a tick longer than that."""
+    from types import SimpleNamespace
+
+    from tpgmm_wbc.viewer.live import BUDGET, RATE, LiveView
+
+    live = LiveView(port=free_port)
+    try:
+        now = [0.0]
+        drawn = []
+
+        def draw(sim, skill=None):
+            drawn.append(now[0])
+            now[0] += cost
+
+        sim = SimpleNamespace(model=object())
+        live.clock, live.draw = (lambda: now[0]), draw
+        live.scene, live._model = object(), sim.model  # built already: every redraw counts
+        while now[0] < 5.0:
+            live.observe(sim)
+            now[0] += 0.001
+        spacing = np.diff(drawn)
+        expected = max(1.0 / RATE, cost / BUDGET)
+        assert live.ticks > 1000 and live.redraws == len(drawn) > 10
+        assert spacing.min() >= expected - 1e-9 and spacing.max() <= expected + 0.001 + 1e-9
+        assert len(drawn) * cost / now[0] <= BUDGET + 1e-9
+    finally:
+        live.close()

@@ -5,8 +5,9 @@ demonstrations and learning), and its :meth:`LiveView.observe` is the scenario's
 hook (``observer(sim, skill)``, :func:`tpgmm_wbc.scenarios.sweeping.reproduction.run`): on
 the first tick it draws the simulation's own MuJoCo model (robot and scene: the broom, the
 area), then after every tick it records the joint state and, at most :data:`RATE` times a
-second of wall time, poses the scene from the simulation's data and moves each hand's
-attractor and its covariance ellipsoid (the skill's last command, :func:`.layers.ellipsoid`).
+second of wall time and within a :data:`BUDGET` of it, poses the scene from the simulation's
+data and moves each hand's attractor and its covariance ellipsoid (the skill's last command,
+:func:`.layers.ellipsoid`).
 After the run the server keeps serving the last state until Ctrl-C (:meth:`LiveView.serve`).
 """
 
@@ -21,7 +22,12 @@ import numpy as np
 from .layers import ATTRACTOR_RADIUS, COLORS, COMMANDED, ELLIPSOID_OPACITY, MIN_AXIS, N_STD, ellipsoid
 from .server import LOCAL, check_port, require_extra
 
-RATE = 30.0  # Hz of wall time: the scene's updates while the simulation runs
+RATE = 30.0  # Hz of wall time: the scene's updates while the simulation runs, at most
+#: The largest share of the simulation's wall time the redraws may take. A redraw costs
+#: 5-6 ms here with no browser and about 14 ms with one on the same machine (Talos and the
+#: broom, `benchmarks/bench_live.py`), 17-42 % of the run at 30 Hz: after a redraw of d s the
+#: next waits at least d (1 - BUDGET) / BUDGET s.
+BUDGET = 0.2
 
 
 class LiveView:
@@ -45,7 +51,9 @@ class LiveView:
         self.ticks = 0
         self.states: list[np.ndarray] = []
         self.keep = keep
-        self._last = -np.inf
+        self._next = -np.inf  # wall time (clock) of the next allowed redraw
+        self.redraws = 0
+        self.clock = time.perf_counter  # s; replaceable (the tests' own clock)
         self._lock = threading.Lock()
         self.title = title
         self.status = self.server.gui.add_markdown(f"**{title}**: waiting for the simulation")
@@ -86,17 +94,23 @@ class LiveView:
         return self.attractors[side]
 
     def observe(self, sim, skill=None) -> None:
-        """The per-tick hook: keep the joint state, redraw at most :data:`RATE` times a second."""
+        """The per-tick hook: keep the joint state; redraw at most :data:`RATE` times a second
+        and with the redraws at most :data:`BUDGET` of the wall time (those that build a scene,
+        the first of each simulation model, excepted)."""
         with self._lock:
             self.ticks += 1
             self._sim, self._skill = sim, skill
             if self.keep:
                 self.states.append(sim.robot_state()[0].copy())
-            now = time.perf_counter()
-            if now - self._last < 1.0 / RATE:
+            start = self.clock()
+            if start < self._next:
                 return
-            self._last = now
+            builds = self.scene is None or sim.model is not self._model
             self.draw(sim, skill)
+            self.redraws += 1
+            end = self.clock()
+            cost = 0.0 if builds else end - start
+            self._next = max(start + 1.0 / RATE, end + cost * (1.0 - BUDGET) / BUDGET)
 
     def draw(self, sim, skill=None) -> None:
         """Pose the scene from ``sim``'s data and the attractors from the skill's last command
@@ -135,4 +149,4 @@ class LiveView:
         self.server.stop()
 
 
-__all__ = ["LiveView", "RATE"]
+__all__ = ["BUDGET", "LiveView", "RATE"]
