@@ -111,7 +111,7 @@ def _sweeping(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--viewer", action="store_true", help="interactive MuJoCo viewer on the reproduction, where a display exists"
     )
-    _view_option(parser, "the reproduce and extrapolate runs")
+    _view_option(parser, "the reproduce, extrapolate and perturb runs")
     _duration(parser, "the demonstrations' 8 s")
 
 

@@ -22,11 +22,36 @@ RUNS = (
 )
 
 
+class Hook:
+    """A live hook (``observer(sim, skill)``, as ``tpgmm-wbc run sweeping --view`` passes)
+    keeping every tick's joint state."""
+
+    def __init__(self):
+        self.states = []
+
+    def __call__(self, sim, skill) -> None:
+        self.states.append(sim.robot_state()[0].copy())
+
+
+HOOK = Hook()
+
+
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweeping_runs")
-    metrics = sweeping.run(out, "all", duration=0.5, n_demonstrations=2, progress=False, bic=False)
+    metrics = sweeping.run(out, "all", duration=0.5, n_demonstrations=2, progress=False, bic=False, live=HOOK)
     return out, metrics
+
+
+def test_the_live_hook_sees_every_tick_of_every_run(result):
+    """Each run file's q (every tick of the run) is a contiguous block of the hook's states:
+    the reproduce, both push experiments (each model pushed and unpushed) and extrapolate."""
+    out, metrics = result
+    states = np.array(HOOK.states)
+    for name in RUNS:
+        q = load_run(out / "runs" / f"{name}.npz")[0]["q"]
+        starts = np.flatnonzero((states == q[0]).all(axis=1))
+        assert any(np.array_equal(states[i : i + len(q)], q) for i in starts), name
 
 
 def test_every_run_has_its_file_with_the_documented_keys(result):

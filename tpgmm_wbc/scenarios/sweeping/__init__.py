@@ -70,8 +70,9 @@ def run(
             are for tests.
         progress: a progress bar on stderr if it is a terminal (never in a log).
         bic: also fit the other K of :data:`BIC_CANDIDATES` and report their BIC (K = 10 is used).
-        live: an extra ``observer(sim, skill)`` called after every tick of the reproduce and
-            extrapolate runs (``tpgmm-wbc run sweeping --view``: the browser viewer,
+        live: an extra ``observer(sim, skill)`` called after every tick of the reproduce,
+            extrapolate and perturb runs (each model's pushed and unpushed runs; ``tpgmm-wbc
+            run sweeping --view``: the browser viewer,
             :class:`tpgmm_wbc.viewer.live.LiveView`); None: nothing is called.
 
     The files (``metrics.json`` last, listing them all in ``files``) replace ``out_dir`` once
@@ -186,6 +187,7 @@ def _run(
                 progress=bar,
                 execution="impedance" if name == "perturb_impedance" else "tracking",
                 ideal=ideal,
+                observer=live,
             )
             ideal = {key: result.metrics[key] for key in ("ideal_tracking", "ideal_impedance")}
         else:

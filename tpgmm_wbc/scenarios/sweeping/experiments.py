@@ -184,13 +184,15 @@ def perturb(
     compliance: float = rp.COMPLIANCE,
     execution: str = "tracking",
     ideal: dict | None = None,
+    observer=None,
 ) -> ExperimentResult:
     """Pushed and unpushed runs of each model on one demonstrated area. The push displaces
     the right hand; with P = 2 the left arm's frame 1 is the measured right hand, so its
     attractor follows (``compliance``: see :class:`~tpgmm_wbc.skills.bimanual.skill.BimanualSkill`;
     ``execution``: one of :data:`.reproduction.EXECUTIONS`). ``ideal``: the metrics
     ``ideal_tracking`` and ``ideal_impedance`` of an earlier call with the same models,
-    recording, push and duration (they do not depend on the execution), to reuse."""
+    recording, push and duration (they do not depend on the execution), to reuse.
+    ``observer(sim, skill)``: called after every tick of every run (the live viewer's hook)."""
     recording = recordings[index]
     duration = duration or float(recording.time[-1])
     stack = stack or scene.stack()
@@ -222,6 +224,7 @@ def perturb(
             sim=sim,
             compliance=compliance,
             execution=execution,
+            observer=observer,
         )
         base = (baselines or {}).get(name)
         if base is None:
