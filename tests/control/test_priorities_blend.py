@@ -4,7 +4,15 @@ hierarchy matrices (6.5, 6.8) have the strict task-space effect (6.2, 6.4)."""
 import numpy as np
 import pytest
 
-from tpgmm_wbc.control import Controller, HierarchyBlend, HierarchyTask, PositionTask, VelocityLimit, hierarchy_matrix
+from tpgmm_wbc.control import (
+    Controller,
+    HierarchyBlend,
+    HierarchyTask,
+    PositionTask,
+    VelocityLimit,
+    damped_pinv,
+    hierarchy_matrix,
+)
 from tpgmm_wbc.robots import load_robot
 
 DT = 0.002
@@ -81,6 +89,44 @@ def test_a_dominant_candidate_gives_its_strict_hierarchy(setup):
     assert np.abs(result.velocity - strict).max() < 1e-5
     assert np.abs(JL @ result.velocity - bL).max() < 1e-5
     assert np.abs(JR @ result.velocity - bR).max() > 1e-3  # (6.2): the uncompensated secondary is off
+
+
+@pytest.mark.parametrize("damping", [0.0, 0.05])
+def test_one_row_tasks_give_the_svds_inverses_and_projectors(damping):
+    """A one-row Jacobian takes the closed form (|r| and r / |r|, no LAPACK call): the same
+    pseudo-inverse as numpy's (damped: V S / (S^2 + lambda^2) U^T) and the same hierarchy
+    matrices as with the rows stacked into two-row tasks and split again; a zero row has a
+    zero pseudo-inverse and leaves the null space whole."""
+    rng = np.random.default_rng(7)
+    for scale in (1e-6, 1.0, 1e3):
+        r = rng.normal(size=(1, 5)) * scale
+        u, s, vt = np.linalg.svd(r, full_matrices=False)
+        expected = np.linalg.pinv(r) if damping == 0.0 else (vt.T * (s / (s * s + damping**2))) @ u.T
+        assert np.abs(damped_pinv(r, damping) - expected).max() <= 1e-14 * np.abs(expected).max()
+    J1, J2, J3 = (rng.normal(size=(1, 5)) for _ in range(3))
+    for compensated in (False, True):
+        A = hierarchy_matrix([J1, J2, J3], compensated=compensated, damping=damping)
+        # the same, with each projector from numpy's pseudo-inverse (6.5, 6.8)
+        ref = np.zeros_like(A)
+        projector = np.eye(5)
+        for k, jac in enumerate((J1, J2, J3)):
+            if compensated:
+                projected = jac @ projector
+                u, s, vt = np.linalg.svd(projected, full_matrices=False)
+                pinv = (vt.T * (s / (s * s + damping**2))) @ u.T
+                ref[:, :k] -= pinv @ (jac @ ref[:, :k])
+                ref[:, k : k + 1] = pinv
+                projector = projector - np.linalg.pinv(projected) @ projected
+            else:
+                u, s, vt = np.linalg.svd(jac, full_matrices=False)
+                ref[:, k : k + 1] = projector @ ((vt.T * (s / (s * s + damping**2))) @ u.T)
+                stacked = np.vstack([J1, J2, J3][: k + 1])
+                projector = np.eye(5) - np.linalg.pinv(stacked) @ stacked
+        assert np.abs(A - ref).max() < 1e-12, compensated
+    zero = np.zeros((1, 5))
+    assert not damped_pinv(zero).any() and damped_pinv(zero).shape == (5, 1)
+    A = hierarchy_matrix([zero, J2])
+    assert np.abs(A[:, 1:] - np.linalg.pinv(J2)).max() < 1e-12  # N_1 = I
 
 
 def test_hierarchy_matrices_have_the_strict_task_space_effect():

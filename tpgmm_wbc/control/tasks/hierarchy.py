@@ -102,6 +102,12 @@ def _pinv_and_row_space(matrix: np.ndarray, damping: float, rcond: float) -> tup
     :func:`damped_pinv`, and an orthonormal basis ``V_r`` (r, n) of its row space (singular
     values above ``rcond`` times the largest), so that ``M^+ M = V_r^T V_r`` exactly (the
     null-space projector ``I - M^+ M`` without a second decomposition)."""
+    if matrix.shape[0] == 1:  # one row r: its SVD is |r| and r / |r| (no LAPACK call)
+        norm = float(np.sqrt(matrix[0] @ matrix[0]))
+        if norm == 0.0:
+            return np.zeros(matrix.shape[::-1]), matrix[:0]
+        rows = matrix / norm
+        return rows.T * (norm / (norm * norm + damping * damping)), rows
     u, s, vt = np.linalg.svd(matrix, full_matrices=False)
     keep = s > rcond * (s[0] if s.size else 0.0)  # as numpy's pinv: kept above the cut-off
     if damping > 0.0:
