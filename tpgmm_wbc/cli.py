@@ -221,13 +221,17 @@ def parser() -> argparse.ArgumentParser:
             "--out", type=_folder, default=None, metavar="DIR", help=f"output folder (default: out/{name})"
         )
         sub.add_argument("--json", action="store_true", help="print all the metrics as JSON instead of the summary")
-        # SUPPRESS: a --debug before the command stays set.
-        sub.add_argument(
-            "--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error"
-        )
+        _debug_option(sub)
     _sweep_parser(commands)
     _view_parser(commands)
     return top
+
+
+def _debug_option(parser: argparse.ArgumentParser) -> None:
+    """``--debug`` after a command. SUPPRESS: a ``--debug`` before the command stays set."""
+    parser.add_argument(
+        "--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error"
+    )
 
 
 def _sweep_parser(commands) -> None:
@@ -264,7 +268,7 @@ def _sweep_parser(commands) -> None:
         "implies --executor ray",
     )
     sweep.add_argument("--retry-failed", action="store_true", help="run the cells that failed before again")
-    sweep.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error")
+    _debug_option(sweep)
 
 
 def _port(text: str) -> int:
@@ -299,7 +303,7 @@ def _view_parser(commands) -> None:
         default="127.0.0.1",
         help="the address to serve on (default 127.0.0.1, this machine only; e.g. 0.0.0.0 exposes it, with a warning)",
     )
-    view.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback of an error")
+    _debug_option(view)
 
 
 def _view(args: argparse.Namespace) -> int:

@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import InputError
 from ..skills.priorities import learn as learn_priorities
 from . import priorities as pr
-from .sweepable import Metric, Parameter, at
+from .sweepable import Metric, Parameter, at, defaults_of, learning_values
 
 SCENARIO = "priorities"
 #: experiment -> (robot, base) of its reproduction.
@@ -66,7 +66,6 @@ PARAMETERS = (
         "length of the demonstration (its references move out over 10 s; shorter ones for quick sweeps)",
     ),
 )
-_ABOUT = {p.name: p for p in PARAMETERS}
 LEARNING = tuple(p.name for p in PARAMETERS if p.learning)
 
 _METRICS = (
@@ -100,11 +99,11 @@ METRICS = {name: _METRICS for name in EXPERIMENTS}
 
 def defaults() -> dict[str, int | float]:
     """Every parameter at its default."""
-    return {p.name: p.value(p.default) for p in PARAMETERS}
+    return defaults_of(PARAMETERS)
 
 
 def learning_key(params: Mapping[str, float]) -> tuple:
-    return tuple(_ABOUT[name].value(params[name]) for name in LEARNING)
+    return tuple(learning_values(PARAMETERS, params).values())
 
 
 def learn(params: Mapping[str, float], folder: Path) -> Path:

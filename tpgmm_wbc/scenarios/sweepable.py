@@ -73,6 +73,17 @@ class Parameter:
         return int(value) if self.integer else float(value)
 
 
+def defaults_of(parameters: Sequence[Parameter]) -> dict[str, int | float]:
+    """Every parameter at its default, as its type (a scenario's ``defaults()``)."""
+    return {p.name: p.value(p.default) for p in parameters}
+
+
+def learning_values(parameters: Sequence[Parameter], params: Mapping[str, float]) -> dict[str, int | float]:
+    """The values of the learning parameters in ``params``, in ``parameters``' order (a
+    scenario's learning key, and what its model files record of their learning)."""
+    return {p.name: p.value(params[p.name]) for p in parameters if p.learning}
+
+
 def _number(value: float) -> str:
     return str(int(value)) if float(value).is_integer() else repr(float(value))
 
@@ -121,4 +132,4 @@ class ScenarioSweep(Protocol):
     def run_cell(self, experiment: str, params: Mapping[str, float], model_path: Path, folder: Path) -> dict: ...
 
 
-__all__ = ["Metric", "Parameter", "ScenarioSweep", "at"]
+__all__ = ["Metric", "Parameter", "ScenarioSweep", "at", "defaults_of", "learning_values"]

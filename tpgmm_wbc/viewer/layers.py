@@ -57,6 +57,13 @@ def ellipsoid(covariance: np.ndarray, n_std: float = N_STD) -> tuple[np.ndarray,
     return n_std * np.sqrt(np.clip(values, 0.0, None)), quat.from_matrix(vectors)
 
 
+def shell_pose(covariance: np.ndarray, n_std: float = N_STD) -> tuple[tuple[float, float, float], np.ndarray]:
+    """The ``scale`` and ``wxyz`` of a unit sphere drawn as the ``n_std`` ellipsoid of
+    ``covariance`` (:func:`ellipsoid`; axes no thinner than :data:`MIN_AXIS`)."""
+    axes, wxyz = ellipsoid(covariance, n_std)
+    return tuple(np.maximum(axes, MIN_AXIS)), wxyz
+
+
 def pale(color: tuple[int, int, int], amount: float = 0.5) -> tuple[int, int, int]:
     """``color`` (RGB, 0-255) ``amount`` of the way to white (the ghost run's colours)."""
     return tuple(int(round(c + amount * (255 - c))) for c in color)
@@ -116,14 +123,14 @@ class AttractorLayer(Layer):
         )
         self.ellipsoid = None
         if self.covariance is not None:
-            axes, wxyz = ellipsoid(self.covariance[0], n_std)
+            scale, wxyz = shell_pose(self.covariance[0], n_std)
             self.ellipsoid = scene.add_icosphere(  # a unit sphere, scaled (created at frame 0's size)
                 f"/layers/{self.key}/ellipsoid",
                 radius=1.0,
                 color=color,
                 opacity=GHOST_ELLIPSOID_OPACITY if ghost else ELLIPSOID_OPACITY,
                 cast_shadow=False,
-                scale=tuple(np.maximum(axes, MIN_AXIS)),
+                scale=scale,
                 wxyz=wxyz,
                 position=self.attractor[0],
             )
@@ -131,10 +138,8 @@ class AttractorLayer(Layer):
     def update(self, i: int) -> None:
         self.sphere.position = self.attractor[i]
         if self.ellipsoid is not None:
-            axes, wxyz = ellipsoid(self.covariance[i], self.n_std)
             self.ellipsoid.position = self.attractor[i]
-            self.ellipsoid.wxyz = wxyz
-            self.ellipsoid.scale = tuple(np.maximum(axes, MIN_AXIS))
+            self.ellipsoid.scale, self.ellipsoid.wxyz = shell_pose(self.covariance[i], self.n_std)
 
 
 class PathLayer(Layer):
@@ -253,4 +258,5 @@ __all__ = [
     "ellipsoid",
     "pale",
     "segments",
+    "shell_pose",
 ]

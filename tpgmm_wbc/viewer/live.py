@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from .layers import ATTRACTOR_RADIUS, COLORS, COMMANDED, ELLIPSOID_OPACITY, MIN_AXIS, N_STD, ellipsoid
+from .layers import ATTRACTOR_RADIUS, COLORS, COMMANDED, ELLIPSOID_OPACITY, N_STD, shell_pose
 from .server import LOCAL, check_port, require_extra
 
 RATE = 30.0  # Hz of wall time: the scene's updates while the simulation runs, at most
@@ -65,6 +65,10 @@ class LiveView:
     def url(self) -> str:
         return f"http://{'127.0.0.1' if self.host in ('0.0.0.0', '::') else self.host}:{self.port}/"
 
+    def _needs_scene(self, sim) -> bool:
+        """Whether ``sim`` needs a scene built: the first, or a simulation of another model."""
+        return self.scene is None or sim.model is not self._model
+
     def _build(self, sim) -> None:
         from mjviser import ViserMujocoScene
 
@@ -105,7 +109,7 @@ class LiveView:
             start = self.clock()
             if start < self._next:
                 return
-            builds = self.scene is None or sim.model is not self._model
+            builds = self._needs_scene(sim)
             self.draw(sim, skill)
             self.redraws += 1
             end = self.clock()
@@ -116,7 +120,7 @@ class LiveView:
         """Pose the scene from ``sim``'s data and the attractors from the skill's last command
         (a skill without per-hand commands, e.g. the shaking's configuration-space one: none);
         a simulation of another model than the last (the next run) rebuilds the scene."""
-        if self.scene is None or sim.model is not self._model:
+        if self._needs_scene(sim):
             self._build(sim)
         with self.server.atomic():
             self.scene.update_from_mjdata(sim.data)
@@ -130,8 +134,7 @@ class LiveView:
                 target = command.target
                 point.position = shell.position = np.asarray(target.position, float)
                 if target.position_covariance is not None:
-                    axes, wxyz = ellipsoid(target.position_covariance, N_STD)
-                    shell.scale, shell.wxyz = tuple(np.maximum(axes, MIN_AXIS)), wxyz
+                    shell.scale, shell.wxyz = shell_pose(target.position_covariance, N_STD)
             self.status.content = f"**{self.title}**: simulated t = {sim.time:.2f} s, tick {self.ticks}"
 
     def serve(self, stop: threading.Event) -> None:

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ...skills.configuration import ConfigurationModel
+from ..observers import both
 from .learning import ELBOWS, PALMS, AlignedDemonstrations, frame_poses
 from .metrics import PHASES, grasp_errors, run_metrics
 from .reproduction import RunLog, reproduce
@@ -46,19 +47,12 @@ def reproduce_poses(
             pose,
             duration,
             sim=sim if i == 0 else None,
-            observer=_both(observer if i == 0 else None, live),
+            observer=both(observer if i == 0 else None, live),
             progress=None if progress is None else (lambda f, i=i: progress(i, f)),
         )
         metrics.append(run_metrics(log, pose, aligned))
         logs.append(log)
     return metrics, logs
-
-
-def _both(first, second):
-    """One ``f(sim, skill)`` calling the two that are not None (None if neither is)."""
-    if first is None or second is None:
-        return first or second
-    return lambda sim, skill: (first(sim, skill), second(sim, skill))
 
 
 ABLATIONS = ("joint_frame_only", "bottle_frame_only")

@@ -36,7 +36,7 @@ import numpy as np
 
 from ...control.model import ControlModel
 from ...errors import InputError
-from ..sweepable import Metric, Parameter, at
+from ..sweepable import Metric, Parameter, at, defaults_of, learning_values
 from . import learning
 from .metrics import run_metrics
 from .motion import CARRY_POSITION, ShakeMotion
@@ -102,7 +102,6 @@ PARAMETERS = (
         "the teacher's shake phase (shorter ones for quick sweeps; the reach, grasp and bring phases stay)",
     ),
 )
-_ABOUT = {p.name: p for p in PARAMETERS}
 LEARNING = tuple(p.name for p in PARAMETERS if p.learning)
 
 
@@ -162,11 +161,11 @@ METRICS = {name: _METRICS for name in EXPERIMENTS}
 
 def defaults() -> dict[str, int | float]:
     """Every parameter at its default."""
-    return {p.name: p.value(p.default) for p in PARAMETERS}
+    return defaults_of(PARAMETERS)
 
 
 def learning_key(params: Mapping[str, float]) -> tuple:
-    return tuple(_ABOUT[name].value(params[name]) for name in LEARNING)
+    return tuple(learning_values(PARAMETERS, params).values())
 
 
 @lru_cache(maxsize=1)
@@ -198,7 +197,7 @@ def learn(params: Mapping[str, float], folder: Path) -> Path:
     aligned = learning.align_runs(scene.robot, runs)
     names = tuple(dict.fromkeys(MODELS.values()))
     models, _ = learning.learn_models(scene.robot, aligned, names, n_components=int(params["n_components"]))
-    about = {name: _ABOUT[name].value(params[name]) for name in LEARNING}
+    about = learning_values(PARAMETERS, params)
     for name, model in models.items():
         model.save(
             folder / f"{name}.npz",

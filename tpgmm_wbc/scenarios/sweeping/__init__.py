@@ -24,6 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ...learning.storage import save_dataset, save_model
+from ..observers import both
 from ..outputs import RunOutputs, json_value
 from ..progress import Progress
 from ..run_files import write_runs
@@ -160,7 +161,7 @@ def _run(
             renderer.overlays.append(hands)
             writer = VideoWriter(renderer, out / f"{name}.mp4", fps=30)
         observer = _viewer_observer(sim, hands) if viewer and name == "reproduce" else _video_observer(writer, hands)
-        observer = _both(observer, live)
+        observer = both(observer, live)
         if name == "reproduce":
             result = ex.reproduce(
                 scene,
@@ -223,18 +224,6 @@ def _run(
     metrics["simulated_control_s"] = simulated * stack.dt
     metrics["control_tick_ms"] = 1e3 * stack.dt
     return metrics
-
-
-def _both(first: Callable | None, second: Callable | None) -> Callable | None:
-    """``observer(sim, skill)`` calling ``first`` then ``second`` (either may be None)."""
-    if first is None or second is None:
-        return first or second
-
-    def observe(sim, skill) -> None:
-        first(sim, skill)
-        second(sim, skill)
-
-    return observe
 
 
 def _video_observer(writer, hands: HandOverlay) -> Callable | None:

@@ -32,7 +32,7 @@ import numpy as np
 from ...errors import InputError
 from ...learning.storage import read_model, save_model
 from ...skills.bimanual.recording import BimanualRecording
-from ..sweepable import Metric, Parameter, at
+from ..sweepable import Metric, Parameter, at, defaults_of, learning_values
 from . import experiments as ex
 from . import learning
 from .motion import AreaPose, SweepMotion
@@ -136,7 +136,6 @@ PARAMETERS = (
     ),
 )
 
-_ABOUT = {p.name: p for p in PARAMETERS}
 LEARNING = tuple(p.name for p in PARAMETERS if p.learning)
 
 
@@ -218,12 +217,12 @@ METRICS: dict[str, tuple[Metric, ...]] = {
 
 def defaults() -> dict[str, int | float]:
     """Every parameter at its default."""
-    return {p.name: p.value(p.default) for p in PARAMETERS}
+    return defaults_of(PARAMETERS)
 
 
 def learning_key(params: Mapping[str, float]) -> tuple:
     """The learning parameters' values, in :data:`LEARNING`'s order."""
-    return tuple(_ABOUT[name].value(params[name]) for name in LEARNING)
+    return tuple(learning_values(PARAMETERS, params).values())
 
 
 @lru_cache(maxsize=2)
@@ -254,7 +253,7 @@ def learn(params: Mapping[str, float], folder: Path) -> Path:
         metadata={
             "skill": "sweeping",
             "frames": skill.dataset.metadata["frames"],
-            "learning": {name: _ABOUT[name].value(params[name]) for name in LEARNING},
+            "learning": learning_values(PARAMETERS, params),
             "demonstrations": names,
             "em_converged": bool(skill.model.fit_result.converged),
         },
