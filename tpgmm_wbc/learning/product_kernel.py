@@ -6,7 +6,7 @@ for every step and component, the product of the frames' transformed Gaussians (
 3.56) and conditions it on the input (3.41–3.43), then moment-matches the mixture (3.44–3.46)
 (``docs/method.md`` §2, §3). The numpy path does it with ``T K`` batched ``D x D``
 factorisations, inverses and products; this module does the same per step in one compiled
-loop (optionally with the steps shared among threads, :data:`THREADS`):
+loop (optionally with chunks of steps shared among threads, :data:`THREADS`):
 
 - the information form of each frame (full column rank ``A``, ``A^+`` given or from its
   SVD): ``Lambda_j = A^+T Sigma^-1 A^+``, ``eta_j = A^+T Sigma^-1 (mu + A^+ b)``, using only
@@ -23,8 +23,11 @@ loop (optionally with the steps shared among threads, :data:`THREADS`):
   bimanual skill) enters once per call, not once per step: the first moving frame reads
   that share (and the ridge) and writes the sum, no copy per step;
 - components go through the product and factorisation 12 at a time in lock-step (the
-  bimanual model's K = 10, padded), the conditionals 4 at a time; multiply-adds are fused
-  (:data:`CONTRACT`).
+  bimanual model's K = 10, padded); multiply-adds are fused (:data:`CONTRACT`);
+- the conditionals are formed for requests, one per component with weight (about 3.5 of 10
+  per step): the steps of a chunk (:data:`CHUNK`) queue theirs, and the chunk's queue goes
+  through the conditionals 12 at a time in lock-step, whatever the requests' steps (so few
+  lanes idle); then each step's mixture is summed from its requests.
 
 First compilation takes about a minute (then cached, ``cache=True``).
 
@@ -68,8 +71,9 @@ LANES = 12
 # other jobs running, two threads were 4x slower than one (a thread waiting for a core holds
 # up the whole call), and on a quiet one 1.7x faster. Set to 2 (or more) where cores are free.
 THREADS = 1
-# The conditionals are formed for the components with weight only, this many at a time.
-COND_LANES = 4
+# Steps per chunk: the conditionals of a chunk's components with weight (about 3.5 of 10
+# per step) are formed LANES at a time, whatever their steps, so that few lanes idle.
+CHUNK = 16
 
 
 def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -357,7 +361,9 @@ def _factor(lam, eta, inv_diag):
     """In place, for one group of components in lock-step: the lower Cholesky factor ``L``
     of ``lam (D, D, LANES)`` (lower triangle), ``w = L^-1 eta`` in ``eta (D, LANES)`` and
     ``1 / L_ii`` in ``inv_diag``. False if a pivot is not positive (or NaN). Lanes written
-    out as in :func:`_add_frame`."""
+    out as in :func:`_add_frame`; the ``1 / L_cc`` of a row's scaling are loaded before its
+    stores, which keeps the scaling in vector instructions (numba cannot tell the arrays
+    apart: a store between two loads would keep them scalar; 10% of the whole kernel)."""
     dim = lam.shape[0]
     for i in range(dim):
         for c in range(i + 1):
@@ -426,18 +432,30 @@ def _factor(lam, eta, inv_diag):
                 inv_diag[i, 10] = 1.0 / a10
                 inv_diag[i, 11] = 1.0 / a11
             else:
-                lam[i, c, 0] = a0 * inv_diag[c, 0]
-                lam[i, c, 1] = a1 * inv_diag[c, 1]
-                lam[i, c, 2] = a2 * inv_diag[c, 2]
-                lam[i, c, 3] = a3 * inv_diag[c, 3]
-                lam[i, c, 4] = a4 * inv_diag[c, 4]
-                lam[i, c, 5] = a5 * inv_diag[c, 5]
-                lam[i, c, 6] = a6 * inv_diag[c, 6]
-                lam[i, c, 7] = a7 * inv_diag[c, 7]
-                lam[i, c, 8] = a8 * inv_diag[c, 8]
-                lam[i, c, 9] = a9 * inv_diag[c, 9]
-                lam[i, c, 10] = a10 * inv_diag[c, 10]
-                lam[i, c, 11] = a11 * inv_diag[c, 11]
+                d0 = inv_diag[c, 0]
+                d1 = inv_diag[c, 1]
+                d2 = inv_diag[c, 2]
+                d3 = inv_diag[c, 3]
+                d4 = inv_diag[c, 4]
+                d5 = inv_diag[c, 5]
+                d6 = inv_diag[c, 6]
+                d7 = inv_diag[c, 7]
+                d8 = inv_diag[c, 8]
+                d9 = inv_diag[c, 9]
+                d10 = inv_diag[c, 10]
+                d11 = inv_diag[c, 11]
+                lam[i, c, 0] = a0 * d0
+                lam[i, c, 1] = a1 * d1
+                lam[i, c, 2] = a2 * d2
+                lam[i, c, 3] = a3 * d3
+                lam[i, c, 4] = a4 * d4
+                lam[i, c, 5] = a5 * d5
+                lam[i, c, 6] = a6 * d6
+                lam[i, c, 7] = a7 * d7
+                lam[i, c, 8] = a8 * d8
+                lam[i, c, 9] = a9 * d9
+                lam[i, c, 10] = a10 * d10
+                lam[i, c, 11] = a11 * d11
     for p in range(dim):
         a0 = eta[p, 0]
         a1 = eta[p, 1]
@@ -464,144 +482,313 @@ def _factor(lam, eta, inv_diag):
             a9 -= lam[p, m, 9] * eta[m, 9]
             a10 -= lam[p, m, 10] * eta[m, 10]
             a11 -= lam[p, m, 11] * eta[m, 11]
-        eta[p, 0] = a0 * inv_diag[p, 0]
-        eta[p, 1] = a1 * inv_diag[p, 1]
-        eta[p, 2] = a2 * inv_diag[p, 2]
-        eta[p, 3] = a3 * inv_diag[p, 3]
-        eta[p, 4] = a4 * inv_diag[p, 4]
-        eta[p, 5] = a5 * inv_diag[p, 5]
-        eta[p, 6] = a6 * inv_diag[p, 6]
-        eta[p, 7] = a7 * inv_diag[p, 7]
-        eta[p, 8] = a8 * inv_diag[p, 8]
-        eta[p, 9] = a9 * inv_diag[p, 9]
-        eta[p, 10] = a10 * inv_diag[p, 10]
-        eta[p, 11] = a11 * inv_diag[p, 11]
+        d0 = inv_diag[p, 0]
+        d1 = inv_diag[p, 1]
+        d2 = inv_diag[p, 2]
+        d3 = inv_diag[p, 3]
+        d4 = inv_diag[p, 4]
+        d5 = inv_diag[p, 5]
+        d6 = inv_diag[p, 6]
+        d7 = inv_diag[p, 7]
+        d8 = inv_diag[p, 8]
+        d9 = inv_diag[p, 9]
+        d10 = inv_diag[p, 10]
+        d11 = inv_diag[p, 11]
+        eta[p, 0] = a0 * d0
+        eta[p, 1] = a1 * d1
+        eta[p, 2] = a2 * d2
+        eta[p, 3] = a3 * d3
+        eta[p, 4] = a4 * d4
+        eta[p, 5] = a5 * d5
+        eta[p, 6] = a6 * d6
+        eta[p, 7] = a7 * d7
+        eta[p, 8] = a8 * d8
+        eta[p, 9] = a9 * d9
+        eta[p, 10] = a10 * d10
+        eta[p, 11] = a11 * d11
     return True
 
 
 @kernel(fastmath=CONTRACT)
-def _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, comp_covs, full, col, dinv, mu, v, gram):
-    """The conditionals (3.41, 3.42) of up to 4 components ``members`` (their factors in
-    the lanes of ``lam``, ``eta``, ``inv_diag``; a member may repeat with weight 0), written
-    out over the 4 as in :func:`_add_frame`: ``mus[k]`` gets the conditional means; ``mean``
-    and ``cov`` (lower triangle) get ``sum h_k mu_k`` and ``sum h_k Sigma_k^O|I``; with
-    ``full``, ``comp_covs[k]`` the conditional covariances ``L_OO^-T L_OO^-1``.
+def _conditionals(col, dinv, mu, v, gram):
+    """The conditionals (3.41, 3.42) of one block of :data:`LANES` requests in lock-step,
+    lanes written out as in :func:`_add_frame`. Per request (lane): ``col[m, a] = L[a, m]``
+    ``(O, O, LANES)`` (``m <= a``) and ``dinv (O, LANES) = 1 / L_mm`` of the output block
+    ``L_OO`` of its factor; ``mu (O, LANES)`` holds ``w_O - x L_IO^T`` and gets the
+    conditional mean ``L_OO^-T (w_O - x L_IO^T)`` (3.41); ``gram (O, O, LANES)`` gets the
+    lower triangle of the conditional covariance ``L_OO^-T L_OO^-1`` (3.42). Scratch:
+    ``v (O, O, LANES)``, ``L_OO^-1``.
 
-    Substitutions and products are written as updates of the remaining entries (each
-    update loads its operands before it stores): independent operations, where dot
-    products would chain dependent additions. Scratch: ``col[m, a] = L[a, m] (D, D, 4)``,
-    ``dinv (D, 4)``, ``mu (O, 4)``, ``v = L_OO^-1 (O, O, 4)``, ``gram (O, O, 4)``."""
-    dim = lam.shape[1]
-    n_out = dim - 1
-    # The members' factors, four at a time per entry (contiguous stores).
-    k0, k1, k2, k3 = members[0], members[1], members[2], members[3]
-    f0, f1, f2, f3 = lam[k0 // LANES], lam[k1 // LANES], lam[k2 // LANES], lam[k3 // LANES]
-    l0, l1, l2, l3 = k0 % LANES, k1 % LANES, k2 % LANES, k3 % LANES
-    for m in range(dim):
-        for a in range(m, dim):
-            col[m, a, 0] = f0[a, m, l0]
-            col[m, a, 1] = f1[a, m, l1]
-            col[m, a, 2] = f2[a, m, l2]
-            col[m, a, 3] = f3[a, m, l3]
-    for q in range(4):
-        k = members[q]
-        g, lane = k // LANES, k % LANES
-        for m in range(dim):
-            dinv[m, q] = inv_diag[g, m, lane]
-        for a in range(n_out):
-            mu[a, q] = eta[g, a, lane] - xt * col[a, n_out, q]
-    # (3.41): mu_O|I = L_OO^-T (w_O - x L_IO^T), by back substitution.
+    Substitutions and products are written as updates of the remaining entries, each
+    loading its operands before it stores: independent operations (a dot product would
+    chain dependent additions), and vector instructions (numba cannot tell the arrays
+    apart, so a store between loads would keep them scalar)."""
+    n_out = mu.shape[0]
+    # (3.41): back substitution.
     for a in range(n_out - 1, -1, -1):
         u0 = mu[a, 0] * dinv[a, 0]
         u1 = mu[a, 1] * dinv[a, 1]
         u2 = mu[a, 2] * dinv[a, 2]
         u3 = mu[a, 3] * dinv[a, 3]
+        u4 = mu[a, 4] * dinv[a, 4]
+        u5 = mu[a, 5] * dinv[a, 5]
+        u6 = mu[a, 6] * dinv[a, 6]
+        u7 = mu[a, 7] * dinv[a, 7]
+        u8 = mu[a, 8] * dinv[a, 8]
+        u9 = mu[a, 9] * dinv[a, 9]
+        u10 = mu[a, 10] * dinv[a, 10]
+        u11 = mu[a, 11] * dinv[a, 11]
         mu[a, 0] = u0
         mu[a, 1] = u1
         mu[a, 2] = u2
         mu[a, 3] = u3
+        mu[a, 4] = u4
+        mu[a, 5] = u5
+        mu[a, 6] = u6
+        mu[a, 7] = u7
+        mu[a, 8] = u8
+        mu[a, 9] = u9
+        mu[a, 10] = u10
+        mu[a, 11] = u11
         for m in range(a):
             r0 = mu[m, 0] - col[m, a, 0] * u0
             r1 = mu[m, 1] - col[m, a, 1] * u1
             r2 = mu[m, 2] - col[m, a, 2] * u2
             r3 = mu[m, 3] - col[m, a, 3] * u3
+            r4 = mu[m, 4] - col[m, a, 4] * u4
+            r5 = mu[m, 5] - col[m, a, 5] * u5
+            r6 = mu[m, 6] - col[m, a, 6] * u6
+            r7 = mu[m, 7] - col[m, a, 7] * u7
+            r8 = mu[m, 8] - col[m, a, 8] * u8
+            r9 = mu[m, 9] - col[m, a, 9] * u9
+            r10 = mu[m, 10] - col[m, a, 10] * u10
+            r11 = mu[m, 11] - col[m, a, 11] * u11
             mu[m, 0] = r0
             mu[m, 1] = r1
             mu[m, 2] = r2
             mu[m, 3] = r3
-    # (3.42): V = L_OO^-1 column by column (L_OO x = e_c), then Sigma_O|I = V^T V.
+            mu[m, 4] = r4
+            mu[m, 5] = r5
+            mu[m, 6] = r6
+            mu[m, 7] = r7
+            mu[m, 8] = r8
+            mu[m, 9] = r9
+            mu[m, 10] = r10
+            mu[m, 11] = r11
+    # (3.42): V = L_OO^-1 column by column (L_OO v = e_c), then Sigma_O|I = V^T V.
     for c in range(n_out):
+        u0 = dinv[c, 0]
+        u1 = dinv[c, 1]
+        u2 = dinv[c, 2]
+        u3 = dinv[c, 3]
+        u4 = dinv[c, 4]
+        u5 = dinv[c, 5]
+        u6 = dinv[c, 6]
+        u7 = dinv[c, 7]
+        u8 = dinv[c, 8]
+        u9 = dinv[c, 9]
+        u10 = dinv[c, 10]
+        u11 = dinv[c, 11]
+        v[c, c, 0] = u0
+        v[c, c, 1] = u1
+        v[c, c, 2] = u2
+        v[c, c, 3] = u3
+        v[c, c, 4] = u4
+        v[c, c, 5] = u5
+        v[c, c, 6] = u6
+        v[c, c, 7] = u7
+        v[c, c, 8] = u8
+        v[c, c, 9] = u9
+        v[c, c, 10] = u10
+        v[c, c, 11] = u11
         for a in range(c + 1, n_out):
-            v[a, c, 0] = 0.0
-            v[a, c, 1] = 0.0
-            v[a, c, 2] = 0.0
-            v[a, c, 3] = 0.0
-        v[c, c, 0] = 1.0
-        v[c, c, 1] = 1.0
-        v[c, c, 2] = 1.0
-        v[c, c, 3] = 1.0
-        for m in range(c, n_out):
+            r0 = -(col[c, a, 0] * u0)
+            r1 = -(col[c, a, 1] * u1)
+            r2 = -(col[c, a, 2] * u2)
+            r3 = -(col[c, a, 3] * u3)
+            r4 = -(col[c, a, 4] * u4)
+            r5 = -(col[c, a, 5] * u5)
+            r6 = -(col[c, a, 6] * u6)
+            r7 = -(col[c, a, 7] * u7)
+            r8 = -(col[c, a, 8] * u8)
+            r9 = -(col[c, a, 9] * u9)
+            r10 = -(col[c, a, 10] * u10)
+            r11 = -(col[c, a, 11] * u11)
+            v[a, c, 0] = r0
+            v[a, c, 1] = r1
+            v[a, c, 2] = r2
+            v[a, c, 3] = r3
+            v[a, c, 4] = r4
+            v[a, c, 5] = r5
+            v[a, c, 6] = r6
+            v[a, c, 7] = r7
+            v[a, c, 8] = r8
+            v[a, c, 9] = r9
+            v[a, c, 10] = r10
+            v[a, c, 11] = r11
+        for m in range(c + 1, n_out):
             u0 = v[m, c, 0] * dinv[m, 0]
             u1 = v[m, c, 1] * dinv[m, 1]
             u2 = v[m, c, 2] * dinv[m, 2]
             u3 = v[m, c, 3] * dinv[m, 3]
+            u4 = v[m, c, 4] * dinv[m, 4]
+            u5 = v[m, c, 5] * dinv[m, 5]
+            u6 = v[m, c, 6] * dinv[m, 6]
+            u7 = v[m, c, 7] * dinv[m, 7]
+            u8 = v[m, c, 8] * dinv[m, 8]
+            u9 = v[m, c, 9] * dinv[m, 9]
+            u10 = v[m, c, 10] * dinv[m, 10]
+            u11 = v[m, c, 11] * dinv[m, 11]
             v[m, c, 0] = u0
             v[m, c, 1] = u1
             v[m, c, 2] = u2
             v[m, c, 3] = u3
+            v[m, c, 4] = u4
+            v[m, c, 5] = u5
+            v[m, c, 6] = u6
+            v[m, c, 7] = u7
+            v[m, c, 8] = u8
+            v[m, c, 9] = u9
+            v[m, c, 10] = u10
+            v[m, c, 11] = u11
             for a in range(m + 1, n_out):
                 r0 = v[a, c, 0] - col[m, a, 0] * u0
                 r1 = v[a, c, 1] - col[m, a, 1] * u1
                 r2 = v[a, c, 2] - col[m, a, 2] * u2
                 r3 = v[a, c, 3] - col[m, a, 3] * u3
+                r4 = v[a, c, 4] - col[m, a, 4] * u4
+                r5 = v[a, c, 5] - col[m, a, 5] * u5
+                r6 = v[a, c, 6] - col[m, a, 6] * u6
+                r7 = v[a, c, 7] - col[m, a, 7] * u7
+                r8 = v[a, c, 8] - col[m, a, 8] * u8
+                r9 = v[a, c, 9] - col[m, a, 9] * u9
+                r10 = v[a, c, 10] - col[m, a, 10] * u10
+                r11 = v[a, c, 11] - col[m, a, 11] * u11
                 v[a, c, 0] = r0
                 v[a, c, 1] = r1
                 v[a, c, 2] = r2
                 v[a, c, 3] = r3
-    for a in range(n_out):
+                v[a, c, 4] = r4
+                v[a, c, 5] = r5
+                v[a, c, 6] = r6
+                v[a, c, 7] = r7
+                v[a, c, 8] = r8
+                v[a, c, 9] = r9
+                v[a, c, 10] = r10
+                v[a, c, 11] = r11
+    for a in range(n_out):  # gram = row n_out - 1 of V, outer product (lower triangle)
+        u0 = v[n_out - 1, a, 0]
+        u1 = v[n_out - 1, a, 1]
+        u2 = v[n_out - 1, a, 2]
+        u3 = v[n_out - 1, a, 3]
+        u4 = v[n_out - 1, a, 4]
+        u5 = v[n_out - 1, a, 5]
+        u6 = v[n_out - 1, a, 6]
+        u7 = v[n_out - 1, a, 7]
+        u8 = v[n_out - 1, a, 8]
+        u9 = v[n_out - 1, a, 9]
+        u10 = v[n_out - 1, a, 10]
+        u11 = v[n_out - 1, a, 11]
         for c in range(a + 1):
-            gram[a, c, 0] = 0.0
-            gram[a, c, 1] = 0.0
-            gram[a, c, 2] = 0.0
-            gram[a, c, 3] = 0.0
-    for m in range(n_out):  # gram += row m of V, outer product (lower triangle)
+            r0 = u0 * v[n_out - 1, c, 0]
+            r1 = u1 * v[n_out - 1, c, 1]
+            r2 = u2 * v[n_out - 1, c, 2]
+            r3 = u3 * v[n_out - 1, c, 3]
+            r4 = u4 * v[n_out - 1, c, 4]
+            r5 = u5 * v[n_out - 1, c, 5]
+            r6 = u6 * v[n_out - 1, c, 6]
+            r7 = u7 * v[n_out - 1, c, 7]
+            r8 = u8 * v[n_out - 1, c, 8]
+            r9 = u9 * v[n_out - 1, c, 9]
+            r10 = u10 * v[n_out - 1, c, 10]
+            r11 = u11 * v[n_out - 1, c, 11]
+            gram[a, c, 0] = r0
+            gram[a, c, 1] = r1
+            gram[a, c, 2] = r2
+            gram[a, c, 3] = r3
+            gram[a, c, 4] = r4
+            gram[a, c, 5] = r5
+            gram[a, c, 6] = r6
+            gram[a, c, 7] = r7
+            gram[a, c, 8] = r8
+            gram[a, c, 9] = r9
+            gram[a, c, 10] = r10
+            gram[a, c, 11] = r11
+    for m in range(n_out - 1):  # gram += row m of V, outer product
         for a in range(m + 1):
             u0 = v[m, a, 0]
             u1 = v[m, a, 1]
             u2 = v[m, a, 2]
             u3 = v[m, a, 3]
+            u4 = v[m, a, 4]
+            u5 = v[m, a, 5]
+            u6 = v[m, a, 6]
+            u7 = v[m, a, 7]
+            u8 = v[m, a, 8]
+            u9 = v[m, a, 9]
+            u10 = v[m, a, 10]
+            u11 = v[m, a, 11]
             for c in range(a + 1):
                 r0 = gram[a, c, 0] + u0 * v[m, c, 0]
                 r1 = gram[a, c, 1] + u1 * v[m, c, 1]
                 r2 = gram[a, c, 2] + u2 * v[m, c, 2]
                 r3 = gram[a, c, 3] + u3 * v[m, c, 3]
+                r4 = gram[a, c, 4] + u4 * v[m, c, 4]
+                r5 = gram[a, c, 5] + u5 * v[m, c, 5]
+                r6 = gram[a, c, 6] + u6 * v[m, c, 6]
+                r7 = gram[a, c, 7] + u7 * v[m, c, 7]
+                r8 = gram[a, c, 8] + u8 * v[m, c, 8]
+                r9 = gram[a, c, 9] + u9 * v[m, c, 9]
+                r10 = gram[a, c, 10] + u10 * v[m, c, 10]
+                r11 = gram[a, c, 11] + u11 * v[m, c, 11]
                 gram[a, c, 0] = r0
                 gram[a, c, 1] = r1
                 gram[a, c, 2] = r2
                 gram[a, c, 3] = r3
-    h0 = weights[0]
-    h1 = weights[1]
-    h2 = weights[2]
-    h3 = weights[3]
-    for a in range(n_out):
-        mean[a] += h0 * mu[a, 0] + h1 * mu[a, 1] + h2 * mu[a, 2] + h3 * mu[a, 3]
-        for c in range(a + 1):
-            cov[a, c] += h0 * gram[a, c, 0] + h1 * gram[a, c, 1] + h2 * gram[a, c, 2] + h3 * gram[a, c, 3]
-    if full:
-        for q in range(4):
-            k = members[q]
-            for a in range(n_out):
-                for c in range(a + 1):
-                    comp_covs[k, a, c] = gram[a, c, q]
-                    comp_covs[k, c, a] = gram[a, c, q]
-    for q in range(4):
-        for a in range(n_out):
-            mus[members[q], a] = mu[a, q]
+                gram[a, c, 4] = r4
+                gram[a, c, 5] = r5
+                gram[a, c, 6] = r6
+                gram[a, c, 7] = r7
+                gram[a, c, 8] = r8
+                gram[a, c, 9] = r9
+                gram[a, c, 10] = r10
+                gram[a, c, 11] = r11
+
+
+@kernel
+def _take_request(lam, eta, inv_diag, g, lane, xt, col, dinv, mu, slot):
+    """Copy what the conditionals need of component ``LANES g + lane``'s factor (the lanes
+    of ``lam``, ``eta``, ``inv_diag``, one group) into lane ``slot`` of a block of
+    requests: ``col``, ``dinv`` and ``mu = w_O - x L_IO^T`` of :func:`_conditionals`."""
+    n_out = lam.shape[1] - 1
+    for m in range(n_out):
+        dinv[m, slot] = inv_diag[g, m, lane]
+        mu[m, slot] = eta[g, m, lane] - xt * lam[g, n_out, m, lane]
+        for a in range(m, n_out):
+            col[m, a, slot] = lam[g, a, m, lane]
+
+
+@kernel
+def _pad_requests(col, dinv, mu, used):
+    """Fill the lanes ``>= used`` of a block of requests with copies of lane ``used - 1``:
+    computed and never read (copies, so that no lane holds uninitialised numbers)."""
+    n_out = mu.shape[0]
+    last = used - 1
+    for slot in range(used, LANES):
+        for m in range(n_out):
+            dinv[m, slot] = dinv[m, last]
+            mu[m, slot] = mu[m, last]
+            for a in range(m, n_out):
+                col[m, a, slot] = col[m, a, last]
 
 
 @kernel
 def _workspace(n_groups, dim, d_max, n_frames, n_comp):
-    """Scratch arrays of one step (allocated once per call, or once per step and thread)."""
+    """Scratch arrays of one chunk of :data:`CHUNK` steps (allocated once per call, or once
+    per chunk and thread): the factors of one step, and a chunk's requests in blocks of
+    :data:`LANES` (:func:`_conditionals`)."""
+    n_out = dim - 1
+    blocks = -(-CHUNK * n_comp // LANES)
     return (
         np.empty((n_groups, dim, dim, LANES)),
         np.empty((n_groups, dim, LANES)),
@@ -610,20 +797,19 @@ def _workspace(n_groups, dim, d_max, n_frames, n_comp):
         np.empty((d_max, LANES)),
         np.empty((dim, d_max, LANES)),
         np.empty(n_comp),
-        np.zeros((n_comp, dim - 1)),
-        np.empty(COND_LANES, dtype=np.int64),
-        np.zeros(COND_LANES),
-        np.empty((dim, dim, COND_LANES)),
-        np.empty((dim, COND_LANES)),
-        np.empty((dim - 1, COND_LANES)),
-        np.empty((dim - 1, dim - 1, COND_LANES)),
-        np.empty((dim - 1, dim - 1, COND_LANES)),
-        np.empty(dim - 1),
+        np.empty((blocks, n_out, n_out, LANES)),
+        np.empty((blocks, n_out, LANES)),
+        np.empty((blocks, n_out, LANES)),
+        np.empty((blocks, n_out, n_out, LANES)),
+        np.empty((n_out, n_out, LANES)),
+        np.empty(CHUNK * n_comp, dtype=np.int64),
+        np.empty(CHUNK + 1, dtype=np.int64),
+        np.empty(n_out),
     )
 
 
 @kernel(error_model=IEEE)
-def _step(
+def _product(
     t,
     x,
     log_priors,
@@ -638,21 +824,16 @@ def _step(
     moving,
     base_lam,
     base_eta,
-    mean_out,
-    cov_out,
     h_out,
-    full,
-    comp_means,
-    comp_covs,
     work,
 ):
-    """One step: the products of all components, then GMR at ``x[t]``, in the scratch
-    arrays ``work`` (:func:`_workspace`). Returns the status."""
+    """The products (3.56) of all components at step ``t``, factored, and the activations
+    (3.43) at ``x[t]`` in ``h_out[t]``; the factors stay in ``work`` (:func:`_workspace`)
+    until the next step. Returns the status."""
     n_frames, n_groups = prec.shape[0], prec.shape[1]
     n_comp = h_out.shape[1]
-    dim = b.shape[2]
-    n_out = dim - 1
-    lam, eta, inv_diag, shift, y, lam_n, log_h, mus, members, weights, col, dinv, mu4, v4, gram, dev = work
+    n_out = b.shape[2] - 1
+    lam, eta, inv_diag, shift, y, lam_n, log_h = work[:7]
     for j in range(n_frames):
         if moving[j]:
             _shift(t, j, local_dims[j], ptr, local, values, b, shift[j])
@@ -711,46 +892,50 @@ def _step(
         total += h[k]
     for k in range(n_comp):
         h[k] /= total
+    return _OK
+
+
+@kernel
+def _mixture(t, first, stop, components, h_out, mus, grams, mean_out, cov_out, full, comp_means, comp_covs, dev):
+    """GMR's moments at step ``t`` (3.44–3.46) from its requests ``first:stop`` (component
+    ``components[s]``, conditional mean and covariance in lane ``s % LANES`` of block
+    ``s // LANES`` of ``mus``, ``grams``); with ``full`` every component's conditionals into
+    ``comp_means[t]``, ``comp_covs[t]``. Returns the status (a non-finite result fails)."""
+    n_out = mean_out.shape[1]
+    h = h_out[t]
     mean = mean_out[t]
     cov = cov_out[t]
     for a in range(n_out):
         mean[a] = 0.0
-        for c in range(n_out):
+        for c in range(a + 1):
             cov[a, c] = 0.0
-    slot = comp_covs[t] if full else comp_covs[0]  # (a placeholder without full)
-    # The components with weight (all with full), four at a time.
     n_active = 0
-    n_members = 0
-    for k in range(n_comp):
-        if h[k] == 0.0 and not full:
+    for s in range(first, stop):
+        k, blk, lane = components[s], s // LANES, s % LANES
+        mu, gram = mus[blk], grams[blk]
+        if full:
+            for a in range(n_out):
+                comp_means[t, k, a] = mu[a, lane]
+                for c in range(a + 1):
+                    comp_covs[t, k, a, c] = gram[a, c, lane]
+                    comp_covs[t, k, c, a] = gram[a, c, lane]
+        hk = h[k]
+        if hk == 0.0:
             continue
-        n_active += h[k] > 0.0
-        members[n_members] = k
-        weights[n_members] = h[k]
-        n_members += 1
-        if n_members == COND_LANES or k == n_comp - 1:
-            for q in range(n_members, COND_LANES):  # pad with the last, of no weight
-                members[q] = members[n_members - 1]
-                weights[q] = 0.0
-            _conditionals(
-                lam, eta, inv_diag, members, weights, xt, mus, cov, mean, slot, full, col, dinv, mu4, v4, gram
-            )
-            n_members = 0
-    if n_members:
-        for q in range(n_members, COND_LANES):
-            members[q] = members[n_members - 1]
-            weights[q] = 0.0
-        _conditionals(lam, eta, inv_diag, members, weights, xt, mus, cov, mean, slot, full, col, dinv, mu4, v4, gram)
-    if full:
-        comp_means[t] = mus
+        n_active += 1
+        for a in range(n_out):
+            mean[a] += hk * mu[a, lane]
+            for c in range(a + 1):
+                cov[a, c] += hk * gram[a, c, lane]
     # (3.46): the spread, only where more than one component has weight (else it is 0).
     if n_active > 1:
-        for k in range(n_comp):
+        for s in range(first, stop):
+            k, blk, lane = components[s], s // LANES, s % LANES
             hk = h[k]
             if hk == 0.0:
                 continue
             for a in range(n_out):
-                dev[a] = mus[k, a] - mean[a]
+                dev[a] = mus[blk, a, lane] - mean[a]
             for a in range(n_out):
                 da = dev[a]
                 for c in range(a + 1):
@@ -773,6 +958,84 @@ def _step(
         for c in range(a):
             cov[c, a] = cov[a, c]
     return _OK
+
+
+@kernel
+def _chunk(
+    start,
+    x,
+    log_priors,
+    prec,
+    prec_mean,
+    local_dims,
+    ptr,
+    local,
+    row_end,
+    values,
+    b,
+    moving,
+    base_lam,
+    base_eta,
+    mean_out,
+    cov_out,
+    h_out,
+    status,
+    full,
+    comp_means,
+    comp_covs,
+    work,
+):
+    """Steps ``start`` to ``start + CHUNK`` (or the end): each step's products and
+    activations, the conditionals of its components with weight (all with ``full``) taken
+    as requests; then the chunk's requests :data:`LANES` at a time, whatever their steps;
+    then each step's mixture."""
+    n_comp = h_out.shape[1]
+    lam, eta, inv_diag = work[0], work[1], work[2]
+    cols, dinvs, mus, grams, v, components, firsts, dev = work[7:]
+    stop = min(start + CHUNK, x.shape[0])
+    n_req = 0
+    for t in range(start, stop):
+        firsts[t - start] = n_req
+        st = _product(
+            t,
+            x,
+            log_priors,
+            prec,
+            prec_mean,
+            local_dims,
+            ptr,
+            local,
+            row_end,
+            values,
+            b,
+            moving,
+            base_lam,
+            base_eta,
+            h_out,
+            work,
+        )
+        status[t] = st
+        if st != _OK:
+            continue
+        for k in range(n_comp):
+            if h_out[t, k] == 0.0 and not full:
+                continue
+            blk, slot = n_req // LANES, n_req % LANES
+            _take_request(lam, eta, inv_diag, k // LANES, k % LANES, x[t], cols[blk], dinvs[blk], mus[blk], slot)
+            components[n_req] = k
+            n_req += 1
+    firsts[stop - start] = n_req
+    blocks = -(-n_req // LANES)
+    if n_req % LANES:
+        _pad_requests(cols[blocks - 1], dinvs[blocks - 1], mus[blocks - 1], n_req % LANES)
+    for blk in range(blocks):
+        _conditionals(cols[blk], dinvs[blk], mus[blk], v, grams[blk])
+    for t in range(start, stop):
+        if status[t] == _OK:
+            first, last = firsts[t - start], firsts[t - start + 1]
+            status[t] = _mixture(
+                t, first, last, components, h_out, mus, grams, mean_out, cov_out, full, comp_means, comp_covs, dev
+            )
 
 
 @kernel
@@ -862,9 +1125,9 @@ def regress_scalar(
     base_lam, base_eta = _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg)
     moving = ~constant
     work = _workspace(n_groups, dim, d_max, n_frames, h_out.shape[1])
-    for t in range(x.shape[0]):
-        status[t] = _step(
-            t,
+    for start in range(0, x.shape[0], CHUNK):
+        _chunk(
+            start,
             x,
             log_priors,
             prec,
@@ -881,6 +1144,7 @@ def regress_scalar(
             mean_out,
             cov_out,
             h_out,
+            status,
             full,
             comp_means,
             comp_covs,
@@ -915,10 +1179,10 @@ def regress_scalar_parallel(
     dim = b.shape[2]
     base_lam, base_eta = _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg)
     moving = ~constant
-    for t in numba.prange(x.shape[0]):
+    for chunk in numba.prange(-(-x.shape[0] // CHUNK)):
         work = _workspace(n_groups, dim, d_max, n_frames, h_out.shape[1])
-        status[t] = _step(
-            t,
+        _chunk(
+            chunk * CHUNK,
             x,
             log_priors,
             prec,
@@ -935,6 +1199,7 @@ def regress_scalar_parallel(
             mean_out,
             cov_out,
             h_out,
+            status,
             full,
             comp_means,
             comp_covs,
