@@ -783,6 +783,20 @@ def _pad_requests(col, dinv, mu, used):
 
 
 @kernel
+def _unpack(mu, gram, first, means, grams):
+    """A block's conditional means ``mu (O, LANES)`` and covariances ``gram (O, O, LANES)``
+    (lower triangle) into requests ``first:first + LANES`` of ``means (R, O)`` and
+    ``grams (R, O, O)``: one request's entries contiguous, for the mixture's sums."""
+    n_out = mu.shape[0]
+    for a in range(n_out):
+        for lane in range(LANES):
+            means[first + lane, a] = mu[a, lane]
+        for c in range(a + 1):
+            for lane in range(LANES):
+                grams[first + lane, a, c] = gram[a, c, lane]
+
+
+@kernel
 def _workspace(n_groups, dim, d_max, n_frames, n_comp):
     """Scratch arrays of one chunk of :data:`CHUNK` steps (allocated once per call, or once
     per chunk and thread): the factors of one step, and a chunk's requests in blocks of
@@ -800,8 +814,10 @@ def _workspace(n_groups, dim, d_max, n_frames, n_comp):
         np.empty((blocks, n_out, n_out, LANES)),
         np.empty((blocks, n_out, LANES)),
         np.empty((blocks, n_out, LANES)),
-        np.empty((blocks, n_out, n_out, LANES)),
         np.empty((n_out, n_out, LANES)),
+        np.empty((n_out, n_out, LANES)),
+        np.empty((blocks * LANES, n_out)),
+        np.empty((blocks * LANES, n_out, n_out)),
         np.empty(CHUNK * n_comp, dtype=np.int64),
         np.empty(CHUNK + 1, dtype=np.int64),
         np.empty(n_out),
@@ -896,11 +912,11 @@ def _product(
 
 
 @kernel
-def _mixture(t, first, stop, components, h_out, mus, grams, mean_out, cov_out, full, comp_means, comp_covs, dev):
+def _mixture(t, first, stop, components, h_out, means, grams, mean_out, cov_out, full, comp_means, comp_covs, dev):
     """GMR's moments at step ``t`` (3.44–3.46) from its requests ``first:stop`` (component
-    ``components[s]``, conditional mean and covariance in lane ``s % LANES`` of block
-    ``s // LANES`` of ``mus``, ``grams``); with ``full`` every component's conditionals into
-    ``comp_means[t]``, ``comp_covs[t]``. Returns the status (a non-finite result fails)."""
+    ``components[s]``, its conditional mean ``means[s]`` and covariance ``grams[s]``, lower
+    triangle); with ``full`` every component's conditionals into ``comp_means[t]``,
+    ``comp_covs[t]``. Returns the status (a non-finite result fails)."""
     n_out = mean_out.shape[1]
     h = h_out[t]
     mean = mean_out[t]
@@ -911,31 +927,29 @@ def _mixture(t, first, stop, components, h_out, mus, grams, mean_out, cov_out, f
             cov[a, c] = 0.0
     n_active = 0
     for s in range(first, stop):
-        k, blk, lane = components[s], s // LANES, s % LANES
-        mu, gram = mus[blk], grams[blk]
+        k, mu, gram = components[s], means[s], grams[s]
         if full:
             for a in range(n_out):
-                comp_means[t, k, a] = mu[a, lane]
+                comp_means[t, k, a] = mu[a]
                 for c in range(a + 1):
-                    comp_covs[t, k, a, c] = gram[a, c, lane]
-                    comp_covs[t, k, c, a] = gram[a, c, lane]
+                    comp_covs[t, k, a, c] = gram[a, c]
+                    comp_covs[t, k, c, a] = gram[a, c]
         hk = h[k]
         if hk == 0.0:
             continue
         n_active += 1
         for a in range(n_out):
-            mean[a] += hk * mu[a, lane]
+            mean[a] += hk * mu[a]
             for c in range(a + 1):
-                cov[a, c] += hk * gram[a, c, lane]
+                cov[a, c] += hk * gram[a, c]
     # (3.46): the spread, only where more than one component has weight (else it is 0).
     if n_active > 1:
         for s in range(first, stop):
-            k, blk, lane = components[s], s // LANES, s % LANES
-            hk = h[k]
+            hk = h[components[s]]
             if hk == 0.0:
                 continue
             for a in range(n_out):
-                dev[a] = mus[blk, a, lane] - mean[a]
+                dev[a] = means[s, a] - mean[a]
             for a in range(n_out):
                 da = dev[a]
                 for c in range(a + 1):
@@ -991,7 +1005,7 @@ def _chunk(
     then each step's mixture."""
     n_comp = h_out.shape[1]
     lam, eta, inv_diag = work[0], work[1], work[2]
-    cols, dinvs, mus, grams, v, components, firsts, dev = work[7:]
+    cols, dinvs, mus, gram, v, means, grams, components, firsts, dev = work[7:]
     stop = min(start + CHUNK, x.shape[0])
     n_req = 0
     for t in range(start, stop):
@@ -1029,12 +1043,13 @@ def _chunk(
     if n_req % LANES:
         _pad_requests(cols[blocks - 1], dinvs[blocks - 1], mus[blocks - 1], n_req % LANES)
     for blk in range(blocks):
-        _conditionals(cols[blk], dinvs[blk], mus[blk], v, grams[blk])
+        _conditionals(cols[blk], dinvs[blk], mus[blk], v, gram)
+        _unpack(mus[blk], gram, blk * LANES, means, grams)
     for t in range(start, stop):
         if status[t] == _OK:
             first, last = firsts[t - start], firsts[t - start + 1]
             status[t] = _mixture(
-                t, first, last, components, h_out, mus, grams, mean_out, cov_out, full, comp_means, comp_covs, dev
+                t, first, last, components, h_out, means, grams, mean_out, cov_out, full, comp_means, comp_covs, dev
             )
 
 
