@@ -109,17 +109,12 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
         nonzero = nonzero.reshape(scanned.shape[1:])
         if transposed:
             nonzero = nonzero.T
-        pattern = nonzero.T[order]  # (D, d): rows of A^+T, permuted
-        first = np.where(pattern.any(axis=0), pattern.argmax(axis=0), dim)  # first row of each column
-        perm = np.argsort(first, kind="stable")
-        rank = np.argsort(perm)  # new local index of each old one
-        rows, cols = np.nonzero(pattern)  # row-major: sorted by row
+        ends, local_j, cols, rows, row_end[j], perm = _frame_layout(nonzero, order)
         ptr[j, 0] = start
-        ptr[j, 1:] = start + np.cumsum(np.bincount(rows, minlength=dim))
-        row_end[j] = np.searchsorted(first[perm], np.arange(dim), side="right")
-        start += rows.size
-        local.append(rank[cols])
-        rows_cols.append((cols, order[rows]))
+        ptr[j, 1:] = start + ends
+        start += cols.size
+        local.append(local_j)
+        rows_cols.append((cols, rows))
         constant[j] = same and bool((f.b == f.b[:1]).all())
         perms.append(perm)
     values = np.empty((steps, start))
@@ -129,6 +124,39 @@ def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarr
         if constant[j]:
             values[1:, ptr[j, 0] : ptr[j, -1]] = values[0, ptr[j, 0] : ptr[j, -1]]
     return ptr, np.concatenate(local).astype(np.int64), values, row_end, perms, constant
+
+
+# Layouts of the patterns seen (frames of one kind share one: pose frames, Jacobian frames).
+_LAYOUTS: dict[tuple[object, ...], tuple[np.ndarray, ...]] = {}
+
+
+def _frame_layout(nonzero: np.ndarray, order: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What :func:`frame_pattern` derives from one frame's pattern ``nonzero (d, D)`` (the
+    non-zeros of ``A^+`` over all steps) and ``order``: ``ends (D,)``, the end of each
+    permuted global row's entries, counted from the frame's first; ``local (E,)`` the
+    entries' local indices in the frame's kernel order ``perm (d,)``; ``cols``, ``rows``
+    ``(E,)`` the entries' places in ``A^+`` (local, global); ``row_end (D,)``.
+
+    A function of the pattern and the order only, so remembered for each (read-only): the
+    dozen numpy calls cost 60 us a frame, more than the kernel's set-up otherwise."""
+    key = (nonzero.shape, nonzero.tobytes(), order.tobytes())
+    layout = _LAYOUTS.get(key)
+    if layout is None:
+        dim = order.size
+        pattern = nonzero.T[order]  # (D, d): rows of A^+T, permuted
+        first = np.where(pattern.any(axis=0), pattern.argmax(axis=0), dim)  # first row of each column
+        perm = np.argsort(first, kind="stable")
+        rank = np.argsort(perm)  # new local index of each old one
+        rows, cols = np.nonzero(pattern)  # row-major: sorted by row
+        ends = np.cumsum(np.bincount(rows, minlength=dim))
+        row_end = np.searchsorted(first[perm], np.arange(dim), side="right")
+        layout = (ends, rank[cols], cols, order[rows], row_end, perm)
+        for array in layout:
+            array.flags.writeable = False
+        if len(_LAYOUTS) >= 64:
+            _LAYOUTS.clear()
+        _LAYOUTS[key] = layout
+    return layout
 
 
 @kernel
@@ -154,6 +182,14 @@ def _gather(matrices, cols, rows, values, offset):
     for t in range(matrices.shape[0]):
         for e in range(cols.size):
             values[t, offset + e] = matrices[t, cols[e], rows[e]]
+
+
+@kernel
+def _permute_columns(source, order, out):
+    """``out[t, p] = source[t, order[p]]`` (numpy's fancy indexing took 20 us a frame)."""
+    for t in range(source.shape[0]):
+        for p in range(order.size):
+            out[t, p] = source[t, order[p]]
 
 
 @kernel
@@ -1324,7 +1360,9 @@ def regress_moving(
     order = np.r_[np.delete(np.arange(dim), in_dim), in_dim]
     ptr, local, values, row_end, perms, constant = frame_pattern(frames, order)
     prec, prec_mean = data.permuted(perms)
-    b = np.ascontiguousarray(np.stack([f.b[:, order] for f in frames], axis=1))
+    b = np.empty((frames[0].n_steps, len(frames), dim))
+    for j, f in enumerate(frames):
+        _permute_columns(f.b, order, b[:, j])
     steps, n_comp, n_out = x.shape[0], data.log_priors.shape[0], dim - 1
     mean = np.empty((steps, n_out))
     cov = np.empty((steps, n_out, n_out))
