@@ -18,7 +18,7 @@ iteration. The first two are timed for the compiled tick and its numpy reference
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_core.py`` (``--quick``: only the first
 two rows, in seconds; ``--product``: only product + GMR over 800 moving frames, 200 calls of
-the kernel alternating with 20 of the numpy path, about 40 s).
+the kernel on one thread and 200 on two, alternating, with 20 of the numpy path, about 40 s).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ import time
 
 import numpy as np
 
+from tpgmm_wbc.compiled import free_cores
 from tpgmm_wbc.geometry import quaternion as Q
 from tpgmm_wbc.learning import product_kernel
 from tpgmm_wbc.learning.em import EMData, check_regulariser, expectation, fit_em
@@ -138,24 +139,31 @@ def print_skill_ticks(rows: list[tuple]) -> None:
 
 
 def print_moving_product(model: TPGMM, demos: list, calls: int = 200, every: int = 10) -> None:
-    """Product + GMR over 800 moving frames: median and minimum of ``calls`` compiled calls,
-    with a numpy-path call after every ``every`` of them (the same load for both)."""
+    """Product + GMR over 800 moving frames: median and minimum of ``calls`` compiled calls on
+    one thread and as many on two, alternately, with a numpy-path call after every ``every``
+    of them (the same load for all), and what the default (the free cores) takes now."""
     _, frames = demos[0]
     t = demos[0][0][:, :1]
-    compiled, reference = [], []
-    model.regress(frames, t)  # compiles or loads the kernel
+    one, two, reference = [], [], []
+    for threads in (1, 2):
+        with_threads(threads, model.regress, frames, t)  # compiles or loads the kernels
     for i in range(calls):
-        start = time.perf_counter()
-        model.regress(frames, t)
-        compiled.append(time.perf_counter() - start)
+        for threads, samples in ((1, one), (2, two)):
+            start = time.perf_counter()
+            with_threads(threads, model.regress, frames, t)
+            samples.append(time.perf_counter() - start)
         if i % every == 0:
             start = time.perf_counter()
             model.regress_reference(frames, t)
             reference.append(time.perf_counter() - start)
-    fast, slow = np.median(compiled), np.median(reference)
-    print("product + GMR, 800 moving frames (TPGMM.regress, one thread):")
-    print(f"  compiled: median {fast * 1e3:.3f} ms, min {min(compiled) * 1e3:.3f} ms ({calls} calls)")
-    print(f"  numpy path: median {slow * 1e3:.1f} ms ({len(reference)} calls); ratio {fast / slow:.3f}")
+    slow = np.median(reference)
+    print("product + GMR, 800 moving frames (TPGMM.regress):")
+    for name, samples in (("one thread", one), ("two threads", two)):
+        fast = np.median(samples)
+        low = min(samples) * 1e3
+        print(f"  {name}: median {fast * 1e3:.3f} ms, min {low:.3f} ms ({calls} calls), {fast / slow:.3f} of numpy")
+    print(f"  numpy path: median {slow * 1e3:.1f} ms ({len(reference)} calls)")
+    print(f"  the default (product_kernel.THREADS = None) takes {free_cores()} thread(s) now (free cores)")
 
 
 def fitted_model() -> tuple[np.random.Generator, list, list, TPGMM]:
@@ -217,8 +225,8 @@ def main() -> None:
     moving_ref, moving, moving_both, moving_two = alternating_medians(
         [
             lambda: model.regress_reference(frames, t),
-            lambda: model.regress(frames, t),
-            lambda: model.regress(both, t),
+            lambda: with_threads(1, model.regress, frames, t),
+            lambda: with_threads(1, model.regress, both, t),
             lambda: with_threads(2, model.regress, frames, t),
         ],
         15,
@@ -261,35 +269,36 @@ def main() -> None:
     print("skill numbers (issue 17), medians; per-tick rows: reference and compiled alternating:")
     print_skill_ticks(ticks)
     skill_rows = [
-        ("product + GMR, 800 steps, frames moving every step", moving * 1e3, "ms", 5.0),
+        ("product + GMR, 800 steps, frames moving every step, 1 thread", moving * 1e3, "ms", 5.0),
+        ("product + GMR, 800 steps, frames moving every step, 2 threads", moving_two * 1e3, "ms", 5.0),
         ("EM fixed cost of a fit (intercept)", fixed_cost * 1e3, "ms", 2 * per_iteration * 1e3),
         ("EM cost per iteration (slope)", per_iteration * 1e3, "ms", None),
     ]
-    print(f"{'case':55s} {'median':>12s} {'target':>10s}")
+    print(f"{'case':64s} {'median':>12s} {'target':>10s}")
     for name, value, unit, target in skill_rows:
         target_text = f"{target:7.2f} {unit}" if target is not None else "-"
-        print(f"{name:55s} {value:9.3f} {unit} {target_text:>10s}")
+        print(f"{name:64s} {value:9.3f} {unit} {target_text:>10s}")
     print(f"EM fixed cost / per-iteration cost: {fixed_cost / per_iteration:.2f} iterations (target <= 2)")
     print()
 
     rows = [
         ("EM iteration (N=3200, D=15, P=2, K=10)", em * 1e3, "ms", 3.0, 32.0),
         ("product + GMR, 800 steps, fixed frames", fixed * 1e3, "ms", 1.0, 9.0),
-        ("product + GMR, 800 steps, frames moving every step", moving * 1e3, "ms", 1.0, 9.0),
+        ("product + GMR, 800 steps, frames moving every step, 1 thread", moving * 1e3, "ms", 1.0, 9.0),
         ("  the same, numpy path (regress_reference)", moving_ref * 1e3, "ms", None, None),
         ("  the same, compiled on 2 threads", moving_two * 1e3, "ms", None, None),
-        ("  the same, the object frame moving too", moving_both * 1e3, "ms", None, None),
+        ("  the same, the object frame moving too, 1 thread", moving_both * 1e3, "ms", None, None),
         ("online step, TPGMM.regress (general path)", online * 1e6, "us", 50.0, None),
         ("online step, OnlineTPGMR (frames + product + GMR)", tick * 1e6, "us", 50.0, None),
         ("  of which: both frames from poses", frames_only * 1e6, "us", None, None),
         ("  of which: product + GMR", step_only * 1e6, "us", None, None),
         ("BimanualSkill.attractors (arm marginals, one batch)", arms * 1e6, "us", 50.0, None),
     ]
-    print(f"{'case':55s} {'median':>10s} {'target':>8s} {'reference':>10s}")
+    print(f"{'case':64s} {'median':>10s} {'target':>8s} {'reference':>10s}")
     for name, value, unit, target, ref in rows:
         ref_text = f"{ref:.0f} {unit}" if ref is not None else "-"
         target_text = f"{target:6.0f} {unit}" if target is not None else "-"
-        print(f"{name:55s} {value:8.3f} {unit} {target_text:>9s} {ref_text:>10s}")
+        print(f"{name:64s} {value:8.3f} {unit} {target_text:>9s} {ref_text:>10s}")
     print(f"ratio BimanualSkill.attractors (two arm marginals) / joint 15-D OnlineTPGMR tick: {arms / tick:.2f}")
     print("reference: the figures quoted in issue 2 for a widely used implementation on this machine class")
     ratios = f"{moving / moving_ref:.3f} (2 threads: {moving_two / moving_ref:.3f})"

@@ -1,11 +1,13 @@
 """The compiled kernels' cache (tpgmm_wbc.compiled): keyed by every kernel module, so an edit
-of a module called by another module's kernel cannot leave stale machine code behind."""
+of a module called by another module's kernel cannot leave stale machine code behind; and the
+free cores a parallel kernel takes."""
 
 import os
 import time
 
 import numba
 import numpy as np
+import pytest
 
 from tpgmm_wbc import compiled
 
@@ -70,3 +72,20 @@ def test_making_a_new_cache_folder_removes_stale_ones(tmp_path):
     os.utime(stale, (old, old))
     compiled._remove_stale(tmp_path, keep=new)
     assert not stale.exists() and recent.exists() and new.exists()
+
+
+@pytest.mark.parametrize(
+    ("load", "cores", "expected"),
+    [(1.0, 2, 2), (1.4, 2, 2), (1.6, 2, 1), (2.0, 2, 1), (0.0, 2, 2), (9.0, 2, 1), (2.0, 4, 3)],
+)
+def test_free_cores_leave_out_the_busy_ones(load, cores, expected):
+    """round(cores + 1 - load) between 1 and the cores: the caller's own busy thread is one
+    of the load, another busy process takes a core."""
+    assert compiled.free_cores(lambda: (load, load, load), cores) == expected
+
+
+def test_free_cores_without_a_load_average_is_one():
+    def unavailable():
+        raise OSError("no load average")
+
+    assert compiled.free_cores(unavailable, 8) == 1

@@ -20,6 +20,7 @@ that cannot be created leaves numba's default (``__pycache__`` beside each modul
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import re
 import shutil
@@ -96,3 +97,25 @@ def kernel(function: Callable[..., Any] | None = None, **options: Any) -> Any:
             numba.config.CACHE_DIR = previous
 
     return decorate if function is None else decorate(function)
+
+
+def free_cores(load: Callable[[], tuple[float, float, float]] | None = None, cores: int | None = None) -> int:
+    """Cores that a parallel kernel may use without waiting: numba's thread count, less the
+    cores busy with other work by the 1-minute load average (which counts the calling
+    thread itself as one): ``round(cores + 1 - load)``, between 1 and numba's threads.
+
+    Args:
+        load: returns the 1-, 5- and 15-minute load averages (default ``os.getloadavg``).
+        cores: the cores to share (default numba's thread count, ``NUMBA_NUM_THREADS``).
+
+    A parallel call lasts as long as its slowest thread, so a thread that waits for a busy
+    core holds up the whole call: on this project's 2-core machine two threads were 1.7x
+    faster than one on free cores, and slower under other work. Where the load average is
+    not available (not a Unix), 1.
+    """
+    cores = numba.config.NUMBA_NUM_THREADS if cores is None else cores
+    try:
+        busy = (load or os.getloadavg)()[0]
+    except (OSError, AttributeError):
+        return 1
+    return min(cores, max(1, math.floor(cores + 1.5 - busy)))

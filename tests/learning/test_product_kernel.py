@@ -97,10 +97,29 @@ def test_threads_give_the_same_numbers(pose_model):
     """Steps are independent: one or two threads compute each step identically."""
     t, _, frames = bimanual(np.random.default_rng(7), STEPS, 0.1)
     data = product_kernel.LocalPrecisions(pose_model.priors, pose_model.means, pose_model.prec_chol)
-    one = product_kernel.regress_moving(data, frames, t, 0, 1e-9, threads=1)
-    two = product_kernel.regress_moving(data, frames, t, 0, 1e-9, threads=2)
+    one = product_kernel.regress_moving(data, frames, t, 0, 1e-9, threads=1, full=True)
+    two = product_kernel.regress_moving(data, frames, t, 0, 1e-9, threads=2, full=True)
     for a, b in zip(one, two):
         np.testing.assert_array_equal(a, b)
+
+
+def test_the_default_takes_the_free_cores(pose_model, monkeypatch):
+    """THREADS = None: free_cores() threads for a call of more than one chunk per thread (the
+    same numbers as one thread), one thread for a shorter call or when no core is free."""
+    t, _, frames = bimanual(np.random.default_rng(7), STEPS, 0.1)
+    data = product_kernel.LocalPrecisions(pose_model.priors, pose_model.means, pose_model.prec_chol)
+    one = product_kernel.regress_moving(data, frames, t, 0, 1e-9, threads=1)
+    calls = []
+    monkeypatch.setattr(product_kernel, "THREADS", None)
+    for free in (2, 1):
+        monkeypatch.setattr(product_kernel, "free_cores", lambda free=free: calls.append(free) or free)
+        for a, b in zip(one, product_kernel.regress_moving(data, frames, t, 0, 1e-9)):
+            np.testing.assert_array_equal(a, b)
+    assert calls == [2, 1] and product_kernel.regress_scalar_parallel.signatures
+    short = 2 * product_kernel.CHUNK - 1
+    few = [TaskParameters(f.A[:short], f.b[:short], f.A_pinv[:short]) for f in frames]
+    product_kernel.regress_moving(data, few, t[:short], 0, 1e-9)
+    assert calls == [2, 1]  # not asked
 
 
 def jacobian(q):

@@ -47,7 +47,7 @@ import numba
 import numba.core.config
 import numpy as np
 
-from ..compiled import kernel
+from ..compiled import free_cores, kernel
 from .gaussian import FAR_FIELD, LOG_2PI
 
 # fastmath flags of the arithmetic kernels: contraction of a * b + c into one fused
@@ -67,10 +67,11 @@ _OK, _FAR, _FAILED = 0, 1, 2
 # Components are processed in lock-step, innermost and contiguous, padded to a multiple of
 # this (4 doubles: one AVX2 register), so that every loop over them is one vector operation.
 LANES = 12
-# Threads for the steps of one call (TPGMM.regress): on this project's 2-core machine with
-# other jobs running, two threads were 4x slower than one (a thread waiting for a core holds
-# up the whole call), and on a quiet one 1.7x faster. Set to 2 (or more) where cores are free.
-THREADS = 1
+# Threads for the chunks of steps of one call (TPGMM.regress): None takes the free cores
+# (tpgmm_wbc.compiled.free_cores: two threads were 1.7x faster than one on this project's two
+# free cores, and slower with other work on them); an int fixes the number. The numbers are
+# the same for any number of threads.
+THREADS: int | None = None
 # Steps per chunk: the conditionals of a chunk's components with weight (about 3.5 of 10
 # per step) are formed LANES at a time, whatever their steps, so that few lanes idle.
 CHUNK = 16
@@ -1349,8 +1350,8 @@ def regress_moving(
         reg: ridge on the summed precision (> 0).
         full: also return every component's conditional means ``(T, K, O)`` and
             covariances ``(T, K, O, O)``.
-        threads: 1 for the serial kernel, more to share the steps among that many numba
-            threads (default :data:`THREADS`).
+        threads: 1 for the serial kernel, more to share the chunks of steps among that many
+            numba threads (default :data:`THREADS`; None: :func:`~tpgmm_wbc.compiled.free_cores`).
 
     Returns:
         ``(mean (T, O), covariance (T, O, O), activations (T, K))`` and with ``full`` the
@@ -1394,6 +1395,8 @@ def regress_moving(
         comp_covs,
     )
     threads = THREADS if threads is None else threads
+    if threads is None:  # free cores, for calls of more than one chunk per thread
+        threads = free_cores() if steps >= 2 * CHUNK else 1
     run = regress_scalar if threads <= 1 else regress_scalar_parallel
     # Only a call that may compile (or load from the cache) needs the setting.
     with _slp_vectorized() if not run.signatures else contextlib.nullcontext():
