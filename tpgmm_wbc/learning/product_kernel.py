@@ -21,9 +21,11 @@ loop (optionally with chunks of steps shared among threads, :data:`THREADS`):
   activation (the cut-off of :func:`~tpgmm_wbc.learning.gaussian.exp_normalised`);
 - a frame whose ``A^+`` and ``b`` are the same at every step (the object frame of the
   bimanual skill) enters once per call, not once per step: the first moving frame reads
-  that share (and the ridge) and writes the sum, no copy per step;
-- components go through the product and factorisation 12 at a time in lock-step (the
-  bimanual model's K = 10, padded); multiply-adds are fused (:data:`CONTRACT`);
+  that share (and the ridge) and writes the sum, no copy per block of steps;
+- steps go through the product and factorisation 12 at a time in lock-step, one component
+  at a time (its precision a scalar for all 12, the frames' ``A^+`` entries a vector): no
+  lane idles whatever ``K`` (12 components in lock-step left 2 of 12 lanes idle at the
+  bimanual model's K = 10); multiply-adds are fused (:data:`CONTRACT`);
 - the conditionals are formed for requests, one per component with weight (about 3.5 of 10
   per step): the steps of a chunk (:data:`CHUNK`) queue theirs, and the chunk's queue goes
   through the conditionals 12 at a time in lock-step, whatever the requests' steps (so few
@@ -64,17 +66,19 @@ IEEE = "numpy"
 # Status of a step.
 _OK, _FAR, _FAILED = 0, 1, 2
 
-# Components are processed in lock-step, innermost and contiguous, padded to a multiple of
-# this (4 doubles: one AVX2 register), so that every loop over them is one vector operation.
+# Steps go through a component's product and factorisation this many at a time in
+# lock-step, innermost and contiguous (a multiple of 4 doubles, one AVX2 register), so that
+# every loop over them is a few vector operations; so do the conditionals' requests.
 LANES = 12
 # Threads for the chunks of steps of one call (TPGMM.regress): None takes the free cores
 # (tpgmm_wbc.compiled.free_cores: two threads were 1.7x faster than one on this project's two
 # free cores, and slower with other work on them); an int fixes the number. The numbers are
 # the same for any number of threads.
 THREADS: int | None = None
-# Steps per chunk: the conditionals of a chunk's components with weight (about 3.5 of 10
-# per step) are formed LANES at a time, whatever their steps, so that few lanes idle.
-CHUNK = 16
+# Steps per chunk (a multiple of LANES): the conditionals of a chunk's components with
+# weight (about 3.5 of 10 per step) are formed LANES at a time, whatever their steps, so that
+# few lanes idle.
+CHUNK = 2 * LANES
 
 
 def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -186,63 +190,87 @@ def _gather(matrices, cols, rows, values, offset):
 
 
 @kernel
-def _permute_columns(source, order, out):
-    """``out[t, p] = source[t, order[p]]`` (numpy's fancy indexing took 20 us a frame)."""
-    for t in range(source.shape[0]):
-        for p in range(order.size):
-            out[t, p] = source[t, order[p]]
+def _blocked(values):
+    """``values (T, E)`` as ``(B, E, LANES)`` blocks of :data:`LANES` steps, the last step
+    repeated into the last block's spare lanes (computed, never read)."""
+    steps, n = values.shape
+    blocks = -(-steps // LANES)
+    out = np.empty((blocks, n, LANES))
+    for t in range(blocks * LANES):
+        s = min(t, steps - 1)
+        blk, lane = t // LANES, t % LANES
+        for e in range(n):
+            out[blk, e, lane] = values[s, e]
+    return out
 
 
 @kernel
-def _shift(t, j, d, ptr, local, values, b, shift):
-    """``A^+ b`` of frame ``j`` at step ``t`` (local coordinates, kernel order)."""
+def _block_columns(source, order, out, j):
+    """``out[B, j, p, lane] = source[t, order[p]]`` for step ``t = LANES B + lane`` (the
+    last step in the spare lanes): a frame's ``b``, permuted, in blocks of steps."""
+    steps = source.shape[0]
+    for t in range(out.shape[0] * LANES):
+        s = min(t, steps - 1)
+        blk, lane = t // LANES, t % LANES
+        for p in range(order.size):
+            out[blk, j, p, lane] = source[s, order[p]]
+
+
+@kernel
+def _shift(j, d, ptr, local, values, b, shift):
+    """``A^+ b`` of frame ``j`` at a block's :data:`LANES` steps into ``shift (d, LANES)``
+    (local coordinates, kernel order), from the block's ``values (E, LANES)`` and
+    ``b (P, D, LANES)``."""
     for r in range(d):
-        shift[r] = 0.0
-    for p in range(b.shape[2]):
-        bp = b[t, j, p]
+        for k in range(LANES):
+            shift[r, k] = 0.0
+    for p in range(b.shape[1]):
         for e in range(ptr[j, p], ptr[j, p + 1]):
-            shift[local[e]] += values[t, e] * bp
+            r = local[e]
+            for k in range(LANES):
+                shift[r, k] += values[e, k] * b[j, p, k]
 
 
 @kernel(fastmath=CONTRACT)
-def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, src_lam, src_eta, lam, eta, y, lam_n):
-    """Add frame ``j``'s information form at step ``t`` to ``lam (D, D, LANES)`` (lower
-    triangle) and ``eta (D, LANES)``, for one group of components at once:
+def _add_frame(j, d, pk, pm, ptr, local, row_end, values, shift, src_lam, src_eta, lam, eta, y, lam_n):
+    """Add frame ``j``'s information form for one component at :data:`LANES` steps at once
+    to ``lam (D, D, LANES)`` (lower triangle) and ``eta (D, LANES)``:
     ``Lambda_j = A^+T Sigma^-1 A^+``, ``eta_j = A^+T Sigma^-1 (mu + A^+ b)`` (3.55, 3.56).
-    ``pk (d, d, LANES)`` and ``pm (d, LANES)`` are the group's local precisions and
-    ``Sigma^-1 mu``; ``shift`` is ``A^+ b`` (:func:`_shift`).
+    ``pk (d, d)`` and ``pm (d,)`` are the component's local precision and ``Sigma^-1 mu``;
+    ``values (E, LANES)`` the non-zeros of ``A^+`` at the steps (:func:`frame_pattern`);
+    ``shift (d, LANES)`` is ``A^+ b`` (:func:`_shift`).
 
     The lanes are written out (``a0 ... a11``): sums run in registers, one store per
     entry, where a loop over the lanes would add through memory (numba cannot tell the
     arrays apart, so every partial sum would be stored and reloaded)."""
     dim = lam.shape[0]
     for r in range(d):  # y = Sigma^-1 mu + Sigma^-1 A^+ b
-        a0 = pm[r, 0]
-        a1 = pm[r, 1]
-        a2 = pm[r, 2]
-        a3 = pm[r, 3]
-        a4 = pm[r, 4]
-        a5 = pm[r, 5]
-        a6 = pm[r, 6]
-        a7 = pm[r, 7]
-        a8 = pm[r, 8]
-        a9 = pm[r, 9]
-        a10 = pm[r, 10]
-        a11 = pm[r, 11]
+        a0 = pm[r]
+        a1 = pm[r]
+        a2 = pm[r]
+        a3 = pm[r]
+        a4 = pm[r]
+        a5 = pm[r]
+        a6 = pm[r]
+        a7 = pm[r]
+        a8 = pm[r]
+        a9 = pm[r]
+        a10 = pm[r]
+        a11 = pm[r]
         for m in range(d):
-            s = shift[m]
-            a0 += pk[r, m, 0] * s
-            a1 += pk[r, m, 1] * s
-            a2 += pk[r, m, 2] * s
-            a3 += pk[r, m, 3] * s
-            a4 += pk[r, m, 4] * s
-            a5 += pk[r, m, 5] * s
-            a6 += pk[r, m, 6] * s
-            a7 += pk[r, m, 7] * s
-            a8 += pk[r, m, 8] * s
-            a9 += pk[r, m, 9] * s
-            a10 += pk[r, m, 10] * s
-            a11 += pk[r, m, 11] * s
+            s = pk[r, m]
+            a0 += s * shift[m, 0]
+            a1 += s * shift[m, 1]
+            a2 += s * shift[m, 2]
+            a3 += s * shift[m, 3]
+            a4 += s * shift[m, 4]
+            a5 += s * shift[m, 5]
+            a6 += s * shift[m, 6]
+            a7 += s * shift[m, 7]
+            a8 += s * shift[m, 8]
+            a9 += s * shift[m, 9]
+            a10 += s * shift[m, 10]
+            a11 += s * shift[m, 11]
         y[r, 0] = a0
         y[r, 1] = a1
         y[r, 2] = a2
@@ -270,20 +298,19 @@ def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, src_lam, src
         a10 = src_eta[p, 10]
         a11 = src_eta[p, 11]
         for e in range(start, stop):
-            v = values[t, e]
             r = local[e]
-            a0 += v * y[r, 0]
-            a1 += v * y[r, 1]
-            a2 += v * y[r, 2]
-            a3 += v * y[r, 3]
-            a4 += v * y[r, 4]
-            a5 += v * y[r, 5]
-            a6 += v * y[r, 6]
-            a7 += v * y[r, 7]
-            a8 += v * y[r, 8]
-            a9 += v * y[r, 9]
-            a10 += v * y[r, 10]
-            a11 += v * y[r, 11]
+            a0 += values[e, 0] * y[r, 0]
+            a1 += values[e, 1] * y[r, 1]
+            a2 += values[e, 2] * y[r, 2]
+            a3 += values[e, 3] * y[r, 3]
+            a4 += values[e, 4] * y[r, 4]
+            a5 += values[e, 5] * y[r, 5]
+            a6 += values[e, 6] * y[r, 6]
+            a7 += values[e, 7] * y[r, 7]
+            a8 += values[e, 8] * y[r, 8]
+            a9 += values[e, 9] * y[r, 9]
+            a10 += values[e, 10] * y[r, 10]
+            a11 += values[e, 11] * y[r, 11]
         eta[p, 0] = a0
         eta[p, 1] = a1
         eta[p, 2] = a2
@@ -310,20 +337,19 @@ def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, src_lam, src
             a10 = 0.0
             a11 = 0.0
             for e in range(start, stop):
-                v = values[t, e]
-                r = local[e]
-                a0 += v * pk[r, m, 0]
-                a1 += v * pk[r, m, 1]
-                a2 += v * pk[r, m, 2]
-                a3 += v * pk[r, m, 3]
-                a4 += v * pk[r, m, 4]
-                a5 += v * pk[r, m, 5]
-                a6 += v * pk[r, m, 6]
-                a7 += v * pk[r, m, 7]
-                a8 += v * pk[r, m, 8]
-                a9 += v * pk[r, m, 9]
-                a10 += v * pk[r, m, 10]
-                a11 += v * pk[r, m, 11]
+                s = pk[local[e], m]
+                a0 += values[e, 0] * s
+                a1 += values[e, 1] * s
+                a2 += values[e, 2] * s
+                a3 += values[e, 3] * s
+                a4 += values[e, 4] * s
+                a5 += values[e, 5] * s
+                a6 += values[e, 6] * s
+                a7 += values[e, 7] * s
+                a8 += values[e, 8] * s
+                a9 += values[e, 9] * s
+                a10 += values[e, 10] * s
+                a11 += values[e, 11] * s
             lam_n[p, m, 0] = a0
             lam_n[p, m, 1] = a1
             lam_n[p, m, 2] = a2
@@ -352,20 +378,19 @@ def _add_frame(t, j, d, pk, pm, ptr, local, row_end, values, shift, src_lam, src
             a10 = src_lam[p, q, 10]
             a11 = src_lam[p, q, 11]
             for e in range(start, stop):
-                v = values[t, e]
                 r = local[e]
-                a0 += lam_n[p, r, 0] * v
-                a1 += lam_n[p, r, 1] * v
-                a2 += lam_n[p, r, 2] * v
-                a3 += lam_n[p, r, 3] * v
-                a4 += lam_n[p, r, 4] * v
-                a5 += lam_n[p, r, 5] * v
-                a6 += lam_n[p, r, 6] * v
-                a7 += lam_n[p, r, 7] * v
-                a8 += lam_n[p, r, 8] * v
-                a9 += lam_n[p, r, 9] * v
-                a10 += lam_n[p, r, 10] * v
-                a11 += lam_n[p, r, 11] * v
+                a0 += lam_n[p, r, 0] * values[e, 0]
+                a1 += lam_n[p, r, 1] * values[e, 1]
+                a2 += lam_n[p, r, 2] * values[e, 2]
+                a3 += lam_n[p, r, 3] * values[e, 3]
+                a4 += lam_n[p, r, 4] * values[e, 4]
+                a5 += lam_n[p, r, 5] * values[e, 5]
+                a6 += lam_n[p, r, 6] * values[e, 6]
+                a7 += lam_n[p, r, 7] * values[e, 7]
+                a8 += lam_n[p, r, 8] * values[e, 8]
+                a9 += lam_n[p, r, 9] * values[e, 9]
+                a10 += lam_n[p, r, 10] * values[e, 10]
+                a11 += lam_n[p, r, 11] * values[e, 11]
             lam[p, q, 0] = a0
             lam[p, q, 1] = a1
             lam[p, q, 2] = a2
@@ -834,17 +859,17 @@ def _unpack(mu, gram, first, means, grams):
 
 
 @kernel
-def _workspace(n_groups, dim, d_max, n_frames, n_comp):
+def _workspace(n_comp, dim, d_max, n_frames):
     """Scratch arrays of one chunk of :data:`CHUNK` steps (allocated once per call, or once
-    per chunk and thread): the factors of one step, and a chunk's requests in blocks of
-    :data:`LANES` (:func:`_conditionals`)."""
+    per chunk and thread): the factors of one block of steps, and a chunk's requests in
+    blocks of :data:`LANES` (:func:`_conditionals`)."""
     n_out = dim - 1
     blocks = -(-CHUNK * n_comp // LANES)
     return (
-        np.empty((n_groups, dim, dim, LANES)),
-        np.empty((n_groups, dim, LANES)),
-        np.empty((n_groups, dim, LANES)),
-        np.empty((n_frames, d_max)),
+        np.empty((n_comp, dim, dim, LANES)),
+        np.empty((n_comp, dim, LANES)),
+        np.empty((n_comp, dim, LANES)),
+        np.empty((n_frames, d_max, LANES)),
         np.empty((d_max, LANES)),
         np.empty((dim, d_max, LANES)),
         np.empty(n_comp),
@@ -855,7 +880,7 @@ def _workspace(n_groups, dim, d_max, n_frames, n_comp):
         np.empty((n_out, n_out, LANES)),
         np.empty((blocks * LANES, n_out)),
         np.empty((blocks * LANES, n_out, n_out)),
-        np.empty(CHUNK * n_comp, dtype=np.int64),
+        np.empty(blocks * LANES, dtype=np.int64),
         np.empty(CHUNK + 1, dtype=np.int64),
         np.empty(n_out),
     )
@@ -863,7 +888,7 @@ def _workspace(n_groups, dim, d_max, n_frames, n_comp):
 
 @kernel(error_model=IEEE)
 def _product(
-    t,
+    blk,
     x,
     log_priors,
     prec,
@@ -878,57 +903,71 @@ def _product(
     base_lam,
     base_eta,
     h_out,
+    status,
     work,
 ):
-    """The products (3.56) of all components at step ``t``, factored, and the activations
-    (3.43) at ``x[t]`` in ``h_out[t]``; the factors stay in ``work`` (:func:`_workspace`)
-    until the next step. Returns the status."""
-    n_frames, n_groups = prec.shape[0], prec.shape[1]
-    n_comp = h_out.shape[1]
-    n_out = b.shape[2] - 1
+    """The products (3.56) of every component at the :data:`LANES` steps of block ``blk``
+    (one component at a time, its steps in lock-step), factored, then the activations
+    (3.43) of the block's steps into ``h_out`` and their status into ``status``. The
+    factors stay in ``work`` (:func:`_workspace`) until the next block. False if a factor
+    failed (its block's steps are flagged)."""
+    n_frames, n_comp = prec.shape[0], prec.shape[1]
     lam, eta, inv_diag, shift, y, lam_n, log_h = work[:7]
+    block_values, block_b = values[blk], b[blk]
+    t0 = blk * LANES
+    used = min(LANES, x.shape[0] - t0)
     for j in range(n_frames):
         if moving[j]:
-            _shift(t, j, local_dims[j], ptr, local, values, b, shift[j])
-    for g in range(n_groups):
+            _shift(j, local_dims[j], ptr, local, block_values, block_b, shift[j])
+    for k in range(n_comp):
         first = True
         for j in range(n_frames):
             if moving[j]:
                 # The first moving frame reads the fixed frames' share (and reg I), the
-                # others the running sum: no copy of it per step.
-                src_lam = base_lam[g] if first else lam[g]
-                src_eta = base_eta[g] if first else eta[g]
+                # others the running sum: no copy of it per block.
+                src_lam = base_lam[k] if first else lam[k]
+                src_eta = base_eta[k] if first else eta[k]
                 _add_frame(
-                    t,
                     j,
                     local_dims[j],
-                    prec[j, g],
-                    prec_mean[j, g],
+                    prec[j, k],
+                    prec_mean[j, k],
                     ptr,
                     local,
                     row_end,
-                    values,
+                    block_values,
                     shift[j],
                     src_lam,
                     src_eta,
-                    lam[g],
-                    eta[g],
+                    lam[k],
+                    eta[k],
                     y,
                     lam_n,
                 )
                 first = False
         if first:
-            _copy_lower(base_lam[g], base_eta[g], lam[g], eta[g])
-        if not _factor(lam[g], eta[g], inv_diag[g]):
-            return _FAILED
-    # Activations (3.43) from the input marginal: Sigma_II = 1 / L_II^2, mu_I = w_I / L_II;
-    # as gmr, the whitened distance (x - mu_I) / sqrt(Sigma_II).
-    xt = x[t]
+            _copy_lower(base_lam[k], base_eta[k], lam[k], eta[k])
+        if not _factor(lam[k], eta[k], inv_diag[k]):
+            for lane in range(used):
+                status[t0 + lane] = _FAILED
+            return False
+    for lane in range(used):
+        t = t0 + lane
+        status[t] = _activations(lane, x[t], log_priors, lam, eta, h_out[t], log_h)
+    return True
+
+
+@kernel
+def _activations(lane, xt, log_priors, lam, eta, h, log_h):
+    """The activations (3.43) ``h (K,)`` of the step in lane ``lane`` of the factors, at its
+    input ``xt``, from the input marginal: ``Sigma_II = 1 / L_II^2``, ``mu_I = w_I / L_II``;
+    as gmr, the whitened distance ``(x - mu_I) / sqrt(Sigma_II)``. Returns the status."""
+    n_comp = h.shape[0]
+    n_out = lam.shape[1] - 1
     nearest = np.inf
     for k in range(n_comp):
-        g, lane = k // LANES, k % LANES
-        l_in = lam[g, n_out, n_out, lane]
-        dist = (xt - eta[g, n_out, lane] / l_in) * l_in
+        l_in = lam[k, n_out, n_out, lane]
+        dist = (xt - eta[k, n_out, lane] / l_in) * l_in
         quad = dist * dist
         nearest = min(nearest, quad)
         log_h[k] = log_priors[k] + np.log(l_in) - 0.5 * quad - 0.5 * LOG_2PI
@@ -938,7 +977,6 @@ def _product(
     for k in range(n_comp):
         top = max(top, log_h[k])
     total = 0.0
-    h = h_out[t]
     for k in range(n_comp):
         rel = log_h[k] - top
         h[k] = np.exp(rel) if rel > -500.0 else 0.0  # exp_normalised's cut-off
@@ -1013,7 +1051,7 @@ def _mixture(t, first, stop, components, h_out, means, grams, mean_out, cov_out,
 
 @kernel
 def _chunk(
-    start,
+    chunk,
     x,
     log_priors,
     prec,
@@ -1036,19 +1074,19 @@ def _chunk(
     comp_covs,
     work,
 ):
-    """Steps ``start`` to ``start + CHUNK`` (or the end): each step's products and
-    activations, the conditionals of its components with weight (all with ``full``) taken
-    as requests; then the chunk's requests :data:`LANES` at a time, whatever their steps;
-    then each step's mixture."""
+    """Steps ``CHUNK chunk`` to ``CHUNK (chunk + 1)`` (or the end), a block of :data:`LANES`
+    at a time: the products and activations (:func:`_product`), the conditionals of each
+    step's components with weight (all with ``full``) taken as requests; then the chunk's
+    requests :data:`LANES` at a time, whatever their steps; then each step's mixture."""
     n_comp = h_out.shape[1]
     lam, eta, inv_diag = work[0], work[1], work[2]
     cols, dinvs, mus, gram, v, means, grams, components, firsts, dev = work[7:]
+    start = chunk * CHUNK
     stop = min(start + CHUNK, x.shape[0])
     n_req = 0
-    for t in range(start, stop):
-        firsts[t - start] = n_req
-        st = _product(
-            t,
+    for blk in range(start // LANES, -(-stop // LANES)):
+        _product(
+            blk,
             x,
             log_priors,
             prec,
@@ -1063,18 +1101,21 @@ def _chunk(
             base_lam,
             base_eta,
             h_out,
+            status,
             work,
         )
-        status[t] = st
-        if st != _OK:
-            continue
-        for k in range(n_comp):
-            if h_out[t, k] == 0.0 and not full:
+        for t in range(blk * LANES, min(blk * LANES + LANES, stop)):
+            firsts[t - start] = n_req
+            if status[t] != _OK:
                 continue
-            blk, slot = n_req // LANES, n_req % LANES
-            _take_request(lam, eta, inv_diag, k // LANES, k % LANES, x[t], cols[blk], dinvs[blk], mus[blk], slot)
-            components[n_req] = k
-            n_req += 1
+            lane = t - blk * LANES
+            for k in range(n_comp):
+                if h_out[t, k] == 0.0 and not full:
+                    continue
+                block, slot = n_req // LANES, n_req % LANES
+                _take_request(lam, eta, inv_diag, k, lane, x[t], cols[block], dinvs[block], mus[block], slot)
+                components[n_req] = k
+                n_req += 1
     firsts[stop - start] = n_req
     blocks = -(-n_req // LANES)
     if n_req % LANES:
@@ -1092,38 +1133,38 @@ def _chunk(
 
 @kernel
 def _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg):
-    """The ridge and the frames that do not move, entered once from step 0: the information
-    form's start ``(Lambda (G, D, D, LANES), eta (G, D, LANES))`` of every step."""
-    n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
+    """The ridge and the frames that do not move, entered once from the first block: the
+    information form's start ``(Lambda (K, D, D, LANES), eta (K, D, LANES))`` of every
+    block (the same in every lane)."""
+    n_frames, n_comp, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
     dim = b.shape[2]
-    base_lam = np.zeros((n_groups, dim, dim, LANES))
-    base_eta = np.zeros((n_groups, dim, LANES))
-    for g in range(n_groups):
+    base_lam = np.zeros((n_comp, dim, dim, LANES))
+    base_eta = np.zeros((n_comp, dim, LANES))
+    for k in range(n_comp):
         for p in range(dim):
-            for k in range(LANES):
-                base_lam[g, p, p, k] = reg
-    shift = np.empty(d_max)
+            for lane in range(LANES):
+                base_lam[k, p, p, lane] = reg
+    shift = np.empty((d_max, LANES))
     y = np.empty((d_max, LANES))
     lam_n = np.empty((dim, d_max, LANES))
     for j in range(n_frames):
         if constant[j]:
-            _shift(0, j, local_dims[j], ptr, local, values, b, shift)
-            for g in range(n_groups):
+            _shift(j, local_dims[j], ptr, local, values[0], b[0], shift)
+            for k in range(n_comp):
                 _add_frame(
-                    0,
                     j,
                     local_dims[j],
-                    prec[j, g],
-                    prec_mean[j, g],
+                    prec[j, k],
+                    prec_mean[j, k],
                     ptr,
                     local,
                     row_end,
-                    values,
+                    values[0],
                     shift,
-                    base_lam[g],
-                    base_eta[g],
-                    base_lam[g],
-                    base_eta[g],
+                    base_lam[k],
+                    base_eta[k],
+                    base_lam[k],
+                    base_eta[k],
                     y,
                     lam_n,
                 )
@@ -1157,14 +1198,14 @@ def regress_scalar(
     Args:
         x: ``(T,)`` inputs, one per step.
         log_priors: ``(K,)``.
-        prec: ``(P, G, d, d, LANES)`` local precisions ``Sigma_k^(j)-1``, component
-            ``k = LANES g + lane`` (padded to ``G LANES``), local dimensions in the order
-            of :func:`frame_pattern` and zero-padded to the largest ``d``; prec_mean:
-            ``(P, G, d, LANES)``, ``Sigma^-1 mu``.
+        prec: ``(P, K, d, d)`` local precisions ``Sigma_k^(j)-1``, local dimensions in
+            the order of :func:`frame_pattern` and zero-padded to the largest ``d``;
+            prec_mean: ``(P, K, d)``, ``Sigma^-1 mu``.
         local_dims: ``(P,)``.
-        ptr, local, row_end, values, constant: :func:`frame_pattern`.
-        b: ``(T, P, D)`` the frames' ``b``, global dimensions permuted as for the pattern
-            (outputs first, the input last).
+        ptr, local, row_end, constant: :func:`frame_pattern`; values: its ``values`` in
+            blocks of steps, ``(B, E, LANES)`` (:func:`_blocked`).
+        b: ``(B, P, D, LANES)`` the frames' ``b`` in blocks of steps, global dimensions
+            permuted as for the pattern (outputs first, the input last).
         reg: ridge added to the summed precision.
         mean_out: ``(T, O)``; cov_out: ``(T, O, O)``; h_out: ``(T, K)`` activations;
         status: ``(T,)`` written: 0 done, 1 far field, 2 factorisation or result failed.
@@ -1172,14 +1213,14 @@ def regress_scalar(
             comp_means ``(T, K, O)`` and comp_covs ``(T, K, O, O)`` (else they may be
             ``(1, 1, 1)`` and ``(1, 1, 1, 1)`` placeholders).
     """
-    n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
+    n_frames, n_comp, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
     dim = b.shape[2]
     base_lam, base_eta = _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg)
     moving = ~constant
-    work = _workspace(n_groups, dim, d_max, n_frames, h_out.shape[1])
-    for start in range(0, x.shape[0], CHUNK):
+    work = _workspace(n_comp, dim, d_max, n_frames)
+    for chunk in range(-(-x.shape[0] // CHUNK)):
         _chunk(
-            start,
+            chunk,
             x,
             log_priors,
             prec,
@@ -1227,14 +1268,14 @@ def regress_scalar_parallel(
     comp_covs: np.ndarray,
 ) -> None:
     """:func:`regress_scalar` with the steps shared among numba's threads (``prange``)."""
-    n_frames, n_groups, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
+    n_frames, n_comp, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
     dim = b.shape[2]
     base_lam, base_eta = _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg)
     moving = ~constant
     for chunk in numba.prange(-(-x.shape[0] // CHUNK)):
-        work = _workspace(n_groups, dim, d_max, n_frames, h_out.shape[1])
+        work = _workspace(n_comp, dim, d_max, n_frames)
         _chunk(
-            chunk * CHUNK,
+            chunk,
             x,
             log_priors,
             prec,
@@ -1262,9 +1303,7 @@ def regress_scalar_parallel(
 class LocalPrecisions:
     """What the kernel needs of a TP-GMM, computed once per model: the local precisions
     ``U U^T`` (from the cached precision Cholesky factors ``U``) and ``Sigma^-1 mu``,
-    zero-padded to the largest local dimension, with the components padded to a multiple
-    of :data:`LANES` by copies of component 0 of zero prior (they factor like it and never
-    take weight).
+    zero-padded to the largest local dimension.
 
     Args:
         priors: ``(K,)``; means: P arrays ``(K, d_j)``; prec_chol: P arrays ``(K, d_j, d_j)``.
@@ -1272,25 +1311,23 @@ class LocalPrecisions:
 
     def __init__(self, priors: np.ndarray, means: Sequence[np.ndarray], prec_chol: Sequence[np.ndarray]):
         n_comp = priors.shape[0]
-        lanes = -(-n_comp // LANES) * LANES
-        pad = np.r_[np.arange(n_comp), np.zeros(lanes - n_comp, dtype=int)]
         d_max = max(m.shape[1] for m in means)
         self.local_dims = np.array([m.shape[1] for m in means], dtype=np.int64)
-        self.prec = np.zeros((len(means), lanes, d_max, d_max))
-        self.prec_mean = np.zeros((len(means), lanes, d_max))
+        self.prec = np.zeros((len(means), n_comp, d_max, d_max))
+        self.prec_mean = np.zeros((len(means), n_comp, d_max))
         for j, (m, u) in enumerate(zip(means, prec_chol)):
             d = m.shape[1]
             p = u @ np.swapaxes(u, -1, -2)
             p = 0.5 * (p + np.swapaxes(p, -1, -2))
-            self.prec[j, :, :d, :d] = p[pad]
-            self.prec_mean[j, :, :d] = np.einsum("kij,kj->ki", p, m)[pad]
+            self.prec[j, :, :d, :d] = p
+            self.prec_mean[j, :, :d] = np.einsum("kij,kj->ki", p, m)
         with np.errstate(divide="ignore"):
             self.log_priors = np.log(priors)
         self._permuted: dict[tuple[bytes, ...], tuple[np.ndarray, np.ndarray]] = {}
 
     def permuted(self, perms: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """``prec (P, G, d, d, LANES)`` and ``prec_mean (P, G, d, LANES)`` in each frame's
-        local order ``perms[j]``, components in groups of :data:`LANES` (the kernel's layout)."""
+        """``prec (P, K, d, d)`` and ``prec_mean (P, K, d)`` in each frame's local order
+        ``perms[j]`` (the kernel's layout)."""
         key = tuple(np.asarray(p, dtype=np.int64).tobytes() for p in perms)
         if key not in self._permuted:  # frames of the same kinds give the same orders: once
             if len(self._permuted) >= 8:
@@ -1300,17 +1337,12 @@ class LocalPrecisions:
 
     def _permute(self, perms: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`permuted`, computed (the kernel only reads the arrays it returns)."""
-        n_frames, lanes, d_max = self.prec.shape[:3]
-        groups = lanes // LANES
-        prec = np.zeros((n_frames, d_max, d_max, lanes))
-        prec_mean = np.zeros((n_frames, d_max, lanes))
+        prec = np.zeros_like(self.prec)
+        prec_mean = np.zeros_like(self.prec_mean)
         for j, perm in enumerate(perms):
             d = perm.size
-            prec[j, :d, :d] = np.moveaxis(self.prec[j][:, perm[:, None], perm], 0, -1)
-            prec_mean[j, :d] = self.prec_mean[j][:, perm].T
-        # (P, d, d, G, LANES) -> (P, G, d, d, LANES)
-        prec = np.ascontiguousarray(np.moveaxis(prec.reshape(n_frames, d_max, d_max, groups, LANES), 3, 1))
-        prec_mean = np.ascontiguousarray(np.moveaxis(prec_mean.reshape(n_frames, d_max, groups, LANES), 2, 1))
+            prec[j, :, :d, :d] = self.prec[j][:, perm[:, None], perm]
+            prec_mean[j, :, :d] = self.prec_mean[j][:, perm]
         return prec, prec_mean
 
 
@@ -1361,9 +1393,10 @@ def regress_moving(
     order = np.r_[np.delete(np.arange(dim), in_dim), in_dim]
     ptr, local, values, row_end, perms, constant = frame_pattern(frames, order)
     prec, prec_mean = data.permuted(perms)
-    b = np.empty((frames[0].n_steps, len(frames), dim))
+    values = _blocked(values)
+    b = np.empty((values.shape[0], len(frames), dim, LANES))
     for j, f in enumerate(frames):
-        _permute_columns(f.b, order, b[:, j])
+        _block_columns(f.b, order, b, j)
     steps, n_comp, n_out = x.shape[0], data.log_priors.shape[0], dim - 1
     mean = np.empty((steps, n_out))
     cov = np.empty((steps, n_out, n_out))
