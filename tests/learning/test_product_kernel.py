@@ -116,7 +116,7 @@ def test_the_default_takes_the_free_cores(pose_model, monkeypatch):
         for a, b in zip(one, product_kernel.regress_moving(data, frames, t, 0, 1e-9)):
             np.testing.assert_array_equal(a, b)
     assert calls == [2, 1] and product_kernel.regress_scalar_parallel.signatures
-    short = 2 * product_kernel.CHUNK - 1
+    short = 2 * product_kernel.BLOCKS * product_kernel.LANES - 1
     few = [TaskParameters(f.A[:short], f.b[:short], f.A_pinv[:short]) for f in frames]
     product_kernel.regress_moving(data, few, t[:short], 0, 1e-9)
     assert calls == [2, 1]  # not asked

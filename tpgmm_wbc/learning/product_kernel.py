@@ -26,10 +26,10 @@ loop (optionally with chunks of steps shared among threads, :data:`THREADS`):
   at a time (its precision a scalar for all 12, the frames' ``A^+`` entries a vector): no
   lane idles whatever ``K`` (12 components in lock-step left 2 of 12 lanes idle at the
   bimanual model's K = 10); multiply-adds are fused (:data:`CONTRACT`);
-- the conditionals are formed for requests, one per component with weight (about 3.5 of 10
-  per step): the steps of a chunk (:data:`CHUNK`) queue theirs, and the chunk's queue goes
-  through the conditionals 12 at a time in lock-step, whatever the requests' steps (so few
-  lanes idle); then each step's mixture is summed from its requests.
+- the conditionals are formed, a block's steps in lock-step again, for the components with
+  weight at one of its steps (the weights change slowly with the input: about 4 of 10
+  components have some in a block of 12 steps, 3.5 at each step), from the factors where
+  they are (no copy); then each step's mixture is summed over its components.
 
 First compilation takes about a minute (then cached, ``cache=True``).
 
@@ -68,17 +68,16 @@ _OK, _FAR, _FAILED = 0, 1, 2
 
 # Steps go through a component's product and factorisation this many at a time in
 # lock-step, innermost and contiguous (a multiple of 4 doubles, one AVX2 register), so that
-# every loop over them is a few vector operations; so do the conditionals' requests.
+# every loop over them is a few vector operations; so do the conditionals.
 LANES = 12
 # Threads for the chunks of steps of one call (TPGMM.regress): None takes the free cores
 # (tpgmm_wbc.compiled.free_cores: two threads were 1.7x faster than one on this project's two
 # free cores, and slower with other work on them); an int fixes the number. The numbers are
 # the same for any number of threads.
 THREADS: int | None = None
-# Steps per chunk (a multiple of LANES): the conditionals of a chunk's components with
-# weight (about 3.5 of 10 per step) are formed LANES at a time, whatever their steps, so that
-# few lanes idle.
-CHUNK = 2 * LANES
+# Blocks of LANES steps per chunk: a chunk's blocks share one scratch workspace, and the
+# threads of a parallel call take chunks.
+BLOCKS = 4
 
 
 def frame_pattern(frames: Sequence[object], order: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -755,14 +754,14 @@ def _factor(lam, eta, inv_diag):
 
 
 @kernel(fastmath=CONTRACT)
-def _conditionals(col, dinv, mu, v, gram):
-    """The conditionals (3.41, 3.42) of one block of :data:`LANES` requests in lock-step,
-    lanes written out as in :func:`_add_frame`. Per request (lane): ``col[m, a] = L[a, m]``
-    ``(O, O, LANES)`` (``m <= a``) and ``dinv (O, LANES) = 1 / L_mm`` of the output block
-    ``L_OO`` of its factor; ``mu (O, LANES)`` holds ``w_O - x L_IO^T`` and gets the
-    conditional mean ``L_OO^-T (w_O - x L_IO^T)`` (3.41); ``gram (O, O, LANES)`` gets the
-    lower triangle of the conditional covariance ``L_OO^-T L_OO^-1`` (3.42). Scratch:
-    ``v (O, O, LANES)``, ``L_OO^-1``.
+def _conditionals(lam, dinv, mu, v, gram):
+    """The conditionals (3.41, 3.42) of one component at :data:`LANES` steps in lock-step,
+    lanes written out as in :func:`_add_frame`, from its factors ``lam (D, D, LANES)``
+    (``L[a, m]``, lower triangle) and ``dinv (D, LANES) = 1 / L_mm``: the output block
+    ``L_OO`` is the factor of the conditional precision. ``mu (O, LANES)`` holds
+    ``w_O - x L_IO^T`` and gets the conditional mean ``L_OO^-T (w_O - x L_IO^T)`` (3.41);
+    ``gram (O, O, LANES)`` gets the lower triangle of the conditional covariance
+    ``L_OO^-T L_OO^-1`` (3.42). Scratch: ``v (O, O, LANES)``, ``L_OO^-1``.
 
     Substitutions and products are written as updates of the remaining entries, each
     loading its operands before it stores: independent operations (a dot product would
@@ -796,18 +795,18 @@ def _conditionals(col, dinv, mu, v, gram):
         mu[a, 10] = u10
         mu[a, 11] = u11
         for m in range(a):
-            r0 = mu[m, 0] - col[m, a, 0] * u0
-            r1 = mu[m, 1] - col[m, a, 1] * u1
-            r2 = mu[m, 2] - col[m, a, 2] * u2
-            r3 = mu[m, 3] - col[m, a, 3] * u3
-            r4 = mu[m, 4] - col[m, a, 4] * u4
-            r5 = mu[m, 5] - col[m, a, 5] * u5
-            r6 = mu[m, 6] - col[m, a, 6] * u6
-            r7 = mu[m, 7] - col[m, a, 7] * u7
-            r8 = mu[m, 8] - col[m, a, 8] * u8
-            r9 = mu[m, 9] - col[m, a, 9] * u9
-            r10 = mu[m, 10] - col[m, a, 10] * u10
-            r11 = mu[m, 11] - col[m, a, 11] * u11
+            r0 = mu[m, 0] - lam[a, m, 0] * u0
+            r1 = mu[m, 1] - lam[a, m, 1] * u1
+            r2 = mu[m, 2] - lam[a, m, 2] * u2
+            r3 = mu[m, 3] - lam[a, m, 3] * u3
+            r4 = mu[m, 4] - lam[a, m, 4] * u4
+            r5 = mu[m, 5] - lam[a, m, 5] * u5
+            r6 = mu[m, 6] - lam[a, m, 6] * u6
+            r7 = mu[m, 7] - lam[a, m, 7] * u7
+            r8 = mu[m, 8] - lam[a, m, 8] * u8
+            r9 = mu[m, 9] - lam[a, m, 9] * u9
+            r10 = mu[m, 10] - lam[a, m, 10] * u10
+            r11 = mu[m, 11] - lam[a, m, 11] * u11
             mu[m, 0] = r0
             mu[m, 1] = r1
             mu[m, 2] = r2
@@ -847,18 +846,18 @@ def _conditionals(col, dinv, mu, v, gram):
         v[c, c, 10] = u10
         v[c, c, 11] = u11
         for a in range(c + 1, n_out):
-            r0 = -(col[c, a, 0] * u0)
-            r1 = -(col[c, a, 1] * u1)
-            r2 = -(col[c, a, 2] * u2)
-            r3 = -(col[c, a, 3] * u3)
-            r4 = -(col[c, a, 4] * u4)
-            r5 = -(col[c, a, 5] * u5)
-            r6 = -(col[c, a, 6] * u6)
-            r7 = -(col[c, a, 7] * u7)
-            r8 = -(col[c, a, 8] * u8)
-            r9 = -(col[c, a, 9] * u9)
-            r10 = -(col[c, a, 10] * u10)
-            r11 = -(col[c, a, 11] * u11)
+            r0 = -(lam[a, c, 0] * u0)
+            r1 = -(lam[a, c, 1] * u1)
+            r2 = -(lam[a, c, 2] * u2)
+            r3 = -(lam[a, c, 3] * u3)
+            r4 = -(lam[a, c, 4] * u4)
+            r5 = -(lam[a, c, 5] * u5)
+            r6 = -(lam[a, c, 6] * u6)
+            r7 = -(lam[a, c, 7] * u7)
+            r8 = -(lam[a, c, 8] * u8)
+            r9 = -(lam[a, c, 9] * u9)
+            r10 = -(lam[a, c, 10] * u10)
+            r11 = -(lam[a, c, 11] * u11)
             v[a, c, 0] = r0
             v[a, c, 1] = r1
             v[a, c, 2] = r2
@@ -897,18 +896,18 @@ def _conditionals(col, dinv, mu, v, gram):
             v[m, c, 10] = u10
             v[m, c, 11] = u11
             for a in range(m + 1, n_out):
-                r0 = v[a, c, 0] - col[m, a, 0] * u0
-                r1 = v[a, c, 1] - col[m, a, 1] * u1
-                r2 = v[a, c, 2] - col[m, a, 2] * u2
-                r3 = v[a, c, 3] - col[m, a, 3] * u3
-                r4 = v[a, c, 4] - col[m, a, 4] * u4
-                r5 = v[a, c, 5] - col[m, a, 5] * u5
-                r6 = v[a, c, 6] - col[m, a, 6] * u6
-                r7 = v[a, c, 7] - col[m, a, 7] * u7
-                r8 = v[a, c, 8] - col[m, a, 8] * u8
-                r9 = v[a, c, 9] - col[m, a, 9] * u9
-                r10 = v[a, c, 10] - col[m, a, 10] * u10
-                r11 = v[a, c, 11] - col[m, a, 11] * u11
+                r0 = v[a, c, 0] - lam[a, m, 0] * u0
+                r1 = v[a, c, 1] - lam[a, m, 1] * u1
+                r2 = v[a, c, 2] - lam[a, m, 2] * u2
+                r3 = v[a, c, 3] - lam[a, m, 3] * u3
+                r4 = v[a, c, 4] - lam[a, m, 4] * u4
+                r5 = v[a, c, 5] - lam[a, m, 5] * u5
+                r6 = v[a, c, 6] - lam[a, m, 6] * u6
+                r7 = v[a, c, 7] - lam[a, m, 7] * u7
+                r8 = v[a, c, 8] - lam[a, m, 8] * u8
+                r9 = v[a, c, 9] - lam[a, m, 9] * u9
+                r10 = v[a, c, 10] - lam[a, m, 10] * u10
+                r11 = v[a, c, 11] - lam[a, m, 11] * u11
                 v[a, c, 0] = r0
                 v[a, c, 1] = r1
                 v[a, c, 2] = r2
@@ -1001,53 +1000,48 @@ def _conditionals(col, dinv, mu, v, gram):
 
 
 @kernel
-def _take_request(lam, eta, inv_diag, g, lane, xt, col, dinv, mu, slot):
-    """Copy what the conditionals need of component ``LANES g + lane``'s factor (the lanes
-    of ``lam``, ``eta``, ``inv_diag``, one group) into lane ``slot`` of a block of
-    requests: ``col``, ``dinv`` and ``mu = w_O - x L_IO^T`` of :func:`_conditionals`."""
-    n_out = lam.shape[1] - 1
-    for m in range(n_out):
-        dinv[m, slot] = inv_diag[g, m, lane]
-        mu[m, slot] = eta[g, m, lane] - xt * lam[g, n_out, m, lane]
-        for a in range(m, n_out):
-            col[m, a, slot] = lam[g, a, m, lane]
-
-
-@kernel
-def _pad_requests(col, dinv, mu, used):
-    """Fill the lanes ``>= used`` of a block of requests with copies of lane ``used - 1``:
-    computed and never read (copies, so that no lane holds uninitialised numbers)."""
-    n_out = mu.shape[0]
-    last = used - 1
-    for slot in range(used, LANES):
-        for m in range(n_out):
-            dinv[m, slot] = dinv[m, last]
-            mu[m, slot] = mu[m, last]
-            for a in range(m, n_out):
-                col[m, a, slot] = col[m, a, last]
-
-
-@kernel
-def _unpack(mu, gram, first, means, grams):
-    """A block's conditional means ``mu (O, LANES)`` and covariances ``gram (O, O, LANES)``
-    (lower triangle) into requests ``first:first + LANES`` of ``means (R, O)`` and
-    ``grams (R, O, O)``: one request's entries contiguous, for the mixture's sums."""
+def _unpack(mu, gram, k, means, grams):
+    """Component ``k``'s conditional means ``mu (O, LANES)`` and covariances
+    ``gram (O, O, LANES)`` (lower triangle) at a block's steps into ``means (K, LANES, O)``
+    and ``grams (K, LANES, O, O)``: one step's entries contiguous, for the mixture's sums."""
     n_out = mu.shape[0]
     for a in range(n_out):
         for lane in range(LANES):
-            means[first + lane, a] = mu[a, lane]
+            means[k, lane, a] = mu[a, lane]
         for c in range(a + 1):
             for lane in range(LANES):
-                grams[first + lane, a, c] = gram[a, c, lane]
+                grams[k, lane, a, c] = gram[a, c, lane]
+
+
+@kernel
+def _block_conditionals(t0, x, lam, eta, inv_diag, h_out, status, full, mu, v, gram, means, grams):
+    """The conditionals (:func:`_conditionals`) of every component with weight at one of
+    the block's steps ``t0 ...`` (of every component with ``full``), all the block's steps in
+    lock-step (a component's weight changes slowly: about 4 of 10 have some in a block of
+    12 steps, 3.5 at each step), into ``means`` and ``grams`` (:func:`_unpack`)."""
+    n_comp = h_out.shape[1]
+    n_out = lam.shape[1] - 1
+    used = min(LANES, x.shape[0] - t0)
+    for k in range(n_comp):
+        wanted = full
+        for lane in range(used):
+            wanted = wanted or (status[t0 + lane] == _OK and h_out[t0 + lane, k] > 0.0)
+        if not wanted:
+            continue
+        for lane in range(LANES):
+            xt = x[t0 + min(lane, used - 1)]  # the spare lanes repeat the last step
+            for a in range(n_out):
+                mu[a, lane] = eta[k, a, lane] - xt * lam[k, n_out, a, lane]
+        _conditionals(lam[k], inv_diag[k], mu, v, gram)
+        _unpack(mu, gram, k, means, grams)
 
 
 @kernel
 def _workspace(n_comp, dim, d_max, n_frames):
-    """Scratch arrays of one chunk of :data:`CHUNK` steps (allocated once per call, or once
-    per chunk and thread): the factors of one block of steps, and a chunk's requests in
-    blocks of :data:`LANES` (:func:`_conditionals`)."""
+    """Scratch arrays of one block of :data:`LANES` steps (allocated once per call, or once
+    per chunk of :data:`BLOCKS` blocks and thread): the factors of every component, the
+    conditionals' scratch and their results."""
     n_out = dim - 1
-    blocks = -(-CHUNK * n_comp // LANES)
     return (
         np.empty((n_comp, dim, dim, LANES)),
         np.empty((n_comp, dim, LANES)),
@@ -1056,15 +1050,11 @@ def _workspace(n_comp, dim, d_max, n_frames):
         np.empty((d_max, LANES)),
         np.empty((dim, d_max, LANES)),
         np.empty(n_comp),
-        np.empty((blocks, n_out, n_out, LANES)),
-        np.empty((blocks, n_out, LANES)),
-        np.empty((blocks, n_out, LANES)),
+        np.empty((n_out, LANES)),
         np.empty((n_out, n_out, LANES)),
         np.empty((n_out, n_out, LANES)),
-        np.empty((blocks * LANES, n_out)),
-        np.empty((blocks * LANES, n_out, n_out)),
-        np.empty(blocks * LANES, dtype=np.int64),
-        np.empty(CHUNK + 1, dtype=np.int64),
+        np.empty((n_comp, LANES, n_out)),
+        np.empty((n_comp, LANES, n_out, n_out)),
         np.empty(n_out),
     )
 
@@ -1170,10 +1160,10 @@ def _activations(lane, xt, log_priors, lam, eta, h, log_h):
 
 
 @kernel
-def _mixture(t, first, stop, components, h_out, means, grams, mean_out, cov_out, full, comp_means, comp_covs, dev):
-    """GMR's moments at step ``t`` (3.44–3.46) from its requests ``first:stop`` (component
-    ``components[s]``, its conditional mean ``means[s]`` and covariance ``grams[s]``, lower
-    triangle); with ``full`` every component's conditionals into ``comp_means[t]``,
+def _mixture(t, lane, h_out, means, grams, mean_out, cov_out, full, comp_means, comp_covs, dev):
+    """GMR's moments at step ``t`` (3.44–3.46) from its components' conditional means
+    ``means[k, lane]`` and covariances ``grams[k, lane]`` (lower triangle; the step's lane of
+    its block); with ``full`` every component's conditionals into ``comp_means[t]``,
     ``comp_covs[t]``. Returns the status (a non-finite result fails)."""
     n_out = mean_out.shape[1]
     h = h_out[t]
@@ -1184,8 +1174,8 @@ def _mixture(t, first, stop, components, h_out, means, grams, mean_out, cov_out,
         for c in range(a + 1):
             cov[a, c] = 0.0
     n_active = 0
-    for s in range(first, stop):
-        k, mu, gram = components[s], means[s], grams[s]
+    for k in range(h.shape[0]):
+        mu, gram = means[k, lane], grams[k, lane]
         if full:
             for a in range(n_out):
                 comp_means[t, k, a] = mu[a]
@@ -1202,12 +1192,12 @@ def _mixture(t, first, stop, components, h_out, means, grams, mean_out, cov_out,
                 cov[a, c] += hk * gram[a, c]
     # (3.46): the spread, only where more than one component has weight (else it is 0).
     if n_active > 1:
-        for s in range(first, stop):
-            hk = h[components[s]]
+        for k in range(h.shape[0]):
+            hk = h[k]
             if hk == 0.0:
                 continue
             for a in range(n_out):
-                dev[a] = means[s, a] - mean[a]
+                dev[a] = means[k, lane, a] - mean[a]
             for a in range(n_out):
                 da = dev[a]
                 for c in range(a + 1):
@@ -1257,18 +1247,14 @@ def _chunk(
     comp_covs,
     work,
 ):
-    """Steps ``CHUNK chunk`` to ``CHUNK (chunk + 1)`` (or the end), a block of :data:`LANES`
-    at a time: the products and activations (:func:`_product`), the conditionals of each
-    step's components with weight (all with ``full``) taken as requests; then the chunk's
-    requests :data:`LANES` at a time, whatever their steps; then each step's mixture."""
-    n_comp = h_out.shape[1]
+    """Blocks ``BLOCKS chunk`` to ``BLOCKS (chunk + 1)`` of :data:`LANES` steps (or to the
+    end): the products and activations (:func:`_product`), the conditionals
+    (:func:`_block_conditionals`), then each step's mixture (:func:`_mixture`)."""
     lam, eta, inv_diag = work[0], work[1], work[2]
-    cols, dinvs, mus, gram, v, means, grams, components, firsts, dev = work[7:]
-    start = chunk * CHUNK
-    stop = min(start + CHUNK, x.shape[0])
-    n_req = 0
-    for blk in range(start // LANES, -(-stop // LANES)):
-        _product(
+    mu, v, gram, means, grams, dev = work[7:]
+    n_blocks = -(-x.shape[0] // LANES)
+    for blk in range(chunk * BLOCKS, min(chunk * BLOCKS + BLOCKS, n_blocks)):
+        if not _product(
             blk,
             x,
             log_priors,
@@ -1286,32 +1272,14 @@ def _chunk(
             h_out,
             status,
             work,
-        )
-        for t in range(blk * LANES, min(blk * LANES + LANES, stop)):
-            firsts[t - start] = n_req
-            if status[t] != _OK:
-                continue
-            lane = t - blk * LANES
-            for k in range(n_comp):
-                if h_out[t, k] == 0.0 and not full:
-                    continue
-                block, slot = n_req // LANES, n_req % LANES
-                _take_request(lam, eta, inv_diag, k, lane, x[t], cols[block], dinvs[block], mus[block], slot)
-                components[n_req] = k
-                n_req += 1
-    firsts[stop - start] = n_req
-    blocks = -(-n_req // LANES)
-    if n_req % LANES:
-        _pad_requests(cols[blocks - 1], dinvs[blocks - 1], mus[blocks - 1], n_req % LANES)
-    for blk in range(blocks):
-        _conditionals(cols[blk], dinvs[blk], mus[blk], v, gram)
-        _unpack(mus[blk], gram, blk * LANES, means, grams)
-    for t in range(start, stop):
-        if status[t] == _OK:
-            first, last = firsts[t - start], firsts[t - start + 1]
-            status[t] = _mixture(
-                t, first, last, components, h_out, means, grams, mean_out, cov_out, full, comp_means, comp_covs, dev
-            )
+        ):
+            continue
+        t0 = blk * LANES
+        _block_conditionals(t0, x, lam, eta, inv_diag, h_out, status, full, mu, v, gram, means, grams)
+        for lane in range(min(LANES, x.shape[0] - t0)):
+            t = t0 + lane
+            if status[t] == _OK:
+                status[t] = _mixture(t, lane, h_out, means, grams, mean_out, cov_out, full, comp_means, comp_covs, dev)
 
 
 @kernel
@@ -1401,7 +1369,7 @@ def regress_scalar(
     base_lam, base_eta = _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg)
     moving = ~constant
     work = _workspace(n_comp, dim, d_max, n_frames)
-    for chunk in range(-(-x.shape[0] // CHUNK)):
+    for chunk in range(-(-x.shape[0] // (BLOCKS * LANES))):
         _chunk(
             chunk,
             x,
@@ -1455,7 +1423,7 @@ def regress_scalar_parallel(
     dim = b.shape[2]
     base_lam, base_eta = _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg)
     moving = ~constant
-    for chunk in numba.prange(-(-x.shape[0] // CHUNK)):
+    for chunk in numba.prange(-(-x.shape[0] // (BLOCKS * LANES))):
         work = _workspace(n_comp, dim, d_max, n_frames)
         _chunk(
             chunk,
@@ -1612,7 +1580,7 @@ def regress_moving(
     )
     threads = THREADS if threads is None else threads
     if threads is None:  # free cores, for calls of more than one chunk per thread
-        threads = free_cores() if steps >= 2 * CHUNK else 1
+        threads = free_cores() if steps >= 2 * BLOCKS * LANES else 1
     run = regress_scalar if threads <= 1 else regress_scalar_parallel
     # Only a call that may compile (or load from the cache) needs the setting.
     with _slp_vectorized() if not run.signatures else contextlib.nullcontext():
