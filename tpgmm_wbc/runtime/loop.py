@@ -36,6 +36,7 @@ from enum import Enum
 
 import numpy as np
 
+from ..checks import entry_sum
 from ..control.result import SolveResult, SolveStatus
 from ..control.stack import TaskStack
 from ..errors import InputError
@@ -272,7 +273,7 @@ class ControlLoop:
         try:
             # 1. measured state
             self.q, self.v = q, v = self.plant.state()
-            if not (math.isfinite(q.sum()) and math.isfinite(v.sum())):
+            if not (math.isfinite(entry_sum(q)) and math.isfinite(entry_sum(v))):
                 return self._hold(TickStatus.HOLD_STATE, _nonfinite_reason(q, v), clock, None)
 
             # 2. kinematics at the measured configuration

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..checks import entry_sum
 from ..control.tasks import HierarchyTask, LinearTask, OrientationTask, Task
 from ..errors import InputError
 from ..geometry import quaternion as quat
@@ -66,7 +67,7 @@ class TaskCommand:
                 continue
             for part in value if isinstance(value, tuple) else (value,):
                 # A sum is finite iff every entry is (or the sum overflowed: then too large).
-                total = part.sum() if isinstance(part, np.ndarray) else np.sum(part)
+                total = entry_sum(part) if isinstance(part, np.ndarray) else np.sum(part)
                 if not math.isfinite(total):
                     return False
         return math.isfinite(self.scale)
