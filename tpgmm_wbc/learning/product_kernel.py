@@ -1000,25 +1000,13 @@ def _conditionals(lam, dinv, mu, v, gram):
 
 
 @kernel
-def _unpack(mu, gram, k, means, grams):
-    """Component ``k``'s conditional means ``mu (O, LANES)`` and covariances
-    ``gram (O, O, LANES)`` (lower triangle) at a block's steps into ``means (K, LANES, O)``
-    and ``grams (K, LANES, O, O)``: one step's entries contiguous, for the mixture's sums."""
-    n_out = mu.shape[0]
-    for a in range(n_out):
-        for lane in range(LANES):
-            means[k, lane, a] = mu[a, lane]
-        for c in range(a + 1):
-            for lane in range(LANES):
-                grams[k, lane, a, c] = gram[a, c, lane]
-
-
-@kernel
-def _block_conditionals(t0, x, lam, eta, inv_diag, h_out, status, full, mu, v, gram, means, grams):
+def _block_conditionals(t0, x, lam, eta, inv_diag, h_out, status, full, v, means, grams):
     """The conditionals (:func:`_conditionals`) of every component with weight at one of
     the block's steps ``t0 ...`` (of every component with ``full``), all the block's steps in
     lock-step (a component's weight changes slowly: about 4 of 10 have some in a block of
-    12 steps, 3.5 at each step), into ``means`` and ``grams`` (:func:`_unpack`)."""
+    12 steps, 3.5 at each step): component ``k``'s conditional means into ``means[k]``
+    ``(O, LANES)``, its covariances into ``grams[k]`` ``(O, O, LANES)``, lower triangle.
+    Scratch: ``v (O, O, LANES)``."""
     n_comp = h_out.shape[1]
     n_out = lam.shape[1] - 1
     used = min(LANES, x.shape[0] - t0)
@@ -1028,12 +1016,12 @@ def _block_conditionals(t0, x, lam, eta, inv_diag, h_out, status, full, mu, v, g
             wanted = wanted or (status[t0 + lane] == _OK and h_out[t0 + lane, k] > 0.0)
         if not wanted:
             continue
+        mu = means[k]
         for lane in range(LANES):
             xt = x[t0 + min(lane, used - 1)]  # the spare lanes repeat the last step
             for a in range(n_out):
                 mu[a, lane] = eta[k, a, lane] - xt * lam[k, n_out, a, lane]
-        _conditionals(lam[k], inv_diag[k], mu, v, gram)
-        _unpack(mu, gram, k, means, grams)
+        _conditionals(lam[k], inv_diag[k], mu, v, grams[k])
 
 
 @kernel
@@ -1050,11 +1038,9 @@ def _workspace(n_comp, dim, d_max, n_frames):
         np.empty((d_max, LANES)),
         np.empty((dim, d_max, LANES)),
         np.empty(n_comp),
-        np.empty((n_out, LANES)),
         np.empty((n_out, n_out, LANES)),
-        np.empty((n_out, n_out, LANES)),
-        np.empty((n_comp, LANES, n_out)),
-        np.empty((n_comp, LANES, n_out, n_out)),
+        np.empty((n_comp, n_out, LANES)),
+        np.empty((n_comp, n_out, n_out, LANES)),
         np.empty(n_out),
     )
 
@@ -1162,9 +1148,10 @@ def _activations(lane, xt, log_priors, lam, eta, h, log_h):
 @kernel
 def _mixture(t, lane, h_out, means, grams, mean_out, cov_out, full, comp_means, comp_covs, dev):
     """GMR's moments at step ``t`` (3.44–3.46) from its components' conditional means
-    ``means[k, lane]`` and covariances ``grams[k, lane]`` (lower triangle; the step's lane of
-    its block); with ``full`` every component's conditionals into ``comp_means[t]``,
-    ``comp_covs[t]``. Returns the status (a non-finite result fails)."""
+    ``means[k, :, lane]`` and covariances ``grams[k, :, :, lane]`` (lower triangle; the
+    step's lane of its block, :func:`_block_conditionals`); with ``full`` every component's
+    conditionals into ``comp_means[t]``, ``comp_covs[t]``. Returns the status (a non-finite
+    result fails)."""
     n_out = mean_out.shape[1]
     h = h_out[t]
     mean = mean_out[t]
@@ -1175,21 +1162,21 @@ def _mixture(t, lane, h_out, means, grams, mean_out, cov_out, full, comp_means, 
             cov[a, c] = 0.0
     n_active = 0
     for k in range(h.shape[0]):
-        mu, gram = means[k, lane], grams[k, lane]
+        mu, gram = means[k], grams[k]
         if full:
             for a in range(n_out):
-                comp_means[t, k, a] = mu[a]
+                comp_means[t, k, a] = mu[a, lane]
                 for c in range(a + 1):
-                    comp_covs[t, k, a, c] = gram[a, c]
-                    comp_covs[t, k, c, a] = gram[a, c]
+                    comp_covs[t, k, a, c] = gram[a, c, lane]
+                    comp_covs[t, k, c, a] = gram[a, c, lane]
         hk = h[k]
         if hk == 0.0:
             continue
         n_active += 1
         for a in range(n_out):
-            mean[a] += hk * mu[a]
+            mean[a] += hk * mu[a, lane]
             for c in range(a + 1):
-                cov[a, c] += hk * gram[a, c]
+                cov[a, c] += hk * gram[a, c, lane]
     # (3.46): the spread, only where more than one component has weight (else it is 0).
     if n_active > 1:
         for k in range(h.shape[0]):
@@ -1197,7 +1184,7 @@ def _mixture(t, lane, h_out, means, grams, mean_out, cov_out, full, comp_means, 
             if hk == 0.0:
                 continue
             for a in range(n_out):
-                dev[a] = means[k, lane, a] - mean[a]
+                dev[a] = means[k, a, lane] - mean[a]
             for a in range(n_out):
                 da = dev[a]
                 for c in range(a + 1):
@@ -1251,7 +1238,7 @@ def _chunk(
     end): the products and activations (:func:`_product`), the conditionals
     (:func:`_block_conditionals`), then each step's mixture (:func:`_mixture`)."""
     lam, eta, inv_diag = work[0], work[1], work[2]
-    mu, v, gram, means, grams, dev = work[7:]
+    v, means, grams, dev = work[7:]
     n_blocks = -(-x.shape[0] // LANES)
     for blk in range(chunk * BLOCKS, min(chunk * BLOCKS + BLOCKS, n_blocks)):
         if not _product(
@@ -1275,7 +1262,7 @@ def _chunk(
         ):
             continue
         t0 = blk * LANES
-        _block_conditionals(t0, x, lam, eta, inv_diag, h_out, status, full, mu, v, gram, means, grams)
+        _block_conditionals(t0, x, lam, eta, inv_diag, h_out, status, full, v, means, grams)
         for lane in range(min(LANES, x.shape[0] - t0)):
             t = t0 + lane
             if status[t] == _OK:
