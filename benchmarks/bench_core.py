@@ -138,10 +138,11 @@ def print_skill_ticks(rows: list[tuple]) -> None:
         )
 
 
-def print_moving_product(model: TPGMM, demos: list, calls: int = 200, every: int = 10) -> None:
-    """Product + GMR over 800 moving frames: median and minimum of ``calls`` compiled calls on
-    one thread and as many on two, alternately, with a numpy-path call after every ``every``
-    of them (the same load for all), and what the default (the free cores) takes now."""
+def moving_product_times(model: TPGMM, demos: list, calls: int = 200, every: int = 10) -> tuple[list, ...]:
+    """Product + GMR over 800 moving frames: ``calls`` compiled calls on one thread and as
+    many on two, alternately, with a numpy-path call after every ``every`` of them (the same
+    load for all; a numpy call's large temporaries after every kernel call would measure a
+    kernel with cold caches). Returns the three lists of seconds."""
     _, frames = demos[0]
     t = demos[0][0][:, :1]
     one, two, reference = [], [], []
@@ -156,12 +157,20 @@ def print_moving_product(model: TPGMM, demos: list, calls: int = 200, every: int
             start = time.perf_counter()
             model.regress_reference(frames, t)
             reference.append(time.perf_counter() - start)
+    return one, two, reference
+
+
+def print_moving_product(model: TPGMM, demos: list) -> None:
+    """:func:`moving_product_times`' medians and minima."""
+    one, two, reference = moving_product_times(model, demos)
     slow = np.median(reference)
     print("product + GMR, 800 moving frames (TPGMM.regress):")
     for name, samples in (("one thread", one), ("two threads", two)):
         fast = np.median(samples)
         low = min(samples) * 1e3
-        print(f"  {name}: median {fast * 1e3:.3f} ms, min {low:.3f} ms ({calls} calls), {fast / slow:.3f} of numpy")
+        print(
+            f"  {name}: median {fast * 1e3:.3f} ms, min {low:.3f} ms ({len(samples)} calls), {fast / slow:.3f} of numpy"
+        )
     print(f"  numpy path: median {slow * 1e3:.1f} ms ({len(reference)} calls)")
     print(f"  the default (product_kernel.THREADS = None) takes {free_cores()} thread(s) now (free cores)")
 
@@ -214,23 +223,14 @@ def main() -> None:
         for f in frames
     ]
     fixed = median_time(lambda: model.regress(static, t), 30)
-    # Over moving frames: the numpy path and the compiled kernel (one and two threads; and
-    # with the object frame moving too, since the kernel enters a fixed frame once per call),
-    # alternately in one loop so that load on the machine hits them alike.
+    # Over moving frames: the compiled kernel on one and two threads alternately, the numpy
+    # path every tenth call (moving_product_times); and with the object frame moving too, since
+    # the kernel enters a fixed frame once per call.
     drift = np.zeros_like(frames[1].b)
     drift[:, [1, 2, 3, 8, 9, 10]] = 0.01 * t
     both = [frames[0], TaskParameters(frames[1].A, frames[1].b + drift, frames[1].A_pinv)]
-    # Two threads last: OpenMP's threads keep spinning after a parallel call and slow down
-    # whatever runs next on the two cores.
-    moving_ref, moving, moving_both, moving_two = alternating_medians(
-        [
-            lambda: model.regress_reference(frames, t),
-            lambda: with_threads(1, model.regress, frames, t),
-            lambda: with_threads(1, model.regress, both, t),
-            lambda: with_threads(2, model.regress, frames, t),
-        ],
-        15,
-    )
+    (moving_both,) = alternating_medians([lambda: with_threads(1, model.regress, both, t)], 15)
+    moving, moving_two, moving_ref = (float(np.median(s)) for s in moving_product_times(model, demos))
 
     poses_p, obj_p, obj_q = POSES_P, OBJECT_P, OBJECT_Q
     t_now = np.array([[3.2]])
