@@ -236,7 +236,7 @@ def _add_frame(j, d, pk, pm, ptr, local, row_end, values, shift, src_lam, src_et
     to ``lam (D, D, LANES)`` (lower triangle) and ``eta (D, LANES)``:
     ``Lambda_j = A^+T Sigma^-1 A^+``, ``eta_j = A^+T Sigma^-1 (mu + A^+ b)`` (3.55, 3.56).
     ``pk (d, d)`` and ``pm (d,)`` are the component's local precision and ``Sigma^-1 mu``;
-    ``values (E, LANES)`` the non-zeros of ``A^+`` at the steps (:func:`frame_pattern`);
+    ``values (E, LANES)`` the non-zeros of ``A^+`` at the steps (:func:`_blocked`);
     ``shift (d, LANES)`` is ``A^+ b`` (:func:`_shift`).
 
     The lanes are written out (``a0 ... a11``): sums run in registers, one store per
@@ -1046,30 +1046,13 @@ def _workspace(n_comp, dim, d_max, n_frames):
 
 
 @kernel(error_model=IEEE)
-def _product(
-    blk,
-    x,
-    log_priors,
-    prec,
-    prec_mean,
-    local_dims,
-    ptr,
-    local,
-    row_end,
-    values,
-    b,
-    moving,
-    base_lam,
-    base_eta,
-    h_out,
-    status,
-    work,
-):
+def _product(blk, x, inputs, h_out, status, work):
     """The products (3.56) of every component at the :data:`LANES` steps of block ``blk``
     (one component at a time, its steps in lock-step), factored, then the activations
     (3.43) of the block's steps into ``h_out`` and their status into ``status``. The
     factors stay in ``work`` (:func:`_workspace`) until the next block. False if a factor
-    failed (its block's steps are flagged)."""
+    failed (its block's steps are flagged). ``inputs``: :func:`_inputs`."""
+    log_priors, prec, prec_mean, local_dims, ptr, local, row_end, values, b, moving, base_lam, base_eta = inputs
     n_frames, n_comp = prec.shape[0], prec.shape[1]
     lam, eta, inv_diag, shift, y, lam_n, log_h = work[:7]
     block_values, block_b = values[blk], b[blk]
@@ -1210,56 +1193,18 @@ def _mixture(t, lane, h_out, means, grams, mean_out, cov_out, full, comp_means, 
 
 
 @kernel
-def _chunk(
-    chunk,
-    x,
-    log_priors,
-    prec,
-    prec_mean,
-    local_dims,
-    ptr,
-    local,
-    row_end,
-    values,
-    b,
-    moving,
-    base_lam,
-    base_eta,
-    mean_out,
-    cov_out,
-    h_out,
-    status,
-    full,
-    comp_means,
-    comp_covs,
-    work,
-):
+def _chunk(chunk, x, inputs, outputs, full, work):
     """Blocks ``BLOCKS chunk`` to ``BLOCKS (chunk + 1)`` of :data:`LANES` steps (or to the
     end): the products and activations (:func:`_product`), the conditionals
-    (:func:`_block_conditionals`), then each step's mixture (:func:`_mixture`)."""
+    (:func:`_block_conditionals`), then each step's mixture (:func:`_mixture`).
+    ``inputs``: :func:`_inputs`; ``outputs``: ``mean_out``, ``cov_out``, ``h_out``,
+    ``status``, ``comp_means``, ``comp_covs`` of :func:`regress_scalar`."""
+    mean_out, cov_out, h_out, status, comp_means, comp_covs = outputs
     lam, eta, inv_diag = work[0], work[1], work[2]
     v, means, grams, dev = work[7:]
     n_blocks = -(-x.shape[0] // LANES)
     for blk in range(chunk * BLOCKS, min(chunk * BLOCKS + BLOCKS, n_blocks)):
-        if not _product(
-            blk,
-            x,
-            log_priors,
-            prec,
-            prec_mean,
-            local_dims,
-            ptr,
-            local,
-            row_end,
-            values,
-            b,
-            moving,
-            base_lam,
-            base_eta,
-            h_out,
-            status,
-            work,
-        ):
+        if not _product(blk, x, inputs, h_out, status, work):
             continue
         t0 = blk * LANES
         _block_conditionals(t0, x, lam, eta, inv_diag, h_out, status, full, v, means, grams)
@@ -1310,6 +1255,14 @@ def _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, c
 
 
 @kernel
+def _inputs(log_priors, prec, prec_mean, local_dims, ptr, local, row_end, values, b, constant, reg):
+    """What every block of a call reads, as one tuple: :func:`regress_scalar`'s inputs, the
+    moving frames (``~constant``) and the fixed frames' share (:func:`_constant_frames`)."""
+    base_lam, base_eta = _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg)
+    return (log_priors, prec, prec_mean, local_dims, ptr, local, row_end, values, b, ~constant, base_lam, base_eta)
+
+
+@kernel
 def regress_scalar(
     x: np.ndarray,
     log_priors: np.ndarray,
@@ -1351,36 +1304,11 @@ def regress_scalar(
             comp_means ``(T, K, O)`` and comp_covs ``(T, K, O, O)`` (else they may be
             ``(1, 1, 1)`` and ``(1, 1, 1, 1)`` placeholders).
     """
-    n_frames, n_comp, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
-    dim = b.shape[2]
-    base_lam, base_eta = _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg)
-    moving = ~constant
-    work = _workspace(n_comp, dim, d_max, n_frames)
+    inputs = _inputs(log_priors, prec, prec_mean, local_dims, ptr, local, row_end, values, b, constant, reg)
+    outputs = (mean_out, cov_out, h_out, status, comp_means, comp_covs)
+    work = _workspace(prec.shape[1], b.shape[2], prec.shape[2], prec.shape[0])
     for chunk in range(-(-x.shape[0] // (BLOCKS * LANES))):
-        _chunk(
-            chunk,
-            x,
-            log_priors,
-            prec,
-            prec_mean,
-            local_dims,
-            ptr,
-            local,
-            row_end,
-            values,
-            b,
-            moving,
-            base_lam,
-            base_eta,
-            mean_out,
-            cov_out,
-            h_out,
-            status,
-            full,
-            comp_means,
-            comp_covs,
-            work,
-        )
+        _chunk(chunk, x, inputs, outputs, full, work)
 
 
 @kernel(parallel=True)
@@ -1406,36 +1334,11 @@ def regress_scalar_parallel(
     comp_covs: np.ndarray,
 ) -> None:
     """:func:`regress_scalar` with the steps shared among numba's threads (``prange``)."""
-    n_frames, n_comp, d_max = prec.shape[0], prec.shape[1], prec.shape[2]
-    dim = b.shape[2]
-    base_lam, base_eta = _constant_frames(prec, prec_mean, local_dims, ptr, local, row_end, values, constant, b, reg)
-    moving = ~constant
+    inputs = _inputs(log_priors, prec, prec_mean, local_dims, ptr, local, row_end, values, b, constant, reg)
+    outputs = (mean_out, cov_out, h_out, status, comp_means, comp_covs)
     for chunk in numba.prange(-(-x.shape[0] // (BLOCKS * LANES))):
-        work = _workspace(n_comp, dim, d_max, n_frames)
-        _chunk(
-            chunk,
-            x,
-            log_priors,
-            prec,
-            prec_mean,
-            local_dims,
-            ptr,
-            local,
-            row_end,
-            values,
-            b,
-            moving,
-            base_lam,
-            base_eta,
-            mean_out,
-            cov_out,
-            h_out,
-            status,
-            full,
-            comp_means,
-            comp_covs,
-            work,
-        )
+        work = _workspace(prec.shape[1], b.shape[2], prec.shape[2], prec.shape[0])
+        _chunk(chunk, x, inputs, outputs, full, work)
 
 
 class LocalPrecisions:
